@@ -1,0 +1,58 @@
+//! Command-line front end: argument parsing (clap), reading and writing files,
+//! progress display. The pure libraries (`dem`, `doe`) are called from here.
+
+pub mod doe;
+pub mod sim;
+
+use clap::{Parser, Subcommand};
+
+/// Remora: DEM experiments for coating pastes and the best bionic rib structure.
+#[derive(Debug, Parser)]
+#[command(name = "remora", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run one DEM scenario from a JSON spec.
+    Simulate(sim::SimulateArgs),
+    /// Scenario helpers (`remora scenario example KIND`).
+    Scenario(sim::ScenarioArgs),
+    /// Benchmarks (`remora bench dem ...`).
+    Bench(sim::BenchArgs),
+    #[command(flatten)]
+    Doe(doe::DoeCommand),
+}
+
+/// Parses the command line, runs the command and returns the process exit code.
+/// Errors are printed as one line on stderr.
+pub fn main_entry() -> i32 {
+    let cli = Cli::parse();
+    init_tracing();
+    let result = match cli.command {
+        Command::Simulate(a) => sim::run_simulate(a),
+        Command::Scenario(a) => sim::run_scenario(a),
+        Command::Bench(a) => sim::run_bench(a),
+        Command::Doe(c) => doe::run(c),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            // One line: the chain of causes joined, so scripts can grep it.
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            1
+        }
+    }
+}
+
+fn init_tracing() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_env("REMORA_LOG").unwrap_or_else(|_| EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}

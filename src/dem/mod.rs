@@ -1,0 +1,1 @@
+//! The discrete-element engine: a pure library (no I/O, no async).
