@@ -1,0 +1,45 @@
+//! Damping sub-models: EDEM's restitution-based Hertz–Mindlin damping.
+//!
+//! β = ln e / √(ln²e + π²);  F_n^d = −2√(5/6)·|β|·√(S_n m*)·v_n,  S_n = 2E*a;
+//! F_t^d = −2√(5/6)·|β|·√(S_t m*)·v_t,  S_t = 8G*a.
+//! The stiffnesses use the contact radius `a` (S_n = 2E*√(R*δ) for Hertz), which
+//! stays real while a JKR contact holds at negative overlap (the NaN of LAMMPS
+//! issue 4180 came from a damping stiffness built from the total force).
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingModel {
+    /// EDEM's Hertz–Mindlin restitution damping, normal and tangential.
+    #[default]
+    EdemRestitution,
+    /// No dissipation in the normal or tangential spring (energy tests).
+    None,
+}
+
+/// η = 2√(5/6)·|β| for restitution `e` (0 for `e = 1`).
+pub fn eta_from_restitution(e: f64) -> f64 {
+    let l = e.ln();
+    2.0 * (5.0f64 / 6.0).sqrt() * (-l) / (l * l + PI * PI).sqrt()
+}
+
+/// Damping coefficient c = η√(S m*) of a spring of stiffness `s`.
+#[inline(always)]
+pub fn coefficient(eta: f64, stiffness: f64, m_star: f64) -> f64 {
+    eta * (stiffness * m_star).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn beta_matches_edem() {
+        let e: f64 = 0.03;
+        let beta = e.ln() / (e.ln().powi(2) + PI * PI).sqrt();
+        assert!((eta_from_restitution(e) + 2.0 * (5.0f64 / 6.0).sqrt() * beta).abs() < 1e-15);
+        assert_eq!(eta_from_restitution(1.0), 0.0);
+    }
+}

@@ -1,0 +1,119 @@
+//! Tangential sub-models: Mindlin spring with history and a Coulomb cap.
+//!
+//! The history ξ (tangential displacement of the contact) is carried in the
+//! tangent plane (rotated with the contact normal, magnitude kept) and grows by
+//! v_t·dt each step. F_t = −k_t ξ − c_t v_t with k_t = S_t = 8G*a. When
+//! |F_t| > μ F_crit the force is cut to the cap and the spring is reset so that
+//! it holds exactly the capped force (sliding).
+
+use super::super::vec3::Vec3;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TangentialModel {
+    /// Mindlin (no-slip) spring k_t = 8G*a with history, Coulomb cap.
+    #[default]
+    Mindlin,
+    /// Frictionless.
+    None,
+}
+
+/// The normal load F_crit that caps friction (and rolling resistance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrictionLoad {
+    /// |F_n|, the total normal force (EDEM's Hertz–Mindlin).
+    NormalForce,
+    /// |F_n,elastic + 2F_pulloff| with F_pulloff = 3πγR* (LAMMPS granular `jkr`):
+    /// an adhesive contact at zero net load still resists sliding.
+    #[default]
+    NormalPlus2Pulloff,
+}
+
+impl FrictionLoad {
+    #[inline(always)]
+    pub fn critical(self, f_total: f64, f_elastic: f64, f_pulloff: f64) -> f64 {
+        match self {
+            FrictionLoad::NormalForce => f_total.abs(),
+            FrictionLoad::NormalPlus2Pulloff => (f_elastic + 2.0 * f_pulloff).abs(),
+        }
+    }
+}
+
+/// Rotates a history vector into the plane normal to `n`, keeping its length.
+#[inline(always)]
+pub fn rotate_into_plane(h: Vec3, n: Vec3) -> Vec3 {
+    let m2 = h.norm2();
+    if m2 == 0.0 {
+        return h;
+    }
+    let p = h - n * h.dot(n);
+    let p2 = p.norm2();
+    if p2 > 0.0 {
+        p * (m2 / p2).sqrt()
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// Mindlin spring with history; returns the tangential force on `i`.
+#[inline(always)]
+pub fn mindlin(
+    history: &mut Vec3,
+    n: Vec3,
+    v_t: Vec3,
+    dt: f64,
+    k_t: f64,
+    c_t: f64,
+    cap: f64,
+) -> Vec3 {
+    let h = rotate_into_plane(*history, n) + v_t * dt;
+    let mut f = h * (-k_t) - v_t * c_t;
+    let f2 = f.norm2();
+    if f2 > cap * cap {
+        let fm = f2.sqrt();
+        f = f * (cap / fm);
+        // the spring holds what the cap leaves after damping
+        *history = (f + v_t * c_t) * (-1.0 / k_t);
+    } else {
+        *history = h;
+    }
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spring_then_slip() {
+        let n = Vec3::new(0.0, 0.0, 1.0);
+        let mut h = Vec3::ZERO;
+        let v = Vec3::new(1e-3, 0.0, 0.0);
+        let f = mindlin(&mut h, n, v, 1e-3, 1000.0, 0.0, 10.0);
+        assert!((f.x + 1e-3).abs() < 1e-15);
+        // large displacement: force capped at μF_crit, spring reset to the cap
+        for _ in 0..100000 {
+            mindlin(&mut h, n, v, 1e-3, 1000.0, 0.0, 0.05);
+        }
+        let f = mindlin(&mut h, n, Vec3::ZERO, 1e-3, 1000.0, 0.0, 0.05);
+        assert!((f.x + 0.05).abs() < 1e-12, "{f:?}");
+    }
+
+    #[test]
+    fn rotation_keeps_magnitude() {
+        let h = Vec3::new(1.0, 0.0, 0.0);
+        let n = Vec3::new(0.6, 0.0, 0.8);
+        let r = rotate_into_plane(h, n);
+        assert!((r.norm() - 1.0).abs() < 1e-15);
+        assert!(r.dot(n).abs() < 1e-15);
+    }
+
+    #[test]
+    fn critical_loads() {
+        assert_eq!(FrictionLoad::NormalForce.critical(-0.01, 0.0, 0.0172), 0.01);
+        let c = FrictionLoad::NormalPlus2Pulloff.critical(-0.01, -0.0172, 0.0172);
+        assert!((c - 0.0172).abs() < 1e-15);
+    }
+}

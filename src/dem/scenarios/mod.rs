@@ -1,0 +1,304 @@
+//! Scenarios: a JSON spec (the serde types are the schema) builds a simulation,
+//! runs its protocol and measures it into a [`SimResult`] with a manifest.
+//! Each kind lives in its own file.
+
+pub mod bed;
+pub mod pulloff;
+
+use super::contact::ContactModelSpec;
+use super::materials::MaterialSet;
+use super::world::{RunControl, SimError, Simulation};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+pub use bed::{BedSpec, BedStats};
+pub use pulloff::{PulloffGeometry, PulloffSpec};
+
+/// A scenario spec; `kind` selects the variant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ScenarioSpec {
+    Pulloff(PulloffSpec),
+}
+
+impl ScenarioSpec {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ScenarioSpec::Pulloff(_) => "pulloff",
+        }
+    }
+
+    /// Every kind this build knows, with its default spec.
+    pub fn examples() -> Vec<ScenarioSpec> {
+        vec![ScenarioSpec::Pulloff(PulloffSpec::default())]
+    }
+
+    pub fn example(kind: &str) -> Option<ScenarioSpec> {
+        Self::examples().into_iter().find(|s| s.kind() == kind)
+    }
+
+    /// Parses a spec from JSON; the error names the offending field.
+    pub fn from_json(text: &str) -> Result<ScenarioSpec, ScenarioError> {
+        let spec: ScenarioSpec =
+            serde_json::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        match self {
+            ScenarioSpec::Pulloff(s) => s.validate(),
+        }
+    }
+
+    /// Builds, runs and measures the scenario.
+    pub fn run(
+        &self,
+        threads: usize,
+        control: &mut RunControl,
+    ) -> Result<SimResult, ScenarioError> {
+        self.validate()?;
+        match self {
+            ScenarioSpec::Pulloff(s) => s.run(threads, control),
+        }
+    }
+}
+
+/// A material set named (built in) or given inline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum MaterialSetRef {
+    Named(String),
+    Inline(Box<MaterialSet>),
+}
+
+impl Default for MaterialSetRef {
+    fn default() -> Self {
+        MaterialSetRef::Named("paper-table-1".into())
+    }
+}
+
+impl MaterialSetRef {
+    /// Resolves the set, applying a contact-model override to every pair.
+    pub fn resolve(&self, model: Option<&ContactModelSpec>) -> Result<MaterialSet, ScenarioError> {
+        let mut set = match self {
+            MaterialSetRef::Named(n) => {
+                MaterialSet::builtin(n).map_err(|e| ScenarioError::field("material_set", e))?
+            }
+            MaterialSetRef::Inline(s) => (**s).clone(),
+        };
+        if let Some(m) = model {
+            set.default_model = *m;
+            for p in &mut set.interactions {
+                p.model = None;
+            }
+        }
+        set.validate()
+            .map_err(|e| ScenarioError::Invalid(format!("material_set.{e}")))?;
+        Ok(set)
+    }
+}
+
+/// Fidelity preset: `quick` keeps every scenario under a minute on 2 cores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fidelity {
+    #[default]
+    Quick,
+    Paper,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// Malformed JSON or an unknown/mistyped field (serde's message names it).
+    #[error("spec: {0}")]
+    Parse(String),
+    /// `field: reason`.
+    #[error("{0}")]
+    Invalid(String),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+impl ScenarioError {
+    pub fn field(field: &str, reason: impl std::fmt::Display) -> Self {
+        ScenarioError::Invalid(format!("{field}: {reason}"))
+    }
+}
+
+/// A time series.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Series {
+    pub t_s: Vec<f64>,
+    pub values: Vec<f64>,
+}
+
+impl Series {
+    pub fn push(&mut self, t: f64, v: f64) {
+        self.t_s.push(t);
+        self.values.push(v);
+    }
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Performance {
+    pub steps: u64,
+    pub particles: usize,
+    pub wall_s: f64,
+    pub particle_steps_per_s: f64,
+    pub time_step_s: f64,
+}
+
+/// What produced a result: enough to reproduce it and to know its conventions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub engine_version: String,
+    pub seed: u64,
+    pub time_step_s: f64,
+    pub time_step_fraction: f64,
+    pub rayleigh_time_s: f64,
+    pub integrator: String,
+    pub conventions: BTreeMap<String, String>,
+    pub material_set: MaterialSet,
+    /// The contact sub-models in force for each material pair used.
+    pub contact_models: Vec<PairModel>,
+    pub gravity_m_s2: [f64; 3],
+    pub threads: usize,
+    pub neighbor_builds: u64,
+    pub wall_time_s: f64,
+    pub particle_steps_per_s: f64,
+    /// The spec as run (defaults filled in).
+    pub spec: serde_json::Value,
+    /// `completed`, `stopped` (protocol reached its end early) or `cancelled`.
+    pub outcome: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairModel {
+    pub materials: [String; 2],
+    pub model: ContactModelSpec,
+}
+
+/// The result of one scenario run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimResult {
+    pub kind: String,
+    pub scalars: BTreeMap<String, f64>,
+    pub series: BTreeMap<String, Series>,
+    pub manifest: Manifest,
+    pub performance: Performance,
+}
+
+/// The conventions every manifest states.
+pub fn conventions() -> BTreeMap<String, String> {
+    let mut c = BTreeMap::new();
+    c.insert(
+        "jkr_surface_energy".into(),
+        "gamma is EDEM's JKR surface energy (seed eq. 6): F = 4E*a^3/(3R*) - 4 sqrt(pi gamma E* a^3), \
+         work of adhesion 2 gamma, pull-off 3 pi gamma R*"
+            .into(),
+    );
+    c.insert(
+        "jkr_contact_radius".into(),
+        "exact root of delta = a^2/R* - 2 sqrt(pi gamma a/E*) (not sJKR)".into(),
+    );
+    c.insert(
+        "effective_modulus".into(),
+        "E* = 1/((1-nu1^2)/E1 + (1-nu2^2)/E2), E = 2G(1+nu); walls mixed the same way".into(),
+    );
+    c.insert(
+        "effective_shear_modulus".into(),
+        "G* = 1/((2-nu1)/G1 + (2-nu2)/G2)".into(),
+    );
+    c.insert(
+        "damping".into(),
+        "EDEM Hertz-Mindlin: beta = ln e/sqrt(ln^2 e + pi^2), c = 2 sqrt(5/6) |beta| sqrt(S m*), S_n = 2E*a, S_t = 8G*a".into(),
+    );
+    c.insert("units".into(), "SI inside the engine".into());
+    c.insert(
+        "time_step".into(),
+        "fraction x Rayleigh time pi R sqrt(rho/G)/(0.1631 nu + 0.8766)".into(),
+    );
+    c
+}
+
+/// Fills the manifest and performance of a finished simulation.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn finish(
+    kind: &str,
+    spec: &impl Serialize,
+    seed: u64,
+    ts: &super::timestep::TimeStep,
+    sim: &Simulation,
+    outcome: super::world::RunOutcome,
+    scalars: BTreeMap<String, f64>,
+    series: BTreeMap<String, Series>,
+) -> SimResult {
+    let set = &sim.materials;
+    let mut models = Vec::new();
+    let used: Vec<u16> = {
+        let mut u: Vec<u16> = sim.particles.material.clone();
+        u.extend(sim.walls.iter().map(|w| w.material));
+        u.sort_unstable();
+        u.dedup();
+        u
+    };
+    for (k, &a) in used.iter().enumerate() {
+        for &b in &used[k..] {
+            let (na, nb) = (
+                &set.materials[a as usize].name,
+                &set.materials[b as usize].name,
+            );
+            if let Ok(p) = set.interaction(na, nb) {
+                models.push(PairModel {
+                    materials: [na.clone(), nb.clone()],
+                    model: p.model.unwrap_or(set.default_model),
+                });
+            }
+        }
+    }
+    let steps = sim.counters.steps;
+    let wall = sim.counters.wall_s;
+    let ps = sim.particles.len() as f64 * steps as f64 / wall.max(1e-12);
+    let g = sim.config.gravity;
+    SimResult {
+        kind: kind.to_string(),
+        scalars,
+        series,
+        manifest: Manifest {
+            engine_version: super::ENGINE_VERSION.to_string(),
+            seed,
+            time_step_s: ts.dt_s,
+            time_step_fraction: ts.fraction,
+            rayleigh_time_s: ts.rayleigh_time_s,
+            integrator: "velocity Verlet with rotation (contact forces from half-step velocities)"
+                .into(),
+            conventions: conventions(),
+            material_set: set.clone(),
+            contact_models: models,
+            gravity_m_s2: [g.x, g.y, g.z],
+            threads: if sim.config.threads == 0 {
+                rayon::current_num_threads()
+            } else {
+                sim.config.threads
+            },
+            neighbor_builds: sim.neighbor_builds(),
+            wall_time_s: wall,
+            particle_steps_per_s: ps,
+            spec: serde_json::to_value(spec).unwrap_or(serde_json::Value::Null),
+            outcome: match outcome {
+                super::world::RunOutcome::Completed => "completed",
+                super::world::RunOutcome::Stopped => "stopped",
+                super::world::RunOutcome::Cancelled => "cancelled",
+            }
+            .into(),
+        },
+        performance: Performance {
+            steps,
+            particles: sim.particles.len(),
+            wall_s: wall,
+            particle_steps_per_s: ps,
+            time_step_s: ts.dt_s,
+        },
+    }
+}

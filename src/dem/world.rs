@@ -1,0 +1,623 @@
+//! The simulation: particles, walls, contact tables and the step loop
+//! (velocity Verlet with rotation). The force computation is split in two
+//! lock-free passes: per pair (contact law, history) and per particle (gather
+//! the pair results, walls, gravity). Both run on rayon in fixed chunks; every
+//! sum has a fixed order, so results are bitwise identical for any thread count.
+//! Nothing is allocated per step.
+
+use super::contact::{interact, ContactHistory, ContactInput, ContactOutput, PairCoeffs};
+use super::materials::{MaterialError, MaterialSet};
+use super::neighbors::NeighborList;
+use super::particles::{Motion, Particles, PermuteScratch};
+use super::vec3::Vec3;
+use super::walls::{Wall, WallState};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Items per parallel work chunk.
+const CHUNK: usize = 512;
+
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    pub dt: f64,
+    pub gravity: Vec3,
+    /// Neighbour-list skin (m).
+    pub skin: f64,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// Reorder particle slots by cell at each neighbour rebuild.
+    pub reorder: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Material(#[from] MaterialError),
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Counters of the work done, for the manifest and benchmarks.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Counters {
+    pub steps: u64,
+    pub neighbor_builds: u64,
+    pub wall_s: f64,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunOutcome {
+    Completed,
+    Stopped,
+    Cancelled,
+}
+
+/// What an observer tells the run loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Stop,
+}
+
+/// Cancellation and progress for long runs (the job runner uses both).
+#[derive(Default)]
+pub struct RunControl<'a> {
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called with (simulated time so far, planned simulated time) about every
+    /// `progress_every` steps.
+    pub progress: Option<&'a mut (dyn FnMut(f64, f64) + Send)>,
+    pub progress_every: u64,
+}
+
+pub struct Simulation {
+    pub particles: Particles,
+    pub walls: Vec<WallState>,
+    pub materials: MaterialSet,
+    pub config: SimConfig,
+    pub time: f64,
+    pub counters: Counters,
+    n_mat: usize,
+    coeffs: Vec<Option<PairCoeffs>>,
+    /// Per wall, per particle material.
+    wall_coeffs: Vec<Vec<Option<PairCoeffs>>>,
+    nl: NeighborList,
+    pair_hist: Vec<ContactHistory>,
+    pair_out: Vec<ContactOutput>,
+    /// Wall-contact history, `walls.len()` slots per particle (at least one).
+    wall_hist: Vec<ContactHistory>,
+    /// Wall-contact force on each particle, same layout (for measurements).
+    wall_force: Vec<Vec3>,
+    reach: f64,
+    pool: Option<rayon::ThreadPool>,
+    scratch: Scratch,
+    forces_valid: bool,
+}
+
+#[derive(Default)]
+struct Scratch {
+    perm: Vec<u32>,
+    inv: Vec<u32>,
+    permute: PermuteScratch,
+    hist: Vec<ContactHistory>,
+    walls: Vec<ContactHistory>,
+    wall_force: Vec<Vec3>,
+    old_nl: NeighborList,
+}
+
+impl Simulation {
+    pub fn new(
+        materials: MaterialSet,
+        particles: Particles,
+        walls: &[Wall],
+        config: SimConfig,
+    ) -> Result<Self, SimError> {
+        materials.validate()?;
+        if !(config.dt.is_finite() && config.dt > 0.0) {
+            return Err(SimError::Invalid(
+                "time step must be a finite number > 0".into(),
+            ));
+        }
+        let n_mat = materials.materials.len();
+        let used: Vec<bool> = (0..n_mat)
+            .map(|m| particles.material.iter().any(|&k| k as usize == m))
+            .collect();
+        let mk = |a: usize, b: usize| -> Result<PairCoeffs, MaterialError> {
+            let (ma, mb) = (&materials.materials[a], &materials.materials[b]);
+            let p = materials.interaction(&ma.name, &mb.name)?;
+            Ok(PairCoeffs::new(
+                ma,
+                mb,
+                p,
+                p.model.unwrap_or(materials.default_model),
+            ))
+        };
+        let mut coeffs = vec![None; n_mat * n_mat];
+        for a in 0..n_mat {
+            for b in 0..n_mat {
+                if used[a] && used[b] {
+                    coeffs[a * n_mat + b] = Some(mk(a, b)?);
+                }
+            }
+        }
+        let mut wall_states = Vec::new();
+        let mut wall_coeffs = Vec::new();
+        for (k, w) in walls.iter().enumerate() {
+            let wm = materials.material_index(&w.material).map_err(|_| {
+                SimError::Invalid(format!(
+                    "walls[{k}].material: unknown material `{}`",
+                    w.material
+                ))
+            })?;
+            wall_states.push(
+                WallState::new(w, wm as u16)
+                    .map_err(|e| SimError::Invalid(format!("walls[{k}].{e}")))?,
+            );
+            let mut row = vec![None; n_mat];
+            for (m, slot) in row.iter_mut().enumerate() {
+                if used[m] {
+                    *slot = Some(mk(m, wm)?);
+                }
+            }
+            wall_coeffs.push(row);
+        }
+        let rmax = particles.radius.iter().cloned().fold(0.0, f64::max);
+        let reach = coeffs
+            .iter()
+            .chain(wall_coeffs.iter().flatten())
+            .flatten()
+            .map(|c| c.max_break_separation(rmax.max(1e-12)))
+            .fold(0.0, f64::max);
+        let pool = if config.threads > 0 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(config.threads)
+                    .build()
+                    .map_err(|e| SimError::Invalid(format!("threads: {e}")))?,
+            )
+        } else {
+            None
+        };
+        for (k, (p, r)) in particles.pos.iter().zip(&particles.radius).enumerate() {
+            if !(p.is_finite() && r.is_finite() && *r > 0.0) {
+                return Err(SimError::Invalid(format!(
+                    "particles[{k}]: position and radius must be finite, radius > 0"
+                )));
+            }
+        }
+        let nws = walls.len().max(1);
+        let n = particles.len();
+        let mut sim = Simulation {
+            particles,
+            walls: wall_states,
+            materials,
+            nl: NeighborList::new(config.skin),
+            config,
+            time: 0.0,
+            counters: Counters::default(),
+            n_mat,
+            coeffs,
+            wall_coeffs,
+            pair_hist: Vec::new(),
+            pair_out: Vec::new(),
+            wall_hist: vec![ContactHistory::default(); n * nws],
+            wall_force: vec![Vec3::ZERO; n * nws],
+            reach,
+            pool,
+            scratch: Scratch::default(),
+            forces_valid: false,
+        };
+        sim.rebuild();
+        Ok(sim)
+    }
+
+    /// Coefficients of the contact between particle materials `a` and `b`.
+    pub fn pair_coeffs(&self, a: u16, b: u16) -> Option<&PairCoeffs> {
+        self.coeffs[a as usize * self.n_mat + b as usize].as_ref()
+    }
+
+    pub fn wall_pair_coeffs(&self, wall: usize, m: u16) -> Option<&PairCoeffs> {
+        self.wall_coeffs[wall][m as usize].as_ref()
+    }
+
+    fn nws(&self) -> usize {
+        self.walls.len().max(1)
+    }
+
+    /// Rebuilds the neighbour list (reordering slots by cell if configured) and
+    /// carries every contact's history over.
+    fn rebuild(&mut self) {
+        let n = self.particles.len();
+        let nws = self.nws();
+        let s = &mut self.scratch;
+        std::mem::swap(&mut s.old_nl, &mut self.nl);
+        self.nl.skin = self.config.skin;
+        self.nl.builds = s.old_nl.builds;
+        if self.config.reorder {
+            self.nl.cell_order(
+                &self.particles.pos,
+                &self.particles.radius,
+                self.reach,
+                &mut s.perm,
+            );
+            self.particles.permute(&s.perm, &mut s.permute);
+            s.walls.clear();
+            s.wall_force.clear();
+            for &o in &s.perm {
+                let o = o as usize;
+                s.walls
+                    .extend_from_slice(&self.wall_hist[o * nws..(o + 1) * nws]);
+                s.wall_force
+                    .extend_from_slice(&self.wall_force[o * nws..(o + 1) * nws]);
+            }
+            std::mem::swap(&mut s.walls, &mut self.wall_hist);
+            std::mem::swap(&mut s.wall_force, &mut self.wall_force);
+        } else {
+            s.perm.clear();
+            s.perm.extend(0..n as u32);
+        }
+        self.nl
+            .build(&self.particles.pos, &self.particles.radius, self.reach);
+        // carry pair history over: new pair (i, j) was old (perm[i], perm[j])
+        std::mem::swap(&mut s.hist, &mut self.pair_hist);
+        self.pair_hist.clear();
+        self.pair_hist
+            .resize(self.nl.len(), ContactHistory::default());
+        let old = &s.old_nl;
+        if !s.hist.is_empty() && old.row_start.len() == n + 1 {
+            for k in 0..self.nl.len() {
+                let (oi, oj) = (
+                    s.perm[self.nl.pair_i[k] as usize],
+                    s.perm[self.nl.pair_j[k] as usize],
+                );
+                let (a, b, swapped) = if oi < oj {
+                    (oi, oj, false)
+                } else {
+                    (oj, oi, true)
+                };
+                if let Some(ko) = old.find(a, b) {
+                    let h = s.hist[ko];
+                    self.pair_hist[k] = if swapped { h.swapped() } else { h };
+                }
+            }
+        }
+        self.pair_out.clear();
+        self.pair_out
+            .resize(self.nl.len(), ContactOutput::default());
+        s.inv.clear();
+        self.forces_valid = false;
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        if !self.forces_valid {
+            self.compute_forces();
+        }
+        let dt = self.config.dt;
+        self.kick(0.5 * dt);
+        self.drift(dt);
+        for w in &mut self.walls {
+            w.advance(dt);
+        }
+        if self.nl.needs_rebuild(&self.particles.pos) {
+            self.rebuild();
+            self.counters.neighbor_builds += 1;
+        }
+        self.compute_forces();
+        self.kick(0.5 * dt);
+        self.time += dt;
+        self.counters.steps += 1;
+    }
+
+    /// Runs `steps` steps inside the engine's thread pool. `observe` is called
+    /// every `every` steps and may stop the run.
+    pub fn run(
+        &mut self,
+        steps: u64,
+        every: u64,
+        control: &mut RunControl,
+        mut observe: impl FnMut(&Simulation) -> Flow + Send,
+    ) -> RunOutcome {
+        let t0 = Instant::now();
+        let planned = self.time + steps as f64 * self.config.dt;
+        let every = every.max(1);
+        let progress_every = if control.progress_every == 0 {
+            1000
+        } else {
+            control.progress_every
+        };
+        let pool = self.pool.take();
+        let mut body = |sim: &mut Simulation, control: &mut RunControl| -> RunOutcome {
+            for k in 1..=steps {
+                sim.step();
+                if k.is_multiple_of(every) && observe(sim) == Flow::Stop {
+                    return RunOutcome::Stopped;
+                }
+                if k.is_multiple_of(progress_every) {
+                    if let Some(c) = control.cancel {
+                        if c.load(Ordering::Relaxed) {
+                            return RunOutcome::Cancelled;
+                        }
+                    }
+                    if let Some(p) = control.progress.as_mut() {
+                        p(sim.time, planned);
+                    }
+                }
+            }
+            RunOutcome::Completed
+        };
+        let out = match &pool {
+            Some(p) => p.install(|| body(self, control)),
+            None => body(self, control),
+        };
+        self.pool = pool;
+        self.counters.wall_s += t0.elapsed().as_secs_f64();
+        out
+    }
+
+    fn chunk(&self, n: usize) -> usize {
+        // small systems run inline: one chunk, no task overhead
+        if n < 4 * CHUNK {
+            n.max(1)
+        } else {
+            CHUNK
+        }
+    }
+
+    fn kick(&mut self, h: f64) {
+        let p = &mut self.particles;
+        let c = if p.len() < 4 * CHUNK {
+            p.len().max(1)
+        } else {
+            CHUNK
+        };
+        p.vel
+            .par_chunks_mut(c)
+            .zip(p.omega.par_chunks_mut(c))
+            .enumerate()
+            .for_each(|(ci, (v, w))| {
+                let base = ci * c;
+                for k in 0..v.len() {
+                    let i = base + k;
+                    if p.motion[i] == Motion::Free {
+                        v[k] += p.force[i] * (h * p.inv_mass[i]);
+                        w[k] += p.torque[i] * (h * p.inv_inertia[i]);
+                    }
+                }
+            });
+    }
+
+    fn drift(&mut self, dt: f64) {
+        let p = &mut self.particles;
+        let c = if p.len() < 4 * CHUNK {
+            p.len().max(1)
+        } else {
+            CHUNK
+        };
+        p.pos
+            .par_chunks_mut(c)
+            .zip(p.vel.par_chunks(c))
+            .for_each(|(x, v)| {
+                for k in 0..x.len() {
+                    x[k] += v[k] * dt;
+                }
+            });
+    }
+
+    /// Computes all forces and torques at the current state.
+    pub fn compute_forces(&mut self) {
+        let dt = self.config.dt;
+        let n_mat = self.n_mat;
+        let np = self.nl.len();
+        let cp = self.chunk(np);
+        {
+            let p = &self.particles;
+            let nl = &self.nl;
+            let coeffs = &self.coeffs;
+            self.pair_hist
+                .par_chunks_mut(cp)
+                .zip(self.pair_out.par_chunks_mut(cp))
+                .enumerate()
+                .for_each(|(ci, (hs, outs))| {
+                    let base = ci * cp;
+                    for k in 0..hs.len() {
+                        let (i, j) = (nl.pair_i[base + k] as usize, nl.pair_j[base + k] as usize);
+                        outs[k] = pair_contact(p, coeffs, n_mat, i, j, dt, &mut hs[k]);
+                    }
+                });
+        }
+        let n = self.particles.len();
+        let c = self.chunk(n);
+        let nws = self.nws();
+        let g = self.config.gravity;
+        let p = &mut self.particles;
+        let (pos, vel, omega, radius, mass, inertia, material, motion) = (
+            &p.pos,
+            &p.vel,
+            &p.omega,
+            &p.radius,
+            &p.mass,
+            &p.inertia,
+            &p.material,
+            &p.motion,
+        );
+        let nl = &self.nl;
+        let outs = &self.pair_out;
+        let walls = &self.walls;
+        let wall_coeffs = &self.wall_coeffs;
+        let reach = self.reach;
+        p.force
+            .par_chunks_mut(c)
+            .zip(p.torque.par_chunks_mut(c))
+            .zip(self.wall_hist.par_chunks_mut(c * nws))
+            .zip(self.wall_force.par_chunks_mut(c * nws))
+            .enumerate()
+            .for_each(|(ci, (((fs, ts), whs), wfs))| {
+                let base = ci * c;
+                for k in 0..fs.len() {
+                    let i = base + k;
+                    let mut f = if motion[i] == Motion::Free {
+                        g * mass[i]
+                    } else {
+                        Vec3::ZERO
+                    };
+                    let mut t = Vec3::ZERO;
+                    for o in &outs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
+                        f += o.force;
+                        t += o.torque_i;
+                    }
+                    for &kk in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize]
+                    {
+                        let o = &outs[kk as usize];
+                        f -= o.force;
+                        t += o.torque_j;
+                    }
+                    for (w, wall) in walls.iter().enumerate() {
+                        let h = &mut whs[k * nws + w];
+                        let wf = &mut wfs[k * nws + w];
+                        *wf = Vec3::ZERO;
+                        let Some(geo) = wall.contact(pos[i], radius[i], reach) else {
+                            *h = ContactHistory::default();
+                            continue;
+                        };
+                        let Some(cf) = &wall_coeffs[w][material[i] as usize] else {
+                            continue;
+                        };
+                        let r_star = if geo.wall_radius.is_infinite() {
+                            radius[i]
+                        } else {
+                            radius[i] * geo.wall_radius / (radius[i] + geo.wall_radius)
+                        };
+                        let l_i = if geo.wall_radius.is_infinite() {
+                            radius[i] - geo.delta
+                        } else {
+                            radius[i] - 0.5 * geo.delta
+                        };
+                        let n = geo.n;
+                        let cp = pos[i] - n * l_i;
+                        let v_rel = vel[i] - omega[i].cross(n) * l_i - wall.velocity_at(cp);
+                        let inp = ContactInput {
+                            n,
+                            delta: geo.delta,
+                            r_star,
+                            m_star: mass[i],
+                            i_red: inertia[i],
+                            l_i,
+                            l_j: 0.0,
+                            v_rel,
+                            w_rel: omega[i],
+                            dt,
+                        };
+                        if let Some(o) = interact(cf, &inp, h) {
+                            f += o.force;
+                            t += o.torque_i;
+                            *wf = o.force;
+                        }
+                    }
+                    fs[k] = f;
+                    ts[k] = t;
+                }
+            });
+        self.forces_valid = true;
+    }
+
+    /// Total force that the particles exert on wall `w` (sum of reactions).
+    pub fn wall_reaction(&self, w: usize) -> Vec3 {
+        let nws = self.nws();
+        let mut f = Vec3::ZERO;
+        for i in 0..self.particles.len() {
+            f -= self.wall_force[i * nws + w];
+        }
+        f
+    }
+
+    /// Contact statistics at the current state.
+    pub fn contact_stats(&self) -> ContactStats {
+        let pp = self.pair_hist.iter().filter(|h| h.touching).count();
+        let pw = self
+            .wall_hist
+            .iter()
+            .take(self.particles.len() * self.walls.len().max(1))
+            .filter(|h| h.touching)
+            .count();
+        let pw = if self.walls.is_empty() { 0 } else { pw };
+        let n = self.particles.len().max(1) as f64;
+        ContactStats {
+            particle_contacts: pp,
+            wall_contacts: pw,
+            coordination_number: 2.0 * pp as f64 / n,
+            neighbor_pairs: self.nl.len(),
+        }
+    }
+
+    /// Neighbour-list builds so far (including the initial one).
+    pub fn neighbor_builds(&self) -> u64 {
+        self.nl.builds
+    }
+
+    /// Bytes held per particle by the engine (particles, pair and wall state).
+    pub fn bytes_per_particle(&self) -> f64 {
+        let n = self.particles.len().max(1) as f64;
+        let pairs = self.nl.len() as f64;
+        let per_pair =
+            (8 + std::mem::size_of::<ContactHistory>() + std::mem::size_of::<ContactOutput>() + 4)
+                as f64;
+        let walls = (self.nws() * (std::mem::size_of::<ContactHistory>() + 24)) as f64;
+        Particles::bytes_per_particle() as f64 + 24.0 + 16.0 + walls + per_pair * pairs / n
+    }
+}
+
+/// Contact counts at one instant.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct ContactStats {
+    pub particle_contacts: usize,
+    pub wall_contacts: usize,
+    /// Mean particle–particle contacts per particle (2·pairs/N).
+    pub coordination_number: f64,
+    pub neighbor_pairs: usize,
+}
+
+/// The particle–particle contact law for one listed pair.
+#[inline(always)]
+fn pair_contact(
+    p: &Particles,
+    coeffs: &[Option<PairCoeffs>],
+    n_mat: usize,
+    i: usize,
+    j: usize,
+    dt: f64,
+    h: &mut ContactHistory,
+) -> ContactOutput {
+    let d = p.pos[i] - p.pos[j];
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let rsum = ri + rj;
+    let dist2 = d.norm2();
+    if !h.touching && dist2 > rsum * rsum {
+        return ContactOutput::default();
+    }
+    let Some(c) = &coeffs[p.material[i] as usize * n_mat + p.material[j] as usize] else {
+        return ContactOutput::default();
+    };
+    let dist = dist2.sqrt();
+    let n = d * (1.0 / dist);
+    let delta = rsum - dist;
+    let (mi, mj) = (p.mass[i], p.mass[j]);
+    let (ii, ij) = (p.inertia[i], p.inertia[j]);
+    let l_i = ri - 0.5 * delta;
+    let l_j = rj - 0.5 * delta;
+    let (wi, wj) = (p.omega[i], p.omega[j]);
+    let inp = ContactInput {
+        n,
+        delta,
+        r_star: ri * rj / rsum,
+        m_star: mi * mj / (mi + mj),
+        i_red: ii * ij / (ii + ij),
+        l_i,
+        l_j,
+        v_rel: p.vel[i] - p.vel[j] - (wi * l_i + wj * l_j).cross(n),
+        w_rel: wi - wj,
+        dt,
+    };
+    interact(c, &inp, h).unwrap_or_default()
+}
