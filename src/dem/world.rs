@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Items per parallel work chunk.
-const CHUNK: usize = 512;
+const CHUNK: usize = 256;
 
 #[derive(Debug, Clone)]
 pub struct SimConfig {
@@ -85,6 +85,8 @@ pub struct Simulation {
     nl: NeighborList,
     pair_hist: Vec<ContactHistory>,
     pair_out: Vec<ContactOutput>,
+    /// 1 where the pair touches: the gather pass reads only those outputs.
+    pair_touch: Vec<u8>,
     /// Wall-contact history, `walls.len()` slots per particle (at least one).
     wall_hist: Vec<ContactHistory>,
     /// Wall-contact force on each particle, same layout (for measurements).
@@ -201,6 +203,7 @@ impl Simulation {
             wall_coeffs,
             pair_hist: Vec::new(),
             pair_out: Vec::new(),
+            pair_touch: Vec::new(),
             wall_hist: vec![ContactHistory::default(); n * nws],
             wall_force: vec![Vec3::ZERO; n * nws],
             reach,
@@ -282,6 +285,8 @@ impl Simulation {
                 }
             }
         }
+        self.pair_touch.clear();
+        self.pair_touch.extend(self.pair_hist.iter().map(|h| h.touching as u8));
         self.pair_out.clear();
         self.pair_out
             .resize(self.nl.len(), ContactOutput::default());
@@ -358,7 +363,7 @@ impl Simulation {
 
     fn chunk(&self, n: usize) -> usize {
         // small systems run inline: one chunk, no task overhead
-        if n < 4 * CHUNK {
+        if n < 2 * CHUNK {
             n.max(1)
         } else {
             CHUNK
@@ -367,7 +372,7 @@ impl Simulation {
 
     fn kick(&mut self, h: f64) {
         let p = &mut self.particles;
-        let c = if p.len() < 4 * CHUNK {
+        let c = if p.len() < 2 * CHUNK {
             p.len().max(1)
         } else {
             CHUNK
@@ -390,7 +395,7 @@ impl Simulation {
 
     fn drift(&mut self, dt: f64) {
         let p = &mut self.particles;
-        let c = if p.len() < 4 * CHUNK {
+        let c = if p.len() < 2 * CHUNK {
             p.len().max(1)
         } else {
             CHUNK
@@ -418,12 +423,17 @@ impl Simulation {
             self.pair_hist
                 .par_chunks_mut(cp)
                 .zip(self.pair_out.par_chunks_mut(cp))
+                .zip(self.pair_touch.par_chunks_mut(cp))
                 .enumerate()
-                .for_each(|(ci, (hs, outs))| {
+                .for_each(|(ci, ((hs, outs), touch))| {
                     let base = ci * cp;
                     for k in 0..hs.len() {
                         let (i, j) = (nl.pair_i[base + k] as usize, nl.pair_j[base + k] as usize);
-                        outs[k] = pair_contact(p, coeffs, n_mat, i, j, dt, &mut hs[k]);
+                        // a pair that neither touched nor touches keeps its zero output
+                        if let Some(o) = pair_contact(p, coeffs, n_mat, i, j, dt, &mut hs[k]) {
+                            outs[k] = o;
+                            touch[k] = hs[k].touching as u8;
+                        }
                     }
                 });
         }
@@ -444,6 +454,7 @@ impl Simulation {
         );
         let nl = &self.nl;
         let outs = &self.pair_out;
+        let touch = &self.pair_touch;
         let walls = &self.walls;
         let wall_coeffs = &self.wall_coeffs;
         let reach = self.reach;
@@ -463,22 +474,28 @@ impl Simulation {
                         Vec3::ZERO
                     };
                     let mut t = Vec3::ZERO;
-                    for o in &outs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
-                        f += o.force;
-                        t += o.torque_i;
+                    for kk in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
+                        if touch[kk] != 0 {
+                            f += outs[kk].force;
+                            t += outs[kk].torque_i;
+                        }
                     }
                     for &kk in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize]
                     {
-                        let o = &outs[kk as usize];
-                        f -= o.force;
-                        t += o.torque_j;
+                        let kk = kk as usize;
+                        if touch[kk] != 0 {
+                            f -= outs[kk].force;
+                            t += outs[kk].torque_j;
+                        }
                     }
                     for (w, wall) in walls.iter().enumerate() {
                         let h = &mut whs[k * nws + w];
                         let wf = &mut wfs[k * nws + w];
-                        *wf = Vec3::ZERO;
                         let Some(geo) = wall.contact(pos[i], radius[i], reach) else {
-                            *h = ContactHistory::default();
+                            if h.touching {
+                                *h = ContactHistory::default();
+                                *wf = Vec3::ZERO;
+                            }
                             continue;
                         };
                         let Some(cf) = &wall_coeffs[w][material[i] as usize] else {
@@ -513,6 +530,8 @@ impl Simulation {
                             f += o.force;
                             t += o.torque_i;
                             *wf = o.force;
+                        } else {
+                            *wf = Vec3::ZERO;
                         }
                     }
                     fs[k] = f;
@@ -578,7 +597,8 @@ pub struct ContactStats {
     pub neighbor_pairs: usize,
 }
 
-/// The particle–particle contact law for one listed pair.
+/// The particle–particle contact law for one listed pair; `None` when the pair
+/// neither touched before nor touches now (its stored output is already zero).
 #[inline(always)]
 fn pair_contact(
     p: &Particles,
@@ -588,16 +608,16 @@ fn pair_contact(
     j: usize,
     dt: f64,
     h: &mut ContactHistory,
-) -> ContactOutput {
+) -> Option<ContactOutput> {
     let d = p.pos[i] - p.pos[j];
     let (ri, rj) = (p.radius[i], p.radius[j]);
     let rsum = ri + rj;
     let dist2 = d.norm2();
     if !h.touching && dist2 > rsum * rsum {
-        return ContactOutput::default();
+        return None;
     }
     let Some(c) = &coeffs[p.material[i] as usize * n_mat + p.material[j] as usize] else {
-        return ContactOutput::default();
+        return None;
     };
     let dist = dist2.sqrt();
     let n = d * (1.0 / dist);
@@ -619,5 +639,5 @@ fn pair_contact(
         w_rel: wi - wj,
         dt,
     };
-    interact(c, &inp, h).unwrap_or_default()
+    Some(interact(c, &inp, h).unwrap_or_default())
 }

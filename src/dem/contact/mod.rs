@@ -80,6 +80,8 @@ pub struct PairCoeffs {
     pub eta: f64,
     pub mu: f64,
     pub mu_r: f64,
+    /// √(S_t/S_n) = √(4G*/E*).
+    pub tangential_damping_ratio: f64,
 }
 
 impl PairCoeffs {
@@ -104,6 +106,7 @@ impl PairCoeffs {
                 TangentialModel::None => 0.0,
             },
             mu_r: p.rolling_friction,
+            tangential_damping_ratio: (4.0 * eff.g_star / eff.e_star).sqrt(),
         }
     }
 
@@ -142,6 +145,8 @@ pub struct ContactHistory {
     pub xi_t: Vec3,
     /// Rolling spring displacement ψ (m).
     pub xi_r: Vec3,
+    /// √a of the last step (JKR warm start; 0 = none).
+    pub sqrt_a: f64,
 }
 
 impl ContactHistory {
@@ -149,9 +154,8 @@ impl ContactHistory {
     #[inline]
     pub fn swapped(self) -> Self {
         ContactHistory {
-            touching: self.touching,
             xi_t: -self.xi_t,
-            xi_r: self.xi_r,
+            ..self
         }
     }
 }
@@ -163,8 +167,6 @@ pub struct ContactOutput {
     pub force: Vec3,
     pub torque_i: Vec3,
     pub torque_j: Vec3,
-    /// Normal force (positive repels) for measurements.
-    pub normal_force: f64,
 }
 
 /// Composes the sub-models for one contact; updates the history.
@@ -182,11 +184,12 @@ pub fn interact(
     }
     h.touching = true;
     let n = inp.n;
-    let a = nc.contact_radius(inp.delta, inp.r_star);
+    let a = nc.contact_radius_warm(inp.delta, inp.r_star, &mut h.sqrt_a);
     let f_el = nc.force(a, inp.r_star);
     let v_n = inp.v_rel.dot(n);
-    let s_n = 2.0 * nc.e_star * a;
-    let f_n = f_el - damping::coefficient(c.eta, s_n, inp.m_star) * v_n;
+    // one square root serves both dampers: c_t = c_n·√(S_t/S_n) = c_n·√(4G*/E*)
+    let c_n = damping::coefficient(c.eta, 2.0 * nc.e_star * a, inp.m_star);
+    let f_n = f_el - c_n * v_n;
     let mut force = n * f_n;
     let f_po = nc.pulloff_force(inp.r_star);
     let f_crit = c.spec.friction_load.critical(f_n, f_el, f_po);
@@ -195,7 +198,7 @@ pub fn interact(
     if c.spec.tangential == TangentialModel::Mindlin {
         let v_t = inp.v_rel - n * v_n;
         let k_t = 8.0 * c.g_star * a;
-        let c_t = damping::coefficient(c.eta, k_t, inp.m_star);
+        let c_t = c_n * c.tangential_damping_ratio;
         let f_t = tangential::mindlin(&mut h.xi_t, n, v_t, inp.dt, k_t, c_t, c.mu * f_crit);
         force += f_t;
         let nxf = n.cross(f_t);
@@ -231,6 +234,5 @@ pub fn interact(
         force,
         torque_i,
         torque_j,
-        normal_force: f_n,
     })
 }

@@ -79,7 +79,7 @@ impl NormalCoeffs {
     pub fn break_separation(&self, r_star: f64) -> f64 {
         match self.model {
             NormalModel::Hertz => 0.0,
-            NormalModel::Jkr => self.break_scale * r_star.cbrt(),
+            NormalModel::Jkr => self.break_scale * fast_cbrt(r_star),
         }
     }
 
@@ -110,6 +110,39 @@ impl NormalCoeffs {
         }
     }
 
+    /// Contact radius, warm-started from the previous step's √a: two Newton steps
+    /// on s⁴ − cR*s − R*δ = 0 from the last root converge to machine precision
+    /// (quadratic convergence from a relative change ≪ 1e-3 per step); a new
+    /// contact, a large change, or the ill-conditioned branch near dδ/da = 0
+    /// takes the closed form. `sqrt_a` is updated.
+    #[inline(always)]
+    pub fn contact_radius_warm(&self, delta: f64, r_star: f64, sqrt_a: &mut f64) -> f64 {
+        if self.model == NormalModel::Hertz {
+            return (r_star * delta.max(0.0)).sqrt();
+        }
+        let cr = self.c * r_star;
+        let rd = r_star * delta;
+        let mut s = *sqrt_a;
+        let s3 = s * s * s;
+        // g'(s) = 4s³ − cR* must stay well away from zero (a > a_c)
+        if s > 0.0 && s3 > 0.5 * cr {
+            for _ in 0..2 {
+                let s3 = s * s * s;
+                s -= (s3 * s - cr * s - rd) / (4.0 * s3 - cr);
+            }
+            let s3 = s * s * s;
+            let resid = s3 * s - cr * s - rd;
+            // accept when the residual is at rounding level of the terms
+            if resid.abs() <= 1e-13 * (s3 * s + cr * s) {
+                *sqrt_a = s;
+                return s * s;
+            }
+        }
+        let a = jkr_contact_radius(delta, r_star, self.c);
+        *sqrt_a = a.sqrt();
+        a
+    }
+
     /// Elastic (+ adhesive) normal force at contact radius `a`; positive repels.
     #[inline(always)]
     pub fn force(&self, a: f64, r_star: f64) -> f64 {
@@ -129,6 +162,25 @@ impl NormalCoeffs {
     }
 }
 
+/// Cube root to full double precision without libm's slow path: an exponent
+/// bit-trick seed (≈3 % error) refined by two Halley steps (cubic convergence,
+/// error below 1e-15 relative), for positive finite `x`; other inputs go to libm.
+#[inline(always)]
+pub fn fast_cbrt(x: f64) -> f64 {
+    if !(x > 1e-290 && x < 1e290) {
+        return x.cbrt();
+    }
+    // seed: divide the biased exponent by three
+    let bits = x.to_bits();
+    let mut y = f64::from_bits(bits / 3 + 0x2A9F_7893_782D_A1CE);
+    for _ in 0..2 {
+        let y3 = y * y * y;
+        y *= (y3 + 2.0 * x) / (2.0 * y3 + x);
+    }
+    // one Newton step polishes the last ulp
+    y - (y * y * y - x) / (3.0 * y * y)
+}
+
 /// Exact JKR contact radius: the largest real root `a = s²` of
 /// s⁴ − cR*·s − R*δ = 0 (δ = a²/R* − c√a), by Ferrari's resolvent cubic
 /// m³ + R*δ·m − c²R*²/8 = 0 (Cardano for one real root, the trigonometric form for three).
@@ -139,7 +191,7 @@ pub fn jkr_contact_radius(delta: f64, r_star: f64, c: f64) -> f64 {
     let half_q = cr * cr / 16.0; // −Q/2 with Q = −c²R²/8
     let disc = half_q * half_q + p * p * p / 27.0;
     let m = if disc >= 0.0 {
-        let t1 = (half_q + disc.sqrt()).cbrt();
+        let t1 = fast_cbrt(half_q + disc.sqrt());
         t1 - p / (3.0 * t1)
     } else {
         // p < 0 here: three real roots; the largest is the positive one.
@@ -203,6 +255,36 @@ mod tests {
         let a_po = (9.0 * PI * 4.57 * r * r / (4.0 * E)).cbrt();
         assert!((n.force(a_po, r) + f_nc).abs() / f_nc < 1e-12);
         assert!((f_nc - 0.0172285).abs() < 1e-7);
+    }
+
+    #[test]
+    fn warm_start_equals_closed_form() {
+        let n = NormalCoeffs::new(NormalModel::Jkr, E, 4.57, JkrBreak::ForceMinimum);
+        let r = 4e-4;
+        let mut s = 0.0;
+        // a slow approach then retraction, as a contact sees it step by step
+        let mut d = 0.0;
+        for k in 0..20000 {
+            d += if k < 10000 { 4e-9 } else { -5.3e-9 };
+            let warm = n.contact_radius_warm(d, r, &mut s);
+            let cold = jkr_contact_radius(d, r, n.c);
+            assert!((warm - cold).abs() <= 1e-12 * cold, "{d}: {warm} vs {cold}");
+        }
+    }
+
+    #[test]
+    fn fast_cbrt_is_exact() {
+        let mut x = 1e-250;
+        while x < 1e250 {
+            for f in [1.0, 1.37, 2.9, 7.77] {
+                let v = x * f;
+                let (a, b) = (fast_cbrt(v), v.cbrt());
+                assert!((a - b).abs() <= 2.0 * f64::EPSILON * b, "{v}: {a} vs {b}");
+            }
+            x *= 10.0;
+        }
+        assert_eq!(fast_cbrt(0.0), 0.0);
+        assert_eq!(fast_cbrt(-8.0), -2.0);
     }
 
     #[test]
