@@ -1,9 +1,9 @@
 //! The simulation: particles, walls, contact tables and the step loop
 //! (velocity Verlet with rotation). The force computation is split in two
-//! lock-free passes: per pair (contact law, history) and per particle (gather
-//! the pair results, walls, gravity). Both run on rayon in fixed chunks; every
-//! sum has a fixed order, so results are bitwise identical for any thread count.
-//! Nothing is allocated per step.
+//! lock-free passes: per pair (contact law, history; each task accumulates into
+//! its own buffer) and per particle (sum the task buffers in order, walls,
+//! gravity). Every sum has a fixed order, so the same thread count gives
+//! bitwise-identical results. Nothing is allocated per step.
 
 use super::contact::{interact, ContactHistory, ContactInput, ContactOutput, PairCoeffs};
 use super::materials::{MaterialError, MaterialSet};
@@ -84,9 +84,9 @@ pub struct Simulation {
     wall_coeffs: Vec<Vec<Option<PairCoeffs>>>,
     nl: NeighborList,
     pair_hist: Vec<ContactHistory>,
-    pair_out: Vec<ContactOutput>,
-    /// 1 where the pair touches: the gather pass reads only those outputs.
-    pair_touch: Vec<u8>,
+    /// Per-task force/torque accumulators, `tasks × N` (see `compute_forces`).
+    acc: Vec<Acc>,
+    tasks: usize,
     /// Wall-contact history, `walls.len()` slots per particle (at least one).
     wall_hist: Vec<ContactHistory>,
     /// Wall-contact force on each particle, same layout (for measurements).
@@ -202,8 +202,8 @@ impl Simulation {
             coeffs,
             wall_coeffs,
             pair_hist: Vec::new(),
-            pair_out: Vec::new(),
-            pair_touch: Vec::new(),
+            acc: Vec::new(),
+            tasks: 1,
             wall_hist: vec![ContactHistory::default(); n * nws],
             wall_force: vec![Vec3::ZERO; n * nws],
             reach,
@@ -285,11 +285,17 @@ impl Simulation {
                 }
             }
         }
-        self.pair_touch.clear();
-        self.pair_touch.extend(self.pair_hist.iter().map(|h| h.touching as u8));
-        self.pair_out.clear();
-        self.pair_out
-            .resize(self.nl.len(), ContactOutput::default());
+        self.tasks = match &self.pool {
+            Some(p) => p.current_num_threads(),
+            None => rayon::current_num_threads(),
+        }
+        .max(1);
+        // small systems are not worth splitting
+        if self.nl.len() < 2 * CHUNK {
+            self.tasks = 1;
+        }
+        self.acc.clear();
+        self.acc.resize(self.tasks * n, Acc::default());
         s.inv.clear();
         self.forces_valid = false;
     }
@@ -414,30 +420,39 @@ impl Simulation {
     pub fn compute_forces(&mut self) {
         let dt = self.config.dt;
         let n_mat = self.n_mat;
+        let n = self.particles.len();
+        if n == 0 {
+            self.forces_valid = true;
+            return;
+        }
+        // Pass 1, per pair: the pair list is cut into `tasks` contiguous ranges;
+        // task t adds its pairs' forces into its own accumulator t (fixed order),
+        // so no locks or atomics are needed and a given thread count always
+        // gives the same sums, bit for bit.
         let np = self.nl.len();
-        let cp = self.chunk(np);
+        let per_task = np.div_ceil(self.tasks).max(1);
         {
             let p = &self.particles;
             let nl = &self.nl;
             let coeffs = &self.coeffs;
+            self.acc.par_chunks_mut(n).for_each(|a| a.fill(Acc::default()));
             self.pair_hist
-                .par_chunks_mut(cp)
-                .zip(self.pair_out.par_chunks_mut(cp))
-                .zip(self.pair_touch.par_chunks_mut(cp))
+                .par_chunks_mut(per_task)
+                .zip(self.acc.par_chunks_mut(n))
                 .enumerate()
-                .for_each(|(ci, ((hs, outs), touch))| {
-                    let base = ci * cp;
-                    for k in 0..hs.len() {
+                .for_each(|(t, (hs, acc))| {
+                    let base = t * per_task;
+                    for (k, h) in hs.iter_mut().enumerate() {
                         let (i, j) = (nl.pair_i[base + k] as usize, nl.pair_j[base + k] as usize);
-                        // a pair that neither touched nor touches keeps its zero output
-                        if let Some(o) = pair_contact(p, coeffs, n_mat, i, j, dt, &mut hs[k]) {
-                            outs[k] = o;
-                            touch[k] = hs[k].touching as u8;
+                        if let Some(o) = pair_contact(p, coeffs, n_mat, i, j, dt, h) {
+                            acc[i].f += o.force;
+                            acc[i].t += o.torque_i;
+                            acc[j].f -= o.force;
+                            acc[j].t += o.torque_j;
                         }
                     }
                 });
         }
-        let n = self.particles.len();
         let c = self.chunk(n);
         let nws = self.nws();
         let g = self.config.gravity;
@@ -452,9 +467,8 @@ impl Simulation {
             &p.material,
             &p.motion,
         );
-        let nl = &self.nl;
-        let outs = &self.pair_out;
-        let touch = &self.pair_touch;
+        let acc = &self.acc;
+        let tasks = self.tasks;
         let walls = &self.walls;
         let wall_coeffs = &self.wall_coeffs;
         let reach = self.reach;
@@ -474,19 +488,9 @@ impl Simulation {
                         Vec3::ZERO
                     };
                     let mut t = Vec3::ZERO;
-                    for kk in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
-                        if touch[kk] != 0 {
-                            f += outs[kk].force;
-                            t += outs[kk].torque_i;
-                        }
-                    }
-                    for &kk in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize]
-                    {
-                        let kk = kk as usize;
-                        if touch[kk] != 0 {
-                            f -= outs[kk].force;
-                            t += outs[kk].torque_j;
-                        }
+                    for a in acc[i..].iter().step_by(n).take(tasks) {
+                        f += a.f;
+                        t += a.t;
                     }
                     for (w, wall) in walls.iter().enumerate() {
                         let h = &mut whs[k * nws + w];
@@ -587,6 +591,13 @@ impl Simulation {
     }
 }
 
+/// Force and torque accumulated on one particle by one task.
+#[derive(Debug, Clone, Copy, Default)]
+struct Acc {
+    f: Vec3,
+    t: Vec3,
+}
+
 /// Contact counts at one instant.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct ContactStats {
@@ -598,7 +609,7 @@ pub struct ContactStats {
 }
 
 /// The particle–particle contact law for one listed pair; `None` when the pair
-/// neither touched before nor touches now (its stored output is already zero).
+/// neither touched before nor touches now.
 #[inline(always)]
 fn pair_contact(
     p: &Particles,

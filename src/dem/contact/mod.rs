@@ -185,7 +185,7 @@ pub fn interact(
     h.touching = true;
     let n = inp.n;
     let a = nc.contact_radius_warm(inp.delta, inp.r_star, &mut h.sqrt_a);
-    let f_el = nc.force(a, inp.r_star);
+    let f_el = nc.force_with_sqrt(a, h.sqrt_a, inp.r_star);
     let v_n = inp.v_rel.dot(n);
     // one square root serves both dampers: c_t = c_n·√(S_t/S_n) = c_n·√(4G*/E*)
     let c_n = damping::coefficient(c.eta, 2.0 * nc.e_star * a, inp.m_star);

@@ -110,32 +110,38 @@ impl NormalCoeffs {
         }
     }
 
-    /// Contact radius, warm-started from the previous step's √a: two Newton steps
-    /// on s⁴ − cR*s − R*δ = 0 from the last root converge to machine precision
-    /// (quadratic convergence from a relative change ≪ 1e-3 per step); a new
+    /// Contact radius, warm-started from the previous step's √a: Halley steps on
+    /// s⁴ − cR*s − R*δ = 0 from the last root, accepted once the residual is at
+    /// rounding level (one step from a relative change ≪ 1e-3 per step); a new
     /// contact, a large change, or the ill-conditioned branch near dδ/da = 0
-    /// takes the closed form. `sqrt_a` is updated.
+    /// takes the closed form. `sqrt_a` is updated (√a for Hertz too).
     #[inline(always)]
     pub fn contact_radius_warm(&self, delta: f64, r_star: f64, sqrt_a: &mut f64) -> f64 {
         if self.model == NormalModel::Hertz {
-            return (r_star * delta.max(0.0)).sqrt();
+            let a = (r_star * delta.max(0.0)).sqrt();
+            *sqrt_a = a.sqrt();
+            return a;
         }
         let cr = self.c * r_star;
         let rd = r_star * delta;
         let mut s = *sqrt_a;
-        let s3 = s * s * s;
-        // g'(s) = 4s³ − cR* must stay well away from zero (a > a_c)
-        if s > 0.0 && s3 > 0.5 * cr {
+        // g(s) = s⁴ − cR*s − R*δ; g'(s) = 4s³ − cR* must stay well away from
+        // zero (a > a_c); one Halley step (cubic convergence) from last step's root
+        if s > 0.0 && s * s * s > 0.5 * cr {
             for _ in 0..2 {
+                let s2 = s * s;
+                let s3 = s2 * s;
+                let g = s3 * s - cr * s - rd;
+                let g1 = 4.0 * s3 - cr;
+                let g2 = 12.0 * s2;
+                s -= 2.0 * g * g1 / (2.0 * g1 * g1 - g * g2);
                 let s3 = s * s * s;
-                s -= (s3 * s - cr * s - rd) / (4.0 * s3 - cr);
-            }
-            let s3 = s * s * s;
-            let resid = s3 * s - cr * s - rd;
-            // accept when the residual is at rounding level of the terms
-            if resid.abs() <= 1e-13 * (s3 * s + cr * s) {
-                *sqrt_a = s;
-                return s * s;
+                let resid = s3 * s - cr * s - rd;
+                // accept when the residual is at the rounding level of its terms
+                if resid.abs() <= 1e-14 * (s3 * s + cr * s) {
+                    *sqrt_a = s;
+                    return s * s;
+                }
             }
         }
         let a = jkr_contact_radius(delta, r_star, self.c);
@@ -146,12 +152,18 @@ impl NormalCoeffs {
     /// Elastic (+ adhesive) normal force at contact radius `a`; positive repels.
     #[inline(always)]
     pub fn force(&self, a: f64, r_star: f64) -> f64 {
+        self.force_with_sqrt(a, a.sqrt(), r_star)
+    }
+
+    /// [`force`](Self::force) given √a as well.
+    #[inline(always)]
+    pub fn force_with_sqrt(&self, a: f64, sqrt_a: f64, r_star: f64) -> f64 {
         let a3 = a * a * a;
         let hertz = 4.0 * self.e_star * a3 / (3.0 * r_star);
         match self.model {
             NormalModel::Hertz => hertz,
             // 4√(πγE*a³) = 2cE*a^{3/2}
-            NormalModel::Jkr => hertz - 2.0 * self.c * self.e_star * a * a.sqrt(),
+            NormalModel::Jkr => hertz - 2.0 * self.c * self.e_star * a * sqrt_a,
         }
     }
 

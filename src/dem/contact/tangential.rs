@@ -42,13 +42,20 @@ impl FrictionLoad {
 }
 
 /// Rotates a history vector into the plane normal to `n`, keeping its length.
+/// The normal turns little per step: when the out-of-plane part is below 1e-8
+/// of the length, the length lost by projecting (relative (h·n)²/2|h|² < 1e-16)
+/// is under rounding and the rescale (a square root) is skipped.
 #[inline(always)]
 pub fn rotate_into_plane(h: Vec3, n: Vec3) -> Vec3 {
     let m2 = h.norm2();
     if m2 == 0.0 {
         return h;
     }
-    let p = h - n * h.dot(n);
+    let hn = h.dot(n);
+    let p = h - n * hn;
+    if hn * hn <= 1e-16 * m2 {
+        return p;
+    }
     let p2 = p.norm2();
     if p2 > 0.0 {
         p * (m2 / p2).sqrt()
