@@ -187,6 +187,7 @@ pub fn run_bench(a: BenchArgs) -> Result<()> {
         time_step_fraction: b.dt_fraction,
         threads: b.threads,
         keep_velocities: true,
+        damping_integration: Default::default(),
     };
     let (mut sim, ts) = bed::build(&data, &spec)?;
     let mut ctl = RunControl::default();

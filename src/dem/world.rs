@@ -28,6 +28,19 @@ pub struct SimConfig {
     pub threads: usize,
     /// Reorder particle slots by cell at each neighbour rebuild.
     pub reorder: bool,
+    pub damping_integration: DampingIntegration,
+}
+
+/// How the contact dashpots are integrated in time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingIntegration {
+    /// Backward Euler per contact, c/(1 + c·dt/m) (see `contact::damping::implicit`):
+    /// stable at larger steps, the same as `explicit` as dt → 0.
+    #[default]
+    Implicit,
+    /// EDEM's explicit damping force −c·v.
+    Explicit,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -419,6 +432,10 @@ impl Simulation {
     /// Computes all forces and torques at the current state.
     pub fn compute_forces(&mut self) {
         let dt = self.config.dt;
+        let damp_dt = match self.config.damping_integration {
+            DampingIntegration::Implicit => dt,
+            DampingIntegration::Explicit => 0.0,
+        };
         let n_mat = self.n_mat;
         let n = self.particles.len();
         if n == 0 {
@@ -435,7 +452,9 @@ impl Simulation {
             let p = &self.particles;
             let nl = &self.nl;
             let coeffs = &self.coeffs;
-            self.acc.par_chunks_mut(n).for_each(|a| a.fill(Acc::default()));
+            self.acc
+                .par_chunks_mut(n)
+                .for_each(|a| a.fill(Acc::default()));
             self.pair_hist
                 .par_chunks_mut(per_task)
                 .zip(self.acc.par_chunks_mut(n))
@@ -444,7 +463,7 @@ impl Simulation {
                     let base = t * per_task;
                     for (k, h) in hs.iter_mut().enumerate() {
                         let (i, j) = (nl.pair_i[base + k] as usize, nl.pair_j[base + k] as usize);
-                        if let Some(o) = pair_contact(p, coeffs, n_mat, i, j, dt, h) {
+                        if let Some(o) = pair_contact(p, coeffs, n_mat, i, j, dt, damp_dt, h) {
                             acc[i].f += o.force;
                             acc[i].t += o.torque_i;
                             acc[j].f -= o.force;
@@ -523,6 +542,8 @@ impl Simulation {
                             delta: geo.delta,
                             r_star,
                             m_star: mass[i],
+                            inv_m_tangential: 1.0 / mass[i] + l_i * l_i / inertia[i],
+                            damp_dt,
                             i_red: inertia[i],
                             l_i,
                             l_j: 0.0,
@@ -611,6 +632,7 @@ pub struct ContactStats {
 /// The particle–particle contact law for one listed pair; `None` when the pair
 /// neither touched before nor touches now.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn pair_contact(
     p: &Particles,
     coeffs: &[Option<PairCoeffs>],
@@ -618,6 +640,7 @@ fn pair_contact(
     i: usize,
     j: usize,
     dt: f64,
+    damp_dt: f64,
     h: &mut ContactHistory,
 ) -> Option<ContactOutput> {
     let d = p.pos[i] - p.pos[j];
@@ -643,6 +666,11 @@ fn pair_contact(
         delta,
         r_star: ri * rj / rsum,
         m_star: mi * mj / (mi + mj),
+        inv_m_tangential: p.inv_mass[i]
+            + p.inv_mass[j]
+            + l_i * l_i * p.inv_inertia[i]
+            + l_j * l_j * p.inv_inertia[j],
+        damp_dt,
         i_red: ii * ij / (ii + ij),
         l_i,
         l_j,

@@ -31,6 +31,17 @@ pub fn coefficient(eta: f64, stiffness: f64, m_star: f64) -> f64 {
     eta * (stiffness * m_star).sqrt()
 }
 
+/// The damping coefficient integrated implicitly (backward Euler) over one step
+/// for the relative motion of effective mass m: c/(1 + c·dt/m). With
+/// `dt_over_m = 0` this is the explicit coefficient `c`; as dt → 0 it tends to
+/// `c` (first order), and it never removes more than the relative momentum in
+/// one step, so the stiff dashpots of Table 1's e = 0.03 contacts (acting on the
+/// small rotational inertia) no longer bound the time step.
+#[inline(always)]
+pub fn implicit(c: f64, dt_over_m: f64) -> f64 {
+    c / (1.0 + c * dt_over_m)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

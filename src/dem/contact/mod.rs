@@ -125,6 +125,11 @@ pub struct ContactInput {
     pub delta: f64,
     pub r_star: f64,
     pub m_star: f64,
+    /// 1/m of the relative tangential motion at the contact point, rotation
+    /// included: 1/m_i + 1/m_j + l_i²/I_i + l_j²/I_j.
+    pub inv_m_tangential: f64,
+    /// Time step used by the implicit damping (0 = explicit EDEM damping).
+    pub damp_dt: f64,
     /// Reduced moment of inertia for the rolling regularisation.
     pub i_red: f64,
     /// Lever arms from the centres to the contact point.
@@ -188,6 +193,9 @@ pub fn interact(
     let f_el = nc.force_with_sqrt(a, h.sqrt_a, inp.r_star);
     let v_n = inp.v_rel.dot(n);
     // one square root serves both dampers: c_t = c_n·√(S_t/S_n) = c_n·√(4G*/E*)
+    // the normal dashpot stays explicit (EDEM's restitution exactly); the
+    // tangential and rolling ones, which act on the small rotational inertia
+    // and bound the explicit step, may be integrated implicitly
     let c_n = damping::coefficient(c.eta, 2.0 * nc.e_star * a, inp.m_star);
     let f_n = f_el - c_n * v_n;
     let mut force = n * f_n;
@@ -198,7 +206,10 @@ pub fn interact(
     if c.spec.tangential == TangentialModel::Mindlin {
         let v_t = inp.v_rel - n * v_n;
         let k_t = 8.0 * c.g_star * a;
-        let c_t = c_n * c.tangential_damping_ratio;
+        let c_t = damping::implicit(
+            c_n * c.tangential_damping_ratio,
+            inp.damp_dt * inp.inv_m_tangential,
+        );
         let f_t = tangential::mindlin(&mut h.xi_t, n, v_t, inp.dt, k_t, c_t, c.mu * f_crit);
         force += f_t;
         let nxf = n.cross(f_t);
@@ -222,7 +233,12 @@ pub fn interact(
                 inp.w_rel,
                 inp.r_star,
                 c.spec.rolling_stiffness_n_m,
-                c.spec.rolling_damping_n_s_m,
+                // the rolling dashpot acts on the rolling displacement R*θ of
+                // inertia I_red/R*²: integrated implicitly like the others
+                damping::implicit(
+                    c.spec.rolling_damping_n_s_m,
+                    inp.damp_dt * inp.r_star * inp.r_star / inp.i_red,
+                ),
                 c.mu_r * f_crit,
                 inp.dt,
             );

@@ -14,7 +14,7 @@ use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::TimeStep;
 use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
-use super::super::world::{SimConfig, SimError, Simulation};
+use super::super::world::{DampingIntegration, SimConfig, SimError, Simulation};
 use serde::Serialize;
 
 /// How to set up a bed.
@@ -24,6 +24,7 @@ pub struct BedSpec {
     pub threads: usize,
     /// Keep the velocities stored in the data file.
     pub keep_velocities: bool,
+    pub damping_integration: DampingIntegration,
 }
 
 /// The peer's material set: paste, a plate with the paste's elastic constants, side walls.
@@ -105,6 +106,7 @@ pub fn build(data: &DataFile, spec: &BedSpec) -> Result<(Simulation, TimeStep), 
         skin: 0.25 * rmin,
         threads: spec.threads,
         reorder: true,
+        damping_integration: spec.damping_integration,
     };
     Ok((Simulation::new(set, particles, &walls, config)?, ts))
 }

@@ -10,7 +10,9 @@ use super::super::particles::{Motion, ParticleInit, Particles};
 use super::super::timestep::{TimeStep, DEFAULT_FRACTION};
 use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
-use super::super::world::{Flow, RunControl, RunOutcome, SimConfig, Simulation};
+use super::super::world::{
+    DampingIntegration, Flow, RunControl, RunOutcome, SimConfig, Simulation,
+};
 use super::{finish, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
 use crate::dem::contact::ContactModelSpec;
 use serde::{Deserialize, Serialize};
@@ -43,6 +45,7 @@ pub struct PulloffSpec {
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
     pub time_step_fraction: f64,
+    pub damping_integration: DampingIntegration,
     pub fidelity: Fidelity,
     /// Points kept in each series.
     pub series_points: usize,
@@ -61,6 +64,7 @@ impl Default for PulloffSpec {
             contact_model: None,
             seed: 0,
             time_step_fraction: DEFAULT_FRACTION,
+            damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
             series_points: 2000,
         }
@@ -174,6 +178,7 @@ impl PulloffSpec {
             skin: 0.25 * r,
             threads,
             reorder: false,
+            damping_integration: self.damping_integration,
         };
         let mut sim = Simulation::new(set, particles, &walls, config)?;
         let c = if pair {

@@ -1,0 +1,193 @@
+//! CLI contract of the engine commands: `remora simulate`, `scenario example`, `bench dem`.
+
+use std::process::Command;
+
+fn remora() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_remora"))
+}
+
+fn write_spec(name: &str, body: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("remora-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+#[test]
+fn simulate_json_has_the_contract_keys() {
+    let spec = write_spec(
+        "pp.json",
+        r#"{"kind":"pulloff","geometry":"sphere_pair","speed_m_s":1e-4}"#,
+    );
+    let out = remora()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--json",
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["kind"], "pulloff");
+    let f = v["scalars"]["peak_force_n"].as_f64().unwrap();
+    assert!((f - 0.0172285).abs() / 0.0172285 < 0.005, "{f}");
+    let s = &v["series"]["force_n"];
+    assert_eq!(
+        s["t_s"].as_array().unwrap().len(),
+        s["values"].as_array().unwrap().len()
+    );
+    for k in [
+        "steps",
+        "particles",
+        "wall_s",
+        "particle_steps_per_s",
+        "time_step_s",
+    ] {
+        assert!(v["performance"][k].is_number(), "performance.{k}");
+    }
+    let m = &v["manifest"];
+    for k in [
+        "engine_version",
+        "seed",
+        "time_step_s",
+        "time_step_fraction",
+        "wall_time_s",
+        "particle_steps_per_s",
+    ] {
+        assert!(!m[k].is_null(), "manifest.{k}");
+    }
+    assert!(m["conventions"]["jkr_surface_energy"]
+        .as_str()
+        .unwrap()
+        .contains("work of adhesion 2 gamma"));
+    assert_eq!(
+        m["contact_models"][0]["model"]["friction_load"],
+        "normal_plus2_pulloff"
+    );
+}
+
+#[test]
+fn simulate_without_json_prints_a_summary() {
+    let spec = write_spec(
+        "pw.json",
+        r#"{"kind":"pulloff","geometry":"sphere_wall","substrate":"galvanized_steel"}"#,
+    );
+    let out = remora()
+        .args(["simulate", spec.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("peak_force_n") && text.contains("particle-steps/s"),
+        "{text}"
+    );
+}
+
+fn fails_naming(body: &str, needle: &str) {
+    let spec = write_spec("bad.json", body);
+    let out = remora()
+        .args(["simulate", spec.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "{body} must fail");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.contains(needle), "`{needle}` named in: {err}");
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn bad_specs_exit_non_zero_with_one_line_naming_the_field() {
+    fails_naming(r#"{"kind":"pulloff","speed_m_s":-1}"#, "speed_m_s");
+    fails_naming(r#"{"kind":"pulloff","sped_m_s":1e-4}"#, "sped_m_s");
+    fails_naming(
+        r#"{"kind":"pulloff","geometry":"sphere_wall","substrate":"glass"}"#,
+        "substrate",
+    );
+    fails_naming(r#"{"kind":"pulloff","geometry":"cube"}"#, "cube");
+    fails_naming(r#"{"kind":"teleport"}"#, "teleport");
+    fails_naming(
+        r#"{"kind":"pulloff","time_step_fraction":0}"#,
+        "time_step_fraction",
+    );
+    fails_naming(
+        r#"{"kind":"pulloff","material_set":"nope"}"#,
+        "material_set",
+    );
+    fails_naming(r#"{"kind":"pulloff""#, "spec");
+}
+
+#[test]
+fn scenario_example_prints_a_spec_that_runs() {
+    let out = remora()
+        .args(["scenario", "example", "pulloff"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["kind"], "pulloff");
+    assert_eq!(v["geometry"], "sphere_pair");
+    let spec = write_spec("ex.json", &String::from_utf8_lossy(&out.stdout));
+    assert!(remora()
+        .args(["simulate", spec.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap()
+        .status
+        .success());
+    let bad = remora()
+        .args(["scenario", "example", "nope"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+}
+
+#[test]
+fn bench_dem_reports_its_figures() {
+    let out = remora()
+        .args([
+            "bench",
+            "dem",
+            "--particles",
+            "556",
+            "--threads",
+            "1",
+            "--steps",
+            "50",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "particles",
+        "threads",
+        "steps",
+        "time_step_s",
+        "contacts_per_particle",
+        "particle_steps_per_s",
+    ] {
+        assert!(v[k].is_number(), "{k}");
+    }
+    assert_eq!(v["particles"], 556);
+    let c = v["contacts_per_particle"].as_f64().unwrap();
+    assert!(c > 2.0 && c < 3.5, "a dense resting bed: {c}");
+    let bad = remora()
+        .args(["bench", "dem", "--particles", "123"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+}
