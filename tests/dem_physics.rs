@@ -416,17 +416,18 @@ fn cancel_flag_stops_and_progress_reports() {
     let mut s = bed556(1);
     let cancel = AtomicBool::new(false);
     let mut seen: Vec<(f64, f64)> = Vec::new();
-    let mut progress = |t: f64, planned: f64| seen.push((t, planned));
-    let mut ctl = RunControl {
-        cancel: Some(&cancel),
-        progress: Some(&mut progress),
-        progress_every: 100,
-    };
-    assert_eq!(
-        s.run(300, 1000, &mut ctl, |_| Flow::Continue),
-        RunOutcome::Completed
-    );
-    drop(ctl);
+    {
+        let mut progress = |t: f64, planned: f64| seen.push((t, planned));
+        let mut ctl = RunControl {
+            cancel: Some(&cancel),
+            progress: Some(&mut progress),
+            progress_every: 100,
+        };
+        assert_eq!(
+            s.run(300, 1000, &mut ctl, |_| Flow::Continue),
+            RunOutcome::Completed
+        );
+    }
     assert_eq!(seen.len(), 3);
     assert!(seen[0].0 < seen[2].0 && (seen[2].0 - seen[2].1).abs() < 1e-12);
     cancel.store(true, std::sync::atomic::Ordering::Relaxed);
