@@ -1,0 +1,160 @@
+//! Long comparisons with the peer, run by `.ci/run` with `cargo test --release -- --ignored`:
+//! LAMMPS itself (Debian package `lammps`, binary `lmp`) on the project's decks in
+//! `benches/data`, and the 14,000-particle bed. They fail, not skip, without `lmp`.
+
+use remora::dem::lammps_data;
+use remora::dem::scenarios::{bed, PulloffSpec, ScenarioSpec};
+use remora::dem::world::{Flow, RunControl};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn deck_dir() -> PathBuf {
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/data");
+    let dir = std::env::temp_dir().join(format!(
+        "remora-lammps-{}-{:?}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    for e in std::fs::read_dir(src).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), dir.join(e.file_name())).unwrap();
+    }
+    dir
+}
+
+fn lmp(dir: &PathBuf, args: &[&str]) -> String {
+    let out = Command::new("lmp")
+        .current_dir(dir)
+        .args(args)
+        .args(["-log", "none"])
+        .output()
+        .expect("LAMMPS (`lmp`) must be installed: apt-get install -y lammps");
+    assert!(
+        out.status.success(),
+        "lmp failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+#[ignore = "runs LAMMPS"]
+fn live_lammps_pulloff_agrees_with_the_engine() {
+    let dir = deck_dir();
+    // LAMMPS moves each sphere at vpull: relative speed 2·vpull
+    lmp(
+        &dir,
+        &[
+            "-in",
+            "in.pulloff",
+            "-var",
+            "vpull",
+            "1.0e-5",
+            "-var",
+            "e",
+            "0.03",
+        ],
+    );
+    let trace = std::fs::read_to_string(dir.join("pulloff_trace.txt")).unwrap();
+    let fmin = trace
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .filter_map(|l| {
+            l.split_whitespace()
+                .nth(1)
+                .and_then(|v| v.parse::<f64>().ok())
+        })
+        .fold(f64::INFINITY, f64::min);
+    let ours = ScenarioSpec::Pulloff(PulloffSpec {
+        speed_m_s: 2e-5,
+        ..PulloffSpec::default()
+    })
+    .run(1, &mut RunControl::default())
+    .unwrap();
+    let peak = ours.scalars["peak_force_n"];
+    assert!(
+        (peak + fmin).abs() / peak < 1e-3,
+        "engine {peak} N, LAMMPS {} N",
+        -fmin
+    );
+}
+
+#[test]
+#[ignore = "runs LAMMPS"]
+fn live_lammps_bed556_keeps_the_same_contact_number() {
+    let dir = deck_dir();
+    let log = lmp(
+        &dir,
+        &[
+            "-in",
+            "in.bench",
+            "-var",
+            "data",
+            "bed556.data",
+            "-var",
+            "nsteps",
+            "4000",
+            "-var",
+            "dtfac",
+            "0.05",
+        ],
+    );
+    // thermo: step time atoms ke cn_avg; take the last row
+    let cn_lammps: f64 = log
+        .lines()
+        .filter(|l| {
+            l.split_whitespace().count() == 5 && l.trim_start().starts_with(char::is_numeric)
+        })
+        .last()
+        .and_then(|l| l.split_whitespace().nth(4).and_then(|v| v.parse().ok()))
+        .expect("LAMMPS thermo output");
+    let data = lammps_data::parse(lammps_data::BED_556).unwrap();
+    let spec = bed::BedSpec {
+        time_step_fraction: 0.05,
+        threads: 2,
+        keep_velocities: true,
+        damping_integration: Default::default(),
+    };
+    let (mut sim, _) = bed::build(&data, &spec).unwrap();
+    sim.run(4000, 1000, &mut RunControl::default(), |_| Flow::Continue);
+    let cn = sim.contact_stats().coordination_number;
+    assert!(
+        (cn - cn_lammps).abs() / cn_lammps < 0.02,
+        "engine {cn}, LAMMPS {cn_lammps}"
+    );
+}
+
+#[test]
+#[ignore = "long: 14,000 particles"]
+fn bed14000_rests_like_lammps() {
+    let data = lammps_data::parse(lammps_data::BED_14000).unwrap();
+    let pos: Vec<_> = data.atoms.iter().map(|a| a.pos).collect();
+    let rad: Vec<_> = data.atoms.iter().map(|a| 0.5 * a.diameter).collect();
+    let peer = bed::bed_stats(&pos, &rad);
+    let spec = bed::BedSpec {
+        time_step_fraction: 0.1,
+        threads: 2,
+        keep_velocities: true,
+        damping_integration: Default::default(),
+    };
+    let (mut sim, ts) = bed::build(&data, &spec).unwrap();
+    sim.run(
+        (0.03 / ts.dt_s) as u64,
+        1000,
+        &mut RunControl::default(),
+        |_| Flow::Continue,
+    );
+    let ours = bed::bed_stats(&sim.particles.pos, &sim.particles.radius);
+    for (a, b, what) in [
+        (
+            ours.coordination_number,
+            peer.coordination_number,
+            "coordination",
+        ),
+        (ours.height_m, peer.height_m, "height"),
+        (ours.mean_z_m, peer.mean_z_m, "mean z"),
+    ] {
+        assert!((a - b).abs() / b < 0.02, "{what}: engine {a}, LAMMPS {b}");
+    }
+}
