@@ -1,6 +1,13 @@
 //! CLI commands of the statistics half: `design`, `fit`, `optimize`, `compare`.
+//! Parsing CSV and printing tables/JSON lives here; the numbers come from `crate::doe`.
 
-use clap::{Args, Subcommand};
+use crate::doe::{
+    self, design, fit::FitResult, Analysis, AnalysisOptions, Factor, ModelSpec, Observations,
+};
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Subcommand, ValueEnum};
+use std::collections::HashMap;
+use std::fmt::Write as _;
 
 #[derive(Debug, Subcommand)]
 pub enum DoeCommand {
@@ -14,15 +21,782 @@ pub enum DoeCommand {
     Compare(CompareArgs),
 }
 
-#[derive(Debug, Args)]
-pub struct DesignArgs {}
-#[derive(Debug, Args)]
-pub struct FitArgs {}
-#[derive(Debug, Args)]
-pub struct OptimizeArgs {}
-#[derive(Debug, Args)]
-pub struct CompareArgs {}
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DesignType {
+    /// Box–Behnken (3–7 factors).
+    Bbd,
+    /// Central composite (see --alpha).
+    Ccd,
+    /// 3^k full factorial.
+    Factorial,
+}
 
-pub fn run(cmd: DoeCommand) -> anyhow::Result<()> {
-    anyhow::bail!("{cmd:?}: not implemented yet")
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
+pub enum Format {
+    Csv,
+    Json,
+}
+
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// Design type.
+    #[arg(value_enum)]
+    pub kind: DesignType,
+    /// A factor as 'Name[unit]=low:high' (repeat, in letter order A, B, C, …).
+    #[arg(long = "factor", required = true)]
+    pub factors: Vec<String>,
+    /// Number of centre points (default: 5 for bbd, 6 for ccd, 0 extra for factorial).
+    #[arg(long)]
+    pub center: Option<usize>,
+    /// Seed of the randomised run order (implies --randomize).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Randomise the run order (within blocks).
+    #[arg(long)]
+    pub randomize: bool,
+    /// Use the design's published blocks (bbd with 4–7 factors; ccd: factorial/axial blocks).
+    #[arg(long)]
+    pub blocks: bool,
+    /// CCD axial distance: rotatable (circumscribed), face, inscribed, or a number.
+    #[arg(long, default_value = "rotatable")]
+    pub alpha: String,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "csv")]
+    pub format: Format,
+}
+
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// CSV with a header of factor and response names; values in actual units.
+    #[arg(long)]
+    pub data: String,
+    /// The response column.
+    #[arg(long)]
+    pub response: String,
+    /// Factor columns, comma-separated, in letter order (default: every other column
+    /// except Std, Run and Block).
+    #[arg(long)]
+    pub factors: Option<String>,
+    /// Model: quadratic, linear, 2fi, mean (or cubic).
+    #[arg(long, default_value = "quadratic")]
+    pub model: String,
+    /// Explicit hierarchical term list instead of --model, e.g. 'A,B,C,AB,B^2'.
+    #[arg(long)]
+    pub terms: Option<String>,
+    /// Backward elimination with this alpha to exit (hierarchy kept).
+    #[arg(long)]
+    pub reduce: Option<f64>,
+    /// Code a factor from LOW:HIGH instead of its min/max in the data: NAME=LOW:HIGH (repeatable).
+    #[arg(long = "range")]
+    pub ranges: Vec<String>,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Also print per-run diagnostics in the tables.
+    #[arg(long)]
+    pub diagnostics: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct OptimizeArgs {
+    /// CSV with a header of factor and response names; values in actual units.
+    #[arg(long)]
+    pub data: String,
+    /// A goal per response: 'NAME=maximize|minimize|target|range|none[,low=L][,high=H][,target=T][,weight=W][,weight_low=W][,weight_high=W][,importance=I]'.
+    #[arg(long = "goal", required = true)]
+    pub goals: Vec<String>,
+    /// Factor columns, comma-separated (default: every column that is not a goal, Std, Run or Block).
+    #[arg(long)]
+    pub factors: Option<String>,
+    /// Model fitted to every response.
+    #[arg(long, default_value = "quadratic")]
+    pub model: String,
+    /// Backward elimination of each response model with this alpha.
+    #[arg(long)]
+    pub reduce: Option<f64>,
+    /// Code a factor from LOW:HIGH: NAME=LOW:HIGH (repeatable).
+    #[arg(long = "range")]
+    pub ranges: Vec<String>,
+    /// Search region: cube (default) or sphere (radius: the farthest design point, for rotatable designs).
+    #[arg(long, default_value = "cube")]
+    pub region: String,
+    /// Number of random starts (on top of the 3^k grid of starts).
+    #[arg(long, default_value_t = 50)]
+    pub starts: usize,
+    /// Seed of the random starts.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of ranked solutions to print.
+    #[arg(long, default_value_t = 5)]
+    pub solutions: usize,
+    /// Confirmation runs at the top solution: NAME=v1:v2:... (repeatable).
+    #[arg(long = "confirm")]
+    pub confirm: Vec<String>,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// First sample set (the control): CSV column or one number per line.
+    #[arg(long)]
+    pub a: String,
+    /// Second sample set (e.g. the bionic tape).
+    #[arg(long)]
+    pub b: String,
+    /// Column to read in both files (default: the first numeric column).
+    #[arg(long)]
+    pub column: Option<String>,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(cmd: DoeCommand) -> Result<()> {
+    match cmd {
+        DoeCommand::Design(a) => run_design(a),
+        DoeCommand::Fit(a) => run_fit(a),
+        DoeCommand::Optimize(a) => run_optimize(a),
+        DoeCommand::Compare(a) => run_compare(a),
+    }
+}
+
+// ---------------------------------------------------------------- design
+
+fn run_design(a: DesignArgs) -> Result<()> {
+    let factors: Vec<Factor> = a
+        .factors
+        .iter()
+        .map(|s| Factor::parse(s))
+        .collect::<Result<_, _>>()?;
+    let mut d = match a.kind {
+        DesignType::Bbd => design::box_behnken(&factors, a.center.unwrap_or(5), a.blocks)?,
+        DesignType::Ccd => {
+            let (variant, alpha) = match a.alpha.trim().to_ascii_lowercase().as_str() {
+                "rotatable" | "circumscribed" | "ccc" => (design::CcdVariant::Circumscribed, None),
+                "face" | "face-centred" | "face-centered" | "ccf" => {
+                    (design::CcdVariant::FaceCentred, None)
+                }
+                "inscribed" | "cci" => (design::CcdVariant::Inscribed, None),
+                other => {
+                    let v: f64 = other.parse().map_err(|_| {
+                        anyhow!(
+                            "--alpha '{other}': expected rotatable, face, inscribed or a number"
+                        )
+                    })?;
+                    (design::CcdVariant::Circumscribed, Some(v))
+                }
+            };
+            design::central_composite(&factors, variant, alpha, a.center.unwrap_or(6), a.blocks)?
+        }
+        DesignType::Factorial => {
+            if a.blocks {
+                bail!("--blocks is not available for the 3^k factorial");
+            }
+            design::three_level_factorial(&factors, a.center.unwrap_or(0))?
+        }
+    };
+    if a.randomize || a.seed.is_some() {
+        let seed = a.seed.unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_nanos() as u64)
+                .unwrap_or(0)
+        });
+        d.randomize(seed);
+        if a.format == Format::Csv {
+            eprintln!("randomised run order with seed {seed}");
+        }
+    }
+    match a.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&d)?),
+        Format::Csv => print!("{}", design_csv(&d)?),
+    }
+    Ok(())
+}
+
+fn design_csv(d: &doe::Design) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec!["Std".to_string(), "Run".to_string(), "Block".to_string()];
+    head.extend(d.factors.iter().map(|f| f.name.clone()));
+    w.write_record(&head)?;
+    for r in d.runs_in_run_order() {
+        let mut rec = vec![
+            r.std_order.to_string(),
+            r.run_order.to_string(),
+            r.block.to_string(),
+        ];
+        rec.extend(r.actual.iter().map(|v| fmt_level(*v)));
+        w.write_record(&rec)?;
+    }
+    Ok(String::from_utf8(
+        w.into_inner().map_err(|e| anyhow!("{e}"))?,
+    )?)
+}
+
+fn fmt_level(v: f64) -> String {
+    let r = (v * 1e9).round() / 1e9;
+    format!("{r}")
+}
+
+// ---------------------------------------------------------------- CSV input
+
+/// A CSV file read as text, with the line number of each record.
+struct Table {
+    path: String,
+    headers: Vec<String>,
+    rows: Vec<(u64, Vec<String>)>,
+}
+
+impl Table {
+    fn read(path: &str) -> Result<Table> {
+        let mut r = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(true)
+            .from_path(path)
+            .with_context(|| format!("cannot read {path}"))?;
+        let headers: Vec<String> = r
+            .headers()
+            .with_context(|| format!("{path}: cannot read the header"))?
+            .iter()
+            .map(|s| s.trim().to_string())
+            .collect();
+        let mut rows = Vec::new();
+        for rec in r.records() {
+            let rec = rec.with_context(|| format!("{path}: malformed CSV"))?;
+            let line = rec.position().map_or(0, |p| p.line());
+            if rec.iter().all(|c| c.trim().is_empty()) {
+                continue;
+            }
+            rows.push((line, rec.iter().map(|s| s.trim().to_string()).collect()));
+        }
+        Ok(Table {
+            path: path.to_string(),
+            headers,
+            rows,
+        })
+    }
+
+    fn column(&self, name: &str) -> Result<usize> {
+        let name = name.trim();
+        self.headers.iter().position(|h| h == name).ok_or_else(|| {
+            anyhow!(
+                "{}: column '{name}' not found (columns: {})",
+                self.path,
+                self.headers.join(", ")
+            )
+        })
+    }
+
+    /// The value of column `c` on row `i`; `None` when the cell is empty.
+    fn number(&self, i: usize, c: usize) -> Result<Option<f64>> {
+        let (line, rec) = &self.rows[i];
+        let cell = rec.get(c).map(|s| s.as_str()).unwrap_or("");
+        if cell.is_empty() {
+            return Ok(None);
+        }
+        cell.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .map(Some)
+            .ok_or_else(|| {
+                anyhow!(
+                    "{} line {line}, column '{}': '{cell}' is not a number",
+                    self.path,
+                    self.headers[c]
+                )
+            })
+    }
+}
+
+fn is_bookkeeping(h: &str) -> bool {
+    ["std", "run", "block"].contains(&h.to_ascii_lowercase().as_str())
+}
+
+fn parse_ranges(ranges: &[String]) -> Result<HashMap<String, (f64, f64)>> {
+    let mut m = HashMap::new();
+    for r in ranges {
+        let (name, lh) = r
+            .rsplit_once('=')
+            .ok_or_else(|| anyhow!("--range '{r}': expected NAME=LOW:HIGH"))?;
+        let (lo, hi) = lh
+            .split_once(':')
+            .ok_or_else(|| anyhow!("--range '{r}': expected NAME=LOW:HIGH"))?;
+        let lo: f64 = lo
+            .trim()
+            .parse()
+            .map_err(|_| anyhow!("--range '{r}': LOW is not a number"))?;
+        let hi: f64 = hi
+            .trim()
+            .parse()
+            .map_err(|_| anyhow!("--range '{r}': HIGH is not a number"))?;
+        m.insert(name.trim().to_string(), (lo, hi));
+    }
+    Ok(m)
+}
+
+/// Factor names from `--factors`, or every column not excluded.
+fn factor_names(t: &Table, given: &Option<String>, exclude: &[String]) -> Result<Vec<String>> {
+    let names: Vec<String> = match given {
+        Some(s) => s
+            .split(',')
+            .map(|x| x.trim().to_string())
+            .filter(|x| !x.is_empty())
+            .collect(),
+        None => t
+            .headers
+            .iter()
+            .filter(|h| !is_bookkeeping(h) && !exclude.contains(h))
+            .cloned()
+            .collect(),
+    };
+    if names.is_empty() {
+        bail!("{}: no factor columns", t.path);
+    }
+    for n in &names {
+        t.column(n)?;
+    }
+    Ok(names)
+}
+
+/// Reads the observations of `response`; rows whose response cell is empty are skipped.
+fn read_observations(
+    t: &Table,
+    names: &[String],
+    response: &str,
+    ranges: &HashMap<String, (f64, f64)>,
+) -> Result<Observations> {
+    let rc = t.column(response)?;
+    let fc: Vec<usize> = names.iter().map(|n| t.column(n)).collect::<Result<_>>()?;
+    for r in ranges.keys() {
+        if !names.contains(r) {
+            bail!(
+                "--range names '{r}', which is not one of the factors ({})",
+                names.join(", ")
+            );
+        }
+    }
+    let mut runs = Vec::new();
+    let mut y = Vec::new();
+    for i in 0..t.rows.len() {
+        let Some(v) = t.number(i, rc)? else { continue };
+        let mut row = Vec::new();
+        for &c in &fc {
+            match t.number(i, c)? {
+                Some(x) => row.push(x),
+                None => bail!(
+                    "{} line {}, column '{}': empty cell",
+                    t.path,
+                    t.rows[i].0,
+                    t.headers[c]
+                ),
+            }
+        }
+        runs.push(row);
+        y.push(v);
+    }
+    if y.is_empty() {
+        bail!("{}: no rows with a value for '{response}'", t.path);
+    }
+    Observations::from_data(names, runs, response, y, ranges).with_context(|| t.path.clone())
+}
+
+fn model_spec(model: &str, terms: &Option<String>) -> Result<ModelSpec> {
+    Ok(match terms {
+        Some(t) => ModelSpec::Terms(
+            t.split(',')
+                .map(|s| s.trim().to_string())
+                .filter(|s| !s.is_empty())
+                .collect(),
+        ),
+        None => ModelSpec::parse(model)?,
+    })
+}
+
+// ---------------------------------------------------------------- fit
+
+fn run_fit(a: FitArgs) -> Result<()> {
+    let t = Table::read(&a.data)?;
+    let names = factor_names(&t, &a.factors, std::slice::from_ref(&a.response))?;
+    if names.contains(&a.response) {
+        bail!("'{}' is both the response and a factor", a.response);
+    }
+    let obs = read_observations(&t, &names, &a.response, &parse_ranges(&a.ranges)?)?;
+    let opts = AnalysisOptions {
+        model: model_spec(&a.model, &a.terms)?,
+        reduce_alpha: a.reduce,
+        fit_summary: true,
+        box_cox: true,
+    };
+    let an = doe::analyze(&obs, &opts)
+        .with_context(|| format!("fitting '{}' in {}", a.response, a.data))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&analysis_json(&an)?)?);
+    } else {
+        print!("{}", render_analysis(&an, a.diagnostics));
+    }
+    Ok(())
+}
+
+/// The JSON contract: the fit's fields at the top level plus the extras.
+fn analysis_json(an: &Analysis) -> Result<serde_json::Value> {
+    let mut v = serde_json::to_value(&an.fit)?;
+    let m = v
+        .as_object_mut()
+        .ok_or_else(|| anyhow!("fit did not serialise to an object"))?;
+    m.insert("fit_summary".into(), serde_json::to_value(&an.fit_summary)?);
+    m.insert("reduction".into(), serde_json::to_value(&an.reduction)?);
+    m.insert("box_cox".into(), serde_json::to_value(&an.box_cox)?);
+    m.insert("ridge".into(), serde_json::to_value(&an.ridge)?);
+    Ok(v)
+}
+
+fn num(v: Option<f64>, w: usize) -> String {
+    match v {
+        None => format!("{:>w$}", ""),
+        Some(x) if !x.is_finite() => format!("{:>w$}", "-"),
+        Some(x) => {
+            let a = x.abs();
+            if a != 0.0 && !(1e-4..1e6).contains(&a) {
+                format!("{x:>w$.4e}")
+            } else {
+                format!("{x:>w$.6}")
+            }
+        }
+    }
+}
+
+fn pfmt(p: Option<f64>) -> String {
+    match p {
+        None => format!("{:>10}", ""),
+        Some(p) if p < 0.0001 => format!("{:>10}", "< 0.0001"),
+        Some(p) => format!("{p:>10.4}"),
+    }
+}
+
+fn letter_label(fit: &FitResult, source: &str) -> String {
+    // "A-Name" for main effects, as Design-Expert prints them.
+    let k = fit.factors.len();
+    match doe::Term::parse(source, k) {
+        Ok(t) if t.order() == 1 && source.len() == 1 => {
+            let i = t.powers.iter().position(|&e| e == 1).unwrap_or(0);
+            format!("{source}-{}", fit.factors[i].name)
+        }
+        _ => source.to_string(),
+    }
+}
+
+fn render_fit(fit: &FitResult, diagnostics: bool) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Response: {}   ({} runs, {} distinct points, model terms: {})",
+        fit.response,
+        fit.n,
+        fit.n_distinct_points,
+        fit.terms[1..].join(" ")
+    );
+    let _ = writeln!(s, "Factors (coded -1..+1):");
+    for (i, f) in fit.factors.iter().enumerate() {
+        let u = if f.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", f.unit)
+        };
+        let _ = writeln!(
+            s,
+            "  {} = {}{}: {} .. {}",
+            doe::factor::letter(i),
+            f.name,
+            u,
+            f.low,
+            f.high
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nANOVA for the response surface model (Type III partial sums of squares)"
+    );
+    let _ = writeln!(
+        s,
+        "{:<28}{:>16}{:>5}{:>16}{:>14}{:>10}",
+        "Source", "Sum of Squares", "df", "Mean Square", "F-value", "p-value"
+    );
+    for r in &fit.anova {
+        let sig = match (r.source.as_str(), r.p_value) {
+            ("Lack of Fit", Some(p)) => {
+                if p < 0.05 {
+                    "significant"
+                } else {
+                    "not significant"
+                }
+            }
+            (_, Some(p)) if r.source == "Model" => {
+                if p < 0.05 {
+                    "significant"
+                } else {
+                    "not significant"
+                }
+            }
+            _ => "",
+        };
+        let _ = writeln!(
+            s,
+            "{:<28}{}{:>5}{}{}{}  {}",
+            letter_label(fit, &r.source),
+            num(r.sum_of_squares, 16),
+            r.df.map(|d| d.to_string()).unwrap_or_default(),
+            num(r.mean_square, 16),
+            num(r.f_value, 14),
+            pfmt(r.p_value),
+            sig
+        );
+    }
+    let st = &fit.fit_statistics;
+    let _ = writeln!(s, "\nFit statistics");
+    let _ = writeln!(
+        s,
+        "  Std. Dev.   {:>12.6}    R²            {:>10.6}",
+        st.std_dev, st.r_squared
+    );
+    let _ = writeln!(
+        s,
+        "  Mean        {:>12.6}    Adjusted R²   {:>10.6}",
+        st.mean, st.adj_r_squared
+    );
+    let _ = writeln!(
+        s,
+        "  C.V. %      {:>12.6}    Predicted R²  {:>10.6}",
+        st.cv_percent, st.pred_r_squared
+    );
+    let _ = writeln!(
+        s,
+        "  PRESS       {:>12.6}    Adeq Precision{:>10.6}",
+        st.press, st.adeq_precision
+    );
+    let _ = writeln!(s, "\nCoefficients in coded units");
+    let _ = writeln!(
+        s,
+        "{:<12}{:>14}{:>5}{:>14}{:>14}{:>14}{:>10}{:>10}",
+        "Term", "Estimate", "df", "Std. Error", "95% CI Low", "95% CI High", "p-value", "VIF"
+    );
+    for c in &fit.coefficients {
+        let _ = writeln!(
+            s,
+            "{:<12}{}{:>5}{}{}{}{}{}",
+            c.term,
+            num(Some(c.estimate), 14),
+            1,
+            num(Some(c.std_error), 14),
+            num(Some(c.ci_low), 14),
+            num(Some(c.ci_high), 14),
+            pfmt(Some(c.p_value)),
+            c.vif.map(|v| format!("{v:>10.4}")).unwrap_or_default()
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nEquation in coded units\n  {} =\n{}",
+        fit.response,
+        equation_lines(&fit.equation_coded.0)
+    );
+    let _ = writeln!(
+        s,
+        "Equation in actual units\n  {} =\n{}",
+        fit.response,
+        equation_lines(&fit.equation_actual.0)
+    );
+    if let Some(c) = &fit.canonical {
+        let _ = writeln!(s, "Canonical analysis");
+        let _ = writeln!(
+            s,
+            "  eigenvalues: {}",
+            c.eigenvalues
+                .iter()
+                .map(|v| format!("{v:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        match (
+            &c.stationary_point_coded,
+            &c.stationary_point_actual,
+            c.predicted_at_stationary,
+        ) {
+            (Some(xc), Some(xa), Some(p)) => {
+                let _ = writeln!(
+                    s,
+                    "  stationary point ({}{}):",
+                    c.nature,
+                    if c.inside_cube {
+                        ", inside the cube"
+                    } else {
+                        ", outside the cube"
+                    }
+                );
+                for (i, f) in fit.factors.iter().enumerate() {
+                    let _ = writeln!(s, "    {} = {:.6} (coded {:.6})", f.name, xa[i], xc[i]);
+                }
+                let _ = writeln!(s, "  predicted there: {p:.6}");
+            }
+            _ => {
+                let _ = writeln!(s, "  no unique stationary point ({})", c.nature);
+            }
+        }
+    }
+    if diagnostics {
+        let _ = writeln!(s, "\nDiagnostics");
+        let _ = writeln!(
+            s,
+            "{:>4}{:>14}{:>14}{:>14}{:>10}{:>12}{:>12}{:>10}{:>10}",
+            "Run",
+            "Actual",
+            "Predicted",
+            "Residual",
+            "Leverage",
+            "Int.Stud.",
+            "Ext.Stud.",
+            "Cook's D",
+            "DFFITS"
+        );
+        for d in &fit.diagnostics {
+            let _ = writeln!(
+                s,
+                "{:>4}{}{}{}{:>10.4}{:>12.4}{:>12.4}{:>10.4}{:>10.4}",
+                d.run,
+                num(Some(d.actual), 14),
+                num(Some(d.predicted), 14),
+                num(Some(d.residual), 14),
+                d.leverage,
+                d.internally_studentized,
+                d.externally_studentized,
+                d.cooks_distance,
+                d.dffits
+            );
+        }
+    }
+    s
+}
+
+fn equation_lines(eq: &[(String, f64)]) -> String {
+    let mut s = String::new();
+    for (i, (t, c)) in eq.iter().enumerate() {
+        let sign = if *c < 0.0 {
+            "-"
+        } else if i == 0 {
+            " "
+        } else {
+            "+"
+        };
+        let term = if t == "Intercept" {
+            String::new()
+        } else {
+            format!(" * {t}")
+        };
+        let _ = writeln!(s, "    {sign} {:.6}{term}", c.abs());
+    }
+    s
+}
+
+fn render_analysis(an: &Analysis, diagnostics: bool) -> String {
+    let mut s = String::new();
+    if let Some(fs) = &an.fit_summary {
+        let _ = writeln!(s, "Fit summary (suggested model: {})", fs.suggested);
+        let _ = writeln!(
+            s,
+            "{:<24}{:>16}{:>5}{:>16}{:>14}{:>10}",
+            "Sequential SS", "Sum of Squares", "df", "Mean Square", "F-value", "p-value"
+        );
+        for r in &fs.sequential {
+            let _ = writeln!(
+                s,
+                "{:<24}{}{:>5}{}{}{}{}",
+                r.source,
+                num(Some(r.sum_of_squares), 16),
+                r.df,
+                num(r.mean_square, 16),
+                num(r.f_value, 14),
+                pfmt(r.p_value),
+                if r.aliased { "  aliased" } else { "" }
+            );
+        }
+        let _ = writeln!(
+            s,
+            "{:<24}{:>16}{:>5}{:>16}{:>14}{:>10}",
+            "Lack of fit", "Sum of Squares", "df", "Mean Square", "F-value", "p-value"
+        );
+        for r in &fs.lack_of_fit {
+            let _ = writeln!(
+                s,
+                "{:<24}{}{:>5}{}{}{}{}",
+                r.source,
+                num(Some(r.sum_of_squares), 16),
+                r.df,
+                num(r.mean_square, 16),
+                num(r.f_value, 14),
+                pfmt(r.p_value),
+                if r.aliased { "  aliased" } else { "" }
+            );
+        }
+        let _ = writeln!(
+            s,
+            "{:<24}{:>12}{:>12}{:>12}{:>14}{:>14}",
+            "Model summary", "Std. Dev.", "R²", "Adj. R²", "Pred. R²", "PRESS"
+        );
+        for r in &fs.model_summary {
+            let _ = writeln!(
+                s,
+                "{:<24}{:>12.6}{:>12.6}{:>12.6}{:>14.6}{:>14.6}",
+                r.source, r.std_dev, r.r_squared, r.adj_r_squared, r.pred_r_squared, r.press
+            );
+        }
+        s.push('\n');
+    }
+    if let Some(red) = &an.reduction {
+        let _ = writeln!(
+            s,
+            "Backward elimination (alpha to exit {}, hierarchy kept)",
+            red.alpha_out
+        );
+        for st in &red.steps {
+            let _ = writeln!(s, "  removed {:<8} p = {:.4}", st.removed, st.p_value);
+        }
+        let _ = writeln!(s, "  final terms: {}\n", red.final_terms.join(" "));
+    }
+    s.push_str(&render_fit(&an.fit, diagnostics));
+    if let Some(r) = &an.ridge {
+        let _ = writeln!(s, "\nRidge analysis (stationary point outside the cube)");
+        let _ = writeln!(
+            s,
+            "{:>8}  {:>14}  {:>14}",
+            "radius", "max predicted", "min predicted"
+        );
+        for (a, d) in r.ascent.iter().zip(&r.descent) {
+            let _ = writeln!(
+                s,
+                "{:>8.3}  {:>14.6}  {:>14.6}",
+                a.radius, a.predicted, d.predicted
+            );
+        }
+    }
+    if let Some(b) = &an.box_cox {
+        let _ = writeln!(
+            s,
+            "\nBox-Cox: best lambda {:.3} (95% CI {:.2} .. {:.2}); recommended transform: {}",
+            b.best_lambda, b.ci_low, b.ci_high, b.recommendation
+        );
+    }
+    s
+}
+
+// ---------------------------------------------------------------- optimize
+
+fn run_optimize(_a: OptimizeArgs) -> Result<()> {
+    bail!("optimize: not implemented yet")
+}
+
+// ---------------------------------------------------------------- compare
+
+fn run_compare(_a: CompareArgs) -> Result<()> {
+    bail!("compare: not implemented yet")
 }

@@ -1,2 +1,109 @@
 //! Design and analysis of experiments: designs, model matrices, least squares,
 //! ANOVA, response-surface analysis and optimisation. A pure library: no I/O.
+//!
+//! Entry points the CLI and the service call:
+//! - designs: [`design::box_behnken`], [`design::central_composite`],
+//!   [`design::three_level_factorial`], [`design::Design::randomize`];
+//! - analysis: [`analyze`] (fit + fit summary + optional reduction + Box–Cox),
+//!   or the parts: [`fit::fit`], [`summary::fit_summary`], [`reduce::backward_elimination`],
+//!   [`boxcox::box_cox`], [`canonical::ridge_analysis`];
+//! - optimisation: [`optimize::optimize`], [`optimize::confirm`];
+//! - stability comparison: [`compare::compare`].
+
+pub mod boxcox;
+pub mod canonical;
+pub mod compare;
+pub mod design;
+pub mod dist;
+pub mod error;
+pub mod factor;
+pub mod fit;
+mod linalg;
+pub mod model;
+pub mod optimize;
+pub mod reduce;
+pub mod summary;
+
+pub use design::{Design, DesignKind, Run};
+pub use error::DoeError;
+pub use factor::Factor;
+pub use fit::{FitResult, Observations};
+pub use model::{ModelSpec, Term};
+
+use serde::{Deserialize, Serialize};
+
+/// What [`analyze`] should compute besides the fit itself.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct AnalysisOptions {
+    /// The model to fit (default: full quadratic).
+    pub model: ModelSpec,
+    /// Backward elimination with this alpha to exit (hierarchy kept), if given.
+    pub reduce_alpha: Option<f64>,
+    /// Compute Design-Expert's fit summary (sequential SS, lack of fit, statistics per model).
+    pub fit_summary: bool,
+    /// Compute the Box–Cox suggestion (needs a positive response).
+    pub box_cox: bool,
+}
+
+impl Default for AnalysisOptions {
+    fn default() -> Self {
+        AnalysisOptions {
+            model: ModelSpec::Quadratic,
+            reduce_alpha: None,
+            fit_summary: true,
+            box_cox: true,
+        }
+    }
+}
+
+/// Everything [`analyze`] computes: the final fit (after reduction if asked) and the extras.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Analysis {
+    /// The fit of the final model (the reduced one when `reduce_alpha` was given).
+    pub fit: FitResult,
+    /// The elimination steps, when reduction was asked for.
+    pub reduction: Option<reduce::Reduction>,
+    /// Design-Expert's fit summary, when asked for and computable.
+    pub fit_summary: Option<summary::FitSummary>,
+    /// Box–Cox suggestion, when asked for and the response is positive.
+    pub box_cox: Option<boxcox::BoxCox>,
+    /// Ridge analysis, when the stationary point lies outside the coded cube (or does not exist).
+    pub ridge: Option<canonical::Ridge>,
+}
+
+/// Fits `model` to the observations and computes the requested extras.
+///
+/// `obs` holds the factors (their low/high define the coding), the runs in actual
+/// units and the response.
+pub fn analyze(obs: &Observations, opts: &AnalysisOptions) -> Result<Analysis, DoeError> {
+    let terms = opts.model.terms(obs.factors.len())?;
+    let (fit, reduction) = match opts.reduce_alpha {
+        Some(alpha) => {
+            let red = reduce::backward_elimination(obs, &terms, alpha)?;
+            let fit = fit::fit_terms(obs, &red.final_terms_parsed(obs.factors.len())?)?;
+            (fit, Some(red))
+        }
+        None => (fit::fit_terms(obs, &terms)?, None),
+    };
+    let fit_summary = if opts.fit_summary {
+        summary::fit_summary(obs).ok()
+    } else {
+        None
+    };
+    let box_cox = if opts.box_cox {
+        boxcox::box_cox(obs, &fit.model_terms()).ok()
+    } else {
+        None
+    };
+    let ridge = match &fit.canonical {
+        Some(c) if !c.inside_cube => canonical::ridge_analysis(&fit, 1.0, 10).ok(),
+        _ => None,
+    };
+    Ok(Analysis {
+        fit,
+        reduction,
+        fit_summary,
+        box_cox,
+        ridge,
+    })
+}

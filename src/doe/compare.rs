@@ -1,0 +1,1 @@
+//! Stability comparison of two sample sets.

@@ -1,0 +1,1 @@
+//! Numerical optimisation (Derringer–Suich desirability).
