@@ -1,8 +1,10 @@
 //! CLI commands of the statistics half: `design`, `fit`, `optimize`, `compare`.
 //! Parsing CSV and printing tables/JSON lives here; the numbers come from `crate::doe`.
 
+use crate::doe::optimize::{self, Goal, OptimizeOptions, Region, ResponseGoal};
 use crate::doe::{
-    self, design, fit::FitResult, Analysis, AnalysisOptions, Factor, ModelSpec, Observations,
+    self, compare, design, fit::FitResult, Analysis, AnalysisOptions, Factor, ModelSpec,
+    Observations,
 };
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
@@ -791,12 +793,312 @@ fn render_analysis(an: &Analysis, diagnostics: bool) -> String {
 
 // ---------------------------------------------------------------- optimize
 
-fn run_optimize(_a: OptimizeArgs) -> Result<()> {
-    bail!("optimize: not implemented yet")
+fn parse_goal(spec: &str) -> Result<ResponseGoal> {
+    let bad = |why: &str| {
+        anyhow!("--goal '{spec}': {why} (expected 'NAME=maximize|minimize|target|range|none[,low=L,high=H,target=T,weight=W,importance=I]')")
+    };
+    let (name, rest) = spec.split_once('=').ok_or_else(|| bad("no '='"))?;
+    let mut parts = rest.split(',');
+    let goal = Goal::parse(parts.next().unwrap_or("")).map_err(|e| bad(&e.to_string()))?;
+    let mut g = ResponseGoal::new(name.trim(), goal);
+    for kv in parts {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| bad(&format!("'{kv}' is not key=value")))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| bad(&format!("'{}' is not a number", v.trim())))?;
+        match k.trim() {
+            "low" => g.low = Some(v),
+            "high" => g.high = Some(v),
+            "target" => g.target = Some(v),
+            "weight" => {
+                g.weight_low = v;
+                g.weight_high = v;
+            }
+            "weight_low" => g.weight_low = v,
+            "weight_high" => g.weight_high = v,
+            "importance" => {
+                if v.fract() != 0.0 || !(1.0..=5.0).contains(&v) {
+                    return Err(bad("importance must be an integer 1 to 5"));
+                }
+                g.importance = v as u32;
+            }
+            other => return Err(bad(&format!("unknown key '{other}'"))),
+        }
+    }
+    Ok(g)
+}
+
+fn run_optimize(a: OptimizeArgs) -> Result<()> {
+    let t = Table::read(&a.data)?;
+    let goals: Vec<ResponseGoal> = a
+        .goals
+        .iter()
+        .map(|g| parse_goal(g))
+        .collect::<Result<_>>()?;
+    let responses: Vec<String> = goals.iter().map(|g| g.response.clone()).collect();
+    for r in &responses {
+        t.column(r)?;
+    }
+    let names = factor_names(&t, &a.factors, &responses)?;
+    // One coding for every response: the factor ranges over all rows (or --range).
+    let mut ranges = parse_ranges(&a.ranges)?;
+    for n in &names {
+        if ranges.contains_key(n) {
+            continue;
+        }
+        let c = t.column(n)?;
+        let mut vals = Vec::new();
+        for i in 0..t.rows.len() {
+            if let Some(v) = t.number(i, c)? {
+                vals.push(v);
+            }
+        }
+        let f = Factor::from_data(n, &vals).with_context(|| t.path.clone())?;
+        ranges.insert(n.clone(), (f.low, f.high));
+    }
+    let model = ModelSpec::parse(&a.model)?;
+    let mut fits = Vec::new();
+    for r in &responses {
+        let obs = read_observations(&t, &names, r, &ranges)?;
+        let opts = AnalysisOptions {
+            model: model.clone(),
+            reduce_alpha: a.reduce,
+            fit_summary: false,
+            box_cox: false,
+        };
+        let an =
+            doe::analyze(&obs, &opts).with_context(|| format!("fitting '{r}' in {}", a.data))?;
+        fits.push(an.fit);
+    }
+    let region = match a.region.trim().to_ascii_lowercase().as_str() {
+        "cube" => Region::Cube,
+        "sphere" => {
+            let obs = read_observations(&t, &names, &responses[0], &ranges)?;
+            let radius = obs
+                .coded()
+                .iter()
+                .map(|x| x.iter().map(|v| v * v).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
+            Region::Sphere { radius }
+        }
+        other => bail!("--region '{other}': expected cube or sphere"),
+    };
+    let opts = OptimizeOptions {
+        region,
+        random_starts: a.starts,
+        seed: a.seed,
+        max_solutions: a.solutions,
+        level: 0.95,
+    };
+    let res = optimize::optimize(&fits, &goals, &opts)?;
+    let mut confirmations = Vec::new();
+    if !a.confirm.is_empty() {
+        let best = res
+            .solutions
+            .first()
+            .ok_or_else(|| anyhow!("no solution to confirm"))?;
+        for c in &a.confirm {
+            let (name, vals) = c
+                .split_once('=')
+                .ok_or_else(|| anyhow!("--confirm '{c}': expected NAME=v1:v2:..."))?;
+            let fit = fits
+                .iter()
+                .find(|f| f.response == name.trim())
+                .ok_or_else(|| {
+                    anyhow!(
+                        "--confirm '{c}': '{}' is not an optimised response",
+                        name.trim()
+                    )
+                })?;
+            let obs: Vec<f64> = vals
+                .split(':')
+                .map(|v| {
+                    v.trim()
+                        .parse::<f64>()
+                        .map_err(|_| anyhow!("--confirm '{c}': '{}' is not a number", v.trim()))
+                })
+                .collect::<Result<_>>()?;
+            confirmations.push(optimize::confirm(fit, &best.coded, &obs, 0.95)?);
+        }
+    }
+    if a.json {
+        let mut v = serde_json::to_value(&res)?;
+        if let Some(m) = v.as_object_mut() {
+            m.insert("confirmation".into(), serde_json::to_value(&confirmations)?);
+            m.insert("region".into(), serde_json::to_value(region)?);
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "Goals");
+    for g in &res.goals {
+        let _ = writeln!(
+            s,
+            "  {:<20} {:?}  limits {} .. {}{}  importance {}",
+            g.response,
+            g.goal,
+            g.low,
+            g.high,
+            if g.target.is_finite() {
+                format!("  target {}", g.target)
+            } else {
+                String::new()
+            },
+            g.importance
+        );
+    }
+    let _ = writeln!(s, "Region: {region:?}\n");
+    for sol in &res.solutions {
+        let _ = writeln!(
+            s,
+            "Solution {}  desirability {:.4}",
+            sol.rank, sol.desirability
+        );
+        for (f, (x, c)) in res.factors.iter().zip(sol.actual.iter().zip(&sol.coded)) {
+            let _ = writeln!(s, "    {f} = {x:.6} (coded {c:.4})");
+        }
+        for r in &sol.responses {
+            let _ = writeln!(
+                s,
+                "    {} = {:.6}   95% CI {:.6} .. {:.6}   95% PI {:.6} .. {:.6}   d = {:.4}",
+                r.response, r.predicted, r.ci_low, r.ci_high, r.pi_low, r.pi_high, r.desirability
+            );
+        }
+    }
+    for c in &confirmations {
+        let _ = writeln!(s, "\nConfirmation of {} at solution 1: mean of {} runs {:.6}, 95% PI for that mean {:.6} .. {:.6}: {}", c.response, c.n, c.observed_mean, c.pi_low, c.pi_high, if c.inside { "confirmed (inside)" } else { "NOT confirmed (outside)" });
+    }
+    print!("{s}");
+    Ok(())
 }
 
 // ---------------------------------------------------------------- compare
 
-fn run_compare(_a: CompareArgs) -> Result<()> {
-    bail!("compare: not implemented yet")
+/// Reads one sample: a CSV column (by name, or the first all-numeric column) or one number per line.
+fn read_sample(path: &str, column: &Option<String>) -> Result<Vec<f64>> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_path(path)
+        .with_context(|| format!("cannot read {path}"))?;
+    let mut recs = Vec::new();
+    for rec in r.records() {
+        let rec = rec.with_context(|| format!("{path}: malformed CSV"))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if rec.iter().all(|c| c.is_empty()) {
+            continue;
+        }
+        recs.push((line, rec.iter().map(|c| c.to_string()).collect::<Vec<_>>()));
+    }
+    if recs.is_empty() {
+        bail!("{path}: no values");
+    }
+    let header = recs[0].1.iter().any(|c| c.parse::<f64>().is_err());
+    let (head, body) = if header {
+        (Some(recs[0].1.clone()), &recs[1..])
+    } else {
+        (None, &recs[..])
+    };
+    let col = match (column, &head) {
+        (Some(c), Some(h)) => h
+            .iter()
+            .position(|x| x == c.trim())
+            .ok_or_else(|| anyhow!("{path}: column '{c}' not found (columns: {})", h.join(", ")))?,
+        (Some(c), None) => bail!("{path}: has no header, so no column '{c}'"),
+        (None, _) => {
+            let ncol = body.iter().map(|r| r.1.len()).max().unwrap_or(0);
+            (0..ncol)
+                .find(|&j| {
+                    body.iter()
+                        .all(|r| r.1.get(j).is_some_and(|c| c.parse::<f64>().is_ok()))
+                })
+                .ok_or_else(|| anyhow!("{path}: no column is numeric on every line"))?
+        }
+    };
+    let cname = head
+        .as_ref()
+        .map(|h| h[col].clone())
+        .unwrap_or_else(|| format!("{}", col + 1));
+    body.iter()
+        .map(|(line, r)| {
+            let cell = r.get(col).map(|s| s.as_str()).unwrap_or("");
+            cell.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    anyhow!("{path} line {line}, column '{cname}': '{cell}' is not a number")
+                })
+        })
+        .collect()
+}
+
+fn run_compare(a: CompareArgs) -> Result<()> {
+    let xa = read_sample(&a.a, &a.column)?;
+    let xb = read_sample(&a.b, &a.column)?;
+    let c =
+        compare::compare(&xa, &xb).with_context(|| format!("comparing {} with {}", a.a, a.b))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+        return Ok(());
+    }
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<10}{:>6}{:>14}{:>14}{:>10}{:>14}{:>14}",
+        "Sample", "n", "Mean", "Std. Dev.", "C.V. %", "Min", "Max"
+    );
+    for (name, x) in [(&a.a, &c.a), (&a.b, &c.b)] {
+        let _ = writeln!(
+            s,
+            "{:<10}{:>6}{}{}{:>10.4}{}{}   ({name})",
+            if std::ptr::eq(x, &c.a) { "a" } else { "b" },
+            x.n,
+            num(Some(x.mean), 14),
+            num(Some(x.std_dev), 14),
+            x.cv_percent,
+            num(Some(x.min), 14),
+            num(Some(x.max), 14)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nSD reduction (a -> b): {:.2} %   C.V. reduction: {:.2} %   variance ratio a/b: {:.4}",
+        c.sd_reduction_percent, c.cv_reduction_percent, c.variance_ratio
+    );
+    let _ = writeln!(
+        s,
+        "{:<34}{:>12}{:>10}{:>10}{:>10}",
+        "Test", "Statistic", "df1", "df2", "p-value"
+    );
+    for (n, t) in [
+        ("F test, equal variances", &c.f_test),
+        ("Levene (mean)", &c.levene),
+        ("Brown-Forsythe (median)", &c.brown_forsythe),
+    ] {
+        let _ = writeln!(
+            s,
+            "{:<34}{:>12.4}{:>10.0}{:>10.0}{}",
+            n,
+            t.statistic,
+            t.df1,
+            t.df2,
+            pfmt(Some(t.p_value))
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{:<34}{:>12.4}{:>10.2}{:>10}{}",
+        "Welch t, equal means",
+        c.welch_t.statistic,
+        c.welch_t.df1,
+        "",
+        pfmt(Some(c.welch_t.p_value))
+    );
+    print!("{s}");
+    Ok(())
 }

@@ -38,3 +38,17 @@ pub fn t_quantile(q: f64, df: f64) -> f64 {
         Err(_) => f64::NAN,
     }
 }
+
+/// Lower tail P(F ≤ f).
+pub fn f_cdf(f: f64, d1: f64, d2: f64) -> f64 {
+    if !(f.is_finite() && d1 > 0.0 && d2 > 0.0) {
+        return f64::NAN;
+    }
+    if f <= 0.0 {
+        return 0.0;
+    }
+    match FisherSnedecor::new(d1, d2) {
+        Ok(d) => d.cdf(f),
+        Err(_) => f64::NAN,
+    }
+}
