@@ -1017,13 +1017,13 @@ fn read_sample(path: &str, column: &Option<String>) -> Result<Vec<f64>> {
                     body.iter()
                         .all(|r| r.1.get(j).is_some_and(|c| c.parse::<f64>().is_ok()))
                 })
-                .ok_or_else(|| anyhow!("{path}: no column is numeric on every line"))?
+                .unwrap_or(0)
         }
     };
     let cname = head
         .as_ref()
-        .map(|h| h[col].clone())
-        .unwrap_or_else(|| format!("{}", col + 1));
+        .and_then(|h| h.get(col).cloned())
+        .unwrap_or_else(|| format!("#{}", col + 1));
     body.iter()
         .map(|(line, r)| {
             let cell = r.get(col).map(|s| s.as_str()).unwrap_or("");
