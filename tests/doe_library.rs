@@ -279,3 +279,50 @@ fn doe_optimize_two_responses_and_confirm() {
     let bad = ResponseGoal::new("y", Goal::Target);
     assert!(optimize(&[y1], &[bad], &OptimizeOptions::default()).is_err());
 }
+
+/// Externally studentised residuals, Cook's distance and DFFITS agree with their
+/// leave-one-out definitions (refitting without each run).
+#[test]
+fn doe_diagnostics_match_leave_one_out_refits() {
+    let obs = s4_like(4);
+    let f = fit(&obs, &ModelSpec::Quadratic).unwrap();
+    let p = f.p as f64;
+    let coded = obs.coded();
+    for (i, d) in f.diagnostics.iter().enumerate() {
+        let keep: Vec<usize> = (0..obs.runs.len()).filter(|&j| j != i).collect();
+        let o = Observations::new(
+            obs.factors.clone(),
+            keep.iter().map(|&j| obs.runs[j].clone()).collect(),
+            "y",
+            keep.iter().map(|&j| obs.response[j]).collect(),
+        )
+        .unwrap();
+        let g = fit(&o, &ModelSpec::Quadratic).unwrap();
+        let s_i = g.mse.sqrt();
+        let t = d.residual / (s_i * (1.0 - d.leverage).sqrt());
+        assert!(
+            rel(d.externally_studentized, t),
+            "run {i}: {} vs {t}",
+            d.externally_studentized
+        );
+        let yi = g.predict_coded(&coded[i]);
+        let dffits = (d.predicted - yi) / (s_i * d.leverage.sqrt());
+        assert!(
+            rel(d.dffits, dffits),
+            "run {i}: DFFITS {} vs {dffits}",
+            d.dffits
+        );
+        let cook: f64 = coded
+            .iter()
+            .map(|x| (f.predict_coded(x) - g.predict_coded(x)).powi(2))
+            .sum::<f64>()
+            / (p * f.mse);
+        assert!(
+            rel(d.cooks_distance, cook),
+            "run {i}: Cook {} vs {cook}",
+            d.cooks_distance
+        );
+        // PRESS residual.
+        assert!(rel(d.residual / (1.0 - d.leverage), obs.response[i] - yi));
+    }
+}
