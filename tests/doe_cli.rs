@@ -472,3 +472,41 @@ fn doe_cli_compare() {
     let e = fails(&["compare", "--a", &a, "--b", &bad]);
     assert!(e.contains("line 3") && e.contains("'three'"), "{e}");
 }
+
+#[test]
+fn doe_cli_blocked_design_round_trip() {
+    let d = ok(&[
+        "design", "bbd", "--blocks", "--center", "3", "--factor", "A=0:10", "--factor", "B=0:20",
+        "--factor", "C=0:30", "--factor", "D=0:40",
+    ]);
+    let mut lines = d.lines();
+    let mut s = format!("{},y\n", lines.next().unwrap());
+    for (i, l) in lines.enumerate() {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        let y = v[3] / 10.0 + v[4] / 20.0 - v[5] / 30.0
+            + (v[3] / 10.0).powi(2)
+            + 3.0 * v[2]
+            + 0.01 * ((i * 7 % 5) as f64);
+        s.push_str(&format!("{l},{y}\n"));
+    }
+    let data = temp("blocked.csv", &s);
+    let v: Value =
+        serde_json::from_str(&ok(&["fit", "--data", &data, "--response", "y", "--json"])).unwrap();
+    assert_eq!(v["anova"][0]["source"], "Block");
+    assert_eq!(v["anova"][0]["df"], 2);
+    assert_eq!(v["terms"][1], "A", "Std, Run and Block are not factors");
+    assert_eq!(v["factors"].as_array().unwrap().len(), 4);
+    let n: Value = serde_json::from_str(&ok(&[
+        "fit",
+        "--data",
+        &data,
+        "--response",
+        "y",
+        "--no-blocks",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(n["anova"][0]["source"], "Model");
+    let t = ok(&["fit", "--data", &data, "--response", "y"]);
+    assert!(t.contains("Block effects"), "{t}");
+}

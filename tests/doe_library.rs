@@ -326,3 +326,91 @@ fn doe_diagnostics_match_leave_one_out_refits() {
         assert!(rel(d.residual / (1.0 - d.leverage), obs.response[i] - yi));
     }
 }
+
+/// A blocked design: block shifts are absorbed by the Block row and the model
+/// coefficients are those without the shifts.
+#[test]
+fn doe_blocked_fit_separates_block_effects() {
+    let factors: Vec<Factor> = (0..4)
+        .map(|i| Factor::new(&format!("X{i}"), "", 0.0, 10.0).unwrap())
+        .collect();
+    let d = box_behnken(&factors, 3, true).unwrap();
+    let shift = [0.0, 5.0, -2.0];
+    let terms = ModelSpec::Quadratic.terms(4).unwrap();
+    let beta: Vec<f64> = (0..terms.len())
+        .map(|j| 1.0 + 0.5 * j as f64 * if j % 2 == 0 { 1.0 } else { -1.0 })
+        .collect();
+    let mut rng = SplitMix64(8);
+    let mk = |noise: f64, rng: &mut SplitMix64| -> Observations {
+        let y: Vec<f64> = d
+            .runs
+            .iter()
+            .map(|r| {
+                terms
+                    .iter()
+                    .zip(&beta)
+                    .map(|(t, b)| b * t.eval(&r.coded))
+                    .sum::<f64>()
+                    + shift[r.block - 1]
+                    + noise * (rng.next_f64() - 0.5)
+            })
+            .collect();
+        Observations::new(
+            factors.clone(),
+            d.runs.iter().map(|r| r.actual.clone()).collect(),
+            "y",
+            y,
+        )
+        .unwrap()
+        .with_blocks(d.runs.iter().map(|r| r.block.to_string()).collect())
+        .unwrap()
+    };
+    let exact = fit(&mk(0.0, &mut rng), &ModelSpec::Quadratic).unwrap();
+    for (c, b) in exact.coefficients.iter().zip(&beta) {
+        let want = if c.term == "Intercept" { b + 1.0 } else { *b };
+        assert!(
+            (c.estimate - want).abs() < 1e-9,
+            "{}: {} vs {want}",
+            c.term,
+            c.estimate
+        );
+    }
+    let effects: Vec<f64> = exact.block_effects.0.iter().map(|e| e.1).collect();
+    for (e, w) in effects.iter().zip([-1.0, 4.0, -3.0]) {
+        assert!((e - w).abs() < 1e-9);
+    }
+    let noisy = fit(&mk(1.0, &mut rng), &ModelSpec::Quadratic).unwrap();
+    let ss = |s: &str| noisy.anova_row(s).unwrap().sum_of_squares.unwrap();
+    assert!(rel(
+        ss("Block") + ss("Model") + ss("Residual"),
+        ss("Cor Total")
+    ));
+    assert_eq!(noisy.anova_row("Block").unwrap().df, Some(2));
+    assert_eq!(noisy.anova_row("Residual").unwrap().df, Some(27 - 15 - 2));
+    // Without the block labels the shifts land in the residual.
+    let resid = noisy.anova_row("Residual").unwrap().sum_of_squares.unwrap();
+    let unblocked = fit(
+        &Observations {
+            blocks: None,
+            ..mk(1.0, &mut SplitMix64(99))
+        },
+        &ModelSpec::Quadratic,
+    )
+    .unwrap();
+    assert!(unblocked.anova_row("Block").is_none());
+    assert!(
+        unblocked
+            .anova_row("Residual")
+            .unwrap()
+            .sum_of_squares
+            .unwrap()
+            > 10.0 * resid
+    );
+    // Summary lists the block row; JSON carries the effects.
+    let s = remora::doe::summary::fit_summary(&mk(1.0, &mut rng)).unwrap();
+    assert_eq!(s.sequential[1].source, "Block vs Mean");
+    assert_eq!(s.sequential[2].source, "Linear vs Block");
+    assert!(serde_json::to_string(&noisy)
+        .unwrap()
+        .contains("\"block_effects\":{\"1\""));
+}

@@ -14,13 +14,13 @@ use std::fmt::Write as _;
 #[derive(Debug, Subcommand)]
 pub enum DoeCommand {
     /// Generate an experimental design (bbd, ccd, factorial).
-    Design(DesignArgs),
+    Design(Box<DesignArgs>),
     /// Fit a response surface to a CSV of runs and print the ANOVA.
-    Fit(FitArgs),
+    Fit(Box<FitArgs>),
     /// Numerical optimisation of fitted responses.
-    Optimize(OptimizeArgs),
+    Optimize(Box<OptimizeArgs>),
     /// Stability comparison of two sample sets.
-    Compare(CompareArgs),
+    Compare(Box<CompareArgs>),
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -91,6 +91,12 @@ pub struct FitArgs {
     /// Code a factor from LOW:HIGH instead of its min/max in the data: NAME=LOW:HIGH (repeatable).
     #[arg(long = "range")]
     pub ranges: Vec<String>,
+    /// Block column (default: a column named Block with two or more values).
+    #[arg(long)]
+    pub block: Option<String>,
+    /// Ignore any Block column.
+    #[arg(long)]
+    pub no_blocks: bool,
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -131,6 +137,12 @@ pub struct OptimizeArgs {
     /// Number of ranked solutions to print.
     #[arg(long, default_value_t = 5)]
     pub solutions: usize,
+    /// Block column (default: a column named Block with two or more values).
+    #[arg(long)]
+    pub block: Option<String>,
+    /// Ignore any Block column.
+    #[arg(long)]
+    pub no_blocks: bool,
     /// Confirmation runs at the top solution: NAME=v1:v2:... (repeatable).
     #[arg(long = "confirm")]
     pub confirm: Vec<String>,
@@ -157,10 +169,10 @@ pub struct CompareArgs {
 
 pub fn run(cmd: DoeCommand) -> Result<()> {
     match cmd {
-        DoeCommand::Design(a) => run_design(a),
-        DoeCommand::Fit(a) => run_fit(a),
-        DoeCommand::Optimize(a) => run_optimize(a),
-        DoeCommand::Compare(a) => run_compare(a),
+        DoeCommand::Design(a) => run_design(*a),
+        DoeCommand::Fit(a) => run_fit(*a),
+        DoeCommand::Optimize(a) => run_optimize(*a),
+        DoeCommand::Compare(a) => run_compare(*a),
     }
 }
 
@@ -362,12 +374,27 @@ fn factor_names(t: &Table, given: &Option<String>, exclude: &[String]) -> Result
     Ok(names)
 }
 
+/// The block column: `--block NAME`, else a column named Block (any case), unless `--no-blocks`.
+fn block_column(t: &Table, given: &Option<String>, none: bool) -> Result<Option<usize>> {
+    if none {
+        return Ok(None);
+    }
+    match given {
+        Some(b) => Ok(Some(t.column(b)?)),
+        None => Ok(t
+            .headers
+            .iter()
+            .position(|h| h.eq_ignore_ascii_case("block"))),
+    }
+}
+
 /// Reads the observations of `response`; rows whose response cell is empty are skipped.
 fn read_observations(
     t: &Table,
     names: &[String],
     response: &str,
     ranges: &HashMap<String, (f64, f64)>,
+    block: Option<usize>,
 ) -> Result<Observations> {
     let rc = t.column(response)?;
     let fc: Vec<usize> = names.iter().map(|n| t.column(n)).collect::<Result<_>>()?;
@@ -381,8 +408,21 @@ fn read_observations(
     }
     let mut runs = Vec::new();
     let mut y = Vec::new();
+    let mut labels = Vec::new();
     for i in 0..t.rows.len() {
         let Some(v) = t.number(i, rc)? else { continue };
+        if let Some(b) = block {
+            let l = t.rows[i].1.get(b).cloned().unwrap_or_default();
+            if l.is_empty() {
+                bail!(
+                    "{} line {}, column '{}': empty block",
+                    t.path,
+                    t.rows[i].0,
+                    t.headers[b]
+                );
+            }
+            labels.push(l);
+        }
         let mut row = Vec::new();
         for &c in &fc {
             match t.number(i, c)? {
@@ -401,7 +441,12 @@ fn read_observations(
     if y.is_empty() {
         bail!("{}: no rows with a value for '{response}'", t.path);
     }
-    Observations::from_data(names, runs, response, y, ranges).with_context(|| t.path.clone())
+    let obs = Observations::from_data(names, runs, response, y, ranges)
+        .with_context(|| t.path.clone())?;
+    if block.is_some() {
+        return Ok(obs.with_blocks(labels)?);
+    }
+    Ok(obs)
 }
 
 fn model_spec(model: &str, terms: &Option<String>) -> Result<ModelSpec> {
@@ -424,7 +469,20 @@ fn run_fit(a: FitArgs) -> Result<()> {
     if names.contains(&a.response) {
         bail!("'{}' is both the response and a factor", a.response);
     }
-    let obs = read_observations(&t, &names, &a.response, &parse_ranges(&a.ranges)?)?;
+    let block = block_column(&t, &a.block, a.no_blocks)?;
+    let mut exclude = vec![a.response.clone()];
+    exclude.extend(block.map(|b| t.headers[b].clone()));
+    let names = if a.factors.is_some() {
+        names
+    } else {
+        factor_names(&t, &None, &exclude)?
+    };
+    if let Some(b) = block {
+        if names.contains(&t.headers[b]) {
+            bail!("'{}' is both the block column and a factor", t.headers[b]);
+        }
+    }
+    let obs = read_observations(&t, &names, &a.response, &parse_ranges(&a.ranges)?, block)?;
     let opts = AnalysisOptions {
         model: model_spec(&a.model, &a.terms)?,
         reduce_alpha: a.reduce,
@@ -434,24 +492,32 @@ fn run_fit(a: FitArgs) -> Result<()> {
     let an = doe::analyze(&obs, &opts)
         .with_context(|| format!("fitting '{}' in {}", a.response, a.data))?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&analysis_json(&an)?)?);
+        println!("{}", serde_json::to_string_pretty(&analysis_json(&an))?);
     } else {
         print!("{}", render_analysis(&an, a.diagnostics));
     }
     Ok(())
 }
 
-/// The JSON contract: the fit's fields at the top level plus the extras.
-fn analysis_json(an: &Analysis) -> Result<serde_json::Value> {
-    let mut v = serde_json::to_value(&an.fit)?;
-    let m = v
-        .as_object_mut()
-        .ok_or_else(|| anyhow!("fit did not serialise to an object"))?;
-    m.insert("fit_summary".into(), serde_json::to_value(&an.fit_summary)?);
-    m.insert("reduction".into(), serde_json::to_value(&an.reduction)?);
-    m.insert("box_cox".into(), serde_json::to_value(&an.box_cox)?);
-    m.insert("ridge".into(), serde_json::to_value(&an.ridge)?);
-    Ok(v)
+/// The JSON contract: the fit's fields at the top level (in their order) plus the extras.
+#[derive(serde::Serialize)]
+struct FitJson<'a> {
+    #[serde(flatten)]
+    fit: &'a FitResult,
+    fit_summary: &'a Option<doe::summary::FitSummary>,
+    reduction: &'a Option<doe::reduce::Reduction>,
+    box_cox: &'a Option<doe::boxcox::BoxCox>,
+    ridge: &'a Option<doe::canonical::Ridge>,
+}
+
+fn analysis_json(an: &Analysis) -> FitJson<'_> {
+    FitJson {
+        fit: &an.fit,
+        fit_summary: &an.fit_summary,
+        reduction: &an.reduction,
+        box_cox: &an.box_cox,
+        ridge: &an.ridge,
+    }
 }
 
 fn num(v: Option<f64>, w: usize) -> String {
@@ -553,6 +619,18 @@ fn render_fit(fit: &FitResult, diagnostics: bool) -> String {
             num(r.f_value, 14),
             pfmt(r.p_value),
             sig
+        );
+    }
+    if !fit.block_effects.0.is_empty() {
+        let _ = writeln!(
+            s,
+            "Block effects (sum to zero; predictions are at the average block): {}",
+            fit.block_effects
+                .0
+                .iter()
+                .map(|(b, e)| format!("{b}: {e:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     let st = &fit.fit_statistics;
@@ -842,7 +920,10 @@ fn run_optimize(a: OptimizeArgs) -> Result<()> {
     for r in &responses {
         t.column(r)?;
     }
-    let names = factor_names(&t, &a.factors, &responses)?;
+    let block = block_column(&t, &a.block, a.no_blocks)?;
+    let mut exclude = responses.clone();
+    exclude.extend(block.map(|b| t.headers[b].clone()));
+    let names = factor_names(&t, &a.factors, &exclude)?;
     // One coding for every response: the factor ranges over all rows (or --range).
     let mut ranges = parse_ranges(&a.ranges)?;
     for n in &names {
@@ -862,7 +943,7 @@ fn run_optimize(a: OptimizeArgs) -> Result<()> {
     let model = ModelSpec::parse(&a.model)?;
     let mut fits = Vec::new();
     for r in &responses {
-        let obs = read_observations(&t, &names, r, &ranges)?;
+        let obs = read_observations(&t, &names, r, &ranges, block)?;
         let opts = AnalysisOptions {
             model: model.clone(),
             reduce_alpha: a.reduce,
@@ -876,7 +957,7 @@ fn run_optimize(a: OptimizeArgs) -> Result<()> {
     let region = match a.region.trim().to_ascii_lowercase().as_str() {
         "cube" => Region::Cube,
         "sphere" => {
-            let obs = read_observations(&t, &names, &responses[0], &ranges)?;
+            let obs = read_observations(&t, &names, &responses[0], &ranges, block)?;
             let radius = obs
                 .coded()
                 .iter()

@@ -4,7 +4,7 @@
 
 use crate::doe::dist::t_quantile;
 use crate::doe::error::DoeError;
-use crate::doe::fit::{model_matrix, Observations};
+use crate::doe::fit::{design_matrix, Observations};
 use crate::doe::linalg::rss_estimable;
 use crate::doe::model::Term;
 use serde::{Deserialize, Serialize};
@@ -49,9 +49,9 @@ pub fn box_cox(obs: &Observations, terms: &[Term]) -> Result<BoxCox, DoeError> {
             "Box–Cox needs a strictly positive response".into(),
         ));
     }
-    let x = model_matrix(&obs.coded(), terms);
+    let (x, nb) = design_matrix(obs, terms);
     let n = obs.response.len();
-    let df = n.saturating_sub(terms.len()).max(1) as f64;
+    let df = n.saturating_sub(terms.len() + nb).max(1) as f64;
     let grid: Vec<f64> = (0..=600).map(|i| -3.0 + i as f64 * 0.01).collect();
     let vals: Vec<f64> = grid.iter().map(|&l| rss_at(obs, &x, l)).collect();
     let (mut bi, mut bv) = (0, f64::INFINITY);

@@ -9,7 +9,7 @@ use crate::doe::canonical::{self, Canonical};
 use crate::doe::dist::{f_sf, t_quantile, t_two_sided};
 use crate::doe::error::DoeError;
 use crate::doe::factor::Factor;
-use crate::doe::linalg::{dependent_columns, ols, quad_form, Ols};
+use crate::doe::linalg::{dependent_columns, ols, quad_form, rss_estimable, Ols};
 use crate::doe::model::{ModelSpec, Term};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -23,6 +23,9 @@ pub struct Observations {
     pub runs: Vec<Vec<f64>>,
     pub response_name: String,
     pub response: Vec<f64>,
+    /// Block label of each run, when the runs were blocked (`None`: one block).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blocks: Option<Vec<String>>,
 }
 
 impl Observations {
@@ -82,7 +85,55 @@ impl Observations {
             runs,
             response_name: response_name.to_string(),
             response,
+            blocks: None,
         })
+    }
+
+    /// The same runs, blocked: `labels[i]` is the block of run i. Fewer than two
+    /// distinct labels means no blocking.
+    pub fn with_blocks(mut self, labels: Vec<String>) -> Result<Observations, DoeError> {
+        if labels.len() != self.runs.len() {
+            return Err(DoeError::Data(format!(
+                "{} block labels for {} runs",
+                labels.len(),
+                self.runs.len()
+            )));
+        }
+        let distinct = labels.iter().filter(|l| **l != labels[0]).count();
+        self.blocks = if distinct == 0 { None } else { Some(labels) };
+        Ok(self)
+    }
+
+    /// The distinct block labels in order of first appearance (empty when unblocked).
+    pub fn block_levels(&self) -> Vec<String> {
+        let mut v: Vec<String> = Vec::new();
+        for l in self.blocks.iter().flatten() {
+            if !v.contains(l) {
+                v.push(l.clone());
+            }
+        }
+        v
+    }
+
+    /// Block columns (sum-to-zero coding, one fewer than the blocks): run i gets +1 in
+    /// the column of its block, and −1 in every column when it is in the last block.
+    pub fn block_columns(&self) -> Vec<Vec<f64>> {
+        let levels = self.block_levels();
+        let nb = levels.len().saturating_sub(1);
+        (0..self.runs.len())
+            .map(|i| {
+                let mut r = vec![0.0; nb];
+                if let Some(b) = &self.blocks {
+                    let l = levels.iter().position(|x| *x == b[i]).unwrap_or(0);
+                    if l == nb {
+                        r.iter_mut().for_each(|v| *v = -1.0);
+                    } else {
+                        r[l] = 1.0;
+                    }
+                }
+                r
+            })
+            .collect()
     }
 
     /// Like [`Observations::new`], coding each factor from its minimum and maximum
@@ -279,8 +330,12 @@ pub struct FitResult {
     /// Residual mean square (σ̂²) and its degrees of freedom.
     pub mse: f64,
     pub df_residual: usize,
-    /// (XᵀX)⁻¹ in coded units, for intervals at new points.
+    /// (XᵀX)⁻¹ in coded units for the model terms (at the average block), for
+    /// intervals at new points.
     pub xtx_inv: Vec<Vec<f64>>,
+    /// Block effects (sum to zero), when the runs were blocked; predictions are at the average block.
+    #[serde(default)]
+    pub block_effects: Equation,
 }
 
 impl FitResult {
@@ -361,6 +416,62 @@ pub fn model_matrix(coded: &[Vec<f64>], terms: &[Term]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The full regression matrix: intercept, block columns, then the other terms;
+/// returns it with the number of block columns.
+pub(crate) fn design_matrix(obs: &Observations, terms: &[Term]) -> (Vec<Vec<f64>>, usize) {
+    let xm = model_matrix(&obs.coded(), terms);
+    let bc = obs.block_columns();
+    let nb = bc.first().map_or(0, |r| r.len());
+    if nb == 0 {
+        return (xm, 0);
+    }
+    let x = xm
+        .iter()
+        .zip(&bc)
+        .map(|(r, b)| {
+            let mut row = vec![r[0]];
+            row.extend(b);
+            row.extend(&r[1..]);
+            row
+        })
+        .collect();
+    (x, nb)
+}
+
+/// Pure-error sum of squares and df: the residual of one mean per distinct point
+/// (plus block effects when blocked).
+pub(crate) fn pure_error(obs: &Observations) -> (f64, usize) {
+    let (groups, distinct) = obs.point_groups();
+    let y = &obs.response;
+    let n = y.len();
+    let bc = obs.block_columns();
+    if bc.first().map_or(0, |r| r.len()) == 0 {
+        let mut sums = vec![0.0; distinct];
+        let mut counts = vec![0usize; distinct];
+        for (g, v) in groups.iter().zip(y) {
+            sums[*g] += v;
+            counts[*g] += 1;
+        }
+        let ss = groups
+            .iter()
+            .zip(y)
+            .map(|(g, v)| (v - sums[*g] / counts[*g] as f64).powi(2))
+            .sum();
+        return (ss, n - distinct);
+    }
+    let x: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let mut r: Vec<f64> = (0..distinct)
+                .map(|g| f64::from(u8::from(groups[i] == g)))
+                .collect();
+            r.extend(&bc[i]);
+            r
+        })
+        .collect();
+    let (ss, rank) = rss_estimable(&x, y);
+    (ss, n - rank)
+}
+
 /// Checks that `terms` can be estimated from `obs`; returns the model matrix.
 pub(crate) fn checked_matrix(
     obs: &Observations,
@@ -402,16 +513,47 @@ pub fn fit_terms(obs: &Observations, terms: &[Term]) -> Result<FitResult, DoeErr
             "terms must have {k} exponents"
         )));
     }
-    let x = checked_matrix(obs, terms)?;
+    checked_matrix(obs, terms)?;
+    let (x, nb) = design_matrix(obs, terms);
     let y = &obs.response;
     let n = y.len();
     let p = terms.len();
+    if n <= p + nb {
+        return Err(DoeError::TooFewRuns {
+            terms: p + nb,
+            runs: n,
+        });
+    }
+    if nb > 0 {
+        let dep = dependent_columns(&x);
+        let aliased: Vec<String> = (0..x[0].len())
+            .filter(|&c| dep[c])
+            .map(|c| {
+                if c <= nb {
+                    "Block".to_string()
+                } else {
+                    terms[c - nb].name()
+                }
+            })
+            .collect();
+        if !aliased.is_empty() {
+            return Err(DoeError::Aliased(aliased));
+        }
+    }
+    // Column of term j in the full matrix.
+    let col = |j: usize| if j == 0 { 0 } else { j + nb };
     let o: Ols = ols(&x, y);
-    let df_res = n - p;
+    let df_res = n - p - nb;
     let mse = o.rss / df_res as f64;
     let mean = y.iter().sum::<f64>() / n as f64;
     let sst: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
-    let ss_model = sst - o.rss;
+    let ss_block = if nb > 0 {
+        let xb: Vec<Vec<f64>> = x.iter().map(|r| r[..=nb].to_vec()).collect();
+        sst - rss_estimable(&xb, y).0
+    } else {
+        0.0
+    };
+    let ss_model = sst - ss_block - o.rss;
 
     let mut anova = Vec::new();
     let row = |source: &str, ss: f64, df: usize, f_den: Option<(f64, usize)>| {
@@ -432,31 +574,24 @@ pub fn fit_terms(obs: &Observations, terms: &[Term]) -> Result<FitResult, DoeErr
             p_value: pv,
         }
     };
+    if nb > 0 {
+        anova.push(row("Block", ss_block, nb, None));
+    }
     if p > 1 {
         anova.push(row("Model", ss_model, p - 1, Some((mse, df_res))));
         for (j, t) in terms.iter().enumerate().skip(1) {
             // Type III (partial) SS of a one-column term: b_j² / c_jj.
-            let ss = o.beta[j] * o.beta[j] / o.xtx_inv[j][j];
+            let c = col(j);
+            let ss = o.beta[c] * o.beta[c] / o.xtx_inv[c][c];
             anova.push(row(&t.name(), ss, 1, Some((mse, df_res))));
         }
     }
     anova.push(row("Residual", o.rss, df_res, None));
     // Lack of fit / pure error from replicated points.
-    let (groups, distinct) = obs.point_groups();
-    let df_pe = n - distinct;
+    let (_, distinct) = obs.point_groups();
+    let (ss_pe, df_pe) = pure_error(obs);
     if df_pe > 0 {
-        let mut sums = vec![0.0; distinct];
-        let mut counts = vec![0usize; distinct];
-        for (g, v) in groups.iter().zip(y) {
-            sums[*g] += v;
-            counts[*g] += 1;
-        }
-        let ss_pe: f64 = groups
-            .iter()
-            .zip(y)
-            .map(|(g, v)| (v - sums[*g] / counts[*g] as f64).powi(2))
-            .sum();
-        let df_lof = df_res - df_pe;
+        let df_lof = df_res.saturating_sub(df_pe);
         let ms_pe = ss_pe / df_pe as f64;
         let ss_lof = (o.rss - ss_pe).max(0.0);
         if df_lof > 0 {
@@ -473,35 +608,37 @@ pub fn fit_terms(obs: &Observations, terms: &[Term]) -> Result<FitResult, DoeErr
         p_value: None,
     });
 
-    // Coefficients.
+    // Coefficients (block effects are reported apart).
     let tq = t_quantile(0.975, df_res as f64);
     let coefficients: Vec<Coefficient> = terms
         .iter()
         .enumerate()
         .map(|(j, t)| {
-            let se = (mse * o.xtx_inv[j][j]).sqrt();
-            let tv = o.beta[j] / se;
+            let c = col(j);
+            let se = (mse * o.xtx_inv[c][c]).sqrt();
+            let tv = o.beta[c] / se;
             let vif = if j == 0 {
                 None
             } else {
-                let m = x.iter().map(|r| r[j]).sum::<f64>() / n as f64;
-                let ssj: f64 = x.iter().map(|r| (r[j] - m).powi(2)).sum();
-                Some(o.xtx_inv[j][j] * ssj)
+                let m = x.iter().map(|r| r[c]).sum::<f64>() / n as f64;
+                let ssj: f64 = x.iter().map(|r| (r[c] - m).powi(2)).sum();
+                Some(o.xtx_inv[c][c] * ssj)
             };
             Coefficient {
                 term: t.name(),
-                estimate: o.beta[j],
+                estimate: o.beta[c],
                 std_error: se,
                 t_value: tv,
                 p_value: t_two_sided(tv, df_res as f64),
-                ci_low: o.beta[j] - tq * se,
-                ci_high: o.beta[j] + tq * se,
+                ci_low: o.beta[c] - tq * se,
+                ci_high: o.beta[c] + tq * se,
                 vif,
             }
         })
         .collect();
+    let beta: Vec<f64> = (0..p).map(|j| o.beta[col(j)]).collect();
 
-    // Fit statistics.
+    // Fit statistics; with blocks, R² values are taken after removing the block SS.
     let press: f64 = o
         .residuals
         .iter()
@@ -514,21 +651,28 @@ pub fn fit_terms(obs: &Observations, terms: &[Term]) -> Result<FitResult, DoeErr
             }
         })
         .sum();
-    let ymax = o.fitted.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let ymin = o.fitted.iter().cloned().fold(f64::INFINITY, f64::min);
+    // Predictions at the average block, over the design runs.
+    let model_pred: Vec<f64> = x
+        .iter()
+        .map(|r| (0..p).map(|j| beta[j] * r[col(j)]).sum())
+        .collect();
+    let ymax = model_pred.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let ymin = model_pred.iter().cloned().fold(f64::INFINITY, f64::min);
     let sd = mse.sqrt();
+    let base = sst - ss_block;
     let fit_statistics = FitStatistics {
         std_dev: sd,
         mean,
         cv_percent: 100.0 * sd / mean,
-        r_squared: 1.0 - o.rss / sst,
-        adj_r_squared: 1.0 - mse / (sst / (n - 1) as f64),
-        pred_r_squared: 1.0 - press / sst,
+        r_squared: 1.0 - o.rss / base,
+        adj_r_squared: 1.0 - mse / (base / (n - 1 - nb) as f64),
+        pred_r_squared: 1.0 - press / base,
         press,
         adeq_precision: (ymax - ymin) / (p as f64 * mse / n as f64).sqrt(),
     };
 
     // Diagnostics.
+    let pp = (p + nb) as f64;
     let diagnostics = (0..n)
         .map(|i| {
             let h = o.leverage[i];
@@ -548,20 +692,34 @@ pub fn fit_terms(obs: &Observations, terms: &[Term]) -> Result<FitResult, DoeErr
                 leverage: h,
                 internally_studentized: r,
                 externally_studentized: t,
-                cooks_distance: r * r * h / (p as f64 * (1.0 - h)),
+                cooks_distance: r * r * h / (pp * (1.0 - h)),
                 dffits: t * (h / (1.0 - h)).sqrt(),
             }
         })
+        .collect();
+    let levels = obs.block_levels();
+    let block_effects = if nb > 0 {
+        let mut v: Vec<(String, f64)> = (0..nb)
+            .map(|l| (levels[l].clone(), o.beta[1 + l]))
+            .collect();
+        let last = -v.iter().map(|e| e.1).sum::<f64>();
+        v.push((levels[nb].clone(), last));
+        Equation(v)
+    } else {
+        Equation::default()
+    };
+    let xtx_inv: Vec<Vec<f64>> = (0..p)
+        .map(|a| (0..p).map(|b| o.xtx_inv[col(a)][col(b)]).collect())
         .collect();
 
     let equation_coded = Equation(
         terms
             .iter()
-            .zip(&o.beta)
+            .zip(&beta)
             .map(|(t, b)| (t.name(), *b))
             .collect(),
     );
-    let equation_actual = actual_equation(&obs.factors, terms, &o.beta);
+    let equation_actual = actual_equation(&obs.factors, terms, &beta);
 
     let mut fit = FitResult {
         response: obs.response_name.clone(),
@@ -580,7 +738,8 @@ pub fn fit_terms(obs: &Observations, terms: &[Term]) -> Result<FitResult, DoeErr
         diagnostics,
         mse,
         df_residual: df_res,
-        xtx_inv: o.xtx_inv,
+        xtx_inv,
+        block_effects,
     };
     fit.canonical = canonical::canonical(&fit);
     Ok(fit)

@@ -4,7 +4,7 @@
 
 use crate::doe::dist::f_sf;
 use crate::doe::error::DoeError;
-use crate::doe::fit::{fit_terms, model_matrix, Observations};
+use crate::doe::fit::{design_matrix, fit_terms, pure_error, Observations};
 use crate::doe::linalg::rss_estimable;
 use crate::doe::model::{ModelSpec, Term};
 use serde::{Deserialize, Serialize};
@@ -76,31 +76,17 @@ pub fn fit_summary(obs: &Observations) -> Result<FitSummary, DoeError> {
     let k = obs.factors.len();
     let y = &obs.response;
     let n = y.len();
-    let coded = obs.coded();
-    let (groups, distinct) = obs.point_groups();
-    let df_pe = n - distinct;
-    let ss_pe: f64 = {
-        let mut s = vec![0.0; distinct];
-        let mut c = vec![0usize; distinct];
-        for (g, v) in groups.iter().zip(y) {
-            s[*g] += v;
-            c[*g] += 1;
-        }
-        groups
-            .iter()
-            .zip(y)
-            .map(|(g, v)| (v - s[*g] / c[*g] as f64).powi(2))
-            .sum()
-    };
+    let (ss_pe, df_pe) = pure_error(obs);
+    let nb = obs.block_levels().len().saturating_sub(1);
     // Residual SS and rank of each family (estimable part).
     let mut rss = Vec::new();
     let mut rank = Vec::new();
     let mut aliased = Vec::new();
     for i in 0..5 {
         let terms: Vec<Term> = family(i).terms(k)?;
-        let x = model_matrix(&coded, &terms);
+        let (x, _) = design_matrix(obs, &terms);
         let (r, rk) = rss_estimable(&x, y);
-        aliased.push(rk < terms.len());
+        aliased.push(rk < terms.len() + nb);
         rss.push(r);
         rank.push(rk);
     }
@@ -115,6 +101,19 @@ pub fn fit_summary(obs: &Observations) -> Result<FitSummary, DoeError> {
         p_value: None,
         aliased: false,
     }];
+    if nb > 0 {
+        // Blocks enter right after the mean, as Design-Expert lists them.
+        let mean_only = y.iter().map(|v| (v - mean).powi(2)).sum::<f64>();
+        sequential.push(SequentialRow {
+            source: "Block vs Mean".into(),
+            sum_of_squares: mean_only - rss[0],
+            df: rank[0] - 1,
+            mean_square: Some((mean_only - rss[0]) / (rank[0] - 1).max(1) as f64),
+            f_value: None,
+            p_value: None,
+            aliased: false,
+        });
+    }
     let mut last = 0;
     for i in 1..5 {
         let df = rank[i].saturating_sub(rank[last]);
@@ -131,7 +130,15 @@ pub fn fit_summary(obs: &Observations) -> Result<FitSummary, DoeError> {
             (None, None)
         };
         sequential.push(SequentialRow {
-            source: format!("{} vs {}", NAMES[i], NAMES[last]),
+            source: format!(
+                "{} vs {}",
+                NAMES[i],
+                if last == 0 && nb > 0 {
+                    "Block"
+                } else {
+                    NAMES[last]
+                }
+            ),
             sum_of_squares: ss,
             df,
             mean_square: Some(ms),
