@@ -168,3 +168,33 @@ fn doe_randomized_run_order_is_seeded() {
         assert_eq!((r.run_order - 1) / 9 + 1, r.block);
     }
 }
+
+/// Blocks are orthogonal to every column of the full quadratic model (centre points
+/// shared out evenly), so block effects do not bias the coefficients.
+#[test]
+fn doe_bbd_blocks_are_orthogonal_to_the_quadratic_model() {
+    use remora::doe::ModelSpec;
+    for (k, center) in [(4, 3), (5, 6), (6, 6), (7, 6)] {
+        let d = box_behnken(&factors(k), center, true).unwrap();
+        let terms = ModelSpec::Quadratic.terms(k).unwrap();
+        let n = d.runs.len() as f64;
+        for b in 1..=d.blocks {
+            let ind: Vec<f64> = d
+                .runs
+                .iter()
+                .map(|r| f64::from(u8::from(r.block == b)))
+                .collect();
+            let mi = ind.iter().sum::<f64>() / n;
+            for t in &terms[1..] {
+                let col: Vec<f64> = d.runs.iter().map(|r| t.eval(&r.coded)).collect();
+                let mc = col.iter().sum::<f64>() / n;
+                let dot: f64 = ind.iter().zip(&col).map(|(a, c)| (a - mi) * (c - mc)).sum();
+                assert!(
+                    dot.abs() < 1e-9,
+                    "{k} factors, block {b} not orthogonal to {}",
+                    t.name()
+                );
+            }
+        }
+    }
+}

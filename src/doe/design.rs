@@ -129,8 +129,12 @@ fn two_level(m: usize) -> Vec<Vec<f64>> {
 /// (others at 0), with the block each belongs to in the published blocked design.
 /// 3 factors: pairs AB, AC, BC (Design-Expert's order). 4 and 5 factors: the pairs
 /// in Box & Behnken's (1960) orthogonal blocks (4 factors in the order Stat-Ease's
-/// dexpy uses). 6 and 7 factors: the published three-factor generator sets; their
-/// two blocks are the half-fractions of each 2^3 (product of the varied levels −/+).
+/// dexpy uses, 5 factors in R rsm's order). 6 and 7 factors: the published
+/// three-factor generator sets, each factor in three (6) or three of seven (7) sets
+/// and every pair together at least once (R rsm 2.10 lists {1,5,6} for the fifth
+/// 6-factor set, which never varies factors 2 and 6 together, so BF would not be
+/// estimable; {2,5,6} is the balanced set). Their two blocks are the half-fractions of
+/// each 2^3 (sign of the product of the varied levels), orthogonal to the full quadratic.
 /// Generator sets (factor indices varied together) with their block (0: by half-fraction).
 type Generators = Vec<(Vec<usize>, usize)>;
 
@@ -154,15 +158,15 @@ fn bbd_generators(k: usize) -> Result<(Generators, usize), DoeError> {
         5 => (
             g(&[
                 (&[0, 1], 1),
-                (&[2, 3], 1),
-                (&[1, 4], 1),
                 (&[0, 2], 1),
+                (&[2, 3], 1),
                 (&[3, 4], 1),
-                (&[1, 2], 2),
+                (&[1, 4], 1),
                 (&[0, 3], 2),
-                (&[2, 4], 2),
                 (&[0, 4], 2),
+                (&[1, 2], 2),
                 (&[1, 3], 2),
+                (&[2, 4], 2),
             ]),
             2,
         ),
