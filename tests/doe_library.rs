@@ -414,3 +414,33 @@ fn doe_blocked_fit_separates_block_effects() {
         .unwrap()
         .contains("\"block_effects\":{\"1\""));
 }
+
+#[test]
+fn doe_analyze_design_keeps_coding_and_blocks() {
+    let f = vec![
+        Factor::parse("Longitudinal frequency=1:3").unwrap(),
+        Factor::parse("Strip depth[mm]=10:18").unwrap(),
+        Factor::parse("Transverse frequency=2:6").unwrap(),
+    ];
+    let d = box_behnken(&f, 5, false).unwrap();
+    let y: Vec<f64> = d
+        .runs
+        .iter()
+        .map(|r| 1.0 + r.coded[0] + 0.5 * r.coded[1] * r.coded[1] + 0.01 * r.std_order as f64)
+        .collect();
+    let an = remora::doe::analyze_design(&d, "M", &y, &AnalysisOptions::default()).unwrap();
+    assert_eq!(an.fit.factors[1].unit, "mm");
+    assert_eq!(an.fit.n, 17);
+    let factors4: Vec<Factor> = (0..4)
+        .map(|i| Factor::new(&format!("X{i}"), "", 0.0, 1.0).unwrap())
+        .collect();
+    let b = box_behnken(&factors4, 3, true).unwrap();
+    let y: Vec<f64> = b
+        .runs
+        .iter()
+        .map(|r| r.block as f64 + r.coded[0] + 0.01 * r.std_order as f64)
+        .collect();
+    let an = remora::doe::analyze_design(&b, "y", &y, &AnalysisOptions::default()).unwrap();
+    assert_eq!(an.fit.anova[0].source, "Block");
+    assert!(remora::doe::analyze_design(&b, "y", &y[1..], &AnalysisOptions::default()).is_err());
+}

@@ -368,8 +368,11 @@ fn factor_names(t: &Table, given: &Option<String>, exclude: &[String]) -> Result
     if names.is_empty() {
         bail!("{}: no factor columns", t.path);
     }
-    for n in &names {
+    for (i, n) in names.iter().enumerate() {
         t.column(n)?;
+        if names[..i].contains(n) {
+            bail!("factor '{n}' is given twice");
+        }
     }
     Ok(names)
 }

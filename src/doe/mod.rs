@@ -4,7 +4,8 @@
 //! Entry points the CLI and the service call:
 //! - designs: [`design::box_behnken`], [`design::central_composite`],
 //!   [`design::three_level_factorial`], [`design::Design::randomize`];
-//! - analysis: [`analyze`] (fit + fit summary + optional reduction + Box–Cox),
+//! - analysis: [`analyze`] (fit + fit summary + optional reduction + Box–Cox + ridge)
+//!   on [`Observations`], or [`analyze_design`] on a [`Design`] and its responses,
 //!   or the parts: [`fit::fit`], [`summary::fit_summary`], [`reduce::backward_elimination`],
 //!   [`boxcox::box_cox`], [`canonical::ridge_analysis`];
 //! - optimisation: [`optimize::optimize`], [`optimize::confirm`];
@@ -69,6 +70,40 @@ pub struct Analysis {
     pub box_cox: Option<boxcox::BoxCox>,
     /// Ridge analysis, when the stationary point lies outside the coded cube (or does not exist).
     pub ridge: Option<canonical::Ridge>,
+}
+
+/// Observations from a design and the responses of its runs (in the design's
+/// standard order, `runs[i]` ↔ `responses[i]`): the factors keep the design's coding
+/// and a blocked design's blocks become block labels.
+pub fn observations_from_design(
+    design: &Design,
+    response_name: &str,
+    responses: &[f64],
+) -> Result<Observations, DoeError> {
+    let obs = Observations::new(
+        design.factors.clone(),
+        design.runs.iter().map(|r| r.actual.clone()).collect(),
+        response_name,
+        responses.to_vec(),
+    )?;
+    if design.blocks > 1 {
+        obs.with_blocks(design.runs.iter().map(|r| r.block.to_string()).collect())
+    } else {
+        Ok(obs)
+    }
+}
+
+/// [`analyze`] for the responses of a design's runs (see [`observations_from_design`]).
+pub fn analyze_design(
+    design: &Design,
+    response_name: &str,
+    responses: &[f64],
+    opts: &AnalysisOptions,
+) -> Result<Analysis, DoeError> {
+    analyze(
+        &observations_from_design(design, response_name, responses)?,
+        opts,
+    )
 }
 
 /// Fits `model` to the observations and computes the requested extras.
