@@ -143,9 +143,12 @@ pub struct OptimizeArgs {
     /// Ignore any Block column.
     #[arg(long)]
     pub no_blocks: bool,
-    /// Confirmation runs at the top solution: NAME=v1:v2:... (repeatable).
+    /// Confirmation runs at a solution (see --confirm-rank): NAME=v1:v2:... (repeatable).
     #[arg(long = "confirm")]
     pub confirm: Vec<String>,
+    /// Which ranked solution the confirmation runs were made at.
+    #[arg(long, default_value_t = 1)]
+    pub confirm_rank: usize,
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -982,8 +985,15 @@ fn run_optimize(a: OptimizeArgs) -> Result<()> {
     if !a.confirm.is_empty() {
         let best = res
             .solutions
-            .first()
-            .ok_or_else(|| anyhow!("no solution to confirm"))?;
+            .iter()
+            .find(|s| s.rank == a.confirm_rank)
+            .ok_or_else(|| {
+                anyhow!(
+                    "--confirm-rank {}: there are {} solutions",
+                    a.confirm_rank,
+                    res.solutions.len()
+                )
+            })?;
         for c in &a.confirm {
             let (name, vals) = c
                 .split_once('=')
@@ -1054,7 +1064,7 @@ fn run_optimize(a: OptimizeArgs) -> Result<()> {
         }
     }
     for c in &confirmations {
-        let _ = writeln!(s, "\nConfirmation of {} at solution 1: mean of {} runs {:.6}, 95% PI for that mean {:.6} .. {:.6}: {}", c.response, c.n, c.observed_mean, c.pi_low, c.pi_high, if c.inside { "confirmed (inside)" } else { "NOT confirmed (outside)" });
+        let _ = writeln!(s, "\nConfirmation of {} at solution {}: mean of {} runs {:.6}, 95% PI for that mean {:.6} .. {:.6}: {}", c.response, a.confirm_rank, c.n, c.observed_mean, c.pi_low, c.pi_high, if c.inside { "confirmed (inside)" } else { "NOT confirmed (outside)" });
     }
     print!("{s}");
     Ok(())
