@@ -443,3 +443,37 @@ fn cancel_flag_stops_and_progress_reports() {
     );
     assert!(s.time - t0 < 101.0 * s.config.dt);
 }
+
+#[test]
+fn a_moving_wall_carries_a_resting_particle() {
+    // a plate rising at 10 mm/s lifts the particle resting on it by far more
+    // than the neighbour skin: the wall-contact candidates must follow the wall
+    let model = ContactModelSpec {
+        normal: NormalModel::Hertz,
+        ..ContactModelSpec::default()
+    };
+    let p = one(Vec3::new(0.0, 0.0, R), Vec3::ZERO, Vec3::ZERO);
+    let mut walls = floor();
+    walls[0].velocity = [0.0, 0.0, 0.01];
+    let mut s = sim(
+        plain_set(0.5, 0.5, 0.1, model),
+        p,
+        &walls,
+        4e-6,
+        Vec3::new(0.0, 0.0, -9.81),
+    );
+    s.run(50_000, 1000, &mut RunControl::default(), |_| Flow::Continue);
+    let plate_z = 0.01 * s.time;
+    let gap = s.particles.pos[0].z - R - plate_z;
+    assert!(plate_z > 10.0 * s.config.skin);
+    assert!(gap < 0.0 && gap > -1e-5, "rides on the plate: gap {gap}");
+    assert!(
+        (s.particles.vel[0].z - 0.01).abs() < 1e-4,
+        "{:?}",
+        s.particles.vel[0]
+    );
+    assert!(
+        s.wall_reaction(0).z < 0.0,
+        "the particle presses on the plate"
+    );
+}

@@ -26,6 +26,7 @@ pub fn parse(text: &str) -> Result<DataFile, String> {
     let mut atoms: Vec<DataAtom> = Vec::new();
     let (mut lo, mut hi) = (Vec3::ZERO, Vec3::ZERO);
     let mut section = "";
+    let mut index: std::collections::HashMap<u64, usize> = Default::default();
     let num = |s: &str, line: usize| {
         s.parse::<f64>()
             .map_err(|_| format!("line {line}: `{s}` is not a number"))
@@ -80,16 +81,19 @@ pub fn parse(text: &str) -> Result<DataFile, String> {
                 });
             }
             "vel" => {
+                if index.len() != atoms.len() {
+                    index = atoms.iter().enumerate().map(|(k, a)| (a.id, k)).collect();
+                }
                 if f.len() < 7 {
                     return Err(format!("line {line}: expected `id vx vy vz wx wy wz`"));
                 }
                 let id: u64 = f[0]
                     .parse()
                     .map_err(|_| format!("line {line}: bad atom id `{}`", f[0]))?;
-                let a = atoms
-                    .iter_mut()
-                    .find(|a| a.id == id)
+                let k = *index
+                    .get(&id)
                     .ok_or_else(|| format!("line {line}: velocity for unknown atom {id}"))?;
+                let a = &mut atoms[k];
                 a.vel = Vec3::new(num(f[1], line)?, num(f[2], line)?, num(f[3], line)?);
                 a.omega = Vec3::new(num(f[4], line)?, num(f[5], line)?, num(f[6], line)?);
             }

@@ -31,6 +31,7 @@ pub struct Particles {
     pub inv_inertia: Vec<f64>,
     pub material: Vec<u16>,
     pub motion: Vec<Motion>,
+    next_id: u32,
 }
 
 /// A particle to add.
@@ -68,7 +69,8 @@ impl Particles {
     }
 
     pub fn push(&mut self, p: ParticleInit) -> u32 {
-        let id = self.id.iter().max().map_or(0, |m| m + 1);
+        let id = self.next_id;
+        self.next_id += 1;
         let mass = 4.0 / 3.0 * PI * p.radius.powi(3) * p.density;
         let inertia = 0.4 * mass * p.radius * p.radius;
         self.id.push(id);

@@ -100,10 +100,15 @@ pub struct Simulation {
     /// Per-task force/torque accumulators, `tasks × N` (see `compute_forces`).
     acc: Vec<Acc>,
     tasks: usize,
-    /// Wall-contact history, `walls.len()` slots per particle (at least one).
-    wall_hist: Vec<ContactHistory>,
-    /// Wall-contact force on each particle, same layout (for measurements).
-    wall_force: Vec<Vec3>,
+    /// Particle–wall candidates (within reach + skin at the last rebuild),
+    /// grouped by particle: `wc_start[i]..wc_start[i + 1]`.
+    wc_start: Vec<u32>,
+    wc_wall: Vec<u16>,
+    wc_hist: Vec<ContactHistory>,
+    /// Force and torque of each candidate contact on its particle.
+    wc_out: Vec<Acc>,
+    /// Wall origins at the last rebuild (moving walls trigger rebuilds too).
+    wall_ref: Vec<Vec3>,
     reach: f64,
     pool: Option<rayon::ThreadPool>,
     scratch: Scratch,
@@ -116,8 +121,9 @@ struct Scratch {
     inv: Vec<u32>,
     permute: PermuteScratch,
     hist: Vec<ContactHistory>,
-    walls: Vec<ContactHistory>,
-    wall_force: Vec<Vec3>,
+    wc_start: Vec<u32>,
+    wc_wall: Vec<u16>,
+    wc_hist: Vec<ContactHistory>,
     old_nl: NeighborList,
 }
 
@@ -201,7 +207,6 @@ impl Simulation {
                 )));
             }
         }
-        let nws = walls.len().max(1);
         let n = particles.len();
         let mut sim = Simulation {
             particles,
@@ -217,8 +222,11 @@ impl Simulation {
             pair_hist: Vec::new(),
             acc: Vec::new(),
             tasks: 1,
-            wall_hist: vec![ContactHistory::default(); n * nws],
-            wall_force: vec![Vec3::ZERO; n * nws],
+            wc_start: vec![0; n + 1],
+            wc_wall: Vec::new(),
+            wc_hist: Vec::new(),
+            wc_out: Vec::new(),
+            wall_ref: Vec::new(),
             reach,
             pool,
             scratch: Scratch::default(),
@@ -237,15 +245,10 @@ impl Simulation {
         self.wall_coeffs[wall][m as usize].as_ref()
     }
 
-    fn nws(&self) -> usize {
-        self.walls.len().max(1)
-    }
-
     /// Rebuilds the neighbour list (reordering slots by cell if configured) and
     /// carries every contact's history over.
     fn rebuild(&mut self) {
         let n = self.particles.len();
-        let nws = self.nws();
         let s = &mut self.scratch;
         std::mem::swap(&mut s.old_nl, &mut self.nl);
         self.nl.skin = self.config.skin;
@@ -258,17 +261,6 @@ impl Simulation {
                 &mut s.perm,
             );
             self.particles.permute(&s.perm, &mut s.permute);
-            s.walls.clear();
-            s.wall_force.clear();
-            for &o in &s.perm {
-                let o = o as usize;
-                s.walls
-                    .extend_from_slice(&self.wall_hist[o * nws..(o + 1) * nws]);
-                s.wall_force
-                    .extend_from_slice(&self.wall_force[o * nws..(o + 1) * nws]);
-            }
-            std::mem::swap(&mut s.walls, &mut self.wall_hist);
-            std::mem::swap(&mut s.wall_force, &mut self.wall_force);
         } else {
             s.perm.clear();
             s.perm.extend(0..n as u32);
@@ -310,7 +302,56 @@ impl Simulation {
         self.acc.clear();
         self.acc.resize(self.tasks * n, Acc::default());
         s.inv.clear();
+        self.rebuild_wall_candidates();
         self.forces_valid = false;
+    }
+
+    /// Lists the walls each particle may touch before the next rebuild and
+    /// carries the wall-contact history over (slots may have been permuted).
+    fn rebuild_wall_candidates(&mut self) {
+        let n = self.particles.len();
+        let s = &mut self.scratch;
+        std::mem::swap(&mut s.wc_start, &mut self.wc_start);
+        std::mem::swap(&mut s.wc_wall, &mut self.wc_wall);
+        std::mem::swap(&mut s.wc_hist, &mut self.wc_hist);
+        let have_old = s.wc_start.len() == n + 1;
+        self.wc_start.clear();
+        self.wc_wall.clear();
+        self.wc_hist.clear();
+        let reach = self.reach + self.config.skin;
+        let p = &self.particles;
+        for i in 0..n {
+            self.wc_start.push(self.wc_wall.len() as u32);
+            for (w, wall) in self.walls.iter().enumerate() {
+                if wall.contact(p.pos[i], p.radius[i], reach).is_none() {
+                    continue;
+                }
+                let mut h = ContactHistory::default();
+                if have_old {
+                    let o = s.perm[i] as usize;
+                    let (a, b) = (s.wc_start[o] as usize, s.wc_start[o + 1] as usize);
+                    if let Some(k) = s.wc_wall[a..b].iter().position(|&x| x as usize == w) {
+                        h = s.wc_hist[a + k];
+                    }
+                }
+                self.wc_wall.push(w as u16);
+                self.wc_hist.push(h);
+            }
+        }
+        self.wc_start.push(self.wc_wall.len() as u32);
+        self.wc_out.clear();
+        self.wc_out.resize(self.wc_wall.len(), Acc::default());
+        self.wall_ref.clear();
+        self.wall_ref.extend(self.walls.iter().map(|w| w.origin()));
+    }
+
+    /// True when a prescribed wall moved more than half the skin since the last rebuild.
+    fn walls_moved(&self) -> bool {
+        let lim = 0.25 * self.config.skin * self.config.skin;
+        self.walls
+            .iter()
+            .zip(&self.wall_ref)
+            .any(|(w, r)| (w.origin() - *r).norm2() > lim)
     }
 
     /// Advances one time step.
@@ -324,7 +365,7 @@ impl Simulation {
         for w in &mut self.walls {
             w.advance(dt);
         }
-        if self.nl.needs_rebuild(&self.particles.pos) {
+        if self.nl.needs_rebuild(&self.particles.pos) || self.walls_moved() {
             self.rebuild();
             self.counters.neighbor_builds += 1;
         }
@@ -472,32 +513,49 @@ impl Simulation {
                     }
                 });
         }
+        // Pass 2, per particle–wall candidate: each writes its own output slot.
+        {
+            let p = &self.particles;
+            let walls = &self.walls;
+            let wall_coeffs = &self.wall_coeffs;
+            let reach = self.reach;
+            let wc_owner = &self.wc_start;
+            let wc_wall = &self.wc_wall;
+            let m = self.wc_hist.len();
+            let cw = self.chunk(m);
+            // owner of candidate k: found by walking wc_start alongside k
+            self.wc_hist
+                .par_chunks_mut(cw)
+                .zip(self.wc_out.par_chunks_mut(cw))
+                .enumerate()
+                .for_each(|(ci, (hs, outs))| {
+                    let base = ci * cw;
+                    let mut i = wc_owner.partition_point(|&s| s as usize <= base) - 1;
+                    for (k, (h, out)) in hs.iter_mut().zip(outs.iter_mut()).enumerate() {
+                        let kk = base + k;
+                        while wc_owner[i + 1] as usize <= kk {
+                            i += 1;
+                        }
+                        let w = wc_wall[kk] as usize;
+                        *out =
+                            wall_contact(p, &walls[w], &wall_coeffs[w], i, reach, dt, damp_dt, h);
+                    }
+                });
+        }
+        // Pass 3, per particle: the task accumulators in order, walls, gravity.
         let c = self.chunk(n);
-        let nws = self.nws();
         let g = self.config.gravity;
         let p = &mut self.particles;
-        let (pos, vel, omega, radius, mass, inertia, material, motion) = (
-            &p.pos,
-            &p.vel,
-            &p.omega,
-            &p.radius,
-            &p.mass,
-            &p.inertia,
-            &p.material,
-            &p.motion,
-        );
+        let (mass, motion) = (&p.mass, &p.motion);
         let acc = &self.acc;
         let tasks = self.tasks;
-        let walls = &self.walls;
-        let wall_coeffs = &self.wall_coeffs;
-        let reach = self.reach;
+        let wc_start = &self.wc_start;
+        let wc_out = &self.wc_out;
         p.force
             .par_chunks_mut(c)
             .zip(p.torque.par_chunks_mut(c))
-            .zip(self.wall_hist.par_chunks_mut(c * nws))
-            .zip(self.wall_force.par_chunks_mut(c * nws))
             .enumerate()
-            .for_each(|(ci, (((fs, ts), whs), wfs))| {
+            .for_each(|(ci, (fs, ts))| {
                 let base = ci * c;
                 for k in 0..fs.len() {
                     let i = base + k;
@@ -511,53 +569,9 @@ impl Simulation {
                         f += a.f;
                         t += a.t;
                     }
-                    for (w, wall) in walls.iter().enumerate() {
-                        let h = &mut whs[k * nws + w];
-                        let wf = &mut wfs[k * nws + w];
-                        let Some(geo) = wall.contact(pos[i], radius[i], reach) else {
-                            if h.touching {
-                                *h = ContactHistory::default();
-                                *wf = Vec3::ZERO;
-                            }
-                            continue;
-                        };
-                        let Some(cf) = &wall_coeffs[w][material[i] as usize] else {
-                            continue;
-                        };
-                        let r_star = if geo.wall_radius.is_infinite() {
-                            radius[i]
-                        } else {
-                            radius[i] * geo.wall_radius / (radius[i] + geo.wall_radius)
-                        };
-                        let l_i = if geo.wall_radius.is_infinite() {
-                            radius[i] - geo.delta
-                        } else {
-                            radius[i] - 0.5 * geo.delta
-                        };
-                        let n = geo.n;
-                        let cp = pos[i] - n * l_i;
-                        let v_rel = vel[i] - omega[i].cross(n) * l_i - wall.velocity_at(cp);
-                        let inp = ContactInput {
-                            n,
-                            delta: geo.delta,
-                            r_star,
-                            m_star: mass[i],
-                            inv_m_tangential: 1.0 / mass[i] + l_i * l_i / inertia[i],
-                            damp_dt,
-                            i_red: inertia[i],
-                            l_i,
-                            l_j: 0.0,
-                            v_rel,
-                            w_rel: omega[i],
-                            dt,
-                        };
-                        if let Some(o) = interact(cf, &inp, h) {
-                            f += o.force;
-                            t += o.torque_i;
-                            *wf = o.force;
-                        } else {
-                            *wf = Vec3::ZERO;
-                        }
+                    for o in &wc_out[wc_start[i] as usize..wc_start[i + 1] as usize] {
+                        f += o.f;
+                        t += o.t;
                     }
                     fs[k] = f;
                     ts[k] = t;
@@ -568,10 +582,11 @@ impl Simulation {
 
     /// Total force that the particles exert on wall `w` (sum of reactions).
     pub fn wall_reaction(&self, w: usize) -> Vec3 {
-        let nws = self.nws();
         let mut f = Vec3::ZERO;
-        for i in 0..self.particles.len() {
-            f -= self.wall_force[i * nws + w];
+        for (o, &ww) in self.wc_out.iter().zip(&self.wc_wall) {
+            if ww as usize == w {
+                f -= o.f;
+            }
         }
         f
     }
@@ -579,13 +594,7 @@ impl Simulation {
     /// Contact statistics at the current state.
     pub fn contact_stats(&self) -> ContactStats {
         let pp = self.pair_hist.iter().filter(|h| h.touching).count();
-        let pw = self
-            .wall_hist
-            .iter()
-            .take(self.particles.len() * self.walls.len().max(1))
-            .filter(|h| h.touching)
-            .count();
-        let pw = if self.walls.is_empty() { 0 } else { pw };
+        let pw = self.wc_hist.iter().filter(|h| h.touching).count();
         let n = self.particles.len().max(1) as f64;
         ContactStats {
             particle_contacts: pp,
@@ -607,8 +616,11 @@ impl Simulation {
         let per_pair =
             (8 + std::mem::size_of::<ContactHistory>() + std::mem::size_of::<ContactOutput>() + 4)
                 as f64;
-        let walls = (self.nws() * (std::mem::size_of::<ContactHistory>() + 24)) as f64;
-        Particles::bytes_per_particle() as f64 + 24.0 + 16.0 + walls + per_pair * pairs / n
+        let per_wall =
+            (2 + std::mem::size_of::<ContactHistory>() + std::mem::size_of::<Acc>()) as f64;
+        let walls = per_wall * self.wc_wall.len() as f64 / n + 4.0;
+        let acc = (self.tasks * std::mem::size_of::<Acc>()) as f64;
+        Particles::bytes_per_particle() as f64 + 24.0 + acc + walls + per_pair * pairs / n
     }
 }
 
@@ -627,6 +639,63 @@ pub struct ContactStats {
     /// Mean particle–particle contacts per particle (2·pairs/N).
     pub coordination_number: f64,
     pub neighbor_pairs: usize,
+}
+
+/// The contact law between particle `i` and a wall (one candidate).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn wall_contact(
+    p: &Particles,
+    wall: &WallState,
+    coeffs: &[Option<PairCoeffs>],
+    i: usize,
+    reach: f64,
+    dt: f64,
+    damp_dt: f64,
+    h: &mut ContactHistory,
+) -> Acc {
+    let r = p.radius[i];
+    let Some(geo) = wall.contact(p.pos[i], r, reach) else {
+        *h = ContactHistory::default();
+        return Acc::default();
+    };
+    let Some(cf) = &coeffs[p.material[i] as usize] else {
+        return Acc::default();
+    };
+    let plane = geo.wall_radius.is_infinite();
+    let r_star = if plane {
+        r
+    } else {
+        r * geo.wall_radius / (r + geo.wall_radius)
+    };
+    let l_i = if plane {
+        r - geo.delta
+    } else {
+        r - 0.5 * geo.delta
+    };
+    let n = geo.n;
+    let cp = p.pos[i] - n * l_i;
+    let inp = ContactInput {
+        n,
+        delta: geo.delta,
+        r_star,
+        m_star: p.mass[i],
+        inv_m_tangential: p.inv_mass[i] + l_i * l_i * p.inv_inertia[i],
+        damp_dt,
+        i_red: p.inertia[i],
+        l_i,
+        l_j: 0.0,
+        v_rel: p.vel[i] - p.omega[i].cross(n) * l_i - wall.velocity_at(cp),
+        w_rel: p.omega[i],
+        dt,
+    };
+    match interact(cf, &inp, h) {
+        Some(o) => Acc {
+            f: o.force,
+            t: o.torque_i,
+        },
+        None => Acc::default(),
+    }
 }
 
 /// The particle–particle contact law for one listed pair; `None` when the pair

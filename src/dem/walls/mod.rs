@@ -108,6 +108,11 @@ impl WallState {
         self.velocity
     }
 
+    /// Reference point of the wall (moves with its prescribed motion).
+    pub fn origin(&self) -> Vec3 {
+        self.origin
+    }
+
     /// Advances the prescribed motion by `dt`.
     pub fn advance(&mut self, dt: f64) {
         self.origin += self.velocity * dt;
