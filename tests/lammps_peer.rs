@@ -103,10 +103,8 @@ fn live_lammps_bed556_keeps_the_same_contact_number() {
     // thermo: step time atoms ke cn_avg; take the last row
     let cn_lammps: f64 = log
         .lines()
-        .filter(|l| {
-            l.split_whitespace().count() == 5 && l.trim_start().starts_with(char::is_numeric)
-        })
-        .last()
+        .rev()
+        .find(|l| l.split_whitespace().count() == 5 && l.trim_start().starts_with(char::is_numeric))
         .and_then(|l| l.split_whitespace().nth(4).and_then(|v| v.parse().ok()))
         .expect("LAMMPS thermo output");
     let data = lammps_data::parse(lammps_data::BED_556).unwrap();
