@@ -131,6 +131,7 @@ fn floor() -> Vec<Wall> {
         },
         material: "galvanized_steel".into(),
         velocity: [0.0; 3],
+        rotation: None,
     }]
 }
 

@@ -107,8 +107,10 @@ pub struct Simulation {
     wc_hist: Vec<ContactHistory>,
     /// Force and torque of each candidate contact on its particle.
     wc_out: Vec<Acc>,
-    /// Wall origins at the last rebuild (moving walls trigger rebuilds too).
-    wall_ref: Vec<Vec3>,
+    /// Wall poses at the last rebuild and the particles' bounding-box corners
+    /// then (moving walls trigger rebuilds too).
+    wall_ref: Vec<crate::dem::walls::Pose>,
+    probe_ref: Vec<Vec3>,
     reach: f64,
     pool: Option<rayon::ThreadPool>,
     scratch: Scratch,
@@ -227,6 +229,7 @@ impl Simulation {
             wc_hist: Vec::new(),
             wc_out: Vec::new(),
             wall_ref: Vec::new(),
+            probe_ref: Vec::new(),
             reach,
             pool,
             scratch: Scratch::default(),
@@ -248,7 +251,12 @@ impl Simulation {
     /// Rebuilds the neighbour list (reordering slots by cell if configured) and
     /// carries every contact's history over.
     fn rebuild(&mut self) {
-        let n = self.particles.len();
+        self.rebuild_keeping(None);
+    }
+
+    /// [`rebuild`](Self::rebuild), dropping the slots where `keep` is false.
+    fn rebuild_keeping(&mut self, keep: Option<&[bool]>) {
+        let n_old = self.particles.len();
         let s = &mut self.scratch;
         std::mem::swap(&mut s.old_nl, &mut self.nl);
         self.nl.skin = self.config.skin;
@@ -260,11 +268,17 @@ impl Simulation {
                 self.reach,
                 &mut s.perm,
             );
-            self.particles.permute(&s.perm, &mut s.permute);
         } else {
             s.perm.clear();
-            s.perm.extend(0..n as u32);
+            s.perm.extend(0..n_old as u32);
         }
+        if let Some(keep) = keep {
+            s.perm.retain(|&o| keep[o as usize]);
+        }
+        if self.config.reorder || keep.is_some() {
+            self.particles.permute(&s.perm, &mut s.permute);
+        }
+        let n = self.particles.len();
         self.nl
             .build(&self.particles.pos, &self.particles.radius, self.reach);
         // carry pair history over: new pair (i, j) was old (perm[i], perm[j])
@@ -273,7 +287,7 @@ impl Simulation {
         self.pair_hist
             .resize(self.nl.len(), ContactHistory::default());
         let old = &s.old_nl;
-        if !s.hist.is_empty() && old.row_start.len() == n + 1 {
+        if !s.hist.is_empty() && old.row_start.len() == n_old + 1 {
             for k in 0..self.nl.len() {
                 let (oi, oj) = (
                     s.perm[self.nl.pair_i[k] as usize],
@@ -314,7 +328,8 @@ impl Simulation {
         std::mem::swap(&mut s.wc_start, &mut self.wc_start);
         std::mem::swap(&mut s.wc_wall, &mut self.wc_wall);
         std::mem::swap(&mut s.wc_hist, &mut self.wc_hist);
-        let have_old = s.wc_start.len() == n + 1;
+        // the previous candidates, indexed by the slots before `s.perm`
+        let have_old = !s.wc_start.is_empty();
         self.wc_start.clear();
         self.wc_wall.clear();
         self.wc_hist.clear();
@@ -342,16 +357,57 @@ impl Simulation {
         self.wc_out.clear();
         self.wc_out.resize(self.wc_wall.len(), Acc::default());
         self.wall_ref.clear();
-        self.wall_ref.extend(self.walls.iter().map(|w| w.origin()));
+        self.wall_ref.extend(self.walls.iter().map(|w| *w.pose()));
+        // the corners of the particles' bounding box probe how far a wall moved
+        self.probe_ref.clear();
+        if n > 0 {
+            let (mut lo, mut hi) = (p.pos[0], p.pos[0]);
+            for x in &p.pos {
+                lo = Vec3::new(lo.x.min(x.x), lo.y.min(x.y), lo.z.min(x.z));
+                hi = Vec3::new(hi.x.max(x.x), hi.y.max(x.y), hi.z.max(x.z));
+            }
+            for k in 0..8 {
+                let pick = |bit: usize, a: f64, b: f64| if k & bit == 0 { a } else { b };
+                self.probe_ref.push(Vec3::new(
+                    pick(1, lo.x, hi.x),
+                    pick(2, lo.y, hi.y),
+                    pick(4, lo.z, hi.z),
+                ));
+            }
+        }
     }
 
-    /// True when a prescribed wall moved more than half the skin since the last rebuild.
+    /// True when a wall surface near the particles moved more than half the skin
+    /// since the last rebuild (translation and rotation alike).
     fn walls_moved(&self) -> bool {
         let lim = 0.25 * self.config.skin * self.config.skin;
-        self.walls
-            .iter()
-            .zip(&self.wall_ref)
-            .any(|(w, r)| (w.origin() - *r).norm2() > lim)
+        self.walls.iter().zip(&self.wall_ref).any(|(w, old)| {
+            let now = w.pose();
+            now != old
+                && self
+                    .probe_ref
+                    .iter()
+                    .any(|&c| (now.to_world(old.to_body(c)) - c).norm2() > lim)
+        })
+    }
+
+    /// Removes the particles for which `remove(particles, slot)` is true and
+    /// returns their (id, mass); contacts of the others keep their history.
+    pub fn remove_particles(
+        &mut self,
+        remove: impl Fn(&Particles, usize) -> bool,
+    ) -> Vec<(u32, f64)> {
+        let p = &self.particles;
+        let keep: Vec<bool> = (0..p.len()).map(|i| !remove(p, i)).collect();
+        let gone: Vec<(u32, f64)> = (0..p.len())
+            .filter(|&i| !keep[i])
+            .map(|i| (p.id[i], p.mass[i]))
+            .collect();
+        if !gone.is_empty() {
+            self.rebuild_keeping(Some(&keep));
+            self.counters.neighbor_builds += 1;
+        }
+        gone
     }
 
     /// Advances one time step.
@@ -362,8 +418,9 @@ impl Simulation {
         let dt = self.config.dt;
         self.kick(0.5 * dt);
         self.drift(dt);
+        let t_next = self.time + dt;
         for w in &mut self.walls {
-            w.advance(dt);
+            w.set_time(t_next);
         }
         if self.nl.needs_rebuild(&self.particles.pos) || self.walls_moved() {
             self.rebuild();
@@ -686,7 +743,7 @@ fn wall_contact(
         l_i,
         l_j: 0.0,
         v_rel: p.vel[i] - p.omega[i].cross(n) * l_i - wall.velocity_at(cp),
-        w_rel: p.omega[i],
+        w_rel: p.omega[i] - wall.angular_velocity(),
         dt,
     };
     match interact(cf, &inp, h) {

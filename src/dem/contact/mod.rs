@@ -146,9 +146,10 @@ pub struct ContactInput {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ContactHistory {
     pub touching: bool,
-    /// Tangential spring displacement ξ (m), i relative to j.
+    /// Elastic tangential spring force on i (N), built incrementally.
     pub xi_t: Vec3,
-    /// Rolling spring displacement ψ (m).
+    /// Rolling history: the spring displacement ψ (m) of `spring_dashpot`, or
+    /// the stick-stage tilt θ (rad) of `constant_torque`.
     pub xi_r: Vec3,
     /// √a of the last step (JKR warm start; 0 = none).
     pub sqrt_a: f64,
@@ -219,9 +220,16 @@ pub fn interact(
     match c.spec.rolling {
         RollingModel::None => {}
         RollingModel::ConstantTorque => {
-            let w_roll = inp.w_rel - n * inp.w_rel.dot(n);
             let (ti, tj) = rolling::constant_torque(
-                w_roll, c.mu_r, f_crit, inp.l_i, inp.l_j, inp.i_red, inp.dt,
+                &mut h.xi_r,
+                n,
+                inp.w_rel,
+                c.mu_r,
+                f_crit,
+                inp.l_i,
+                inp.l_j,
+                inp.i_red,
+                inp.dt,
             );
             torque_i += ti;
             torque_j += tj;

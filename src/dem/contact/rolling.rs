@@ -1,10 +1,9 @@
 //! Rolling-resistance sub-models.
 //!
-//! - `constant_torque` (EDEM type A): τ_i = −μ_r F_crit l_i ω̂_r, opposing the
-//!   relative rolling velocity ω_r (ω_i − ω_j without its twist part). Near
-//!   ω_r = 0 the constant torque would flip sign every step (chatter); the
-//!   magnitude is therefore limited to the torque that stops ω_r within one step,
-//!   I_red|ω_r|/dt, which leaves the sliding/rolling regime unchanged.
+//! - `constant_torque` (EDEM type A): τ_i = −μ_r F_crit l_i ω̂_r while rolling,
+//!   opposing the relative rolling velocity ω_r (ω_i − ω_j without its twist
+//!   part); at rest a stiff stick stage holds loads below that torque (see
+//!   [`constant_torque`]) instead of letting the sphere creep.
 //! - `spring_dashpot` (elastic–plastic spring–dashpot, the "sds" of LAMMPS):
 //!   rolling displacement ψ (history) grows by v_r dt, v_r = R*(ω_i − ω_j) × n;
 //!   F_r = −k_r ψ − γ_r v_r capped at μ_r F_crit (plastic); τ_i = R* n × F_r, τ_j = −τ_i.
@@ -25,11 +24,27 @@ pub enum RollingModel {
     None,
 }
 
-/// Type A: torques on i and j. `w_roll` is the rolling part of ω_i − ω_j.
+/// Stiffness of the stick stage of `constant_torque`, as κ·I_red/dt²
+/// (ω_n·dt = √κ per contact), and its damping ratio. A particle shares its
+/// rotation among ~6–12 contacts, so each contact's stage must be soft enough
+/// that their sum stays well inside the explicit limits (Σκ < 1, Σ c·dt/I < 2).
+const STICK_KAPPA: f64 = 0.02;
+const STICK_ZETA: f64 = 0.5;
+
+/// Type A: torques on i and j. `w_rel` is ω_i − ω_j; only its rolling part
+/// (normal to `n`) is resisted. Rolling, the torque is the constant
+/// μ_r F_crit l opposing ω_r, as EDEM's type A. At rest, a bare constant torque
+/// cannot hold a sustained load: it flips sign each step and a loaded sphere
+/// creeps at a rate set by dt. Here the static regime is a stiff, damped rotational spring (stiffness κ·I_red/dt², a numerical penalty, not a
+/// material constant; the elastic tilt it allows is ~μ_r g dt²/(κ·0.4R), below
+/// 1e-4 rad for the paste) capped at the same torque, so below the cap the
+/// sphere holds and above it rolls with exactly type A's torque.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn constant_torque(
-    w_roll: Vec3,
+    history: &mut Vec3,
+    n: Vec3,
+    w_rel: Vec3,
     mu_r: f64,
     f_crit: f64,
     l_i: f64,
@@ -37,15 +52,28 @@ pub fn constant_torque(
     i_red: f64,
     dt: f64,
 ) -> (Vec3, Vec3) {
-    let w = w_roll.norm();
-    if w == 0.0 {
+    let w_roll = w_rel - n * w_rel.dot(n);
+    let cap = mu_r * f_crit * l_i;
+    if cap <= 0.0 {
+        *history = Vec3::ZERO;
         return (Vec3::ZERO, Vec3::ZERO);
     }
-    let dir = w_roll * (1.0 / w);
-    let stop = i_red * w / dt;
-    let ti = (mu_r * f_crit * l_i).min(stop);
-    let tj = (mu_r * f_crit * l_j).min(stop);
-    (dir * (-ti), dir * tj)
+    let k = STICK_KAPPA * i_red / (dt * dt);
+    let c0 = 2.0 * STICK_ZETA * (k * i_red).sqrt();
+    let c = c0 / (1.0 + c0 * dt / i_red);
+    // the history holds ψ = θ × n, which (unlike θ) is the same seen from
+    // either body (θ → −θ, n → −n), so swapping the pair keeps it
+    let theta = n.cross(rotate_into_plane(*history, n)) + w_roll * dt;
+    let mut t = theta * (-k) - w_roll * c;
+    let t2 = t.norm2();
+    let theta = if t2 > cap * cap {
+        t = t * (cap / t2.sqrt());
+        (t + w_roll * c) * (-1.0 / k)
+    } else {
+        theta
+    };
+    *history = theta.cross(n);
+    (t, t * (-l_j / l_i))
 }
 
 /// Spring–dashpot–slider: returns (τ_i, τ_j).
@@ -84,12 +112,47 @@ mod tests {
     use super::*;
 
     #[test]
-    fn constant_torque_opposes_rolling_and_does_not_overshoot() {
-        let w = Vec3::new(0.0, 2.0, 0.0);
-        let (ti, tj) = constant_torque(w, 0.5, 1.0, 1e-3, 1e-3, 1e-9, 1e-6);
-        assert!((ti.y + 0.5e-3).abs() < 1e-15 && (tj.y - 0.5e-3).abs() < 1e-15);
-        let (ti, _) = constant_torque(Vec3::new(0.0, 1e-6, 0.0), 0.5, 1.0, 1e-3, 1e-3, 1e-9, 1e-6);
-        assert!((ti.y + 1e-9).abs() < 1e-20, "limited to I|w|/dt: {ti:?}");
+    fn constant_torque_opposes_rolling_and_holds_at_rest() {
+        let n = Vec3::new(0.0, 0.0, 1.0);
+        let mut h = Vec3::ZERO;
+        // rolling fast: the full type A torque μ_r F l, opposing ω
+        let (ti, tj) = constant_torque(
+            &mut h,
+            n,
+            Vec3::new(0.0, 2.0, 0.0),
+            0.5,
+            1.0,
+            1e-3,
+            1e-3,
+            1e-9,
+            1e-6,
+        );
+        assert!(
+            (ti.y + 0.5e-3).abs() < 1e-15 && (tj.y - 0.5e-3).abs() < 1e-15,
+            "{ti:?}"
+        );
+        // the twist part is not resisted
+        let mut h = Vec3::ZERO;
+        let (ti, _) = constant_torque(
+            &mut h,
+            n,
+            Vec3::new(0.0, 0.0, 5.0),
+            0.5,
+            1.0,
+            1e-3,
+            1e-3,
+            1e-9,
+            1e-6,
+        );
+        assert_eq!(ti, Vec3::ZERO);
+        // at rest with a stored tilt: a restoring torque below the cap
+        let mut h = Vec3::new(0.0, 1e-9, 0.0).cross(n);
+        let (ti, _) = constant_torque(&mut h, n, Vec3::ZERO, 0.5, 1.0, 1e-3, 1e-3, 1e-9, 1e-6);
+        assert!(ti.y < 0.0 && ti.y > -0.5e-3, "{ti:?}");
+        // the same contact seen from the other body gives the opposite torque
+        let mut hs = Vec3::new(0.0, 1e-9, 0.0).cross(n);
+        let (ts, _) = constant_torque(&mut hs, -n, Vec3::ZERO, 0.5, 1.0, 1e-3, 1e-3, 1e-9, 1e-6);
+        assert!((ts + ti).norm() < 1e-18, "{ts:?} vs {ti:?}");
     }
 
     #[test]

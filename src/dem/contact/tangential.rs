@@ -1,10 +1,10 @@
 //! Tangential sub-models: Mindlin spring with history and a Coulomb cap.
 //!
-//! The history ξ (tangential displacement of the contact) is carried in the
-//! tangent plane (rotated with the contact normal, magnitude kept) and grows by
-//! v_t·dt each step. F_t = −k_t ξ − c_t v_t with k_t = S_t = 8G*a. When
-//! |F_t| > μ F_crit the force is cut to the cap and the spring is reset so that
-//! it holds exactly the capped force (sliding).
+//! The history (the elastic tangential force) is carried in the tangent plane
+//! (rotated with the contact normal, magnitude kept) and grows by −k_t·v_t·dt
+//! each step, k_t = S_t = 8G*a; F_t = F_s − c_t v_t. When |F_t| > μ F_crit the
+//! force is cut to the cap and the spring is reset so that it holds exactly the
+//! capped force (sliding).
 
 use super::super::vec3::Vec3;
 use serde::{Deserialize, Serialize};
@@ -65,6 +65,14 @@ pub fn rotate_into_plane(h: Vec3, n: Vec3) -> Vec3 {
 }
 
 /// Mindlin spring with history; returns the tangential force on `i`.
+///
+/// The history is the spring force itself, built incrementally,
+/// F_s ← rot(F_s) − k_t(a)·v_t·dt (LAMMPS's `mindlin/force`, EDEM's incremental
+/// form). With a total-displacement spring F = −k_t(a)·ξ the stiffness rises with
+/// the contact radius while ξ is held, which does work on the contact: a JKR
+/// contact whose radius oscillates pumps energy into a rattling particle. The
+/// incremental spring only ever changes by k_t·Δξ, so loading and unloading the
+/// normal direction cannot.
 #[inline(always)]
 pub fn mindlin(
     history: &mut Vec3,
@@ -75,16 +83,15 @@ pub fn mindlin(
     c_t: f64,
     cap: f64,
 ) -> Vec3 {
-    let h = rotate_into_plane(*history, n) + v_t * dt;
-    let mut f = h * (-k_t) - v_t * c_t;
+    let fs = rotate_into_plane(*history, n) - v_t * (k_t * dt);
+    let mut f = fs - v_t * c_t;
     let f2 = f.norm2();
     if f2 > cap * cap {
-        let fm = f2.sqrt();
-        f = f * (cap / fm);
+        f = f * (cap / f2.sqrt());
         // the spring holds what the cap leaves after damping
-        *history = (f + v_t * c_t) * (-1.0 / k_t);
+        *history = f + v_t * c_t;
     } else {
-        *history = h;
+        *history = fs;
     }
     f
 }
@@ -106,6 +113,24 @@ mod tests {
         }
         let f = mindlin(&mut h, n, Vec3::ZERO, 1e-3, 1000.0, 0.0, 0.05);
         assert!((f.x + 0.05).abs() < 1e-12, "{f:?}");
+    }
+
+    #[test]
+    fn a_stiffening_contact_does_no_work_on_a_held_spring() {
+        // displace, then stiffen (the contact radius grows) without moving
+        let n = Vec3::new(0.0, 0.0, 1.0);
+        let mut h = Vec3::ZERO;
+        let f0 = mindlin(
+            &mut h,
+            n,
+            Vec3::new(1e-3, 0.0, 0.0),
+            1e-3,
+            1000.0,
+            0.0,
+            10.0,
+        );
+        let f1 = mindlin(&mut h, n, Vec3::ZERO, 1e-3, 4000.0, 0.0, 10.0);
+        assert_eq!(f0, f1, "the held force does not grow with the stiffness");
     }
 
     #[test]

@@ -91,6 +91,7 @@ pub fn build(data: &DataFile, spec: &BedSpec) -> Result<(Simulation, TimeStep), 
         shape: WallShape::Plane { point, normal },
         material: material.into(),
         velocity: [0.0; 3],
+        rotation: None,
     };
     let (lo, hi) = (data.lo, data.hi);
     let walls = vec![

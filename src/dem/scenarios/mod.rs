@@ -3,6 +3,9 @@
 //! Each kind lives in its own file.
 
 pub mod bed;
+pub mod drip_droop;
+pub mod factory;
+pub mod protocol;
 pub mod pulloff;
 
 use super::contact::ContactModelSpec;
@@ -12,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 pub use bed::{BedSpec, BedStats};
+pub use drip_droop::DripDroopSpec;
 pub use pulloff::{PulloffGeometry, PulloffSpec};
 
 /// A scenario spec; `kind` selects the variant.
@@ -19,18 +23,23 @@ pub use pulloff::{PulloffGeometry, PulloffSpec};
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ScenarioSpec {
     Pulloff(PulloffSpec),
+    DripDroop(DripDroopSpec),
 }
 
 impl ScenarioSpec {
     pub fn kind(&self) -> &'static str {
         match self {
             ScenarioSpec::Pulloff(_) => "pulloff",
+            ScenarioSpec::DripDroop(_) => "drip_droop",
         }
     }
 
     /// Every kind this build knows, with its default spec.
     pub fn examples() -> Vec<ScenarioSpec> {
-        vec![ScenarioSpec::Pulloff(PulloffSpec::default())]
+        vec![
+            ScenarioSpec::Pulloff(PulloffSpec::default()),
+            ScenarioSpec::DripDroop(DripDroopSpec::default()),
+        ]
     }
 
     pub fn example(kind: &str) -> Option<ScenarioSpec> {
@@ -48,6 +57,7 @@ impl ScenarioSpec {
     pub fn validate(&self) -> Result<(), ScenarioError> {
         match self {
             ScenarioSpec::Pulloff(s) => s.validate(),
+            ScenarioSpec::DripDroop(s) => s.validate(),
         }
     }
 
@@ -60,6 +70,7 @@ impl ScenarioSpec {
         self.validate()?;
         match self {
             ScenarioSpec::Pulloff(s) => s.run(threads, control),
+            ScenarioSpec::DripDroop(s) => s.run(threads, control),
         }
     }
 }

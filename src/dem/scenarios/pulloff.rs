@@ -169,6 +169,7 @@ impl PulloffSpec {
                 },
                 material: self.substrate.clone(),
                 velocity: [0.0; 3],
+                rotation: None,
             });
             (0usize, Vec3::new(-v, 0.0, 0.0))
         };

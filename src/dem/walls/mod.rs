@@ -1,10 +1,18 @@
-//! Walls (geometry the particles touch). At this stage: the infinite plane and
-//! the sphere; meshes, finite plates, cylinders and the ribbed tape plug in as
-//! further variants. Each wall carries a material and a prescribed rigid motion
-//! (translation velocity; rotation about an axis comes with the scenarios), and
-//! reports the wall velocity at the contact point for damping and friction.
+//! Walls (geometry the particles touch): the infinite plane, the sphere and the
+//! finite rectangular plate (whose edges and corners are real: a particle past
+//! an edge touches the edge line, past a corner the corner point). Meshes,
+//! cylinders and the ribbed tape plug in as further variants.
+//!
+//! Each wall is a rigid body: its shape is given at t = 0 and moves with a
+//! prescribed motion, a constant translation velocity plus an optional turn by
+//! `angle_deg` about an axis through a pivot at a constant rate (the paper's
+//! rotating vice). Contacts are computed in the wall's own frame, and the wall
+//! velocity at the contact point, v + ω × (x − pivot), enters damping and friction.
+
+pub mod motion;
 
 use super::vec3::Vec3;
+pub use motion::{Mat3, Pose, Rotation};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -14,6 +22,15 @@ pub enum WallShape {
     Plane { point: [f64; 3], normal: [f64; 3] },
     /// A rigid sphere of `radius` (particles outside it).
     Sphere { center: [f64; 3], radius: f64 },
+    /// A thin rectangular plate (both faces, edges and corners are contact
+    /// features): centre, unit normal, in-plane axis `u` (the other is n × u)
+    /// and half extents along u and n × u (m).
+    Rectangle {
+        center: [f64; 3],
+        normal: [f64; 3],
+        u_axis: [f64; 3],
+        half_extents: [f64; 2],
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -25,6 +42,20 @@ pub struct Wall {
     /// Prescribed translation velocity (m/s).
     #[serde(default)]
     pub velocity: [f64; 3],
+    /// Prescribed turn (the rotating vice).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<Rotation>,
+}
+
+impl Wall {
+    pub fn fixed(shape: WallShape, material: &str) -> Self {
+        Wall {
+            shape,
+            material: material.into(),
+            velocity: [0.0; 3],
+            rotation: None,
+        }
+    }
 }
 
 /// The geometric contact of a particle with a wall.
@@ -34,8 +65,30 @@ pub struct WallContactGeom {
     pub n: Vec3,
     /// Overlap δ (negative = gap).
     pub delta: f64,
-    /// Curvature radius of the wall at the contact (∞ for a plane).
+    /// Curvature radius of the wall at the contact (∞ for a plane, a face, an
+    /// edge or a corner: edges and corners use the plane's contact law).
     pub wall_radius: f64,
+}
+
+/// Body-frame geometry of a wall.
+#[derive(Debug, Clone)]
+enum Geometry {
+    Plane {
+        point: Vec3,
+        normal: Vec3,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f64,
+    },
+    Rectangle {
+        center: Vec3,
+        n: Vec3,
+        u: Vec3,
+        v: Vec3,
+        hu: f64,
+        hv: f64,
+    },
 }
 
 /// A wall prepared for the step loop.
@@ -44,77 +97,280 @@ pub struct WallState {
     pub shape: WallShape,
     pub material: u16,
     pub velocity: Vec3,
-    origin: Vec3,
-    normal: Vec3,
-    radius: f64,
+    pub rotation: Option<Rotation>,
+    geometry: Geometry,
+    /// Pose now (body → world) and the time it belongs to.
+    pose: Pose,
+    time: f64,
+}
+
+fn unit(a: [f64; 3], field: &str) -> Result<Vec3, String> {
+    let n = Vec3::from_array(a);
+    if !(n.is_finite() && n.norm() > 0.0) {
+        return Err(format!("{field}: must be a non-zero finite vector"));
+    }
+    Ok(n.normalized())
+}
+
+fn finite(a: [f64; 3], field: &str) -> Result<Vec3, String> {
+    let v = Vec3::from_array(a);
+    if !v.is_finite() {
+        return Err(format!("{field}: must be finite"));
+    }
+    Ok(v)
 }
 
 impl WallState {
     pub fn new(w: &Wall, material: u16) -> Result<Self, String> {
-        let (origin, normal, radius) = match &w.shape {
-            WallShape::Plane { point, normal } => {
-                let n = Vec3::from_array(*normal);
-                if !(n.is_finite() && n.norm() > 0.0) {
-                    return Err("shape.normal: must be a non-zero finite vector".into());
-                }
-                (Vec3::from_array(*point), n.normalized(), f64::INFINITY)
-            }
+        let geometry = match &w.shape {
+            WallShape::Plane { point, normal } => Geometry::Plane {
+                point: finite(*point, "shape.point")?,
+                normal: unit(*normal, "shape.normal")?,
+            },
             WallShape::Sphere { center, radius } => {
                 if !(radius.is_finite() && *radius > 0.0) {
                     return Err("shape.radius: must be a finite number > 0".into());
                 }
-                (Vec3::from_array(*center), Vec3::ZERO, *radius)
+                Geometry::Sphere {
+                    center: finite(*center, "shape.center")?,
+                    radius: *radius,
+                }
+            }
+            WallShape::Rectangle {
+                center,
+                normal,
+                u_axis,
+                half_extents,
+            } => {
+                let n = unit(*normal, "shape.normal")?;
+                let u0 = unit(*u_axis, "shape.u_axis")?;
+                let u = (u0 - n * u0.dot(n)).normalized();
+                if u.norm() == 0.0 {
+                    return Err("shape.u_axis: must not be parallel to the normal".into());
+                }
+                let [hu, hv] = *half_extents;
+                if !(hu.is_finite() && hv.is_finite() && hu > 0.0 && hv > 0.0) {
+                    return Err("shape.half_extents: must be finite numbers > 0".into());
+                }
+                Geometry::Rectangle {
+                    center: finite(*center, "shape.center")?,
+                    n,
+                    u,
+                    v: n.cross(u),
+                    hu,
+                    hv,
+                }
             }
         };
+        if let Some(r) = &w.rotation {
+            r.validate().map_err(|e| format!("rotation.{e}"))?;
+        }
+        let velocity = finite(w.velocity, "velocity")?;
         Ok(WallState {
             shape: w.shape.clone(),
             material,
-            velocity: Vec3::from_array(w.velocity),
-            origin,
-            normal,
-            radius,
+            velocity,
+            rotation: w.rotation.clone(),
+            geometry,
+            pose: Pose::IDENTITY,
+            time: 0.0,
         })
     }
 
-    /// Contact geometry with a sphere at `p` of radius `r`; `None` when farther than `reach`.
+    /// Contact geometry with a sphere at `p` (world) of radius `r`; `None` when
+    /// farther than `reach`.
     #[inline(always)]
     pub fn contact(&self, p: Vec3, r: f64, reach: f64) -> Option<WallContactGeom> {
-        if self.radius.is_infinite() {
-            let d = (p - self.origin).dot(self.normal);
-            let delta = r - d;
-            (delta > -reach).then_some(WallContactGeom {
-                n: self.normal,
-                delta,
-                wall_radius: f64::INFINITY,
-            })
-        } else {
-            let dv = p - self.origin;
-            let d = dv.norm();
-            let delta = r + self.radius - d;
-            if delta <= -reach || d == 0.0 {
-                return None;
+        let moving = !self.pose.is_identity();
+        let pb = if moving { self.pose.to_body(p) } else { p };
+        let g = match &self.geometry {
+            Geometry::Plane { point, normal } => {
+                let delta = r - (pb - *point).dot(*normal);
+                if delta <= -reach {
+                    return None;
+                }
+                WallContactGeom {
+                    n: *normal,
+                    delta,
+                    wall_radius: f64::INFINITY,
+                }
             }
-            Some(WallContactGeom {
-                n: dv * (1.0 / d),
-                delta,
-                wall_radius: self.radius,
-            })
+            Geometry::Sphere { center, radius } => {
+                let dv = pb - *center;
+                let d = dv.norm();
+                let delta = r + radius - d;
+                if delta <= -reach || d == 0.0 {
+                    return None;
+                }
+                WallContactGeom {
+                    n: dv * (1.0 / d),
+                    delta,
+                    wall_radius: *radius,
+                }
+            }
+            Geometry::Rectangle {
+                center,
+                n,
+                u,
+                v,
+                hu,
+                hv,
+            } => {
+                let d = pb - *center;
+                let (a, b, h) = (d.dot(*u), d.dot(*v), d.dot(*n));
+                if h.abs() >= r + reach {
+                    return None;
+                }
+                let (ca, cb) = (a.clamp(-hu, *hu), b.clamp(-hv, *hv));
+                let inside = ca == a && cb == b;
+                if inside {
+                    // a face: the side the particle is on
+                    let (nn, dist) = if h >= 0.0 { (*n, h) } else { (-*n, -h) };
+                    if dist == 0.0 {
+                        return None;
+                    }
+                    WallContactGeom {
+                        n: nn,
+                        delta: r - dist,
+                        wall_radius: f64::INFINITY,
+                    }
+                } else {
+                    // an edge or a corner: the closest point of the rectangle
+                    let cp = *u * ca + *v * cb;
+                    let dv = d - cp;
+                    let dist = dv.norm();
+                    let delta = r - dist;
+                    if delta <= -reach || dist == 0.0 {
+                        return None;
+                    }
+                    // as LIGGGHTS does for mesh edges: the contact law of a plane
+                    // (R* = r) along the normal to the closest point
+                    WallContactGeom {
+                        n: dv * (1.0 / dist),
+                        delta,
+                        wall_radius: f64::INFINITY,
+                    }
+                }
+            }
+        };
+        Some(if moving {
+            WallContactGeom {
+                n: self.pose.rot.mul(g.n),
+                ..g
+            }
+        } else {
+            g
+        })
+    }
+
+    /// Velocity of the wall surface at world point `x`: v + ω × (x − pivot(t)).
+    #[inline(always)]
+    pub fn velocity_at(&self, x: Vec3) -> Vec3 {
+        match &self.rotation {
+            Some(r) => {
+                let w = r.angular_velocity(self.time);
+                let pivot = Vec3::from_array(r.pivot) + self.velocity * self.time;
+                self.velocity + w.cross(x - pivot)
+            }
+            None => self.velocity,
         }
     }
 
-    /// Velocity of the wall surface at point `x`.
+    /// Angular velocity of the wall now (rad/s).
     #[inline(always)]
-    pub fn velocity_at(&self, _x: Vec3) -> Vec3 {
-        self.velocity
+    pub fn angular_velocity(&self) -> Vec3 {
+        match &self.rotation {
+            Some(r) => r.angular_velocity(self.time),
+            None => Vec3::ZERO,
+        }
     }
 
-    /// Reference point of the wall (moves with its prescribed motion).
-    pub fn origin(&self) -> Vec3 {
-        self.origin
+    /// The pose (body → world) at the current time.
+    pub fn pose(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// Sets the prescribed motion to time `t`.
+    pub fn set_time(&mut self, t: f64) {
+        self.time = t;
+        self.pose = Pose::at(self.velocity, self.rotation.as_ref(), t);
     }
 
     /// Advances the prescribed motion by `dt`.
     pub fn advance(&mut self, dt: f64) {
-        self.origin += self.velocity * dt;
+        self.set_time(self.time + dt);
+    }
+
+    /// Whether the wall is still moving or will move after `t`.
+    pub fn moving_after(&self, t: f64) -> bool {
+        self.velocity.norm2() > 0.0
+            || self
+                .rotation
+                .as_ref()
+                .is_some_and(|r| t < r.start_s + r.duration_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rect() -> WallState {
+        let w = Wall::fixed(
+            WallShape::Rectangle {
+                center: [0.0; 3],
+                normal: [0.0, 0.0, 1.0],
+                u_axis: [1.0, 0.0, 0.0],
+                half_extents: [0.01, 0.02],
+            },
+            "x",
+        );
+        WallState::new(&w, 0).unwrap()
+    }
+
+    #[test]
+    fn rectangle_face_edge_and_corner() {
+        let w = rect();
+        let r = 1e-3;
+        let f = w.contact(Vec3::new(0.005, 0.0, 0.0009), r, 0.0).unwrap();
+        assert!((f.delta - 1e-4).abs() < 1e-15 && f.n.z == 1.0);
+        let b = w.contact(Vec3::new(0.005, 0.0, -0.0009), r, 0.0).unwrap();
+        assert!(b.n.z == -1.0, "the underside is a face too");
+        // beyond the +u edge at 45°: the edge line
+        let e = w.contact(Vec3::new(0.0105, 0.0, 0.0005), r, 0.0).unwrap();
+        let d = (0.0005f64 * 0.0005 + 0.0005 * 0.0005).sqrt();
+        assert!((e.delta - (r - d)).abs() < 1e-15 && (e.n.x - e.n.z).abs() < 1e-12);
+        // beyond the corner
+        let c = w.contact(Vec3::new(0.0105, 0.0205, 0.0), r, 0.0).unwrap();
+        assert!((c.delta - (r - 0.0005 * 2f64.sqrt())).abs() < 1e-15);
+        assert!(w.contact(Vec3::new(0.02, 0.0, 0.0), r, 0.0).is_none());
+    }
+
+    #[test]
+    fn turned_plate_moves_its_contacts_and_surface_velocity() {
+        let mut w = rect();
+        w.rotation = Some(Rotation {
+            axis: [1.0, 0.0, 0.0],
+            pivot: [0.0; 3],
+            angle_deg: 90.0,
+            start_s: 0.0,
+            duration_s: 1.0,
+        });
+        w.set_time(1.0);
+        // the plate now stands in the x–z plane, its normal along −y
+        let g = w
+            .contact(Vec3::new(0.0, -0.0009, 0.005), 1e-3, 0.0)
+            .unwrap();
+        assert!(
+            (g.n.y + 1.0).abs() < 1e-12 && (g.delta - 1e-4).abs() < 1e-12,
+            "{g:?}"
+        );
+        w.set_time(0.5);
+        let v = w.velocity_at(Vec3::new(0.0, 0.0, 0.01));
+        // ω = π/2 rad/s about x; at (0, 0, 0.01): ω × r = −0.01·π/2 ŷ
+        assert!(
+            (v.y + 0.01 * std::f64::consts::FRAC_PI_2).abs() < 1e-12,
+            "{v:?}"
+        );
     }
 }

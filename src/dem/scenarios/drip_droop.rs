@@ -1,0 +1,312 @@
+//! `drip_droop`: the seed's drip test (§2.4.1, Figure 6). `paste_mass_g` of paste
+//! is placed on a `plate_mm` plate of `substrate`, settles, is turned by
+//! `tilt_deg` over `tilt_duration_s` by the rotating vice (about the plate's
+//! x axis through its centre) and held for `hold_s`. Measures the residual mass
+//! over time (`series.residual_mass_g`), `scalars.residual_mass_g`, the dropped
+//! mass and the drop shape (`scalars.droop_length_mm`: how far the paste hangs
+//! below the plate's lowest edge).
+
+use super::super::contact::ContactModelSpec;
+use super::super::materials::PASTE;
+use super::super::particles::{ParticleInit, Particles};
+use super::super::timestep::{TimeStep, DEFAULT_FRACTION};
+use super::super::vec3::Vec3;
+use super::super::walls::{Rotation, Wall, WallShape};
+use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
+use super::factory::{fill_box, Rng};
+use super::protocol::{lowest_z, settle_turn_hold, SteadyStop};
+use super::{finish, Fidelity, MaterialSetRef, ScenarioError, SimResult};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DripDroopSpec {
+    pub paste_mass_g: f64,
+    pub plate_mm: [f64; 2],
+    /// Plate material (`galvanized_steel` | `fiberboard_tape` | any in the set).
+    pub substrate: String,
+    pub tilt_deg: f64,
+    pub tilt_duration_s: f64,
+    /// Hold after the turn (s); default by fidelity: quick 5, paper 300.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hold_s: Option<f64>,
+    /// Longest settle before the turn (s); default by fidelity: quick 0.3, paper 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settle_s: Option<f64>,
+    /// Particle radius (mm); default by fidelity: quick 1.0, paper 0.8.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_radius_mm: Option<f64>,
+    pub steady: SteadyStop,
+    pub material_set: MaterialSetRef,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_model: Option<ContactModelSpec>,
+    pub seed: u64,
+    pub time_step_fraction: f64,
+    pub damping_integration: DampingIntegration,
+    pub fidelity: Fidelity,
+}
+
+impl Default for DripDroopSpec {
+    fn default() -> Self {
+        DripDroopSpec {
+            paste_mass_g: 2.0,
+            plate_mm: [30.0, 30.0],
+            substrate: "galvanized_steel".into(),
+            tilt_deg: 90.0,
+            tilt_duration_s: 1.0,
+            hold_s: None,
+            settle_s: None,
+            particle_radius_mm: None,
+            steady: SteadyStop::default(),
+            material_set: MaterialSetRef::default(),
+            contact_model: None,
+            seed: 1,
+            time_step_fraction: DEFAULT_FRACTION,
+            damping_integration: DampingIntegration::default(),
+            fidelity: Fidelity::Quick,
+        }
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::field(
+            field,
+            format!("must be a finite number > 0 (got {v})"),
+        ))
+    }
+}
+
+impl DripDroopSpec {
+    pub fn hold(&self) -> f64 {
+        self.hold_s.unwrap_or(match self.fidelity {
+            Fidelity::Quick => 5.0,
+            Fidelity::Paper => 300.0,
+        })
+    }
+    pub fn settle(&self) -> f64 {
+        self.settle_s.unwrap_or(match self.fidelity {
+            Fidelity::Quick => 0.3,
+            Fidelity::Paper => 1.0,
+        })
+    }
+    pub fn radius_mm(&self) -> f64 {
+        self.particle_radius_mm.unwrap_or(match self.fidelity {
+            Fidelity::Quick => 1.0,
+            Fidelity::Paper => 0.8,
+        })
+    }
+
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        positive("paste_mass_g", self.paste_mass_g)?;
+        positive("plate_mm[0]", self.plate_mm[0])?;
+        positive("plate_mm[1]", self.plate_mm[1])?;
+        if !(self.tilt_deg.is_finite() && self.tilt_deg.abs() <= 360.0) {
+            return Err(ScenarioError::field(
+                "tilt_deg",
+                "must be a finite angle within ±360°",
+            ));
+        }
+        positive("tilt_duration_s", self.tilt_duration_s)?;
+        if let Some(h) = self.hold_s {
+            if !(h.is_finite() && h >= 0.0) {
+                return Err(ScenarioError::field(
+                    "hold_s",
+                    "must be a finite number >= 0",
+                ));
+            }
+        }
+        if let Some(h) = self.settle_s {
+            positive("settle_s", h)?;
+        }
+        positive("particle_radius_mm", self.radius_mm())?;
+        positive("time_step_fraction", self.time_step_fraction)?;
+        if self.time_step_fraction > 1.0 {
+            return Err(ScenarioError::field(
+                "time_step_fraction",
+                "must be at most 1",
+            ));
+        }
+        positive("steady.speed_m_s", self.steady.speed_m_s)?;
+        positive("steady.window_s", self.steady.window_s)?;
+        let set = self.material_set.resolve(self.contact_model.as_ref())?;
+        set.material(PASTE).map_err(|_| {
+            ScenarioError::field("material_set", "has no `polymer` (paste) material")
+        })?;
+        set.interaction(PASTE, &self.substrate).map_err(|_| {
+            ScenarioError::field(
+                "substrate",
+                format!("unknown substrate `{}`", self.substrate),
+            )
+        })?;
+        let r = self.radius_mm() * 1e-3;
+        let m = set.material(PASTE).unwrap().density_kg_m3 * 4.0 / 3.0
+            * std::f64::consts::PI
+            * r.powi(3);
+        let n = (self.paste_mass_g * 1e-3 / m).round();
+        if n < 1.0 {
+            return Err(ScenarioError::field(
+                "paste_mass_g",
+                "is less than one particle",
+            ));
+        }
+        if n > 2.0e6 {
+            return Err(ScenarioError::field(
+                "paste_mass_g",
+                format!("needs {n} particles (at most 2,000,000)"),
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn run(
+        &self,
+        threads: usize,
+        control: &mut RunControl,
+    ) -> Result<SimResult, ScenarioError> {
+        let set = self.material_set.resolve(self.contact_model.as_ref())?;
+        let paste_idx = set
+            .material_index(PASTE)
+            .map_err(|e| ScenarioError::field("material_set", e))? as u16;
+        let paste = set.materials[paste_idx as usize].clone();
+        let r = self.radius_mm() * 1e-3;
+        let ts = TimeStep::rayleigh([(&paste, r)], self.time_step_fraction)
+            .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
+        let m_p = paste.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let count = (self.paste_mass_g * 1e-3 / m_p).round() as usize;
+        let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
+        // a column above the plate tall enough for the count
+        let pitch = 2.0 * r * 1.05;
+        let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
+        let layers = (count as f64 / per_layer).ceil() + 1.0;
+        let lo = Vec3::new(-hx, -hy, 0.05 * r);
+        let hi = Vec3::new(hx, hy, 0.05 * r + layers * pitch + 2.0 * r);
+        let mut rng = Rng::new(self.seed);
+        let sites = fill_box(lo, hi, r, count, 0.05, &mut rng)
+            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+        let mut particles = Particles::default();
+        for p in sites {
+            particles.push(ParticleInit::at(p, r, paste.density_kg_m3, paste_idx));
+        }
+        let plate = Wall::fixed(
+            WallShape::Rectangle {
+                center: [0.0; 3],
+                normal: [0.0, 0.0, 1.0],
+                u_axis: [1.0, 0.0, 0.0],
+                half_extents: [hx, hy],
+            },
+            &self.substrate,
+        );
+        let config = SimConfig {
+            dt: ts.dt_s,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            skin: 0.25 * r,
+            threads,
+            reorder: true,
+            damping_integration: self.damping_integration,
+        };
+        let mut sim = Simulation::new(set, particles, &[plate], config)?;
+        let corners: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
+            .iter()
+            .map(|&(x, y)| Vec3::new(x, y, 0.0))
+            .collect();
+        let margin = 5.0 * r;
+        let below = move |s: &Simulation| lowest_z(s, 0, &corners) - margin;
+        let turn = Rotation {
+            axis: [1.0, 0.0, 0.0],
+            pivot: [0.0; 3],
+            angle_deg: self.tilt_deg,
+            start_s: 0.0,
+            duration_s: self.tilt_duration_s,
+        };
+        let hold = self.hold();
+        let out = settle_turn_hold(
+            &mut sim,
+            self.settle(),
+            &[(0, turn)],
+            self.tilt_duration_s + hold,
+            self.steady,
+            control,
+            &below,
+        );
+        let total_g = m_p * count as f64 * 1e3;
+        let dropped_g = out.dropped_mass_kg * 1e3;
+        let edge_z = lowest_z(
+            &sim,
+            0,
+            &[
+                Vec3::new(-hx, -hy, 0.0),
+                Vec3::new(hx, -hy, 0.0),
+                Vec3::new(-hx, hy, 0.0),
+                Vec3::new(hx, hy, 0.0),
+            ],
+        );
+        let lowest = sim
+            .particles
+            .pos
+            .iter()
+            .zip(&sim.particles.radius)
+            .map(|(p, r)| p.z - r)
+            .fold(f64::INFINITY, f64::min);
+        let c = *sim
+            .wall_pair_coeffs(0, paste_idx)
+            .expect("paste-substrate pair");
+        let mut scalars = BTreeMap::new();
+        scalars.insert("residual_mass_g".into(), total_g - dropped_g);
+        scalars.insert("dropped_mass_g".into(), dropped_g);
+        scalars.insert("residual_fraction".into(), (total_g - dropped_g) / total_g);
+        scalars.insert("particles".into(), count as f64);
+        scalars.insert("dropped_particles".into(), out.dropped_count as f64);
+        scalars.insert(
+            "droop_length_mm".into(),
+            if lowest.is_finite() {
+                (edge_z - lowest).max(0.0) * 1e3
+            } else {
+                0.0
+            },
+        );
+        scalars.insert("settle_end_s".into(), out.settle_end_s);
+        scalars.insert("simulated_s".into(), out.simulated_s);
+        scalars.insert("planned_s".into(), out.planned_s);
+        scalars.insert(
+            "time_saved_s".into(),
+            (out.planned_s - out.simulated_s).max(0.0),
+        );
+        scalars.insert(
+            "early_stopped".into(),
+            if out.early_stopped { 1.0 } else { 0.0 },
+        );
+        scalars.insert(
+            "wall_pulloff_over_weight".into(),
+            c.normal.pulloff_force(r) / (m_p * 9.81),
+        );
+        let mut series = BTreeMap::new();
+        let mut res = out.residual_mass;
+        for v in &mut res.values {
+            *v *= 1e3;
+        }
+        series.insert("residual_mass_g".into(), res);
+        let outcome = out
+            .run
+            .unwrap_or(super::super::world::RunOutcome::Completed);
+        let spec = DripDroopSpec {
+            hold_s: Some(hold),
+            settle_s: Some(self.settle()),
+            particle_radius_mm: Some(self.radius_mm()),
+            ..self.clone()
+        };
+        Ok(finish(
+            "drip_droop",
+            &spec,
+            self.seed,
+            &ts,
+            &sim,
+            outcome,
+            scalars,
+            series,
+        ))
+    }
+}

@@ -1,0 +1,145 @@
+//! The paper's tests as scenarios: what the engine predicts with Table 1 and
+//! the checks that a contact law and a protocol must pass (quick fidelity).
+
+use remora::dem::materials::MaterialSet;
+use remora::dem::scenarios::{DripDroopSpec, MaterialSetRef, ScenarioSpec, SimResult};
+use remora::dem::world::RunControl;
+
+fn run(spec: DripDroopSpec) -> SimResult {
+    ScenarioSpec::DripDroop(spec)
+        .run(2, &mut RunControl::default())
+        .expect("runs")
+}
+
+fn short(substrate: &str, tilt: f64) -> DripDroopSpec {
+    DripDroopSpec {
+        substrate: substrate.into(),
+        tilt_deg: tilt,
+        tilt_duration_s: 0.5,
+        hold_s: Some(1.0),
+        settle_s: Some(0.3),
+        ..DripDroopSpec::default()
+    }
+}
+
+/// Table 1 with every surface energy replaced and rolling friction set.
+fn set_with(gamma_pp: f64, gamma_wall: f64, rolling: f64) -> MaterialSetRef {
+    let mut s = MaterialSet::paper_table_1();
+    for p in &mut s.interactions {
+        let pp = p.materials[0] == p.materials[1];
+        p.jkr_surface_energy_j_m2 = if pp { gamma_pp } else { gamma_wall };
+        p.rolling_friction = rolling;
+    }
+    MaterialSetRef::Inline(Box::new(s))
+}
+
+fn conserved(r: &SimResult) {
+    let s = &r.scalars;
+    let n = s["particles"];
+    assert!(s.values().all(|v| v.is_finite()), "finite: {s:?}");
+    let left = s["residual_mass_g"] / (s["residual_mass_g"] + s["dropped_mass_g"]) * n;
+    assert!(
+        (left + s["dropped_particles"] - n).abs() < 1e-6,
+        "count conserved: {s:?}"
+    );
+    assert_eq!(r.performance.particles as f64, n - s["dropped_particles"]);
+}
+
+#[test]
+fn table_1_paste_stays_on_a_vertical_plate() {
+    // LAMMPS: residual fraction 1.000 after 90°; the wall pull-off is hundreds of particle weights
+    for substrate in ["galvanized_steel", "fiberboard_tape"] {
+        let r = run(DripDroopSpec {
+            hold_s: Some(4.0),
+            ..short(substrate, 90.0)
+        });
+        conserved(&r);
+        assert_eq!(
+            r.scalars["residual_fraction"], 1.0,
+            "{substrate}: {:?}",
+            r.scalars
+        );
+        assert!(
+            r.scalars["wall_pulloff_over_weight"] > 250.0,
+            "hundreds of particle weights"
+        );
+        assert_eq!(
+            r.scalars["early_stopped"], 1.0,
+            "at rest after the turn: stops early"
+        );
+        assert!(r.scalars["time_saved_s"] > 0.0);
+        let series = &r.series["residual_mass_g"];
+        assert!(
+            series.t_s.len() > 10
+                && series
+                    .values
+                    .iter()
+                    .all(|&m| (m - series.values[0]).abs() < 1e-12)
+        );
+    }
+}
+
+#[test]
+fn non_adhesive_bed_slides_off_past_its_friction_angle() {
+    // rolling held (μ_r 1.5 > μ 0.947): the bed can only slide, at tan θ = μ (43.4°)
+    let held = |tilt| DripDroopSpec {
+        material_set: set_with(0.0, 0.0, 1.5),
+        ..short("galvanized_steel", tilt)
+    };
+    let below = run(held(38.0));
+    let above = run(held(48.0));
+    conserved(&below);
+    conserved(&above);
+    assert!(
+        below.scalars["residual_fraction"] > 0.8,
+        "38°: {:?}",
+        below.scalars
+    );
+    assert!(
+        above.scalars["residual_fraction"] < 0.05,
+        "48°: {:?}",
+        above.scalars
+    );
+}
+
+#[test]
+fn without_adhesion_table_1_rolling_lets_the_bed_roll_off_early() {
+    // with Table 1's rolling friction 0.477 < μ, spheres roll at tan θ ≈ μ_r (25.5°)
+    let r = run(DripDroopSpec {
+        material_set: set_with(0.0, 0.0, 0.477),
+        ..short("galvanized_steel", 35.0)
+    });
+    conserved(&r);
+    assert!(r.scalars["residual_fraction"] < 0.2, "{:?}", r.scalars);
+}
+
+#[test]
+fn weak_wall_adhesion_with_detaching_particles_stays_finite() {
+    // where LAMMPS's JKR wall goes NaN: small wall surface energies, particles detaching
+    for gamma_wall in [0.05, 0.3, 1.0] {
+        let r = run(DripDroopSpec {
+            material_set: set_with(0.5, gamma_wall, 0.477),
+            ..short("galvanized_steel", 180.0)
+        });
+        conserved(&r);
+    }
+}
+
+#[test]
+fn full_hold_runs_to_the_end() {
+    let r = run(DripDroopSpec {
+        steady: remora::dem::scenarios::protocol::SteadyStop {
+            full_hold: true,
+            ..Default::default()
+        },
+        hold_s: Some(0.3),
+        ..short("fiberboard_tape", 90.0)
+    });
+    assert_eq!(r.scalars["early_stopped"], 0.0);
+    assert!(
+        (r.scalars["simulated_s"] - r.scalars["planned_s"]).abs() < 1e-3,
+        "{:?}",
+        r.scalars
+    );
+    assert_eq!(r.manifest.spec["hold_s"], 0.3);
+}
