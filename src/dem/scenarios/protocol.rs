@@ -28,7 +28,7 @@ impl Default for SteadyStop {
     fn default() -> Self {
         SteadyStop {
             full_hold: false,
-            speed_m_s: 1e-3,
+            speed_m_s: 5e-3,
             window_s: 0.25,
         }
     }
