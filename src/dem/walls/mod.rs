@@ -4,6 +4,9 @@
 //! (translation velocity; rotation about an axis comes with the scenarios), and
 //! reports the wall velocity at the contact point for damping and friction.
 
+pub mod mesh;
+pub mod stl;
+
 use super::vec3::Vec3;
 use serde::{Deserialize, Serialize};
 
