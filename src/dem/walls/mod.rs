@@ -4,7 +4,10 @@
 //! (translation velocity; rotation about an axis comes with the scenarios), and
 //! reports the wall velocity at the contact point for damping and friction.
 
+pub mod cylinder;
 pub mod mesh;
+pub mod plate;
+pub mod ribbed;
 pub mod stl;
 
 use super::vec3::Vec3;

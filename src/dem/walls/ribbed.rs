@@ -1,0 +1,378 @@
+//! The bionic ribbed tape: a height field generated from the paper's Table 2
+//! factors (longitudinal frequency, strip depth, transverse frequency).
+//!
+//! The paper does not define the geometry; this module's reading (documented
+//! with pictures in `docs/ribbed-tape.md`) follows the remora sucker of its §2.1,
+//! a disc of 16–28 transverse lamellae split by a central longitudinal pleat:
+//!
+//! - x runs along the tape (`tape_mm[0]`), y across it (`tape_mm[1]`); the tape
+//!   is centred on the origin, z = 0 is the bottom of the grooves.
+//! - **transverse frequency** C = the number of transverse lamellae (ridges
+//!   running across the tape, along y) over the tape length: C cells of length
+//!   L/C along x, one lamella of the chosen `profile` filling each cell.
+//! - **strip depth** D (mm) = the crest-to-groove depth of those lamellae, taken
+//!   as millimetres as printed (levels 10, 14, 18; optimum 11.822 mm).
+//! - **longitudinal frequency** A = the number of longitudinal pleats (ridges
+//!   running along x) across the width, one centred in each of A cells of width
+//!   W/A (A = 1 is the sucker's central pleat); each pleat is `pleat_width_mm`
+//!   wide and `rib_height_mm` high (defaults 3.5 mm and 1.2 mm, the "pleat
+//!   height 1.2 mm, spacing 3.5 mm" of the paper's conclusion 3) and rides on
+//!   the lamellae: h(x, y) = D·p_C(x) + H·p_A(y).
+//!
+//! Frequencies may be fractional (an optimiser's point between levels): the
+//! last cell is then cut by the tape edge. Every dimension is a field, so a user
+//! can change the mapping (for example `rib_height_mm = strip_depth_mm` makes
+//! both families equally deep).
+
+use super::super::vec3::Vec3;
+use super::mesh::{height_field, MeshError, TriMesh};
+use serde::{Deserialize, Serialize};
+
+/// Cross-section of a rib over one cell, 0 at the cell ends and 1 at its middle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RibProfile {
+    /// `(1 − cos 2πs) / 2`: smooth crests and grooves.
+    #[default]
+    Sinusoidal,
+    /// A tent: straight flanks, sharp crest and groove.
+    Triangular,
+    /// A flat crest of `crest_fraction` of the cell with raised-cosine flanks
+    /// `rounding_mm` wide (a rectangle with rounded edges).
+    Rectangular,
+}
+
+/// The ribbed tape (all lengths in mm).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RibSpec {
+    /// Table 2 factor A (levels 1, 2, 3): longitudinal pleats across the width.
+    pub longitudinal_frequency: f64,
+    /// Table 2 factor B (levels 10, 14, 18): lamella crest-to-groove depth, mm.
+    pub strip_depth_mm: f64,
+    /// Table 2 factor C (levels 2, 4, 6): transverse lamellae along the length.
+    pub transverse_frequency: f64,
+    /// Tape length (x) and width (y), mm.
+    pub tape_mm: [f64; 2],
+    /// Shape of lamellae and pleats.
+    pub profile: RibProfile,
+    /// Height of each longitudinal pleat, mm.
+    pub rib_height_mm: f64,
+    /// Base width of each longitudinal pleat, mm (at most its cell, W/A).
+    pub pleat_width_mm: f64,
+    /// `rectangular` only: crest plateau as a fraction of the cell (0–1).
+    pub crest_fraction: f64,
+    /// `rectangular` only: width of each rounded flank, mm (clamped to fit the cell).
+    pub rounding_mm: f64,
+    /// Mesh grid spacing, mm.
+    pub resolution_mm: f64,
+}
+
+impl Default for RibSpec {
+    /// The design centre of Table 2 on the paper's 200 × 200 mm tape.
+    fn default() -> Self {
+        RibSpec {
+            longitudinal_frequency: 2.0,
+            strip_depth_mm: 14.0,
+            transverse_frequency: 4.0,
+            tape_mm: [200.0, 200.0],
+            profile: RibProfile::Sinusoidal,
+            rib_height_mm: 1.2,
+            pleat_width_mm: 3.5,
+            crest_fraction: 0.5,
+            rounding_mm: 2.0,
+            resolution_mm: 0.5,
+        }
+    }
+}
+
+/// Largest mesh the generator builds (vertices), so a typo in `resolution_mm`
+/// cannot take all memory.
+pub const MAX_TAPE_VERTICES: usize = 2_000_000;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum RibError {
+    #[error("ribs.{field}: {reason} (got {value})")]
+    Invalid {
+        field: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("ribs.resolution_mm: {value} mm makes {vertices} vertices, more than {max}; use a coarser resolution")]
+    TooFine {
+        value: f64,
+        vertices: usize,
+        max: usize,
+    },
+    #[error("ribs: {0}")]
+    Mesh(#[from] MeshError),
+}
+
+impl RibSpec {
+    /// Checks every field; the error names the field.
+    pub fn validate(&self) -> Result<(), RibError> {
+        let check = |field, value: f64, ok: bool, reason| {
+            if value.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(RibError::Invalid {
+                    field,
+                    value,
+                    reason,
+                })
+            }
+        };
+        let f = self;
+        check(
+            "longitudinal_frequency",
+            f.longitudinal_frequency,
+            f.longitudinal_frequency >= 0.0,
+            "must be a finite number ≥ 0",
+        )?;
+        check(
+            "strip_depth_mm",
+            f.strip_depth_mm,
+            f.strip_depth_mm >= 0.0,
+            "must be a finite number ≥ 0",
+        )?;
+        check(
+            "transverse_frequency",
+            f.transverse_frequency,
+            f.transverse_frequency >= 0.0,
+            "must be a finite number ≥ 0",
+        )?;
+        check(
+            "tape_mm[0]",
+            f.tape_mm[0],
+            f.tape_mm[0] > 0.0,
+            "must be a finite length > 0",
+        )?;
+        check(
+            "tape_mm[1]",
+            f.tape_mm[1],
+            f.tape_mm[1] > 0.0,
+            "must be a finite length > 0",
+        )?;
+        check(
+            "rib_height_mm",
+            f.rib_height_mm,
+            f.rib_height_mm >= 0.0,
+            "must be a finite number ≥ 0",
+        )?;
+        check(
+            "pleat_width_mm",
+            f.pleat_width_mm,
+            f.pleat_width_mm > 0.0,
+            "must be a finite width > 0",
+        )?;
+        check(
+            "crest_fraction",
+            f.crest_fraction,
+            f.crest_fraction > 0.0 && f.crest_fraction < 1.0,
+            "must lie strictly between 0 and 1",
+        )?;
+        check(
+            "rounding_mm",
+            f.rounding_mm,
+            f.rounding_mm >= 0.0,
+            "must be a finite number ≥ 0",
+        )?;
+        check(
+            "resolution_mm",
+            f.resolution_mm,
+            f.resolution_mm > 0.0 && f.resolution_mm <= f.tape_mm[0].min(f.tape_mm[1]),
+            "must be > 0 and no larger than the tape",
+        )?;
+        Ok(())
+    }
+
+    /// Grid cells along x and y for the mesh.
+    pub fn grid_cells(&self) -> (usize, usize) {
+        let n = |len: f64| ((len / self.resolution_mm).ceil() as usize).max(1);
+        (n(self.tape_mm[0]), n(self.tape_mm[1]))
+    }
+
+    /// Highest point of the surface, mm (lamella crest plus pleat).
+    pub fn max_height_mm(&self) -> f64 {
+        let pleat = if self.longitudinal_frequency > 0.0 {
+            self.rib_height_mm
+        } else {
+            0.0
+        };
+        let lam = if self.transverse_frequency > 0.0 {
+            self.strip_depth_mm
+        } else {
+            0.0
+        };
+        lam + pleat
+    }
+}
+
+/// The profile value at cell coordinate `s` ∈ [0, 1] for a cell `cell_mm` long.
+#[inline]
+fn profile(spec: &RibSpec, s: f64, cell_mm: f64) -> f64 {
+    match spec.profile {
+        RibProfile::Sinusoidal => 0.5 - 0.5 * (2.0 * std::f64::consts::PI * s).cos(),
+        RibProfile::Triangular => 1.0 - (2.0 * s - 1.0).abs(),
+        RibProfile::Rectangular => {
+            let c = 0.5 * spec.crest_fraction;
+            let rho = (spec.rounding_mm / cell_mm)
+                .min(spec.crest_fraction)
+                .min(1.0 - spec.crest_fraction);
+            let u = (s - 0.5).abs();
+            if rho <= 0.0 {
+                return if u <= c { 1.0 } else { 0.0 };
+            }
+            let (u0, u1) = (c - 0.5 * rho, c + 0.5 * rho);
+            if u <= u0 {
+                1.0
+            } else if u >= u1 {
+                0.0
+            } else {
+                0.5 + 0.5 * (std::f64::consts::PI * (u - u0) / rho).cos()
+            }
+        }
+    }
+}
+
+/// Height of the tape surface above the groove bottom at (`x_mm`, `y_mm`),
+/// tape centred on the origin (x along the tape). Points beyond the tape
+/// continue the pattern.
+pub fn height_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> f64 {
+    let [l, w] = spec.tape_mm;
+    let mut h = 0.0;
+    let c = spec.transverse_frequency;
+    if c > 0.0 && spec.strip_depth_mm > 0.0 {
+        let t = c * (x_mm + 0.5 * l) / l;
+        h += spec.strip_depth_mm * profile(spec, t - t.floor(), l / c);
+    }
+    let a = spec.longitudinal_frequency;
+    if a > 0.0 && spec.rib_height_mm > 0.0 {
+        let cell = w / a;
+        let pw = spec.pleat_width_mm.min(cell);
+        let t = (y_mm + 0.5 * w) / cell;
+        let u = (t - t.floor() - 0.5) * cell;
+        if u.abs() < 0.5 * pw {
+            h += spec.rib_height_mm * profile(spec, 0.5 + u / pw, pw);
+        }
+    }
+    h
+}
+
+/// The tape as a triangle mesh in metres (the height field sampled every
+/// `resolution_mm`, normals +z, centred on the origin, groove bottom at z = 0).
+pub fn ribbed_tape(spec: &RibSpec) -> Result<TriMesh, RibError> {
+    spec.validate()?;
+    let (nx, ny) = spec.grid_cells();
+    let vertices = (nx + 1).saturating_mul(ny + 1);
+    if vertices > MAX_TAPE_VERTICES {
+        return Err(RibError::TooFine {
+            value: spec.resolution_mm,
+            vertices,
+            max: MAX_TAPE_VERTICES,
+        });
+    }
+    let [l, w] = spec.tape_mm;
+    let mm = 1e-3;
+    let mesh = height_field(
+        -0.5 * l * mm,
+        0.5 * l * mm,
+        -0.5 * w * mm,
+        0.5 * w * mm,
+        nx,
+        ny,
+        |x, y| height_mm(spec, x / mm, y / mm) * mm,
+    );
+    Ok(mesh)
+}
+
+/// Unit normal of the analytic surface (upwards), from central differences.
+pub fn normal(spec: &RibSpec, x_mm: f64, y_mm: f64) -> Vec3 {
+    let e = 1e-4;
+    let hx = (height_mm(spec, x_mm + e, y_mm) - height_mm(spec, x_mm - e, y_mm)) / (2.0 * e);
+    let hy = (height_mm(spec, x_mm, y_mm + e) - height_mm(spec, x_mm, y_mm - e)) / (2.0 * e);
+    Vec3::new(-hx, -hy, 1.0).normalized()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profiles_are_zero_at_cell_ends_and_one_in_the_middle() {
+        for p in [
+            RibProfile::Sinusoidal,
+            RibProfile::Triangular,
+            RibProfile::Rectangular,
+        ] {
+            let s = RibSpec {
+                profile: p,
+                ..RibSpec::default()
+            };
+            assert!(profile(&s, 0.0, 50.0).abs() < 1e-12, "{p:?}");
+            assert!((profile(&s, 0.5, 50.0) - 1.0).abs() < 1e-12, "{p:?}");
+            assert!(profile(&s, 1.0, 50.0).abs() < 1e-12, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn lamellae_and_pleats_where_expected() {
+        let s = RibSpec {
+            longitudinal_frequency: 1.0,
+            strip_depth_mm: 10.0,
+            transverse_frequency: 2.0,
+            ..RibSpec::default()
+        };
+        // C = 2 lamellae: crests at x = −50 and +50, grooves at −100, 0, 100 (y off the pleat)
+        assert!((height_mm(&s, -50.0, 50.0) - 10.0).abs() < 1e-12);
+        assert!((height_mm(&s, 50.0, 50.0) - 10.0).abs() < 1e-12);
+        assert!(height_mm(&s, 0.0, 50.0).abs() < 1e-12);
+        assert!(height_mm(&s, -100.0, 50.0).abs() < 1e-12);
+        // the central pleat (A = 1) at y = 0 adds 1.2 mm, 3.5 mm wide
+        assert!((height_mm(&s, 0.0, 0.0) - 1.2).abs() < 1e-12);
+        assert!(height_mm(&s, 0.0, 1.76).abs() < 1e-12);
+        assert!((s.max_height_mm() - 11.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn spec_json_defaults_and_unknown_fields() {
+        let s: RibSpec =
+            serde_json::from_str(r#"{"strip_depth_mm": 18, "profile": "triangular"}"#).unwrap();
+        assert_eq!(s.strip_depth_mm, 18.0);
+        assert_eq!(s.profile, RibProfile::Triangular);
+        assert_eq!(s.tape_mm, [200.0, 200.0]);
+        assert!(serde_json::from_str::<RibSpec>(r#"{"strip_depht_mm": 18}"#).is_err());
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let s = RibSpec {
+            resolution_mm: 0.0,
+            ..RibSpec::default()
+        };
+        match ribbed_tape(&s) {
+            Err(RibError::Invalid { field, .. }) => assert_eq!(field, "resolution_mm"),
+            other => panic!("{other:?}"),
+        }
+        let s = RibSpec {
+            resolution_mm: 0.05,
+            ..RibSpec::default()
+        };
+        assert!(matches!(ribbed_tape(&s), Err(RibError::TooFine { .. })));
+    }
+
+    #[test]
+    fn mesh_vertices_lie_on_the_height_field() {
+        let s = RibSpec {
+            tape_mm: [40.0, 30.0],
+            resolution_mm: 1.0,
+            ..RibSpec::default()
+        };
+        let m = ribbed_tape(&s).unwrap();
+        assert_eq!(m.triangles().len(), 2 * 40 * 30);
+        for v in m.vertices() {
+            let h = height_mm(&s, v.x * 1e3, v.y * 1e3) * 1e-3;
+            assert!((v.z - h).abs() < 1e-15);
+        }
+    }
+}
