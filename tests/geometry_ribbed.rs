@@ -146,6 +146,21 @@ fn query_on_the_paper_tape_at_half_millimetre_visits_few_triangles() {
     }
     let per_query_us = t1.elapsed().as_secs_f64() / n as f64 * 1e6;
     let mean = sum_tris as f64 / n as f64;
+    // a coherent sweep (as a settling bed queries it): neighbouring points in turn
+    let t2 = std::time::Instant::now();
+    let mut k = 0;
+    for i in 0..200 {
+        for j in 0..100 {
+            let (x, y) = (-50.0 + 0.5 * j as f64, -50.0 + 0.5 * i as f64);
+            let c = Vec3::new(x * MM, y * MM, (height_mm(&spec, x, y) + 0.75) * MM);
+            out.clear();
+            m.contacts(c, r, reach, &mut out);
+            k += out.len();
+        }
+    }
+    let sweep_us = t2.elapsed().as_secs_f64() / 20000.0 * 1e6;
+    assert!(k >= 20000);
+    println!("coherent sweep: {sweep_us:.2} µs per query");
     println!(
         "tape: {} triangles, grid {:?}, built in {build_s:.2} s; per query {per_query_us:.2} µs, \
          triangles visited mean {mean:.1}, max {max_tris}; {contacts} contacts",

@@ -101,6 +101,8 @@ pub struct MeshContact {
     /// Closest point on the surface.
     pub point: Vec3,
     pub feature: Feature,
+    /// The triangle that reported it (for a shared edge or vertex, one of them).
+    pub triangle: u32,
 }
 
 /// What a query did (for performance checks and counters).
@@ -258,7 +260,7 @@ impl Grid {
             / tris.len() as f64;
         let ext = hi - lo;
         let diag = ext.norm().max(1e-12);
-        let mut h = (2.0 * mean_ext).max(diag * 1e-6);
+        let mut h = (1.0 * mean_ext).max(diag * 1e-6);
         let max_cells = (8 * tris.len()).max(1024) as f64;
         loop {
             let n = |e: f64| (e / h).floor() + 1.0;
@@ -456,6 +458,19 @@ impl TriMesh {
     pub fn edge_count(&self) -> usize {
         self.n_edges
     }
+    /// The edge ids of triangle `t`'s edges (v0 v1, v1 v2, v2 v0).
+    pub fn triangle_edges(&self, t: usize) -> [u32; 3] {
+        self.tri_edges[t]
+    }
+    /// The triangles sharing edge `e` (two inside a closed or open surface, one
+    /// on its rim): for handing contact history over when a particle rolls on.
+    pub fn edge_triangles(&self, e: usize) -> &[u32] {
+        &self.edge_tris[self.edge_start[e] as usize..self.edge_start[e + 1] as usize]
+    }
+    /// The triangles sharing vertex `v`.
+    pub fn vertex_triangles(&self, v: usize) -> &[u32] {
+        &self.vert_tris[self.vert_start[v] as usize..self.vert_start[v + 1] as usize]
+    }
     /// Edges with a single triangle (the rim of an open surface).
     pub fn boundary_edge_count(&self) -> usize {
         self.edge_start
@@ -581,28 +596,40 @@ impl TriMesh {
                             continue; // evaluated in an earlier cell of this query
                         }
                         stats.triangles += 1;
-                        self.triangle_contact(t as usize, center, radius, cutoff, tol, out);
+                        self.triangle_candidate(t as usize, center, radius, cutoff, out);
                     }
                 }
             }
         }
+        self.prune_spurious(out, start, tol);
         merge_coincident(out, start, tol);
         stats
     }
 
-    /// The contact of triangle `t`, if it is a genuine local minimum within reach.
+    /// Pushes triangle `t`'s closest point as a candidate if within the cutoff
+    /// (edge and vertex candidates are screened afterwards, see `prune_spurious`).
     #[inline(always)]
-    fn triangle_contact(
+    fn triangle_candidate(
         &self,
         t: usize,
         q: Vec3,
         radius: f64,
         cutoff: f64,
-        tol: f64,
         out: &mut Vec<MeshContact>,
     ) {
         let tri = &self.tris[t];
         if (q - tri.a).dot(tri.n).abs() >= cutoff {
+            return;
+        }
+        // bounding-box distance: cheaper than the closest point, rejects most
+        let (lo, hi) = tri_aabb(tri);
+        let gap = |x: f64, l: f64, h: f64| (l - x).max(x - h).max(0.0);
+        let (gx, gy, gz) = (
+            gap(q.x, lo.x, hi.x),
+            gap(q.y, lo.y, hi.y),
+            gap(q.z, lo.z, hi.z),
+        );
+        if gx * gx + gy * gy + gz * gz >= cutoff * cutoff {
             return;
         }
         let cl = closest_on_tri(tri, q);
@@ -614,28 +641,10 @@ impl TriMesh {
         let idx = self.triangles[t];
         let feature = match cl.region {
             6 => Feature::Face(t as u32),
-            r @ 0..=2 => {
-                let v = idx[r as usize];
-                let (s, e) = (
-                    self.vert_start[v as usize] as usize,
-                    self.vert_start[v as usize + 1] as usize,
-                );
-                if !self.all_closest_at(&self.vert_tris[s..e], t, q, cl.p, tol) {
-                    return;
-                }
-                Feature::Vertex(v)
-            }
+            r @ 0..=2 => Feature::Vertex(idx[r as usize]),
             r => {
                 let k = (r - 3) as usize;
                 let (i, j) = (idx[k], idx[(k + 1) % 3]);
-                let eid = self.tri_edges[t][k] as usize;
-                let (s, e) = (
-                    self.edge_start[eid] as usize,
-                    self.edge_start[eid + 1] as usize,
-                );
-                if !self.all_closest_at(&self.edge_tris[s..e], t, q, cl.p, tol) {
-                    return;
-                }
                 Feature::Edge(i.min(j), i.max(j))
             }
         };
@@ -646,17 +655,85 @@ impl TriMesh {
             delta: radius - dist,
             point: cl.p,
             feature,
+            triangle: t as u32,
         });
     }
 
-    /// True when each triangle of `tris` (other than `skip`) has its closest
-    /// point to `q` within `tol` of `p`.
-    #[inline(always)]
-    fn all_closest_at(&self, tris: &[u32], skip: usize, q: Vec3, p: Vec3, tol: f64) -> bool {
-        tris.iter().all(|&u| {
-            u as usize == skip
-                || (closest_on_tri(&self.tris[u as usize], q).p - p).norm2() <= tol * tol
-        })
+    /// Drops the edge and vertex candidates of `out[start..]` that are not local
+    /// minima: one is, exactly when every triangle sharing its edge or vertex has
+    /// its closest point there too. A sharing triangle whose closest point is
+    /// elsewhere is strictly nearer (its closest point is unique and the shared
+    /// point is on it), so it is within the cutoff and among the candidates:
+    /// the candidates alone decide, with no further distance evaluations.
+    fn prune_spurious(&self, out: &mut Vec<MeshContact>, start: usize, tol: f64) {
+        let n = out.len();
+        for i in start..n {
+            let (p, f) = (out[i].point, out[i].feature);
+            let incident = |u: u32| {
+                let t = &self.triangles[u as usize];
+                match f {
+                    Feature::Face(_) => false,
+                    Feature::Edge(a, b) => t.contains(&a) && t.contains(&b),
+                    Feature::Vertex(v) => t.contains(&v),
+                }
+            };
+            if matches!(f, Feature::Face(_)) {
+                continue;
+            }
+            let spurious = (start..n).any(|j| {
+                j != i && incident(out[j].triangle) && (out[j].point - p).norm2() > tol * tol
+            });
+            if spurious {
+                out[i].delta = f64::NAN; // marked; removed below
+            }
+        }
+        let mut w = start;
+        for r in start..n {
+            if !out[r].delta.is_nan() {
+                out[w] = out[r];
+                w += 1;
+            }
+        }
+        out.truncate(w);
+    }
+
+    /// The reference form of the edge/vertex screening (each sharing
+    /// triangle's closest point computed afresh), kept to test `prune_spurious`.
+    #[cfg(test)]
+    fn contacts_reference(&self, q: Vec3, radius: f64, reach: f64) -> Vec<MeshContact> {
+        let cutoff = radius + reach;
+        let tol = 1e-9 * cutoff;
+        let mut out = Vec::new();
+        for t in 0..self.tris.len() {
+            let before = out.len();
+            self.triangle_candidate(t, q, radius, cutoff, &mut out);
+            if out.len() == before {
+                continue;
+            }
+            let c = out[before];
+            let rows = match c.feature {
+                Feature::Face(_) => continue,
+                Feature::Vertex(v) => self.vertex_triangles(v as usize),
+                Feature::Edge(a, b) => {
+                    let k = (0..3)
+                        .find(|&k| {
+                            let (i, j) = (self.triangles[t][k], self.triangles[t][(k + 1) % 3]);
+                            (i.min(j), i.max(j)) == (a, b)
+                        })
+                        .unwrap();
+                    self.edge_triangles(self.tri_edges[t][k] as usize)
+                }
+            };
+            let genuine = rows.iter().all(|&u| {
+                u as usize == t
+                    || (closest_on_tri(&self.tris[u as usize], q).p - c.point).norm2() <= tol * tol
+            });
+            if !genuine {
+                out.pop();
+            }
+        }
+        merge_coincident(&mut out, 0, tol);
+        out
     }
 }
 
@@ -919,6 +996,44 @@ mod tests {
                 assert_eq!(x.feature, y.feature);
             }
         }
+    }
+
+    #[test]
+    fn candidate_screening_equals_the_reference() {
+        let m = height_field(-1.0, 1.0, -1.0, 1.0, 9, 7, |x, y| {
+            0.3 * (3.0 * x).sin() * (2.0 * y).cos() + 0.2 * (x * y * 5.0).sin()
+        });
+        let mut seed = 1u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut n_edge_vertex = 0;
+        for k in 0..4000 {
+            let c = if k % 4 == 0 {
+                // exactly above a vertex
+                let v = m.vertices()[(rnd() * m.vertices().len() as f64) as usize];
+                v + Vec3::new(0.0, 0.0, 0.1 + 0.2 * rnd())
+            } else {
+                Vec3::new(2.4 * rnd() - 1.2, 2.4 * rnd() - 1.2, 0.8 * rnd() - 0.4)
+            };
+            let r = 0.05 + 0.3 * rnd();
+            let mut fast = Vec::new();
+            m.contacts(c, r, 0.02, &mut fast);
+            let slow = m.contacts_reference(c, r, 0.02);
+            assert_eq!(fast.len(), slow.len(), "{c:?}: {fast:?} vs {slow:?}");
+            for a in &fast {
+                let b = slow
+                    .iter()
+                    .find(|b| b.feature == a.feature)
+                    .expect("same features");
+                assert!((a.delta - b.delta).abs() < 1e-14);
+                if !matches!(a.feature, Feature::Face(_)) {
+                    n_edge_vertex += 1;
+                }
+            }
+        }
+        assert!(n_edge_vertex > 100, "{n_edge_vertex}");
     }
 
     #[test]
