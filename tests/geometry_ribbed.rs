@@ -162,9 +162,10 @@ fn query_on_the_paper_tape_at_half_millimetre_visits_few_triangles() {
     assert!(k >= 20000);
     println!("coherent sweep: {sweep_us:.2} µs per query");
     println!(
-        "tape: {} triangles, grid {:?}, built in {build_s:.2} s; per query {per_query_us:.2} µs, \
+        "tape: {} triangles, {:.0} MB, grid {:?}, built in {build_s:.2} s; per query {per_query_us:.2} µs, \
          triangles visited mean {mean:.1}, max {max_tris}; {contacts} contacts",
         m.triangles().len(),
+        m.memory_bytes() as f64 / 1e6,
         m.grid_dims()
     );
     assert!(contacts >= n as usize, "every probe touches the tape");

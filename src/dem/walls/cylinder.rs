@@ -349,6 +349,30 @@ mod tests {
     }
 
     #[test]
+    fn tilted_cylinder_mesh_agrees_with_the_shape() {
+        let axis = Vec3::new(0.3, -0.2, 1.0);
+        let base = Vec3::new(0.1, 0.2, -0.05);
+        let c = Cylinder::new(base, axis, 0.02, 0.04, true).unwrap();
+        let m = c.mesh(96).unwrap();
+        let sag = 0.02 * (1.0 - (std::f64::consts::PI / 96.0).cos());
+        let a = c.axis();
+        let e = c.perp;
+        let r = 0.001;
+        for k in 0..200 {
+            let phi = k as f64 * 0.37;
+            let radial = e * phi.cos() + a.cross(e) * phi.sin();
+            let p = base + a * (0.004 + 0.00015 * k as f64) + radial * (0.02 - 0.0009);
+            let mut want = Vec::new();
+            c.contacts(p, r, 0.0, &mut want);
+            let mut got = Vec::new();
+            m.contacts(p, r, 0.0, &mut got);
+            assert_eq!(want.len(), 1);
+            let deepest = got.iter().map(|g| g.delta).fold(f64::MIN, f64::max);
+            assert!(deepest >= want[0].delta - 1e-12 && deepest <= want[0].delta + sag + 1e-12);
+        }
+    }
+
+    #[test]
     fn beaker_of_50_ml() {
         let b = Cylinder::beaker(Vec3::ZERO, 50e-6, 1.0).unwrap();
         assert!((b.volume() - 50e-6).abs() < 1e-12);

@@ -489,6 +489,16 @@ impl TriMesh {
             .map(|t| 0.5 * (t.b - t.a).cross(t.c - t.a).norm())
             .sum()
     }
+    /// Bytes held by the mesh and its index (for manifests and memory budgets).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.vertices.len() * size_of::<Vec3>()
+            + self.triangles.len() * (size_of::<[u32; 3]>() * 2 + size_of::<Tri>())
+            + (self.edge_start.len() + self.edge_tris.len()) * 4
+            + (self.vert_start.len() + self.vert_tris.len()) * 4
+            + (self.grid.cell_start.len() + self.grid.cell_tris.len()) * 4
+            + self.grid.tri_min_cell.len() * size_of::<[u32; 3]>()
+    }
     /// Grid dimensions of the spatial index (for diagnostics).
     pub fn grid_dims(&self) -> [u32; 3] {
         self.grid.dims

@@ -365,6 +365,24 @@ mod tests {
         );
     }
 
+    proptest::proptest! {
+        #[test]
+        fn parser_never_panics(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400),
+                               cut in 0usize..2000, flip in 0usize..2000, val in proptest::prelude::any::<u8>()) {
+            let _ = TriMesh::from_stl(&bytes, 1.0);
+            let m = grid_plane(0.0, 1.0, 0.0, 1.0, 0.0, 2, 2);
+            let mut a = m.to_stl_ascii("p").into_bytes();
+            let mut b = m.to_stl_binary();
+            for v in [&mut a, &mut b] {
+                let i = flip % v.len();
+                v[i] = val;
+                let _ = TriMesh::from_stl(v, 1e-3);
+                v.truncate(cut % (v.len() + 1));
+                let _ = TriMesh::from_stl(v, 1e-3);
+            }
+        }
+    }
+
     #[test]
     fn ascii_quads_and_case() {
         let quad = "SOLID sq\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid sq\n";
