@@ -105,6 +105,8 @@ fn mesh_plane_equals_analytic_plane_on_faces_edges_and_vertices() {
                     "{name}: {out:?}"
                 );
                 assert!((out[0].n.z - h.signum()).abs() < 1e-9, "{name}: {out:?}");
+                // one flat patch: a history key that does not change from facet to facet
+                assert_eq!(out[0].patch, 0);
                 // the same through a rotation and translation
                 let cw = mat_mul_vec(&rot, c) + t;
                 let out = query(&tilted, cw, r, reach);

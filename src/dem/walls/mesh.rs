@@ -103,6 +103,10 @@ pub struct MeshContact {
     pub feature: Feature,
     /// The triangle that reported it (for a shared edge or vertex, one of them).
     pub triangle: u32,
+    /// The flat patch of that triangle (edge-connected coplanar triangles share
+    /// one): a key for tangential history that survives sliding from facet to
+    /// facet of a flat plate.
+    pub patch: u32,
 }
 
 /// What a query did (for performance checks and counters).
@@ -353,6 +357,9 @@ pub struct TriMesh {
     vert_start: Vec<u32>,
     vert_tris: Vec<u32>,
     n_edges: usize,
+    /// Per triangle, its flat patch id (0..n_patches).
+    patch: Vec<u32>,
+    n_patches: usize,
     lo: Vec3,
     hi: Vec3,
     grid: Grid,
@@ -427,6 +434,7 @@ impl TriMesh {
             lo = Vec3::new(lo.x.min(mn.x), lo.y.min(mn.y), lo.z.min(mn.z));
             hi = Vec3::new(hi.x.max(mx.x), hi.y.max(mx.y), hi.z.max(mx.z));
         }
+        let (patch, n_patches) = flat_patches(&tris, &edge_start, &edge_tris);
         let grid = Grid::build(&tris, lo, hi);
         Ok(TriMesh {
             vertices,
@@ -438,6 +446,8 @@ impl TriMesh {
             vert_start,
             vert_tris,
             n_edges,
+            patch,
+            n_patches,
             lo,
             hi,
             grid,
@@ -470,6 +480,15 @@ impl TriMesh {
     /// The triangles sharing vertex `v`.
     pub fn vertex_triangles(&self, v: usize) -> &[u32] {
         &self.vert_tris[self.vert_start[v] as usize..self.vert_start[v + 1] as usize]
+    }
+    /// The flat patch of triangle `t` (see [`MeshContact::patch`]).
+    pub fn triangle_patch(&self, t: usize) -> u32 {
+        self.patch[t]
+    }
+    /// Number of flat patches (2 triangles of a plate: 1; a curved tape: about
+    /// one per triangle).
+    pub fn patch_count(&self) -> usize {
+        self.n_patches
     }
     /// Edges with a single triangle (the rim of an open surface).
     pub fn boundary_edge_count(&self) -> usize {
@@ -666,6 +685,7 @@ impl TriMesh {
             point: cl.p,
             feature,
             triangle: t as u32,
+            patch: self.patch[t],
         });
     }
 
@@ -768,6 +788,42 @@ fn merge_coincident(out: &mut Vec<MeshContact>, start: usize, tol: f64) {
         }
         i += 1;
     }
+}
+
+/// Groups triangles joined by an edge whose normals are parallel (either
+/// winding) into flat patches; returns each triangle's patch and the count.
+fn flat_patches(tris: &[Tri], edge_start: &[u32], edge_tris: &[u32]) -> (Vec<u32>, usize) {
+    let mut parent: Vec<u32> = (0..tris.len() as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for w in edge_start.windows(2) {
+        let row = &edge_tris[w[0] as usize..w[1] as usize];
+        if let [a, b] = *row {
+            if tris[a as usize].n.dot(tris[b as usize].n).abs() > 1.0 - 1e-12 {
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                if ra != rb {
+                    parent[ra.max(rb) as usize] = ra.min(rb);
+                }
+            }
+        }
+    }
+    let mut id = vec![u32::MAX; tris.len()];
+    let mut out = Vec::with_capacity(tris.len());
+    let mut n = 0u32;
+    for t in 0..tris.len() as u32 {
+        let r = find(&mut parent, t) as usize;
+        if id[r] == u32::MAX {
+            id[r] = n;
+            n += 1;
+        }
+        out.push(id[r]);
+    }
+    (out, n as usize)
 }
 
 /// Compressed rows: for `n` keys, the items that list them.
@@ -972,6 +1028,17 @@ mod tests {
         // off-axis in the V: the edge is never a contact
         let out = one(&v, Vec3::new(0.3, 0.0, 0.5), r);
         assert!(out.iter().all(|c| matches!(c.feature, Feature::Face(_))));
+    }
+
+    #[test]
+    fn flat_patches_group_coplanar_triangles() {
+        assert_eq!(grid_plane(0.0, 1.0, 0.0, 1.0, 0.0, 5, 5).patch_count(), 1);
+        let roof = height_field(-2.0, 2.0, -1.0, 1.0, 2, 3, |x, _| 1.0 - x.abs());
+        assert_eq!(roof.patch_count(), 2);
+        let bumpy = height_field(-1.0, 1.0, -1.0, 1.0, 4, 4, |x, y| {
+            (x * 3.0).sin() * (y * 2.0).cos() + x * y * y
+        });
+        assert!(bumpy.patch_count() > 20);
     }
 
     #[test]
