@@ -42,6 +42,12 @@ pub(crate) fn check(
     }
 }
 
+fn check_dims(shape: &'static str, radius: f64, height: f64) -> Result<(), ShapeError> {
+    let len = "must be a finite length > 0";
+    check(shape, "radius", radius, radius > 0.0, len)?;
+    check(shape, "height", height, height > 0.0, len)
+}
+
 /// Which part of the cylinder a contact is on (the key for contact history).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum CylinderPart {
@@ -88,20 +94,7 @@ impl Cylinder {
         height: f64,
         closed_bottom: bool,
     ) -> Result<Cylinder, ShapeError> {
-        check(
-            "cylinder",
-            "radius",
-            radius,
-            radius > 0.0,
-            "must be a finite length > 0",
-        )?;
-        check(
-            "cylinder",
-            "height",
-            height,
-            height > 0.0,
-            "must be a finite length > 0",
-        )?;
+        check_dims("cylinder", radius, height)?;
         check(
             "cylinder",
             "axis",
@@ -239,20 +232,7 @@ pub fn cylinder_mesh(
     segments: usize,
     closed_bottom: bool,
 ) -> Result<TriMesh, ShapeError> {
-    check(
-        "cylinder_mesh",
-        "radius",
-        radius,
-        radius > 0.0,
-        "must be a finite length > 0",
-    )?;
-    check(
-        "cylinder_mesh",
-        "height",
-        height,
-        height > 0.0,
-        "must be a finite length > 0",
-    )?;
+    check_dims("cylinder_mesh", radius, height)?;
     check(
         "cylinder_mesh",
         "segments",
