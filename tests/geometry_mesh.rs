@@ -210,7 +210,8 @@ fn triangulated_cylinder_matches_the_analytic_one_within_the_sag() {
                 d > -1e-12 && d <= sag + 1e-12,
                 "inside {c:?}: {d} vs sag {sag}"
             );
-            assert!(got.len() <= 2, "inside: {got:?}");
+            // smooth folds: one wall contact, as on the analytic wall
+            assert_eq!(got.len(), 1, "inside: {got:?}");
         } else {
             assert!(
                 d < 1e-12 && d >= -sag - 1e-12,
@@ -230,17 +231,23 @@ fn triangulated_cylinder_matches_the_analytic_one_within_the_sag() {
     let got = query(&mesh, c, r, 0.0);
     assert_eq!((a_out.len(), got.len()), (1, 1));
     assert!((got[0].delta - a_out[0].delta).abs() < 1e-12);
-    // mid-facet (on a vertical edge of the polygon a third, the neighbour facet, joins)
-    let phi = std::f64::consts::PI / segments as f64;
-    let c = Vec3::new(
-        (radius - 0.0007) * phi.cos(),
-        (radius - 0.0007) * phi.sin(),
-        0.0007,
-    );
-    a_out.clear();
-    cyl.contacts(c, r, 0.0, &mut a_out);
-    let got = query(&mesh, c, r, 0.0);
-    assert_eq!((a_out.len(), got.len()), (2, 2), "{got:?}");
+    // mid-facet, and on a vertical edge of the polygon (the facets either side
+    // merge as a smooth fold; the bottom's 90° corner does not)
+    for phi in [std::f64::consts::PI / segments as f64, 0.0] {
+        let c = Vec3::new(
+            (radius - 0.0007) * phi.cos(),
+            (radius - 0.0007) * phi.sin(),
+            0.0007,
+        );
+        a_out.clear();
+        cyl.contacts(c, r, 0.0, &mut a_out);
+        let got = query(&mesh, c, r, 0.0);
+        assert_eq!((a_out.len(), got.len()), (2, 2), "{got:?}");
+    }
+    // the exact polyhedron (smooth folds off) has both facets on the edge
+    let exact = mesh.clone().with_smooth_folds(0.0);
+    let c = Vec3::new(radius - 0.0007, 0.0, 0.0007);
+    assert_eq!(query(&exact, c, r, 0.0).len(), 3);
 }
 
 #[test]

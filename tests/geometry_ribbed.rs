@@ -104,8 +104,29 @@ fn sphere_below_the_crests_touches_the_correct_flank() {
     // in a groove the sphere sits on the bottom; on a crest it feels one contact
     let c = Vec3::new(-50.0 * MM, 3.3 * MM, r - delta0);
     let out = query(&m, c, r, 0.0);
-    assert!(!out.is_empty());
-    assert!(out.iter().all(|k| k.n.z > 0.999), "{out:?}");
+    assert_eq!(out.len(), 1, "{out:?}");
+    assert!(out[0].n.z > 0.999, "{out:?}");
+    // sliding through a groove of the steepest corner: one contact throughout
+    // (smooth folds); the exact polyhedron doubles up near some creases
+    let steep = RibSpec {
+        longitudinal_frequency: 0.0,
+        strip_depth_mm: 18.0,
+        transverse_frequency: 6.0,
+        tape_mm: [200.0, 20.0],
+        ..RibSpec::default()
+    };
+    let ms = ribbed_tape(&steep).unwrap();
+    let exact = ms.clone().with_smooth_folds(0.0);
+    let groove = -100.0 + 200.0 / 6.0; // between the first two lamellae
+    let mut doubled = 0;
+    for k in 0..500 {
+        let x = groove - 2.0 + 4.0 * k as f64 / 500.0;
+        let p = Vec3::new(x * MM, 1.1 * MM, height_mm(&steep, x, 1.1) * MM);
+        let c = p + normal(&steep, x, 1.1) * (r - delta0);
+        assert_eq!(query(&ms, c, r, 0.0).len(), 1, "at {x}");
+        doubled += (query(&exact, c, r, 0.0).len() > 1) as usize;
+    }
+    assert!(doubled > 0);
     let top = spec.strip_depth_mm * MM;
     for x in [-75.0, -25.0, 25.1, 74.87] {
         let c = Vec3::new(x * MM, 3.3 * MM, top + r - delta0);

@@ -225,7 +225,9 @@ impl Cylinder {
 /// facets lie inside it by at most the sag `radius (1 − cos π/segments)`),
 /// rings spaced about one facet width apart so the triangles are near-square,
 /// and, when `closed_bottom`, a disc of concentric rings sharing the wall's
-/// bottom ring. Wall normals point inwards, the bottom's up.
+/// bottom ring. Wall normals point inwards, the bottom's up. Concave folds up
+/// to one facet angle (at most 40°) count as smooth (`TriMesh::with_smooth_folds`),
+/// so inside the wall a particle feels one contact, as with [`Cylinder`].
 pub fn cylinder_mesh(
     radius: f64,
     height: f64,
@@ -293,7 +295,10 @@ pub fn cylinder_mesh(
             t.push([centre, inner + j, inner + (j + 1) % s]);
         }
     }
-    Ok(TriMesh::new(v, t)?)
+    // the wall's folds (360°/segments) tessellate a smooth wall; the 90° bottom
+    // corner stays two faces
+    let fold = (1.01 * 360.0 / segments as f64).min(40.0);
+    Ok(TriMesh::new(v, t)?.with_smooth_folds(fold))
 }
 
 #[cfg(test)]

@@ -363,6 +363,8 @@ pub struct TriMesh {
     lo: Vec3,
     hi: Vec3,
     grid: Grid,
+    /// cos of the smooth-fold angle (> 1: off), see [`TriMesh::with_smooth_folds`].
+    smooth_cos: f64,
 }
 
 impl TriMesh {
@@ -451,7 +453,35 @@ impl TriMesh {
             lo,
             hi,
             grid,
+            smooth_cos: 2.0,
         })
+    }
+
+    /// Treats concave folds flatter than `max_fold_deg` as a tessellated smooth
+    /// surface: of face contacts on neighbouring triangles (sharing a vertex)
+    /// whose normals differ by less than that angle, only the deepest is kept.
+    /// A sphere in a finely faceted groove then feels one contact, as on the
+    /// smooth surface, instead of one per facet near each crease (which nearly
+    /// doubles the force in a band r·fold wide at each crease, a fraction r κ of
+    /// the surface for curvature κ: a quarter of the steepest tape's grooves
+    /// for 0.8 mm particles). Sharper folds (a
+    /// beaker's bottom corner) keep one contact per face. 0 turns it off (the
+    /// default: exact polyhedral contact).
+    pub fn with_smooth_folds(mut self, max_fold_deg: f64) -> TriMesh {
+        self.smooth_cos = if max_fold_deg > 0.0 {
+            max_fold_deg.min(90.0).to_radians().cos()
+        } else {
+            2.0
+        };
+        self
+    }
+    /// The smooth-fold angle in degrees (0: off).
+    pub fn smooth_fold_deg(&self) -> f64 {
+        if self.smooth_cos > 1.0 {
+            0.0
+        } else {
+            self.smooth_cos.acos().to_degrees()
+        }
     }
 
     pub fn vertices(&self) -> &[Vec3] {
@@ -632,6 +662,9 @@ impl TriMesh {
         }
         self.prune_spurious(out, start, tol);
         merge_coincident(out, start, tol);
+        if self.smooth_cos <= 1.0 && out.len() > start + 1 {
+            self.merge_smooth_folds(out, start);
+        }
         stats
     }
 
@@ -720,6 +753,40 @@ impl TriMesh {
         let mut w = start;
         for r in start..n {
             if !out[r].delta.is_nan() {
+                out[w] = out[r];
+                w += 1;
+            }
+        }
+        out.truncate(w);
+    }
+
+    /// Keeps, of face contacts on vertex-sharing triangles with normals within
+    /// the smooth-fold angle, only the deepest (ties: the lower triangle index).
+    fn merge_smooth_folds(&self, out: &mut Vec<MeshContact>, start: usize) {
+        let n = out.len();
+        for i in start..n {
+            if !matches!(out[i].feature, Feature::Face(_)) {
+                continue;
+            }
+            let ti = self.triangles[out[i].triangle as usize];
+            let beaten = (start..n).any(|j| {
+                let (a, b) = (&out[i], &out[j]);
+                j != i
+                    && matches!(b.feature, Feature::Face(_))
+                    && (b.delta > a.delta || (b.delta == a.delta && b.triangle < a.triangle))
+                    && a.n.dot(b.n) >= self.smooth_cos
+                    && self.triangles[b.triangle as usize]
+                        .iter()
+                        .any(|v| ti.contains(v))
+            });
+            if beaten {
+                // marked (δ, n and triangle stay intact for the other verdicts)
+                out[i].patch = u32::MAX;
+            }
+        }
+        let mut w = start;
+        for r in start..n {
+            if out[r].patch != u32::MAX {
                 out[w] = out[r];
                 w += 1;
             }
@@ -1028,6 +1095,35 @@ mod tests {
         // off-axis in the V: the edge is never a contact
         let out = one(&v, Vec3::new(0.3, 0.0, 0.5), r);
         assert!(out.iter().all(|c| matches!(c.feature, Feature::Face(_))));
+    }
+
+    #[test]
+    fn smooth_folds_give_one_contact_in_a_gentle_groove_and_two_in_a_v() {
+        // a concave trough z = x²/2 (curvature κ = 1) faceted every 0.1 (folds of 0.1 rad)
+        let trough = height_field(-1.0, 1.0, -0.5, 0.5, 20, 10, |x, _| 0.5 * x * x);
+        let smooth = trough.clone().with_smooth_folds(10.0);
+        assert!((smooth.smooth_fold_deg() - 10.0).abs() < 1e-9);
+        let r = 0.2;
+        let (mut doubled, mut n) = (0, 0);
+        for k in 0..400 {
+            let x = -0.3 + 0.6 * k as f64 / 400.0;
+            let c = Vec3::new(x, 0.013, 0.5 * x * x + r - 0.002);
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            trough.contacts(c, r, 0.0, &mut a);
+            smooth.contacts(c, r, 0.0, &mut b);
+            assert_eq!(b.len(), 1, "{x}: {b:?}");
+            let deepest = a.iter().map(|c| c.delta).fold(f64::MIN, f64::max);
+            assert_eq!(b[0].delta, deepest);
+            doubled += (a.len() > 1) as usize;
+            n += 1;
+        }
+        // polyhedral contact doubles up in a band r·fold wide at each crease:
+        // about r κ = 20 % of the positions here
+        assert!(doubled * 10 > n, "{doubled} of {n}");
+        // a 90° V keeps both faces
+        let v = height_field(-2.0, 2.0, -1.0, 1.0, 2, 1, |x, _| x.abs()).with_smooth_folds(10.0);
+        let out = one(&v, Vec3::new(0.0, 0.0, 0.5 * 2f64.sqrt() - 0.05), 0.5);
+        assert_eq!(out.len(), 2);
     }
 
     #[test]

@@ -66,6 +66,10 @@ pub struct RibSpec {
     pub rounding_mm: f64,
     /// Mesh grid spacing, mm.
     pub resolution_mm: f64,
+    /// Concave folds between facets flatter than this (degrees) are treated as
+    /// the smooth surface they tessellate: one contact, not one per facet near
+    /// each crease (see `TriMesh::with_smooth_folds`); 0 = exact polyhedron.
+    pub smooth_fold_deg: f64,
 }
 
 impl Default for RibSpec {
@@ -82,6 +86,7 @@ impl Default for RibSpec {
             crest_fraction: 0.5,
             rounding_mm: 2.0,
             resolution_mm: 0.5,
+            smooth_fold_deg: 20.0,
         }
     }
 }
@@ -176,6 +181,12 @@ impl RibSpec {
             f.rounding_mm,
             f.rounding_mm >= 0.0,
             "must be a finite number ≥ 0",
+        )?;
+        check(
+            "smooth_fold_deg",
+            f.smooth_fold_deg,
+            (0.0..=90.0).contains(&f.smooth_fold_deg),
+            "must lie between 0 and 90 degrees",
         )?;
         check(
             "resolution_mm",
@@ -283,7 +294,7 @@ pub fn ribbed_tape(spec: &RibSpec) -> Result<TriMesh, RibError> {
         ny,
         |x, y| height_mm(spec, x / mm, y / mm) * mm,
     );
-    Ok(mesh)
+    Ok(mesh.with_smooth_folds(spec.smooth_fold_deg))
 }
 
 /// Unit normal of the analytic surface (upwards), from central differences.
