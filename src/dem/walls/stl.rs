@@ -206,15 +206,16 @@ fn read_ascii(text: &str, scale: f64) -> Result<StlSoup, StlError> {
 
 impl TriMesh {
     /// Reads an ASCII or binary STL; coordinates are multiplied by
-    /// `unit_scale_to_m` (1e-3 for millimetres). Vertices closer than 1e-9 of
+    /// `unit_scale_to_m` (1e-3 for millimetres). Vertices closer than 1e-6 of
     /// the bounding-box diagonal are welded (see [`TriMesh::from_stl_welded`]).
     pub fn from_stl(bytes: &[u8], unit_scale_to_m: f64) -> Result<TriMesh, StlError> {
         Self::from_stl_welded(bytes, unit_scale_to_m, None)
     }
 
     /// [`TriMesh::from_stl`] with an explicit welding tolerance in metres
-    /// (`None`: 1e-9 of the bounding-box diagonal, about the f32 precision
-    /// of a binary file would be 1e-7).
+    /// (`None`: 1e-6 of the bounding-box diagonal: above the f32 rounding of a
+    /// binary file, about 6e-8 relative, so corners an exporter computed twice
+    /// still weld, and far below any feature a particle could feel).
     pub fn from_stl_welded(
         bytes: &[u8],
         unit_scale_to_m: f64,
@@ -239,7 +240,7 @@ impl TriMesh {
                 v.push(p);
             }
         }
-        let tol = weld_tol_m.unwrap_or(1e-9 * (hi - lo).norm());
+        let tol = weld_tol_m.unwrap_or(1e-6 * (hi - lo).norm());
         let t: Vec<[u32; 3]> = (0..facets.len() as u32)
             .map(|k| [3 * k, 3 * k + 1, 3 * k + 2])
             .collect();
@@ -381,6 +382,17 @@ mod tests {
                 let _ = TriMesh::from_stl(v, 1e-3);
             }
         }
+    }
+
+    #[test]
+    fn corners_off_by_rounding_weld_and_tolerance_is_explicit() {
+        let a = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0\nendloop\nendfacet\n\
+                 facet normal 0 0 1\nouter loop\nvertex 0.0000001 0 0\nvertex 1 1.0000001 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n";
+        let m = TriMesh::from_stl(a.as_bytes(), 1.0).unwrap();
+        assert_eq!(m.vertices().len(), 4);
+        assert_eq!(m.edge_count(), 5);
+        let m = TriMesh::from_stl_welded(a.as_bytes(), 1.0, Some(0.0)).unwrap();
+        assert_eq!(m.vertices().len(), 6);
     }
 
     #[test]
