@@ -8,7 +8,7 @@
 //! bottom, it touches the rim circle (an edge contact).
 
 use super::super::vec3::Vec3;
-use super::mesh::{MeshError, TriMesh};
+use super::mesh::{mat_mul_vec, Mat3, MeshError, TriMesh};
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ShapeError {
@@ -156,6 +156,15 @@ impl Cylinder {
     }
     pub fn closed_bottom(&self) -> bool {
         self.closed_bottom
+    }
+    /// The cylinder moved rigidly: `x' = R x + t` (orthonormal `R`).
+    pub fn transformed(&self, rotation: &Mat3, translation: Vec3) -> Cylinder {
+        Cylinder {
+            base: mat_mul_vec(rotation, self.base) + translation,
+            axis: mat_mul_vec(rotation, self.axis),
+            perp: mat_mul_vec(rotation, self.perp),
+            ..*self
+        }
     }
     /// Inner volume (m³).
     pub fn volume(&self) -> f64 {
@@ -355,6 +364,21 @@ mod tests {
             let deepest = got.iter().map(|g| g.delta).fold(f64::MIN, f64::max);
             assert!(deepest >= want[0].delta - 1e-12 && deepest <= want[0].delta + sag + 1e-12);
         }
+    }
+
+    #[test]
+    fn transformed_cylinder_moves_its_contacts() {
+        let c = cyl();
+        let r = crate::dem::walls::mesh::rotation_about(Vec3::new(1.0, 0.0, 0.0), 1.0);
+        let t = Vec3::new(0.1, 0.0, 0.0);
+        let m = c.transformed(&r, t);
+        let p = Vec3::new(0.0195, 0.0, 0.02);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        c.contacts(p, 0.001, 0.0, &mut a);
+        m.contacts(mat_mul_vec(&r, p) + t, 0.001, 0.0, &mut b);
+        assert_eq!(a.len(), b.len());
+        assert!((a[0].delta - b[0].delta).abs() < 1e-15);
+        assert!((mat_mul_vec(&r, a[0].n) - b[0].n).norm() < 1e-12);
     }
 
     #[test]

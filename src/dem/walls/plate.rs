@@ -5,7 +5,7 @@
 
 use super::super::vec3::Vec3;
 use super::cylinder::{check, ShapeError};
-use super::mesh::TriMesh;
+use super::mesh::{mat_mul_vec, Mat3, TriMesh};
 
 /// Where on the plate a contact is. Edges: 0 is +u, 1 is +v, 2 is −u, 3 is −v;
 /// corners: 0 (+u,+v), 1 (−u,+v), 2 (−u,−v), 3 (+u,−v).
@@ -114,6 +114,16 @@ impl Plate {
     pub fn half_extents(&self) -> [f64; 2] {
         self.half
     }
+    /// The plate moved rigidly: `x' = R x + t` (orthonormal `R`).
+    pub fn transformed(&self, rotation: &Mat3, translation: Vec3) -> Plate {
+        Plate {
+            center: mat_mul_vec(rotation, self.center) + translation,
+            n: mat_mul_vec(rotation, self.n),
+            u: mat_mul_vec(rotation, self.u),
+            v: mat_mul_vec(rotation, self.v),
+            half: self.half,
+        }
+    }
     pub fn area(&self) -> f64 {
         4.0 * self.half[0] * self.half[1]
     }
@@ -188,6 +198,13 @@ mod tests {
         let c = p.contact(Vec3::new(-0.0153, -0.0153, 0.0), r, 0.0).unwrap();
         assert_eq!(c.part, PlatePart::Corner(2));
         assert!(p.contact(Vec3::new(0.0, 0.0, 0.0011), r, 0.0).is_none());
+        // turned upside down (the drip-droop plate at 180°): the paste side faces down
+        let rot =
+            crate::dem::walls::mesh::rotation_about(Vec3::new(1.0, 0.0, 0.0), std::f64::consts::PI);
+        let q = p.transformed(&rot, Vec3::ZERO);
+        let c = q.contact(Vec3::new(0.0, 0.0, -0.0009), r, 0.0).unwrap();
+        assert_eq!(c.part, PlatePart::Face);
+        assert!((c.n.z + 1.0).abs() < 1e-12 && (q.normal().z + 1.0).abs() < 1e-12);
         assert!(Plate::new(Vec3::ZERO, Vec3::ZERO, Vec3::new(1.0, 0.0, 0.0), [1.0, 1.0]).is_err());
         assert!(matches!(
             Plate::new(
