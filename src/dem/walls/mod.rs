@@ -11,6 +11,12 @@
 
 pub mod motion;
 
+pub mod cylinder;
+pub mod mesh;
+pub mod plate;
+pub mod ribbed;
+pub mod stl;
+
 use super::vec3::Vec3;
 pub use motion::{Mat3, Pose, Rotation};
 use serde::{Deserialize, Serialize};
