@@ -7,6 +7,7 @@ pub mod drip_droop;
 pub mod factory;
 pub mod protocol;
 pub mod pulloff;
+pub mod rib_drop;
 
 use super::contact::ContactModelSpec;
 use super::materials::MaterialSet;
@@ -17,6 +18,7 @@ use std::collections::BTreeMap;
 pub use bed::{BedSpec, BedStats};
 pub use drip_droop::DripDroopSpec;
 pub use pulloff::{PulloffGeometry, PulloffSpec};
+pub use rib_drop::RibDropSpec;
 
 /// A scenario spec; `kind` selects the variant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -24,6 +26,7 @@ pub use pulloff::{PulloffGeometry, PulloffSpec};
 pub enum ScenarioSpec {
     Pulloff(PulloffSpec),
     DripDroop(DripDroopSpec),
+    RibDrop(RibDropSpec),
 }
 
 impl ScenarioSpec {
@@ -31,6 +34,7 @@ impl ScenarioSpec {
         match self {
             ScenarioSpec::Pulloff(_) => "pulloff",
             ScenarioSpec::DripDroop(_) => "drip_droop",
+            ScenarioSpec::RibDrop(_) => "rib_drop",
         }
     }
 
@@ -39,6 +43,7 @@ impl ScenarioSpec {
         vec![
             ScenarioSpec::Pulloff(PulloffSpec::default()),
             ScenarioSpec::DripDroop(DripDroopSpec::default()),
+            ScenarioSpec::RibDrop(RibDropSpec::default()),
         ]
     }
 
@@ -58,6 +63,7 @@ impl ScenarioSpec {
         match self {
             ScenarioSpec::Pulloff(s) => s.validate(),
             ScenarioSpec::DripDroop(s) => s.validate(),
+            ScenarioSpec::RibDrop(s) => s.validate(),
         }
     }
 
@@ -71,6 +77,7 @@ impl ScenarioSpec {
         match self {
             ScenarioSpec::Pulloff(s) => s.run(threads, control),
             ScenarioSpec::DripDroop(s) => s.run(threads, control),
+            ScenarioSpec::RibDrop(s) => s.run(threads, control),
         }
     }
 }
@@ -190,12 +197,25 @@ pub struct PairModel {
     pub model: ContactModelSpec,
 }
 
+/// A scalar field on a regular grid (cell centres), row-major in x.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Map {
+    pub nx: usize,
+    pub ny: usize,
+    pub x_mm: Vec<f64>,
+    pub y_mm: Vec<f64>,
+    /// `values[j * nx + i]` at (x_mm[i], y_mm[j]).
+    pub values: Vec<f64>,
+}
+
 /// The result of one scenario run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimResult {
     pub kind: String,
     pub scalars: BTreeMap<String, f64>,
     pub series: BTreeMap<String, Series>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub maps: BTreeMap<String, Map>,
     pub manifest: Manifest,
     pub performance: Performance,
 }
@@ -276,6 +296,7 @@ pub(crate) fn finish(
         kind: kind.to_string(),
         scalars,
         series,
+        maps: BTreeMap::new(),
         manifest: Manifest {
             engine_version: super::ENGINE_VERSION.to_string(),
             seed,

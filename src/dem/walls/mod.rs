@@ -37,6 +37,15 @@ pub enum WallShape {
         u_axis: [f64; 3],
         half_extents: [f64; 2],
     },
+    /// The ribbed (bionic) tape, `ribbed::RibSpec`, lying in the x–y plane with
+    /// its groove bottom at `center` (x along the tape, ribs up +z). Contacts use
+    /// the analytic surface (closest point by projection on the local tangent
+    /// plane, valid while the ribs' curvature radius exceeds the particle's);
+    /// particles on the rib side only; past the tape's edges there is no tape.
+    Ribbed {
+        tape: ribbed::RibSpec,
+        center: [f64; 3],
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,6 +104,12 @@ enum Geometry {
         hu: f64,
         hv: f64,
     },
+    Ribbed {
+        tape: Box<ribbed::RibSpec>,
+        center: Vec3,
+        half: [f64; 2],
+        max_h: f64,
+    },
 }
 
 /// A wall prepared for the step loop.
@@ -142,6 +157,10 @@ impl WallState {
                     radius: *radius,
                 }
             }
+            WallShape::Ribbed { center, .. } => Geometry::Plane {
+                point: finite(*center, "shape.center")?,
+                normal: Vec3::new(0.0, 0.0, 1.0),
+            },
             WallShape::Rectangle {
                 center,
                 normal,
@@ -168,6 +187,20 @@ impl WallState {
                 }
             }
         };
+        let geometry = match (&w.shape, geometry) {
+            (WallShape::Ribbed { tape, center }, _) => {
+                tape.validate().map_err(|e| format!("shape.tape.{e}"))?;
+                let [l, wd] = tape.tape_mm;
+                let max_h = tape.strip_depth_mm + tape.rib_height_mm + tape.rounding_mm;
+                Geometry::Ribbed {
+                    tape: Box::new(tape.clone()),
+                    center: finite(*center, "shape.center")?,
+                    half: [0.5e-3 * l, 0.5e-3 * wd],
+                    max_h: 1e-3 * max_h,
+                }
+            }
+            (_, g) => g,
+        };
         if let Some(r) = &w.rotation {
             r.validate().map_err(|e| format!("rotation.{e}"))?;
         }
@@ -190,6 +223,23 @@ impl WallState {
         let moving = !self.pose.is_identity();
         let pb = if moving { self.pose.to_body(p) } else { p };
         let g = match &self.geometry {
+            Geometry::Ribbed {
+                tape,
+                center,
+                half,
+                max_h,
+            } => {
+                return Self::ribbed_contact(tape, *center, *half, *max_h, pb, r, reach).map(|g| {
+                    if moving {
+                        WallContactGeom {
+                            n: self.pose.rot.mul(g.n),
+                            ..g
+                        }
+                    } else {
+                        g
+                    }
+                });
+            }
             Geometry::Plane { point, normal } => {
                 let delta = r - (pb - *point).dot(*normal);
                 if delta <= -reach {
@@ -266,6 +316,44 @@ impl WallState {
             }
         } else {
             g
+        })
+    }
+
+    /// Closest point on the ribbed tape's surface by projection on the local
+    /// tangent plane (three refinements).
+    #[inline]
+    fn ribbed_contact(
+        tape: &ribbed::RibSpec,
+        center: Vec3,
+        half: [f64; 2],
+        max_h: f64,
+        pb: Vec3,
+        r: f64,
+        reach: f64,
+    ) -> Option<WallContactGeom> {
+        let d = pb - center;
+        if d.z > max_h + r + reach || d.x.abs() > half[0] || d.y.abs() > half[1] {
+            return None;
+        }
+        let (mut x, mut y) = (d.x, d.y);
+        let mut n = Vec3::new(0.0, 0.0, 1.0);
+        let mut dist = 0.0;
+        for _ in 0..3 {
+            let h = 1e-3 * ribbed::height_mm(tape, 1e3 * x, 1e3 * y);
+            n = ribbed::normal(tape, 1e3 * x, 1e3 * y);
+            dist = (d - Vec3::new(x, y, h)).dot(n);
+            let c = d - n * dist;
+            x = c.x.clamp(-half[0], half[0]);
+            y = c.y.clamp(-half[1], half[1]);
+        }
+        let delta = r - dist;
+        if dist < 0.0 || delta <= -reach {
+            return None;
+        }
+        Some(WallContactGeom {
+            n,
+            delta,
+            wall_radius: f64::INFINITY,
         })
     }
 

@@ -1,0 +1,347 @@
+//! `rib_drop`: the seed's optimisation test (§2.4.2, Figure 7). `paste_mass_g`
+//! of paste is placed on the ribbed fibre-board tape (`ribs`, over `tape_mm`),
+//! settles, is turned 180° by the vice (about the tape's x axis through its
+//! centre) and held `hold_s`. Measures `scalars.residual_mass_g`,
+//! `scalars.dropped_mass_g`, the coating-thickness map on a grid
+//! (`maps.thickness_mm`: per cell, the thickest paste above the local tape
+//! surface, measured in the tape's frame) and its coefficient of variation
+//! `scalars.thickness_cv` (the paper's real aim is uniform thickness).
+
+use super::super::contact::ContactModelSpec;
+use super::super::materials::{FIBERBOARD_TAPE, PASTE};
+use super::super::particles::{ParticleInit, Particles};
+use super::super::timestep::{TimeStep, DEFAULT_FRACTION};
+use super::super::vec3::Vec3;
+use super::super::walls::ribbed::{height_mm, RibSpec};
+use super::super::walls::{Rotation, Wall, WallShape};
+use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
+use super::factory::{fill_box, Rng};
+use super::protocol::{settle_turn_hold, SteadyStop};
+use super::{finish, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RibDropSpec {
+    /// Paste mass (g); default by fidelity: paper 50, quick 50 scaled to the tape area.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paste_mass_g: Option<f64>,
+    /// The rib geometry (Table 2's factors and the profile; see docs/ribbed-tape.md).
+    pub ribs: RibSpec,
+    /// Tape size (mm); default by fidelity: paper [200, 200], quick [100, 100].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tape_mm: Option<[f64; 2]>,
+    pub substrate: String,
+    pub tilt_deg: f64,
+    pub tilt_duration_s: f64,
+    /// Hold after the turn (s); default by fidelity: paper 180, quick 5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hold_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settle_s: Option<f64>,
+    /// Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_radius_mm: Option<f64>,
+    /// Cells of the thickness map along x and y.
+    pub map_cells: [usize; 2],
+    pub steady: SteadyStop,
+    pub material_set: MaterialSetRef,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_model: Option<ContactModelSpec>,
+    pub seed: u64,
+    pub time_step_fraction: f64,
+    pub damping_integration: DampingIntegration,
+    pub fidelity: Fidelity,
+}
+
+impl Default for RibDropSpec {
+    fn default() -> Self {
+        RibDropSpec {
+            paste_mass_g: None,
+            ribs: RibSpec {
+                resolution_mm: 1.0,
+                ..RibSpec::default()
+            },
+            tape_mm: None,
+            substrate: FIBERBOARD_TAPE.into(),
+            tilt_deg: 180.0,
+            tilt_duration_s: 1.0,
+            hold_s: None,
+            settle_s: None,
+            particle_radius_mm: None,
+            map_cells: [10, 10],
+            steady: SteadyStop::default(),
+            material_set: MaterialSetRef::default(),
+            contact_model: None,
+            seed: 1,
+            time_step_fraction: DEFAULT_FRACTION,
+            damping_integration: DampingIntegration::default(),
+            fidelity: Fidelity::Quick,
+        }
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::field(
+            field,
+            format!("must be a finite number > 0 (got {v})"),
+        ))
+    }
+}
+
+impl RibDropSpec {
+    fn quick(&self) -> bool {
+        self.fidelity == Fidelity::Quick
+    }
+    pub fn tape(&self) -> [f64; 2] {
+        self.tape_mm.unwrap_or(if self.quick() {
+            [100.0, 100.0]
+        } else {
+            [200.0, 200.0]
+        })
+    }
+    pub fn mass_g(&self) -> f64 {
+        let [l, w] = self.tape();
+        self.paste_mass_g.unwrap_or(50.0 * l * w / (200.0 * 200.0))
+    }
+    pub fn hold(&self) -> f64 {
+        self.hold_s
+            .unwrap_or(if self.quick() { 5.0 } else { 180.0 })
+    }
+    pub fn settle(&self) -> f64 {
+        self.settle_s
+            .unwrap_or(if self.quick() { 0.4 } else { 1.0 })
+    }
+    pub fn radius_mm(&self) -> f64 {
+        self.particle_radius_mm
+            .unwrap_or(if self.quick() { 1.5 } else { 0.8 })
+    }
+    fn rib_spec(&self) -> RibSpec {
+        RibSpec {
+            tape_mm: self.tape(),
+            ..self.ribs.clone()
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        positive("paste_mass_g", self.mass_g())?;
+        let [l, w] = self.tape();
+        positive("tape_mm[0]", l)?;
+        positive("tape_mm[1]", w)?;
+        self.rib_spec()
+            .validate()
+            .map_err(|e| ScenarioError::field("ribs", e))?;
+        if !(self.tilt_deg.is_finite() && self.tilt_deg.abs() <= 360.0) {
+            return Err(ScenarioError::field(
+                "tilt_deg",
+                "must be a finite angle within ±360°",
+            ));
+        }
+        positive("tilt_duration_s", self.tilt_duration_s)?;
+        if !(self.hold().is_finite() && self.hold() >= 0.0) {
+            return Err(ScenarioError::field(
+                "hold_s",
+                "must be a finite number >= 0",
+            ));
+        }
+        positive("settle_s", self.settle())?;
+        positive("particle_radius_mm", self.radius_mm())?;
+        positive("time_step_fraction", self.time_step_fraction)?;
+        if self.time_step_fraction > 1.0 {
+            return Err(ScenarioError::field(
+                "time_step_fraction",
+                "must be at most 1",
+            ));
+        }
+        if self.map_cells[0] == 0
+            || self.map_cells[1] == 0
+            || self.map_cells[0] * self.map_cells[1] > 1_000_000
+        {
+            return Err(ScenarioError::field(
+                "map_cells",
+                "must be between 1 and 1000 per side",
+            ));
+        }
+        let set = self.material_set.resolve(self.contact_model.as_ref())?;
+        let paste = set
+            .material(PASTE)
+            .map_err(|_| ScenarioError::field("material_set", "has no `polymer` material"))?;
+        set.interaction(PASTE, &self.substrate).map_err(|_| {
+            ScenarioError::field(
+                "substrate",
+                format!("unknown substrate `{}`", self.substrate),
+            )
+        })?;
+        let r = self.radius_mm() * 1e-3;
+        let m = paste.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let n = (self.mass_g() * 1e-3 / m).round();
+        if n < 1.0 {
+            return Err(ScenarioError::field(
+                "paste_mass_g",
+                "is less than one particle",
+            ));
+        }
+        if n > 2.0e6 {
+            return Err(ScenarioError::field(
+                "paste_mass_g",
+                format!("needs {n} particles (at most 2,000,000)"),
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn run(
+        &self,
+        threads: usize,
+        control: &mut RunControl,
+    ) -> Result<SimResult, ScenarioError> {
+        let set = self.material_set.resolve(self.contact_model.as_ref())?;
+        let paste_idx = set
+            .material_index(PASTE)
+            .map_err(|e| ScenarioError::field("material_set", e))? as u16;
+        let paste = set.materials[paste_idx as usize].clone();
+        let r = self.radius_mm() * 1e-3;
+        let ts = TimeStep::rayleigh([(&paste, r)], self.time_step_fraction)
+            .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
+        let m_p = paste.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let count = (self.mass_g() * 1e-3 / m_p).round() as usize;
+        let ribs = self.rib_spec();
+        let [l, w] = self.tape();
+        let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
+        let top = 1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * r;
+        let pitch = 2.0 * r * 1.05;
+        let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
+        let layers = (count as f64 / per_layer).ceil() + 1.0;
+        let lo = Vec3::new(-hx, -hy, top);
+        let hi = Vec3::new(hx, hy, top + layers * pitch + 2.0 * r);
+        let mut rng = Rng::new(self.seed);
+        let sites = fill_box(lo, hi, r, count, 0.05, &mut rng)
+            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+        let mut particles = Particles::default();
+        for p in sites {
+            particles.push(ParticleInit::at(p, r, paste.density_kg_m3, paste_idx));
+        }
+        let tape = Wall::fixed(
+            WallShape::Ribbed {
+                tape: ribs.clone(),
+                center: [0.0; 3],
+            },
+            &self.substrate,
+        );
+        let config = SimConfig {
+            dt: ts.dt_s,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            skin: 0.25 * r,
+            threads,
+            reorder: true,
+            damping_integration: self.damping_integration,
+        };
+        let mut sim = Simulation::new(set, particles, &[tape], config)?;
+        // the tape's reach: its footprint and its crests
+        let bounds: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
+            .iter()
+            .flat_map(|&(x, y)| [Vec3::new(x, y, 0.0), Vec3::new(x, y, top)])
+            .collect();
+        let margin = 5.0 * r;
+        let below = move |s: &Simulation| super::protocol::lowest_z(s, 0, &bounds) - margin;
+        let turn = Rotation {
+            axis: [1.0, 0.0, 0.0],
+            pivot: [0.0; 3],
+            angle_deg: self.tilt_deg,
+            start_s: 0.0,
+            duration_s: self.tilt_duration_s,
+        };
+        let hold = self.hold();
+        let out = settle_turn_hold(
+            &mut sim,
+            self.settle(),
+            &[(0, turn)],
+            self.tilt_duration_s + hold,
+            self.steady,
+            control,
+            &below,
+        );
+        // thickness map in the tape's frame
+        let [nx, ny] = self.map_cells;
+        let pose = *sim.walls[0].pose();
+        let mut cells = vec![0.0f64; nx * ny];
+        for (p, rr) in sim.particles.pos.iter().zip(&sim.particles.radius) {
+            let b = pose.to_body(*p);
+            let (fx, fy) = ((b.x + hx) / (2.0 * hx), (b.y + hy) / (2.0 * hy));
+            if !(0.0..1.0).contains(&fx) || !(0.0..1.0).contains(&fy) {
+                continue;
+            }
+            let (i, j) = ((fx * nx as f64) as usize, (fy * ny as f64) as usize);
+            let t = (b.z + rr) * 1e3 - height_mm(&ribs, b.x * 1e3, b.y * 1e3);
+            let c = &mut cells[j * nx + i];
+            *c = c.max(t.max(0.0));
+        }
+        let mean = cells.iter().sum::<f64>() / cells.len() as f64;
+        let var = cells.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / cells.len() as f64;
+        let total_g = m_p * count as f64 * 1e3;
+        let dropped_g = out.dropped_mass_kg * 1e3;
+        let mut scalars = BTreeMap::new();
+        scalars.insert("residual_mass_g".into(), total_g - dropped_g);
+        scalars.insert("dropped_mass_g".into(), dropped_g);
+        scalars.insert("residual_fraction".into(), (total_g - dropped_g) / total_g);
+        scalars.insert("particles".into(), count as f64);
+        scalars.insert("dropped_particles".into(), out.dropped_count as f64);
+        scalars.insert("thickness_mean_mm".into(), mean);
+        scalars.insert(
+            "thickness_cv".into(),
+            if mean > 0.0 { var.sqrt() / mean } else { 0.0 },
+        );
+        scalars.insert(
+            "covered_fraction".into(),
+            cells.iter().filter(|&&c| c > 0.0).count() as f64 / cells.len() as f64,
+        );
+        scalars.insert("settle_end_s".into(), out.settle_end_s);
+        scalars.insert("simulated_s".into(), out.simulated_s);
+        scalars.insert("planned_s".into(), out.planned_s);
+        scalars.insert(
+            "time_saved_s".into(),
+            (out.planned_s - out.simulated_s).max(0.0),
+        );
+        scalars.insert(
+            "early_stopped".into(),
+            if out.early_stopped { 1.0 } else { 0.0 },
+        );
+        let mut series = BTreeMap::new();
+        let mut res = out.residual_mass;
+        for v in &mut res.values {
+            *v *= 1e3;
+        }
+        series.insert("residual_mass_g".into(), res);
+        let map = Map {
+            nx,
+            ny,
+            x_mm: (0..nx)
+                .map(|i| (-hx + (i as f64 + 0.5) * 2.0 * hx / nx as f64) * 1e3)
+                .collect(),
+            y_mm: (0..ny)
+                .map(|j| (-hy + (j as f64 + 0.5) * 2.0 * hy / ny as f64) * 1e3)
+                .collect(),
+            values: cells,
+        };
+        let outcome = out
+            .run
+            .unwrap_or(super::super::world::RunOutcome::Completed);
+        let spec = RibDropSpec {
+            paste_mass_g: Some(self.mass_g()),
+            tape_mm: Some(self.tape()),
+            hold_s: Some(hold),
+            settle_s: Some(self.settle()),
+            particle_radius_mm: Some(self.radius_mm()),
+            ..self.clone()
+        };
+        let mut result = finish(
+            "rib_drop", &spec, self.seed, &ts, &sim, outcome, scalars, series,
+        );
+        result.maps.insert("thickness_mm".into(), map);
+        Ok(result)
+    }
+}
