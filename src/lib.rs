@@ -3,8 +3,15 @@
 //! Layout (see `ARCHITECTURE.md` in the shared folder):
 //! - [`dem`]: the discrete-element engine, a pure library (no I/O, no async);
 //! - [`doe`]: design and analysis of experiments, a pure library that knows nothing of DEM;
-//! - [`cli`]: the command-line front end (the only place here that does I/O).
+//! - [`study`]: a study (scenario template + factors + design) as design points, and their analysis; pure;
+//! - [`store`]: SQLite storage (sqlx); [`jobs`]: the durable job queue and service layer;
+//!   [`api`]: the HTTP API (axum);
+//! - [`cli`]: the command-line front end.
 
+pub mod api;
 pub mod cli;
 pub mod dem;
 pub mod doe;
+pub mod jobs;
+pub mod store;
+pub mod study;

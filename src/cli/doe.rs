@@ -784,7 +784,7 @@ fn equation_lines(eq: &[(String, f64)]) -> String {
     s
 }
 
-fn render_analysis(an: &Analysis, diagnostics: bool) -> String {
+pub(crate) fn render_analysis(an: &Analysis, diagnostics: bool) -> String {
     let mut s = String::new();
     if let Some(fs) = &an.fit_summary {
         let _ = writeln!(s, "Fit summary (suggested model: {})", fs.suggested);

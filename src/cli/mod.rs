@@ -2,6 +2,7 @@
 //! progress display. The pure libraries (`dem`, `doe`) are called from here.
 
 pub mod doe;
+pub mod serve;
 pub mod sim;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,10 @@ pub enum Command {
     Bench(sim::BenchArgs),
     #[command(flatten)]
     Doe(doe::DoeCommand),
+    /// The HTTP study service (REST API, job queue, SQLite).
+    Serve(serve::ServeArgs),
+    /// Studies offline (`remora study run FILE.json`).
+    Study(serve::StudyArgs),
 }
 
 /// Parses the command line, runs the command and returns the process exit code.
@@ -36,6 +41,8 @@ pub fn main_entry() -> i32 {
         Command::Scenario(a) => sim::run_scenario(a),
         Command::Bench(a) => sim::run_bench(a),
         Command::Doe(c) => doe::run(c),
+        Command::Serve(a) => serve::run_serve(a),
+        Command::Study(a) => serve::run_study(a),
     };
     match result {
         Ok(()) => 0,

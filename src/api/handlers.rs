@@ -1,0 +1,490 @@
+//! Route handlers: parse the request (errors name the field), call the service,
+//! answer JSON.
+
+use super::problem::Problem;
+use super::AppState;
+use crate::jobs::ServiceError;
+use crate::store::IdemBegin;
+use crate::study::{self, FieldError, StudySpec};
+use axum::body::Bytes;
+use axum::extract::{Path, Query, State};
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use serde_json::{json, Value};
+use std::collections::HashMap;
+use std::convert::Infallible;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+type Answer = Result<Response, Problem>;
+
+fn json_response(status: StatusCode, body: String) -> Response {
+    let mut r = (status, body).into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    r
+}
+
+fn ok_json(v: &impl serde::Serialize) -> Answer {
+    Ok(json_response(
+        StatusCode::OK,
+        serde_json::to_string(v)
+            .map_err(|e| Problem::from(ServiceError::Internal(e.to_string())))?,
+    ))
+}
+
+pub async fn healthz() -> Response {
+    json_response(StatusCode::OK, r#"{"status":"ok"}"#.into())
+}
+
+pub async fn readyz(State(st): State<AppState>) -> Answer {
+    if !st.ready.load(Ordering::Relaxed) {
+        return Err(Problem::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "not-ready",
+            "workers not started",
+        ));
+    }
+    st.svc.store.ping().await.map_err(|e| {
+        Problem::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "not-ready",
+            format!("database: {e}"),
+        )
+    })?;
+    Ok(json_response(
+        StatusCode::OK,
+        r#"{"status":"ready"}"#.into(),
+    ))
+}
+
+pub async fn metrics(State(st): State<AppState>) -> Response {
+    let mut r = super::metrics::render(&st).await.into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+    );
+    r
+}
+
+pub async fn openapi() -> Response {
+    let mut r = super::OPENAPI_YAML.into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/yaml"),
+    );
+    r
+}
+
+fn check_json_content_type(headers: &HeaderMap) -> Result<(), Problem> {
+    match headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+    {
+        None => Ok(()),
+        Some(ct) if ct.trim_start().starts_with("application/json") || ct.contains("+json") => {
+            Ok(())
+        }
+        Some(ct) => Err(Problem::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported-media-type",
+            format!("expected application/json, got {ct}"),
+        )
+        .field("Content-Type")),
+    }
+}
+
+fn fnv1a(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Runs a creating POST under the Idempotency-Key, if given: the first answer is
+/// stored and replayed for the same key and body; another body is refused (422).
+async fn idempotent<F, Fut>(
+    st: &AppState,
+    headers: &HeaderMap,
+    route: &str,
+    body: &[u8],
+    f: F,
+) -> Answer
+where
+    F: FnOnce() -> Fut,
+    Fut: std::future::Future<Output = Result<(String, String), Problem>>,
+{
+    let key = match headers.get("idempotency-key") {
+        None => None,
+        Some(v) => match v.to_str() {
+            Ok(k) if !k.is_empty() && k.len() <= 255 => Some(k.to_string()),
+            _ => {
+                return Err(Problem::new(
+                    StatusCode::BAD_REQUEST,
+                    "invalid-header",
+                    "Idempotency-Key must be 1 to 255 visible ASCII characters",
+                )
+                .field("Idempotency-Key"))
+            }
+        },
+    };
+    let created = |location: String, body: String| {
+        let mut r = json_response(StatusCode::CREATED, body);
+        if let Ok(v) = HeaderValue::from_str(&location) {
+            r.headers_mut().insert(header::LOCATION, v);
+        }
+        r
+    };
+    let Some(key) = key else {
+        let (loc, body) = f().await?;
+        return Ok(created(loc, body));
+    };
+    let store = &st.svc.store;
+    let hash = fnv1a(body);
+    match store
+        .idempotency_begin(&key, route, &hash)
+        .await
+        .map_err(ServiceError::from)?
+    {
+        IdemBegin::New => match f().await {
+            Ok((loc, body)) => {
+                store
+                    .idempotency_finish(&key, route, 201, Some(&loc), &body)
+                    .await
+                    .map_err(ServiceError::from)?;
+                Ok(created(loc, body))
+            }
+            Err(p) => {
+                let _ = store.idempotency_abort(&key, route).await;
+                Err(p)
+            }
+        },
+        IdemBegin::Replay {
+            status,
+            location,
+            body,
+        } => {
+            let mut r = json_response(StatusCode::from_u16(status).unwrap_or(StatusCode::OK), body);
+            if let Some(v) = location.and_then(|l| HeaderValue::from_str(&l).ok()) {
+                r.headers_mut().insert(header::LOCATION, v);
+            }
+            r.headers_mut()
+                .insert("idempotent-replayed", HeaderValue::from_static("true"));
+            Ok(r)
+        }
+        IdemBegin::InProgress => Err(Problem::new(
+            StatusCode::CONFLICT,
+            "idempotency-in-progress",
+            "a request with this Idempotency-Key is still being processed",
+        )
+        .field("Idempotency-Key")),
+        IdemBegin::Mismatch => Err(Problem::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "idempotency-key-reused",
+            "this Idempotency-Key was used with a different request body",
+        )
+        .field("Idempotency-Key")),
+    }
+}
+
+fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, Problem> {
+    if body.iter().all(u8::is_ascii_whitespace) {
+        return Err(Problem::new(
+            StatusCode::BAD_REQUEST,
+            "malformed-json",
+            "the body is empty",
+        )
+        .field("body"));
+    }
+    study::parse_json(body).map_err(|e| {
+        let syntax = serde_json::from_slice::<serde::de::IgnoredAny>(body).is_err();
+        let (status, slug) = if syntax {
+            (StatusCode::BAD_REQUEST, "malformed-json")
+        } else {
+            (StatusCode::UNPROCESSABLE_ENTITY, "invalid-field")
+        };
+        Problem::new(status, slug, e.to_string()).field(e.field)
+    })
+}
+
+pub async fn create_study(State(st): State<AppState>, headers: HeaderMap, body: Bytes) -> Answer {
+    check_json_content_type(&headers)?;
+    idempotent(&st, &headers, "POST /api/v1/studies", &body, || async {
+        let spec: StudySpec = parse_body(&body)?;
+        let id = st.svc.create_study(spec).await?;
+        Ok((
+            format!("/api/v1/studies/{id}"),
+            json!({ "id": id }).to_string(),
+        ))
+    })
+    .await
+}
+
+pub async fn create_simulation(
+    State(st): State<AppState>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Answer {
+    check_json_content_type(&headers)?;
+    idempotent(&st, &headers, "POST /api/v1/simulations", &body, || async {
+        let v: Value = parse_body(&body)?;
+        // either the scenario itself or {"scenario": {...}}
+        let scenario = match v.get("scenario") {
+            Some(s) if v.as_object().is_some_and(|o| o.len() == 1) => s.clone(),
+            _ => v,
+        };
+        let id = st.svc.create_simulation(scenario).await?;
+        Ok((
+            format!("/api/v1/jobs/{id}"),
+            json!({ "id": id }).to_string(),
+        ))
+    })
+    .await
+}
+
+struct Page {
+    limit: i64,
+    offset: i64,
+}
+
+fn page(q: &HashMap<String, String>) -> Result<Page, Problem> {
+    let int = |name: &str, default: i64, lo: i64, hi: i64| -> Result<i64, Problem> {
+        match q.get(name) {
+            None => Ok(default),
+            Some(s) => match s.parse::<i64>() {
+                Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+                _ => Err(Problem::new(
+                    StatusCode::BAD_REQUEST,
+                    "invalid-query",
+                    format!("`{name}` must be an integer from {lo} to {hi} (got `{s}`)"),
+                )
+                .field(name)),
+            },
+        }
+    };
+    Ok(Page {
+        limit: int("limit", 50, 1, 1000)?,
+        offset: int("offset", 0, 0, i64::MAX)?,
+    })
+}
+
+fn paged(path: &str, items: Value, p: &Page, total: i64, extra: &str) -> Value {
+    let next = (p.offset + p.limit < total).then(|| {
+        format!(
+            "{path}?limit={}&offset={}{extra}",
+            p.limit,
+            p.offset + p.limit
+        )
+    });
+    json!({"items": items, "limit": p.limit, "offset": p.offset, "total": total, "next": next})
+}
+
+pub async fn list_studies(
+    State(st): State<AppState>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Answer {
+    let p = page(&q)?;
+    let (items, total) = st.svc.list_studies(p.limit, p.offset).await?;
+    ok_json(&paged("/api/v1/studies", json!(items), &p, total, ""))
+}
+
+pub async fn get_study(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.get_study(&id).await?)
+}
+
+pub async fn cancel_study(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.cancel_study(&id).await?)
+}
+
+pub async fn study_runs(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Answer {
+    let p = page(&q)?;
+    let s = st.svc.get_study(&id).await?;
+    let runs = s.runs.unwrap_or_default();
+    let total = runs.len() as i64;
+    let items: Vec<_> = runs
+        .into_iter()
+        .skip(p.offset as usize)
+        .take(p.limit as usize)
+        .collect();
+    ok_json(&paged(
+        &format!("/api/v1/studies/{id}/runs"),
+        json!(items),
+        &p,
+        total,
+        "",
+    ))
+}
+
+pub async fn runs_csv(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    let csv = st.svc.runs_csv(&id).await?;
+    let mut r = csv.into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("text/csv; charset=utf-8"),
+    );
+    Ok(r)
+}
+
+pub async fn analysis(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Answer {
+    let model = match q.get("model") {
+        None => None,
+        Some(m) => Some(crate::doe::ModelSpec::parse(m).map_err(|e| {
+            Problem::new(StatusCode::BAD_REQUEST, "invalid-query", e.to_string()).field("model")
+        })?),
+    };
+    let reduce = match q.get("reduce") {
+        None => None,
+        Some(s) => match s.parse::<f64>() {
+            Ok(a) if a > 0.0 && a < 1.0 => Some(a),
+            _ => {
+                return Err(Problem::new(
+                    StatusCode::BAD_REQUEST,
+                    "invalid-query",
+                    format!("`reduce` must be an alpha to exit in (0, 1) (got `{s}`)"),
+                )
+                .field("reduce"))
+            }
+        },
+    };
+    let body = st
+        .svc
+        .analysis(&id, q.get("response").map(String::as_str), model, reduce)
+        .await
+        .map_err(|e| match e {
+            // a model the data cannot support is a bad query, not a bad study
+            ServiceError::Invalid(f) if f.field == "model" || f.field == "response" => {
+                Problem::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid-query", f.message)
+                    .field(f.field)
+            }
+            other => other.into(),
+        })?;
+    Ok(json_response(StatusCode::OK, body))
+}
+
+pub async fn optimum(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.optimum(&id).await?)
+}
+
+pub async fn list_jobs(
+    State(st): State<AppState>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Answer {
+    let p = page(&q)?;
+    let status = q.get("status").map(String::as_str);
+    if let Some(s) = status {
+        if !["queued", "running", "succeeded", "failed", "cancelled"].contains(&s) {
+            return Err(Problem::new(
+                StatusCode::BAD_REQUEST,
+                "invalid-query",
+                format!(
+                    "`status` must be queued, running, succeeded, failed or cancelled (got `{s}`)"
+                ),
+            )
+            .field("status"));
+        }
+    }
+    let study = q.get("study_id").map(String::as_str);
+    let (items, total) = st
+        .svc
+        .store
+        .list_jobs(status, study, p.limit, p.offset)
+        .await
+        .map_err(ServiceError::from)?;
+    let mut extra = String::new();
+    if let Some(s) = status {
+        extra.push_str(&format!("&status={s}"));
+    }
+    if let Some(s) = study {
+        extra.push_str(&format!("&study_id={s}"));
+    }
+    let items: Vec<Value> = items.iter().map(job_json).collect();
+    ok_json(&paged("/api/v1/jobs", json!(items), &p, total, &extra))
+}
+
+fn job_json(j: &crate::store::JobRow) -> Value {
+    let mut v = serde_json::to_value(j).unwrap_or_default();
+    if let Some(o) = v.as_object_mut() {
+        if let Some(s) = o.remove("state") {
+            o.insert("status".into(), s);
+        }
+    }
+    v
+}
+
+pub async fn get_job(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&job_json(&st.svc.get_job(&id).await?))
+}
+
+pub async fn cancel_job(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&job_json(&st.svc.cancel_job(&id).await?))
+}
+
+pub async fn job_result(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.job_result(&id).await?)
+}
+
+/// Server-sent events: `progress` whenever the study's state changes, then `done`.
+pub async fn events(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    st.svc.get_study(&id).await?;
+    struct S {
+        st: AppState,
+        id: String,
+        last: Option<String>,
+        finished: bool,
+    }
+    let init = S {
+        st,
+        id,
+        last: None,
+        finished: false,
+    };
+    let stream = futures_util::stream::unfold(init, |mut s| async move {
+        if s.finished {
+            return None;
+        }
+        loop {
+            let v = s.st.svc.get_study(&s.id).await.ok()?;
+            let terminal = matches!(v.status.as_str(), "succeeded" | "failed" | "cancelled");
+            let runs: Vec<Value> = v
+                .runs
+                .as_deref()
+                .unwrap_or_default()
+                .iter()
+                .map(|r| json!({"std_order": r.std_order, "status": r.status, "progress": r.progress}))
+                .collect();
+            let data = json!({"id": v.id, "status": v.status, "progress": v.progress, "counts": v.counts, "runs": runs})
+                .to_string();
+            if terminal || s.last.as_deref() != Some(data.as_str()) {
+                s.finished = terminal;
+                s.last = Some(data.clone());
+                let ev = Event::default()
+                    .event(if terminal { "done" } else { "progress" })
+                    .data(data);
+                return Some((Ok::<_, Infallible>(ev), s));
+            }
+            tokio::time::sleep(Duration::from_millis(500)).await;
+        }
+    });
+    Ok(Sse::new(stream)
+        .keep_alive(KeepAlive::default())
+        .into_response())
+}
+
+impl From<FieldError> for Problem {
+    fn from(e: FieldError) -> Problem {
+        Problem::invalid(&e)
+    }
+}

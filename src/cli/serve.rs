@@ -1,0 +1,330 @@
+//! `remora serve` (the HTTP service) and `remora study run FILE` (the same
+//! study code path offline: a temporary database, in-process workers, a
+//! progress bar, then the analysis and the optimum).
+
+use crate::api::{self, ApiConfig, AppState};
+use crate::jobs::{QueueConfig, Service};
+use crate::store::Store;
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Debug, Args, Clone)]
+pub struct QueueArgs {
+    /// Jobs run at once.
+    #[arg(long, default_value_t = 1)]
+    pub workers: usize,
+    /// Rayon threads per job (default: all cores / workers).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Lease of a running job, seconds: a job whose worker stops renewing it
+    /// (crash, kill -9) is re-queued after this long.
+    #[arg(long, default_value_t = 10.0)]
+    pub lease_s: f64,
+    /// Most queued jobs (over it a POST answers 429).
+    #[arg(long, default_value_t = 10_000)]
+    pub max_queued: i64,
+    /// Most particles per job (over it a POST answers 422).
+    #[arg(long, default_value_t = 2_000_000)]
+    pub max_particles: u64,
+    /// Attempts per job (first run plus retries).
+    #[arg(long, default_value_t = 3)]
+    pub max_attempts: i64,
+}
+
+impl QueueArgs {
+    fn config(&self) -> Result<QueueConfig> {
+        if self.workers == 0 {
+            bail!("--workers: must be at least 1");
+        }
+        if !(self.lease_s.is_finite() && self.lease_s >= 0.2) {
+            bail!("--lease-s: must be at least 0.2");
+        }
+        if self.max_attempts < 1 {
+            bail!("--max-attempts: must be at least 1");
+        }
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let threads = self.threads.unwrap_or((cores / self.workers).max(1));
+        if threads == 0 {
+            bail!("--threads: must be at least 1");
+        }
+        Ok(QueueConfig {
+            workers: self.workers,
+            threads,
+            lease: Duration::from_secs_f64(self.lease_s),
+            max_queued: self.max_queued,
+            max_particles: self.max_particles,
+            max_attempts: self.max_attempts,
+        })
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Address to listen on (port 0: any free port; the chosen one is printed).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub bind: String,
+    /// SQLite database (created on first start).
+    #[arg(long, default_value = "sqlite://./remora-data/remora.db")]
+    pub db: String,
+    #[command(flatten)]
+    pub queue: QueueArgs,
+    /// Largest request body, bytes.
+    #[arg(long, default_value_t = 1 << 20)]
+    pub body_limit: usize,
+    /// Allowed CORS origin (repeatable; `*` for any). Also REMORA_CORS_ORIGINS (comma-separated).
+    #[arg(long = "cors-origin")]
+    pub cors_origins: Vec<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    #[command(subcommand)]
+    pub command: StudyCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum StudyCommand {
+    /// Run a study offline (no server) and print the analysis and the optimum.
+    Run(StudyRunArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct StudyRunArgs {
+    /// The study JSON (as posted to /api/v1/studies).
+    pub file: PathBuf,
+    /// Keep the runs in this database instead of a temporary one.
+    #[arg(long)]
+    pub db: Option<String>,
+    #[command(flatten)]
+    pub queue: QueueArgs,
+    /// Print one JSON object {study, analysis: {response: ...}, optimum}.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the async runtime")
+}
+
+pub fn run_serve(a: ServeArgs) -> Result<()> {
+    let addr: SocketAddr = a
+        .bind
+        .parse()
+        .with_context(|| format!("--bind: not an address:port: {}", a.bind))?;
+    let token = std::env::var("REMORA_API_TOKEN")
+        .ok()
+        .filter(|t| !t.is_empty());
+    if !addr.ip().is_loopback() && token.is_none() {
+        bail!(
+            "--bind {addr}: refusing to listen on a non-loopback address without REMORA_API_TOKEN (set it, or bind 127.0.0.1)"
+        );
+    }
+    let mut cors = a.cors_origins.clone();
+    if let Ok(v) = std::env::var("REMORA_CORS_ORIGINS") {
+        cors.extend(
+            v.split(',')
+                .map(str::trim)
+                .filter(|s| !s.is_empty())
+                .map(String::from),
+        );
+    }
+    let qcfg = a.queue.config()?;
+    let rt = runtime()?;
+    rt.block_on(async move {
+        let store = Store::open(&a.db).await?;
+        let svc = Service::new(store, qcfg);
+        svc.queue.start();
+        let state = AppState {
+            svc: svc.clone(),
+            cfg: Arc::new(ApiConfig {
+                token,
+                body_limit: a.body_limit,
+                cors_origins: cors,
+            }),
+            metrics: Default::default(),
+            ready: Arc::new(AtomicBool::new(false)),
+        };
+        let ready = state.ready.clone();
+        let listener = tokio::net::TcpListener::bind(addr)
+            .await
+            .with_context(|| format!("--bind: cannot listen on {addr}"))?;
+        let local = listener.local_addr()?;
+        ready.store(true, Ordering::Relaxed);
+        println!("remora serve: listening on http://{local} (db {})", a.db);
+        use std::io::Write;
+        let _ = std::io::stdout().flush();
+        tracing::info!(%local, workers = svc.queue.cfg.workers, threads = svc.queue.cfg.threads, "listening");
+        axum::serve(listener, api::app(state))
+            .with_graceful_shutdown(shutdown())
+            .await
+            .context("serving")?;
+        Ok(())
+    })
+}
+
+async fn shutdown() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        {
+            s.recv().await;
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+}
+
+pub fn run_study(a: StudyArgs) -> Result<()> {
+    let StudyCommand::Run(a) = a.command;
+    let text =
+        std::fs::read(&a.file).with_context(|| format!("cannot read {}", a.file.display()))?;
+    let spec: crate::study::StudySpec = crate::study::parse_json(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.file.display()))?;
+    let qcfg = a.queue.config()?;
+    let tmp = tempdir()?;
+    let db = match &a.db {
+        Some(d) => d.clone(),
+        None => format!("sqlite://{}", tmp.join("study.db").display()),
+    };
+    let rt = runtime()?;
+    let res = rt.block_on(async move {
+        let store = Store::open(&db).await?;
+        let svc = Service::new(store, qcfg);
+        svc.queue.start();
+        let responses = spec.responses.clone();
+        let has_goals = !spec.goals.is_empty();
+        let id = svc
+            .create_study(spec)
+            .await
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let bar = (!a.json).then(|| {
+            let b = indicatif::ProgressBar::new(1000);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} {msg} [{bar:40}] {percent}% ({elapsed} elapsed, eta {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+        let status = loop {
+            let s = svc
+                .get_study(&id)
+                .await
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            if let Some(b) = &bar {
+                b.set_position((s.progress * 1000.0) as u64);
+                b.set_message(format!(
+                    "{} runs done of {}",
+                    s.counts.get("succeeded").copied().unwrap_or(0),
+                    s.runs.as_ref().map_or(0, Vec::len)
+                ));
+            }
+            if matches!(s.status.as_str(), "succeeded" | "failed" | "cancelled") {
+                break s;
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        };
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        if status.status != "succeeded" {
+            let errs: Vec<String> = status
+                .runs
+                .unwrap_or_default()
+                .iter()
+                .filter_map(|r| r.error.clone().map(|e| format!("run {}: {e}", r.std_order)))
+                .collect();
+            bail!("study {}: {}", status.status, errs.join("; "));
+        }
+        let mut analyses = Vec::new();
+        for r in &responses {
+            let an = svc
+                .analyze(&id, Some(r), None, None)
+                .await
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            analyses.push((r.clone(), an));
+        }
+        let optimum = if has_goals {
+            // wait for the confirmation run
+            let mut o = svc.optimum(&id).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+            for _ in 0..600 {
+                let st = o["confirmation"]["status"].as_str().unwrap_or("");
+                if !matches!(st, "queued" | "running") {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(200)).await;
+                o = svc.optimum(&id).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+            }
+            Some(o)
+        } else {
+            None
+        };
+        let csv = svc
+            .runs_csv(&id)
+            .await
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok::<_, anyhow::Error>((status.id, analyses, optimum, csv))
+    });
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (id, analyses, optimum, csv) = res?;
+    if a.json {
+        let mut m = serde_json::Map::new();
+        for (r, an) in &analyses {
+            m.insert(
+                r.clone(),
+                serde_json::from_str(&crate::study::analysis_json(an))?,
+            );
+        }
+        println!(
+            "{}",
+            serde_json::json!({"study": id, "analysis": m, "optimum": optimum, "runs_csv": csv})
+        );
+        return Ok(());
+    }
+    println!("Runs\n{csv}");
+    for (r, an) in &analyses {
+        println!("== {r} ==");
+        print!("{}", super::doe::render_analysis(an, false));
+    }
+    if let Some(o) = optimum {
+        println!("== Optimum ==");
+        for s in o["solutions"].as_array().into_iter().flatten().take(5) {
+            println!(
+                "Solution {}  desirability {:.4}",
+                s["rank"],
+                s["desirability"].as_f64().unwrap_or(f64::NAN)
+            );
+            for (k, v) in s["factors"].as_object().into_iter().flatten() {
+                println!("    {k} = {v}");
+            }
+            for (k, v) in s["predicted"].as_object().into_iter().flatten() {
+                println!("    predicted {k} = {v}");
+            }
+        }
+        println!("Confirmation: {}", o["confirmation"]);
+    }
+    Ok(())
+}
+
+fn tempdir() -> Result<PathBuf> {
+    let p = std::env::temp_dir().join(format!("remora-study-{}", uuid::Uuid::new_v4().simple()));
+    std::fs::create_dir_all(&p).with_context(|| format!("cannot create {}", p.display()))?;
+    Ok(p)
+}

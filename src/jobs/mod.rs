@@ -1,0 +1,366 @@
+//! The durable job queue and the service layer over the store.
+//!
+//! Jobs live in the database (`store`); `N` async workers claim them atomically
+//! under a lease, renew it with a heartbeat that also records progress, and run
+//! the CPU-bound work on a blocking thread (each DEM run builds its own rayon
+//! pool of `threads`), so the async runtime never blocks. A reaper re-queues
+//! jobs whose lease expired (a crashed or killed process), up to `max_attempts`.
+//! Cancellation flips the running job's `AtomicBool`, which the engine polls.
+//!
+//! Job kinds are an enum (`simulate` today; `calibrate` and others later): the
+//! `kind` column selects how the payload is executed.
+
+pub mod service;
+
+use crate::dem::scenarios::ScenarioSpec;
+use crate::dem::world::RunControl;
+use crate::store::Store;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::sync::Notify;
+
+pub use service::{Service, ServiceError};
+
+/// What a job does; stored in the `kind` column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobKind {
+    /// Run one DEM scenario; payload `{"scenario": ScenarioSpec}`.
+    Simulate,
+}
+
+impl JobKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobKind::Simulate => "simulate",
+        }
+    }
+    pub fn parse(s: &str) -> Option<JobKind> {
+        match s {
+            "simulate" => Some(JobKind::Simulate),
+            _ => None,
+        }
+    }
+}
+
+/// Payload of a `simulate` job.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SimulatePayload {
+    pub scenario: serde_json::Value,
+}
+
+/// Queue and worker settings.
+#[derive(Debug, Clone)]
+pub struct QueueConfig {
+    /// Jobs run at once.
+    pub workers: usize,
+    /// Rayon threads per job.
+    pub threads: usize,
+    /// Lease length; a job whose holder stops renewing is re-queued after it.
+    pub lease: Duration,
+    /// Most queued jobs; over it a POST answers 429.
+    pub max_queued: i64,
+    /// Most particles per job; over it a POST answers 422.
+    pub max_particles: u64,
+    /// Attempts per job (first run plus retries).
+    pub max_attempts: i64,
+}
+
+impl Default for QueueConfig {
+    fn default() -> Self {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        QueueConfig {
+            workers: 1,
+            threads: cores,
+            lease: Duration::from_secs(10),
+            max_queued: 10_000,
+            max_particles: 2_000_000,
+            max_attempts: 3,
+        }
+    }
+}
+
+/// Counters the workers keep (read by `/metrics`).
+#[derive(Debug, Default)]
+pub struct WorkerMetrics {
+    pub particle_steps: AtomicU64,
+    /// DEM wall time, microseconds.
+    pub dem_micros: AtomicU64,
+    /// Particle-steps/s of the last finished run (f64 bits).
+    pub last_particle_steps_per_s: AtomicU64,
+    pub completed: AtomicU64,
+    pub failed_attempts: AtomicU64,
+    pub requeued: AtomicU64,
+    pub busy_workers: AtomicU64,
+}
+
+/// What a finished job leaves.
+pub struct JobOutput {
+    pub scalars: String,
+    pub result: String,
+    pub particles: u64,
+    pub steps: u64,
+    pub particle_steps_per_s: f64,
+    pub wall_s: f64,
+}
+
+/// Why a job did not finish.
+pub enum JobFailure {
+    Cancelled,
+    Error { message: String, retry: bool },
+}
+
+/// Runs a job's payload on the current (blocking) thread.
+pub fn execute(
+    kind: &str,
+    payload: &str,
+    threads: usize,
+    cancel: &AtomicBool,
+    progress: &AtomicU64,
+    particles_hint: Option<i64>,
+) -> Result<JobOutput, JobFailure> {
+    let bad = |m: String| JobFailure::Error {
+        message: m,
+        retry: false,
+    };
+    match JobKind::parse(kind) {
+        Some(JobKind::Simulate) => {
+            let p: SimulatePayload =
+                serde_json::from_str(payload).map_err(|e| bad(format!("payload: {e}")))?;
+            let spec =
+                ScenarioSpec::from_json(&p.scenario.to_string()).map_err(|e| bad(e.to_string()))?;
+            let mut report = |t: f64, planned: f64| {
+                let f = (t / planned.max(1e-300)).clamp(0.0, 1.0);
+                progress.store(f.to_bits(), Ordering::Relaxed);
+            };
+            // poll the cancel flag often enough to stop within a second on big systems
+            let every = (200_000 / particles_hint.unwrap_or(2).max(1) as u64).clamp(1, 2000);
+            let mut control = RunControl {
+                cancel: Some(cancel),
+                progress: Some(&mut report),
+                progress_every: every,
+            };
+            let r = spec
+                .run(threads, &mut control)
+                .map_err(|e| bad(e.to_string()))?;
+            if r.manifest.outcome == "cancelled" {
+                return Err(JobFailure::Cancelled);
+            }
+            Ok(JobOutput {
+                scalars: serde_json::to_string(&r.scalars).map_err(|e| bad(e.to_string()))?,
+                result: serde_json::to_string(&r).map_err(|e| bad(e.to_string()))?,
+                particles: r.performance.particles as u64,
+                steps: r.performance.steps,
+                particle_steps_per_s: r.performance.particle_steps_per_s,
+                wall_s: r.performance.wall_s,
+            })
+        }
+        None => Err(bad(format!("unknown job kind `{kind}`"))),
+    }
+}
+
+/// The running part of the queue: workers, reaper, cancel flags.
+pub struct Queue {
+    pub store: Store,
+    pub cfg: QueueConfig,
+    pub metrics: WorkerMetrics,
+    /// Wakes idle workers when jobs are added.
+    pub notify: Notify,
+    /// Cancel flags of the jobs this process runs.
+    running: Mutex<HashMap<String, Arc<AtomicBool>>>,
+    /// This process's worker-id prefix.
+    pub instance: String,
+    /// Called (with the job's study) after each job ends, to finish studies.
+    pub on_done: Mutex<Option<Arc<dyn Fn(String) + Send + Sync>>>,
+}
+
+impl Queue {
+    pub fn new(store: Store, cfg: QueueConfig) -> Arc<Queue> {
+        Arc::new(Queue {
+            store,
+            cfg,
+            metrics: WorkerMetrics::default(),
+            notify: Notify::new(),
+            running: Mutex::new(HashMap::new()),
+            instance: format!(
+                "{}-{}",
+                std::process::id(),
+                &uuid::Uuid::new_v4().simple().to_string()[..8]
+            ),
+            on_done: Mutex::new(None),
+        })
+    }
+
+    /// Flips the cancel flags of jobs this process is running.
+    pub fn signal_cancel(&self, ids: &[String]) {
+        let map = self.running.lock().unwrap_or_else(|e| e.into_inner());
+        for id in ids {
+            if let Some(f) = map.get(id) {
+                f.store(true, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Starts the workers and the reaper on the current tokio runtime.
+    pub fn start(self: &Arc<Self>) {
+        for i in 0..self.cfg.workers.max(1) {
+            let q = self.clone();
+            tokio::spawn(async move { q.worker_loop(i).await });
+        }
+        let q = self.clone();
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_millis(500));
+            loop {
+                tick.tick().await;
+                match q.store.requeue_expired().await {
+                    Ok(0) => {}
+                    Ok(n) => {
+                        tracing::warn!(n, "re-queued jobs whose lease expired");
+                        q.metrics.requeued.fetch_add(n, Ordering::Relaxed);
+                        q.notify.notify_waiters();
+                    }
+                    Err(e) => tracing::error!("reaper: {e}"),
+                }
+            }
+        });
+    }
+
+    async fn worker_loop(self: Arc<Self>, index: usize) {
+        let worker = format!("{}-w{index}", self.instance);
+        let lease_ms = self.cfg.lease.as_millis() as i64;
+        loop {
+            let notified = self.notify.notified();
+            match self.store.claim(&worker, lease_ms).await {
+                Ok(Some(job)) => {
+                    self.metrics.busy_workers.fetch_add(1, Ordering::Relaxed);
+                    self.run_claimed(&worker, job).await;
+                    self.metrics.busy_workers.fetch_sub(1, Ordering::Relaxed);
+                }
+                Ok(None) => {
+                    let _ = tokio::time::timeout(Duration::from_millis(500), notified).await;
+                }
+                Err(e) => {
+                    tracing::error!(worker, "claim: {e}");
+                    tokio::time::sleep(Duration::from_secs(1)).await;
+                }
+            }
+        }
+    }
+
+    async fn run_claimed(self: &Arc<Self>, worker: &str, job: crate::store::Claimed) {
+        let span =
+            tracing::info_span!("job", id = %job.id, kind = %job.kind, attempt = job.attempts);
+        let _g = span.enter();
+        tracing::info!("started");
+        let cancel = Arc::new(AtomicBool::new(false));
+        let progress = Arc::new(AtomicU64::new(0f64.to_bits()));
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(job.id.clone(), cancel.clone());
+        let (c, p, kind, payload, threads, hint) = (
+            cancel.clone(),
+            progress.clone(),
+            job.kind.clone(),
+            job.payload.clone(),
+            self.cfg.threads,
+            job.particles,
+        );
+        let t0 = Instant::now();
+        let mut handle =
+            tokio::task::spawn_blocking(move || execute(&kind, &payload, threads, &c, &p, hint));
+        let lease_ms = self.cfg.lease.as_millis() as i64;
+        let beat = Duration::from_millis((lease_ms as u64 / 4).clamp(100, 2000));
+        let mut tick = tokio::time::interval(beat);
+        tick.tick().await;
+        let outcome = loop {
+            tokio::select! {
+                r = &mut handle => break r,
+                _ = tick.tick() => {
+                    let f = f64::from_bits(progress.load(Ordering::Relaxed));
+                    match self.store.heartbeat(&job.id, worker, f, lease_ms).await {
+                        Ok(true) => {}
+                        Ok(false) => cancel.store(true, Ordering::Relaxed),
+                        Err(e) => tracing::warn!("heartbeat: {e}"),
+                    }
+                }
+            }
+        };
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(&job.id);
+        match outcome {
+            Ok(Ok(out)) => {
+                let m = &self.metrics;
+                m.particle_steps
+                    .fetch_add(out.particles * out.steps, Ordering::Relaxed);
+                m.dem_micros
+                    .fetch_add((out.wall_s * 1e6) as u64, Ordering::Relaxed);
+                m.last_particle_steps_per_s
+                    .store(out.particle_steps_per_s.to_bits(), Ordering::Relaxed);
+                match self
+                    .store
+                    .complete(
+                        &job.id,
+                        worker,
+                        &out.scalars,
+                        &out.result,
+                        out.particle_steps_per_s,
+                        out.wall_s,
+                    )
+                    .await
+                {
+                    Ok(true) => {
+                        m.completed.fetch_add(1, Ordering::Relaxed);
+                        tracing::info!(wall_s = t0.elapsed().as_secs_f64(), "succeeded");
+                    }
+                    Ok(false) => tracing::warn!(
+                        "finished, but the job was cancelled or taken over; result dropped"
+                    ),
+                    Err(e) => tracing::error!("storing the result: {e}"),
+                }
+            }
+            Ok(Err(JobFailure::Cancelled)) => tracing::info!("cancelled"),
+            Ok(Err(JobFailure::Error { message, retry })) => {
+                self.metrics.failed_attempts.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(error = %message, "failed");
+                if let Err(e) = self
+                    .store
+                    .fail_attempt(&job.id, worker, &message, retry)
+                    .await
+                {
+                    tracing::error!("recording the failure: {e}");
+                }
+            }
+            Err(join) => {
+                self.metrics.failed_attempts.fetch_add(1, Ordering::Relaxed);
+                let message = format!("the job panicked: {join}");
+                tracing::error!("{message}");
+                let _ = self
+                    .store
+                    .fail_attempt(&job.id, worker, &message, true)
+                    .await;
+            }
+        }
+        drop(_g);
+        if let Ok(Some(row)) = self.store.get_job(&job.id).await {
+            if let Some(study) = row.study_id {
+                let hook = self
+                    .on_done
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .clone();
+                if let Some(h) = hook {
+                    h(study);
+                }
+            }
+        }
+        if self.cfg.workers > 1 {
+            self.notify.notify_one();
+        }
+    }
+}

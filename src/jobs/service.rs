@@ -1,0 +1,555 @@
+//! The service layer: what the API and `remora study run` call. Creating a
+//! study validates it (`study::StudySpec::plan`), stores it with one job per
+//! design point, and wakes the workers; reading one assembles its status; when
+//! every design point has succeeded it fits the responses, finds the optimum
+//! and queues one confirmation run there.
+
+use super::{JobKind, Queue, QueueConfig, SimulatePayload};
+use crate::store::{self, JobRow, NewJob, NewRun, Store, StudyRow};
+use crate::study::{self, FieldError, SolutionView, StudySpec};
+use serde::Serialize;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::sync::{Arc, Weak};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error("{0} not found")]
+    NotFound(String),
+    #[error(transparent)]
+    Invalid(#[from] FieldError),
+    /// The request is fine but the resource is not in a state for it.
+    #[error("{0}")]
+    Conflict(String),
+    /// Backpressure: the queue is full.
+    #[error("{0}")]
+    Busy(String),
+    #[error("database: {0}")]
+    Db(#[from] sqlx::Error),
+    #[error("{0}")]
+    Internal(String),
+}
+
+pub type Result<T> = std::result::Result<T, ServiceError>;
+
+pub struct Service {
+    pub store: Store,
+    pub queue: Arc<Queue>,
+}
+
+/// A design point as the API shows it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunOut {
+    pub id: String,
+    pub std_order: i64,
+    pub run_order: i64,
+    pub block: i64,
+    pub factors: BTreeMap<String, f64>,
+    pub status: String,
+    pub progress: f64,
+    pub attempts: i64,
+    pub error: Option<String>,
+    pub job_id: String,
+    /// The scalars of the result (null until it succeeded).
+    pub results: Option<BTreeMap<String, f64>>,
+}
+
+/// A study with its status.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyOut {
+    pub id: String,
+    pub name: String,
+    /// queued | running | succeeded | failed | cancelled
+    pub status: String,
+    pub progress: f64,
+    pub created_ms: i64,
+    pub counts: BTreeMap<String, usize>,
+    pub responses: Vec<String>,
+    pub confirmation_job_id: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub runs: Option<Vec<RunOut>>,
+}
+
+/// Status of a study from its runs' states.
+pub fn study_status(cancelled: bool, states: &[&str]) -> &'static str {
+    let n = |s: &str| states.iter().filter(|&&x| x == s).count();
+    let (q, r, ok, f, c) = (
+        n("queued"),
+        n("running"),
+        n("succeeded"),
+        n("failed"),
+        n("cancelled"),
+    );
+    if cancelled || (c > 0 && q + r == 0 && f == 0) {
+        "cancelled"
+    } else if q + r == 0 && f > 0 {
+        "failed"
+    } else if states.is_empty() || ok == states.len() {
+        "succeeded"
+    } else if r == 0 && ok + f + c == 0 {
+        "queued"
+    } else {
+        "running"
+    }
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(s: &str) -> Result<T> {
+    serde_json::from_str(s).map_err(|e| ServiceError::Internal(format!("stored JSON: {e}")))
+}
+
+impl Service {
+    pub fn new(store: Store, cfg: QueueConfig) -> Arc<Service> {
+        let queue = Queue::new(store.clone(), cfg);
+        let svc = Arc::new(Service { store, queue });
+        let weak: Weak<Service> = Arc::downgrade(&svc);
+        *svc.queue.on_done.lock().unwrap_or_else(|e| e.into_inner()) =
+            Some(Arc::new(move |study: String| {
+                if let Some(s) = weak.upgrade() {
+                    tokio::spawn(async move {
+                        if let Err(e) = s.maybe_confirm(&study).await {
+                            tracing::warn!(study, "confirmation run: {e}");
+                        }
+                    });
+                }
+            }));
+        svc
+    }
+
+    fn check_particles(&self, field: &str, scenario: &Value) -> Result<Option<i64>> {
+        let spec = study::scenario_from_value(scenario)
+            .map_err(|e| study::scenario_field_error(field, &e))?;
+        let n = study::estimated_particles(&spec);
+        if let Some(n) = n {
+            if n > self.queue.cfg.max_particles {
+                return Err(FieldError::new(
+                    field,
+                    format!(
+                        "{n} particles exceed the limit of {} per job",
+                        self.queue.cfg.max_particles
+                    ),
+                )
+                .into());
+            }
+        }
+        Ok(n.map(|n| n as i64))
+    }
+
+    fn new_job(&self, scenario: Value, study_id: Option<&str>, particles: Option<i64>) -> NewJob {
+        NewJob {
+            id: uuid::Uuid::new_v4().to_string(),
+            kind: JobKind::Simulate.as_str().into(),
+            payload: serde_json::to_string(&SimulatePayload { scenario }).unwrap_or_default(),
+            study_id: study_id.map(str::to_string),
+            max_attempts: self.queue.cfg.max_attempts,
+            particles,
+        }
+    }
+
+    fn busy(&self, adding: usize) -> ServiceError {
+        ServiceError::Busy(format!(
+            "the queue holds its limit of {} queued jobs; {adding} more do not fit (retry later)",
+            self.queue.cfg.max_queued
+        ))
+    }
+
+    /// Validates and stores a study, one job per design point. Returns its id.
+    pub async fn create_study(&self, spec: StudySpec) -> Result<String> {
+        let plan = spec.plan()?;
+        let id = uuid::Uuid::new_v4().to_string();
+        let mut runs = Vec::with_capacity(plan.points.len());
+        for p in plan.points {
+            let particles = self.check_particles("scenario", &p.scenario)?;
+            runs.push(NewRun {
+                id: uuid::Uuid::new_v4().to_string(),
+                std_order: p.std_order as i64,
+                run_order: p.run_order as i64,
+                block: p.block as i64,
+                factors: serde_json::to_string(&p.factors).unwrap_or_default(),
+                job: self.new_job(p.scenario, Some(&id), particles),
+            });
+        }
+        let row = StudyRow {
+            id: id.clone(),
+            name: spec.name.clone(),
+            spec: serde_json::to_string(&spec)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?,
+            design: serde_json::to_string(&plan.design)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?,
+            cancelled: false,
+            confirmation_job_id: None,
+            confirmation_point: None,
+            created_ms: store::now_ms(),
+        };
+        if !self
+            .store
+            .insert_study(&row, &runs, self.queue.cfg.max_queued)
+            .await?
+        {
+            return Err(self.busy(runs.len()));
+        }
+        self.queue.notify.notify_waiters();
+        Ok(id)
+    }
+
+    /// Validates and queues one scenario. Returns the job id.
+    pub async fn create_simulation(&self, scenario: Value) -> Result<String> {
+        let particles = self.check_particles("scenario", &scenario)?;
+        let spec = study::scenario_from_value(&scenario)
+            .map_err(|e| study::scenario_field_error("scenario", &e))?;
+        let canonical =
+            serde_json::to_value(&spec).map_err(|e| ServiceError::Internal(e.to_string()))?;
+        let job = self.new_job(canonical, None, particles);
+        if !self
+            .store
+            .insert_job(&job, self.queue.cfg.max_queued)
+            .await?
+        {
+            return Err(self.busy(1));
+        }
+        self.queue.notify.notify_waiters();
+        Ok(job.id)
+    }
+
+    async fn study_row(&self, id: &str) -> Result<StudyRow> {
+        self.store
+            .get_study(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))
+    }
+
+    fn view(&self, row: &StudyRow, runs: &[store::RunView], with_runs: bool) -> Result<StudyOut> {
+        let spec: StudySpec = parse_json(&row.spec)?;
+        let states: Vec<&str> = runs.iter().map(|r| r.state.as_str()).collect();
+        let mut counts = BTreeMap::new();
+        for s in ["queued", "running", "succeeded", "failed", "cancelled"] {
+            counts.insert(s.to_string(), states.iter().filter(|&&x| x == s).count());
+        }
+        let progress = if runs.is_empty() {
+            1.0
+        } else {
+            runs.iter()
+                .map(|r| {
+                    if r.state == "succeeded" {
+                        1.0
+                    } else {
+                        r.progress
+                    }
+                })
+                .sum::<f64>()
+                / runs.len() as f64
+        };
+        let runs_out = if with_runs {
+            let mut v = Vec::with_capacity(runs.len());
+            for r in runs {
+                v.push(RunOut {
+                    id: r.id.clone(),
+                    std_order: r.std_order,
+                    run_order: r.run_order,
+                    block: r.block,
+                    factors: parse_json(&r.factors)?,
+                    status: r.state.clone(),
+                    progress: if r.state == "succeeded" {
+                        1.0
+                    } else {
+                        r.progress
+                    },
+                    attempts: r.attempts,
+                    error: r.error.clone(),
+                    job_id: r.job_id.clone(),
+                    results: match &r.scalars {
+                        Some(s) => Some(parse_json(s)?),
+                        None => None,
+                    },
+                });
+            }
+            Some(v)
+        } else {
+            None
+        };
+        Ok(StudyOut {
+            id: row.id.clone(),
+            name: row.name.clone(),
+            status: study_status(row.cancelled, &states).into(),
+            progress,
+            created_ms: row.created_ms,
+            counts,
+            responses: spec.responses,
+            confirmation_job_id: row.confirmation_job_id.clone(),
+            runs: runs_out,
+        })
+    }
+
+    pub async fn get_study(&self, id: &str) -> Result<StudyOut> {
+        let row = self.study_row(id).await?;
+        let runs = self.store.study_runs(id).await?;
+        self.view(&row, &runs, true)
+    }
+
+    pub async fn list_studies(&self, limit: i64, offset: i64) -> Result<(Vec<StudyOut>, i64)> {
+        let (rows, total) = self.store.list_studies(limit, offset).await?;
+        let mut out = Vec::with_capacity(rows.len());
+        for r in rows {
+            let runs = self.store.study_runs(&r.id).await?;
+            out.push(self.view(&r, &runs, false)?);
+        }
+        Ok((out, total))
+    }
+
+    pub async fn get_job(&self, id: &str) -> Result<JobRow> {
+        self.store
+            .get_job(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("job {id}")))
+    }
+
+    pub async fn job_result(&self, id: &str) -> Result<Value> {
+        let job = self.get_job(id).await?;
+        match self.store.job_result(id).await? {
+            Some(r) => parse_json(&r),
+            None => Err(ServiceError::Conflict(format!(
+                "job {id} has no result (status {})",
+                job.state
+            ))),
+        }
+    }
+
+    pub async fn cancel_job(&self, id: &str) -> Result<JobRow> {
+        if self.store.cancel_job(id).await?.is_none() {
+            return Err(ServiceError::NotFound(format!("job {id}")));
+        }
+        self.queue.signal_cancel(&[id.to_string()]);
+        self.get_job(id).await
+    }
+
+    pub async fn cancel_study(&self, id: &str) -> Result<StudyOut> {
+        let ids = self
+            .store
+            .cancel_study(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
+        self.queue.signal_cancel(&ids);
+        let row = self.study_row(id).await?;
+        let runs = self.store.study_runs(id).await?;
+        self.view(&row, &runs, false)
+    }
+
+    /// The study, its design and the results by standard order; refuses (409)
+    /// unless every design point succeeded.
+    async fn finished(
+        &self,
+        id: &str,
+    ) -> Result<(
+        StudyRow,
+        StudySpec,
+        crate::doe::Design,
+        BTreeMap<usize, BTreeMap<String, f64>>,
+    )> {
+        let row = self.study_row(id).await?;
+        let runs = self.store.study_runs(id).await?;
+        let states: Vec<&str> = runs.iter().map(|r| r.state.as_str()).collect();
+        let status = study_status(row.cancelled, &states);
+        if status != "succeeded" {
+            let done = states.iter().filter(|&&s| s == "succeeded").count();
+            return Err(ServiceError::Conflict(format!(
+                "study {id} is {status} ({done} of {} runs succeeded); the analysis needs every run",
+                runs.len()
+            )));
+        }
+        let spec: StudySpec = parse_json(&row.spec)?;
+        let design: crate::doe::Design = parse_json(&row.design)?;
+        let mut results = BTreeMap::new();
+        for r in &runs {
+            let s: BTreeMap<String, f64> = parse_json(r.scalars.as_deref().unwrap_or("{}"))?;
+            results.insert(r.std_order as usize, s);
+        }
+        Ok((row, spec, design, results))
+    }
+
+    /// ANOVA and statistics of one response (the study's model unless `model`).
+    pub async fn analyze(
+        &self,
+        id: &str,
+        response: Option<&str>,
+        model: Option<crate::doe::ModelSpec>,
+        reduce: Option<f64>,
+    ) -> Result<crate::doe::Analysis> {
+        let (_, spec, design, results) = self.finished(id).await?;
+        let response = match response {
+            Some(r) => {
+                if !spec.responses.iter().any(|x| x == r) {
+                    return Err(FieldError::new(
+                        "response",
+                        format!(
+                            "`{r}` is not a response of the study ({})",
+                            spec.responses.join(", ")
+                        ),
+                    )
+                    .into());
+                }
+                r.to_string()
+            }
+            None => spec.responses[0].clone(),
+        };
+        let ys = study::response_column(&design, &results, &response)
+            .map_err(|m| FieldError::new("response", m))?;
+        let opts = study::analysis_options(model.unwrap_or(spec.design.model.clone()), reduce);
+        let an = tokio::task::spawn_blocking(move || {
+            crate::doe::analyze_design(&design, &response, &ys, &opts)
+        })
+        .await
+        .map_err(|e| ServiceError::Internal(e.to_string()))?
+        .map_err(|e| FieldError::new("model", e.to_string()))?;
+        Ok(an)
+    }
+
+    /// [`Service::analyze`] as the JSON of `remora fit --json`.
+    pub async fn analysis(
+        &self,
+        id: &str,
+        response: Option<&str>,
+        model: Option<crate::doe::ModelSpec>,
+        reduce: Option<f64>,
+    ) -> Result<String> {
+        let an = self.analyze(id, response, model, reduce).await?;
+        Ok(study::analysis_json(&an))
+    }
+
+    /// Ranked solutions and the confirmation run (queued on first need).
+    pub async fn optimum(&self, id: &str) -> Result<Value> {
+        let (row, spec, design, results) = self.finished(id).await?;
+        let spec2 = spec.clone();
+        let (fits, opt) =
+            tokio::task::spawn_blocking(move || study::optimum(&spec2, &design, &results))
+                .await
+                .map_err(|e| ServiceError::Internal(e.to_string()))??;
+        let names = opt.factors.clone();
+        let solutions: Vec<SolutionView> = opt
+            .solutions
+            .iter()
+            .map(|s| SolutionView::from_solution(&names, s))
+            .collect();
+        let mut confirmation = serde_json::json!({"status": "not_queued"});
+        let job_id = match row.confirmation_job_id {
+            Some(j) => Some(j),
+            None => {
+                self.maybe_confirm(id).await?;
+                self.study_row(id).await?.confirmation_job_id
+            }
+        };
+        if let Some(jid) = job_id {
+            let job = self.get_job(&jid).await?;
+            let row = self.study_row(id).await?;
+            let point: Vec<f64> = parse_json(row.confirmation_point.as_deref().unwrap_or("[]"))?;
+            let mut c = serde_json::json!({
+                "job_id": jid,
+                "status": job.state,
+                "factors": names.iter().cloned().zip(point.iter().copied()).collect::<BTreeMap<_, _>>(),
+            });
+            if job.state == "succeeded" {
+                let scalars: BTreeMap<String, f64> = match self.store.job_result(&jid).await? {
+                    Some(r) => parse_json::<Value>(&r)?
+                        .get("scalars")
+                        .cloned()
+                        .and_then(|v| serde_json::from_value(v).ok())
+                        .unwrap_or_default(),
+                    None => BTreeMap::new(),
+                };
+                let coded: Vec<f64> = fits.first().map(|f| f.to_coded(&point)).unwrap_or_default();
+                let mut checks = Vec::new();
+                for fit in &fits {
+                    if let Some(&y) = scalars.get(&fit.response) {
+                        let v = crate::doe::optimize::confirm(fit, &coded, &[y], 0.95)
+                            .map_err(|e| ServiceError::Internal(e.to_string()))?;
+                        checks.push(v);
+                    }
+                }
+                c["observed"] = serde_json::to_value(&scalars).unwrap_or_default();
+                c["inside_prediction_interval"] = Value::Bool(checks.iter().all(|v| v.inside));
+                c["checks"] = serde_json::to_value(&checks).unwrap_or_default();
+            }
+            confirmation = c;
+        }
+        Ok(serde_json::json!({
+            "factors": names,
+            "goals": opt.goals,
+            "solutions": solutions,
+            "confirmation": confirmation,
+        }))
+    }
+
+    /// When every design point has succeeded and the study has goals, queues one
+    /// confirmation run at the best solution (once).
+    pub async fn maybe_confirm(&self, id: &str) -> Result<()> {
+        let row = self.study_row(id).await?;
+        if row.confirmation_job_id.is_some() || row.cancelled {
+            return Ok(());
+        }
+        let (_, spec, design, results) = match self.finished(id).await {
+            Ok(v) => v,
+            Err(ServiceError::Conflict(_)) => return Ok(()),
+            Err(e) => return Err(e),
+        };
+        if spec.goals.is_empty() {
+            return Ok(());
+        }
+        let spec2 = spec.clone();
+        let best = tokio::task::spawn_blocking(move || {
+            study::optimum(&spec2, &design, &results)
+                .map(|(_, o)| o.solutions.first().map(|s| s.actual.clone()))
+        })
+        .await
+        .map_err(|e| ServiceError::Internal(e.to_string()))??;
+        let Some(point) = best else { return Ok(()) };
+        let scenario = study::scenario_at(&spec, &point)?;
+        let particles = self.check_particles("scenario", &scenario)?;
+        let job = self.new_job(scenario, Some(id), particles);
+        let point_json = serde_json::to_string(&point).unwrap_or_default();
+        if self
+            .store
+            .set_confirmation(id, &job, &point_json, self.queue.cfg.max_queued)
+            .await?
+        {
+            self.queue.notify.notify_waiters();
+        }
+        Ok(())
+    }
+
+    /// The runs as CSV: `Std,Run,Block`, the factors, the responses (the input
+    /// `remora fit` reads).
+    pub async fn runs_csv(&self, id: &str) -> Result<String> {
+        let row = self.study_row(id).await?;
+        let spec: StudySpec = parse_json(&row.spec)?;
+        let runs = self.store.study_runs(id).await?;
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut head: Vec<String> = vec!["Std".into(), "Run".into(), "Block".into()];
+        head.extend(spec.factors.iter().map(|f| f.name.trim().to_string()));
+        head.extend(spec.responses.iter().cloned());
+        let csv_err = |e: csv::Error| ServiceError::Internal(e.to_string());
+        w.write_record(&head).map_err(csv_err)?;
+        for r in &runs {
+            let factors: BTreeMap<String, f64> = parse_json(&r.factors)?;
+            let scalars: BTreeMap<String, f64> = parse_json(r.scalars.as_deref().unwrap_or("{}"))?;
+            let mut rec = vec![
+                r.std_order.to_string(),
+                r.run_order.to_string(),
+                r.block.to_string(),
+            ];
+            for f in &spec.factors {
+                rec.push(
+                    factors
+                        .get(f.name.trim())
+                        .map(|v| v.to_string())
+                        .unwrap_or_default(),
+                );
+            }
+            for resp in &spec.responses {
+                rec.push(scalars.get(resp).map(|v| v.to_string()).unwrap_or_default());
+            }
+            w.write_record(&rec).map_err(csv_err)?;
+        }
+        let bytes = w
+            .into_inner()
+            .map_err(|e| ServiceError::Internal(e.to_string()))?;
+        String::from_utf8(bytes).map_err(|e| ServiceError::Internal(e.to_string()))
+    }
+}

@@ -1,0 +1,697 @@
+//! Storage: SQLite through sqlx (WAL, foreign keys, migrations from
+//! `migrations/` embedded in the binary and applied at open). Every write goes
+//! through a one-connection pool so writers never race for SQLite's lock;
+//! reads use a separate pool and see WAL snapshots.
+//!
+//! The queue's invariants live in the SQL here: a claim is one UPDATE … RETURNING,
+//! a result is written in the same transaction that moves its job from
+//! `running` (under this worker's lease) to `succeeded`, and `results` has the
+//! job id as primary key, so a result is written at most once.
+
+use serde::Serialize;
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::{Row, SqlitePool};
+use std::borrow::Cow;
+use std::str::FromStr;
+use std::time::Duration;
+
+pub type Result<T> = std::result::Result<T, sqlx::Error>;
+
+/// Milliseconds since the Unix epoch.
+pub fn now_ms() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis() as i64)
+        .unwrap_or(0)
+}
+
+const MIGRATIONS: &[(i64, &str, &str)] =
+    &[(1, "init", include_str!("../../migrations/0001_init.sql"))];
+
+fn migrator() -> sqlx::migrate::Migrator {
+    let migrations = MIGRATIONS
+        .iter()
+        .map(|&(v, d, sql)| {
+            sqlx::migrate::Migration::new(
+                v,
+                Cow::Borrowed(d),
+                sqlx::migrate::MigrationType::Simple,
+                Cow::Borrowed(sql),
+                false,
+            )
+        })
+        .collect::<Vec<_>>();
+    sqlx::migrate::Migrator {
+        migrations: Cow::Owned(migrations),
+        ..sqlx::migrate::Migrator::DEFAULT
+    }
+}
+
+#[derive(Clone)]
+pub struct Store {
+    /// Reads.
+    pub read: SqlitePool,
+    /// Writes (one connection).
+    pub write: SqlitePool,
+}
+
+/// A job as stored.
+#[derive(Debug, Clone, Serialize)]
+pub struct JobRow {
+    pub id: String,
+    pub kind: String,
+    #[serde(skip)]
+    pub payload: String,
+    pub study_id: Option<String>,
+    pub state: String,
+    pub attempts: i64,
+    pub max_attempts: i64,
+    pub lease_worker: Option<String>,
+    pub lease_expires_ms: Option<i64>,
+    pub cancel_requested: bool,
+    pub error: Option<String>,
+    pub progress: f64,
+    pub particles: Option<i64>,
+    pub created_ms: i64,
+    pub started_ms: Option<i64>,
+    pub finished_ms: Option<i64>,
+    pub wall_s: Option<f64>,
+}
+
+const JOB_COLS: &str = "id, kind, payload, study_id, state, attempts, max_attempts, lease_worker, \
+     lease_expires_ms, cancel_requested, error, progress, particles, created_ms, started_ms, finished_ms, wall_s";
+
+fn job_row(r: &sqlx::sqlite::SqliteRow) -> JobRow {
+    JobRow {
+        id: r.get("id"),
+        kind: r.get("kind"),
+        payload: r.get("payload"),
+        study_id: r.get("study_id"),
+        state: r.get("state"),
+        attempts: r.get("attempts"),
+        max_attempts: r.get("max_attempts"),
+        lease_worker: r.get("lease_worker"),
+        lease_expires_ms: r.get("lease_expires_ms"),
+        cancel_requested: r.get::<i64, _>("cancel_requested") != 0,
+        error: r.get("error"),
+        progress: r.get("progress"),
+        particles: r.get("particles"),
+        created_ms: r.get("created_ms"),
+        started_ms: r.get("started_ms"),
+        finished_ms: r.get("finished_ms"),
+        wall_s: r.get("wall_s"),
+    }
+}
+
+/// A job to insert.
+#[derive(Debug, Clone)]
+pub struct NewJob {
+    pub id: String,
+    pub kind: String,
+    pub payload: String,
+    pub study_id: Option<String>,
+    pub max_attempts: i64,
+    pub particles: Option<i64>,
+}
+
+/// A design point to insert (with its job).
+#[derive(Debug, Clone)]
+pub struct NewRun {
+    pub id: String,
+    pub std_order: i64,
+    pub run_order: i64,
+    pub block: i64,
+    pub factors: String,
+    pub job: NewJob,
+}
+
+#[derive(Debug, Clone)]
+pub struct StudyRow {
+    pub id: String,
+    pub name: String,
+    pub spec: String,
+    pub design: String,
+    pub cancelled: bool,
+    pub confirmation_job_id: Option<String>,
+    pub confirmation_point: Option<String>,
+    pub created_ms: i64,
+}
+
+fn study_row(r: &sqlx::sqlite::SqliteRow) -> StudyRow {
+    StudyRow {
+        id: r.get("id"),
+        name: r.get("name"),
+        spec: r.get("spec"),
+        design: r.get("design"),
+        cancelled: r.get::<i64, _>("cancelled") != 0,
+        confirmation_job_id: r.get("confirmation_job_id"),
+        confirmation_point: r.get("confirmation_point"),
+        created_ms: r.get("created_ms"),
+    }
+}
+
+/// A design point with its job's state and result.
+#[derive(Debug, Clone)]
+pub struct RunView {
+    pub id: String,
+    pub std_order: i64,
+    pub run_order: i64,
+    pub block: i64,
+    pub factors: String,
+    pub job_id: String,
+    pub state: String,
+    pub progress: f64,
+    pub attempts: i64,
+    pub error: Option<String>,
+    pub scalars: Option<String>,
+}
+
+/// A claimed job.
+#[derive(Debug, Clone)]
+pub struct Claimed {
+    pub id: String,
+    pub kind: String,
+    pub payload: String,
+    pub attempts: i64,
+    pub max_attempts: i64,
+    pub particles: Option<i64>,
+}
+
+/// Outcome of starting an idempotent request.
+#[derive(Debug, Clone)]
+pub enum IdemBegin {
+    /// First use of the key: go on, then call `idempotency_finish`.
+    New,
+    /// Seen with the same body: replay this answer.
+    Replay {
+        status: u16,
+        location: Option<String>,
+        body: String,
+    },
+    /// Seen with the same body, still being answered.
+    InProgress,
+    /// Seen with another body.
+    Mismatch,
+}
+
+impl Store {
+    /// Opens (creating the file and its folder if needed) and migrates.
+    pub async fn open(url: &str) -> anyhow::Result<Store> {
+        use anyhow::Context;
+        let opts = SqliteConnectOptions::from_str(url)
+            .with_context(|| format!("--db: not a SQLite URL: {url}"))?
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .foreign_keys(true)
+            .busy_timeout(Duration::from_secs(10));
+        let file = opts.get_filename().to_path_buf();
+        if let Some(dir) = file.parent() {
+            if !dir.as_os_str().is_empty() && file.to_str() != Some(":memory:") {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("cannot create {}", dir.display()))?;
+            }
+        }
+        let write = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(opts.clone())
+            .await
+            .with_context(|| format!("cannot open {url}"))?;
+        migrator()
+            .run(&write)
+            .await
+            .context("applying migrations")?;
+        let read = SqlitePoolOptions::new()
+            .max_connections(4)
+            .connect_with(opts)
+            .await
+            .with_context(|| format!("cannot open {url}"))?;
+        Ok(Store { read, write })
+    }
+
+    pub async fn ping(&self) -> Result<()> {
+        sqlx::query("SELECT 1")
+            .execute(&self.read)
+            .await
+            .map(|_| ())
+    }
+
+    pub async fn integrity_check(&self) -> Result<String> {
+        sqlx::query_scalar("PRAGMA integrity_check")
+            .fetch_one(&self.write)
+            .await
+    }
+
+    async fn insert_job_tx(tx: &mut sqlx::SqliteConnection, j: &NewJob, now: i64) -> Result<()> {
+        sqlx::query(
+            "INSERT INTO jobs (id, kind, payload, study_id, state, max_attempts, particles, created_ms) \
+             VALUES (?, ?, ?, ?, 'queued', ?, ?, ?)",
+        )
+        .bind(&j.id)
+        .bind(&j.kind)
+        .bind(&j.payload)
+        .bind(&j.study_id)
+        .bind(j.max_attempts)
+        .bind(j.particles)
+        .bind(now)
+        .execute(tx)
+        .await
+        .map(|_| ())
+    }
+
+    /// Inserts a study, its runs and their jobs in one transaction, unless that
+    /// would put more than `max_queued` jobs in the queue (then `Ok(false)`).
+    pub async fn insert_study(
+        &self,
+        study: &StudyRow,
+        runs: &[NewRun],
+        max_queued: i64,
+    ) -> Result<bool> {
+        let mut tx = self.write.begin().await?;
+        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
+            .fetch_one(&mut *tx)
+            .await?;
+        if queued + runs.len() as i64 > max_queued {
+            return Ok(false);
+        }
+        sqlx::query(
+            "INSERT INTO studies (id, name, spec, design, created_ms) VALUES (?, ?, ?, ?, ?)",
+        )
+        .bind(&study.id)
+        .bind(&study.name)
+        .bind(&study.spec)
+        .bind(&study.design)
+        .bind(study.created_ms)
+        .execute(&mut *tx)
+        .await?;
+        for r in runs {
+            Self::insert_job_tx(&mut tx, &r.job, study.created_ms).await?;
+            sqlx::query(
+                "INSERT INTO runs (id, study_id, std_order, run_order, block, factors, job_id) \
+                 VALUES (?, ?, ?, ?, ?, ?, ?)",
+            )
+            .bind(&r.id)
+            .bind(&study.id)
+            .bind(r.std_order)
+            .bind(r.run_order)
+            .bind(r.block)
+            .bind(&r.factors)
+            .bind(&r.job.id)
+            .execute(&mut *tx)
+            .await?;
+        }
+        tx.commit().await?;
+        Ok(true)
+    }
+
+    /// Inserts one job unless the queue is full (then `Ok(false)`).
+    pub async fn insert_job(&self, job: &NewJob, max_queued: i64) -> Result<bool> {
+        let mut tx = self.write.begin().await?;
+        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
+            .fetch_one(&mut *tx)
+            .await?;
+        if queued + 1 > max_queued {
+            return Ok(false);
+        }
+        Self::insert_job_tx(&mut tx, job, now_ms()).await?;
+        tx.commit().await?;
+        Ok(true)
+    }
+
+    /// Records the confirmation job of a study (once: `false` if one was already set).
+    pub async fn set_confirmation(
+        &self,
+        study_id: &str,
+        job: &NewJob,
+        point: &str,
+        max_queued: i64,
+    ) -> Result<bool> {
+        let mut tx = self.write.begin().await?;
+        let done: Option<Option<String>> =
+            sqlx::query_scalar("SELECT confirmation_job_id FROM studies WHERE id = ?")
+                .bind(study_id)
+                .fetch_optional(&mut *tx)
+                .await?;
+        if !matches!(done, Some(None)) {
+            return Ok(false);
+        }
+        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
+            .fetch_one(&mut *tx)
+            .await?;
+        if queued + 1 > max_queued {
+            return Ok(false);
+        }
+        Self::insert_job_tx(&mut tx, job, now_ms()).await?;
+        sqlx::query(
+            "UPDATE studies SET confirmation_job_id = ?, confirmation_point = ? WHERE id = ?",
+        )
+        .bind(&job.id)
+        .bind(point)
+        .bind(study_id)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(true)
+    }
+
+    /// Claims the oldest queued job for `worker` with a lease of `lease_ms`.
+    pub async fn claim(&self, worker: &str, lease_ms: i64) -> Result<Option<Claimed>> {
+        let now = now_ms();
+        let row = sqlx::query(
+            "UPDATE jobs SET state = 'running', attempts = attempts + 1, lease_worker = ?1, \
+               lease_heartbeat_ms = ?2, lease_expires_ms = ?3, started_ms = ?2, progress = 0, error = NULL \
+             WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND cancel_requested = 0 \
+                         ORDER BY created_ms, rowid LIMIT 1) \
+             RETURNING id, kind, payload, attempts, max_attempts, particles",
+        )
+        .bind(worker)
+        .bind(now)
+        .bind(now + lease_ms)
+        .fetch_optional(&self.write)
+        .await?;
+        Ok(row.map(|r| Claimed {
+            id: r.get("id"),
+            kind: r.get("kind"),
+            payload: r.get("payload"),
+            attempts: r.get("attempts"),
+            max_attempts: r.get("max_attempts"),
+            particles: r.get("particles"),
+        }))
+    }
+
+    /// Renews the lease and records progress. `false`: the job is no longer ours
+    /// (cancelled, or re-queued after the lease expired).
+    pub async fn heartbeat(
+        &self,
+        job: &str,
+        worker: &str,
+        progress: f64,
+        lease_ms: i64,
+    ) -> Result<bool> {
+        let now = now_ms();
+        let r = sqlx::query(
+            "UPDATE jobs SET lease_heartbeat_ms = ?, lease_expires_ms = ?, progress = ? \
+             WHERE id = ? AND lease_worker = ? AND state = 'running' AND cancel_requested = 0",
+        )
+        .bind(now)
+        .bind(now + lease_ms)
+        .bind(progress)
+        .bind(job)
+        .bind(worker)
+        .execute(&self.write)
+        .await?;
+        Ok(r.rows_affected() == 1)
+    }
+
+    /// Writes the result and marks the job succeeded, if this worker still holds
+    /// it. `false`: it did not (nothing written).
+    pub async fn complete(
+        &self,
+        job: &str,
+        worker: &str,
+        scalars: &str,
+        result: &str,
+        particle_steps_per_s: f64,
+        wall_s: f64,
+    ) -> Result<bool> {
+        let now = now_ms();
+        let mut tx = self.write.begin().await?;
+        let r = sqlx::query(
+            "UPDATE jobs SET state = 'succeeded', progress = 1, finished_ms = ?, wall_s = ?, \
+               lease_worker = NULL, lease_expires_ms = NULL \
+             WHERE id = ? AND lease_worker = ? AND state = 'running'",
+        )
+        .bind(now)
+        .bind(wall_s)
+        .bind(job)
+        .bind(worker)
+        .execute(&mut *tx)
+        .await?;
+        if r.rows_affected() != 1 {
+            return Ok(false);
+        }
+        let ins = sqlx::query(
+            "INSERT INTO results (job_id, scalars, result, particle_steps_per_s, written_ms) \
+             VALUES (?, ?, ?, ?, ?) ON CONFLICT(job_id) DO NOTHING",
+        )
+        .bind(job)
+        .bind(scalars)
+        .bind(result)
+        .bind(particle_steps_per_s)
+        .bind(now)
+        .execute(&mut *tx)
+        .await?;
+        if ins.rows_affected() != 1 {
+            tracing::warn!(job, "a result was already stored; the new one is dropped");
+        }
+        tx.commit().await?;
+        Ok(true)
+    }
+
+    /// Ends an attempt that failed: back to the queue while attempts remain and
+    /// `retry`, else failed.
+    pub async fn fail_attempt(
+        &self,
+        job: &str,
+        worker: &str,
+        error: &str,
+        retry: bool,
+    ) -> Result<()> {
+        sqlx::query(
+            "UPDATE jobs SET state = CASE WHEN ?1 AND attempts < max_attempts THEN 'queued' ELSE 'failed' END, \
+               error = ?2, finished_ms = ?3, lease_worker = NULL, lease_expires_ms = NULL \
+             WHERE id = ?4 AND lease_worker = ?5 AND state = 'running'",
+        )
+        .bind(retry)
+        .bind(error)
+        .bind(now_ms())
+        .bind(job)
+        .bind(worker)
+        .execute(&self.write)
+        .await
+        .map(|_| ())
+    }
+
+    /// Re-queues running jobs whose lease expired (or fails them when out of
+    /// attempts). Returns how many were touched.
+    pub async fn requeue_expired(&self) -> Result<u64> {
+        let r = sqlx::query(
+            "UPDATE jobs SET state = CASE WHEN attempts < max_attempts THEN 'queued' ELSE 'failed' END, \
+               error = 'lease of ' || COALESCE(lease_worker, '?') || ' expired (attempt ' || attempts || ')', \
+               lease_worker = NULL, lease_expires_ms = NULL, progress = 0 \
+             WHERE state = 'running' AND lease_expires_ms < ?",
+        )
+        .bind(now_ms())
+        .execute(&self.write)
+        .await?;
+        Ok(r.rows_affected())
+    }
+
+    /// Cancels a queued or running job; returns its state afterwards (None: no such job).
+    pub async fn cancel_job(&self, id: &str) -> Result<Option<String>> {
+        sqlx::query(
+            "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_ms = ?, \
+               lease_worker = NULL, lease_expires_ms = NULL \
+             WHERE id = ? AND state IN ('queued', 'running')",
+        )
+        .bind(now_ms())
+        .bind(id)
+        .execute(&self.write)
+        .await?;
+        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.write)
+            .await
+    }
+
+    /// Cancels a study and its unfinished jobs; returns the ids of the jobs cancelled.
+    pub async fn cancel_study(&self, id: &str) -> Result<Option<Vec<String>>> {
+        let mut tx = self.write.begin().await?;
+        let r = sqlx::query("UPDATE studies SET cancelled = 1 WHERE id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        if r.rows_affected() == 0 {
+            return Ok(None);
+        }
+        let ids: Vec<String> = sqlx::query_scalar(
+            "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_ms = ?, \
+               lease_worker = NULL, lease_expires_ms = NULL \
+             WHERE study_id = ? AND state IN ('queued', 'running') RETURNING id",
+        )
+        .bind(now_ms())
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(Some(ids))
+    }
+
+    pub async fn get_study(&self, id: &str) -> Result<Option<StudyRow>> {
+        let r = sqlx::query("SELECT * FROM studies WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.read)
+            .await?;
+        Ok(r.as_ref().map(study_row))
+    }
+
+    pub async fn list_studies(&self, limit: i64, offset: i64) -> Result<(Vec<StudyRow>, i64)> {
+        let rows = sqlx::query(
+            "SELECT * FROM studies ORDER BY created_ms DESC, rowid DESC LIMIT ? OFFSET ?",
+        )
+        .bind(limit)
+        .bind(offset)
+        .fetch_all(&self.read)
+        .await?;
+        let total = sqlx::query_scalar("SELECT COUNT(*) FROM studies")
+            .fetch_one(&self.read)
+            .await?;
+        Ok((rows.iter().map(study_row).collect(), total))
+    }
+
+    pub async fn study_runs(&self, study: &str) -> Result<Vec<RunView>> {
+        let rows = sqlx::query(
+            "SELECT r.id, r.std_order, r.run_order, r.block, r.factors, r.job_id, j.state, j.progress, \
+               j.attempts, j.error, res.scalars \
+             FROM runs r JOIN jobs j ON j.id = r.job_id LEFT JOIN results res ON res.job_id = r.job_id \
+             WHERE r.study_id = ? ORDER BY r.std_order",
+        )
+        .bind(study)
+        .fetch_all(&self.read)
+        .await?;
+        Ok(rows
+            .iter()
+            .map(|r| RunView {
+                id: r.get("id"),
+                std_order: r.get("std_order"),
+                run_order: r.get("run_order"),
+                block: r.get("block"),
+                factors: r.get("factors"),
+                job_id: r.get("job_id"),
+                state: r.get("state"),
+                progress: r.get("progress"),
+                attempts: r.get("attempts"),
+                error: r.get("error"),
+                scalars: r.get("scalars"),
+            })
+            .collect())
+    }
+
+    pub async fn get_job(&self, id: &str) -> Result<Option<JobRow>> {
+        let r = sqlx::query(&format!("SELECT {JOB_COLS} FROM jobs WHERE id = ?"))
+            .bind(id)
+            .fetch_optional(&self.read)
+            .await?;
+        Ok(r.as_ref().map(job_row))
+    }
+
+    pub async fn list_jobs(
+        &self,
+        state: Option<&str>,
+        study: Option<&str>,
+        limit: i64,
+        offset: i64,
+    ) -> Result<(Vec<JobRow>, i64)> {
+        let filter = "WHERE (?1 IS NULL OR state = ?1) AND (?2 IS NULL OR study_id = ?2)";
+        let rows = sqlx::query(&format!(
+            "SELECT {JOB_COLS} FROM jobs {filter} ORDER BY created_ms, rowid LIMIT ?3 OFFSET ?4"
+        ))
+        .bind(state)
+        .bind(study)
+        .bind(limit)
+        .bind(offset)
+        .fetch_all(&self.read)
+        .await?;
+        let total = sqlx::query_scalar(&format!("SELECT COUNT(*) FROM jobs {filter}"))
+            .bind(state)
+            .bind(study)
+            .fetch_one(&self.read)
+            .await?;
+        Ok((rows.iter().map(job_row).collect(), total))
+    }
+
+    /// The stored result of a job (the SimResult JSON).
+    pub async fn job_result(&self, id: &str) -> Result<Option<String>> {
+        sqlx::query_scalar("SELECT result FROM results WHERE job_id = ?")
+            .bind(id)
+            .fetch_optional(&self.read)
+            .await
+    }
+
+    pub async fn jobs_by_state(&self) -> Result<Vec<(String, i64)>> {
+        let rows = sqlx::query("SELECT state, COUNT(*) AS n FROM jobs GROUP BY state")
+            .fetch_all(&self.read)
+            .await?;
+        Ok(rows.iter().map(|r| (r.get("state"), r.get("n"))).collect())
+    }
+
+    pub async fn results_count(&self) -> Result<i64> {
+        sqlx::query_scalar("SELECT COUNT(*) FROM results")
+            .fetch_one(&self.read)
+            .await
+    }
+
+    pub async fn idempotency_begin(&self, key: &str, route: &str, hash: &str) -> Result<IdemBegin> {
+        let ins = sqlx::query(
+            "INSERT INTO idempotency_keys (key, route, request_hash, created_ms) VALUES (?, ?, ?, ?) \
+             ON CONFLICT(key, route) DO NOTHING",
+        )
+        .bind(key)
+        .bind(route)
+        .bind(hash)
+        .bind(now_ms())
+        .execute(&self.write)
+        .await?;
+        if ins.rows_affected() == 1 {
+            return Ok(IdemBegin::New);
+        }
+        let r = sqlx::query(
+            "SELECT request_hash, status, location, body FROM idempotency_keys WHERE key = ? AND route = ?",
+        )
+        .bind(key)
+        .bind(route)
+        .fetch_one(&self.write)
+        .await?;
+        let stored: String = r.get("request_hash");
+        if stored != hash {
+            return Ok(IdemBegin::Mismatch);
+        }
+        Ok(match r.get::<Option<i64>, _>("status") {
+            None => IdemBegin::InProgress,
+            Some(s) => IdemBegin::Replay {
+                status: s as u16,
+                location: r.get("location"),
+                body: r.get::<Option<String>, _>("body").unwrap_or_default(),
+            },
+        })
+    }
+
+    pub async fn idempotency_finish(
+        &self,
+        key: &str,
+        route: &str,
+        status: u16,
+        location: Option<&str>,
+        body: &str,
+    ) -> Result<()> {
+        sqlx::query("UPDATE idempotency_keys SET status = ?, location = ?, body = ? WHERE key = ? AND route = ?")
+            .bind(status as i64)
+            .bind(location)
+            .bind(body)
+            .bind(key)
+            .bind(route)
+            .execute(&self.write)
+            .await
+            .map(|_| ())
+    }
+
+    /// Forgets a key whose request was refused (so a corrected retry may use it).
+    pub async fn idempotency_abort(&self, key: &str, route: &str) -> Result<()> {
+        sqlx::query("DELETE FROM idempotency_keys WHERE key = ? AND route = ? AND status IS NULL")
+            .bind(key)
+            .bind(route)
+            .execute(&self.write)
+            .await
+            .map(|_| ())
+    }
+}
