@@ -447,8 +447,12 @@ impl StudySpec {
         };
         let msg = err.to_string();
         for (i, sf) in self.factors.iter().enumerate() {
-            let last = sf.parameter.rsplit('.').next().unwrap_or(&sf.parameter);
-            if msg.contains(&format!("unknown field `{last}`")) {
+            // an unknown key on the path (serde names the first one it meets)
+            if sf
+                .parameter
+                .split('.')
+                .any(|seg| msg.contains(&format!("unknown field `{seg}`")))
+            {
                 return Err(FieldError::new(
                     format!("factors[{i}].parameter"),
                     format!(
@@ -457,9 +461,12 @@ impl StudySpec {
                     ),
                 ));
             }
+        }
+        for (i, sf) in self.factors.iter().enumerate() {
+            let last = sf.parameter.rsplit('.').next().unwrap_or(&sf.parameter);
             let named = msg.starts_with(&format!("{}:", sf.parameter))
                 || msg.starts_with(&format!("{last}:"))
-                || msg.contains(&format!("`{last}`"));
+                || msg.starts_with(&format!("spec: invalid value: {last}"));
             if named {
                 let v = levels[i];
                 let which = if v == sf.low {

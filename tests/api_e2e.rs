@@ -1,0 +1,572 @@
+//! End-to-end tests of `remora serve`: the real binary on an ephemeral port with
+//! a fresh database file. Pulloff runs are milliseconds at speed ~1e-3 m/s.
+
+mod common;
+
+use common::{pulloff_study, with_store, Server, TempDir};
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn rel_close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
+}
+
+/// Compares ANOVA rows and coefficients of two `remora fit --json` shaped objects.
+fn assert_same_fit(api: &Value, cli: &Value) {
+    let (ra, rc) = (
+        api["anova"].as_array().unwrap(),
+        cli["anova"].as_array().unwrap(),
+    );
+    assert_eq!(ra.len(), rc.len());
+    for (a, c) in ra.iter().zip(rc) {
+        assert_eq!(a["source"], c["source"]);
+        for k in ["sum_of_squares", "f_value", "p_value"] {
+            match (a[k].as_f64(), c[k].as_f64()) {
+                (Some(x), Some(y)) => {
+                    assert!(rel_close(x, y, 1e-6), "{} {k}: {x} vs {y}", a["source"])
+                }
+                (x, y) => assert_eq!(x.is_some(), y.is_some(), "{} {k}", a["source"]),
+            }
+        }
+    }
+    let (ca, cc) = (
+        api["coefficients"].as_array().unwrap(),
+        cli["coefficients"].as_array().unwrap(),
+    );
+    assert_eq!(ca.len(), cc.len());
+    for (a, c) in ca.iter().zip(cc) {
+        assert_eq!(a["term"], c["term"]);
+        let (x, y) = (
+            a["estimate"].as_f64().unwrap(),
+            c["estimate"].as_f64().unwrap(),
+        );
+        assert!(rel_close(x, y, 1e-6), "{}: {x} vs {y}", a["term"]);
+    }
+    for k in ["r_squared", "adj_r_squared", "pred_r_squared"] {
+        if let (Some(x), Some(y)) = (
+            api["fit_statistics"][k].as_f64(),
+            cli["fit_statistics"][k].as_f64(),
+        ) {
+            assert!(rel_close(x, y, 1e-6), "{k}: {x} vs {y}");
+        }
+    }
+}
+
+#[test]
+fn study_end_to_end_agrees_with_remora_fit() {
+    let dir = TempDir::new("e2e");
+    let srv = Server::start(
+        &dir.path().join("db/remora.db"),
+        &["--workers", "2", "--threads", "1"],
+        &[],
+    );
+    assert_eq!(srv.get("/healthz").status, 200);
+    assert_eq!(srv.get("/readyz").status, 200);
+    let body = include_str!("../examples/pulloff-study.json");
+    let r = srv.post("/api/v1/studies", body, &[("Idempotency-Key", "e2e-1")]);
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    assert_eq!(
+        r.header("location"),
+        Some(format!("/api/v1/studies/{id}").as_str())
+    );
+    // the same key and body: the same answer, no second study
+    let again = srv.post("/api/v1/studies", body, &[("Idempotency-Key", "e2e-1")]);
+    assert_eq!(again.status, 201);
+    assert_eq!(again.json()["id"], id.as_str());
+    assert_eq!(again.header("idempotent-replayed"), Some("true"));
+    let other = srv.post(
+        "/api/v1/studies",
+        "{\"name\":\"x\"}",
+        &[("Idempotency-Key", "e2e-1")],
+    );
+    assert_eq!(other.status, 422, "{}", other.body);
+    assert_eq!(srv.get("/api/v1/studies").json()["total"], 1);
+
+    let done = srv.wait_study(&id, Duration::from_secs(60));
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["progress"], 1.0);
+    let runs = done["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 15);
+    for r in runs {
+        assert_eq!(r["status"], "succeeded");
+        assert!(r["results"]["peak_force_n"].as_f64().unwrap() > 0.0);
+        assert_eq!(r["factors"].as_object().unwrap().len(), 3);
+    }
+    // pagination
+    let p = srv
+        .get(&format!("/api/v1/studies/{id}/runs?limit=4&offset=12"))
+        .json();
+    assert_eq!(p["items"].as_array().unwrap().len(), 3);
+    assert_eq!(p["total"], 15);
+    assert!(p["next"].is_null());
+
+    // the analysis agrees with `remora fit --json` on the exported CSV
+    let csv = srv.get(&format!("/api/v1/studies/{id}/runs.csv"));
+    assert_eq!(csv.status, 200);
+    let csv_path = dir.path().join("runs.csv");
+    std::fs::write(&csv_path, &csv.body).unwrap();
+    for response in ["peak_force_n", "break_separation_m"] {
+        let api = srv.get(&format!(
+            "/api/v1/studies/{id}/analysis?response={response}"
+        ));
+        assert_eq!(api.status, 200, "{}", api.body);
+        let out = Command::new(env!("CARGO_BIN_EXE_remora"))
+            .args([
+                "fit",
+                "--data",
+                csv_path.to_str().unwrap(),
+                "--response",
+                response,
+                "--factors",
+                "Speed,Radius,Preload",
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let cli: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_same_fit(&api.json(), &cli);
+    }
+    let reduced = srv.get(&format!(
+        "/api/v1/studies/{id}/analysis?response=peak_force_n&reduce=0.1"
+    ));
+    assert_eq!(reduced.status, 200);
+    assert!(reduced.json()["reduction"].is_object());
+
+    // optimum: ranked solutions over the factors; the confirmation run is queued and checked
+    let t0 = Instant::now();
+    let opt = loop {
+        let o = srv.get(&format!("/api/v1/studies/{id}/optimum"));
+        assert_eq!(o.status, 200, "{}", o.body);
+        let o = o.json();
+        if o["confirmation"]["status"] == "succeeded" {
+            break o;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "{o}");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let sols = opt["solutions"].as_array().unwrap();
+    assert!(!sols.is_empty());
+    let names: BTreeSet<_> = sols[0]["factors"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .cloned()
+        .collect();
+    assert_eq!(
+        names,
+        ["Preload", "Radius", "Speed"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    );
+    assert!(sols[0]["desirability"].as_f64().unwrap() > 0.0);
+    assert!(sols[0]["predicted"]["peak_force_n"].as_f64().is_some());
+    assert!(opt["confirmation"]["inside_prediction_interval"].is_boolean());
+    // the peak force at the optimum is predicted within 1 % by the quadratic
+    let obs = opt["confirmation"]["observed"]["peak_force_n"]
+        .as_f64()
+        .unwrap();
+    let pred = sols[0]["predicted"]["peak_force_n"].as_f64().unwrap();
+    assert!(rel_close(obs, pred, 0.01), "{obs} vs {pred}");
+
+    // SSE: a finished study streams its final state and ends
+    let ev = srv.get(&format!("/api/v1/studies/{id}/events"));
+    assert_eq!(ev.status, 200);
+    assert!(ev.body.contains("event: done"), "{}", ev.body);
+
+    // metrics and jobs
+    let m = srv.get("/metrics").body;
+    assert!(m.contains("remora_jobs{state=\"succeeded\"} 16"), "{m}");
+    assert!(m.contains("remora_http_request_duration_seconds_bucket"));
+    let jobs = srv
+        .get(&format!("/api/v1/jobs?study_id={id}&limit=100"))
+        .json();
+    assert_eq!(jobs["total"], 16);
+    for j in jobs["items"].as_array().unwrap() {
+        assert_eq!(j["attempts"], 1, "{j}");
+        assert_eq!(j["kind"], "simulate");
+    }
+    let jid = runs[0]["job_id"].as_str().unwrap();
+    let res = srv.get(&format!("/api/v1/jobs/{jid}/result")).json();
+    assert_eq!(res["kind"], "pulloff");
+    assert_eq!(srv.get("/openapi.yaml").status, 200);
+}
+
+#[test]
+fn bad_input_is_a_problem_naming_the_field_and_the_server_stays_up() {
+    let dir = TempDir::new("bad");
+    let db = dir.path().join("remora.db");
+    let srv = Server::start(&db, &["--body-limit", "65536"], &[]);
+    let good = pulloff_study(1e-3, 3e-3);
+    let with = |f: &dyn Fn(&mut Value)| {
+        let mut v = good.clone();
+        f(&mut v);
+        v.to_string()
+    };
+    let big = format!("{{\"name\":\"{}\"}}", "x".repeat(100_000));
+    let cases: Vec<(&str, String, u16, &str)> = vec![
+        ("malformed JSON", "{\"name\": \"x\", ".into(), 400, ""),
+        ("empty body", "".into(), 400, "body"),
+        (
+            "NaN",
+            with(&|v| v["factors"][0]["low"] = Value::Null).replace("null", "NaN"),
+            400,
+            "factors[0].low",
+        ),
+        (
+            "unknown field",
+            with(&|v| v["colour"] = "red".into()),
+            422,
+            "colour",
+        ),
+        (
+            "unknown factor field",
+            with(&|v| v["factors"][1]["step"] = 1.into()),
+            422,
+            "factors[1].step",
+        ),
+        (
+            "missing field",
+            with(&|v| {
+                v.as_object_mut().unwrap().remove("design");
+            }),
+            422,
+            "design",
+        ),
+        (
+            "wrong type",
+            with(&|v| v["factors"][0]["low"] = "slow".into()),
+            422,
+            "factors[0].low",
+        ),
+        (
+            "low above high",
+            with(&|v| v["factors"][2]["low"] = 40.into()),
+            422,
+            "factors[2].high",
+        ),
+        (
+            "level outside the scenario's range",
+            with(&|v| v["factors"][0]["high"] = 5.0.into()),
+            422,
+            "factors[0].high",
+        ),
+        (
+            "parameter not in the scenario",
+            with(&|v| v["factors"][1]["parameter"] = "ribs.strip_depth_mm".into()),
+            422,
+            "factors[1].parameter",
+        ),
+        (
+            "too few runs for the model",
+            with(&|v| {
+                v["design"]["model"] = "cubic".into();
+                v["design"]["center_points"] = 0.into();
+            }),
+            422,
+            "design.model",
+        ),
+        (
+            "unknown design",
+            with(&|v| v["design"]["type"] = "latin".into()),
+            422,
+            "design.type",
+        ),
+        (
+            "goal on a non-response",
+            with(&|v| v["goals"][0]["response"] = "mass".into()),
+            422,
+            "goals[0].response",
+        ),
+        (
+            "bad scenario value",
+            with(&|v| v["scenario"]["series_points"] = 1.into()),
+            422,
+            "scenario.series_points",
+        ),
+        (
+            "unknown scenario kind",
+            with(&|v| v["scenario"]["kind"] = "rib_drop".into()),
+            422,
+            "scenario",
+        ),
+        ("body too large", big, 413, "body"),
+    ];
+    for (what, body, status, field) in &cases {
+        let r = srv.post("/api/v1/studies", body, &[]);
+        assert_eq!(r.status, *status, "{what}: {}", r.body);
+        assert_eq!(
+            r.header("content-type"),
+            Some("application/problem+json"),
+            "{what}: {:?}",
+            r.headers
+        );
+        let p = r.json();
+        assert_eq!(p["status"], *status, "{what}");
+        if !field.is_empty() {
+            assert_eq!(p["field"], *field, "{what}: {p}");
+        }
+    }
+    // other bad requests
+    let r = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"speed_m_s\":-1}",
+        &[],
+    );
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (422, Some("scenario.speed_m_s")),
+        "{}",
+        r.body
+    );
+    let r = srv.get("/api/v1/studies/nope");
+    assert_eq!((r.status, r.json()["field"].as_str()), (404, Some("id")));
+    let r = srv.get("/api/v1/jobs?limit=0");
+    assert_eq!((r.status, r.json()["field"].as_str()), (400, Some("limit")));
+    let r = srv.get("/api/v1/nowhere");
+    assert_eq!(r.status, 404);
+    assert_eq!(r.header("content-type"), Some("application/problem+json"));
+    let r = request_text_plain(&srv);
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (415, Some("Content-Type"))
+    );
+    // a study that is not finished has no analysis yet (409), and bad queries are named
+    let slow = pulloff_study(1e-6, 2e-6);
+    let id = srv.post("/api/v1/studies", &slow.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let r = srv.get(&format!("/api/v1/studies/{id}/analysis"));
+    assert_eq!(r.status, 409, "{}", r.body);
+    assert_eq!(
+        srv.delete(&format!("/api/v1/studies/{id}")).json()["status"],
+        "cancelled"
+    );
+
+    // the server is still healthy and nothing was stored for the bad requests
+    assert_eq!(srv.get("/healthz").status, 200);
+    assert_eq!(srv.get("/api/v1/studies").json()["total"], 1);
+    with_store(&srv.db, |s, rt| {
+        assert_eq!(rt.block_on(s.integrity_check()).unwrap(), "ok");
+    });
+}
+
+fn request_text_plain(srv: &Server) -> common::Resp {
+    common::request(
+        &srv.addr,
+        "POST",
+        "/api/v1/studies",
+        &[("Content-Type", "text/plain")],
+        Some(b"{}"),
+    )
+}
+
+#[test]
+fn kill_9_mid_study_then_restart_completes_with_each_result_once() {
+    let dir = TempDir::new("crash");
+    let db = dir.path().join("remora.db");
+    let args = ["--workers", "1", "--threads", "1", "--lease-s", "1"];
+    // runs of ~0.1-0.3 s each
+    let study = pulloff_study(2e-5, 6e-5).to_string();
+    let mut srv = Server::start(&db, &args, &[]);
+    let id = srv.post("/api/v1/studies", &study, &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let t0 = Instant::now();
+    loop {
+        let v = srv.get(&format!("/api/v1/studies/{id}")).json();
+        let ok = v["counts"]["succeeded"].as_u64().unwrap();
+        if ok >= 2 && v["counts"]["running"] == 1 {
+            break;
+        }
+        assert!(ok < 14, "the study ran too fast to be interrupted: {v}");
+        assert!(t0.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    srv.kill9();
+    let srv = Server::start(&db, &args, &[]);
+    let done = srv.wait_study(&id, Duration::from_secs(90));
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let runs = done["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 15);
+    let retried = runs.iter().filter(|r| r["attempts"] == 2).count();
+    assert!(
+        retried >= 1,
+        "the interrupted run was not run again: {done}"
+    );
+    assert!(runs.iter().all(|r| r["attempts"].as_u64().unwrap() <= 2));
+    let run_jobs: BTreeSet<String> = runs
+        .iter()
+        .map(|r| r["job_id"].as_str().unwrap().to_string())
+        .collect();
+    with_store(&srv.db, |s, rt| {
+        let n: i64 = rt
+            .block_on(
+                sqlx::query_scalar(
+                    "SELECT COUNT(*) FROM results WHERE job_id IN (SELECT job_id FROM runs WHERE study_id = ?)",
+                )
+                .bind(&id)
+                .fetch_one(&s.read),
+            )
+            .unwrap();
+        assert_eq!(n, 15);
+        assert_eq!(rt.block_on(s.integrity_check()).unwrap(), "ok");
+    });
+    assert_eq!(run_jobs.len(), 15);
+}
+
+#[test]
+fn cancellation_stops_a_running_job_within_a_second() {
+    let dir = TempDir::new("cancel");
+    let srv = Server::start(
+        &dir.path().join("remora.db"),
+        &["--workers", "1", "--threads", "1"],
+        &[],
+    );
+    // ~1e4 s of DEM at this speed: only cancellation ends it
+    let r = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"speed_m_s\":1e-9}",
+        &[],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    let job = r.json()["id"].as_str().unwrap().to_string();
+    let t0 = Instant::now();
+    while srv.get(&format!("/api/v1/jobs/{job}")).json()["status"] != "running" {
+        assert!(t0.elapsed() < Duration::from_secs(10));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let t_cancel = Instant::now();
+    let r = srv.delete(&format!("/api/v1/jobs/{job}"));
+    assert_eq!(r.json()["status"], "cancelled", "{}", r.body);
+    // the worker is free again: a quick job behind it runs at once
+    let quick = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"speed_m_s\":3e-3}",
+        &[],
+    );
+    let quick = quick.json()["id"].as_str().unwrap().to_string();
+    loop {
+        if srv.get(&format!("/api/v1/jobs/{quick}")).json()["status"] == "succeeded" {
+            break;
+        }
+        assert!(
+            t_cancel.elapsed() < Duration::from_secs(1),
+            "worker still busy after 1 s"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(srv.get(&format!("/api/v1/jobs/{job}/result")).status, 409);
+    assert!(srv.get("/metrics").body.contains("remora_workers_busy 0"));
+}
+
+#[test]
+fn token_guards_mutations_and_non_loopback_needs_one() {
+    let dir = TempDir::new("auth");
+    let srv = Server::start(
+        &dir.path().join("remora.db"),
+        &[],
+        &[("REMORA_API_TOKEN", "s3cret")],
+    );
+    let sim = "{\"kind\":\"pulloff\",\"speed_m_s\":3e-3}";
+    let r = srv.post("/api/v1/simulations", sim, &[]);
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (401, Some("Authorization"))
+    );
+    let r = srv.post(
+        "/api/v1/simulations",
+        sim,
+        &[("Authorization", "Bearer wrong")],
+    );
+    assert_eq!(r.status, 401);
+    let r = srv.post(
+        "/api/v1/simulations",
+        sim,
+        &[("Authorization", "Bearer s3cret")],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    assert_eq!(srv.get("/api/v1/jobs").status, 200);
+    let out = Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(["serve", "--bind", "0.0.0.0:0", "--db"])
+        .arg(format!(
+            "sqlite://{}",
+            dir.path().join("other.db").display()
+        ))
+        .env_remove("REMORA_API_TOKEN")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("REMORA_API_TOKEN"));
+}
+
+#[test]
+fn many_studies_posted_in_parallel_run_every_job_once() {
+    let dir = TempDir::new("many");
+    let srv = Server::start(
+        &dir.path().join("remora.db"),
+        &["--workers", "2", "--threads", "1"],
+        &[],
+    );
+    // 3^2 factorial, 9 runs each, no goals (no confirmation runs)
+    let study = serde_json::json!({
+        "name": "small",
+        "factors": [
+            {"name": "Speed", "low": 0.002, "high": 0.004, "parameter": "speed_m_s"},
+            {"name": "Radius", "low": 0.3, "high": 0.5, "parameter": "particle_radius_mm"}
+        ],
+        "design": {"type": "factorial", "center_points": 0},
+        "scenario": {"kind": "pulloff", "series_points": 50},
+        "responses": ["peak_force_n"]
+    })
+    .to_string();
+    let n_studies = 40;
+    let ids: Vec<String> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..8)
+            .map(|_| {
+                s.spawn(|| {
+                    (0..n_studies / 8)
+                        .map(|_| {
+                            let r = srv.post("/api/v1/studies", &study, &[]);
+                            assert_eq!(r.status, 201, "{}", r.body);
+                            r.json()["id"].as_str().unwrap().to_string()
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(ids.len(), n_studies);
+    for id in &ids {
+        assert_eq!(
+            srv.wait_study(id, Duration::from_secs(90))["status"],
+            "succeeded"
+        );
+    }
+    with_store(&srv.db, |s, rt| {
+        let (jobs, once, results): (i64, i64, i64) = rt
+            .block_on(
+                sqlx::query_as(
+                    "SELECT COUNT(*), SUM(attempts = 1 AND state = 'succeeded'), \
+                       (SELECT COUNT(*) FROM results) FROM jobs",
+                )
+                .fetch_one(&s.read),
+            )
+            .unwrap();
+        assert_eq!(jobs, 9 * n_studies as i64);
+        assert_eq!(once, jobs);
+        assert_eq!(results, jobs);
+    });
+}

@@ -1,0 +1,64 @@
+//! `openapi.yaml` describes exactly the routes the router serves.
+
+use std::collections::BTreeSet;
+
+/// (METHOD, path) pairs under `paths:` (two-space path keys, four-space method keys).
+fn documented() -> BTreeSet<(String, String)> {
+    let text = remora::api::OPENAPI_YAML;
+    let mut out = BTreeSet::new();
+    let mut in_paths = false;
+    let mut path: Option<String> = None;
+    for line in text.lines() {
+        if !line.starts_with(' ') && !line.trim().is_empty() {
+            in_paths = line.trim_end() == "paths:";
+            path = None;
+            continue;
+        }
+        if !in_paths {
+            continue;
+        }
+        if let Some(p) = line.strip_prefix("  ").filter(|l| l.starts_with('/')) {
+            path = Some(p.trim_end().trim_end_matches(':').to_string());
+        } else if let Some(m) = line.strip_prefix("    ").filter(|l| !l.starts_with(' ')) {
+            let m = m.trim_end().trim_end_matches(':');
+            if ["get", "post", "put", "patch", "delete"].contains(&m) {
+                if let Some(p) = &path {
+                    out.insert((m.to_ascii_uppercase(), p.clone()));
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn openapi_lists_exactly_the_routes() {
+    let served: BTreeSet<(String, String)> = remora::api::route_table()
+        .into_iter()
+        .map(|(m, p)| (m.to_string(), p.to_string()))
+        .collect();
+    let doc = documented();
+    let missing: Vec<_> = served.difference(&doc).collect();
+    let extra: Vec<_> = doc.difference(&served).collect();
+    assert!(
+        missing.is_empty() && extra.is_empty(),
+        "routes not in openapi.yaml: {missing:?}; documented but not served: {extra:?}"
+    );
+    assert!(served.len() >= 18, "{served:?}");
+}
+
+#[test]
+fn openapi_schemas_cover_the_study_fields() {
+    // the request type is the contract: every field of an example study is documented
+    let ex: serde_json::Value =
+        serde_json::from_str(include_str!("../examples/pulloff-study.json")).unwrap();
+    let y = remora::api::OPENAPI_YAML;
+    for k in ex.as_object().unwrap().keys() {
+        assert!(
+            y.contains(&format!("        {k}:")),
+            "Study.{k} is not in openapi.yaml"
+        );
+    }
+    let _: remora::study::StudySpec =
+        remora::study::parse_json(include_bytes!("../examples/pulloff-study.json")).unwrap();
+}
