@@ -62,3 +62,18 @@ fn openapi_schemas_cover_the_study_fields() {
     let _: remora::study::StudySpec =
         remora::study::parse_json(include_bytes!("../examples/pulloff-study.json")).unwrap();
 }
+
+#[test]
+fn the_papers_study_parses_and_waits_only_for_rib_drop() {
+    let spec: remora::study::StudySpec =
+        remora::study::parse_json(include_bytes!("../examples/remora-bbd.json")).unwrap();
+    assert_eq!(spec.factors.len(), 3);
+    match spec.plan() {
+        // once the engine has rib_drop: 17 runs (12 edge points + 5 centre points)
+        Ok(plan) => assert_eq!(plan.points.len(), 17),
+        Err(e) => {
+            assert_eq!(e.field, "scenario", "{e}");
+            assert!(e.message.contains("rib_drop"), "{e}");
+        }
+    }
+}

@@ -64,7 +64,7 @@ impl IntoResponse for Problem {
 impl From<ServiceError> for Problem {
     fn from(e: ServiceError) -> Problem {
         match &e {
-            ServiceError::NotFound(w) => Problem::not_found(format!("{w}")),
+            ServiceError::NotFound(w) => Problem::not_found(w.clone()),
             ServiceError::Invalid(f) => Problem::invalid(f),
             ServiceError::Conflict(m) => Problem::new(StatusCode::CONFLICT, "conflict", m.clone()),
             ServiceError::Busy(m) => {

@@ -162,6 +162,9 @@ pub fn execute(
     }
 }
 
+/// Called with a study id after one of its jobs ended.
+pub type DoneHook = Arc<dyn Fn(String) + Send + Sync>;
+
 /// The running part of the queue: workers, reaper, cancel flags.
 pub struct Queue {
     pub store: Store,
@@ -174,7 +177,7 @@ pub struct Queue {
     /// This process's worker-id prefix.
     pub instance: String,
     /// Called (with the job's study) after each job ends, to finish studies.
-    pub on_done: Mutex<Option<Arc<dyn Fn(String) + Send + Sync>>>,
+    pub on_done: Mutex<Option<DoneHook>>,
 }
 
 impl Queue {
