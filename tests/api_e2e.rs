@@ -570,3 +570,38 @@ fn many_studies_posted_in_parallel_run_every_job_once() {
         assert_eq!(results, jobs);
     });
 }
+
+#[test]
+fn backpressure_refuses_over_the_queue_and_particle_limits() {
+    let dir = TempDir::new("limits");
+    let srv = Server::start(
+        &dir.path().join("remora.db"),
+        &["--max-queued", "10", "--max-particles", "1"],
+        &[],
+    );
+    // 15 design points do not fit a queue of 10
+    let mut study = pulloff_study(1e-3, 3e-3);
+    study["scenario"]["geometry"] = "sphere_wall".into();
+    let r = srv.post("/api/v1/studies", &study.to_string(), &[]);
+    assert_eq!(r.status, 429, "{}", r.body);
+    assert_eq!(r.header("content-type"), Some("application/problem+json"));
+    // two particles exceed a limit of one
+    let r = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"geometry\":\"sphere_pair\"}",
+        &[],
+    );
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (422, Some("scenario")),
+        "{}",
+        r.body
+    );
+    let r = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"geometry\":\"sphere_wall\",\"speed_m_s\":3e-3}",
+        &[],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    assert_eq!(srv.get("/api/v1/studies").json()["total"], 0);
+}

@@ -254,9 +254,13 @@ impl Queue {
     }
 
     async fn run_claimed(self: &Arc<Self>, worker: &str, job: crate::store::Claimed) {
+        use tracing::Instrument;
         let span =
             tracing::info_span!("job", id = %job.id, kind = %job.kind, attempt = job.attempts);
-        let _g = span.enter();
+        self.run_job(worker, job).instrument(span).await
+    }
+
+    async fn run_job(self: &Arc<Self>, worker: &str, job: crate::store::Claimed) {
         tracing::info!("started");
         let cancel = Arc::new(AtomicBool::new(false));
         let progress = Arc::new(AtomicU64::new(0f64.to_bits()));
@@ -349,7 +353,6 @@ impl Queue {
                     .await;
             }
         }
-        drop(_g);
         if let Ok(Some(row)) = self.store.get_job(&job.id).await {
             if let Some(study) = row.study_id {
                 let hook = self
