@@ -605,3 +605,41 @@ fn backpressure_refuses_over_the_queue_and_particle_limits() {
     assert_eq!(r.status, 201, "{}", r.body);
     assert_eq!(srv.get("/api/v1/studies").json()["total"], 0);
 }
+
+#[test]
+fn sigterm_hands_the_running_job_back_uncounted() {
+    let dir = TempDir::new("term");
+    let mut srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);
+    let r = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"speed_m_s\":1e-9}",
+        &[],
+    );
+    let job = r.json()["id"].as_str().unwrap().to_string();
+    let t0 = Instant::now();
+    while srv.get(&format!("/api/v1/jobs/{job}")).json()["status"] != "running" {
+        assert!(t0.elapsed() < Duration::from_secs(10));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let st = Command::new("kill")
+        .args(["-TERM", &srv.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let t0 = Instant::now();
+    loop {
+        if let Some(status) = srv.child.try_wait().unwrap() {
+            assert!(status.success(), "{status:?}");
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "serve did not stop on SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    with_store(&srv.db, |s, rt| {
+        let j = rt.block_on(s.get_job(&job)).unwrap().unwrap();
+        assert_eq!((j.state.as_str(), j.attempts), ("queued", 0), "{j:?}");
+    });
+}

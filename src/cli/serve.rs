@@ -163,10 +163,24 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
         use std::io::Write;
         let _ = std::io::stdout().flush();
         tracing::info!(%local, workers = svc.queue.cfg.workers, threads = svc.queue.cfg.threads, "listening");
-        axum::serve(listener, api::app(state))
-            .with_graceful_shutdown(shutdown())
-            .await
-            .context("serving")?;
+        let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+        let server = axum::serve(listener, api::app(state)).with_graceful_shutdown(async move {
+            shutdown().await;
+            let _ = stop_tx.send(());
+        });
+        // open event streams would hold a graceful shutdown forever: give them 5 s
+        let deadline = async move {
+            if stop_rx.await.is_ok() {
+                tokio::time::sleep(Duration::from_secs(5)).await;
+            } else {
+                std::future::pending::<()>().await;
+            }
+        };
+        tokio::select! {
+            r = server => r.context("serving")?,
+            _ = deadline => tracing::warn!("connections still open 5 s after the stop signal; closing them"),
+        }
+        svc.queue.release().await;
         Ok(())
     })
 }

@@ -178,6 +178,8 @@ pub struct Queue {
     pub instance: String,
     /// Called (with the job's study) after each job ends, to finish studies.
     pub on_done: Mutex<Option<DoneHook>>,
+    /// Set on shutdown: workers claim nothing more.
+    stopping: AtomicBool,
 }
 
 impl Queue {
@@ -194,6 +196,7 @@ impl Queue {
                 &uuid::Uuid::new_v4().simple().to_string()[..8]
             ),
             on_done: Mutex::new(None),
+            stopping: AtomicBool::new(false),
         })
     }
 
@@ -204,6 +207,30 @@ impl Queue {
             if let Some(f) = map.get(id) {
                 f.store(true, Ordering::Relaxed);
             }
+        }
+    }
+
+    /// On shutdown: stops this process's running jobs and puts them back in the queue.
+    pub async fn release(&self) {
+        self.stopping.store(true, Ordering::SeqCst);
+        // twice: a claim that was in flight when `stopping` was set lands in between
+        for round in 0..2 {
+            if round == 1 {
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+            match self.store.release_leases(&self.instance).await {
+                Ok(n) if n > 0 => tracing::info!(n, "handed running jobs back to the queue"),
+                Ok(_) => {}
+                Err(e) => tracing::warn!("releasing leases: {e}"),
+            }
+            let ids: Vec<String> = self
+                .running
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .keys()
+                .cloned()
+                .collect();
+            self.signal_cancel(&ids);
         }
     }
 
@@ -235,6 +262,9 @@ impl Queue {
         let worker = format!("{}-w{index}", self.instance);
         let lease_ms = self.cfg.lease.as_millis() as i64;
         loop {
+            if self.stopping.load(Ordering::SeqCst) {
+                return;
+            }
             let notified = self.notify.notified();
             match self.store.claim(&worker, lease_ms).await {
                 Ok(Some(job)) => {
@@ -280,7 +310,7 @@ impl Queue {
         let mut handle =
             tokio::task::spawn_blocking(move || execute(&kind, &payload, threads, &c, &p, hint));
         let lease_ms = self.cfg.lease.as_millis() as i64;
-        let beat = Duration::from_millis((lease_ms as u64 / 4).clamp(100, 2000));
+        let beat = Duration::from_millis((lease_ms as u64 / 4).clamp(100, 1000));
         let mut tick = tokio::time::interval(beat);
         tick.tick().await;
         let outcome = loop {

@@ -487,6 +487,21 @@ impl Store {
         Ok(r.rows_affected())
     }
 
+    /// Hands back the jobs a stopping process holds (worker ids starting with
+    /// `instance`), so they run again at once elsewhere or at the next start;
+    /// the interrupted attempt is not counted.
+    pub async fn release_leases(&self, instance: &str) -> Result<u64> {
+        let r = sqlx::query(
+            "UPDATE jobs SET state = 'queued', attempts = MAX(attempts - 1, 0), lease_worker = NULL, \
+               lease_expires_ms = NULL, progress = 0 \
+             WHERE state = 'running' AND substr(lease_worker, 1, length(?1)) = ?1",
+        )
+        .bind(format!("{instance}-"))
+        .execute(&self.write)
+        .await?;
+        Ok(r.rows_affected())
+    }
+
     /// Cancels a queued or running job; returns its state afterwards (None: no such job).
     pub async fn cancel_job(&self, id: &str) -> Result<Option<String>> {
         sqlx::query(
