@@ -476,9 +476,28 @@ fn token_guards_mutations_and_non_loopback_needs_one() {
     let dir = TempDir::new("auth");
     let srv = Server::start(
         &dir.path().join("remora.db"),
-        &[],
+        &["--cors-origin", "http://dash.local"],
         &[("REMORA_API_TOKEN", "s3cret")],
     );
+    let r = common::request(
+        &srv.addr,
+        "GET",
+        "/healthz",
+        &[("Origin", "http://dash.local")],
+        None,
+    );
+    assert_eq!(
+        r.header("access-control-allow-origin"),
+        Some("http://dash.local")
+    );
+    let r = common::request(
+        &srv.addr,
+        "GET",
+        "/healthz",
+        &[("Origin", "http://evil.local")],
+        None,
+    );
+    assert_eq!(r.header("access-control-allow-origin"), None);
     let sim = "{\"kind\":\"pulloff\",\"speed_m_s\":3e-3}";
     let r = srv.post("/api/v1/simulations", sim, &[]);
     assert_eq!(
@@ -531,12 +550,12 @@ fn many_studies_posted_in_parallel_run_every_job_once() {
         "responses": ["peak_force_n"]
     })
     .to_string();
-    let n_studies = 40;
+    let n_studies = 100;
     let ids: Vec<String> = std::thread::scope(|s| {
-        let hs: Vec<_> = (0..8)
+        let hs: Vec<_> = (0..10)
             .map(|_| {
                 s.spawn(|| {
-                    (0..n_studies / 8)
+                    (0..n_studies / 10)
                         .map(|_| {
                             let r = srv.post("/api/v1/studies", &study, &[]);
                             assert_eq!(r.status, 201, "{}", r.body);

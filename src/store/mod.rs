@@ -672,7 +672,24 @@ impl Store {
             return Ok(IdemBegin::Mismatch);
         }
         Ok(match r.get::<Option<i64>, _>("status") {
-            None => IdemBegin::InProgress,
+            None => {
+                // a request that never finished (the process died): take it over after a minute
+                let took = sqlx::query(
+                    "UPDATE idempotency_keys SET created_ms = ? \
+                     WHERE key = ? AND route = ? AND status IS NULL AND created_ms < ?",
+                )
+                .bind(now_ms())
+                .bind(key)
+                .bind(route)
+                .bind(now_ms() - 60_000)
+                .execute(&self.write)
+                .await?;
+                if took.rows_affected() == 1 {
+                    IdemBegin::New
+                } else {
+                    IdemBegin::InProgress
+                }
+            }
             Some(s) => IdemBegin::Replay {
                 status: s as u16,
                 location: r.get("location"),
