@@ -1,0 +1,110 @@
+//! The queue's invariants at the store level: atomic claims, lease fencing
+//! (a worker that lost its lease writes nothing), one result per job, the retry limit.
+
+use remora::store::{NewJob, Store};
+
+fn job(id: &str, max_attempts: i64) -> NewJob {
+    NewJob {
+        id: id.into(),
+        kind: "simulate".into(),
+        payload: "{\"scenario\":{\"kind\":\"pulloff\"}}".into(),
+        study_id: None,
+        max_attempts,
+        particles: Some(2),
+    }
+}
+
+fn store(dir: &std::path::Path) -> (Store, tokio::runtime::Runtime) {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let db = format!("sqlite://{}", dir.join("q.db").display());
+    let s = rt.block_on(Store::open(&db)).unwrap();
+    (s, rt)
+}
+
+fn tmp(tag: &str) -> std::path::PathBuf {
+    let p = std::env::temp_dir().join(format!("remora-q-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+#[test]
+fn a_worker_that_lost_its_lease_writes_nothing_and_each_job_has_one_result() {
+    let dir = tmp("fence");
+    let (s, rt) = store(&dir);
+    rt.block_on(async {
+        assert!(s.insert_job(&job("j1", 3), 100).await.unwrap());
+        // w1 claims with a lease that is already over; the reaper hands the job to w2
+        let c1 = s.claim("w1", -1).await.unwrap().unwrap();
+        assert_eq!((c1.id.as_str(), c1.attempts), ("j1", 1));
+        assert!(
+            s.claim("w2", 10_000).await.unwrap().is_none(),
+            "claimed twice"
+        );
+        assert_eq!(s.requeue_expired().await.unwrap(), 1);
+        let c2 = s.claim("w2", 10_000).await.unwrap().unwrap();
+        assert_eq!(c2.attempts, 2);
+        // the stale worker can neither renew nor complete
+        assert!(!s.heartbeat("j1", "w1", 0.5, 10_000).await.unwrap());
+        assert!(!s
+            .complete("j1", "w1", "{}", "{\"w\":1}", 1.0, 0.1)
+            .await
+            .unwrap());
+        assert!(s.heartbeat("j1", "w2", 0.5, 10_000).await.unwrap());
+        assert!(s
+            .complete("j1", "w2", "{}", "{\"w\":2}", 1.0, 0.1)
+            .await
+            .unwrap());
+        // once succeeded, nobody completes it again
+        assert!(!s
+            .complete("j1", "w2", "{}", "{\"w\":3}", 1.0, 0.1)
+            .await
+            .unwrap());
+        assert_eq!(s.results_count().await.unwrap(), 1);
+        assert_eq!(s.job_result("j1").await.unwrap().unwrap(), "{\"w\":2}");
+        assert_eq!(s.get_job("j1").await.unwrap().unwrap().state, "succeeded");
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn retries_stop_at_the_limit_and_cancel_is_final() {
+    let dir = tmp("retry");
+    let (s, rt) = store(&dir);
+    rt.block_on(async {
+        s.insert_job(&job("a", 2), 100).await.unwrap();
+        s.insert_job(&job("b", 3), 100).await.unwrap();
+        // a: two expired attempts, then failed
+        assert_eq!(s.claim("w", -1).await.unwrap().unwrap().id, "a");
+        s.requeue_expired().await.unwrap();
+        assert_eq!(s.get_job("a").await.unwrap().unwrap().state, "queued");
+        assert_eq!(s.claim("w", -1).await.unwrap().unwrap().id, "a");
+        s.requeue_expired().await.unwrap();
+        let a = s.get_job("a").await.unwrap().unwrap();
+        assert_eq!((a.state.as_str(), a.attempts), ("failed", 2));
+        assert!(a.error.unwrap().contains("expired"));
+        // b: a retryable failure goes back to the queue, a final one fails it
+        assert_eq!(s.claim("w", 10_000).await.unwrap().unwrap().id, "b");
+        s.fail_attempt("b", "w", "panicked", true).await.unwrap();
+        assert_eq!(s.get_job("b").await.unwrap().unwrap().state, "queued");
+        s.claim("w", 10_000).await.unwrap().unwrap();
+        s.fail_attempt("b", "w", "bad spec", false).await.unwrap();
+        assert_eq!(s.get_job("b").await.unwrap().unwrap().state, "failed");
+        // a cancelled running job cannot be completed
+        s.insert_job(&job("c", 3), 100).await.unwrap();
+        s.claim("w", 10_000).await.unwrap().unwrap();
+        assert_eq!(
+            s.cancel_job("c").await.unwrap().as_deref(),
+            Some("cancelled")
+        );
+        assert!(!s.complete("c", "w", "{}", "{}", 1.0, 0.1).await.unwrap());
+        assert_eq!(s.get_job("c").await.unwrap().unwrap().state, "cancelled");
+        // the queue limit
+        assert!(!s.insert_job(&job("d", 3), 0).await.unwrap());
+        assert_eq!(s.integrity_check().await.unwrap(), "ok");
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+}
