@@ -662,3 +662,43 @@ fn sigterm_hands_the_running_job_back_uncounted() {
         assert_eq!((j.state.as_str(), j.attempts), ("queued", 0), "{j:?}");
     });
 }
+
+#[test]
+fn events_stream_progress_live_and_end_when_the_study_is_cancelled() {
+    use std::io::{Read, Write};
+    let dir = TempDir::new("sse");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);
+    let slow = pulloff_study(1e-8, 2e-8).to_string();
+    let id = srv.post("/api/v1/studies", &slow, &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let mut s = std::net::TcpStream::connect(&srv.addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    write!(
+        s,
+        "GET /api/v1/studies/{id}/events HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut seen = String::new();
+    let mut buf = [0u8; 4096];
+    let mut cancelled = false;
+    let t0 = Instant::now();
+    while !seen.contains("event: done") {
+        let n = s.read(&mut buf).expect("the stream stalled");
+        assert!(n > 0, "the stream closed before `done`: {seen}");
+        seen.push_str(&String::from_utf8_lossy(&buf[..n]));
+        if !cancelled && seen.contains("event: progress") && seen.contains("\"running\"") {
+            let r = srv.delete(&format!("/api/v1/studies/{id}"));
+            assert_eq!(r.json()["status"], "cancelled", "{}", r.body);
+            cancelled = true;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "{seen}");
+    }
+    assert!(cancelled, "{seen}");
+    assert!(seen.contains("text/event-stream"), "{seen}");
+    let last = seen.rsplit("event: done").next().unwrap();
+    assert!(last.contains("\"status\":\"cancelled\""), "{last}");
+    let v = srv.get(&format!("/api/v1/studies/{id}")).json();
+    assert_eq!(v["counts"]["cancelled"], 15, "{v}");
+}
