@@ -702,3 +702,30 @@ fn events_stream_progress_live_and_end_when_the_study_is_cancelled() {
     let v = srv.get(&format!("/api/v1/studies/{id}")).json();
     assert_eq!(v["counts"]["cancelled"], 15, "{v}");
 }
+
+#[test]
+fn study_run_offline_prints_the_analysis_and_the_optimum() {
+    let out = Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(["study", "run", "examples/pulloff-study.json", "--json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for r in ["peak_force_n", "break_separation_m"] {
+        assert!(v["analysis"][r]["anova"].is_array(), "{r}");
+    }
+    assert!(!v["optimum"]["solutions"].as_array().unwrap().is_empty());
+    assert_eq!(v["optimum"]["confirmation"]["status"], "succeeded");
+    let text = Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(["study", "run", "examples/pulloff-study.json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let s = String::from_utf8_lossy(&text.stdout);
+    assert!(s.contains("ANOVA") && s.contains("Solution 1"), "{s}");
+}
