@@ -115,18 +115,12 @@ mod tests {
     fn constant_torque_opposes_rolling_and_holds_at_rest() {
         let n = Vec3::new(0.0, 0.0, 1.0);
         let mut h = Vec3::ZERO;
-        // rolling fast: the full type A torque μ_r F l, opposing ω
-        let (ti, tj) = constant_torque(
-            &mut h,
-            n,
-            Vec3::new(0.0, 2.0, 0.0),
-            0.5,
-            1.0,
-            1e-3,
-            1e-3,
-            1e-9,
-            1e-6,
-        );
+        // rolling on: within a few steps the full type A torque μ_r F l, opposing ω
+        let mut t = (Vec3::ZERO, Vec3::ZERO);
+        for _ in 0..10 {
+            t = constant_torque(&mut h, n, Vec3::new(0.0, 2.0, 0.0), 0.5, 1.0, 1e-3, 1e-3, 1e-9, 1e-6);
+        }
+        let (ti, tj) = t;
         assert!(
             (ti.y + 0.5e-3).abs() < 1e-15 && (tj.y - 0.5e-3).abs() < 1e-15,
             "{ti:?}"
