@@ -413,7 +413,7 @@ components:
       required: [kind]
       description: Any scenario spec of the engine (`remora scenario example KIND` prints one); `kind` selects it.
       properties:
-        kind: {type: string, description: "pulloff (rib_drop, drip_droop, bulk_density when the engine has them)"}
+        kind: {type: string, description: "pulloff | drip_droop | rib_drop (bulk_density when the engine has it)"}
       additionalProperties: true
     Run:
       type: object

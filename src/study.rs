@@ -573,17 +573,10 @@ pub fn scenario_field_error(prefix: &str, e: &ScenarioError) -> FieldError {
     FieldError::new(prefix, msg)
 }
 
-/// A rough particle count of a scenario (for the per-job limit); `None` when
-/// this build cannot tell.
-#[allow(unreachable_patterns)]
+/// The particle count of a scenario (for the per-job limit); `None` when
+/// the spec cannot tell.
 pub fn estimated_particles(spec: &ScenarioSpec) -> Option<u64> {
-    match spec {
-        ScenarioSpec::Pulloff(p) => Some(match p.geometry {
-            crate::dem::scenarios::PulloffGeometry::SpherePair => 2,
-            crate::dem::scenarios::PulloffGeometry::SphereWall => 1,
-        }),
-        _ => None,
-    }
+    spec.particle_count()
 }
 
 /// Analysis options for a study's response (the study's model unless overridden).

@@ -294,7 +294,7 @@ fn bad_input_is_a_problem_naming_the_field_and_the_server_stays_up() {
         ),
         (
             "unknown scenario kind",
-            with(&|v| v["scenario"]["kind"] = "rib_drop".into()),
+            with(&|v| v["scenario"]["kind"] = "teleport".into()),
             422,
             "scenario",
         ),

@@ -64,16 +64,11 @@ fn openapi_schemas_cover_the_study_fields() {
 }
 
 #[test]
-fn the_papers_study_parses_and_waits_only_for_rib_drop() {
+fn the_papers_study_plans_seventeen_rib_drop_runs() {
     let spec: remora::study::StudySpec =
         remora::study::parse_json(include_bytes!("../examples/remora-bbd.json")).unwrap();
     assert_eq!(spec.factors.len(), 3);
-    match spec.plan() {
-        // once the engine has rib_drop: 17 runs (12 edge points + 5 centre points)
-        Ok(plan) => assert_eq!(plan.points.len(), 17),
-        Err(e) => {
-            assert_eq!(e.field, "scenario", "{e}");
-            assert!(e.message.contains("rib_drop"), "{e}");
-        }
-    }
+    // 12 edge points + 5 centre points, each a valid rib_drop spec
+    let plan = spec.plan().expect("the paper's study plans");
+    assert_eq!(plan.points.len(), 17);
 }

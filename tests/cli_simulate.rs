@@ -191,3 +191,22 @@ fn bench_dem_reports_its_figures() {
         .unwrap();
     assert!(!bad.status.success());
 }
+
+#[test]
+fn every_listed_kind_has_an_example_that_validates() {
+    let out = remora().args(["scenario", "list"]).output().unwrap();
+    let kinds = String::from_utf8_lossy(&out.stdout).to_string();
+    let kinds: Vec<&str> = kinds.lines().collect();
+    for k in ["pulloff", "drip_droop", "rib_drop"] {
+        assert!(kinds.contains(&k), "{k} listed: {kinds:?}");
+    }
+    for k in kinds {
+        let ex = remora().args(["scenario", "example", k]).output().unwrap();
+        assert!(ex.status.success());
+        let text = String::from_utf8_lossy(&ex.stdout);
+        let spec =
+            remora::dem::scenarios::ScenarioSpec::from_json(&text).expect("the example validates");
+        assert_eq!(spec.kind(), k);
+        assert!(spec.particle_count().is_some_and(|n| n >= 1));
+    }
+}

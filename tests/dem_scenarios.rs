@@ -143,3 +143,28 @@ fn full_hold_runs_to_the_end() {
     );
     assert_eq!(r.manifest.spec["hold_s"], 0.3);
 }
+
+#[test]
+fn ribbed_tape_keeps_table_1_paste_and_maps_its_thickness() {
+    use remora::dem::scenarios::RibDropSpec;
+    let spec = RibDropSpec {
+        hold_s: Some(1.0),
+        ..RibDropSpec::default()
+    };
+    let r = ScenarioSpec::RibDrop(spec)
+        .run(2, &mut RunControl::default())
+        .expect("runs");
+    conserved(&r);
+    let s = &r.scalars;
+    assert_eq!(s["residual_fraction"], 1.0, "{s:?}");
+    let map = &r.maps["thickness_mm"];
+    assert_eq!((map.nx, map.ny, map.values.len()), (10, 10, 100));
+    assert!(
+        map.x_mm[0] > -50.0 && map.x_mm[9] < 50.0,
+        "the quick window of the 200 mm tape"
+    );
+    let mean = map.values.iter().sum::<f64>() / 100.0;
+    assert!((mean - s["thickness_mean_mm"]).abs() < 1e-12 && mean > 0.0);
+    assert!(s["thickness_cv"].is_finite() && s["thickness_cv"] >= 0.0);
+    assert_eq!(r.manifest.spec["window_mm"][0], 100.0);
+}

@@ -118,7 +118,17 @@ mod tests {
         // rolling on: within a few steps the full type A torque μ_r F l, opposing ω
         let mut t = (Vec3::ZERO, Vec3::ZERO);
         for _ in 0..10 {
-            t = constant_torque(&mut h, n, Vec3::new(0.0, 2.0, 0.0), 0.5, 1.0, 1e-3, 1e-3, 1e-9, 1e-6);
+            t = constant_torque(
+                &mut h,
+                n,
+                Vec3::new(0.0, 2.0, 0.0),
+                0.5,
+                1.0,
+                1e-3,
+                1e-3,
+                1e-9,
+                1e-6,
+            );
         }
         let (ti, tj) = t;
         assert!(

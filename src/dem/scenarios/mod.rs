@@ -51,6 +51,29 @@ impl ScenarioSpec {
         Self::examples().into_iter().find(|s| s.kind() == kind)
     }
 
+    /// Particles the scenario will simulate (for job limits), `None` when the
+    /// spec is invalid.
+    pub fn particle_count(&self) -> Option<u64> {
+        let paste_count = |set: &MaterialSetRef, mass_g: f64, radius_mm: f64| -> Option<u64> {
+            let set = set.resolve(None).ok()?;
+            let rho = set.material(super::materials::PASTE).ok()?.density_kg_m3;
+            let r = radius_mm * 1e-3;
+            let m = rho * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            let n = (mass_g * 1e-3 / m).round();
+            (n.is_finite() && n >= 0.0).then_some(n as u64)
+        };
+        match self {
+            ScenarioSpec::Pulloff(p) => Some(match p.geometry {
+                PulloffGeometry::SpherePair => 2,
+                PulloffGeometry::SphereWall => 1,
+            }),
+            ScenarioSpec::DripDroop(s) => {
+                paste_count(&s.material_set, s.paste_mass_g, s.radius_mm())
+            }
+            ScenarioSpec::RibDrop(s) => paste_count(&s.material_set, s.mass_g(), s.radius_mm()),
+        }
+    }
+
     /// Parses a spec from JSON; the error names the offending field.
     pub fn from_json(text: &str) -> Result<ScenarioSpec, ScenarioError> {
         let spec: ScenarioSpec =

@@ -29,9 +29,12 @@ pub struct RibDropSpec {
     pub paste_mass_g: Option<f64>,
     /// The rib geometry (Table 2's factors and the profile; see docs/ribbed-tape.md).
     pub ribs: RibSpec,
-    /// Tape size (mm); default by fidelity: paper [200, 200], quick [100, 100].
+    /// Tape size (mm): the rib pattern is laid out over it (Table 2's frequencies count over it).
+    pub tape_mm: [f64; 2],
+    /// The simulated central window of the tape (mm), the same ribs, less tape;
+    /// default by fidelity: paper the whole tape, quick [100, 100].
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub tape_mm: Option<[f64; 2]>,
+    pub window_mm: Option<[f64; 2]>,
     pub substrate: String,
     pub tilt_deg: f64,
     pub tilt_duration_s: f64,
@@ -63,7 +66,8 @@ impl Default for RibDropSpec {
                 resolution_mm: 1.0,
                 ..RibSpec::default()
             },
-            tape_mm: None,
+            tape_mm: [200.0, 200.0],
+            window_mm: None,
             substrate: FIBERBOARD_TAPE.into(),
             tilt_deg: 180.0,
             tilt_duration_s: 1.0,
@@ -97,15 +101,18 @@ impl RibDropSpec {
     fn quick(&self) -> bool {
         self.fidelity == Fidelity::Quick
     }
-    pub fn tape(&self) -> [f64; 2] {
-        self.tape_mm.unwrap_or(if self.quick() {
+    /// The simulated window (mm).
+    pub fn window(&self) -> [f64; 2] {
+        let w = self.window_mm.unwrap_or(if self.quick() {
             [100.0, 100.0]
         } else {
-            [200.0, 200.0]
-        })
+            self.tape_mm
+        });
+        [w[0].min(self.tape_mm[0]), w[1].min(self.tape_mm[1])]
     }
+    /// Paste on the window: 50 g over the paper's 200 × 200 mm, scaled by area.
     pub fn mass_g(&self) -> f64 {
-        let [l, w] = self.tape();
+        let [l, w] = self.window();
         self.paste_mass_g.unwrap_or(50.0 * l * w / (200.0 * 200.0))
     }
     pub fn hold(&self) -> f64 {
@@ -122,16 +129,19 @@ impl RibDropSpec {
     }
     fn rib_spec(&self) -> RibSpec {
         RibSpec {
-            tape_mm: self.tape(),
+            tape_mm: self.tape_mm,
             ..self.ribs.clone()
         }
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
         positive("paste_mass_g", self.mass_g())?;
-        let [l, w] = self.tape();
-        positive("tape_mm[0]", l)?;
-        positive("tape_mm[1]", w)?;
+        positive("tape_mm[0]", self.tape_mm[0])?;
+        positive("tape_mm[1]", self.tape_mm[1])?;
+        if let Some([a, b]) = self.window_mm {
+            positive("window_mm[0]", a)?;
+            positive("window_mm[1]", b)?;
+        }
         self.rib_spec()
             .validate()
             .map_err(|e| ScenarioError::field("ribs", e))?;
@@ -210,7 +220,7 @@ impl RibDropSpec {
         let m_p = paste.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
         let count = (self.mass_g() * 1e-3 / m_p).round() as usize;
         let ribs = self.rib_spec();
-        let [l, w] = self.tape();
+        let [l, w] = self.window();
         let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
         let top = 1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * r;
         let pitch = 2.0 * r * 1.05;
@@ -229,6 +239,7 @@ impl RibDropSpec {
             WallShape::Ribbed {
                 tape: ribs.clone(),
                 center: [0.0; 3],
+                window_mm: Some([l, w]),
             },
             &self.substrate,
         );
@@ -332,7 +343,7 @@ impl RibDropSpec {
             .unwrap_or(super::super::world::RunOutcome::Completed);
         let spec = RibDropSpec {
             paste_mass_g: Some(self.mass_g()),
-            tape_mm: Some(self.tape()),
+            window_mm: Some(self.window()),
             hold_s: Some(hold),
             settle_s: Some(self.settle()),
             particle_radius_mm: Some(self.radius_mm()),

@@ -45,6 +45,9 @@ pub enum WallShape {
     Ribbed {
         tape: ribbed::RibSpec,
         center: [f64; 3],
+        /// Only this central window (mm) of the tape is there (default: all of it).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        window_mm: Option<[f64; 2]>,
     },
 }
 
@@ -188,9 +191,22 @@ impl WallState {
             }
         };
         let geometry = match (&w.shape, geometry) {
-            (WallShape::Ribbed { tape, center }, _) => {
+            (
+                WallShape::Ribbed {
+                    tape,
+                    center,
+                    window_mm,
+                },
+                _,
+            ) => {
                 tape.validate().map_err(|e| format!("shape.tape.{e}"))?;
-                let [l, wd] = tape.tape_mm;
+                let [l, wd] = match window_mm {
+                    Some([a, b]) if a.is_finite() && b.is_finite() && *a > 0.0 && *b > 0.0 => {
+                        [a.min(tape.tape_mm[0]), b.min(tape.tape_mm[1])]
+                    }
+                    Some(_) => return Err("shape.window_mm: must be finite numbers > 0".into()),
+                    None => tape.tape_mm,
+                };
                 let max_h = tape.strip_depth_mm + tape.rib_height_mm + tape.rounding_mm;
                 Geometry::Ribbed {
                     tape: Box::new(tape.clone()),
