@@ -168,3 +168,28 @@ fn ribbed_tape_keeps_table_1_paste_and_maps_its_thickness() {
     assert!(s["thickness_cv"].is_finite() && s["thickness_cv"] >= 0.0);
     assert_eq!(r.manifest.spec["window_mm"][0], 100.0);
 }
+
+#[test]
+fn bulk_density_of_poured_paste_is_a_loose_cohesive_packing() {
+    use remora::dem::scenarios::BulkDensitySpec;
+    let r = ScenarioSpec::BulkDensity(BulkDensitySpec {
+        settle_s: 2.0,
+        ..BulkDensitySpec::default()
+    })
+    .run(2, &mut RunControl::default())
+    .expect("runs");
+    let s = &r.scalars;
+    assert!(s.values().all(|v| v.is_finite()), "{s:?}");
+    assert_eq!(s["overflowing_particles"], 0.0);
+    assert!(
+        (s["beaker_radius_mm"].powi(2) * std::f64::consts::PI * s["beaker_height_mm"] * 1e-3
+            - 50.0)
+            .abs()
+            < 1e-6
+    );
+    // sticky particles build a loose packing where they land: below random
+    // close packing (0.64), above ballistic deposition's loosest
+    let phi = s["solid_fraction"];
+    assert!(phi > 0.2 && phi < 0.64, "{s:?}");
+    assert!((s["bulk_density_kg_m3"] - phi * 1677.0).abs() < 1e-6);
+}

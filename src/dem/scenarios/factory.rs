@@ -34,7 +34,8 @@ impl Rng {
 /// (centres at least `r_max` from the faces) with no two closer than 2·r_max:
 /// a cubic lattice of pitch 2·r_max·(1 + gap), each site jittered by up to
 /// gap·r_max/2, filled bottom-up (lowest layers first) in a seeded random order
-/// within each layer. Errors when the box holds fewer sites than `count`.
+/// within each layer. Errors when the box holds fewer sites than `count`;
+/// `count = usize::MAX` takes every site.
 pub fn fill_box(
     lo: Vec3,
     hi: Vec3,
@@ -54,11 +55,12 @@ pub fn fill_box(
     }
     let per_layer = (nx * ny) as usize;
     let capacity = per_layer * nz as usize;
-    if capacity < count {
+    if capacity < count && count != usize::MAX {
         return Err(format!(
             "the insertion region holds {capacity} particles, {count} requested"
         ));
     }
+    let count = count.min(capacity);
     let mut out = Vec::with_capacity(count);
     let mut layer: Vec<(i64, i64)> = Vec::with_capacity(per_layer);
     for k in 0..nz {

@@ -3,6 +3,7 @@
 //! Each kind lives in its own file.
 
 pub mod bed;
+pub mod bulk_density;
 pub mod drip_droop;
 pub mod factory;
 pub mod protocol;
@@ -16,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 pub use bed::{BedSpec, BedStats};
+pub use bulk_density::BulkDensitySpec;
 pub use drip_droop::DripDroopSpec;
 pub use pulloff::{PulloffGeometry, PulloffSpec};
 pub use rib_drop::RibDropSpec;
@@ -27,6 +29,7 @@ pub enum ScenarioSpec {
     Pulloff(PulloffSpec),
     DripDroop(DripDroopSpec),
     RibDrop(RibDropSpec),
+    BulkDensity(BulkDensitySpec),
 }
 
 impl ScenarioSpec {
@@ -35,6 +38,7 @@ impl ScenarioSpec {
             ScenarioSpec::Pulloff(_) => "pulloff",
             ScenarioSpec::DripDroop(_) => "drip_droop",
             ScenarioSpec::RibDrop(_) => "rib_drop",
+            ScenarioSpec::BulkDensity(_) => "bulk_density",
         }
     }
 
@@ -44,6 +48,7 @@ impl ScenarioSpec {
             ScenarioSpec::Pulloff(PulloffSpec::default()),
             ScenarioSpec::DripDroop(DripDroopSpec::default()),
             ScenarioSpec::RibDrop(RibDropSpec::default()),
+            ScenarioSpec::BulkDensity(BulkDensitySpec::default()),
         ]
     }
 
@@ -71,6 +76,7 @@ impl ScenarioSpec {
                 paste_count(&s.material_set, s.paste_mass_g, s.radius_mm())
             }
             ScenarioSpec::RibDrop(s) => paste_count(&s.material_set, s.mass_g(), s.radius_mm()),
+            ScenarioSpec::BulkDensity(s) => paste_count(&s.material_set, s.mass_g(), s.radius_mm()),
         }
     }
 
@@ -87,6 +93,7 @@ impl ScenarioSpec {
             ScenarioSpec::Pulloff(s) => s.validate(),
             ScenarioSpec::DripDroop(s) => s.validate(),
             ScenarioSpec::RibDrop(s) => s.validate(),
+            ScenarioSpec::BulkDensity(s) => s.validate(),
         }
     }
 
@@ -101,6 +108,7 @@ impl ScenarioSpec {
             ScenarioSpec::Pulloff(s) => s.run(threads, control),
             ScenarioSpec::DripDroop(s) => s.run(threads, control),
             ScenarioSpec::RibDrop(s) => s.run(threads, control),
+            ScenarioSpec::BulkDensity(s) => s.run(threads, control),
         }
     }
 }

@@ -49,6 +49,15 @@ pub enum WallShape {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         window_mm: Option<[f64; 2]>,
     },
+    /// The inside of a cylindrical tube (a beaker's side wall; close it with a
+    /// plane or a rectangle): the axis from `base` along `axis`, `radius`,
+    /// `height` (m). Particles inside it touch its lateral surface.
+    Tube {
+        base: [f64; 3],
+        axis: [f64; 3],
+        radius: f64,
+        height: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -113,6 +122,12 @@ enum Geometry {
         half: [f64; 2],
         max_h: f64,
     },
+    Tube {
+        base: Vec3,
+        axis: Vec3,
+        radius: f64,
+        height: f64,
+    },
 }
 
 /// A wall prepared for the step loop.
@@ -158,6 +173,25 @@ impl WallState {
                 Geometry::Sphere {
                     center: finite(*center, "shape.center")?,
                     radius: *radius,
+                }
+            }
+            WallShape::Tube {
+                base,
+                axis,
+                radius,
+                height,
+            } => {
+                if !(radius.is_finite() && *radius > 0.0) {
+                    return Err("shape.radius: must be a finite number > 0".into());
+                }
+                if !(height.is_finite() && *height > 0.0) {
+                    return Err("shape.height: must be a finite number > 0".into());
+                }
+                Geometry::Tube {
+                    base: finite(*base, "shape.base")?,
+                    axis: unit(*axis, "shape.axis")?,
+                    radius: *radius,
+                    height: *height,
                 }
             }
             WallShape::Ribbed { center, .. } => Geometry::Plane {
@@ -239,6 +273,29 @@ impl WallState {
         let moving = !self.pose.is_identity();
         let pb = if moving { self.pose.to_body(p) } else { p };
         let g = match &self.geometry {
+            Geometry::Tube {
+                base,
+                axis,
+                radius,
+                height,
+            } => {
+                let d = pb - *base;
+                let h = d.dot(*axis);
+                if h < -reach || h > *height + reach {
+                    return None;
+                }
+                let radial = d - *axis * h;
+                let rho = radial.norm();
+                let delta = r - (radius - rho);
+                if delta <= -reach || rho == 0.0 {
+                    return None;
+                }
+                WallContactGeom {
+                    n: radial * (-1.0 / rho),
+                    delta,
+                    wall_radius: f64::INFINITY,
+                }
+            }
             Geometry::Ribbed {
                 tape,
                 center,

@@ -1,0 +1,300 @@
+//! `bulk_density`: the seed's volumetric-density test (§2.4.1, Figure 5). Paste
+//! (`paste_mass_g`) is poured into a `beaker_ml` beaker (a cylinder as tall as
+//! it is wide, `beaker_material` walls) from a column above it and settles; the
+//! volume it fills is read off the free surface and the bulk density is the mass
+//! over that volume: `scalars.bulk_density_kg_m3`. Run it at several
+//! `particle_radius_mm` values (the paper compared 0.6–1.5 mm) to see the
+//! size effect.
+
+use super::super::contact::ContactModelSpec;
+use super::super::materials::{GALVANIZED_STEEL, PASTE};
+use super::super::particles::{ParticleInit, Particles};
+use super::super::timestep::{TimeStep, DEFAULT_FRACTION};
+use super::super::vec3::Vec3;
+use super::super::walls::{Wall, WallShape};
+use super::super::world::{DampingIntegration, Flow, RunControl, SimConfig, Simulation};
+use super::factory::{fill_box, Rng};
+use super::protocol::max_speed;
+use super::{finish, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BulkDensitySpec {
+    /// Paste poured in (g); default by fidelity: paper 50, quick 20.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paste_mass_g: Option<f64>,
+    pub beaker_ml: f64,
+    /// Beaker wall material.
+    pub beaker_material: String,
+    /// Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_radius_mm: Option<f64>,
+    /// Longest settling time (s); it ends earlier once nothing moves faster than 5 mm/s.
+    pub settle_s: f64,
+    pub material_set: MaterialSetRef,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_model: Option<ContactModelSpec>,
+    pub seed: u64,
+    pub time_step_fraction: f64,
+    pub damping_integration: DampingIntegration,
+    pub fidelity: Fidelity,
+}
+
+impl Default for BulkDensitySpec {
+    fn default() -> Self {
+        BulkDensitySpec {
+            paste_mass_g: None,
+            beaker_ml: 50.0,
+            beaker_material: GALVANIZED_STEEL.into(),
+            particle_radius_mm: None,
+            settle_s: 1.0,
+            material_set: MaterialSetRef::default(),
+            contact_model: None,
+            seed: 1,
+            time_step_fraction: DEFAULT_FRACTION,
+            damping_integration: DampingIntegration::default(),
+            fidelity: Fidelity::Quick,
+        }
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::field(
+            field,
+            format!("must be a finite number > 0 (got {v})"),
+        ))
+    }
+}
+
+impl BulkDensitySpec {
+    fn quick(&self) -> bool {
+        self.fidelity == Fidelity::Quick
+    }
+    pub fn mass_g(&self) -> f64 {
+        self.paste_mass_g
+            .unwrap_or(if self.quick() { 20.0 } else { 50.0 })
+    }
+    pub fn radius_mm(&self) -> f64 {
+        self.particle_radius_mm
+            .unwrap_or(if self.quick() { 1.5 } else { 0.8 })
+    }
+
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        positive("paste_mass_g", self.mass_g())?;
+        positive("beaker_ml", self.beaker_ml)?;
+        positive("particle_radius_mm", self.radius_mm())?;
+        positive("settle_s", self.settle_s)?;
+        positive("time_step_fraction", self.time_step_fraction)?;
+        if self.time_step_fraction > 1.0 {
+            return Err(ScenarioError::field(
+                "time_step_fraction",
+                "must be at most 1",
+            ));
+        }
+        let set = self.material_set.resolve(self.contact_model.as_ref())?;
+        let paste = set
+            .material(PASTE)
+            .map_err(|_| ScenarioError::field("material_set", "has no `polymer` material"))?;
+        set.interaction(PASTE, &self.beaker_material).map_err(|_| {
+            ScenarioError::field(
+                "beaker_material",
+                format!("unknown material `{}`", self.beaker_material),
+            )
+        })?;
+        let r = self.radius_mm() * 1e-3;
+        let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
+        if 2.0 * r >= radius {
+            return Err(ScenarioError::field(
+                "particle_radius_mm",
+                "does not fit the beaker",
+            ));
+        }
+        let m = paste.density_kg_m3 * 4.0 / 3.0 * PI * r.powi(3);
+        let n = (self.mass_g() * 1e-3 / m).round();
+        if !(1.0..=2.0e6).contains(&n) {
+            return Err(ScenarioError::field(
+                "paste_mass_g",
+                format!("gives {n} particles (1 to 2,000,000)"),
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn run(
+        &self,
+        threads: usize,
+        control: &mut RunControl,
+    ) -> Result<SimResult, ScenarioError> {
+        let set = self.material_set.resolve(self.contact_model.as_ref())?;
+        let paste_idx = set
+            .material_index(PASTE)
+            .map_err(|e| ScenarioError::field("material_set", e))? as u16;
+        let paste = set.materials[paste_idx as usize].clone();
+        let r = self.radius_mm() * 1e-3;
+        let ts = TimeStep::rayleigh([(&paste, r)], self.time_step_fraction)
+            .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
+        let m_p = paste.density_kg_m3 * 4.0 / 3.0 * PI * r.powi(3);
+        let count = (self.mass_g() * 1e-3 / m_p).round() as usize;
+        // a beaker as tall as it is wide: V = π R² · 2R
+        let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
+        let height = 2.0 * radius;
+        // pour: a column filling the beaker's cross-section (lattice sites inside
+        // the circle), each particle with its own random downward speed so they
+        // arrive one by one and build the packing as they land
+        let half = radius - 1.01 * r;
+        let pitch = 2.0 * r * 1.05;
+        let per_layer = (PI * half * half / (pitch * pitch)).floor().max(1.0);
+        let layers = (1.3 * count as f64 / per_layer).ceil() + 2.0;
+        let lo = Vec3::new(-half, -half, 0.05 * r);
+        let hi = Vec3::new(half, half, 0.05 * r + layers * pitch + 2.0 * r);
+        let mut rng = Rng::new(self.seed);
+        let sites = fill_box(lo, hi, r, usize::MAX, 0.05, &mut rng)
+            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+        let sites: Vec<Vec3> = sites
+            .into_iter()
+            .filter(|p| (p.x * p.x + p.y * p.y).sqrt() <= half)
+            .take(count)
+            .collect();
+        if sites.len() < count {
+            return Err(ScenarioError::field(
+                "paste_mass_g",
+                "the pour column cannot hold it",
+            ));
+        }
+        let hi = Vec3::new(
+            hi.x,
+            hi.y,
+            sites.iter().map(|p| p.z).fold(0.0, f64::max) + r,
+        );
+        let mut particles = Particles::default();
+        for p in sites {
+            let vz = -rng.range(0.0, 0.5);
+            particles.push(ParticleInit {
+                vel: Vec3::new(0.0, 0.0, vz),
+                ..ParticleInit::at(p, r, paste.density_kg_m3, paste_idx)
+            });
+        }
+        // the side wall reaches above the pour column so nothing spills while settling
+        let tube_h = (hi.z + 2.0 * r).max(height);
+        let walls = [
+            Wall::fixed(
+                WallShape::Plane {
+                    point: [0.0; 3],
+                    normal: [0.0, 0.0, 1.0],
+                },
+                &self.beaker_material,
+            ),
+            Wall::fixed(
+                WallShape::Tube {
+                    base: [0.0; 3],
+                    axis: [0.0, 0.0, 1.0],
+                    radius,
+                    height: tube_h,
+                },
+                &self.beaker_material,
+            ),
+        ];
+        let config = SimConfig {
+            dt: ts.dt_s,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            skin: 0.25 * r,
+            threads,
+            reorder: true,
+            damping_integration: self.damping_integration,
+        };
+        let mut sim = Simulation::new(set, particles, &walls, config)?;
+        let steps = (self.settle_s / ts.dt_s).ceil() as u64;
+        let every = ((0.002 / ts.dt_s).round() as u64).max(1);
+        let window = (0.1 / ts.dt_s).ceil() as u64;
+        let mut quiet = 0u64;
+        let mut fill = Series::default();
+        let outcome = sim.run(steps, every, control, |s| {
+            fill.push(s.time, surface_height(s, radius, r));
+            // settled once nothing moves faster than 5 mm/s for 0.1 s (after 0.1 s)
+            quiet = if max_speed(s) < 5e-3 {
+                quiet + every
+            } else {
+                0
+            };
+            if s.time > 0.1 && quiet >= window {
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
+        });
+        let h = surface_height(&sim, radius, r);
+        let inside = sim.particles.pos.iter().filter(|p| p.z < height).count();
+        let mass_in = m_p * inside as f64;
+        let volume = PI * radius * radius * h.min(height);
+        let mut scalars = BTreeMap::new();
+        scalars.insert(
+            "bulk_density_kg_m3".into(),
+            if volume > 0.0 { mass_in / volume } else { 0.0 },
+        );
+        scalars.insert("fill_height_mm".into(), h * 1e3);
+        scalars.insert("fill_volume_ml".into(), volume * 1e6);
+        scalars.insert("beaker_radius_mm".into(), radius * 1e3);
+        scalars.insert("beaker_height_mm".into(), height * 1e3);
+        scalars.insert(
+            "solid_fraction".into(),
+            if volume > 0.0 {
+                mass_in / volume / paste.density_kg_m3
+            } else {
+                0.0
+            },
+        );
+        scalars.insert("particles".into(), count as f64);
+        scalars.insert("overflowing_particles".into(), (count - inside) as f64);
+        scalars.insert("simulated_s".into(), sim.time);
+        let mut series = BTreeMap::new();
+        for v in &mut fill.values {
+            *v *= 1e3;
+        }
+        series.insert("fill_height_mm".into(), fill);
+        let spec = BulkDensitySpec {
+            paste_mass_g: Some(self.mass_g()),
+            particle_radius_mm: Some(self.radius_mm()),
+            ..self.clone()
+        };
+        Ok(finish(
+            "bulk_density",
+            &spec,
+            self.seed,
+            &ts,
+            &sim,
+            outcome,
+            scalars,
+            series,
+        ))
+    }
+}
+
+/// The free surface: the cross-section cut into cells of about two particle
+/// diameters; per occupied cell the highest particle top; their mean.
+fn surface_height(s: &Simulation, radius: f64, r: f64) -> f64 {
+    let n = ((2.0 * radius) / (4.0 * r)).floor().max(1.0) as usize;
+    let mut top = vec![f64::NEG_INFINITY; n * n];
+    for (p, rr) in s.particles.pos.iter().zip(&s.particles.radius) {
+        let (fx, fy) = (
+            (p.x + radius) / (2.0 * radius),
+            (p.y + radius) / (2.0 * radius),
+        );
+        if !(0.0..1.0).contains(&fx) || !(0.0..1.0).contains(&fy) {
+            continue;
+        }
+        let k = (fy * n as f64) as usize * n + (fx * n as f64) as usize;
+        top[k] = top[k].max(p.z + rr);
+    }
+    let occupied: Vec<f64> = top.into_iter().filter(|t| t.is_finite()).collect();
+    if occupied.is_empty() {
+        0.0
+    } else {
+        occupied.iter().sum::<f64>() / occupied.len() as f64
+    }
+}
