@@ -15,7 +15,7 @@ use super::super::walls::{Wall, WallShape};
 use super::super::world::{DampingIntegration, Flow, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
 use super::protocol::max_speed;
-use super::{finish, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
+use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -58,17 +58,6 @@ impl Default for BulkDensitySpec {
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
         }
-    }
-}
-
-fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ScenarioError::field(
-            field,
-            format!("must be a finite number > 0 (got {v})"),
-        ))
     }
 }
 

@@ -15,7 +15,7 @@ use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
 use super::protocol::{lowest_z, settle_turn_hold, SteadyStop};
-use super::{finish, Fidelity, MaterialSetRef, ScenarioError, SimResult};
+use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -66,17 +66,6 @@ impl Default for DripDroopSpec {
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
         }
-    }
-}
-
-fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ScenarioError::field(
-            field,
-            format!("must be a finite number > 0 (got {v})"),
-        ))
     }
 }
 

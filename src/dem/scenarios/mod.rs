@@ -169,6 +169,18 @@ pub enum ScenarioError {
     Sim(#[from] SimError),
 }
 
+/// `Ok` for a finite number > 0, else an error naming `field`.
+pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::field(
+            field,
+            format!("must be a finite number > 0 (got {v})"),
+        ))
+    }
+}
+
 impl ScenarioError {
     pub fn field(field: &str, reason: impl std::fmt::Display) -> Self {
         ScenarioError::Invalid(format!("{field}: {reason}"))

@@ -13,7 +13,7 @@ use super::super::walls::{Wall, WallShape};
 use super::super::world::{
     DampingIntegration, Flow, RunControl, RunOutcome, SimConfig, Simulation,
 };
-use super::{finish, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
+use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
 use crate::dem::contact::ContactModelSpec;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -68,17 +68,6 @@ impl Default for PulloffSpec {
             fidelity: Fidelity::Quick,
             series_points: 2000,
         }
-    }
-}
-
-fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ScenarioError::field(
-            field,
-            format!("must be a finite number > 0 (got {v})"),
-        ))
     }
 }
 

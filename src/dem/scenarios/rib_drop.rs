@@ -17,7 +17,7 @@ use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
 use super::protocol::{settle_turn_hold, SteadyStop};
-use super::{finish, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
+use super::{finish, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -83,17 +83,6 @@ impl Default for RibDropSpec {
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
         }
-    }
-}
-
-fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ScenarioError::field(
-            field,
-            format!("must be a finite number > 0 (got {v})"),
-        ))
     }
 }
 
