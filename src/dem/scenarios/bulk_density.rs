@@ -7,13 +7,14 @@
 //! size effect.
 
 use super::super::contact::ContactModelSpec;
-use super::super::materials::{GALVANIZED_STEEL, PASTE};
+use super::super::materials::GALVANIZED_STEEL;
 use super::super::particles::{ParticleInit, Particles};
-use super::super::timestep::{TimeStep, DEFAULT_FRACTION};
+use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
 use super::super::world::{DampingIntegration, Flow, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
+use super::paste::Paste;
 use super::protocol::max_speed;
 use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
 use serde::{Deserialize, Serialize};
@@ -75,41 +76,21 @@ impl BulkDensitySpec {
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        positive("paste_mass_g", self.mass_g())?;
         positive("beaker_ml", self.beaker_ml)?;
-        positive("particle_radius_mm", self.radius_mm())?;
         positive("settle_s", self.settle_s)?;
-        positive("time_step_fraction", self.time_step_fraction)?;
-        if self.time_step_fraction > 1.0 {
-            return Err(ScenarioError::field(
-                "time_step_fraction",
-                "must be at most 1",
-            ));
-        }
-        let set = self.material_set.resolve(self.contact_model.as_ref())?;
-        let paste = set
-            .material(PASTE)
-            .map_err(|_| ScenarioError::field("material_set", "has no `polymer` material"))?;
-        set.interaction(PASTE, &self.beaker_material).map_err(|_| {
-            ScenarioError::field(
-                "beaker_material",
-                format!("unknown material `{}`", self.beaker_material),
-            )
-        })?;
-        let r = self.radius_mm() * 1e-3;
+        Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.mass_g(),
+            ("beaker_material", &self.beaker_material),
+        )?;
         let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
-        if 2.0 * r >= radius {
+        if 2.0 * self.radius_mm() * 1e-3 >= radius {
             return Err(ScenarioError::field(
                 "particle_radius_mm",
                 "does not fit the beaker",
-            ));
-        }
-        let m = paste.density_kg_m3 * 4.0 / 3.0 * PI * r.powi(3);
-        let n = (self.mass_g() * 1e-3 / m).round();
-        if !(1.0..=2.0e6).contains(&n) {
-            return Err(ScenarioError::field(
-                "paste_mass_g",
-                format!("gives {n} particles (1 to 2,000,000)"),
             ));
         }
         Ok(())
@@ -120,16 +101,22 @@ impl BulkDensitySpec {
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
-        let set = self.material_set.resolve(self.contact_model.as_ref())?;
-        let paste_idx = set
-            .material_index(PASTE)
-            .map_err(|e| ScenarioError::field("material_set", e))? as u16;
-        let paste = set.materials[paste_idx as usize].clone();
-        let r = self.radius_mm() * 1e-3;
-        let ts = TimeStep::rayleigh([(&paste, r)], self.time_step_fraction)
-            .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
-        let m_p = paste.density_kg_m3 * 4.0 / 3.0 * PI * r.powi(3);
-        let count = (self.mass_g() * 1e-3 / m_p).round() as usize;
+        let Paste {
+            set,
+            index: paste_idx,
+            material: paste,
+            radius: r,
+            ts,
+            particle_mass: m_p,
+            count,
+        } = Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.mass_g(),
+            ("beaker_material", &self.beaker_material),
+        )?;
         // a beaker as tall as it is wide: V = π R² · 2R
         let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
         let height = 2.0 * radius;

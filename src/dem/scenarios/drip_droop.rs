@@ -7,13 +7,13 @@
 //! below the plate's lowest edge).
 
 use super::super::contact::ContactModelSpec;
-use super::super::materials::PASTE;
 use super::super::particles::{ParticleInit, Particles};
-use super::super::timestep::{TimeStep, DEFAULT_FRACTION};
+use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
+use super::paste::Paste;
 use super::protocol::{lowest_z, settle_turn_hold, SteadyStop};
 use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
@@ -90,7 +90,6 @@ impl DripDroopSpec {
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        positive("paste_mass_g", self.paste_mass_g)?;
         positive("plate_mm[0]", self.plate_mm[0])?;
         positive("plate_mm[1]", self.plate_mm[1])?;
         if !(self.tilt_deg.is_finite() && self.tilt_deg.abs() <= 360.0) {
@@ -111,43 +110,16 @@ impl DripDroopSpec {
         if let Some(h) = self.settle_s {
             positive("settle_s", h)?;
         }
-        positive("particle_radius_mm", self.radius_mm())?;
-        positive("time_step_fraction", self.time_step_fraction)?;
-        if self.time_step_fraction > 1.0 {
-            return Err(ScenarioError::field(
-                "time_step_fraction",
-                "must be at most 1",
-            ));
-        }
         positive("steady.speed_m_s", self.steady.speed_m_s)?;
         positive("steady.window_s", self.steady.window_s)?;
-        let set = self.material_set.resolve(self.contact_model.as_ref())?;
-        set.material(PASTE).map_err(|_| {
-            ScenarioError::field("material_set", "has no `polymer` (paste) material")
-        })?;
-        set.interaction(PASTE, &self.substrate).map_err(|_| {
-            ScenarioError::field(
-                "substrate",
-                format!("unknown substrate `{}`", self.substrate),
-            )
-        })?;
-        let r = self.radius_mm() * 1e-3;
-        let m = set.material(PASTE).unwrap().density_kg_m3 * 4.0 / 3.0
-            * std::f64::consts::PI
-            * r.powi(3);
-        let n = (self.paste_mass_g * 1e-3 / m).round();
-        if n < 1.0 {
-            return Err(ScenarioError::field(
-                "paste_mass_g",
-                "is less than one particle",
-            ));
-        }
-        if n > 2.0e6 {
-            return Err(ScenarioError::field(
-                "paste_mass_g",
-                format!("needs {n} particles (at most 2,000,000)"),
-            ));
-        }
+        Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.paste_mass_g,
+            ("substrate", &self.substrate),
+        )?;
         Ok(())
     }
 
@@ -156,16 +128,22 @@ impl DripDroopSpec {
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
-        let set = self.material_set.resolve(self.contact_model.as_ref())?;
-        let paste_idx = set
-            .material_index(PASTE)
-            .map_err(|e| ScenarioError::field("material_set", e))? as u16;
-        let paste = set.materials[paste_idx as usize].clone();
-        let r = self.radius_mm() * 1e-3;
-        let ts = TimeStep::rayleigh([(&paste, r)], self.time_step_fraction)
-            .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
-        let m_p = paste.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-        let count = (self.paste_mass_g * 1e-3 / m_p).round() as usize;
+        let Paste {
+            set,
+            index: paste_idx,
+            material: paste,
+            radius: r,
+            ts,
+            particle_mass: m_p,
+            count,
+        } = Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.paste_mass_g,
+            ("substrate", &self.substrate),
+        )?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // a column above the plate tall enough for the count
         let pitch = 2.0 * r * 1.05;

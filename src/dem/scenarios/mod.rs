@@ -6,6 +6,7 @@ pub mod bed;
 pub mod bulk_density;
 pub mod drip_droop;
 pub mod factory;
+mod paste;
 pub mod protocol;
 pub mod pulloff;
 pub mod rib_drop;
@@ -59,24 +60,41 @@ impl ScenarioSpec {
     /// Particles the scenario will simulate (for job limits), `None` when the
     /// spec is invalid.
     pub fn particle_count(&self) -> Option<u64> {
-        let paste_count = |set: &MaterialSetRef, mass_g: f64, radius_mm: f64| -> Option<u64> {
-            let set = set.resolve(None).ok()?;
-            let rho = set.material(super::materials::PASTE).ok()?.density_kg_m3;
-            let r = radius_mm * 1e-3;
-            let m = rho * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
-            let n = (mass_g * 1e-3 / m).round();
-            (n.is_finite() && n >= 0.0).then_some(n as u64)
-        };
         match self {
             ScenarioSpec::Pulloff(p) => Some(match p.geometry {
                 PulloffGeometry::SpherePair => 2,
                 PulloffGeometry::SphereWall => 1,
             }),
-            ScenarioSpec::DripDroop(s) => {
-                paste_count(&s.material_set, s.paste_mass_g, s.radius_mm())
-            }
-            ScenarioSpec::RibDrop(s) => paste_count(&s.material_set, s.mass_g(), s.radius_mm()),
-            ScenarioSpec::BulkDensity(s) => paste_count(&s.material_set, s.mass_g(), s.radius_mm()),
+            ScenarioSpec::DripDroop(s) => paste::Paste::prepare(
+                &s.material_set,
+                s.contact_model.as_ref(),
+                s.radius_mm(),
+                s.time_step_fraction,
+                s.paste_mass_g,
+                ("substrate", &s.substrate),
+            )
+            .ok()
+            .map(|p| p.count as u64),
+            ScenarioSpec::RibDrop(s) => paste::Paste::prepare(
+                &s.material_set,
+                s.contact_model.as_ref(),
+                s.radius_mm(),
+                s.time_step_fraction,
+                s.mass_g(),
+                ("substrate", &s.substrate),
+            )
+            .ok()
+            .map(|p| p.count as u64),
+            ScenarioSpec::BulkDensity(s) => paste::Paste::prepare(
+                &s.material_set,
+                s.contact_model.as_ref(),
+                s.radius_mm(),
+                s.time_step_fraction,
+                s.mass_g(),
+                ("beaker_material", &s.beaker_material),
+            )
+            .ok()
+            .map(|p| p.count as u64),
         }
     }
 

@@ -8,14 +8,15 @@
 //! `scalars.thickness_cv` (the paper's real aim is uniform thickness).
 
 use super::super::contact::ContactModelSpec;
-use super::super::materials::{FIBERBOARD_TAPE, PASTE};
+use super::super::materials::FIBERBOARD_TAPE;
 use super::super::particles::{ParticleInit, Particles};
-use super::super::timestep::{TimeStep, DEFAULT_FRACTION};
+use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::ribbed::{height_mm, RibSpec};
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
+use super::paste::Paste;
 use super::protocol::{settle_turn_hold, SteadyStop};
 use super::{finish, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
@@ -124,7 +125,6 @@ impl RibDropSpec {
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        positive("paste_mass_g", self.mass_g())?;
         positive("tape_mm[0]", self.tape_mm[0])?;
         positive("tape_mm[1]", self.tape_mm[1])?;
         if let Some([a, b]) = self.window_mm {
@@ -148,14 +148,6 @@ impl RibDropSpec {
             ));
         }
         positive("settle_s", self.settle())?;
-        positive("particle_radius_mm", self.radius_mm())?;
-        positive("time_step_fraction", self.time_step_fraction)?;
-        if self.time_step_fraction > 1.0 {
-            return Err(ScenarioError::field(
-                "time_step_fraction",
-                "must be at most 1",
-            ));
-        }
         if self.map_cells[0] == 0
             || self.map_cells[1] == 0
             || self.map_cells[0] * self.map_cells[1] > 1_000_000
@@ -165,31 +157,14 @@ impl RibDropSpec {
                 "must be between 1 and 1000 per side",
             ));
         }
-        let set = self.material_set.resolve(self.contact_model.as_ref())?;
-        let paste = set
-            .material(PASTE)
-            .map_err(|_| ScenarioError::field("material_set", "has no `polymer` material"))?;
-        set.interaction(PASTE, &self.substrate).map_err(|_| {
-            ScenarioError::field(
-                "substrate",
-                format!("unknown substrate `{}`", self.substrate),
-            )
-        })?;
-        let r = self.radius_mm() * 1e-3;
-        let m = paste.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-        let n = (self.mass_g() * 1e-3 / m).round();
-        if n < 1.0 {
-            return Err(ScenarioError::field(
-                "paste_mass_g",
-                "is less than one particle",
-            ));
-        }
-        if n > 2.0e6 {
-            return Err(ScenarioError::field(
-                "paste_mass_g",
-                format!("needs {n} particles (at most 2,000,000)"),
-            ));
-        }
+        Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.mass_g(),
+            ("substrate", &self.substrate),
+        )?;
         Ok(())
     }
 
@@ -198,16 +173,22 @@ impl RibDropSpec {
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
-        let set = self.material_set.resolve(self.contact_model.as_ref())?;
-        let paste_idx = set
-            .material_index(PASTE)
-            .map_err(|e| ScenarioError::field("material_set", e))? as u16;
-        let paste = set.materials[paste_idx as usize].clone();
-        let r = self.radius_mm() * 1e-3;
-        let ts = TimeStep::rayleigh([(&paste, r)], self.time_step_fraction)
-            .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
-        let m_p = paste.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-        let count = (self.mass_g() * 1e-3 / m_p).round() as usize;
+        let Paste {
+            set,
+            index: paste_idx,
+            material: paste,
+            radius: r,
+            ts,
+            particle_mass: m_p,
+            count,
+        } = Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.mass_g(),
+            ("substrate", &self.substrate),
+        )?;
         let ribs = self.rib_spec();
         let [l, w] = self.window();
         let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
