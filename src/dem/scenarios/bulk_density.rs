@@ -75,9 +75,8 @@ impl BulkDensitySpec {
             .unwrap_or(if self.quick() { 1.5 } else { 0.8 })
     }
 
-    pub fn validate(&self) -> Result<(), ScenarioError> {
-        positive("beaker_ml", self.beaker_ml)?;
-        positive("settle_s", self.settle_s)?;
+    /// The paste set-up this spec asks for (material set, paste, beaker_material, time step, count).
+    pub(crate) fn paste(&self) -> Result<Paste, ScenarioError> {
         Paste::prepare(
             &self.material_set,
             self.contact_model.as_ref(),
@@ -85,7 +84,13 @@ impl BulkDensitySpec {
             self.time_step_fraction,
             self.mass_g(),
             ("beaker_material", &self.beaker_material),
-        )?;
+        )
+    }
+
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        positive("beaker_ml", self.beaker_ml)?;
+        positive("settle_s", self.settle_s)?;
+        self.paste()?;
         let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
         if 2.0 * self.radius_mm() * 1e-3 >= radius {
             return Err(ScenarioError::field(
@@ -109,14 +114,7 @@ impl BulkDensitySpec {
             ts,
             particle_mass: m_p,
             count,
-        } = Paste::prepare(
-            &self.material_set,
-            self.contact_model.as_ref(),
-            self.radius_mm(),
-            self.time_step_fraction,
-            self.mass_g(),
-            ("beaker_material", &self.beaker_material),
-        )?;
+        } = self.paste()?;
         // a beaker as tall as it is wide: V = π R² · 2R
         let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
         let height = 2.0 * radius;

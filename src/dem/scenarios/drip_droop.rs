@@ -89,6 +89,18 @@ impl DripDroopSpec {
         })
     }
 
+    /// The paste set-up this spec asks for (material set, paste, substrate, time step, count).
+    pub(crate) fn paste(&self) -> Result<Paste, ScenarioError> {
+        Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.paste_mass_g,
+            ("substrate", &self.substrate),
+        )
+    }
+
     pub fn validate(&self) -> Result<(), ScenarioError> {
         positive("plate_mm[0]", self.plate_mm[0])?;
         positive("plate_mm[1]", self.plate_mm[1])?;
@@ -112,14 +124,7 @@ impl DripDroopSpec {
         }
         positive("steady.speed_m_s", self.steady.speed_m_s)?;
         positive("steady.window_s", self.steady.window_s)?;
-        Paste::prepare(
-            &self.material_set,
-            self.contact_model.as_ref(),
-            self.radius_mm(),
-            self.time_step_fraction,
-            self.paste_mass_g,
-            ("substrate", &self.substrate),
-        )?;
+        self.paste()?;
         Ok(())
     }
 
@@ -136,14 +141,7 @@ impl DripDroopSpec {
             ts,
             particle_mass: m_p,
             count,
-        } = Paste::prepare(
-            &self.material_set,
-            self.contact_model.as_ref(),
-            self.radius_mm(),
-            self.time_step_fraction,
-            self.paste_mass_g,
-            ("substrate", &self.substrate),
-        )?;
+        } = self.paste()?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // a column above the plate tall enough for the count
         let pitch = 2.0 * r * 1.05;

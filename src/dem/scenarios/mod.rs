@@ -65,36 +65,9 @@ impl ScenarioSpec {
                 PulloffGeometry::SpherePair => 2,
                 PulloffGeometry::SphereWall => 1,
             }),
-            ScenarioSpec::DripDroop(s) => paste::Paste::prepare(
-                &s.material_set,
-                s.contact_model.as_ref(),
-                s.radius_mm(),
-                s.time_step_fraction,
-                s.paste_mass_g,
-                ("substrate", &s.substrate),
-            )
-            .ok()
-            .map(|p| p.count as u64),
-            ScenarioSpec::RibDrop(s) => paste::Paste::prepare(
-                &s.material_set,
-                s.contact_model.as_ref(),
-                s.radius_mm(),
-                s.time_step_fraction,
-                s.mass_g(),
-                ("substrate", &s.substrate),
-            )
-            .ok()
-            .map(|p| p.count as u64),
-            ScenarioSpec::BulkDensity(s) => paste::Paste::prepare(
-                &s.material_set,
-                s.contact_model.as_ref(),
-                s.radius_mm(),
-                s.time_step_fraction,
-                s.mass_g(),
-                ("beaker_material", &s.beaker_material),
-            )
-            .ok()
-            .map(|p| p.count as u64),
+            ScenarioSpec::DripDroop(s) => s.paste().ok().map(|p| p.count as u64),
+            ScenarioSpec::RibDrop(s) => s.paste().ok().map(|p| p.count as u64),
+            ScenarioSpec::BulkDensity(s) => s.paste().ok().map(|p| p.count as u64),
         }
     }
 

@@ -124,6 +124,18 @@ impl RibDropSpec {
         }
     }
 
+    /// The paste set-up this spec asks for (material set, paste, substrate, time step, count).
+    pub(crate) fn paste(&self) -> Result<Paste, ScenarioError> {
+        Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.radius_mm(),
+            self.time_step_fraction,
+            self.mass_g(),
+            ("substrate", &self.substrate),
+        )
+    }
+
     pub fn validate(&self) -> Result<(), ScenarioError> {
         positive("tape_mm[0]", self.tape_mm[0])?;
         positive("tape_mm[1]", self.tape_mm[1])?;
@@ -157,14 +169,7 @@ impl RibDropSpec {
                 "must be between 1 and 1000 per side",
             ));
         }
-        Paste::prepare(
-            &self.material_set,
-            self.contact_model.as_ref(),
-            self.radius_mm(),
-            self.time_step_fraction,
-            self.mass_g(),
-            ("substrate", &self.substrate),
-        )?;
+        self.paste()?;
         Ok(())
     }
 
@@ -181,14 +186,7 @@ impl RibDropSpec {
             ts,
             particle_mass: m_p,
             count,
-        } = Paste::prepare(
-            &self.material_set,
-            self.contact_model.as_ref(),
-            self.radius_mm(),
-            self.time_step_fraction,
-            self.mass_g(),
-            ("substrate", &self.substrate),
-        )?;
+        } = self.paste()?;
         let ribs = self.rib_spec();
         let [l, w] = self.window();
         let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
