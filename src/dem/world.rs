@@ -10,7 +10,7 @@ use super::materials::{MaterialError, MaterialSet};
 use super::neighbors::NeighborList;
 use super::particles::{Motion, Particles, PermuteScratch};
 use super::vec3::Vec3;
-use super::walls::{Wall, WallState};
+use super::walls::{Wall, WallContactGeom, WallState, MAX_WALL_CONTACTS};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -104,7 +104,7 @@ pub struct Simulation {
     /// grouped by particle: `wc_start[i]..wc_start[i + 1]`.
     wc_start: Vec<u32>,
     wc_wall: Vec<u16>,
-    wc_hist: Vec<ContactHistory>,
+    wc_hist: Vec<WallHist>,
     /// Force and torque of each candidate contact on its particle.
     wc_out: Vec<Acc>,
     /// Wall poses at the last rebuild and the particles' bounding-box corners
@@ -125,7 +125,7 @@ struct Scratch {
     hist: Vec<ContactHistory>,
     wc_start: Vec<u32>,
     wc_wall: Vec<u16>,
-    wc_hist: Vec<ContactHistory>,
+    wc_hist: Vec<WallHist>,
     old_nl: NeighborList,
 }
 
@@ -341,7 +341,7 @@ impl Simulation {
                 if wall.contact(p.pos[i], p.radius[i], reach).is_none() {
                     continue;
                 }
-                let mut h = ContactHistory::default();
+                let mut h = WallHist::default();
                 if have_old {
                     let o = s.perm[i] as usize;
                     let (a, b) = (s.wc_start[o] as usize, s.wc_start[o + 1] as usize);
@@ -651,7 +651,16 @@ impl Simulation {
     /// Contact statistics at the current state.
     pub fn contact_stats(&self) -> ContactStats {
         let pp = self.pair_hist.iter().filter(|h| h.touching).count();
-        let pw = self.wc_hist.iter().filter(|h| h.touching).count();
+        let pw = self
+            .wc_hist
+            .iter()
+            .map(|h| {
+                h.slot[..h.n as usize]
+                    .iter()
+                    .filter(|s| s.h.touching)
+                    .count()
+            })
+            .sum();
         let n = self.particles.len().max(1) as f64;
         ContactStats {
             particle_contacts: pp,
@@ -681,6 +690,28 @@ impl Simulation {
     }
 }
 
+/// The contact history of one particle–wall candidate: one slot per contact
+/// (analytic walls use slot 0 only; a mesh wall may touch a particle at a few
+/// places at once). A mesh contact keeps its history from step to step when it
+/// stays on the same flat patch, or else when its normal turned by less than
+/// [`CARRY_COS`] (rolling over an edge from one face to the next).
+#[derive(Debug, Clone, Copy, Default)]
+struct WallHist {
+    n: u8,
+    slot: [WallSlot; MAX_WALL_CONTACTS],
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct WallSlot {
+    h: ContactHistory,
+    normal: Vec3,
+    key: u32,
+}
+
+/// cos 30°: the largest turn of a contact normal in one step that still counts
+/// as the same contact moving on (a step moves a contact point by far less).
+const CARRY_COS: f64 = 0.866;
+
 /// Force and torque accumulated on one particle by one task.
 #[derive(Debug, Clone, Copy, Default)]
 struct Acc {
@@ -698,7 +729,7 @@ pub struct ContactStats {
     pub neighbor_pairs: usize,
 }
 
-/// The contact law between particle `i` and a wall (one candidate).
+/// The contact law between particle `i` and a wall (one candidate, all its contacts).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn wall_contact(
@@ -709,13 +740,76 @@ fn wall_contact(
     reach: f64,
     dt: f64,
     damp_dt: f64,
+    wh: &mut WallHist,
+) -> Acc {
+    let r = p.radius[i];
+    if !wall.multi_contact() {
+        let Some(geo) = wall.contact(p.pos[i], r, reach) else {
+            *wh = WallHist::default();
+            return Acc::default();
+        };
+        wh.n = 1;
+        wh.slot[0].normal = geo.n;
+        return wall_law(p, wall, coeffs, i, &geo, dt, damp_dt, &mut wh.slot[0].h);
+    }
+    let mut geo = [WallContactGeom::default(); MAX_WALL_CONTACTS];
+    let m = wall.contacts(p.pos[i], r, reach, &mut geo);
+    let old = *wh;
+    let mut used = [false; MAX_WALL_CONTACTS];
+    let mut acc = Acc::default();
+    *wh = WallHist::default();
+    for (k, g) in geo.iter().take(m).enumerate() {
+        let olds = &old.slot[..old.n as usize];
+        let pick = olds
+            .iter()
+            .enumerate()
+            .position(|(s, o)| !used[s] && o.key == g.key)
+            .or_else(|| {
+                let mut best = None;
+                let mut best_cos = CARRY_COS;
+                for (s, o) in olds.iter().enumerate() {
+                    let c = o.normal.dot(g.n);
+                    if !used[s] && c > best_cos {
+                        best = Some(s);
+                        best_cos = c;
+                    }
+                }
+                best
+            });
+        let mut h = match pick {
+            Some(s) => {
+                used[s] = true;
+                old.slot[s].h
+            }
+            None => ContactHistory::default(),
+        };
+        let o = wall_law(p, wall, coeffs, i, g, dt, damp_dt, &mut h);
+        acc.f += o.f;
+        acc.t += o.t;
+        wh.slot[k] = WallSlot {
+            h,
+            normal: g.n,
+            key: g.key,
+        };
+    }
+    wh.n = m as u8;
+    acc
+}
+
+/// The contact law of one particle–wall contact.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn wall_law(
+    p: &Particles,
+    wall: &WallState,
+    coeffs: &[Option<PairCoeffs>],
+    i: usize,
+    geo: &WallContactGeom,
+    dt: f64,
+    damp_dt: f64,
     h: &mut ContactHistory,
 ) -> Acc {
     let r = p.radius[i];
-    let Some(geo) = wall.contact(p.pos[i], r, reach) else {
-        *h = ContactHistory::default();
-        return Acc::default();
-    };
     let Some(cf) = &coeffs[p.material[i] as usize] else {
         return Acc::default();
     };

@@ -21,7 +21,7 @@ pub use bed::{BedSpec, BedStats};
 pub use bulk_density::BulkDensitySpec;
 pub use drip_droop::DripDroopSpec;
 pub use pulloff::{PulloffGeometry, PulloffSpec};
-pub use rib_drop::RibDropSpec;
+pub use rib_drop::{RibDropSpec, TapeSurface};
 
 /// A scenario spec; `kind` selects the variant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

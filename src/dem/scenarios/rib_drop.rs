@@ -12,7 +12,8 @@ use super::super::materials::FIBERBOARD_TAPE;
 use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
-use super::super::walls::ribbed::{height_mm, RibSpec};
+use super::super::walls::mesh::TriMesh;
+use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
@@ -21,6 +22,18 @@ use super::protocol::{settle_turn_hold, SteadyStop};
 use super::{finish, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+/// How the tape's surface is represented in the contact computation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TapeSurface {
+    /// The analytic height function (closest point by tangent-plane projection).
+    #[default]
+    Analytic,
+    /// The triangulated tape (`ribs.resolution_mm` grid) as a mesh wall: the
+    /// surface a user would export to STL, with face/edge/vertex contacts.
+    Mesh,
+}
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -36,6 +49,8 @@ pub struct RibDropSpec {
     /// default by fidelity: paper the whole tape, quick [100, 100].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub window_mm: Option<[f64; 2]>,
+    /// `analytic` (default) or `mesh`.
+    pub surface: TapeSurface,
     pub substrate: String,
     pub tilt_deg: f64,
     pub tilt_duration_s: f64,
@@ -69,6 +84,7 @@ impl Default for RibDropSpec {
             },
             tape_mm: [200.0, 200.0],
             window_mm: None,
+            surface: TapeSurface::Analytic,
             substrate: FIBERBOARD_TAPE.into(),
             tilt_deg: 180.0,
             tilt_duration_s: 1.0,
@@ -124,6 +140,14 @@ impl RibDropSpec {
         }
     }
 
+    /// The simulated window of the tape as a triangle mesh (m, groove bottom at
+    /// z = 0, centred on the origin): what `surface: mesh` simulates and what
+    /// `remora geometry` exports to STL.
+    pub fn tape_mesh(&self) -> Result<TriMesh, ScenarioError> {
+        ribbed_window(&self.rib_spec(), self.window())
+            .map_err(|e| ScenarioError::Invalid(e.to_string()))
+    }
+
     /// The paste set-up this spec asks for (material set, paste, substrate, time step, count).
     pub(crate) fn paste(&self) -> Result<Paste, ScenarioError> {
         Paste::prepare(
@@ -169,6 +193,9 @@ impl RibDropSpec {
                 "must be between 1 and 1000 per side",
             ));
         }
+        if self.surface == TapeSurface::Mesh {
+            self.tape_mesh()?;
+        }
         self.paste()?;
         Ok(())
     }
@@ -203,14 +230,17 @@ impl RibDropSpec {
         for p in sites {
             particles.push(ParticleInit::at(p, r, paste.density_kg_m3, paste_idx));
         }
-        let tape = Wall::fixed(
-            WallShape::Ribbed {
-                tape: ribs.clone(),
-                center: [0.0; 3],
-                window_mm: Some([l, w]),
-            },
-            &self.substrate,
-        );
+        let tape = match self.surface {
+            TapeSurface::Analytic => Wall::fixed(
+                WallShape::Ribbed {
+                    tape: ribs.clone(),
+                    center: [0.0; 3],
+                    window_mm: Some([l, w]),
+                },
+                &self.substrate,
+            ),
+            TapeSurface::Mesh => Wall::mesh(&self.tape_mesh()?, &self.substrate),
+        };
         let config = SimConfig {
             dt: ts.dt_s,
             gravity: Vec3::new(0.0, 0.0, -9.81),

@@ -58,7 +58,25 @@ pub enum WallShape {
         radius: f64,
         height: f64,
     },
+    /// A two-sided triangle mesh (`mesh::TriMesh`) in the wall's body frame (m):
+    /// `triangles` index `vertices`; shared indices make shared edges. Faces,
+    /// edges and vertices are contact features (a sphere across a shared edge
+    /// of a flat or convex surface feels one contact; in a concave fold, one
+    /// per face it touches, up to [`MAX_WALL_CONTACTS`]); each contact uses the
+    /// plane's contact law. Build one from STL with `Wall::mesh(&TriMesh::from_stl(..)?, ..)`.
+    Mesh {
+        vertices: Vec<[f64; 3]>,
+        triangles: Vec<[u32; 3]>,
+        /// Concave folds flatter than this (degrees) count as a tessellated
+        /// smooth surface (one contact), see `TriMesh::with_smooth_folds`; 0 = exact.
+        #[serde(default)]
+        smooth_fold_deg: f64,
+    },
 }
+
+/// Most contacts one particle has with one wall at a time (a mesh's concave
+/// corner gives up to three; the deepest are kept).
+pub const MAX_WALL_CONTACTS: usize = 4;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -83,6 +101,18 @@ impl Wall {
             rotation: None,
         }
     }
+
+    /// A fixed mesh wall with the mesh's vertices, triangles and smooth-fold angle.
+    pub fn mesh(mesh: &mesh::TriMesh, material: &str) -> Self {
+        Wall::fixed(
+            WallShape::Mesh {
+                vertices: mesh.vertices().iter().map(|v| [v.x, v.y, v.z]).collect(),
+                triangles: mesh.triangles().to_vec(),
+                smooth_fold_deg: mesh.smooth_fold_deg(),
+            },
+            material,
+        )
+    }
 }
 
 /// The geometric contact of a particle with a wall.
@@ -95,6 +125,26 @@ pub struct WallContactGeom {
     /// Curvature radius of the wall at the contact (∞ for a plane, a face, an
     /// edge or a corner: edges and corners use the plane's contact law).
     pub wall_radius: f64,
+    /// Which part of the wall (a mesh's flat patch; 0 for analytic walls): the
+    /// first key that contact history is matched by from step to step.
+    pub key: u32,
+}
+
+impl Default for WallContactGeom {
+    fn default() -> Self {
+        WallContactGeom {
+            n: Vec3::new(0.0, 0.0, 1.0),
+            delta: f64::NEG_INFINITY,
+            wall_radius: f64::INFINITY,
+            key: 0,
+        }
+    }
+}
+
+thread_local! {
+    /// Per-thread query output for mesh walls (no allocation per step).
+    static MESH_OUT: std::cell::RefCell<Vec<mesh::MeshContact>> =
+        const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Body-frame geometry of a wall.
@@ -128,6 +178,7 @@ enum Geometry {
         radius: f64,
         height: f64,
     },
+    Mesh(std::sync::Arc<mesh::TriMesh>),
 }
 
 /// A wall prepared for the step loop.
@@ -193,6 +244,20 @@ impl WallState {
                     radius: *radius,
                     height: *height,
                 }
+            }
+            WallShape::Mesh {
+                vertices,
+                triangles,
+                smooth_fold_deg,
+            } => {
+                if !(smooth_fold_deg.is_finite() && *smooth_fold_deg >= 0.0) {
+                    return Err("shape.smooth_fold_deg: must be a finite number >= 0".into());
+                }
+                let v = vertices.iter().map(|&a| Vec3::from_array(a)).collect();
+                let m = mesh::TriMesh::new(v, triangles.clone())
+                    .map_err(|e| format!("shape.{e}"))?
+                    .with_smooth_folds(*smooth_fold_deg);
+                Geometry::Mesh(std::sync::Arc::new(m))
             }
             WallShape::Ribbed { center, .. } => Geometry::Plane {
                 point: finite(*center, "shape.center")?,
@@ -273,6 +338,10 @@ impl WallState {
         let moving = !self.pose.is_identity();
         let pb = if moving { self.pose.to_body(p) } else { p };
         let g = match &self.geometry {
+            Geometry::Mesh(_) => {
+                let mut all = [WallContactGeom::default(); MAX_WALL_CONTACTS];
+                return (self.contacts(p, r, reach, &mut all) > 0).then_some(all[0]);
+            }
             Geometry::Tube {
                 base,
                 axis,
@@ -294,6 +363,7 @@ impl WallState {
                     n: radial * (-1.0 / rho),
                     delta,
                     wall_radius: f64::INFINITY,
+                    key: 0,
                 }
             }
             Geometry::Ribbed {
@@ -322,6 +392,7 @@ impl WallState {
                     n: *normal,
                     delta,
                     wall_radius: f64::INFINITY,
+                    key: 0,
                 }
             }
             Geometry::Sphere { center, radius } => {
@@ -335,6 +406,7 @@ impl WallState {
                     n: dv * (1.0 / d),
                     delta,
                     wall_radius: *radius,
+                    key: 0,
                 }
             }
             Geometry::Rectangle {
@@ -362,6 +434,7 @@ impl WallState {
                         n: nn,
                         delta: r - dist,
                         wall_radius: f64::INFINITY,
+                        key: 0,
                     }
                 } else {
                     // an edge or a corner: the closest point of the rectangle
@@ -378,6 +451,7 @@ impl WallState {
                         n: dv * (1.0 / dist),
                         delta,
                         wall_radius: f64::INFINITY,
+                        key: 0,
                     }
                 }
             }
@@ -427,6 +501,64 @@ impl WallState {
             n,
             delta,
             wall_radius: f64::INFINITY,
+            key: 0,
+        })
+    }
+
+    /// Whether the wall can give a particle more than one contact at a time.
+    #[inline(always)]
+    pub fn multi_contact(&self) -> bool {
+        matches!(self.geometry, Geometry::Mesh(_))
+    }
+
+    /// The mesh of a mesh wall (body frame).
+    pub fn trimesh(&self) -> Option<&mesh::TriMesh> {
+        match &self.geometry {
+            Geometry::Mesh(m) => Some(m),
+            _ => None,
+        }
+    }
+
+    /// Every contact of a sphere at `p` (world) of radius `r` within `reach`,
+    /// deepest first, at most [`MAX_WALL_CONTACTS`]; returns how many.
+    pub fn contacts(
+        &self,
+        p: Vec3,
+        r: f64,
+        reach: f64,
+        out: &mut [WallContactGeom; MAX_WALL_CONTACTS],
+    ) -> usize {
+        let Geometry::Mesh(m) = &self.geometry else {
+            return match self.contact(p, r, reach) {
+                Some(g) => {
+                    out[0] = g;
+                    1
+                }
+                None => 0,
+            };
+        };
+        let moving = !self.pose.is_identity();
+        let pb = if moving { self.pose.to_body(p) } else { p };
+        MESH_OUT.with(|cell| {
+            let mut v = cell.borrow_mut();
+            v.clear();
+            m.contacts(pb, r, reach, &mut v);
+            if v.len() > MAX_WALL_CONTACTS {
+                v.sort_by(|a, b| b.delta.total_cmp(&a.delta));
+            } else if v.len() > 1 {
+                // deepest first, ties by key, so the order is deterministic
+                v.sort_by(|a, b| b.delta.total_cmp(&a.delta).then(a.patch.cmp(&b.patch)));
+            }
+            let k = v.len().min(MAX_WALL_CONTACTS);
+            for (o, c) in out.iter_mut().zip(v.iter()).take(k) {
+                *o = WallContactGeom {
+                    n: if moving { self.pose.rot.mul(c.n) } else { c.n },
+                    delta: c.delta,
+                    wall_radius: f64::INFINITY,
+                    key: c.patch,
+                };
+            }
+            k
         })
     }
 

@@ -273,8 +273,26 @@ pub fn height_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> f64 {
 /// The tape as a triangle mesh in metres (the height field sampled every
 /// `resolution_mm`, normals +z, centred on the origin, groove bottom at z = 0).
 pub fn ribbed_tape(spec: &RibSpec) -> Result<TriMesh, RibError> {
+    ribbed_window(spec, spec.tape_mm)
+}
+
+/// The central `window_mm` (length, width) of the tape as a triangle mesh, the
+/// same surface as [`ribbed_tape`] over less tape (what a scenario simulates).
+pub fn ribbed_window(spec: &RibSpec, window_mm: [f64; 2]) -> Result<TriMesh, RibError> {
     spec.validate()?;
-    let (nx, ny) = spec.grid_cells();
+    let [l, w] = [
+        window_mm[0].min(spec.tape_mm[0]),
+        window_mm[1].min(spec.tape_mm[1]),
+    ];
+    if !(l > 0.0 && w > 0.0) {
+        return Err(RibError::Invalid {
+            field: "window_mm",
+            value: l.min(w),
+            reason: "must be > 0",
+        });
+    }
+    let n = |len: f64| ((len / spec.resolution_mm).ceil() as usize).max(1);
+    let (nx, ny) = (n(l), n(w));
     let vertices = (nx + 1).saturating_mul(ny + 1);
     if vertices > MAX_TAPE_VERTICES {
         return Err(RibError::TooFine {
@@ -283,7 +301,6 @@ pub fn ribbed_tape(spec: &RibSpec) -> Result<TriMesh, RibError> {
             max: MAX_TAPE_VERTICES,
         });
     }
-    let [l, w] = spec.tape_mm;
     let mm = 1e-3;
     let mesh = height_field(
         -0.5 * l * mm,
