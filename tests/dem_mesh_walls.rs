@@ -286,8 +286,8 @@ fn a_triangulated_beaker_wall_holds_a_particle_like_the_analytic_tube() {
     for (angle, what) in [(half, "facet"), (0.0, "edge")] {
         let d = radius - R + 5e-6;
         let p = [at(d * angle.cos(), d * angle.sin(), 0.005)];
-        let mut a = sim(&p, &[tube.clone()], g);
-        let mut b = sim(&p, &[mesh.clone()], g);
+        let mut a = sim(&p, std::slice::from_ref(&tube), g);
+        let mut b = sim(&p, std::slice::from_ref(&mesh), g);
         run(&mut a, 0.02);
         run(&mut b, 0.02);
         let ra = a.particles.pos[0].x.hypot(a.particles.pos[0].y);
