@@ -210,3 +210,140 @@ fn every_listed_kind_has_an_example_that_validates() {
         assert!(spec.particle_count().is_some_and(|n| n >= 1));
     }
 }
+
+#[test]
+fn simulate_out_writes_paraview_frames_of_particles_and_turning_walls() {
+    let spec = write_spec(
+        "drip-out.json",
+        r#"{"kind":"drip_droop","tilt_duration_s":0.1,"hold_s":0.05,"settle_s":0.1,"steady":{"full_hold":true}}"#,
+    );
+    let dir = std::env::temp_dir().join(format!("remora-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = remora()
+        .args(["simulate", spec.to_str().unwrap(), "--threads", "1"])
+        .args(["--out", dir.to_str().unwrap(), "--snapshot-every", "0.04"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    let n = result["performance"]["particles"].as_u64().unwrap();
+    let end = result["scalars"]["simulated_s"].as_f64().unwrap();
+    let pvd = std::fs::read_to_string(dir.join("remora.pvd")).unwrap();
+    let mut times = Vec::new();
+    let mut wall_files = std::collections::BTreeSet::new();
+    for line in pvd.lines().filter(|l| l.starts_with("<DataSet")) {
+        let attr = |k: &str| {
+            let at = line.find(&format!("{k}=\"")).unwrap() + k.len() + 2;
+            line[at..at + line[at..].find('"').unwrap()].to_string()
+        };
+        let file = attr("file");
+        let text = std::fs::read_to_string(dir.join(&file)).expect("listed file exists");
+        assert!(text.starts_with("<?xml") && text.trim_end().ends_with("</VTKFile>"));
+        if attr("part") == "0" {
+            times.push(attr("timestep").parse::<f64>().unwrap());
+            assert!(
+                text.contains(&format!("NumberOfPoints=\"{n}\"")),
+                "{file}: every particle"
+            );
+        } else {
+            assert!(text.contains("NumberOfPolys=\"2\""), "{file}: the plate");
+            wall_files.insert(file);
+        }
+    }
+    assert!(times.len() >= 6, "{times:?}");
+    assert_eq!(times[0], 0.0);
+    assert!(times.windows(2).all(|w| w[1] > w[0]), "{times:?}");
+    assert!((times.last().unwrap() - end).abs() < 1e-9, "the last state");
+    assert!(
+        wall_files.len() >= 3,
+        "the turning plate is written as it moves"
+    );
+    let bad = remora()
+        .args(["simulate", spec.to_str().unwrap(), "--out", "/proc/no/such"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.starts_with("error: --out") && err.lines().count() == 1,
+        "{err}"
+    );
+}
+
+#[test]
+fn geometry_tape_exports_stl_that_inspect_reads_back_in_any_units() {
+    let dir = std::env::temp_dir().join(format!("remora-geo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = remora().args(args).arg("--json").output().unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let bin = dir.join("tape.stl");
+    let asc = dir.join("tape-m.stl");
+    let a = json(&[
+        "geometry",
+        "tape",
+        "--strip-depth-mm",
+        "18",
+        "--resolution-mm",
+        "2",
+        "--out",
+        bin.to_str().unwrap(),
+    ]);
+    // 200 x 200 mm at 2 mm: 100 x 100 squares of two triangles
+    assert_eq!(a["triangles"], 20000);
+    assert_eq!(a["bbox_max_mm"][0], 100.0);
+    let top = a["bbox_max_mm"][2].as_f64().unwrap();
+    assert!(
+        top > 18.0 && top <= 19.2 + 1e-9,
+        "18 mm lamellae + 1.2 mm pleats: {top}"
+    );
+    let b = json(&["geometry", "inspect", bin.to_str().unwrap()]);
+    assert_eq!(b["encoding"], "binary");
+    assert_eq!(b["vertices"], 101 * 101, "shared corners welded");
+    assert_eq!(
+        b["boundary_edges"], 400,
+        "an open sheet: only its rim is boundary"
+    );
+    assert!((b["area_mm2"].as_f64().unwrap() - a["area_mm2"].as_f64().unwrap()).abs() < 1e-2);
+    json(&[
+        "geometry",
+        "tape",
+        "--resolution-mm",
+        "2",
+        "--units",
+        "m",
+        "--ascii",
+        "--out",
+        asc.to_str().unwrap(),
+    ]);
+    let c = json(&["geometry", "inspect", asc.to_str().unwrap(), "--units", "m"]);
+    assert_eq!(c["encoding"], "ascii");
+    assert_eq!(c["bbox_min_mm"][1], -100.0);
+    // bad input: one line naming what is wrong
+    for (args, needle) in [
+        (
+            vec!["geometry", "tape", "--strip-depth-mm=-1", "--out", "x.stl"],
+            "ribs.strip_depth_mm",
+        ),
+        (vec!["geometry", "inspect", "/no/such.stl"], "cannot read"),
+    ] {
+        let out = remora().args(&args).output().unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(needle) && err.lines().count() == 1,
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -423,6 +423,7 @@ fn cancel_flag_stops_and_progress_reports() {
             cancel: Some(&cancel),
             progress: Some(&mut progress),
             progress_every: 100,
+            ..Default::default()
         };
         assert_eq!(
             s.run(300, 1000, &mut ctl, |_| Flow::Continue),
@@ -436,6 +437,7 @@ fn cancel_flag_stops_and_progress_reports() {
         cancel: Some(&cancel),
         progress: None,
         progress_every: 100,
+        ..Default::default()
     };
     let t0 = s.time;
     assert_eq!(

@@ -2,6 +2,7 @@
 //! progress display. The pure libraries (`dem`, `doe`) are called from here.
 
 pub mod doe;
+pub mod geometry;
 pub mod serve;
 pub mod sim;
 
@@ -23,6 +24,8 @@ pub enum Command {
     Scenario(sim::ScenarioArgs),
     /// Benchmarks (`remora bench dem ...`).
     Bench(sim::BenchArgs),
+    /// Geometry: the ribbed tape as STL, STL inspection.
+    Geometry(geometry::GeometryArgs),
     #[command(flatten)]
     Doe(doe::DoeCommand),
     /// The HTTP study service (REST API, job queue, SQLite).
@@ -40,6 +43,7 @@ pub fn main_entry() -> i32 {
         Command::Simulate(a) => sim::run_simulate(a),
         Command::Scenario(a) => sim::run_scenario(a),
         Command::Bench(a) => sim::run_bench(a),
+        Command::Geometry(a) => geometry::run(a),
         Command::Doe(c) => doe::run(c),
         Command::Serve(a) => serve::run_serve(a),
         Command::Study(a) => serve::run_study(a),

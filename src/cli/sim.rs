@@ -18,6 +18,71 @@ pub struct SimulateArgs {
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Also write ParaView output into DIR: particle and wall frames
+    /// (`particles_NNNNN.vtp`, `walls_NNNNN.vtp`), the collection `remora.pvd`
+    /// (open it in ParaView) and `result.json`.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Simulated seconds between frames with --out (plus the first and last state).
+    #[arg(long, default_value_t = 0.05, value_name = "S")]
+    pub snapshot_every: f64,
+}
+
+/// Most frames `--out` writes (a typo in --snapshot-every cannot fill the disk).
+const MAX_FRAMES: usize = 5000;
+
+/// Writes the frames of `simulate --out DIR`.
+struct FrameWriter {
+    dir: PathBuf,
+    frames: Vec<(f64, u32, String)>,
+    walls_file: Option<String>,
+    walls_pose: Vec<crate::dem::walls::Pose>,
+    count: usize,
+    error: Option<String>,
+}
+
+impl FrameWriter {
+    fn frame(&mut self, sim: &crate::dem::world::Simulation) {
+        if self.error.is_some() || self.count >= MAX_FRAMES {
+            return;
+        }
+        let k = self.count;
+        self.count += 1;
+        let name = format!("particles_{k:05}.vtp");
+        let mut write = |name: &str, text: String| -> bool {
+            match std::fs::write(self.dir.join(name), text) {
+                Ok(()) => true,
+                Err(e) => {
+                    self.error = Some(format!(
+                        "--out: cannot write {}: {e}",
+                        self.dir.join(name).display()
+                    ));
+                    false
+                }
+            }
+        };
+        if !write(&name, crate::dem::vtk::particles_vtp(sim)) {
+            return;
+        }
+        // walls are written again only when one of them moved
+        let poses: Vec<_> = sim.walls.iter().map(|w| *w.pose()).collect();
+        if self.walls_file.is_none() || poses != self.walls_pose {
+            let p = &sim.particles;
+            let c = p.pos.iter().fold(crate::dem::Vec3::ZERO, |a, &x| a + x)
+                * (1.0 / p.len().max(1) as f64);
+            let extent = p.pos.iter().map(|&x| (x - c).norm()).fold(0.0, f64::max) + 0.005;
+            let wname = format!("walls_{k:05}.vtp");
+            if !write(&wname, crate::dem::vtk::walls_vtp(sim, extent)) {
+                return;
+            }
+            self.walls_file = Some(wname);
+            self.walls_pose = poses;
+        }
+        self.frames.push((sim.time, 0, name));
+        if let Some(w) = &self.walls_file {
+            self.frames.push((sim.time, 1, w.clone()));
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -91,14 +156,72 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
             b.set_position(((t / planned.max(1e-300)) * 1000.0).clamp(0.0, 1000.0) as u64);
         }
     };
+    if !(a.snapshot_every.is_finite() && a.snapshot_every > 0.0) {
+        bail!("--snapshot-every: must be a finite number of seconds > 0");
+    }
+    let mut frames = match &a.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("--out: cannot create {}", dir.display()))?;
+            Some(std::sync::Mutex::new(FrameWriter {
+                dir: dir.clone(),
+                frames: Vec::new(),
+                walls_file: None,
+                walls_pose: Vec::new(),
+                count: 0,
+                error: None,
+            }))
+        }
+        None => None,
+    };
+    let mut snap = |sim: &crate::dem::world::Simulation| {
+        if let Some(w) = &frames {
+            if let Ok(mut w) = w.lock() {
+                w.frame(sim);
+            }
+        }
+    };
     let mut control = RunControl {
         cancel: None,
         progress: Some(&mut progress),
         progress_every: 2000,
+        snapshot: if a.out.is_some() {
+            Some(&mut snap)
+        } else {
+            None
+        },
+        snapshot_every_s: a.snapshot_every,
+        ..Default::default()
     };
-    let result = spec.run(a.threads, &mut control)?;
+    let result = spec.run(a.threads, &mut control);
     if let Some(b) = &bar {
         b.finish_and_clear();
+    }
+    let result = result?;
+    if let (Some(dir), Some(w)) = (&a.out, frames.take()) {
+        let w = w
+            .into_inner()
+            .map_err(|_| anyhow::anyhow!("--out: writer failed"))?;
+        if let Some(e) = w.error {
+            bail!(e);
+        }
+        std::fs::write(dir.join("remora.pvd"), crate::dem::vtk::pvd(&w.frames))
+            .with_context(|| format!("--out: cannot write {}", dir.display()))?;
+        std::fs::write(
+            dir.join("result.json"),
+            serde_json::to_string_pretty(&result)?,
+        )
+        .with_context(|| format!("--out: cannot write {}", dir.display()))?;
+        if w.count >= MAX_FRAMES {
+            eprintln!("warning: --out kept the first {MAX_FRAMES} frames; raise --snapshot-every");
+        }
+        if !a.json {
+            eprintln!(
+                "wrote {} frames to {} (open remora.pvd in ParaView)",
+                w.count,
+                dir.display()
+            );
+        }
     }
     if a.json {
         println!("{}", serde_json::to_string(&result)?);

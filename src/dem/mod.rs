@@ -15,6 +15,7 @@ pub mod particles;
 pub mod scenarios;
 pub mod timestep;
 pub mod vec3;
+pub mod vtk;
 pub mod walls;
 pub mod world;
 

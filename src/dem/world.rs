@@ -82,6 +82,43 @@ pub struct RunControl<'a> {
     /// `progress_every` steps.
     pub progress: Option<&'a mut (dyn FnMut(f64, f64) + Send)>,
     pub progress_every: u64,
+    /// Called with the simulation at t = 0 and then each time another
+    /// `snapshot_every_s` of simulated time has passed (output frames); the
+    /// scenarios also call it once at their end (see [`RunControl::final_snapshot`]).
+    pub snapshot: Option<&'a mut (dyn FnMut(&Simulation) + Send)>,
+    pub snapshot_every_s: f64,
+    /// Simulated time of the next snapshot (kept across `run` calls).
+    pub snapshot_next_s: f64,
+}
+
+impl RunControl<'_> {
+    /// Takes a snapshot now if one is due.
+    fn snapshot_due(&mut self, sim: &Simulation) {
+        if let Some(f) = self.snapshot.as_mut() {
+            // a half-step tolerance so frames land on the steps nearest the times
+            if sim.time + 0.5 * sim.config.dt >= self.snapshot_next_s {
+                f(sim);
+                let every = if self.snapshot_every_s > 0.0 {
+                    self.snapshot_every_s
+                } else {
+                    f64::INFINITY
+                };
+                while self.snapshot_next_s <= sim.time + 0.5 * sim.config.dt {
+                    self.snapshot_next_s += every;
+                }
+            }
+        }
+    }
+
+    /// The last frame of a run (unless one was just taken at this time).
+    pub fn final_snapshot(&mut self, sim: &Simulation) {
+        if let Some(f) = self.snapshot.as_mut() {
+            let every = self.snapshot_every_s.max(0.0);
+            if self.snapshot_next_s - every < sim.time - 0.5 * sim.config.dt || every == 0.0 {
+                f(sim);
+            }
+        }
+    }
 }
 
 pub struct Simulation {
@@ -451,8 +488,12 @@ impl Simulation {
         };
         let pool = self.pool.take();
         let mut body = |sim: &mut Simulation, control: &mut RunControl| -> RunOutcome {
+            control.snapshot_due(sim);
             for k in 1..=steps {
                 sim.step();
+                if control.snapshot.is_some() {
+                    control.snapshot_due(sim);
+                }
                 if k.is_multiple_of(every) && observe(sim) == Flow::Stop {
                     return RunOutcome::Stopped;
                 }

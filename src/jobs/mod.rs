@@ -142,6 +142,7 @@ pub fn execute(
                 cancel: Some(cancel),
                 progress: Some(&mut report),
                 progress_every: every,
+                ..Default::default()
             };
             let r = spec
                 .run(threads, &mut control)

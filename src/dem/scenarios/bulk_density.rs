@@ -236,6 +236,7 @@ impl BulkDensitySpec {
             particle_radius_mm: Some(self.radius_mm()),
             ..self.clone()
         };
+        control.final_snapshot(&sim);
         Ok(finish(
             "bulk_density",
             &spec,

@@ -263,6 +263,7 @@ impl DripDroopSpec {
             particle_radius_mm: Some(self.radius_mm()),
             ..self.clone()
         };
+        control.final_snapshot(&sim);
         Ok(finish(
             "drip_droop",
             &spec,

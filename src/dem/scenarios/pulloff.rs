@@ -269,6 +269,7 @@ impl PulloffSpec {
         let mut series = BTreeMap::new();
         series.insert("force_n".into(), f_series);
         series.insert("separation_m".into(), s_series);
+        control.final_snapshot(&sim);
         Ok(finish(
             "pulloff", self, self.seed, &ts, &sim, outcome, scalars, series,
         ))

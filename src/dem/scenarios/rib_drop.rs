@@ -347,6 +347,7 @@ impl RibDropSpec {
             particle_radius_mm: Some(self.radius_mm()),
             ..self.clone()
         };
+        control.final_snapshot(&sim);
         let mut result = finish(
             "rib_drop", &spec, self.seed, &ts, &sim, outcome, scalars, series,
         );

@@ -194,6 +194,17 @@ pub struct WallState {
     time: f64,
 }
 
+/// Two unit vectors completing `n` to a right-handed orthonormal frame.
+fn tangent_axes(n: Vec3) -> (Vec3, Vec3) {
+    let a = if n.x.abs() < 0.9 {
+        Vec3::new(1.0, 0.0, 0.0)
+    } else {
+        Vec3::new(0.0, 1.0, 0.0)
+    };
+    let u = (a - n * a.dot(n)).normalized();
+    (u, n.cross(u))
+}
+
 fn unit(a: [f64; 3], field: &str) -> Result<Vec3, String> {
     let n = Vec3::from_array(a);
     if !(n.is_finite() && n.norm() > 0.0) {
@@ -560,6 +571,110 @@ impl WallState {
             }
             k
         })
+    }
+
+    /// The wall's surface as triangles in world coordinates at the current
+    /// pose, for output (VTK, STL): meshes and plates as they are, the ribbed
+    /// tape sampled at its `resolution_mm`, spheres and tubes faceted, and an
+    /// infinite plane as the square of half-side `extent` (m) around the point
+    /// of it nearest to `around`.
+    pub fn surface(&self, around: Vec3, extent: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let (v, t): (Vec<Vec3>, Vec<[u32; 3]>) = match &self.geometry {
+            Geometry::Mesh(m) => (m.vertices().to_vec(), m.triangles().to_vec()),
+            Geometry::Plane { point, normal } => {
+                let a = self.pose.to_body(around);
+                let c = a - *normal * (a - *point).dot(*normal);
+                let (u, w) = tangent_axes(*normal);
+                let e = extent.max(1e-6);
+                let v = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                    .iter()
+                    .map(|&(x, y)| c + u * (e * x) + w * (e * y))
+                    .collect();
+                (v, vec![[0, 1, 2], [0, 2, 3]])
+            }
+            Geometry::Rectangle {
+                center,
+                u,
+                v,
+                hu,
+                hv,
+                ..
+            } => {
+                let p = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                    .iter()
+                    .map(|&(x, y)| *center + *u * (hu * x) + *v * (hv * y))
+                    .collect();
+                (p, vec![[0, 1, 2], [0, 2, 3]])
+            }
+            Geometry::Ribbed {
+                tape, center, half, ..
+            } => match ribbed::ribbed_window(tape, [2e3 * half[0], 2e3 * half[1]]) {
+                Ok(m) => (
+                    m.vertices().iter().map(|&x| x + *center).collect(),
+                    m.triangles().to_vec(),
+                ),
+                Err(_) => (Vec::new(), Vec::new()),
+            },
+            Geometry::Sphere { center, radius } => {
+                let (nu, nv) = (32u32, 16u32);
+                let mut v = vec![*center + Vec3::new(0.0, 0.0, *radius)];
+                for j in 1..nv {
+                    let th = std::f64::consts::PI * j as f64 / nv as f64;
+                    for i in 0..nu {
+                        let ph = std::f64::consts::TAU * i as f64 / nu as f64;
+                        v.push(
+                            *center
+                                + Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
+                                    * *radius,
+                        );
+                    }
+                }
+                v.push(*center - Vec3::new(0.0, 0.0, *radius));
+                let last = v.len() as u32 - 1;
+                let ring = |j: u32, i: u32| 1 + (j - 1) * nu + i % nu;
+                let mut t = Vec::new();
+                for i in 0..nu {
+                    t.push([0, ring(1, i), ring(1, i + 1)]);
+                    t.push([last, ring(nv - 1, i + 1), ring(nv - 1, i)]);
+                }
+                for j in 1..nv - 1 {
+                    for i in 0..nu {
+                        let (a, b, c, d) = (
+                            ring(j, i),
+                            ring(j, i + 1),
+                            ring(j + 1, i + 1),
+                            ring(j + 1, i),
+                        );
+                        t.push([a, d, c]);
+                        t.push([a, c, b]);
+                    }
+                }
+                (v, t)
+            }
+            Geometry::Tube {
+                base,
+                axis,
+                radius,
+                height,
+            } => match cylinder::cylinder_mesh(*radius, *height, 64, false) {
+                Ok(m) => {
+                    let (u, w) = tangent_axes(*axis);
+                    let v = m
+                        .vertices()
+                        .iter()
+                        .map(|p| *base + u * p.x + w * p.y + *axis * p.z)
+                        .collect();
+                    (v, m.triangles().to_vec())
+                }
+                Err(_) => (Vec::new(), Vec::new()),
+            },
+        };
+        let v = if self.pose.is_identity() {
+            v
+        } else {
+            v.into_iter().map(|x| self.pose.to_world(x)).collect()
+        };
+        (v, t)
     }
 
     /// Velocity of the wall surface at world point `x`: v + ω × (x − pivot(t)).
