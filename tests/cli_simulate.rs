@@ -347,3 +347,58 @@ fn geometry_tape_exports_stl_that_inspect_reads_back_in_any_units() {
         );
     }
 }
+
+#[test]
+fn simulate_sweep_reports_bulk_density_at_each_radius() {
+    let spec = write_spec(
+        "bd-sweep.json",
+        r#"{"kind":"bulk_density","paste_mass_g":4}"#,
+    );
+    let out = remora()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--json",
+        ])
+        .args(["--sweep", "particle_radius_mm=1.2,1.5"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["key"], "particle_radius_mm");
+    assert_eq!(v["values"], serde_json::json!([1.2, 1.5]));
+    let runs = v["results"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    let mut counts = Vec::new();
+    for (r, radius) in runs.iter().zip([1.2, 1.5]) {
+        assert_eq!(r["manifest"]["spec"]["particle_radius_mm"], radius);
+        let rho = r["scalars"]["bulk_density_kg_m3"].as_f64().unwrap();
+        let phi = r["scalars"]["solid_fraction"].as_f64().unwrap();
+        assert!(rho > 0.0 && (0.2..0.7).contains(&phi), "{rho} {phi}");
+        counts.push(r["scalars"]["particles"].as_f64().unwrap());
+    }
+    // the same 4 g in bigger particles: fewer of them, as (1.2/1.5)^3
+    assert!(
+        (counts[1] / counts[0] - (1.2f64 / 1.5).powi(3)).abs() < 0.02,
+        "{counts:?}"
+    );
+    // a bad value is refused before anything runs
+    let bad = remora()
+        .args(["simulate", spec.to_str().unwrap()])
+        .args(["--sweep", "particle_radius_mm=1.2,-1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("particle_radius_mm") && err.lines().count() == 1,
+        "{err}"
+    );
+    assert!(bad.stdout.is_empty(), "nothing ran");
+}

@@ -26,6 +26,60 @@ pub struct SimulateArgs {
     /// Simulated seconds between frames with --out (plus the first and last state).
     #[arg(long, default_value_t = 0.05, value_name = "S")]
     pub snapshot_every: f64,
+    /// Run the spec once per value of one key (a dotted path into the spec,
+    /// e.g. `particle_radius_mm=0.6,0.8,1.0,1.2,1.5` or `ribs.strip_depth_mm=10,14,18`);
+    /// prints a table (or, with --json, `{"key", "values", "results"}`); with
+    /// --out each run writes into DIR/KEY=VALUE.
+    #[arg(long, value_name = "KEY=V1,V2,...")]
+    pub sweep: Option<String>,
+}
+
+/// The specs of `--sweep KEY=V1,V2,...`: each value set at the dotted `key`,
+/// every spec validated before anything runs.
+fn sweep_specs(
+    base: &serde_json::Value,
+    arg: &str,
+) -> Result<(String, Vec<f64>, Vec<ScenarioSpec>)> {
+    let Some((key, list)) = arg.split_once('=') else {
+        bail!("--sweep: expected KEY=V1,V2,... (got `{arg}`)");
+    };
+    let key = key.trim();
+    if key.is_empty() || key == "kind" {
+        bail!("--sweep: name a spec key to vary (got `{key}`)");
+    }
+    let mut values = Vec::new();
+    for v in list.split(',') {
+        let x: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| anyhow::anyhow!("--sweep: `{}` is not a number", v.trim()))?;
+        if !x.is_finite() {
+            bail!("--sweep: `{}` is not a finite number", v.trim());
+        }
+        values.push(x);
+    }
+    let mut specs = Vec::new();
+    for &x in &values {
+        let mut v = base.clone();
+        let mut node = &mut v;
+        let parts: Vec<&str> = key.split('.').collect();
+        for (k, part) in parts.iter().enumerate() {
+            let Some(obj) = node.as_object_mut() else {
+                bail!("--sweep: `{key}`: `{part}` is not inside an object");
+            };
+            if k + 1 == parts.len() {
+                obj.insert(part.to_string(), serde_json::json!(x));
+                break;
+            }
+            node = obj
+                .entry(part.to_string())
+                .or_insert_with(|| serde_json::json!({}));
+        }
+        let spec = ScenarioSpec::from_json(&v.to_string())
+            .map_err(|e| anyhow::anyhow!("--sweep {key}={x}: {e}"))?;
+        specs.push(spec);
+    }
+    Ok((key.to_string(), values, specs))
 }
 
 /// Most frames `--out` writes (a typo in --snapshot-every cannot fill the disk).
@@ -138,6 +192,79 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.spec)
         .with_context(|| format!("cannot read {}", a.spec.display()))?;
     let spec = ScenarioSpec::from_json(&text)?;
+    if !(a.snapshot_every.is_finite() && a.snapshot_every > 0.0) {
+        bail!("--snapshot-every: must be a finite number of seconds > 0");
+    }
+    let Some(sweep) = &a.sweep else {
+        let result = run_one(&spec, &a, a.out.clone())?;
+        if a.json {
+            println!("{}", serde_json::to_string(&result)?);
+        } else {
+            print_summary(&result);
+        }
+        return Ok(());
+    };
+    // the spec as written, with its defaults filled in, is what the sweep varies
+    let base = serde_json::to_value(&spec)?;
+    let (key, values, specs) = sweep_specs(&base, sweep)?;
+    let mut results = Vec::new();
+    for (x, s) in values.iter().zip(&specs) {
+        if !a.json {
+            eprintln!("{key} = {x}");
+        }
+        let out = a.out.as_ref().map(|d| d.join(format!("{key}={x}")));
+        results.push(run_one(s, &a, out)?);
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&serde_json::json!({
+                "key": key,
+                "values": values,
+                "results": results,
+            }))?
+        );
+    } else {
+        print_sweep(&key, &values, &results);
+    }
+    Ok(())
+}
+
+/// The scalars of a sweep, one column per value.
+fn print_sweep(key: &str, values: &[f64], results: &[SimResult]) {
+    let mut names: Vec<&String> = results.iter().flat_map(|r| r.scalars.keys()).collect();
+    names.sort();
+    names.dedup();
+    let w = names
+        .iter()
+        .map(|n| n.len())
+        .max()
+        .unwrap_or(0)
+        .max(key.len());
+    print!("{key:<w$}");
+    for v in values {
+        print!(" {v:>14}");
+    }
+    println!();
+    for n in names {
+        print!("{n:<w$}");
+        for r in results {
+            match r.scalars.get(n) {
+                Some(x) => print!(" {x:>14.7e}"),
+                None => print!(" {:>14}", "-"),
+            }
+        }
+        println!();
+    }
+    print!("{:<w$}", "wall_s");
+    for r in results {
+        print!(" {:>14.2}", r.performance.wall_s);
+    }
+    println!();
+}
+
+/// Runs one spec with the progress bar and, with `out`, the ParaView frames.
+fn run_one(spec: &ScenarioSpec, a: &SimulateArgs, out: Option<PathBuf>) -> Result<SimResult> {
     let bar = if a.json {
         None
     } else {
@@ -156,10 +283,7 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
             b.set_position(((t / planned.max(1e-300)) * 1000.0).clamp(0.0, 1000.0) as u64);
         }
     };
-    if !(a.snapshot_every.is_finite() && a.snapshot_every > 0.0) {
-        bail!("--snapshot-every: must be a finite number of seconds > 0");
-    }
-    let mut frames = match &a.out {
+    let mut frames = match &out {
         Some(dir) => {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("--out: cannot create {}", dir.display()))?;
@@ -185,11 +309,7 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
         cancel: None,
         progress: Some(&mut progress),
         progress_every: 2000,
-        snapshot: if a.out.is_some() {
-            Some(&mut snap)
-        } else {
-            None
-        },
+        snapshot: if out.is_some() { Some(&mut snap) } else { None },
         snapshot_every_s: a.snapshot_every,
         ..Default::default()
     };
@@ -198,7 +318,7 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
         b.finish_and_clear();
     }
     let result = result?;
-    if let (Some(dir), Some(w)) = (&a.out, frames.take()) {
+    if let (Some(dir), Some(w)) = (&out, frames.take()) {
         let w = w
             .into_inner()
             .map_err(|_| anyhow::anyhow!("--out: writer failed"))?;
@@ -223,12 +343,7 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
             );
         }
     }
-    if a.json {
-        println!("{}", serde_json::to_string(&result)?);
-    } else {
-        print_summary(&result);
-    }
-    Ok(())
+    Ok(result)
 }
 
 fn print_summary(r: &SimResult) {
