@@ -402,3 +402,40 @@ fn simulate_sweep_reports_bulk_density_at_each_radius() {
     );
     assert!(bad.stdout.is_empty(), "nothing ran");
 }
+
+/// The paper's radii in one command (about 7 minutes on 2 cores: the 0.6 mm
+/// run holds 13,000 particles); in the `--ignored` set that `.ci/run` runs.
+#[test]
+#[ignore]
+fn bulk_density_at_the_papers_radii_in_one_command() {
+    let spec = write_spec("bd-radii.json", r#"{"kind":"bulk_density"}"#);
+    let out = remora()
+        .args(["simulate", spec.to_str().unwrap(), "--json"])
+        .args(["--sweep", "particle_radius_mm=0.6,0.8,1.0,1.2,1.5"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let runs = v["results"].as_array().unwrap();
+    assert_eq!(runs.len(), 5);
+    let mut line = Vec::new();
+    for r in runs {
+        let s = &r["scalars"];
+        let rho = s["bulk_density_kg_m3"].as_f64().unwrap();
+        let phi = s["solid_fraction"].as_f64().unwrap();
+        assert!(
+            (0.25..0.64).contains(&phi),
+            "a cohesive loose packing: {phi}"
+        );
+        assert_eq!(s["overflowing_particles"], 0.0);
+        line.push(format!("{rho:.0}"));
+    }
+    eprintln!(
+        "bulk density (kg/m³) at 0.6, 0.8, 1.0, 1.2, 1.5 mm: {}",
+        line.join(", ")
+    );
+}

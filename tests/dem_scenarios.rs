@@ -2,7 +2,9 @@
 //! the checks that a contact law and a protocol must pass (quick fidelity).
 
 use remora::dem::materials::MaterialSet;
-use remora::dem::scenarios::{DripDroopSpec, MaterialSetRef, ScenarioSpec, SimResult};
+use remora::dem::scenarios::{
+    DripDroopSpec, MaterialSetRef, PulloffGeometry, PulloffSpec, ScenarioSpec, SimResult,
+};
 use remora::dem::world::RunControl;
 
 fn run(spec: DripDroopSpec) -> SimResult {
@@ -192,4 +194,54 @@ fn bulk_density_of_poured_paste_is_a_loose_cohesive_packing() {
     let phi = s["solid_fraction"];
     assert!(phi > 0.2 && phi < 0.64, "{s:?}");
     assert!((s["bulk_density_kg_m3"] - phi * 1677.0).abs() < 1e-6);
+}
+
+fn plates(set: MaterialSetRef) -> SimResult {
+    ScenarioSpec::Pulloff(PulloffSpec {
+        geometry: PulloffGeometry::Plates,
+        substrate: "galvanized_steel".into(),
+        speed_m_s: 0.01,
+        material_set: set,
+        ..PulloffSpec::default()
+    })
+    .run(1, &mut RunControl::default())
+    .expect("runs")
+}
+
+#[test]
+fn plates_bonded_by_paste_pull_apart_by_adhesion_and_split_the_layer() {
+    let t1 = plates(MaterialSetRef::default());
+    let s = &t1.scalars;
+    assert!(s.values().all(|v| v.is_finite()), "{s:?}");
+    assert_eq!(s["lost_particles"], 0.0);
+    assert_eq!(s["separated"], 1.0, "1 mm of pull parts the plates: {s:?}");
+    // hundreds of JKR bonds: far above the weight of the paste (6 mN)
+    assert!(s["peak_force_n"] > 0.1, "{s:?}");
+    assert!(s["displacement_at_peak_m"] > 0.0 && s["work_of_separation_j"] > 0.0);
+    // Table 1: paste–paste 4.57 J/m², paste–steel 3.81 J/m², but a particle–wall
+    // bond (R* = r) is twice a particle–particle one (R* = r/2): the layer
+    // splits inside the paste and both plates keep some (cohesive failure)
+    let up = s["upper_mass_fraction"];
+    assert!(up > 0.0 && up < 1.0, "both plates keep paste: {up}");
+    // after separation the upper plate carries just its hanging paste
+    assert!((s["final_force_n"] - s["hanging_weight_n"]).abs() < 0.1 * s["hanging_weight_n"]);
+    let f = &t1.series["force_n"];
+    assert_eq!(f.t_s.len(), t1.series["separation_m"].t_s.len());
+    // without adhesion nothing holds the plates together
+    let dry = plates(set_with(0.0, 0.0, 0.1));
+    assert!(
+        dry.scalars["peak_force_n"] < 0.01 * s["peak_force_n"],
+        "{:?}",
+        dry.scalars
+    );
+    assert_eq!(dry.scalars["upper_mass_fraction"], 0.0, "nothing sticks up");
+    // weaker adhesion, weaker bond
+    let weak = plates(set_with(1.0, 0.5, 0.1));
+    let strong = plates(set_with(4.0, 2.0, 0.1));
+    assert!(
+        weak.scalars["peak_force_n"] < strong.scalars["peak_force_n"],
+        "{} vs {}",
+        weak.scalars["peak_force_n"],
+        strong.scalars["peak_force_n"]
+    );
 }

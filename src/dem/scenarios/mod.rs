@@ -61,10 +61,11 @@ impl ScenarioSpec {
     /// spec is invalid.
     pub fn particle_count(&self) -> Option<u64> {
         match self {
-            ScenarioSpec::Pulloff(p) => Some(match p.geometry {
-                PulloffGeometry::SpherePair => 2,
-                PulloffGeometry::SphereWall => 1,
-            }),
+            ScenarioSpec::Pulloff(p) => match p.geometry {
+                PulloffGeometry::SpherePair => Some(2),
+                PulloffGeometry::SphereWall => Some(1),
+                PulloffGeometry::Plates => p.paste().ok().map(|p| p.count as u64),
+            },
             ScenarioSpec::DripDroop(s) => s.paste().ok().map(|p| p.count as u64),
             ScenarioSpec::RibDrop(s) => s.paste().ok().map(|p| p.count as u64),
             ScenarioSpec::BulkDensity(s) => s.paste().ok().map(|p| p.count as u64),

@@ -13,6 +13,9 @@ use super::super::walls::{Wall, WallShape};
 use super::super::world::{
     DampingIntegration, Flow, RunControl, RunOutcome, SimConfig, Simulation,
 };
+use super::factory::{fill_box, Rng};
+use super::paste::Paste;
+use super::protocol::max_speed;
 use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
 use crate::dem::contact::ContactModelSpec;
 use serde::{Deserialize, Serialize};
@@ -24,6 +27,8 @@ pub enum PulloffGeometry {
     #[default]
     SpherePair,
     SphereWall,
+    /// Two `substrate` plates bonded by a paste layer, pulled apart (Figure 4d).
+    Plates,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,6 +54,21 @@ pub struct PulloffSpec {
     pub fidelity: Fidelity,
     /// Points kept in each series.
     pub series_points: usize,
+    /// `plates`: plate size (mm), both plates.
+    pub plate_mm: [f64; 2],
+    /// `plates`: paste between the plates (g); default by fidelity: paper 2, quick 0.6.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paste_mass_g: Option<f64>,
+    /// `plates`: gap the upper plate presses the layer to (mm); default 85 % of
+    /// the settled paste's height.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layer_mm: Option<f64>,
+    /// `plates`: speed of the upper plate while pressing (m/s).
+    pub press_speed_m_s: f64,
+    /// `plates`: how far the upper plate is pulled up (mm) at `speed_m_s`.
+    pub pull_mm: f64,
+    /// `plates`: longest settle of the poured layer before pressing (s).
+    pub settle_s: f64,
 }
 
 impl Default for PulloffSpec {
@@ -67,6 +87,12 @@ impl Default for PulloffSpec {
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
             series_points: 2000,
+            plate_mm: [20.0, 20.0],
+            paste_mass_g: None,
+            layer_mm: None,
+            press_speed_m_s: 0.02,
+            pull_mm: 1.0,
+            settle_s: 0.3,
         }
     }
 }
@@ -104,6 +130,24 @@ impl PulloffSpec {
         if self.series_points < 2 {
             return Err(ScenarioError::field("series_points", "must be at least 2"));
         }
+        if self.geometry == PulloffGeometry::Plates {
+            positive("plate_mm[0]", self.plate_mm[0])?;
+            positive("plate_mm[1]", self.plate_mm[1])?;
+            positive("press_speed_m_s", self.press_speed_m_s)?;
+            positive("pull_mm", self.pull_mm)?;
+            positive("settle_s", self.settle_s)?;
+            if let Some(l) = self.layer_mm {
+                positive("layer_mm", l)?;
+                if l < 2.0 * self.particle_radius_mm {
+                    return Err(ScenarioError::field(
+                        "layer_mm",
+                        "must be at least one particle diameter",
+                    ));
+                }
+            }
+            self.paste()?;
+            return Ok(());
+        }
         let set = self.material_set.resolve(self.contact_model.as_ref())?;
         set.material(PASTE).map_err(|_| {
             ScenarioError::field("material_set", "has no `polymer` (paste) material")
@@ -121,11 +165,35 @@ impl PulloffSpec {
         Ok(())
     }
 
+    /// `plates`: the paste between the plates.
+    pub fn mass_g(&self) -> f64 {
+        self.paste_mass_g
+            .unwrap_or(if self.fidelity == Fidelity::Quick {
+                0.6
+            } else {
+                2.0
+            })
+    }
+
+    pub(crate) fn paste(&self) -> Result<Paste, ScenarioError> {
+        Paste::prepare(
+            &self.material_set,
+            self.contact_model.as_ref(),
+            self.particle_radius_mm,
+            self.time_step_fraction,
+            self.mass_g(),
+            ("substrate", &self.substrate),
+        )
+    }
+
     pub fn run(
         &self,
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
+        if self.geometry == PulloffGeometry::Plates {
+            return self.run_plates(threads, control);
+        }
         let set = self.material_set.resolve(self.contact_model.as_ref())?;
         let paste_idx = set
             .material_index(PASTE)
@@ -272,6 +340,204 @@ impl PulloffSpec {
         control.final_snapshot(&sim);
         Ok(finish(
             "pulloff", self, self.seed, &ts, &sim, outcome, scalars, series,
+        ))
+    }
+}
+
+impl PulloffSpec {
+    /// The plates test: paste poured on the lower plate settles, the upper plate
+    /// comes down and presses it to `layer_mm`, the layer relaxes, then the upper
+    /// plate is pulled up `pull_mm` at `speed_m_s`. The force the paste exerts on
+    /// the upper plate gives `peak_force_n` (largest tension), `tensile_strength_pa`
+    /// (over the plate area) and `work_of_separation_j`; where the paste ends up
+    /// (`upper_mass_fraction`) tells adhesive from cohesive failure.
+    fn run_plates(
+        &self,
+        threads: usize,
+        control: &mut RunControl,
+    ) -> Result<SimResult, ScenarioError> {
+        let Paste {
+            set,
+            index: paste_idx,
+            material: paste,
+            radius: r,
+            ts,
+            particle_mass: m_p,
+            count,
+        } = self.paste()?;
+        let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
+        // poured over the middle 90 % of the plate
+        let pitch = 2.0 * r * 1.05;
+        let (fx, fy) = (0.9 * hx, 0.9 * hy);
+        let per_layer = ((2.0 * fx / pitch).floor() * (2.0 * fy / pitch).floor()).max(1.0);
+        let layers = (count as f64 / per_layer).ceil() + 1.0;
+        let lo = Vec3::new(-fx, -fy, 0.05 * r);
+        let hi = Vec3::new(fx, fy, 0.05 * r + layers * pitch + 2.0 * r);
+        let mut rng = Rng::new(self.seed);
+        let sites = fill_box(lo, hi, r, count, 0.05, &mut rng)
+            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+        let mut particles = Particles::default();
+        for p in sites {
+            particles.push(ParticleInit::at(p, r, paste.density_kg_m3, paste_idx));
+        }
+        let plate = |z: f64, nz: f64| {
+            Wall::fixed(
+                WallShape::Rectangle {
+                    center: [0.0, 0.0, z],
+                    normal: [0.0, 0.0, nz],
+                    u_axis: [1.0, 0.0, 0.0],
+                    half_extents: [hx, hy],
+                },
+                &self.substrate,
+            )
+        };
+        let top0 = hi.z + 2.0 * r;
+        let walls = [plate(0.0, 1.0), plate(top0, -1.0)];
+        let config = SimConfig {
+            dt: ts.dt_s,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            skin: 0.25 * r,
+            threads,
+            reorder: true,
+            damping_integration: self.damping_integration,
+        };
+        let mut sim = Simulation::new(set, particles, &walls, config)?;
+        let dt = ts.dt_s;
+        let every = ((0.001 / dt).round() as u64).max(1);
+        let upper_z = move |s: &Simulation| s.walls[1].pose().to_world(Vec3::new(0.0, 0.0, top0)).z;
+        // tension on the upper plate: the paste pulling it down
+        let tension = |s: &Simulation| -s.wall_reaction(1).z;
+        let fall_out = |s: &mut Simulation| {
+            s.remove_particles(|p, i| p.pos[i].z < -5.0 * r || !p.pos[i].is_finite())
+                .len()
+        };
+
+        // 1. settle under gravity (until at rest)
+        let rest = 5e-3;
+        let settle_steps = (self.settle_s / dt).ceil() as u64;
+        let mut quiet = 0u64;
+        let window = ((0.02 / dt).ceil() as u64).max(1);
+        let mut outcome = sim.run(settle_steps, every, control, |s| {
+            quiet = if max_speed(s) < rest {
+                quiet + every
+            } else {
+                0
+            };
+            if quiet >= window {
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
+        });
+        let settle_end = sim.time;
+        let top = sim
+            .particles
+            .pos
+            .iter()
+            .zip(&sim.particles.radius)
+            .map(|(p, rr)| p.z + rr)
+            .fold(0.0, f64::max);
+        let layer = self.layer_mm.map(|l| l * 1e-3).unwrap_or(0.85 * top);
+        let mut lost = 0usize;
+        // 2. press: the upper plate comes down to the layer height
+        if outcome != RunOutcome::Cancelled {
+            let v = self.press_speed_m_s;
+            sim.walls[1].set_velocity(Vec3::new(0.0, 0.0, -v));
+            let steps = ((upper_z(&sim) - layer) / v / dt).ceil().max(0.0) as u64;
+            outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
+            sim.walls[1].set_velocity(Vec3::ZERO);
+            lost += fall_out(&mut sim);
+        }
+        let press_force = tension(&sim).min(0.0).abs();
+        // 3. relax at the pressed gap
+        if outcome != RunOutcome::Cancelled {
+            let steps = (0.05 / dt).ceil() as u64;
+            outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
+        }
+        let z_pressed = upper_z(&sim);
+        // 4. pull
+        let mut f_series = Series::default();
+        let mut s_series = Series::default();
+        let mut peak = 0.0f64;
+        let mut disp_at_peak = 0.0;
+        let mut work = 0.0;
+        let v = self.speed_m_s;
+        // heights before the pull, by particle id (slots are reordered)
+        let ids = sim
+            .particles
+            .id
+            .iter()
+            .map(|&k| k as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut z_before = vec![f64::NAN; ids];
+        for (k, p) in sim.particles.id.iter().zip(&sim.particles.pos) {
+            z_before[*k as usize] = p.z;
+        }
+        if outcome != RunOutcome::Cancelled {
+            sim.walls[1].set_velocity(Vec3::new(0.0, 0.0, v));
+            let steps = (self.pull_mm * 1e-3 / v / dt).ceil() as u64;
+            let keep = (steps / self.series_points as u64).max(1);
+            let mut k = 0u64;
+            outcome = sim.run(steps, 1, control, |s| {
+                k += 1;
+                let f = tension(s);
+                let d = upper_z(s) - z_pressed;
+                work += f.max(0.0) * v * dt;
+                if f > peak {
+                    peak = f;
+                    disp_at_peak = d;
+                }
+                if k.is_multiple_of(keep) {
+                    f_series.push(s.time, f);
+                    s_series.push(s.time, d);
+                }
+                Flow::Continue
+            });
+            sim.walls[1].set_velocity(Vec3::ZERO);
+        }
+        lost += fall_out(&mut sim);
+        // paste that went up with the upper plate (more than half the pull)
+        let lift = upper_z(&sim) - z_pressed;
+        let upper = sim
+            .particles
+            .id
+            .iter()
+            .zip(&sim.particles.pos)
+            .filter(|(k, p)| p.z - z_before[**k as usize] > 0.5 * lift)
+            .count();
+        let final_tension = tension(&sim);
+        // apart: the upper plate carries only the paste hanging from it
+        let hanging = upper as f64 * m_p * 9.81;
+        let separated = (final_tension - hanging).abs() <= 0.1 * hanging + 1e-3 * peak.max(1e-12);
+        let area = 4.0 * hx * hy;
+        let mut scalars = BTreeMap::new();
+        scalars.insert("peak_force_n".into(), peak);
+        scalars.insert("tensile_strength_pa".into(), peak / area);
+        scalars.insert("work_of_separation_j".into(), work);
+        scalars.insert("displacement_at_peak_m".into(), disp_at_peak);
+        scalars.insert("layer_m".into(), z_pressed);
+        scalars.insert("press_force_n".into(), press_force);
+        scalars.insert("final_force_n".into(), final_tension);
+        scalars.insert("hanging_weight_n".into(), hanging);
+        scalars.insert("separated".into(), if separated { 1.0 } else { 0.0 });
+        scalars.insert("particles".into(), count as f64);
+        scalars.insert("lost_particles".into(), lost as f64);
+        let left = sim.particles.len().max(1) as f64;
+        scalars.insert("upper_mass_fraction".into(), upper as f64 / left);
+        scalars.insert("paste_mass_g".into(), m_p * count as f64 * 1e3);
+        scalars.insert("settle_end_s".into(), settle_end);
+        let mut series = BTreeMap::new();
+        series.insert("force_n".into(), f_series);
+        series.insert("separation_m".into(), s_series);
+        control.final_snapshot(&sim);
+        let spec = PulloffSpec {
+            paste_mass_g: Some(self.mass_g()),
+            layer_mm: Some(z_pressed * 1e3),
+            ..self.clone()
+        };
+        Ok(finish(
+            "pulloff", &spec, self.seed, &ts, &sim, outcome, scalars, series,
         ))
     }
 }

@@ -188,6 +188,8 @@ pub struct WallState {
     pub material: u16,
     pub velocity: Vec3,
     pub rotation: Option<Rotation>,
+    /// Translation accumulated before the last velocity change (m).
+    offset: Vec3,
     geometry: Geometry,
     /// Pose now (body → world) and the time it belongs to.
     pose: Pose,
@@ -336,6 +338,7 @@ impl WallState {
             material,
             velocity,
             rotation: w.rotation.clone(),
+            offset: Vec3::ZERO,
             geometry,
             pose: Pose::IDENTITY,
             time: 0.0,
@@ -683,7 +686,7 @@ impl WallState {
         match &self.rotation {
             Some(r) => {
                 let w = r.angular_velocity(self.time);
-                let pivot = Vec3::from_array(r.pivot) + self.velocity * self.time;
+                let pivot = Vec3::from_array(r.pivot) + self.offset + self.velocity * self.time;
                 self.velocity + w.cross(x - pivot)
             }
             None => self.velocity,
@@ -708,6 +711,15 @@ impl WallState {
     pub fn set_time(&mut self, t: f64) {
         self.time = t;
         self.pose = Pose::at(self.velocity, self.rotation.as_ref(), t);
+        self.pose.trans += self.offset;
+    }
+
+    /// Changes the translation velocity from now on, the wall staying where it
+    /// is (a tensile machine's crosshead reversing, a press stopping).
+    pub fn set_velocity(&mut self, v: Vec3) {
+        self.offset += (self.velocity - v) * self.time;
+        self.velocity = v;
+        self.set_time(self.time);
     }
 
     /// Advances the prescribed motion by `dt`.
@@ -781,6 +793,15 @@ mod tests {
         );
         w.set_time(0.5);
         let v = w.velocity_at(Vec3::new(0.0, 0.0, 0.01));
+        // a velocity change keeps the wall where it is
+        let mut m = rect();
+        m.velocity = Vec3::new(0.0, 0.0, 1.0);
+        m.set_time(2.0);
+        let here = m.pose().to_world(Vec3::ZERO);
+        m.set_velocity(Vec3::new(0.0, 0.0, -0.5));
+        assert!((m.pose().to_world(Vec3::ZERO) - here).norm() < 1e-15);
+        m.set_time(3.0);
+        assert!((m.pose().to_world(Vec3::ZERO).z - 1.5).abs() < 1e-12);
         // ω = π/2 rad/s about x; at (0, 0, 0.01): ω × r = −0.01·π/2 ŷ
         assert!(
             (v.y + 0.01 * std::f64::consts::FRAC_PI_2).abs() < 1e-12,
