@@ -439,3 +439,27 @@ fn bulk_density_at_the_papers_radii_in_one_command() {
         line.join(", ")
     );
 }
+
+#[test]
+fn every_scenario_file_in_examples_validates_at_both_fidelities() {
+    let mut seen = 0;
+    for e in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/examples")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "json") {
+            continue;
+        }
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        if v.get("kind").is_none() {
+            continue; // a study, not a scenario
+        }
+        for fidelity in ["quick", "paper"] {
+            v["fidelity"] = serde_json::json!(fidelity);
+            let spec = remora::dem::scenarios::ScenarioSpec::from_json(&v.to_string())
+                .unwrap_or_else(|e| panic!("{} ({fidelity}): {e}", p.display()));
+            assert!(spec.particle_count().is_some_and(|n| n >= 1));
+        }
+        seen += 1;
+    }
+    assert!(seen >= 7, "{seen} scenario examples");
+}

@@ -245,3 +245,49 @@ fn plates_bonded_by_paste_pull_apart_by_adhesion_and_split_the_layer() {
         strong.scalars["peak_force_n"]
     );
 }
+
+#[test]
+fn a_size_distribution_runs_the_drip_test_with_every_particle_accounted_for() {
+    let r = run(DripDroopSpec {
+        radius_spread: 0.3,
+        ..short("galvanized_steel", 90.0)
+    });
+    conserved(&r);
+    assert!((r.scalars["residual_mass_g"] + r.scalars["dropped_mass_g"] - 2.0).abs() < 0.01);
+    // the smallest particle (0.7 mm) sets the step: 0.7 of the single-size one
+    let one = run(short("galvanized_steel", 90.0));
+    let ratio = r.manifest.time_step_s / one.manifest.time_step_s;
+    assert!((ratio - 0.7).abs() < 1e-9, "{ratio}");
+}
+
+#[test]
+fn pressing_the_paste_before_the_turn_keeps_every_particle_and_reports_the_force() {
+    use remora::dem::scenarios::protocol::Press;
+    use remora::dem::scenarios::RibDropSpec;
+    let r = run(DripDroopSpec {
+        press: Some(Press {
+            to_mm: 3.0,
+            ..Press::default()
+        }),
+        ..short("galvanized_steel", 90.0)
+    });
+    conserved(&r);
+    assert!(r.scalars["press_force_n"] > 0.0, "{:?}", r.scalars);
+    // the press plate is non-stick: all the paste stays on the substrate
+    assert_eq!(r.scalars["residual_fraction"], 1.0);
+    // a press into the ribs is refused, naming the field
+    let bad = ScenarioSpec::RibDrop(RibDropSpec {
+        press: Some(Press {
+            to_mm: 5.0,
+            ..Press::default()
+        }),
+        ..RibDropSpec::default()
+    })
+    .validate()
+    .unwrap_err()
+    .to_string();
+    assert!(
+        bad.starts_with("press.to_mm: must clear the rib crests"),
+        "{bad}"
+    );
+}

@@ -16,7 +16,9 @@ use super::super::world::{DampingIntegration, Flow, RunControl, SimConfig, Simul
 use super::factory::{fill_box, Rng};
 use super::paste::Paste;
 use super::protocol::max_speed;
-use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
+use super::{
+    finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -33,6 +35,10 @@ pub struct BulkDensitySpec {
     /// Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub particle_radius_mm: Option<f64>,
+    /// Size distribution: radii spread uniformly over r(1 ± radius_spread)
+    /// (0 = one size; at most 0.5); the time step follows the smallest.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub radius_spread: f64,
     /// Longest settling time (s); it ends earlier once nothing moves faster than 5 mm/s.
     pub settle_s: f64,
     pub material_set: MaterialSetRef,
@@ -51,6 +57,7 @@ impl Default for BulkDensitySpec {
             beaker_ml: 50.0,
             beaker_material: GALVANIZED_STEEL.into(),
             particle_radius_mm: None,
+            radius_spread: 0.0,
             settle_s: 1.0,
             material_set: MaterialSetRef::default(),
             contact_model: None,
@@ -81,6 +88,8 @@ impl BulkDensitySpec {
             &self.material_set,
             self.contact_model.as_ref(),
             self.radius_mm(),
+            self.radius_spread,
+            self.seed,
             self.time_step_fraction,
             self.mass_g(),
             ("beaker_material", &self.beaker_material),
@@ -111,6 +120,8 @@ impl BulkDensitySpec {
             index: paste_idx,
             material: paste,
             radius: r,
+            r_max,
+            radii,
             ts,
             particle_mass: m_p,
             count,
@@ -121,14 +132,14 @@ impl BulkDensitySpec {
         // pour: a column filling the beaker's cross-section (lattice sites inside
         // the circle), each particle with its own random downward speed so they
         // arrive one by one and build the packing as they land
-        let half = radius - 1.01 * r;
-        let pitch = 2.0 * r * 1.05;
+        let half = radius - 1.01 * r_max;
+        let pitch = 2.0 * r_max * 1.05;
         let per_layer = (PI * half * half / (pitch * pitch)).floor().max(1.0);
         let layers = (1.3 * count as f64 / per_layer).ceil() + 2.0;
         let lo = Vec3::new(-half, -half, 0.05 * r);
         let hi = Vec3::new(half, half, 0.05 * r + layers * pitch + 2.0 * r);
         let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r, usize::MAX, 0.05, &mut rng)
+        let sites = fill_box(lo, hi, r_max, usize::MAX, 0.05, &mut rng)
             .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
         let sites: Vec<Vec3> = sites
             .into_iter()
@@ -147,11 +158,11 @@ impl BulkDensitySpec {
             sites.iter().map(|p| p.z).fold(0.0, f64::max) + r,
         );
         let mut particles = Particles::default();
-        for p in sites {
+        for (p, &rk) in sites.into_iter().zip(&radii) {
             let vz = -rng.range(0.0, 0.5);
             particles.push(ParticleInit {
                 vel: Vec3::new(0.0, 0.0, vz),
-                ..ParticleInit::at(p, r, paste.density_kg_m3, paste_idx)
+                ..ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx)
             });
         }
         // the side wall reaches above the pour column so nothing spills while settling

@@ -7,6 +7,7 @@
 //! below the plate's lowest edge).
 
 use super::super::contact::ContactModelSpec;
+use super::super::materials::PASTE;
 use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
@@ -14,8 +15,8 @@ use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
 use super::paste::Paste;
-use super::protocol::{lowest_z, settle_turn_hold, SteadyStop};
-use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
+use super::protocol::{lowest_z, settle_turn_hold, Press, PressPlan, SteadyStop, PRESS_PLATE};
+use super::{finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -37,7 +38,14 @@ pub struct DripDroopSpec {
     /// Particle radius (mm); default by fidelity: quick 1.0, paper 0.8.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub particle_radius_mm: Option<f64>,
+    /// Size distribution: radii spread uniformly over r(1 ± radius_spread)
+    /// (0 = one size; at most 0.5); the time step follows the smallest.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub radius_spread: f64,
     pub steady: SteadyStop,
+    /// Press the settled paste with a non-stick plate before the turn (off by default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub press: Option<Press>,
     pub material_set: MaterialSetRef,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
@@ -58,7 +66,9 @@ impl Default for DripDroopSpec {
             hold_s: None,
             settle_s: None,
             particle_radius_mm: None,
+            radius_spread: 0.0,
             steady: SteadyStop::default(),
+            press: None,
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 1,
@@ -95,6 +105,8 @@ impl DripDroopSpec {
             &self.material_set,
             self.contact_model.as_ref(),
             self.radius_mm(),
+            self.radius_spread,
+            self.seed,
             self.time_step_fraction,
             self.paste_mass_g,
             ("substrate", &self.substrate),
@@ -124,7 +136,16 @@ impl DripDroopSpec {
         }
         positive("steady.speed_m_s", self.steady.speed_m_s)?;
         positive("steady.window_s", self.steady.window_s)?;
-        self.paste()?;
+        let paste = self.paste()?;
+        if let Some(p) = &self.press {
+            p.validate()?;
+            if p.to_mm * 1e-3 < 2.0 * paste.r_max {
+                return Err(ScenarioError::field(
+                    "press.to_mm",
+                    "must leave at least one particle diameter above the plate",
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -138,23 +159,25 @@ impl DripDroopSpec {
             index: paste_idx,
             material: paste,
             radius: r,
+            r_max,
+            radii,
             ts,
             particle_mass: m_p,
             count,
         } = self.paste()?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // a column above the plate tall enough for the count
-        let pitch = 2.0 * r * 1.05;
+        let pitch = 2.0 * r_max * 1.05;
         let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
         let layers = (count as f64 / per_layer).ceil() + 1.0;
         let lo = Vec3::new(-hx, -hy, 0.05 * r);
         let hi = Vec3::new(hx, hy, 0.05 * r + layers * pitch + 2.0 * r);
         let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r, count, 0.05, &mut rng)
+        let sites = fill_box(lo, hi, r_max, count, 0.05, &mut rng)
             .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
         let mut particles = Particles::default();
-        for p in sites {
-            particles.push(ParticleInit::at(p, r, paste.density_kg_m3, paste_idx));
+        for (p, &rk) in sites.into_iter().zip(&radii) {
+            particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
         }
         let plate = Wall::fixed(
             WallShape::Rectangle {
@@ -173,7 +196,33 @@ impl DripDroopSpec {
             reorder: true,
             damping_integration: self.damping_integration,
         };
-        let mut sim = Simulation::new(set, particles, &[plate], config)?;
+        let mut walls = vec![plate];
+        let mut set = set;
+        let plan = match &self.press {
+            Some(pr) => {
+                Press::add_material(&mut set, PASTE, &self.substrate)?;
+                let z0 = hi.z + 2.0 * r_max;
+                walls.push(Wall::fixed(
+                    WallShape::Rectangle {
+                        center: [0.0, 0.0, z0],
+                        normal: [0.0, 0.0, -1.0],
+                        u_axis: [1.0, 0.0, 0.0],
+                        half_extents: [hx, hy],
+                    },
+                    PRESS_PLATE,
+                ));
+                // lifted clear of the paste's sweep during the turn
+                Some(PressPlan {
+                    wall: 1,
+                    z0,
+                    to_z: pr.to_mm * 1e-3,
+                    lift_z: z0 + 2.0 * hx.max(hy) + 10.0 * r_max,
+                    press: pr.clone(),
+                })
+            }
+            None => None,
+        };
+        let mut sim = Simulation::new(set, particles, &walls, config)?;
         let corners: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
             .iter()
             .map(|&(x, y)| Vec3::new(x, y, 0.0))
@@ -191,6 +240,7 @@ impl DripDroopSpec {
         let out = settle_turn_hold(
             &mut sim,
             self.settle(),
+            plan.as_ref(),
             &[(0, turn)],
             self.tilt_duration_s + hold,
             self.steady,
@@ -234,6 +284,9 @@ impl DripDroopSpec {
             },
         );
         scalars.insert("settle_end_s".into(), out.settle_end_s);
+        if self.press.is_some() {
+            scalars.insert("press_force_n".into(), out.press_force_n);
+        }
         scalars.insert("simulated_s".into(), out.simulated_s);
         scalars.insert("planned_s".into(), out.planned_s);
         scalars.insert(

@@ -161,6 +161,11 @@ pub enum ScenarioError {
     Sim(#[from] SimError),
 }
 
+/// For `skip_serializing_if`: a key left at 0 is not written.
+pub(crate) fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 /// `Ok` for a finite number > 0, else an error naming `field`.
 pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
     if v.is_finite() && v > 0.0 {

@@ -6,6 +6,7 @@
 use super::super::contact::ContactModelSpec;
 use super::super::materials::{Material, MaterialSet, PASTE};
 use super::super::timestep::TimeStep;
+use super::factory::Rng;
 use super::{positive, MaterialSetRef, ScenarioError};
 
 /// The most particles one scenario may hold.
@@ -15,10 +16,14 @@ pub(crate) struct Paste {
     pub set: MaterialSet,
     pub index: u16,
     pub material: Material,
-    /// Particle radius (m).
+    /// Nominal (mean) particle radius (m).
     pub radius: f64,
+    /// Largest radius of the size distribution (m): placement spacing.
+    pub r_max: f64,
+    /// Every particle's radius (m), `count` of them.
+    pub radii: Vec<f64>,
     pub ts: TimeStep,
-    /// Mass of one particle (kg).
+    /// Mean mass of one particle (kg): `particle_mass · count` is the paste's mass.
     pub particle_mass: f64,
     /// Particles making up the requested paste mass.
     pub count: usize,
@@ -26,16 +31,28 @@ pub(crate) struct Paste {
 
 impl Paste {
     /// Resolves and checks everything; `substrate` is (field, material name)
-    /// of the wall the paste meets.
+    /// of the wall the paste meets. With `radius_spread` s > 0 the radii are
+    /// spread uniformly over r(1 ± s) (stratified, in a seeded random order), the
+    /// count matches the mass with the mean r³ = r³(1 + s²), and the time step
+    /// follows the smallest particle.
+    #[allow(clippy::too_many_arguments)]
     pub fn prepare(
         set: &MaterialSetRef,
         model: Option<&ContactModelSpec>,
         radius_mm: f64,
+        radius_spread: f64,
+        seed: u64,
         time_step_fraction: f64,
         mass_g: f64,
         substrate: (&str, &str),
     ) -> Result<Paste, ScenarioError> {
         positive("particle_radius_mm", radius_mm)?;
+        if !(radius_spread.is_finite() && (0.0..=0.5).contains(&radius_spread)) {
+            return Err(ScenarioError::field(
+                "radius_spread",
+                format!("must lie in [0, 0.5] (got {radius_spread})"),
+            ));
+        }
         positive("time_step_fraction", time_step_fraction)?;
         if time_step_fraction > 1.0 {
             return Err(ScenarioError::field(
@@ -53,11 +70,12 @@ impl Paste {
             .map_err(|_| ScenarioError::field(field, format!("unknown material `{name}`")))?;
         let material = set.materials[index].clone();
         let radius = radius_mm * 1e-3;
-        let ts = TimeStep::rayleigh([(&material, radius)], time_step_fraction)
+        let s = radius_spread;
+        let ts = TimeStep::rayleigh([(&material, radius * (1.0 - s))], time_step_fraction)
             .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
-        let particle_mass =
-            material.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
-        let n = (mass_g * 1e-3 / particle_mass).round();
+        let mass_of =
+            |r: f64| material.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let n = (mass_g * 1e-3 / (mass_of(radius) * (1.0 + s * s))).round();
         if n < 1.0 {
             return Err(ScenarioError::field(
                 "paste_mass_g",
@@ -70,14 +88,70 @@ impl Paste {
                 format!("needs {n} particles (at most 2,000,000)"),
             ));
         }
+        let count = n as usize;
+        let mut radii: Vec<f64> = (0..count)
+            .map(|k| radius * (1.0 + s * (2.0 * (k as f64 + 0.5) / count as f64 - 1.0)))
+            .collect();
+        if s > 0.0 {
+            // Fisher–Yates with the scenario's seed: sizes mixed through the pour
+            let mut rng = Rng::new(seed ^ 0xA5A5_5A5A_0F0F_F0F0);
+            for k in (1..count).rev() {
+                let j = (rng.uniform() * (k + 1) as f64) as usize;
+                radii.swap(k, j.min(k));
+            }
+        }
+        let particle_mass = radii.iter().map(|&r| mass_of(r)).sum::<f64>() / count as f64;
         Ok(Paste {
             set,
             index: index as u16,
             material,
             radius,
+            r_max: radius * (1.0 + s),
+            radii,
             ts,
             particle_mass,
-            count: n as usize,
+            count,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn prep(spread: f64, seed: u64) -> Result<Paste, ScenarioError> {
+        Paste::prepare(
+            &MaterialSetRef::default(),
+            None,
+            1.0,
+            spread,
+            seed,
+            0.1,
+            5.0,
+            ("substrate", "galvanized_steel"),
+        )
+    }
+
+    #[test]
+    fn a_size_distribution_keeps_the_mass_and_steps_for_the_smallest() {
+        let one = prep(0.0, 1).unwrap();
+        assert!(one.radii.iter().all(|&r| r == 1e-3));
+        let p = prep(0.3, 1).unwrap();
+        let (lo, hi) = p
+            .radii
+            .iter()
+            .fold((1.0f64, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+        assert!(lo >= 0.7e-3 - 1e-12 && hi <= 1.3e-3 + 1e-12 && (p.r_max - 1.3e-3).abs() < 1e-15);
+        assert!(lo < 0.72e-3 && hi > 1.28e-3, "the whole range is used");
+        // the paste's mass within one particle
+        let total = p.particle_mass * p.count as f64;
+        assert!((total - 5e-3).abs() < p.particle_mass, "{total}");
+        // the Rayleigh time scales with the radius: the smallest sets the step
+        assert!((p.ts.dt_s / one.ts.dt_s - 0.7).abs() < 1e-9);
+        // seeded: the same order for the same seed, another for another
+        assert_eq!(p.radii, prep(0.3, 1).unwrap().radii);
+        assert_ne!(p.radii, prep(0.3, 2).unwrap().radii);
+        let e = prep(0.6, 1).err().unwrap().to_string();
+        assert!(e.starts_with("radius_spread:"), "{e}");
     }
 }

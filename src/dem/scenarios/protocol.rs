@@ -34,6 +34,117 @@ impl Default for SteadyStop {
     }
 }
 
+/// Pressing the settled paste before the turn (the paper presses the paste onto
+/// the tape): a non-stick plate the size of the substrate comes down at
+/// `speed_m_s` to `to_mm` above the substrate's base (the plate's surface, the
+/// tape's groove bottom), holds `hold_s`, and is lifted clear at `lift_speed_m_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Press {
+    pub to_mm: f64,
+    pub speed_m_s: f64,
+    pub hold_s: f64,
+    pub lift_speed_m_s: f64,
+}
+
+impl Default for Press {
+    fn default() -> Self {
+        Press {
+            to_mm: 3.0,
+            speed_m_s: 0.02,
+            hold_s: 0.05,
+            lift_speed_m_s: 0.5,
+        }
+    }
+}
+
+/// The press plate's material: `like` (the substrate) with adhesion off, as a
+/// release film would be, so lifting it pulls no paste off.
+pub const PRESS_PLATE: &str = "press_plate";
+
+impl Press {
+    pub fn validate(&self) -> Result<(), super::ScenarioError> {
+        super::positive("press.to_mm", self.to_mm)?;
+        super::positive("press.speed_m_s", self.speed_m_s)?;
+        super::positive("press.lift_speed_m_s", self.lift_speed_m_s)?;
+        if !(self.hold_s.is_finite() && self.hold_s >= 0.0) {
+            return Err(super::ScenarioError::field(
+                "press.hold_s",
+                "must be a finite number >= 0",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Adds the non-stick press-plate material (a copy of `like`) to `set`.
+    pub fn add_material(
+        set: &mut crate::dem::materials::MaterialSet,
+        paste: &str,
+        like: &str,
+    ) -> Result<(), super::ScenarioError> {
+        if set.material(PRESS_PLATE).is_ok() {
+            return Ok(());
+        }
+        let mut m = set
+            .material(like)
+            .map_err(|e| super::ScenarioError::field("press", e))?
+            .clone();
+        m.name = PRESS_PLATE.into();
+        let mut pair = set
+            .interaction(paste, like)
+            .map_err(|e| super::ScenarioError::field("press", e))?
+            .clone();
+        pair.materials = [paste.into(), PRESS_PLATE.into()];
+        pair.jkr_surface_energy_j_m2 = 0.0;
+        set.materials.push(m);
+        set.interactions.push(pair);
+        Ok(())
+    }
+}
+
+/// The press of a scenario: wall `wall` (a plate facing down whose centre
+/// starts at height `z0`) comes down to `to_z`, holds and lifts to `lift_z`.
+#[derive(Debug, Clone)]
+pub struct PressPlan {
+    pub wall: usize,
+    pub z0: f64,
+    pub to_z: f64,
+    pub lift_z: f64,
+    pub press: Press,
+}
+
+/// Runs a [`PressPlan`]; returns how it ended and the largest force the paste
+/// put on the plate (N).
+pub fn press(
+    sim: &mut Simulation,
+    plan: &PressPlan,
+    control: &mut RunControl,
+) -> (RunOutcome, f64) {
+    let (w, z0, to_z, p) = (plan.wall, plan.z0, plan.to_z, &plan.press);
+    let dt = sim.config.dt;
+    let z_of = |s: &Simulation| s.walls[w].pose().to_world(Vec3::new(0.0, 0.0, z0)).z;
+    let mut peak = 0.0f64;
+    let mut phase = |sim: &mut Simulation, v: f64, steps: u64, control: &mut RunControl| {
+        sim.walls[w].set_velocity(Vec3::new(0.0, 0.0, v));
+        let r = sim.run(steps, 10, control, |s| {
+            peak = peak.max(s.wall_reaction(w).z);
+            Flow::Continue
+        });
+        sim.walls[w].set_velocity(Vec3::ZERO);
+        r
+    };
+    let down = ((z_of(sim) - to_z).max(0.0) / p.speed_m_s / dt).ceil() as u64;
+    let mut r = phase(sim, -p.speed_m_s, down, control);
+    if r != RunOutcome::Cancelled {
+        r = phase(sim, 0.0, (p.hold_s / dt).ceil() as u64, control);
+    }
+    if r != RunOutcome::Cancelled {
+        let up = ((plan.lift_z - z_of(sim)).max(0.0) / p.lift_speed_m_s / dt).ceil() as u64;
+        r = phase(sim, p.lift_speed_m_s, up, control);
+    }
+    (r, peak)
+}
+
 /// What the protocol measured.
 #[derive(Debug, Clone, Default)]
 pub struct Outcome {
@@ -46,15 +157,19 @@ pub struct Outcome {
     pub early_stopped: bool,
     pub simulated_s: f64,
     pub planned_s: f64,
+    /// Largest force on the press plate (N), 0 without a press.
+    pub press_force_n: f64,
 }
 
 /// Runs the settle (up to `settle_s`, ending early once the bed is at rest),
 /// then installs the `turns` (wall index, rotation with `start_s` counted from
 /// the end of the settle) and holds for `turn_and_hold_s`. `below_z(sim)` is
 /// the height under which a particle counts as dropped.
+#[allow(clippy::too_many_arguments)]
 pub fn settle_turn_hold(
     sim: &mut Simulation,
     settle_s: f64,
+    press_plan: Option<&PressPlan>,
     turns: &[(usize, Rotation)],
     turn_and_hold_s: f64,
     steady: SteadyStop,
@@ -85,6 +200,14 @@ pub fn settle_turn_hold(
     if r == RunOutcome::Cancelled {
         out.run = Some(r);
         return out;
+    }
+    if let Some(plan) = press_plan {
+        let (r, f) = press(sim, plan, control);
+        out.press_force_n = f;
+        if r == RunOutcome::Cancelled {
+            out.run = Some(r);
+            return out;
+        }
     }
     // the vice starts turning now
     let t0 = sim.time;

@@ -16,7 +16,9 @@ use super::super::world::{
 use super::factory::{fill_box, Rng};
 use super::paste::Paste;
 use super::protocol::max_speed;
-use super::{finish, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult};
+use super::{
+    finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
+};
 use crate::dem::contact::ContactModelSpec;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -40,6 +42,10 @@ pub struct PulloffSpec {
     /// Separation speed of the two bodies (m/s): each sphere of a pair moves at half of it.
     pub speed_m_s: f64,
     pub particle_radius_mm: f64,
+    /// `plates`: size distribution: radii spread uniformly over r(1 ± radius_spread)
+    /// (0 = one size; at most 0.5); the time step follows the smallest.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub radius_spread: f64,
     /// Overlap reached on approach before retraction (µm).
     pub preload_overlap_um: f64,
     /// Surface gap at the start (µm).
@@ -78,6 +84,7 @@ impl Default for PulloffSpec {
             substrate: FIBERBOARD_TAPE.into(),
             speed_m_s: 1e-4,
             particle_radius_mm: 0.8,
+            radius_spread: 0.0,
             preload_overlap_um: 40.0,
             initial_gap_um: 2.0,
             material_set: MaterialSetRef::default(),
@@ -130,6 +137,12 @@ impl PulloffSpec {
         if self.series_points < 2 {
             return Err(ScenarioError::field("series_points", "must be at least 2"));
         }
+        if self.geometry != PulloffGeometry::Plates && self.radius_spread != 0.0 {
+            return Err(ScenarioError::field(
+                "radius_spread",
+                "applies to `plates` only (the sphere tests use one radius)",
+            ));
+        }
         if self.geometry == PulloffGeometry::Plates {
             positive("plate_mm[0]", self.plate_mm[0])?;
             positive("plate_mm[1]", self.plate_mm[1])?;
@@ -180,6 +193,8 @@ impl PulloffSpec {
             &self.material_set,
             self.contact_model.as_ref(),
             self.particle_radius_mm,
+            self.radius_spread,
+            self.seed,
             self.time_step_fraction,
             self.mass_g(),
             ("substrate", &self.substrate),
@@ -361,24 +376,26 @@ impl PulloffSpec {
             index: paste_idx,
             material: paste,
             radius: r,
+            r_max,
+            radii,
             ts,
             particle_mass: m_p,
             count,
         } = self.paste()?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // poured over the middle 90 % of the plate
-        let pitch = 2.0 * r * 1.05;
+        let pitch = 2.0 * r_max * 1.05;
         let (fx, fy) = (0.9 * hx, 0.9 * hy);
         let per_layer = ((2.0 * fx / pitch).floor() * (2.0 * fy / pitch).floor()).max(1.0);
         let layers = (count as f64 / per_layer).ceil() + 1.0;
         let lo = Vec3::new(-fx, -fy, 0.05 * r);
         let hi = Vec3::new(fx, fy, 0.05 * r + layers * pitch + 2.0 * r);
         let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r, count, 0.05, &mut rng)
+        let sites = fill_box(lo, hi, r_max, count, 0.05, &mut rng)
             .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
         let mut particles = Particles::default();
-        for p in sites {
-            particles.push(ParticleInit::at(p, r, paste.density_kg_m3, paste_idx));
+        for (p, &rk) in sites.into_iter().zip(&radii) {
+            particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
         }
         let plate = |z: f64, nz: f64| {
             Wall::fixed(

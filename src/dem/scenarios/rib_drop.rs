@@ -9,6 +9,7 @@
 
 use super::super::contact::ContactModelSpec;
 use super::super::materials::FIBERBOARD_TAPE;
+use super::super::materials::PASTE;
 use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
@@ -18,8 +19,8 @@ use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
 use super::factory::{fill_box, Rng};
 use super::paste::Paste;
-use super::protocol::{settle_turn_hold, SteadyStop};
-use super::{finish, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
+use super::protocol::{settle_turn_hold, Press, PressPlan, SteadyStop, PRESS_PLATE};
+use super::{finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -62,9 +63,16 @@ pub struct RibDropSpec {
     /// Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub particle_radius_mm: Option<f64>,
+    /// Size distribution: radii spread uniformly over r(1 ± radius_spread)
+    /// (0 = one size; at most 0.5); the time step follows the smallest.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub radius_spread: f64,
     /// Cells of the thickness map along x and y.
     pub map_cells: [usize; 2],
     pub steady: SteadyStop,
+    /// Press the settled paste with a non-stick plate before the turn (off by default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub press: Option<Press>,
     pub material_set: MaterialSetRef,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
@@ -91,8 +99,10 @@ impl Default for RibDropSpec {
             hold_s: None,
             settle_s: None,
             particle_radius_mm: None,
+            radius_spread: 0.0,
             map_cells: [10, 10],
             steady: SteadyStop::default(),
+            press: None,
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 1,
@@ -154,6 +164,8 @@ impl RibDropSpec {
             &self.material_set,
             self.contact_model.as_ref(),
             self.radius_mm(),
+            self.radius_spread,
+            self.seed,
             self.time_step_fraction,
             self.mass_g(),
             ("substrate", &self.substrate),
@@ -196,7 +208,17 @@ impl RibDropSpec {
         if self.surface == TapeSurface::Mesh {
             self.tape_mesh()?;
         }
-        self.paste()?;
+        let paste = self.paste()?;
+        if let Some(p) = &self.press {
+            p.validate()?;
+            let crest = self.rib_spec().max_height_mm();
+            if p.to_mm * 1e-3 < crest * 1e-3 + 2.0 * paste.r_max {
+                return Err(ScenarioError::field(
+                    "press.to_mm",
+                    format!("must clear the rib crests ({crest:.1} mm) by a particle diameter"),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -210,6 +232,8 @@ impl RibDropSpec {
             index: paste_idx,
             material: paste,
             radius: r,
+            r_max,
+            radii,
             ts,
             particle_mass: m_p,
             count,
@@ -218,17 +242,17 @@ impl RibDropSpec {
         let [l, w] = self.window();
         let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
         let top = 1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * r;
-        let pitch = 2.0 * r * 1.05;
+        let pitch = 2.0 * r_max * 1.05;
         let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
         let layers = (count as f64 / per_layer).ceil() + 1.0;
         let lo = Vec3::new(-hx, -hy, top);
         let hi = Vec3::new(hx, hy, top + layers * pitch + 2.0 * r);
         let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r, count, 0.05, &mut rng)
+        let sites = fill_box(lo, hi, r_max, count, 0.05, &mut rng)
             .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
         let mut particles = Particles::default();
-        for p in sites {
-            particles.push(ParticleInit::at(p, r, paste.density_kg_m3, paste_idx));
+        for (p, &rk) in sites.into_iter().zip(&radii) {
+            particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
         }
         let tape = match self.surface {
             TapeSurface::Analytic => Wall::fixed(
@@ -249,7 +273,32 @@ impl RibDropSpec {
             reorder: true,
             damping_integration: self.damping_integration,
         };
-        let mut sim = Simulation::new(set, particles, &[tape], config)?;
+        let mut walls = vec![tape];
+        let mut set = set;
+        let plan = match &self.press {
+            Some(pr) => {
+                Press::add_material(&mut set, PASTE, &self.substrate)?;
+                let z0 = hi.z + 2.0 * r_max;
+                walls.push(Wall::fixed(
+                    WallShape::Rectangle {
+                        center: [0.0, 0.0, z0],
+                        normal: [0.0, 0.0, -1.0],
+                        u_axis: [1.0, 0.0, 0.0],
+                        half_extents: [hx, hy],
+                    },
+                    PRESS_PLATE,
+                ));
+                Some(PressPlan {
+                    wall: 1,
+                    z0,
+                    to_z: pr.to_mm * 1e-3,
+                    lift_z: z0 + 2.0 * hx.max(hy) + 10.0 * r_max,
+                    press: pr.clone(),
+                })
+            }
+            None => None,
+        };
+        let mut sim = Simulation::new(set, particles, &walls, config)?;
         // the tape's reach: its footprint and its crests
         let bounds: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
             .iter()
@@ -268,6 +317,7 @@ impl RibDropSpec {
         let out = settle_turn_hold(
             &mut sim,
             self.settle(),
+            plan.as_ref(),
             &[(0, turn)],
             self.tilt_duration_s + hold,
             self.steady,
@@ -309,6 +359,9 @@ impl RibDropSpec {
             cells.iter().filter(|&&c| c > 0.0).count() as f64 / cells.len() as f64,
         );
         scalars.insert("settle_end_s".into(), out.settle_end_s);
+        if self.press.is_some() {
+            scalars.insert("press_force_n".into(), out.press_force_n);
+        }
         scalars.insert("simulated_s".into(), out.simulated_s);
         scalars.insert("planned_s".into(), out.planned_s);
         scalars.insert(
