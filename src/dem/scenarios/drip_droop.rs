@@ -7,15 +7,12 @@
 //! below the plate's lowest edge).
 
 use super::super::contact::ContactModelSpec;
-use super::super::materials::PASTE;
-use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
-use super::factory::{fill_box, Rng};
 use super::paste::Paste;
-use super::protocol::{lowest_z, settle_turn_hold, Press, PressPlan, SteadyStop, PRESS_PLATE};
+use super::protocol::{lowest_z, settle_turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -154,31 +151,20 @@ impl DripDroopSpec {
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
+        let pst = self.paste()?;
+        let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
+        // a column above the plate tall enough for the count
+        let (particles, col_top) = pst.column([hx, hy], 0.05 * pst.radius, self.seed)?;
         let Paste {
             set,
             index: paste_idx,
-            material: paste,
             radius: r,
             r_max,
-            radii,
             ts,
             particle_mass: m_p,
             count,
-        } = self.paste()?;
-        let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
-        // a column above the plate tall enough for the count
-        let pitch = 2.0 * r_max * 1.05;
-        let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
-        let layers = (count as f64 / per_layer).ceil() + 1.0;
-        let lo = Vec3::new(-hx, -hy, 0.05 * r);
-        let hi = Vec3::new(hx, hy, 0.05 * r + layers * pitch + 2.0 * r);
-        let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r_max, count, 0.05, &mut rng)
-            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
-        let mut particles = Particles::default();
-        for (p, &rk) in sites.into_iter().zip(&radii) {
-            particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
-        }
+            ..
+        } = pst;
         let plate = Wall::fixed(
             WallShape::Rectangle {
                 center: [0.0; 3],
@@ -198,30 +184,20 @@ impl DripDroopSpec {
         };
         let mut walls = vec![plate];
         let mut set = set;
-        let plan = match &self.press {
-            Some(pr) => {
-                Press::add_material(&mut set, PASTE, &self.substrate)?;
-                let z0 = hi.z + 2.0 * r_max;
-                walls.push(Wall::fixed(
-                    WallShape::Rectangle {
-                        center: [0.0, 0.0, z0],
-                        normal: [0.0, 0.0, -1.0],
-                        u_axis: [1.0, 0.0, 0.0],
-                        half_extents: [hx, hy],
-                    },
-                    PRESS_PLATE,
-                ));
-                // lifted clear of the paste's sweep during the turn
-                Some(PressPlan {
-                    wall: 1,
-                    z0,
-                    to_z: pr.to_mm * 1e-3,
-                    lift_z: z0 + 2.0 * hx.max(hy) + 10.0 * r_max,
-                    press: pr.clone(),
-                })
-            }
-            None => None,
-        };
+        let plan = self
+            .press
+            .as_ref()
+            .map(|pr| {
+                pr.plan(
+                    &mut set,
+                    &self.substrate,
+                    &mut walls,
+                    col_top + 2.0 * r_max,
+                    [hx, hy],
+                    r_max,
+                )
+            })
+            .transpose()?;
         let mut sim = Simulation::new(set, particles, &walls, config)?;
         let corners: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
             .iter()

@@ -5,8 +5,10 @@
 
 use super::super::contact::ContactModelSpec;
 use super::super::materials::{Material, MaterialSet, PASTE};
+use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::TimeStep;
-use super::factory::Rng;
+use super::super::vec3::Vec3;
+use super::factory::{fill_box, Rng};
 use super::{positive, MaterialSetRef, ScenarioError};
 
 /// The most particles one scenario may hold.
@@ -112,6 +114,38 @@ impl Paste {
             particle_mass,
             count,
         })
+    }
+}
+
+impl Paste {
+    /// The paste as particles in a column over the rectangle of half extents
+    /// `half` (m), from height `z0` up, tall enough for the count: a seeded
+    /// lattice without overlap (spacing from the largest radius), bottom layers
+    /// first. Returns the particles and the column's top (m).
+    pub fn column(
+        &self,
+        half: [f64; 2],
+        z0: f64,
+        seed: u64,
+    ) -> Result<(Particles, f64), ScenarioError> {
+        let [hx, hy] = half;
+        let pitch = 2.0 * self.r_max * 1.05;
+        let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
+        let layers = (self.count as f64 / per_layer).ceil() + 1.0;
+        let lo = Vec3::new(-hx, -hy, z0);
+        let hi = Vec3::new(hx, hy, z0 + layers * pitch + 2.0 * self.radius);
+        let sites = fill_box(lo, hi, self.r_max, self.count, 0.05, &mut Rng::new(seed))
+            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+        let mut particles = Particles::default();
+        for (p, &r) in sites.into_iter().zip(&self.radii) {
+            particles.push(ParticleInit::at(
+                p,
+                r,
+                self.material.density_kg_m3,
+                self.index,
+            ));
+        }
+        Ok((particles, hi.z))
     }
 }
 

@@ -7,7 +7,7 @@
 //! whole hold is asked for; the simulated time saved is reported.
 
 use super::super::vec3::Vec3;
-use super::super::walls::Rotation;
+use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{Flow, RunControl, RunOutcome, Simulation};
 use super::Series;
 use serde::{Deserialize, Serialize};
@@ -74,6 +74,38 @@ impl Press {
             ));
         }
         Ok(())
+    }
+
+    /// Sets the press up over a substrate of half extents `half` (m): the
+    /// non-stick material goes into `set`, the plate (facing down, its centre at
+    /// height `z0`) onto `walls`; it is lifted clear of the paste's sweep
+    /// during the turn afterwards.
+    pub fn plan(
+        &self,
+        set: &mut crate::dem::materials::MaterialSet,
+        substrate: &str,
+        walls: &mut Vec<Wall>,
+        z0: f64,
+        half: [f64; 2],
+        r_max: f64,
+    ) -> Result<PressPlan, super::ScenarioError> {
+        Press::add_material(set, crate::dem::materials::PASTE, substrate)?;
+        walls.push(Wall::fixed(
+            WallShape::Rectangle {
+                center: [0.0, 0.0, z0],
+                normal: [0.0, 0.0, -1.0],
+                u_axis: [1.0, 0.0, 0.0],
+                half_extents: half,
+            },
+            PRESS_PLATE,
+        ));
+        Ok(PressPlan {
+            wall: walls.len() - 1,
+            z0,
+            to_z: self.to_mm * 1e-3,
+            lift_z: z0 + 2.0 * half[0].max(half[1]) + 10.0 * r_max,
+            press: self.clone(),
+        })
     }
 
     /// Adds the non-stick press-plate material (a copy of `like`) to `set`.

@@ -13,7 +13,6 @@ use super::super::walls::{Wall, WallShape};
 use super::super::world::{
     DampingIntegration, Flow, RunControl, RunOutcome, SimConfig, Simulation,
 };
-use super::factory::{fill_box, Rng};
 use super::paste::Paste;
 use super::protocol::max_speed;
 use super::{
@@ -371,32 +370,19 @@ impl PulloffSpec {
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
+        let pst = self.paste()?;
+        let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
+        // poured over the middle 90 % of the plate
+        let (particles, col_top) =
+            pst.column([0.9 * hx, 0.9 * hy], 0.05 * pst.radius, self.seed)?;
         let Paste {
             set,
-            index: paste_idx,
-            material: paste,
             radius: r,
-            r_max,
-            radii,
             ts,
             particle_mass: m_p,
             count,
-        } = self.paste()?;
-        let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
-        // poured over the middle 90 % of the plate
-        let pitch = 2.0 * r_max * 1.05;
-        let (fx, fy) = (0.9 * hx, 0.9 * hy);
-        let per_layer = ((2.0 * fx / pitch).floor() * (2.0 * fy / pitch).floor()).max(1.0);
-        let layers = (count as f64 / per_layer).ceil() + 1.0;
-        let lo = Vec3::new(-fx, -fy, 0.05 * r);
-        let hi = Vec3::new(fx, fy, 0.05 * r + layers * pitch + 2.0 * r);
-        let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r_max, count, 0.05, &mut rng)
-            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
-        let mut particles = Particles::default();
-        for (p, &rk) in sites.into_iter().zip(&radii) {
-            particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
-        }
+            ..
+        } = pst;
         let plate = |z: f64, nz: f64| {
             Wall::fixed(
                 WallShape::Rectangle {
@@ -408,7 +394,7 @@ impl PulloffSpec {
                 &self.substrate,
             )
         };
-        let top0 = hi.z + 2.0 * r;
+        let top0 = col_top + 2.0 * r;
         let walls = [plate(0.0, 1.0), plate(top0, -1.0)];
         let config = SimConfig {
             dt: ts.dt_s,

@@ -9,17 +9,14 @@
 
 use super::super::contact::ContactModelSpec;
 use super::super::materials::FIBERBOARD_TAPE;
-use super::super::materials::PASTE;
-use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::mesh::TriMesh;
 use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
-use super::factory::{fill_box, Rng};
 use super::paste::Paste;
-use super::protocol::{settle_turn_hold, Press, PressPlan, SteadyStop, PRESS_PLATE};
+use super::protocol::{settle_turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -227,33 +224,22 @@ impl RibDropSpec {
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
-        let Paste {
-            set,
-            index: paste_idx,
-            material: paste,
-            radius: r,
-            r_max,
-            radii,
-            ts,
-            particle_mass: m_p,
-            count,
-        } = self.paste()?;
+        let pst = self.paste()?;
         let ribs = self.rib_spec();
         let [l, w] = self.window();
         let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
-        let top = 1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * r;
-        let pitch = 2.0 * r_max * 1.05;
-        let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
-        let layers = (count as f64 / per_layer).ceil() + 1.0;
-        let lo = Vec3::new(-hx, -hy, top);
-        let hi = Vec3::new(hx, hy, top + layers * pitch + 2.0 * r);
-        let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r_max, count, 0.05, &mut rng)
-            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
-        let mut particles = Particles::default();
-        for (p, &rk) in sites.into_iter().zip(&radii) {
-            particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
-        }
+        let top =
+            1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * pst.radius;
+        let (particles, col_top) = pst.column([hx, hy], top, self.seed)?;
+        let Paste {
+            set,
+            radius: r,
+            r_max,
+            ts,
+            particle_mass: m_p,
+            count,
+            ..
+        } = pst;
         let tape = match self.surface {
             TapeSurface::Analytic => Wall::fixed(
                 WallShape::Ribbed {
@@ -275,29 +261,20 @@ impl RibDropSpec {
         };
         let mut walls = vec![tape];
         let mut set = set;
-        let plan = match &self.press {
-            Some(pr) => {
-                Press::add_material(&mut set, PASTE, &self.substrate)?;
-                let z0 = hi.z + 2.0 * r_max;
-                walls.push(Wall::fixed(
-                    WallShape::Rectangle {
-                        center: [0.0, 0.0, z0],
-                        normal: [0.0, 0.0, -1.0],
-                        u_axis: [1.0, 0.0, 0.0],
-                        half_extents: [hx, hy],
-                    },
-                    PRESS_PLATE,
-                ));
-                Some(PressPlan {
-                    wall: 1,
-                    z0,
-                    to_z: pr.to_mm * 1e-3,
-                    lift_z: z0 + 2.0 * hx.max(hy) + 10.0 * r_max,
-                    press: pr.clone(),
-                })
-            }
-            None => None,
-        };
+        let plan = self
+            .press
+            .as_ref()
+            .map(|pr| {
+                pr.plan(
+                    &mut set,
+                    &self.substrate,
+                    &mut walls,
+                    col_top + 2.0 * r_max,
+                    [hx, hy],
+                    r_max,
+                )
+            })
+            .transpose()?;
         let mut sim = Simulation::new(set, particles, &walls, config)?;
         // the tape's reach: its footprint and its crests
         let bounds: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
