@@ -287,22 +287,20 @@ fn run_one(spec: &ScenarioSpec, a: &SimulateArgs, out: Option<PathBuf>) -> Resul
         Some(dir) => {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("--out: cannot create {}", dir.display()))?;
-            Some(std::sync::Mutex::new(FrameWriter {
+            Some(FrameWriter {
                 dir: dir.clone(),
                 frames: Vec::new(),
                 walls_file: None,
                 walls_pose: Vec::new(),
                 count: 0,
                 error: None,
-            }))
+            })
         }
         None => None,
     };
     let mut snap = |sim: &crate::dem::world::Simulation| {
-        if let Some(w) = &frames {
-            if let Ok(mut w) = w.lock() {
-                w.frame(sim);
-            }
+        if let Some(w) = frames.as_mut() {
+            w.frame(sim);
         }
     };
     let mut control = RunControl {
@@ -319,9 +317,6 @@ fn run_one(spec: &ScenarioSpec, a: &SimulateArgs, out: Option<PathBuf>) -> Resul
     }
     let result = result?;
     if let (Some(dir), Some(w)) = (&out, frames.take()) {
-        let w = w
-            .into_inner()
-            .map_err(|_| anyhow::anyhow!("--out: writer failed"))?;
         if let Some(e) = w.error {
             bail!(e);
         }

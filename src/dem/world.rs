@@ -723,8 +723,7 @@ impl Simulation {
         let per_pair =
             (8 + std::mem::size_of::<ContactHistory>() + std::mem::size_of::<ContactOutput>() + 4)
                 as f64;
-        let per_wall =
-            (2 + std::mem::size_of::<ContactHistory>() + std::mem::size_of::<Acc>()) as f64;
+        let per_wall = (2 + std::mem::size_of::<WallHist>() + std::mem::size_of::<Acc>()) as f64;
         let walls = per_wall * self.wc_wall.len() as f64 / n + 4.0;
         let acc = (self.tasks * std::mem::size_of::<Acc>()) as f64;
         Particles::bytes_per_particle() as f64 + 24.0 + acc + walls + per_pair * pairs / n
@@ -786,7 +785,9 @@ fn wall_contact(
     let r = p.radius[i];
     if !wall.multi_contact() {
         let Some(geo) = wall.contact(p.pos[i], r, reach) else {
-            *wh = WallHist::default();
+            // only slot 0 is used; slots past `n` are never read
+            wh.n = 0;
+            wh.slot[0].h = ContactHistory::default();
             return Acc::default();
         };
         wh.n = 1;
@@ -798,7 +799,6 @@ fn wall_contact(
     let old = *wh;
     let mut used = [false; MAX_WALL_CONTACTS];
     let mut acc = Acc::default();
-    *wh = WallHist::default();
     for (k, g) in geo.iter().take(m).enumerate() {
         let olds = &old.slot[..old.n as usize];
         let pick = olds

@@ -12,7 +12,7 @@ use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
-use super::super::world::{DampingIntegration, Flow, RunControl, SimConfig, Simulation};
+use super::super::world::{DampingIntegration, Flow, RunControl, Simulation};
 use super::factory::{fill_box, Rng};
 use super::paste::Paste;
 use super::protocol::max_speed;
@@ -185,14 +185,7 @@ impl BulkDensitySpec {
                 &self.beaker_material,
             ),
         ];
-        let config = SimConfig {
-            dt: ts.dt_s,
-            gravity: Vec3::new(0.0, 0.0, -9.81),
-            skin: 0.25 * r,
-            threads,
-            reorder: true,
-            damping_integration: self.damping_integration,
-        };
+        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
         let mut sim = Simulation::new(set, particles, &walls, config)?;
         let steps = (self.settle_s / ts.dt_s).ceil() as u64;
         let every = ((0.002 / ts.dt_s).round() as u64).max(1);
@@ -247,8 +240,8 @@ impl BulkDensitySpec {
             particle_radius_mm: Some(self.radius_mm()),
             ..self.clone()
         };
-        control.final_snapshot(&sim);
         Ok(finish(
+            control,
             "bulk_density",
             &spec,
             self.seed,

@@ -10,7 +10,7 @@ use super::super::contact::ContactModelSpec;
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Rotation, Wall, WallShape};
-use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
+use super::super::world::{DampingIntegration, RunControl, Simulation};
 use super::paste::Paste;
 use super::protocol::{lowest_z, settle_turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
@@ -174,14 +174,7 @@ impl DripDroopSpec {
             },
             &self.substrate,
         );
-        let config = SimConfig {
-            dt: ts.dt_s,
-            gravity: Vec3::new(0.0, 0.0, -9.81),
-            skin: 0.25 * r,
-            threads,
-            reorder: true,
-            damping_integration: self.damping_integration,
-        };
+        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
         let mut walls = vec![plate];
         let mut set = set;
         let plan = self
@@ -292,8 +285,8 @@ impl DripDroopSpec {
             particle_radius_mm: Some(self.radius_mm()),
             ..self.clone()
         };
-        control.final_snapshot(&sim);
         Ok(finish(
+            control,
             "drip_droop",
             &spec,
             self.seed,

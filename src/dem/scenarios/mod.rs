@@ -293,9 +293,11 @@ pub fn conventions() -> BTreeMap<String, String> {
     c
 }
 
-/// Fills the manifest and performance of a finished simulation.
+/// Fills the manifest and performance of a finished simulation (and hands
+/// its last state to the run's snapshot hook).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn finish(
+    control: &mut RunControl,
     kind: &str,
     spec: &impl Serialize,
     seed: u64,
@@ -305,6 +307,7 @@ pub(crate) fn finish(
     scalars: BTreeMap<String, f64>,
     series: BTreeMap<String, Series>,
 ) -> SimResult {
+    control.final_snapshot(sim);
     let set = &sim.materials;
     let mut models = Vec::new();
     let used: Vec<u16> = {

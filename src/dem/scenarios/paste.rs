@@ -8,6 +8,7 @@ use super::super::materials::{Material, MaterialSet, PASTE};
 use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::TimeStep;
 use super::super::vec3::Vec3;
+use super::super::world::{DampingIntegration, SimConfig};
 use super::factory::{fill_box, Rng};
 use super::{positive, MaterialSetRef, ScenarioError};
 
@@ -114,6 +115,24 @@ impl Paste {
             particle_mass,
             count,
         })
+    }
+}
+
+/// The step-loop settings every paste scenario uses: the paste's time step,
+/// gravity along −z, a skin of a quarter radius, slots reordered by cell.
+pub(crate) fn settling_config(
+    ts: &TimeStep,
+    radius: f64,
+    threads: usize,
+    damping_integration: DampingIntegration,
+) -> SimConfig {
+    SimConfig {
+        dt: ts.dt_s,
+        gravity: Vec3::new(0.0, 0.0, -9.81),
+        skin: 0.25 * radius,
+        threads,
+        reorder: true,
+        damping_integration,
     }
 }
 

@@ -351,9 +351,8 @@ impl PulloffSpec {
         let mut series = BTreeMap::new();
         series.insert("force_n".into(), f_series);
         series.insert("separation_m".into(), s_series);
-        control.final_snapshot(&sim);
         Ok(finish(
-            "pulloff", self, self.seed, &ts, &sim, outcome, scalars, series,
+            control, "pulloff", self, self.seed, &ts, &sim, outcome, scalars, series,
         ))
     }
 }
@@ -396,14 +395,7 @@ impl PulloffSpec {
         };
         let top0 = col_top + 2.0 * r;
         let walls = [plate(0.0, 1.0), plate(top0, -1.0)];
-        let config = SimConfig {
-            dt: ts.dt_s,
-            gravity: Vec3::new(0.0, 0.0, -9.81),
-            skin: 0.25 * r,
-            threads,
-            reorder: true,
-            damping_integration: self.damping_integration,
-        };
+        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
         let mut sim = Simulation::new(set, particles, &walls, config)?;
         let dt = ts.dt_s;
         let every = ((0.001 / dt).round() as u64).max(1);
@@ -533,14 +525,13 @@ impl PulloffSpec {
         let mut series = BTreeMap::new();
         series.insert("force_n".into(), f_series);
         series.insert("separation_m".into(), s_series);
-        control.final_snapshot(&sim);
         let spec = PulloffSpec {
             paste_mass_g: Some(self.mass_g()),
             layer_mm: Some(z_pressed * 1e3),
             ..self.clone()
         };
         Ok(finish(
-            "pulloff", &spec, self.seed, &ts, &sim, outcome, scalars, series,
+            control, "pulloff", &spec, self.seed, &ts, &sim, outcome, scalars, series,
         ))
     }
 }

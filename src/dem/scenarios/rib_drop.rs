@@ -14,7 +14,7 @@ use super::super::vec3::Vec3;
 use super::super::walls::mesh::TriMesh;
 use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
 use super::super::walls::{Rotation, Wall, WallShape};
-use super::super::world::{DampingIntegration, RunControl, SimConfig, Simulation};
+use super::super::world::{DampingIntegration, RunControl, Simulation};
 use super::paste::Paste;
 use super::protocol::{settle_turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
@@ -251,14 +251,7 @@ impl RibDropSpec {
             ),
             TapeSurface::Mesh => Wall::mesh(&self.tape_mesh()?, &self.substrate),
         };
-        let config = SimConfig {
-            dt: ts.dt_s,
-            gravity: Vec3::new(0.0, 0.0, -9.81),
-            skin: 0.25 * r,
-            threads,
-            reorder: true,
-            damping_integration: self.damping_integration,
-        };
+        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
         let mut walls = vec![tape];
         let mut set = set;
         let plan = self
@@ -377,9 +370,8 @@ impl RibDropSpec {
             particle_radius_mm: Some(self.radius_mm()),
             ..self.clone()
         };
-        control.final_snapshot(&sim);
         let mut result = finish(
-            "rib_drop", &spec, self.seed, &ts, &sim, outcome, scalars, series,
+            control, "rib_drop", &spec, self.seed, &ts, &sim, outcome, scalars, series,
         );
         result.maps.insert("thickness_mm".into(), map);
         Ok(result)
