@@ -613,26 +613,101 @@ pub fn response_column(
         .collect()
 }
 
-/// The JSON of an analysis, field for field the shape of `remora fit --json`:
-/// the fit's fields at the top level, then the extras.
-pub fn analysis_json(an: &doe::Analysis) -> String {
-    #[derive(Serialize)]
-    struct FitJson<'a> {
-        #[serde(flatten)]
-        fit: &'a doe::FitResult,
-        fit_summary: &'a Option<doe::summary::FitSummary>,
-        reduction: &'a Option<doe::reduce::Reduction>,
-        box_cox: &'a Option<doe::boxcox::BoxCox>,
-        ridge: &'a Option<doe::canonical::Ridge>,
+/// What one response of a finished study gives: its analysis, or why there is
+/// none. One response without an analysis never costs the others theirs.
+#[derive(Debug, Clone)]
+pub enum ResponseAnalysis {
+    Fitted(Box<doe::Analysis>),
+    /// The response does not vary over the design (range zero or inside
+    /// rounding): no ANOVA exists, and its goal cannot steer the optimum.
+    Constant {
+        response: String,
+        value: f64,
+        runs: usize,
+        reason: String,
+    },
+    /// It varies, but the model cannot be fitted to it (aliased or singular
+    /// terms, too few runs), or the results do not hold it.
+    NotEstimable {
+        response: String,
+        reason: String,
+    },
+}
+
+impl ResponseAnalysis {
+    pub fn response(&self) -> &str {
+        match self {
+            ResponseAnalysis::Fitted(a) => &a.fit.response,
+            ResponseAnalysis::Constant { response, .. }
+            | ResponseAnalysis::NotEstimable { response, .. } => response,
+        }
     }
-    serde_json::to_string(&FitJson {
-        fit: &an.fit,
-        fit_summary: &an.fit_summary,
-        reduction: &an.reduction,
-        box_cox: &an.box_cox,
-        ridge: &an.ridge,
-    })
-    .unwrap_or_else(|_| "null".into())
+
+    pub fn fitted(&self) -> Option<&doe::Analysis> {
+        match self {
+            ResponseAnalysis::Fitted(a) => Some(a),
+            _ => None,
+        }
+    }
+
+    /// Why there is no analysis (`None` when there is one).
+    pub fn reason(&self) -> Option<&str> {
+        match self {
+            ResponseAnalysis::Fitted(_) => None,
+            ResponseAnalysis::Constant { reason, .. }
+            | ResponseAnalysis::NotEstimable { reason, .. } => Some(reason),
+        }
+    }
+
+    /// The JSON: an analysis in the shape of `remora fit --json` (with
+    /// `constant: false, estimable: true`), or `{response, constant, estimable,
+    /// reason}` (and `value`, `runs` for a constant response).
+    pub fn to_json(&self) -> Value {
+        match self {
+            ResponseAnalysis::Fitted(a) => serde_json::to_value(a.json()).unwrap_or(Value::Null),
+            ResponseAnalysis::Constant {
+                response,
+                value,
+                runs,
+                reason,
+            } => serde_json::json!({
+                "response": response, "constant": true, "estimable": false,
+                "value": number(*value), "runs": runs, "reason": reason,
+            }),
+            ResponseAnalysis::NotEstimable { response, reason } => serde_json::json!({
+                "response": response, "constant": false, "estimable": false, "reason": reason,
+            }),
+        }
+    }
+}
+
+/// Analyses one response of a finished study's runs. A constant response, a
+/// model the runs cannot support and a scalar the results lack are outcomes,
+/// not errors.
+pub fn analyze_response(
+    design: &Design,
+    results: &BTreeMap<usize, BTreeMap<String, f64>>,
+    response: &str,
+    opts: &AnalysisOptions,
+) -> ResponseAnalysis {
+    let not_estimable = |reason: String| ResponseAnalysis::NotEstimable {
+        response: response.to_string(),
+        reason,
+    };
+    let ys = match response_column(design, results, response) {
+        Ok(ys) => ys,
+        Err(m) => return not_estimable(m),
+    };
+    match doe::analyze_design(design, response, &ys, opts) {
+        Ok(a) => ResponseAnalysis::Fitted(Box::new(a)),
+        Err(e @ DoeError::ConstantResponse { value, runs, .. }) => ResponseAnalysis::Constant {
+            response: response.to_string(),
+            value,
+            runs,
+            reason: e.to_string(),
+        },
+        Err(e) => not_estimable(format!("the model cannot be fitted: {e}")),
+    }
 }
 
 /// A ranked optimum as the API reports it.
@@ -647,36 +722,116 @@ pub struct SolutionView {
     pub intervals: Vec<doe::optimize::ResponsePrediction>,
 }
 
-/// Fits every response with a goal and maximises the overall desirability.
+/// A goal the optimum leaves out, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkippedGoal {
+    pub response: String,
+    pub reason: String,
+}
+
+/// The optimum of a finished study: the solutions over the goals that can take
+/// part, the goals left out and why, and warnings on the rest.
+#[derive(Debug, Clone)]
+pub struct OptimumOutcome {
+    /// The fits of the responses whose goals take part.
+    pub fits: Vec<doe::FitResult>,
+    /// `None` when no goal is left (then `reason` says why).
+    pub optimization: Option<doe::optimize::Optimization>,
+    pub skipped: Vec<SkippedGoal>,
+    /// Each skipped goal, and each response whose range is not above its
+    /// replicate noise, in one sentence that names it.
+    pub warnings: Vec<String>,
+    /// Why there are no solutions.
+    pub reason: Option<String>,
+}
+
+/// Fits every response with a goal and maximises the overall desirability over
+/// the goals that can take part: a goal on a constant response, on a response
+/// the model cannot be fitted to, or whose limits cannot be resolved is left
+/// out with a warning that names it. When none is left the outcome has no
+/// optimisation and says why.
 pub fn optimum(
     spec: &StudySpec,
     design: &Design,
     results: &BTreeMap<usize, BTreeMap<String, f64>>,
-) -> Result<(Vec<doe::FitResult>, doe::optimize::Optimization), FieldError> {
+) -> OptimumOutcome {
+    let mut out = OptimumOutcome {
+        fits: Vec::new(),
+        optimization: None,
+        skipped: Vec::new(),
+        warnings: Vec::new(),
+        reason: None,
+    };
     if spec.goals.is_empty() {
-        return Err(FieldError::new(
-            "goals",
-            "the study has no goals to optimise",
-        ));
+        out.reason = Some("the study has no goals to optimise".into());
+        return out;
     }
     let opts = analysis_options(spec.design.model.clone(), None);
-    let mut fits = Vec::new();
+    let mut goals = Vec::new();
     for g in &spec.goals {
-        let ys = response_column(design, results, &g.response)
-            .map_err(|m| FieldError::new("responses", m))?;
-        let an = doe::analyze_design(design, &g.response, &ys, &opts)
-            .map_err(|e| FieldError::new("design.model", e.to_string()))?;
-        fits.push(an.fit);
+        let an = analyze_response(design, results, &g.response, &opts);
+        let skip = match an.fitted() {
+            None => an.reason().map(str::to_string),
+            Some(a) => {
+                let goal = g.to_doe();
+                let resolved = if goal.goal == Goal::None {
+                    Ok(())
+                } else {
+                    doe::optimize::resolve_goals(
+                        std::slice::from_ref(&a.fit),
+                        std::slice::from_ref(&goal),
+                    )
+                    .map(|_| ())
+                };
+                match resolved {
+                    Err(e) => Some(e.to_string()),
+                    Ok(()) => {
+                        if let Some(n) = a.noise.as_ref().filter(|n| n.noise_limited) {
+                            out.warnings.push(format!(
+                                "`{}` takes part in the optimum but {}",
+                                g.response,
+                                n.verdict.trim_start_matches("NOT ABOVE NOISE: ")
+                            ));
+                        }
+                        out.fits.push(a.fit.clone());
+                        goals.push(goal);
+                        None
+                    }
+                }
+            }
+        };
+        if let Some(reason) = skip {
+            out.warnings.push(format!(
+                "the goal on `{}` is left out of the desirability: {reason}",
+                g.response
+            ));
+            out.skipped.push(SkippedGoal {
+                response: g.response.clone(),
+                reason,
+            });
+        }
     }
-    let goals: Vec<_> = spec.goals.iter().map(GoalSpec::to_doe).collect();
+    if goals.is_empty() {
+        out.reason = Some(format!(
+            "no goal is left to optimise: the goal on {} was left out (see skipped_goals for why)",
+            out.skipped
+                .iter()
+                .map(|s| format!("`{}`", s.response))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        return out;
+    }
     let oo = doe::optimize::OptimizeOptions {
         seed: spec.design.seed.unwrap_or(1),
         max_solutions: 5,
         ..Default::default()
     };
-    let opt = doe::optimize::optimize(&fits, &goals, &oo)
-        .map_err(|e| FieldError::new("goals", e.to_string()))?;
-    Ok((fits, opt))
+    match doe::optimize::optimize(&out.fits, &goals, &oo) {
+        Ok(o) => out.optimization = Some(o),
+        Err(e) => out.reason = Some(format!("the optimisation has no solution: {e}")),
+    }
+    out
 }
 
 impl SolutionView {
@@ -758,5 +913,110 @@ mod tests {
         assert!(e.field.starts_with("factors[0]"), "{e:?}");
         let e = parse_json::<StudySpec>(br#"{"name":"x"}"#).unwrap_err();
         assert_eq!(e.field, "factors", "{e:?}");
+    }
+
+    /// Results of every design point: `flat` constant, `bowl` a quadratic with
+    /// its minimum inside the cube at coded (0.5, 0, 0), `noisy` missing.
+    fn results(plan: &Plan) -> BTreeMap<usize, BTreeMap<String, f64>> {
+        plan.design
+            .runs
+            .iter()
+            .map(|r| {
+                let x = &r.coded;
+                let bowl = 1.0 + (x[0] - 0.5).powi(2) + x[1].powi(2) + 0.5 * x[2].powi(2);
+                let m = BTreeMap::from([("flat".to_string(), 12.5), ("bowl".to_string(), bowl)]);
+                (r.std_order, m)
+            })
+            .collect()
+    }
+
+    fn two_goal_study(goals: &[(&str, Goal)]) -> StudySpec {
+        let mut s = study();
+        s.responses = vec!["flat".into(), "bowl".into(), "noisy".into()];
+        s.goals = goals
+            .iter()
+            .map(|(r, g)| GoalSpec {
+                response: r.to_string(),
+                goal: *g,
+                low: None,
+                high: None,
+                target: None,
+                weight_low: 1.0,
+                weight_high: 1.0,
+                importance: 3,
+            })
+            .collect();
+        s
+    }
+
+    #[test]
+    fn a_constant_response_is_reported_and_left_out_of_the_optimum() {
+        let s = two_goal_study(&[("flat", Goal::Minimize), ("bowl", Goal::Minimize)]);
+        let plan = s.plan().unwrap();
+        let res = results(&plan);
+        let opts = analysis_options(ModelSpec::Quadratic, None);
+        let flat = analyze_response(&plan.design, &res, "flat", &opts);
+        assert!(
+            matches!(flat, ResponseAnalysis::Constant { value, runs: 15, .. } if value == 12.5),
+            "{flat:?}"
+        );
+        let j = flat.to_json();
+        assert_eq!(j["constant"], true);
+        assert_eq!(j["value"], 12.5);
+        assert!(j["reason"].as_str().unwrap().contains("no ANOVA"), "{j}");
+        let bowl = analyze_response(&plan.design, &res, "bowl", &opts);
+        assert_eq!(bowl.to_json()["constant"], false);
+        assert!(bowl.fitted().is_some());
+
+        let o = optimum(&s, &plan.design, &res);
+        assert_eq!(o.skipped.len(), 1);
+        assert_eq!(o.skipped[0].response, "flat");
+        assert!(o.warnings[0].contains("`flat`"), "{:?}", o.warnings);
+        assert!(o.reason.is_none());
+        let opt = o.optimization.unwrap();
+        assert_eq!(opt.goals.len(), 1);
+        // the bowl's minimum (1 at coded (0.5, 0, 0)) lies below every observed
+        // value, so the best solution reaches full desirability there
+        let best = &opt.solutions[0];
+        let low = opt.goals[0].low;
+        assert!(best.desirability > 0.999, "{best:?}");
+        assert!(best.responses[0].predicted <= low + 1e-9, "{best:?}");
+    }
+
+    #[test]
+    fn with_no_goal_left_the_optimum_says_why() {
+        let s = two_goal_study(&[("flat", Goal::Maximize), ("noisy", Goal::Minimize)]);
+        let plan = s.plan().unwrap();
+        let res = results(&plan);
+        let o = optimum(&s, &plan.design, &res);
+        assert!(o.optimization.is_none());
+        assert_eq!(o.skipped.len(), 2);
+        // a response the results do not hold is not estimable, and says so
+        assert!(
+            o.skipped[1].reason.contains("no scalar `noisy`"),
+            "{:?}",
+            o.skipped
+        );
+        let why = o.reason.unwrap();
+        assert!(why.contains("`flat`") && why.contains("`noisy`"), "{why}");
+        let mut none = s.clone();
+        none.goals.clear();
+        assert!(optimum(&none, &plan.design, &res).reason.is_some());
+    }
+
+    #[test]
+    fn a_model_the_runs_cannot_support_is_not_estimable_and_keeps_the_others() {
+        let s = two_goal_study(&[("bowl", Goal::Minimize)]);
+        let plan = s.plan().unwrap();
+        let res = results(&plan);
+        let cubic = analysis_options(ModelSpec::Cubic, None);
+        let an = analyze_response(&plan.design, &res, "bowl", &cubic);
+        match &an {
+            ResponseAnalysis::NotEstimable { reason, .. } => {
+                assert!(reason.contains("cannot be fitted"), "{reason}")
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(an.to_json()["estimable"], false);
     }
 }

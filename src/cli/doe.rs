@@ -498,32 +498,11 @@ fn run_fit(a: FitArgs) -> Result<()> {
     let an = doe::analyze(&obs, &opts)
         .with_context(|| format!("fitting '{}' in {}", a.response, a.data))?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&analysis_json(&an))?);
+        println!("{}", serde_json::to_string_pretty(&an.json())?);
     } else {
         print!("{}", render_analysis(&an, a.diagnostics));
     }
     Ok(())
-}
-
-/// The JSON contract: the fit's fields at the top level (in their order) plus the extras.
-#[derive(serde::Serialize)]
-struct FitJson<'a> {
-    #[serde(flatten)]
-    fit: &'a FitResult,
-    fit_summary: &'a Option<doe::summary::FitSummary>,
-    reduction: &'a Option<doe::reduce::Reduction>,
-    box_cox: &'a Option<doe::boxcox::BoxCox>,
-    ridge: &'a Option<doe::canonical::Ridge>,
-}
-
-fn analysis_json(an: &Analysis) -> FitJson<'_> {
-    FitJson {
-        fit: &an.fit,
-        fit_summary: &an.fit_summary,
-        reduction: &an.reduction,
-        box_cox: &an.box_cox,
-        ridge: &an.ridge,
-    }
 }
 
 fn num(v: Option<f64>, w: usize) -> String {
@@ -871,6 +850,9 @@ pub(crate) fn render_analysis(an: &Analysis, diagnostics: bool) -> String {
             "\nBox-Cox: best lambda {:.3} (95% CI {:.2} .. {:.2}); recommended transform: {}",
             b.best_lambda, b.ci_low, b.ci_high, b.recommendation
         );
+    }
+    if let Some(n) = &an.noise {
+        let _ = writeln!(s, "\nReplicate noise: {}", n.verdict);
     }
     s
 }

@@ -5,6 +5,7 @@ pub mod doe;
 pub mod geometry;
 pub mod serve;
 pub mod sim;
+pub mod study;
 
 use clap::{Parser, Subcommand};
 
@@ -30,14 +31,17 @@ pub enum Command {
     Doe(doe::DoeCommand),
     /// The HTTP study service (REST API, job queue, SQLite).
     Serve(serve::ServeArgs),
-    /// Studies offline (`remora study run FILE.json`).
-    Study(serve::StudyArgs),
+    /// Studies offline (`remora study run FILE.json`, `remora study resume DB`).
+    Study(study::StudyArgs),
 }
 
 /// Parses the command line, runs the command and returns the process exit code.
 /// Errors are printed as one line on stderr.
 pub fn main_entry() -> i32 {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve(_)) {
+        default_sigpipe();
+    }
     init_tracing();
     let result = match cli.command {
         Command::Simulate(a) => sim::run_simulate(a),
@@ -46,7 +50,7 @@ pub fn main_entry() -> i32 {
         Command::Geometry(a) => geometry::run(a),
         Command::Doe(c) => doe::run(c),
         Command::Serve(a) => serve::run_serve(a),
-        Command::Study(a) => serve::run_study(a),
+        Command::Study(a) => study::run(a),
     };
     match result {
         Ok(()) => 0,
@@ -54,8 +58,37 @@ pub fn main_entry() -> i32 {
             // One line: the chain of causes joined, so scripts can grep it.
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("error: {msg}");
-            1
+            e.downcast_ref::<Exit>().map_or(1, |x| x.code)
         }
+    }
+}
+
+/// An error that ends the process with its own exit code (`remora study`
+/// names the step that failed by it).
+#[derive(Debug)]
+pub struct Exit {
+    pub code: i32,
+    /// The step that failed (`runs`, `analysis`, `optimum`, `confirmation`).
+    pub step: &'static str,
+    pub message: String,
+}
+
+impl std::fmt::Display for Exit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.step, self.message)
+    }
+}
+
+impl std::error::Error for Exit {}
+
+/// A closed pipe ends a command quietly, as it does other Unix tools
+/// (`remora scenario example pulloff | head -5`), instead of a panic in
+/// `println!`. Not for `serve`, which must outlive its clients' sockets.
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: resetting a signal's disposition before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 

@@ -1,14 +1,12 @@
-//! `remora serve` (the HTTP service) and `remora study run FILE` (the same
-//! study code path offline: a temporary database, in-process workers, a
-//! progress bar, then the analysis and the optimum).
+//! `remora serve`: the HTTP service (and the queue settings `remora study`
+//! shares).
 
 use crate::api::{self, ApiConfig, AppState};
 use crate::jobs::{QueueConfig, Service};
 use crate::store::Store;
 use anyhow::{bail, Context, Result};
-use clap::{Args, Subcommand};
+use clap::Args;
 use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -37,7 +35,7 @@ pub struct QueueArgs {
 }
 
 impl QueueArgs {
-    fn config(&self) -> Result<QueueConfig> {
+    pub(crate) fn config(&self) -> Result<QueueConfig> {
         if self.workers == 0 {
             bail!("--workers: must be at least 1");
         }
@@ -68,7 +66,7 @@ pub struct ServeArgs {
     /// Address to listen on (port 0: any free port; the chosen one is printed).
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub bind: String,
-    /// SQLite database (created on first start).
+    /// SQLite database, a file path or a sqlite:// URL (created on first start).
     #[arg(long, default_value = "sqlite://./remora-data/remora.db")]
     pub db: String,
     #[command(flatten)]
@@ -81,33 +79,7 @@ pub struct ServeArgs {
     pub cors_origins: Vec<String>,
 }
 
-#[derive(Debug, Args)]
-pub struct StudyArgs {
-    #[command(subcommand)]
-    pub command: StudyCommand,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum StudyCommand {
-    /// Run a study offline (no server) and print the analysis and the optimum.
-    Run(StudyRunArgs),
-}
-
-#[derive(Debug, Args)]
-pub struct StudyRunArgs {
-    /// The study JSON (as posted to /api/v1/studies).
-    pub file: PathBuf,
-    /// Keep the runs in this database instead of a temporary one.
-    #[arg(long)]
-    pub db: Option<String>,
-    #[command(flatten)]
-    pub queue: QueueArgs,
-    /// Print one JSON object {study, analysis: {response: ...}, optimum}.
-    #[arg(long)]
-    pub json: bool,
-}
-
-fn runtime() -> Result<tokio::runtime::Runtime> {
+pub(crate) fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -140,7 +112,7 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
     let qcfg = a.queue.config()?;
     let rt = runtime()?;
     rt.block_on(async move {
-        let store = Store::open(&a.db).await?;
+        let store = Store::open(&db_url(&a.db)).await?;
         let svc = Service::new(store, qcfg);
         svc.queue.start();
         let state = AppState {
@@ -204,141 +176,11 @@ async fn shutdown() {
     }
 }
 
-pub fn run_study(a: StudyArgs) -> Result<()> {
-    let StudyCommand::Run(a) = a.command;
-    let text =
-        std::fs::read(&a.file).with_context(|| format!("cannot read {}", a.file.display()))?;
-    let spec: crate::study::StudySpec = crate::study::parse_json(&text)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", a.file.display()))?;
-    let qcfg = a.queue.config()?;
-    let tmp = tempdir()?;
-    let db = match &a.db {
-        Some(d) => d.clone(),
-        None => format!("sqlite://{}", tmp.join("study.db").display()),
-    };
-    let rt = runtime()?;
-    let res = rt.block_on(async move {
-        let store = Store::open(&db).await?;
-        let svc = Service::new(store, qcfg);
-        svc.queue.start();
-        let responses = spec.responses.clone();
-        let has_goals = !spec.goals.is_empty();
-        let id = svc
-            .create_study(spec)
-            .await
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let bar = (!a.json).then(|| {
-            let b = indicatif::ProgressBar::new(1000);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{spinner} {msg} [{bar:40}] {percent}% ({elapsed} elapsed, eta {eta})",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b
-        });
-        let status = loop {
-            let s = svc
-                .get_study(&id)
-                .await
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
-            if let Some(b) = &bar {
-                b.set_position((s.progress * 1000.0) as u64);
-                b.set_message(format!(
-                    "{} runs done of {}",
-                    s.counts.get("succeeded").copied().unwrap_or(0),
-                    s.runs.as_ref().map_or(0, Vec::len)
-                ));
-            }
-            if matches!(s.status.as_str(), "succeeded" | "failed" | "cancelled") {
-                break s;
-            }
-            tokio::time::sleep(Duration::from_millis(200)).await;
-        };
-        if let Some(b) = &bar {
-            b.finish_and_clear();
-        }
-        if status.status != "succeeded" {
-            let errs: Vec<String> = status
-                .runs
-                .unwrap_or_default()
-                .iter()
-                .filter_map(|r| r.error.clone().map(|e| format!("run {}: {e}", r.std_order)))
-                .collect();
-            bail!("study {}: {}", status.status, errs.join("; "));
-        }
-        let mut analyses = Vec::new();
-        for r in &responses {
-            let an = svc
-                .analyze(&id, Some(r), None, None)
-                .await
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
-            analyses.push((r.clone(), an));
-        }
-        let optimum = if has_goals {
-            // wait for the confirmation run
-            let mut o = svc.optimum(&id).await.map_err(|e| anyhow::anyhow!("{e}"))?;
-            for _ in 0..600 {
-                let st = o["confirmation"]["status"].as_str().unwrap_or("");
-                if !matches!(st, "queued" | "running") {
-                    break;
-                }
-                tokio::time::sleep(Duration::from_millis(200)).await;
-                o = svc.optimum(&id).await.map_err(|e| anyhow::anyhow!("{e}"))?;
-            }
-            Some(o)
-        } else {
-            None
-        };
-        let csv = svc
-            .runs_csv(&id)
-            .await
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        Ok::<_, anyhow::Error>((status.id, analyses, optimum, csv))
-    });
-    let _ = std::fs::remove_dir_all(&tmp);
-    let (id, analyses, optimum, csv) = res?;
-    if a.json {
-        let mut m = serde_json::Map::new();
-        for (r, an) in &analyses {
-            m.insert(
-                r.clone(),
-                serde_json::from_str(&crate::study::analysis_json(an))?,
-            );
-        }
-        println!(
-            "{}",
-            serde_json::json!({"study": id, "analysis": m, "optimum": optimum, "runs_csv": csv})
-        );
-        return Ok(());
+/// A `--db` value as a SQLite URL: a `sqlite:` URL as given, anything else a file path.
+pub(crate) fn db_url(db: &str) -> String {
+    if db.starts_with("sqlite:") {
+        db.to_string()
+    } else {
+        format!("sqlite://{db}")
     }
-    println!("Runs\n{csv}");
-    for (r, an) in &analyses {
-        println!("== {r} ==");
-        print!("{}", super::doe::render_analysis(an, false));
-    }
-    if let Some(o) = optimum {
-        println!("== Optimum ==");
-        for s in o["solutions"].as_array().into_iter().flatten().take(5) {
-            println!(
-                "Solution {}  desirability {:.4}",
-                s["rank"],
-                s["desirability"].as_f64().unwrap_or(f64::NAN)
-            );
-            for (k, v) in s["factors"].as_object().into_iter().flatten() {
-                println!("    {k} = {v}");
-            }
-            for (k, v) in s["predicted"].as_object().into_iter().flatten() {
-                println!("    predicted {k} = {v}");
-            }
-        }
-        println!("Confirmation: {}", o["confirmation"]);
-    }
-    Ok(())
-}
-
-fn tempdir() -> Result<PathBuf> {
-    let p = std::env::temp_dir().join(format!("remora-study-{}", uuid::Uuid::new_v4().simple()));
-    std::fs::create_dir_all(&p).with_context(|| format!("cannot create {}", p.display()))?;
-    Ok(p)
 }

@@ -29,6 +29,12 @@ pub enum DoeError {
     Data(String),
     #[error("{0}")]
     Numerical(String),
+    #[error("response '{name}' is constant: all {runs} runs gave {value} (to rounding), so it has no variance to analyse and no ANOVA or fit exists for it")]
+    ConstantResponse {
+        name: String,
+        value: f64,
+        runs: usize,
+    },
     #[error("invalid goal: {0}")]
     InvalidGoal(String),
 }

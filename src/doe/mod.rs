@@ -21,6 +21,7 @@ pub mod factor;
 pub mod fit;
 mod linalg;
 pub mod model;
+pub mod noise;
 pub mod optimize;
 pub mod reduce;
 pub mod summary;
@@ -70,6 +71,42 @@ pub struct Analysis {
     pub box_cox: Option<boxcox::BoxCox>,
     /// Ridge analysis, when the stationary point lies outside the coded cube (or does not exist).
     pub ridge: Option<canonical::Ridge>,
+    /// The response's range over the design against its replicate noise.
+    #[serde(default)]
+    pub noise: Option<noise::NoiseCheck>,
+}
+
+/// The JSON contract of an analysis (`remora fit --json`, the service's
+/// `/analysis`): the fit's fields at the top level (in their order), then the
+/// extras, then `constant: false` (a constant response has no analysis; callers
+/// report it as `constant: true` with its value, see [`DoeError::ConstantResponse`]).
+#[derive(Serialize)]
+pub struct AnalysisJson<'a> {
+    #[serde(flatten)]
+    pub fit: &'a FitResult,
+    pub fit_summary: &'a Option<summary::FitSummary>,
+    pub reduction: &'a Option<reduce::Reduction>,
+    pub box_cox: &'a Option<boxcox::BoxCox>,
+    pub ridge: &'a Option<canonical::Ridge>,
+    pub noise: &'a Option<noise::NoiseCheck>,
+    pub constant: bool,
+    pub estimable: bool,
+}
+
+impl Analysis {
+    /// The analysis in its JSON shape ([`AnalysisJson`]).
+    pub fn json(&self) -> AnalysisJson<'_> {
+        AnalysisJson {
+            fit: &self.fit,
+            fit_summary: &self.fit_summary,
+            reduction: &self.reduction,
+            box_cox: &self.box_cox,
+            ridge: &self.ridge,
+            noise: &self.noise,
+            constant: false,
+            estimable: true,
+        }
+    }
 }
 
 /// Observations from a design and the responses of its runs (in the design's
@@ -110,7 +147,17 @@ pub fn analyze_design(
 ///
 /// `obs` holds the factors (their low/high define the coding), the runs in actual
 /// units and the response.
+///
+/// A response that does not vary (see [`noise::constant_value`]) has no ANOVA:
+/// it is refused with [`DoeError::ConstantResponse`], which carries its value.
 pub fn analyze(obs: &Observations, opts: &AnalysisOptions) -> Result<Analysis, DoeError> {
+    if let Some(value) = noise::constant_value(&obs.response) {
+        return Err(DoeError::ConstantResponse {
+            name: obs.response_name.clone(),
+            value,
+            runs: obs.response.len(),
+        });
+    }
     let terms = opts.model.terms(obs.factors.len())?;
     let (fit, reduction) = match opts.reduce_alpha {
         Some(alpha) => {
@@ -140,5 +187,6 @@ pub fn analyze(obs: &Observations, opts: &AnalysisOptions) -> Result<Analysis, D
         fit_summary,
         box_cox,
         ridge,
+        noise: Some(noise::noise_check(obs)),
     })
 }

@@ -279,6 +279,11 @@ impl Service {
         })
     }
 
+    /// The study as it was posted (defaults filled in).
+    pub async fn study_spec(&self, id: &str) -> Result<StudySpec> {
+        parse_json(&self.study_row(id).await?.spec)
+    }
+
     pub async fn get_study(&self, id: &str) -> Result<StudyOut> {
         let row = self.study_row(id).await?;
         let runs = self.store.study_runs(id).await?;
@@ -366,13 +371,16 @@ impl Service {
     }
 
     /// ANOVA and statistics of one response (the study's model unless `model`).
+    /// A constant response, or one the study's own model cannot be fitted to,
+    /// is an outcome ([`study::ResponseAnalysis`]); a `model` or `reduce` the
+    /// caller asked for that the runs cannot support is an invalid `model`.
     pub async fn analyze(
         &self,
         id: &str,
         response: Option<&str>,
         model: Option<crate::doe::ModelSpec>,
         reduce: Option<f64>,
-    ) -> Result<crate::doe::Analysis> {
+    ) -> Result<study::ResponseAnalysis> {
         let (_, spec, design, results) = self.finished(id).await?;
         let response = match response {
             Some(r) => {
@@ -390,19 +398,23 @@ impl Service {
             }
             None => spec.responses[0].clone(),
         };
-        let ys = study::response_column(&design, &results, &response)
-            .map_err(|m| FieldError::new("response", m))?;
+        let asked = model.is_some() || reduce.is_some();
         let opts = study::analysis_options(model.unwrap_or(spec.design.model.clone()), reduce);
         let an = tokio::task::spawn_blocking(move || {
-            crate::doe::analyze_design(&design, &response, &ys, &opts)
+            study::analyze_response(&design, &results, &response, &opts)
         })
         .await
-        .map_err(|e| ServiceError::Internal(e.to_string()))?
-        .map_err(|e| FieldError::new("model", e.to_string()))?;
-        Ok(an)
+        .map_err(|e| ServiceError::Internal(e.to_string()))?;
+        match an {
+            study::ResponseAnalysis::NotEstimable { reason, .. } if asked => {
+                Err(FieldError::new("model", reason).into())
+            }
+            an => Ok(an),
+        }
     }
 
-    /// [`Service::analyze`] as the JSON of `remora fit --json`.
+    /// [`Service::analyze`] as JSON (`remora fit --json`'s shape, or the
+    /// constant / not-estimable outcome).
     pub async fn analysis(
         &self,
         id: &str,
@@ -411,70 +423,96 @@ impl Service {
         reduce: Option<f64>,
     ) -> Result<String> {
         let an = self.analyze(id, response, model, reduce).await?;
-        Ok(study::analysis_json(&an))
+        Ok(an.to_json().to_string())
     }
 
-    /// Ranked solutions and the confirmation run (queued on first need).
+    /// Ranked solutions over the goals that can take part, the goals left out
+    /// (`skipped_goals`, `warnings`), `reason` when there is no solution, and the
+    /// confirmation run (queued on first need). Answers for every study that
+    /// succeeded, whatever its responses did.
     pub async fn optimum(&self, id: &str) -> Result<Value> {
         let (row, spec, design, results) = self.finished(id).await?;
         let spec2 = spec.clone();
-        let (fits, opt) =
-            tokio::task::spawn_blocking(move || study::optimum(&spec2, &design, &results))
-                .await
-                .map_err(|e| ServiceError::Internal(e.to_string()))??;
-        let names = opt.factors.clone();
-        let solutions: Vec<SolutionView> = opt
-            .solutions
-            .iter()
-            .map(|s| SolutionView::from_solution(&names, s))
-            .collect();
+        let out = tokio::task::spawn_blocking(move || study::optimum(&spec2, &design, &results))
+            .await
+            .map_err(|e| ServiceError::Internal(e.to_string()))?;
+        let names: Vec<String> = spec.doe_factors().into_iter().map(|f| f.name).collect();
+        let (goals, solutions): (Value, Vec<SolutionView>) = match &out.optimization {
+            Some(opt) => (
+                serde_json::to_value(&opt.goals).unwrap_or_default(),
+                opt.solutions
+                    .iter()
+                    .map(|s| SolutionView::from_solution(&names, s))
+                    .collect(),
+            ),
+            None => (Value::Array(vec![]), vec![]),
+        };
         let mut confirmation = serde_json::json!({"status": "not_queued"});
         let job_id = match row.confirmation_job_id {
             Some(j) => Some(j),
-            None => {
+            None if out.optimization.is_some() => {
                 self.maybe_confirm(id).await?;
                 self.study_row(id).await?.confirmation_job_id
             }
+            None => None,
         };
         if let Some(jid) = job_id {
-            let job = self.get_job(&jid).await?;
-            let row = self.study_row(id).await?;
-            let point: Vec<f64> = parse_json(row.confirmation_point.as_deref().unwrap_or("[]"))?;
-            let mut c = serde_json::json!({
-                "job_id": jid,
-                "status": job.state,
-                "factors": names.iter().cloned().zip(point.iter().copied()).collect::<BTreeMap<_, _>>(),
-            });
-            if job.state == "succeeded" {
-                let scalars: BTreeMap<String, f64> = match self.store.job_result(&jid).await? {
-                    Some(r) => parse_json::<Value>(&r)?
-                        .get("scalars")
-                        .cloned()
-                        .and_then(|v| serde_json::from_value(v).ok())
-                        .unwrap_or_default(),
-                    None => BTreeMap::new(),
-                };
-                let coded: Vec<f64> = fits.first().map(|f| f.to_coded(&point)).unwrap_or_default();
-                let mut checks = Vec::new();
-                for fit in &fits {
-                    if let Some(&y) = scalars.get(&fit.response) {
-                        let v = crate::doe::optimize::confirm(fit, &coded, &[y], 0.95)
-                            .map_err(|e| ServiceError::Internal(e.to_string()))?;
-                        checks.push(v);
-                    }
-                }
-                c["observed"] = serde_json::to_value(&scalars).unwrap_or_default();
-                c["inside_prediction_interval"] = Value::Bool(checks.iter().all(|v| v.inside));
-                c["checks"] = serde_json::to_value(&checks).unwrap_or_default();
-            }
-            confirmation = c;
+            confirmation = self.confirmation(id, &jid, &names, &out.fits).await?;
         }
         Ok(serde_json::json!({
             "factors": names,
-            "goals": opt.goals,
+            "goals": goals,
             "solutions": solutions,
+            "skipped_goals": out.skipped,
+            "warnings": out.warnings,
+            "reason": out.reason,
             "confirmation": confirmation,
         }))
+    }
+
+    /// The confirmation run's state; once it succeeded, its observed scalars
+    /// checked against the prediction intervals of the fits.
+    async fn confirmation(
+        &self,
+        id: &str,
+        jid: &str,
+        names: &[String],
+        fits: &[crate::doe::FitResult],
+    ) -> Result<Value> {
+        let job = self.get_job(jid).await?;
+        let row = self.study_row(id).await?;
+        let point: Vec<f64> = parse_json(row.confirmation_point.as_deref().unwrap_or("[]"))?;
+        let mut c = serde_json::json!({
+            "job_id": jid,
+            "status": job.state,
+            "factors": names.iter().cloned().zip(point.iter().copied()).collect::<BTreeMap<_, _>>(),
+        });
+        if job.state == "failed" {
+            c["error"] = serde_json::to_value(&job.error).unwrap_or_default();
+        }
+        if job.state == "succeeded" {
+            let scalars: BTreeMap<String, f64> = match self.store.job_result(jid).await? {
+                Some(r) => parse_json::<Value>(&r)?
+                    .get("scalars")
+                    .cloned()
+                    .and_then(|v| serde_json::from_value(v).ok())
+                    .unwrap_or_default(),
+                None => BTreeMap::new(),
+            };
+            let mut checks = Vec::new();
+            for fit in fits {
+                if let Some(&y) = scalars.get(&fit.response) {
+                    let coded = fit.to_coded(&point);
+                    let v = crate::doe::optimize::confirm(fit, &coded, &[y], 0.95)
+                        .map_err(|e| ServiceError::Internal(e.to_string()))?;
+                    checks.push(v);
+                }
+            }
+            c["observed"] = serde_json::to_value(&scalars).unwrap_or_default();
+            c["inside_prediction_interval"] = Value::Bool(checks.iter().all(|v| v.inside));
+            c["checks"] = serde_json::to_value(&checks).unwrap_or_default();
+        }
+        Ok(c)
     }
 
     /// When every design point has succeeded and the study has goals, queues one
@@ -495,10 +533,11 @@ impl Service {
         let spec2 = spec.clone();
         let best = tokio::task::spawn_blocking(move || {
             study::optimum(&spec2, &design, &results)
-                .map(|(_, o)| o.solutions.first().map(|s| s.actual.clone()))
+                .optimization
+                .and_then(|o| o.solutions.first().map(|s| s.actual.clone()))
         })
         .await
-        .map_err(|e| ServiceError::Internal(e.to_string()))??;
+        .map_err(|e| ServiceError::Internal(e.to_string()))?;
         let Some(point) = best else { return Ok(()) };
         let scenario = study::scenario_at(&spec, &point)?;
         let particles = self.check_particles("scenario", &scenario)?;

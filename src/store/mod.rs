@@ -47,6 +47,13 @@ fn migrator() -> sqlx::migrate::Migrator {
     }
 }
 
+/// The file behind a SQLite URL (`None` for an in-memory or unparsable one).
+pub fn database_file(url: &str) -> Option<std::path::PathBuf> {
+    let opts = SqliteConnectOptions::from_str(url).ok()?;
+    let f = opts.get_filename();
+    (f.to_str() != Some(":memory:")).then(|| f.to_path_buf())
+}
+
 #[derive(Clone)]
 pub struct Store {
     /// Reads.
@@ -540,6 +547,33 @@ impl Store {
         .await?;
         tx.commit().await?;
         Ok(Some(ids))
+    }
+
+    /// Puts a study back to work (`remora study resume`): clears its cancelled
+    /// flag and re-queues its failed and cancelled jobs with fresh attempts.
+    /// Succeeded jobs keep their results; running ones keep their lease (a dead
+    /// holder's lease expires and the reaper re-queues it). Returns how many
+    /// jobs were re-queued; `None` when there is no such study.
+    pub async fn resume_study(&self, id: &str) -> Result<Option<u64>> {
+        let mut tx = self.write.begin().await?;
+        let r = sqlx::query("UPDATE studies SET cancelled = 0 WHERE id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        if r.rows_affected() == 0 {
+            return Ok(None);
+        }
+        let n = sqlx::query(
+            "UPDATE jobs SET state = 'queued', attempts = 0, error = NULL, cancel_requested = 0, \
+               lease_worker = NULL, lease_expires_ms = NULL, progress = 0, finished_ms = NULL \
+             WHERE study_id = ? AND state IN ('failed', 'cancelled')",
+        )
+        .bind(id)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        tx.commit().await?;
+        Ok(Some(n))
     }
 
     pub async fn get_study(&self, id: &str) -> Result<Option<StudyRow>> {

@@ -1,0 +1,637 @@
+//! `remora study run FILE` and `remora study resume DB [ID]`: a study offline,
+//! through the service's own code path (a SQLite database, in-process workers).
+//!
+//! Each run's line is printed as it finishes (with a progress bar on a
+//! terminal), then the analysis of every response, the optimum and the
+//! confirmation run. Whatever step fails, everything computed before it has
+//! been printed (and with `--json` is in the one object printed), the study
+//! stays in its database for `remora study resume`, and the exit code names the
+//! step (see [`code`]).
+
+use super::serve::{db_url, runtime, QueueArgs};
+use super::Exit;
+use crate::jobs::service::{study_status, RunOut, StudyOut};
+use crate::jobs::{Service, ServiceError};
+use crate::store::Store;
+use crate::study::{ResponseAnalysis, StudySpec};
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Subcommand};
+use serde_json::{json, Map, Value};
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Exit codes of `remora study run` and `remora study resume`.
+pub mod code {
+    /// Bad input or set-up: the file, the spec, the database.
+    pub const INPUT: i32 = 1;
+    /// A run failed (out of attempts) or the study was cancelled.
+    pub const RUNS: i32 = 3;
+    /// The analysis of the responses failed.
+    pub const ANALYSIS: i32 = 4;
+    /// The optimum failed.
+    pub const OPTIMUM: i32 = 5;
+    /// The confirmation run failed.
+    pub const CONFIRMATION: i32 = 6;
+    /// Interrupted (Ctrl-C, SIGTERM): the running job was handed back uncounted.
+    pub const INTERRUPTED: i32 = 130;
+}
+
+const EXIT_CODES: &str = "Exit codes: 0 done (a constant response or a goal left out of the \
+optimum is a warning, not a failure); 1 bad input or set-up; 3 a run failed or the study was \
+cancelled; 4 the analysis failed; 5 the optimum failed; 6 the confirmation run failed; \
+130 interrupted. On 3 to 6 and 130 the study stays in its database (a temporary one is kept \
+and named) and `remora study resume DB ID` continues it without redoing finished runs.";
+
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    #[command(subcommand)]
+    pub command: StudyCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum StudyCommand {
+    /// Run a study offline (no server): each run as it finishes, the analysis
+    /// of every response, the optimum and the confirmation run.
+    #[command(after_help = EXIT_CODES)]
+    Run(StudyRunArgs),
+    /// Continue an interrupted or failed study from its database, without
+    /// redoing the runs that finished.
+    #[command(after_help = EXIT_CODES)]
+    Resume(StudyResumeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct StudyRunArgs {
+    /// The study JSON (as posted to /api/v1/studies).
+    pub file: PathBuf,
+    /// Keep the study in this database (a file path or a sqlite:// URL; created
+    /// if missing) instead of a temporary one.
+    #[arg(long)]
+    pub db: Option<String>,
+    #[command(flatten)]
+    pub queue: QueueArgs,
+    /// Print one JSON object {study, status, analysis: {response: ...}, optimum,
+    /// runs_csv, db, error} at the end (run lines go to stderr).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct StudyResumeArgs {
+    /// The study's database: the one given to `study run --db`, or the
+    /// temporary one a failed `study run` named.
+    pub db: String,
+    /// The study (default: the database's only study, or its only unfinished one).
+    pub id: Option<String>,
+    #[command(flatten)]
+    pub queue: QueueArgs,
+    /// Print one JSON object at the end, as `study run --json` does.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: StudyArgs) -> Result<()> {
+    match a.command {
+        StudyCommand::Run(a) => run_new(a),
+        StudyCommand::Resume(a) => resume(a),
+    }
+}
+
+fn run_new(a: StudyRunArgs) -> Result<()> {
+    let text =
+        std::fs::read(&a.file).with_context(|| format!("cannot read {}", a.file.display()))?;
+    let spec: StudySpec =
+        crate::study::parse_json(&text).map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
+    // everything that can be checked is checked before a database exists
+    spec.plan()
+        .map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
+    let qcfg = a.queue.config()?;
+    let tmp = match &a.db {
+        Some(_) => None,
+        None => Some(tempdir()?),
+    };
+    let db = match (&a.db, &tmp) {
+        (Some(d), _) => db_url(d),
+        (None, Some(t)) => format!("sqlite://{}", t.join("study.db").display()),
+        (None, None) => unreachable!("a temporary folder exists without --db"),
+    };
+    let file = a.file.display().to_string();
+    let json = a.json;
+    let rt = runtime()?;
+    let res = rt.block_on(async move {
+        let store = Store::open(&db).await?;
+        let svc = Service::new(store, qcfg);
+        svc.queue.start();
+        let id = svc
+            .create_study(spec)
+            .await
+            .map_err(|e| anyhow!("{file}: {e}"))?;
+        let r = report(&svc, &id, &db, json).await;
+        svc.queue.release().await;
+        r
+    });
+    // a run that ignores its cancel flag must not hold the exit
+    rt.shutdown_timeout(Duration::from_secs(2));
+    match (res, tmp) {
+        (Ok(()), Some(t)) => {
+            let _ = std::fs::remove_dir_all(t);
+            Ok(())
+        }
+        (Err(e), Some(t)) if e.downcast_ref::<Exit>().is_none() => {
+            // nothing ran: no database worth keeping
+            let _ = std::fs::remove_dir_all(t);
+            Err(e)
+        }
+        (r, _) => r,
+    }
+}
+
+fn resume(a: StudyResumeArgs) -> Result<()> {
+    let qcfg = a.queue.config()?;
+    let db = db_url(&a.db);
+    match crate::store::database_file(&db) {
+        Some(f) if !f.exists() => bail!("{}: no such database", a.db),
+        _ => {}
+    }
+    let json = a.json;
+    let rt = runtime()?;
+    let res = rt.block_on(async move {
+        let store = Store::open(&db).await?;
+        let id = pick_study(&store, a.id.as_deref(), &a.db).await?;
+        let n = store
+            .resume_study(&id)
+            .await?
+            .ok_or_else(|| anyhow!("study {id}: not in {}", a.db))?;
+        eprintln!(
+            "resuming study {id}: {n} failed or cancelled job(s) queued again; finished runs are kept"
+        );
+        let svc = Service::new(store, qcfg);
+        svc.queue.start();
+        // the process that ran the last design point may have died before it
+        // queued the confirmation run
+        svc.maybe_confirm(&id)
+            .await
+            .map_err(|e| anyhow!("study {id}: {e}"))?;
+        let r = report(&svc, &id, &db, json).await;
+        svc.queue.release().await;
+        r
+    });
+    rt.shutdown_timeout(Duration::from_secs(2));
+    res
+}
+
+/// The study to resume: the one named, else the database's only study, else
+/// its only unfinished one.
+async fn pick_study(store: &Store, id: Option<&str>, db: &str) -> Result<String> {
+    if let Some(id) = id {
+        return Ok(id.to_string());
+    }
+    let (rows, _) = store.list_studies(100_000, 0).await?;
+    let mut unfinished = Vec::new();
+    for r in &rows {
+        let runs = store.study_runs(&r.id).await?;
+        let states: Vec<&str> = runs.iter().map(|r| r.state.as_str()).collect();
+        let status = study_status(r.cancelled, &states);
+        let confirmed = match &r.confirmation_job_id {
+            Some(j) => store
+                .get_job(j)
+                .await?
+                .is_some_and(|j| j.state == "succeeded"),
+            None => false,
+        };
+        if status != "succeeded" || !confirmed {
+            unfinished.push((r.id.clone(), r.name.clone(), status));
+        }
+    }
+    match (rows.len(), unfinished.len()) {
+        (0, _) => bail!("{db}: holds no study"),
+        (1, _) => Ok(rows[0].id.clone()),
+        (_, 1) => Ok(unfinished[0].0.clone()),
+        _ => bail!(
+            "{db} holds {} studies, {} unfinished: name one ({})",
+            rows.len(),
+            unfinished.len(),
+            unfinished
+                .iter()
+                .map(|(i, n, s)| format!("{i} '{n}' {s}"))
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
+    }
+}
+
+/// What `report` prints: text as it goes, or one JSON object at the end.
+struct Out {
+    json: bool,
+    doc: Map<String, Value>,
+}
+
+impl Out {
+    fn text(&self, s: &str) {
+        if !self.json {
+            print!("{s}");
+        }
+    }
+    fn set(&mut self, k: &str, v: Value) {
+        self.doc.insert(k.to_string(), v);
+    }
+    /// Ends the report: the JSON object (with `error` when a step failed).
+    fn end(mut self, r: Result<(), Exit>) -> Result<()> {
+        if let Err(e) = &r {
+            self.set(
+                "error",
+                json!({"step": e.step, "code": e.code, "message": e.message}),
+            );
+        }
+        if self.json {
+            println!("{}", Value::Object(self.doc));
+        }
+        r.map_err(anyhow::Error::from)
+    }
+}
+
+fn exit(code: i32, step: &'static str, message: String) -> Exit {
+    Exit {
+        code,
+        step,
+        message,
+    }
+}
+
+/// Follows the study to its end and prints everything it gives, step by step.
+async fn report(svc: &Arc<Service>, id: &str, db: &str, json: bool) -> Result<()> {
+    let mut out = Out {
+        json,
+        doc: Map::new(),
+    };
+    out.set("study", json!(id));
+    out.set("db", json!(db));
+    let r = steps(svc, id, db, &mut out).await;
+    out.end(r)
+}
+
+async fn steps(svc: &Arc<Service>, id: &str, db: &str, out: &mut Out) -> Result<(), Exit> {
+    let file = crate::store::database_file(db).map_or(db.to_string(), |f| f.display().to_string());
+    let hint =
+        format!("the study is kept in {file}: continue it with `remora study resume {file} {id}`");
+    let internal = |step: &'static str, c: i32| move |e: ServiceError| exit(c, step, e.to_string());
+
+    // 1. the runs
+    let (status, interrupted) = follow(svc, id, out.json)
+        .await
+        .map_err(internal("runs", code::RUNS))?;
+    out.set("status", json!(status.status));
+    let csv = svc
+        .runs_csv(id)
+        .await
+        .map_err(internal("runs", code::RUNS))?;
+    out.text(&format!("Runs\n{csv}"));
+    out.set("runs_csv", json!(csv));
+    let runs = status.runs.as_deref().unwrap_or_default();
+    let done = runs.iter().filter(|r| r.status == "succeeded").count();
+    if interrupted {
+        svc.queue.release().await;
+        return Err(exit(
+            code::INTERRUPTED,
+            "runs",
+            format!(
+                "interrupted with {done} of {} runs done; {hint}",
+                runs.len()
+            ),
+        ));
+    }
+    if status.status != "succeeded" {
+        let errs: Vec<String> = runs
+            .iter()
+            .filter_map(|r| {
+                r.error
+                    .as_ref()
+                    .filter(|_| r.status != "succeeded")
+                    .map(|e| format!("run std {}: {e}", r.std_order))
+            })
+            .collect();
+        return Err(exit(
+            code::RUNS,
+            "runs",
+            format!(
+                "study {} with {done} of {} runs done ({}); {hint}",
+                status.status,
+                runs.len(),
+                if errs.is_empty() {
+                    "no run error recorded".to_string()
+                } else {
+                    errs.join("; ")
+                }
+            ),
+        ));
+    }
+
+    // 2. the analysis of every response
+    let mut analysis = Map::new();
+    let mut failed = None;
+    for r in &status.responses {
+        match svc.analyze(id, Some(r), None, None).await {
+            Ok(an) => {
+                out.text(&render_response(&an));
+                analysis.insert(r.clone(), an.to_json());
+            }
+            Err(e) => {
+                failed.get_or_insert(format!("`{r}`: {e}"));
+            }
+        }
+    }
+    out.set("analysis", Value::Object(analysis));
+    if let Some(m) = failed {
+        return Err(exit(code::ANALYSIS, "analysis", format!("{m}; {hint}")));
+    }
+
+    // 3. the optimum and 4. its confirmation run
+    let no_goals = svc
+        .study_spec(id)
+        .await
+        .map_err(internal("optimum", code::OPTIMUM))?
+        .goals
+        .is_empty();
+    if no_goals {
+        out.text("== Optimum ==\nthe study has no goals: nothing to optimise\n");
+        out.set("optimum", Value::Null);
+        return Ok(());
+    }
+    let optimum = svc
+        .optimum(id)
+        .await
+        .map_err(|e| exit(code::OPTIMUM, "optimum", format!("{e}; {hint}")))?;
+    out.text(&render_optimum(&optimum));
+    out.set("optimum", optimum.clone());
+    let Some(jid) = optimum["confirmation"]["job_id"].as_str() else {
+        return Ok(());
+    };
+    let interrupted = wait_job(svc, jid, out.json)
+        .await
+        .map_err(internal("confirmation", code::CONFIRMATION))?;
+    let optimum = svc
+        .optimum(id)
+        .await
+        .map_err(|e| exit(code::OPTIMUM, "optimum", format!("{e}; {hint}")))?;
+    let c = &optimum["confirmation"];
+    out.text(&render_confirmation(c));
+    out.set("optimum", optimum.clone());
+    if interrupted {
+        svc.queue.release().await;
+        return Err(exit(
+            code::INTERRUPTED,
+            "confirmation",
+            format!("interrupted during the confirmation run; {hint}"),
+        ));
+    }
+    if c["status"] != "succeeded" {
+        return Err(exit(
+            code::CONFIRMATION,
+            "confirmation",
+            format!(
+                "the confirmation run {}: {}; {hint}",
+                c["status"].as_str().unwrap_or("?"),
+                c["error"].as_str().unwrap_or("no error recorded")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn progress_bar() -> indicatif::ProgressBar {
+    // drawn on stderr, and only when it is a terminal
+    let b = indicatif::ProgressBar::new(1000);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} {msg} [{bar:40}] {percent}% ({elapsed} elapsed, eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// Resolves when the user interrupts (Ctrl-C or SIGTERM).
+async fn interrupted() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+}
+
+/// Prints each run's line as it finishes until the study ends or the user
+/// interrupts; returns the last status and whether it was interrupted.
+async fn follow(
+    svc: &Arc<Service>,
+    id: &str,
+    json: bool,
+) -> Result<(StudyOut, bool), ServiceError> {
+    let bar = progress_bar();
+    let mut printed: HashSet<String> = HashSet::new();
+    let stop = interrupted();
+    tokio::pin!(stop);
+    loop {
+        let s = svc.get_study(id).await?;
+        let runs = s.runs.as_deref().unwrap_or_default();
+        let finished = |r: &&RunOut| matches!(r.status.as_str(), "succeeded" | "failed");
+        for r in runs.iter().filter(finished) {
+            if printed.insert(r.id.clone()) {
+                let line = run_line(r, printed.len(), runs.len(), &s.responses);
+                bar.suspend(|| {
+                    if json {
+                        eprintln!("{line}");
+                    } else {
+                        println!("{line}");
+                    }
+                });
+            }
+        }
+        bar.set_position((s.progress * 1000.0) as u64);
+        bar.set_message(format!(
+            "{} of {} runs done",
+            s.counts.get("succeeded").copied().unwrap_or(0),
+            runs.len()
+        ));
+        if matches!(s.status.as_str(), "succeeded" | "failed" | "cancelled") {
+            bar.finish_and_clear();
+            return Ok((s, false));
+        }
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+            _ = &mut stop => {
+                bar.finish_and_clear();
+                return Ok((s, true));
+            }
+        }
+    }
+}
+
+/// Waits for a job to end (with a progress bar); true when interrupted.
+async fn wait_job(svc: &Arc<Service>, jid: &str, json: bool) -> Result<bool, ServiceError> {
+    let bar = progress_bar();
+    bar.set_message("confirmation run");
+    let stop = interrupted();
+    tokio::pin!(stop);
+    loop {
+        let j = svc.get_job(jid).await?;
+        if !matches!(j.state.as_str(), "queued" | "running") {
+            bar.finish_and_clear();
+            return Ok(false);
+        }
+        bar.set_position((j.progress * 1000.0) as u64);
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+            _ = &mut stop => {
+                bar.finish_and_clear();
+                if json {
+                    eprintln!("interrupted");
+                }
+                return Ok(true);
+            }
+        }
+    }
+}
+
+/// A number in at most six significant digits.
+fn short(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if (1e-3..1e6).contains(&v.abs()) {
+        let s = format!("{v:.6}");
+        let t = s.trim_end_matches('0').trim_end_matches('.');
+        t.to_string()
+    } else {
+        format!("{v:.5e}")
+    }
+}
+
+fn run_line(r: &RunOut, k: usize, n: usize, responses: &[String]) -> String {
+    let factors = r
+        .factors
+        .iter()
+        .map(|(name, v)| format!("{name} = {}", short(*v)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let head = format!("run {k:>2}/{n} (std {}): {factors}", r.std_order);
+    match (&r.results, r.status.as_str()) {
+        (Some(res), "succeeded") => {
+            let vals = responses
+                .iter()
+                .map(|name| {
+                    let v = res.get(name).map_or("(missing)".to_string(), |v| short(*v));
+                    format!("{name} = {v}")
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            format!("{head} -> {vals}")
+        }
+        _ => format!(
+            "{head} -> FAILED after {} attempt(s): {}",
+            r.attempts,
+            r.error.as_deref().unwrap_or("no error recorded")
+        ),
+    }
+}
+
+fn render_response(an: &ResponseAnalysis) -> String {
+    let head = format!("== {} ==\n", an.response());
+    match an {
+        ResponseAnalysis::Fitted(a) => head + &super::doe::render_analysis(a, false),
+        ResponseAnalysis::Constant { value, runs, .. } => format!(
+            "{head}constant: all {runs} runs gave {} — no ANOVA exists (no variance to analyse), \
+             and its goal cannot steer the optimum\n",
+            short(*value)
+        ),
+        ResponseAnalysis::NotEstimable { reason, .. } => {
+            format!("{head}no ANOVA: {reason}\n")
+        }
+    }
+}
+
+fn render_optimum(o: &Value) -> String {
+    let mut s = String::from("== Optimum ==\n");
+    for w in o["warnings"].as_array().into_iter().flatten() {
+        s += &format!("warning: {}\n", w.as_str().unwrap_or_default());
+    }
+    let sols = o["solutions"].as_array().cloned().unwrap_or_default();
+    if sols.is_empty() {
+        s += &format!(
+            "no solution: {}\n",
+            o["reason"].as_str().unwrap_or("none found")
+        );
+    }
+    for sol in sols.iter().take(5) {
+        s += &format!(
+            "Solution {}  desirability {:.4}\n",
+            sol["rank"],
+            sol["desirability"].as_f64().unwrap_or(f64::NAN)
+        );
+        let names = o["factors"].as_array().cloned().unwrap_or_default();
+        for k in names.iter().filter_map(Value::as_str) {
+            if let Some(v) = sol["factors"][k].as_f64() {
+                s += &format!("    {k} = {}\n", short(v));
+            }
+        }
+        for (k, v) in sol["predicted"].as_object().into_iter().flatten() {
+            s += &format!(
+                "    predicted {k} = {}\n",
+                v.as_f64().map_or("-".into(), short)
+            );
+        }
+    }
+    s
+}
+
+fn render_confirmation(c: &Value) -> String {
+    let status = c["status"].as_str().unwrap_or("?");
+    let mut s = format!("Confirmation run: {status}");
+    if let Some(f) = c["factors"].as_object() {
+        let at: Vec<String> = f
+            .iter()
+            .map(|(k, v)| format!("{k} = {}", v.as_f64().map_or("-".into(), short)))
+            .collect();
+        s += &format!(" at {}", at.join(", "));
+    }
+    s.push('\n');
+    for ch in c["checks"].as_array().into_iter().flatten() {
+        let g = |k: &str| ch[k].as_f64().map_or("-".into(), short);
+        s += &format!(
+            "    {}: observed {}, predicted {} (95% PI {} .. {}): {}\n",
+            ch["response"].as_str().unwrap_or("?"),
+            g("observed_mean"),
+            g("predicted"),
+            g("pi_low"),
+            g("pi_high"),
+            if ch["inside"] == true {
+                "inside"
+            } else {
+                "OUTSIDE"
+            }
+        );
+    }
+    if let Some(e) = c["error"].as_str() {
+        s += &format!("    error: {e}\n");
+    }
+    s
+}
+
+fn tempdir() -> Result<PathBuf> {
+    let p = std::env::temp_dir().join(format!("remora-study-{}", uuid::Uuid::new_v4().simple()));
+    std::fs::create_dir_all(&p).with_context(|| format!("cannot create {}", p.display()))?;
+    Ok(p)
+}
