@@ -198,7 +198,7 @@ paths:
     parameters:
       - $ref: "#/components/parameters/Id"
     get:
-      summary: Ranked solutions with desirability, and the confirmation run at the best one.
+      summary: Ranked solutions with desirability over the goals that can take part, the goals left out and why, and the confirmation run at the best one. A study that succeeded always answers 200 (no solutions and a `reason` when no goal is left).
       operationId: studyOptimum
       responses:
         "200":
@@ -512,12 +512,32 @@ components:
         performance: {type: object}
     Analysis:
       type: object
-      description: "The JSON of `remora fit --json` (docs/doe.md): anova, coefficients, fit_statistics, canonical, equations, diagnostics, fit_summary, reduction, box_cox, ridge."
+      description: "The JSON of `remora fit --json` (docs/doe.md): anova, coefficients, fit_statistics, canonical, equations, diagnostics, fit_summary, reduction, box_cox, ridge, noise, with `constant: false, estimable: true`. A response that does not vary over the design answers `{response, constant: true, estimable: false, value, runs, reason}` (no ANOVA exists); one the study's model cannot be fitted to (aliased, singular, too few runs, or a scalar the results lack) answers `{response, constant: false, estimable: false, reason}`."
+      required: [response, constant, estimable]
       properties:
         response: {type: string}
+        constant: {type: boolean, description: "true: the response does not vary over the design (range zero or inside rounding)"}
+        estimable: {type: boolean, description: "false: no fit exists; `reason` says why"}
+        value: {type: number, description: "the constant value (constant responses only)"}
+        runs: {type: integer}
+        reason: {type: string, description: "why there is no ANOVA (constant or not estimable only)"}
         anova: {type: array, items: {type: object}}
         coefficients: {type: array, items: {type: object}}
         fit_statistics: {type: object}
+        noise:
+          type: object
+          description: "the design's response range against its replicate noise: noise_limited is true when the range is not larger than d2(runs) x the pure-error SD (a surface fitted to noise); identical_replicates when the replicates repeat one deterministic run"
+          properties:
+            runs: {type: integer}
+            replicated_points: {type: integer}
+            pure_error_df: {type: integer}
+            pure_error_sd: {type: [number, "null"]}
+            response_range: {type: number}
+            noise_range: {type: [number, "null"]}
+            range_over_noise: {type: [number, "null"]}
+            noise_limited: {type: boolean}
+            identical_replicates: {type: boolean}
+            verdict: {type: string}
       additionalProperties: true
     Solution:
       type: object
@@ -533,7 +553,17 @@ components:
       properties:
         factors: {type: array, items: {type: string}}
         goals: {type: array, items: {type: object}}
-        solutions: {type: array, items: {$ref: "#/components/schemas/Solution"}}
+        solutions: {type: array, items: {$ref: "#/components/schemas/Solution"}, description: "empty when no goal can take part (see reason)"}
+        skipped_goals:
+          type: array
+          description: "goals left out of the desirability: on a constant response, a response the model cannot be fitted to, or limits that cannot be resolved"
+          items:
+            type: object
+            properties:
+              response: {type: string}
+              reason: {type: string}
+        warnings: {type: array, items: {type: string}, description: "one sentence per skipped goal and per response whose range is not above its replicate noise, naming it"}
+        reason: {type: [string, "null"], description: "why there are no solutions (null when there are)"}
         confirmation:
           type: object
           description: "status: not_queued | queued | running | succeeded | failed | cancelled; when succeeded, observed scalars and checks against the prediction interval."
@@ -543,4 +573,5 @@ components:
             factors: {type: object, additionalProperties: {type: number}}
             observed: {type: object, additionalProperties: {type: number}}
             inside_prediction_interval: {type: boolean}
+            error: {type: [string, "null"], description: "the failed confirmation run's error"}
             checks: {type: array, items: {type: object}}

@@ -729,3 +729,71 @@ fn study_run_offline_prints_the_analysis_and_the_optimum() {
     let s = String::from_utf8_lossy(&text.stdout);
     assert!(s.contains("ANOVA") && s.contains("Solution 1"), "{s}");
 }
+
+#[test]
+fn constant_responses_get_an_analysis_that_says_so_and_an_optimum_without_them() {
+    let dir = TempDir::new("const");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);
+    let mut study = pulloff_study(1e-3, 3e-3);
+    study["responses"] = serde_json::json!(["peak_force_n", "surface_energy_j_m2"]);
+    study["goals"] = serde_json::json!([
+        {"response": "surface_energy_j_m2", "goal": "maximize", "importance": 5},
+        {"response": "peak_force_n", "goal": "maximize"}
+    ]);
+    let id = srv.post("/api/v1/studies", &study.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let done = srv.wait_study(&id, Duration::from_secs(120));
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let r = srv.get(&format!(
+        "/api/v1/studies/{id}/analysis?response=surface_energy_j_m2"
+    ));
+    assert_eq!(r.status, 200, "{}", r.body);
+    let a = r.json();
+    assert_eq!(a["constant"], true, "{a}");
+    assert_eq!(a["value"], 4.57);
+    assert!(a["reason"].as_str().unwrap().contains("no ANOVA"), "{a}");
+    let r = srv.get(&format!(
+        "/api/v1/studies/{id}/analysis?response=peak_force_n"
+    ));
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert_eq!(r.json()["constant"], false);
+    let r = srv.get(&format!("/api/v1/studies/{id}/optimum"));
+    assert_eq!(r.status, 200, "{}", r.body);
+    let o = r.json();
+    assert!(!o["solutions"].as_array().unwrap().is_empty(), "{o}");
+    assert_eq!(o["skipped_goals"][0]["response"], "surface_energy_j_m2");
+    assert!(o["warnings"][0]
+        .as_str()
+        .unwrap()
+        .contains("`surface_energy_j_m2`"));
+    assert!(o["reason"].is_null());
+
+    // every goal on a constant response: 200, no solutions, the reason
+    study["goals"] = serde_json::json!([
+        {"response": "surface_energy_j_m2", "goal": "maximize"}
+    ]);
+    let id = srv.post("/api/v1/studies", &study.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        srv.wait_study(&id, Duration::from_secs(120))["status"],
+        "succeeded"
+    );
+    let r = srv.get(&format!("/api/v1/studies/{id}/optimum"));
+    assert_eq!(r.status, 200, "{}", r.body);
+    let o = r.json();
+    assert_eq!(o["solutions"], serde_json::json!([]));
+    assert!(
+        o["reason"].as_str().unwrap().contains("no goal is left"),
+        "{o}"
+    );
+    assert_eq!(o["confirmation"]["status"], "not_queued");
+    // a model the runs cannot support, asked for explicitly, is still a bad query
+    let r = srv.get(&format!(
+        "/api/v1/studies/{id}/analysis?response=peak_force_n&model=cubic"
+    ));
+    assert_eq!(r.status, 422, "{}", r.body);
+}
