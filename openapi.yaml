@@ -562,7 +562,17 @@ components:
             properties:
               response: {type: string}
               reason: {type: string}
-        warnings: {type: array, items: {type: string}, description: "one sentence per skipped goal and per response whose range is not above its replicate noise, naming it"}
+        indistinct_levels:
+          type: array
+          description: "factors whose levels the runs cannot tell apart: every pair of runs differing only in the factor's level gave identical results to rounding, so those levels do not reach what the scenario measures and the fit's verdict on the factor is an artefact"
+          items:
+            type: object
+            properties:
+              factor: {type: string}
+              levels: {type: array, items: {type: array, items: {type: number}}}
+              pairs: {type: integer}
+              message: {type: string}
+        warnings: {type: array, items: {type: string}, description: "one sentence per factor with indistinct levels, per skipped goal and per response whose range is not above its replicate noise, naming it"}
         reason: {type: [string, "null"], description: "why there are no solutions (null when there are)"}
         confirmation:
           type: object

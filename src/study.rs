@@ -722,6 +722,105 @@ pub struct SolutionView {
     pub intervals: Vec<doe::optimize::ResponsePrediction>,
 }
 
+/// A factor whose compared levels the runs cannot tell apart.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IndistinctLevels {
+    pub factor: String,
+    /// The level pairs (actual units) that gave identical results.
+    pub levels: Vec<[f64; 2]>,
+    /// Pairs of runs that differ only in this factor's level.
+    pub pairs: usize,
+    pub message: String,
+}
+
+/// Factors whose levels the simulation does not see: every pair of runs that
+/// differ only in the factor's level gave, to rounding, the same value of
+/// every response that varies over the design. A deterministic simulation
+/// gives identical results only for identical inputs, so those levels do not
+/// reach what the scenario measures (a simulated window that hides them, a
+/// level the scenario rounds away), and what the fit says of the factor is an
+/// artefact. (A smooth symmetric effect can match two levels of an analytic
+/// response; a DEM run cannot, to 1e-9.) A factor needs at least one such pair.
+pub fn indistinct_levels(
+    spec: &StudySpec,
+    design: &Design,
+    results: &BTreeMap<usize, BTreeMap<String, f64>>,
+) -> Vec<IndistinctLevels> {
+    let varying: Vec<&String> = spec
+        .responses
+        .iter()
+        .filter(|r| {
+            response_column(design, results, r)
+                .is_ok_and(|ys| doe::noise::constant_value(&ys).is_none())
+        })
+        .collect();
+    if varying.is_empty() {
+        return Vec::new();
+    }
+    let same = |a: f64, b: f64| {
+        (a - b).abs() <= doe::noise::CONSTANT_RELATIVE_RANGE * a.abs().max(b.abs())
+    };
+    let mut out = Vec::new();
+    for (i, f) in spec.factors.iter().enumerate() {
+        let mut pairs = 0;
+        let mut levels: Vec<[f64; 2]> = Vec::new();
+        let mut all_same = true;
+        for (ia, a) in design.runs.iter().enumerate() {
+            for b in &design.runs[ia + 1..] {
+                let only_i = a
+                    .coded
+                    .iter()
+                    .zip(&b.coded)
+                    .enumerate()
+                    .all(|(j, (x, y))| ((x - y).abs() > 1e-9) == (j == i));
+                if !only_i {
+                    continue;
+                }
+                let (Some(ra), Some(rb)) = (results.get(&a.std_order), results.get(&b.std_order))
+                else {
+                    continue;
+                };
+                pairs += 1;
+                let lv = [a.actual[i].min(b.actual[i]), a.actual[i].max(b.actual[i])];
+                if !levels.contains(&lv) {
+                    levels.push(lv);
+                }
+                all_same &= varying.iter().all(|r| match (ra.get(*r), rb.get(*r)) {
+                    (Some(&x), Some(&y)) => same(x, y),
+                    _ => true,
+                });
+            }
+        }
+        if pairs > 0 && all_same {
+            let name = f.name.trim();
+            let lv = levels
+                .iter()
+                .map(|[x, y]| format!("{x} and {y}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            out.push(IndistinctLevels {
+                factor: name.to_string(),
+                levels,
+                pairs,
+                message: format!(
+                    "factor `{name}`: the {pairs} pair(s) of runs that differ only in its level \
+                     ({lv}) gave identical {}; a simulation gives identical results only for \
+                     identical inputs, so `{}` at these levels does not reach what the scenario \
+                     measures (a simulated window that hides it?) and the fit's verdict on \
+                     `{name}` is an artefact",
+                    varying
+                        .iter()
+                        .map(|r| format!("`{r}`"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    f.parameter
+                ),
+            });
+        }
+    }
+    out
+}
+
 /// A goal the optimum leaves out, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SkippedGoal {
@@ -738,8 +837,10 @@ pub struct OptimumOutcome {
     /// `None` when no goal is left (then `reason` says why).
     pub optimization: Option<doe::optimize::Optimization>,
     pub skipped: Vec<SkippedGoal>,
-    /// Each skipped goal, and each response whose range is not above its
-    /// replicate noise, in one sentence that names it.
+    /// Factors whose levels the runs cannot tell apart ([`indistinct_levels`]).
+    pub indistinct_levels: Vec<IndistinctLevels>,
+    /// Each factor with indistinct levels, each skipped goal, and each response whose range is
+    /// not above its replicate noise, in one sentence that names it.
     pub warnings: Vec<String>,
     /// Why there are no solutions.
     pub reason: Option<String>,
@@ -755,11 +856,13 @@ pub fn optimum(
     design: &Design,
     results: &BTreeMap<usize, BTreeMap<String, f64>>,
 ) -> OptimumOutcome {
+    let indistinct = indistinct_levels(spec, design, results);
     let mut out = OptimumOutcome {
         fits: Vec::new(),
         optimization: None,
         skipped: Vec::new(),
-        warnings: Vec::new(),
+        warnings: indistinct.iter().map(|f| f.message.clone()).collect(),
+        indistinct_levels: indistinct,
         reason: None,
     };
     if spec.goals.is_empty() {
@@ -916,14 +1019,15 @@ mod tests {
     }
 
     /// Results of every design point: `flat` constant, `bowl` a quadratic with
-    /// its minimum inside the cube at coded (0.5, 0, 0), `noisy` missing.
+    /// its minimum inside the cube at coded (0.5, 0.2, -0.3), `noisy` missing.
     fn results(plan: &Plan) -> BTreeMap<usize, BTreeMap<String, f64>> {
         plan.design
             .runs
             .iter()
             .map(|r| {
                 let x = &r.coded;
-                let bowl = 1.0 + (x[0] - 0.5).powi(2) + x[1].powi(2) + 0.5 * x[2].powi(2);
+                let bowl =
+                    1.0 + (x[0] - 0.5).powi(2) + (x[1] - 0.2).powi(2) + 0.5 * (x[2] + 0.3).powi(2);
                 let m = BTreeMap::from([("flat".to_string(), 12.5), ("bowl".to_string(), bowl)]);
                 (r.std_order, m)
             })
@@ -975,7 +1079,7 @@ mod tests {
         assert!(o.reason.is_none());
         let opt = o.optimization.unwrap();
         assert_eq!(opt.goals.len(), 1);
-        // the bowl's minimum (1 at coded (0.5, 0, 0)) lies below every observed
+        // the bowl's minimum (1 at coded (0.5, 0.2, -0.3)) lies below every observed
         // value, so the best solution reaches full desirability there
         let best = &opt.solutions[0];
         let low = opt.goals[0].low;
@@ -1018,5 +1122,32 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert_eq!(an.to_json()["estimable"], false);
+    }
+
+    #[test]
+    fn a_factor_whose_levels_the_runs_cannot_tell_apart_is_named() {
+        let mut s = two_goal_study(&[("noc", Goal::Minimize)]);
+        s.responses = vec!["flat".into(), "noc".into()];
+        let plan = s.plan().unwrap();
+        let mut res = results(&plan);
+        for r in &plan.design.runs {
+            let x = &r.coded;
+            // the third factor (preload) never reaches this response
+            res.get_mut(&r.std_order)
+                .unwrap()
+                .insert("noc".into(), 2.0 + x[0] - (x[1] - 0.3).powi(2));
+        }
+        let found = indistinct_levels(&s, &plan.design, &res);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].factor, "preload");
+        assert_eq!(found[0].pairs, 4);
+        assert_eq!(found[0].levels, vec![[10.0, 30.0]]);
+        assert!(found[0].message.contains("`preload_overlap_um`"));
+        let o = optimum(&s, &plan.design, &res);
+        assert_eq!(o.indistinct_levels, found);
+        assert!(o.warnings[0].starts_with("factor `preload`: the 4 pair(s)"));
+        // a factor that does reach a response is not named
+        s.responses.push("bowl".into());
+        assert!(indistinct_levels(&s, &plan.design, &res).is_empty());
     }
 }

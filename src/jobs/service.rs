@@ -464,6 +464,7 @@ impl Service {
             "goals": goals,
             "solutions": solutions,
             "skipped_goals": out.skipped,
+            "indistinct_levels": out.indistinct_levels,
             "warnings": out.warnings,
             "reason": out.reason,
             "confirmation": confirmation,
