@@ -162,13 +162,16 @@ fn ribbed_tape_keeps_table_1_paste_and_maps_its_thickness() {
     let map = &r.maps["thickness_mm"];
     assert_eq!((map.nx, map.ny, map.values.len()), (10, 10, 100));
     assert!(
-        map.x_mm[0] > -50.0 && map.x_mm[9] < 50.0,
-        "the quick window of the 200 mm tape"
+        map.x_mm[0] > -25.0 && map.x_mm[9] < 25.0 && map.y_mm[0] < -80.0 && map.y_mm[9] > 80.0,
+        "the quick window of the 200 mm tape: a 50 mm strip across its whole width"
     );
     let mean = map.values.iter().sum::<f64>() / 100.0;
     assert!((mean - s["thickness_mean_mm"]).abs() < 1e-12 && mean > 0.0);
     assert!(s["thickness_cv"].is_finite() && s["thickness_cv"] >= 0.0);
-    assert_eq!(r.manifest.spec["window_mm"][0], 100.0);
+    assert_eq!(
+        r.manifest.spec["window_mm"],
+        serde_json::json!([50.0, 200.0])
+    );
 }
 
 #[test]

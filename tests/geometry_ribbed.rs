@@ -226,3 +226,67 @@ fn write_design_stls() {
         println!("{dir}/{name}: {} triangles", m.triangles().len());
     }
 }
+
+/// The quick `rib_drop` simulates a window of the tape: every level of every
+/// factor of the paper's study (Table 2) must change the surface inside it, or
+/// two design points are the same simulation (a central 100 × 100 window held
+/// only the central pleat for one and for three pleats).
+#[test]
+fn the_quick_window_sees_every_level_of_every_rib_factor() {
+    use remora::dem::scenarios::rib_drop::RibDropSpec;
+    let quick = RibDropSpec::default();
+    let [l, w] = quick.window();
+    let surface = |ribs: &RibSpec| -> Vec<f64> {
+        let n = 400;
+        let mut v = Vec::with_capacity(n * n);
+        for i in 0..n {
+            for j in 0..n {
+                let x = -l / 2.0 + l * (i as f64 + 0.5) / n as f64;
+                let y = -w / 2.0 + w * (j as f64 + 0.5) / n as f64;
+                v.push(height_mm(ribs, x, y));
+            }
+        }
+        v
+    };
+    let base = RibSpec {
+        tape_mm: quick.tape_mm,
+        ..quick.ribs.clone()
+    };
+    type Set = fn(&mut RibSpec, f64);
+    let factors: [(&str, [f64; 3], Set); 3] = [
+        ("longitudinal_frequency", [1.0, 2.0, 3.0], |r, v| {
+            r.longitudinal_frequency = v
+        }),
+        ("strip_depth_mm", [10.0, 14.0, 18.0], |r, v| {
+            r.strip_depth_mm = v
+        }),
+        ("transverse_frequency", [2.0, 4.0, 6.0], |r, v| {
+            r.transverse_frequency = v
+        }),
+    ];
+    for (name, levels, set) in factors {
+        let maps: Vec<Vec<f64>> = levels
+            .iter()
+            .map(|&v| {
+                let mut r = base.clone();
+                set(&mut r, v);
+                surface(&r)
+            })
+            .collect();
+        for a in 0..3 {
+            for b in a + 1..3 {
+                let diff = maps[a]
+                    .iter()
+                    .zip(&maps[b])
+                    .map(|(p, q)| (p - q).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    diff > 0.5,
+                    "{name} = {} and {} give the same surface in the quick {l} x {w} mm window",
+                    levels[a],
+                    levels[b]
+                );
+            }
+        }
+    }
+}

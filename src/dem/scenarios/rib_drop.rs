@@ -44,7 +44,11 @@ pub struct RibDropSpec {
     /// Tape size (mm): the rib pattern is laid out over it (Table 2's frequencies count over it).
     pub tape_mm: [f64; 2],
     /// The simulated central window of the tape (mm), the same ribs, less tape;
-    /// default by fidelity: paper the whole tape, quick [100, 100].
+    /// default by fidelity: paper the whole tape, quick [50, 200]: a strip
+    /// along the lamellae's direction across the whole width, so every
+    /// longitudinal pleat is in it. (A central 100 × 100 window holds only the
+    /// central pleat for both 1 and 3 pleats: those two levels were the same
+    /// simulation.)
     #[serde(skip_serializing_if = "Option::is_none")]
     pub window_mm: Option<[f64; 2]>,
     /// `analytic` (default) or `mesh`.
@@ -117,7 +121,7 @@ impl RibDropSpec {
     /// The simulated window (mm).
     pub fn window(&self) -> [f64; 2] {
         let w = self.window_mm.unwrap_or(if self.quick() {
-            [100.0, 100.0]
+            [50.0, self.tape_mm[1]]
         } else {
             self.tape_mm
         });
