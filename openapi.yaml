@@ -211,7 +211,7 @@ paths:
         "422": {$ref: "#/components/responses/Problem"}
   /api/v1/simulations:
     post:
-      summary: Queue one scenario run (the body is a scenario spec, or {"scenario": spec}).
+      summary: 'Queue one scenario run (the body is a scenario spec, or {"scenario": spec}).'
       operationId: createSimulation
       parameters:
         - $ref: "#/components/parameters/IdempotencyKey"
