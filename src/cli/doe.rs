@@ -578,6 +578,9 @@ fn render_fit(fit: &FitResult, diagnostics: bool) -> String {
     );
     for r in &fit.anova {
         let sig = match (r.source.as_str(), r.p_value) {
+            // F = MS / 0: the replicates measured no noise to test against
+            ("Lack of Fit", Some(p)) if p.is_nan() => "not testable (pure error 0)",
+            (_, Some(p)) if p.is_nan() => "",
             ("Lack of Fit", Some(p)) => {
                 if p < 0.05 {
                     "significant"
