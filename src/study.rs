@@ -733,14 +733,14 @@ pub struct IndistinctLevels {
     pub message: String,
 }
 
-/// Factors whose levels the simulation does not see: every pair of runs that
-/// differ only in the factor's level gave, to rounding, the same value of
-/// every response that varies over the design. A deterministic simulation
-/// gives identical results only for identical inputs, so those levels do not
-/// reach what the scenario measures (a simulated window that hides them, a
-/// level the scenario rounds away), and what the fit says of the factor is an
-/// artefact. (A smooth symmetric effect can match two levels of an analytic
-/// response; a DEM run cannot, to 1e-9.) A factor needs at least one such pair.
+/// Factors whose compared levels the runs cannot tell apart: every pair of runs
+/// that differ only in the factor's level gave, to rounding, the same value of
+/// every response that varies over the design. Either the model's answer does
+/// not depend on the factor (the JKR pull-off force does not depend on the
+/// preload: a finding), or its level never reaches what the scenario measures
+/// (a simulated window that hides it, a level rounded away: an artefact the fit
+/// would report as "no effect"). The study cannot tell which; it names the
+/// factor so the user can. A factor needs at least one such pair.
 pub fn indistinct_levels(
     spec: &StudySpec,
     design: &Design,
@@ -804,10 +804,11 @@ pub fn indistinct_levels(
                 pairs,
                 message: format!(
                     "factor `{name}`: the {pairs} pair(s) of runs that differ only in its level \
-                     ({lv}) gave identical {}; a simulation gives identical results only for \
-                     identical inputs, so `{}` at these levels does not reach what the scenario \
-                     measures (a simulated window that hides it?) and the fit's verdict on \
-                     `{name}` is an artefact",
+                     ({lv}) gave identical {}: either the model's answer does not depend on \
+                     `{}` (its effects are then exactly zero: a finding), or the level does not \
+                     reach what the scenario measures (a simulated window that hides it, a \
+                     level rounded away); check which before trusting the fit's verdict on \
+                     `{name}`",
                     varying
                         .iter()
                         .map(|r| format!("`{r}`"))

@@ -425,20 +425,16 @@ fn kill_9_mid_study_then_restart_completes_with_each_result_once() {
     assert_eq!(run_jobs.len(), 15);
 }
 
-#[test]
-fn cancellation_stops_a_running_job_within_a_second() {
+/// Cancels `spec` once it has run `after` and checks the worker is free for
+/// the next job within a second.
+fn cancel_frees_the_worker_within_a_second(spec: &str, after: Duration) {
     let dir = TempDir::new("cancel");
     let srv = Server::start(
         &dir.path().join("remora.db"),
         &["--workers", "1", "--threads", "1"],
         &[],
     );
-    // ~1e4 s of DEM at this speed: only cancellation ends it
-    let r = srv.post(
-        "/api/v1/simulations",
-        "{\"kind\":\"pulloff\",\"speed_m_s\":1e-9}",
-        &[],
-    );
+    let r = srv.post("/api/v1/simulations", spec, &[]);
     assert_eq!(r.status, 201, "{}", r.body);
     let job = r.json()["id"].as_str().unwrap().to_string();
     let t0 = Instant::now();
@@ -446,7 +442,7 @@ fn cancellation_stops_a_running_job_within_a_second() {
         assert!(t0.elapsed() < Duration::from_secs(10));
         std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(after);
     let t_cancel = Instant::now();
     let r = srv.delete(&format!("/api/v1/jobs/{job}"));
     assert_eq!(r.json()["status"], "cancelled", "{}", r.body);
@@ -463,12 +459,35 @@ fn cancellation_stops_a_running_job_within_a_second() {
         }
         assert!(
             t_cancel.elapsed() < Duration::from_secs(1),
-            "worker still busy after 1 s"
+            "{spec}: worker still busy after 1 s"
         );
         std::thread::sleep(Duration::from_millis(10));
     }
     assert_eq!(srv.get(&format!("/api/v1/jobs/{job}/result")).status, 409);
     assert!(srv.get("/metrics").body.contains("remora_workers_busy 0"));
+}
+
+#[test]
+fn cancellation_stops_a_running_job_within_a_second() {
+    // ~1e4 s of DEM at this speed: only cancellation ends it
+    cancel_frees_the_worker_within_a_second(
+        "{\"kind\":\"pulloff\",\"speed_m_s\":1e-9}",
+        Duration::from_millis(300),
+    );
+}
+
+#[test]
+fn cancellation_stops_the_turn_and_hold_of_the_paste_scenarios_within_a_second() {
+    // a short settle, then the turn and a long full hold: the phases that run
+    // in chunks shorter than the cancel poll (they ran on after a cancel)
+    for kind in ["drip_droop", "rib_drop"] {
+        cancel_frees_the_worker_within_a_second(
+            &format!(
+                "{{\"kind\":\"{kind}\",\"settle_s\":0.02,\"hold_s\":600,\"steady\":{{\"full_hold\":true}}}}"
+            ),
+            Duration::from_secs(4),
+        );
+    }
 }
 
 #[test]
@@ -764,10 +783,14 @@ fn constant_responses_get_an_analysis_that_says_so_and_an_optimum_without_them()
     let o = r.json();
     assert!(!o["solutions"].as_array().unwrap().is_empty(), "{o}");
     assert_eq!(o["skipped_goals"][0]["response"], "surface_energy_j_m2");
-    assert!(o["warnings"][0]
-        .as_str()
-        .unwrap()
-        .contains("`surface_energy_j_m2`"));
+    let warnings = o["warnings"].as_array().unwrap();
+    assert!(
+        warnings.iter().any(|w| w
+            .as_str()
+            .unwrap()
+            .contains("the goal on `surface_energy_j_m2` is left out")),
+        "{o}"
+    );
     assert!(o["reason"].is_null());
 
     // every goal on a constant response: 200, no solutions, the reason

@@ -86,11 +86,21 @@ fn a_constant_response_is_reported_and_the_optimum_of_the_varying_one_is_returne
     let speed = sols[0]["factors"]["Speed"].as_f64().unwrap();
     assert!((speed - 3e-3).abs() < 1e-6, "{o}");
     assert_eq!(o["skipped_goals"][0]["response"], "surface_energy_j_m2");
-    let w = o["warnings"][0].as_str().unwrap();
+    let warnings: Vec<&str> = o["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
     assert!(
-        w.contains("`surface_energy_j_m2`") && w.contains("left out"),
-        "{w}"
+        warnings
+            .iter()
+            .any(|w| w.contains("the goal on `surface_energy_j_m2` is left out")),
+        "{warnings:?}"
     );
+    // the JKR pull-off does not depend on the preload, and the runs say so
+    assert_eq!(o["indistinct_levels"][0]["factor"], "Preload", "{o}");
+    assert_eq!(o["indistinct_levels"].as_array().unwrap().len(), 1, "{o}");
     assert_eq!(o["goals"].as_array().unwrap().len(), 1);
     assert_eq!(o["confirmation"]["status"], "succeeded", "{o}");
 

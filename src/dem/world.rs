@@ -89,6 +89,10 @@ pub struct RunControl<'a> {
     pub snapshot_every_s: f64,
     /// Simulated time of the next snapshot (kept across `run` calls).
     pub snapshot_next_s: f64,
+    /// Simulated time the whole protocol plans to reach (0: each `run` call's
+    /// own end), so progress over a protocol run in many calls (a hold in
+    /// chunks) counts towards its end rather than each chunk's.
+    pub plan_end_s: f64,
 }
 
 impl RunControl<'_> {
@@ -486,6 +490,14 @@ impl Simulation {
         } else {
             control.progress_every
         };
+        let planned = planned.max(control.plan_end_s);
+        let cancelled =
+            |control: &RunControl| control.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+        // a protocol that runs in many short calls (a hold in chunks) must stop
+        // at once too
+        if cancelled(control) {
+            return RunOutcome::Cancelled;
+        }
         let pool = self.pool.take();
         let mut body = |sim: &mut Simulation, control: &mut RunControl| -> RunOutcome {
             control.snapshot_due(sim);
@@ -497,11 +509,11 @@ impl Simulation {
                 if k.is_multiple_of(every) && observe(sim) == Flow::Stop {
                     return RunOutcome::Stopped;
                 }
-                if k.is_multiple_of(progress_every) {
-                    if let Some(c) = control.cancel {
-                        if c.load(Ordering::Relaxed) {
-                            return RunOutcome::Cancelled;
-                        }
+                // counted over the whole simulation, not this call: calls
+                // shorter than `progress_every` still poll
+                if sim.counters.steps.is_multiple_of(progress_every) {
+                    if cancelled(control) {
+                        return RunOutcome::Cancelled;
                     }
                     if let Some(p) = control.progress.as_mut() {
                         p(sim.time, planned);

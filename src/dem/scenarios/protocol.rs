@@ -216,6 +216,7 @@ pub fn settle_turn_hold(
     let window_steps = ((steady.window_s / dt).ceil() as u64).max(1);
     let mut rest_steps = 0u64;
     let settle_steps = (settle_s / dt).ceil() as u64;
+    control.plan_end_s = sim.time + settle_s + turn_and_hold_s;
     let r = sim.run(settle_steps, every, control, |s| {
         if max_speed(s) < steady.speed_m_s {
             rest_steps += every;
@@ -256,6 +257,7 @@ pub fn settle_turn_hold(
         .fold(t0, f64::max);
     let end = t0 + turn_and_hold_s;
     out.planned_s = end;
+    control.plan_end_s = end;
     let steps = ((end - sim.time) / dt).ceil().max(0.0) as u64;
     let mut dropped = 0.0;
     let mut count = 0usize;
