@@ -122,6 +122,21 @@ paths:
               schema: {$ref: "#/components/schemas/StudyStatus"}
         "401": {$ref: "#/components/responses/Problem"}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/retry:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    post:
+      summary: Re-queue the study's failed runs (and its failed confirmation run) with fresh attempts; finished runs keep their results, cancelled ones stay cancelled.
+      operationId: retryStudy
+      responses:
+        "200":
+          description: The study with its failed runs queued again.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StudyStatus"}
+        "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
   /api/v1/studies/{id}/runs:
     parameters:
       - $ref: "#/components/parameters/Id"
@@ -278,6 +293,21 @@ paths:
               schema: {$ref: "#/components/schemas/Job"}
         "401": {$ref: "#/components/responses/Problem"}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/jobs/{id}/retry:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    post:
+      summary: Re-queue a failed job with fresh attempts.
+      operationId: retryJob
+      responses:
+        "200":
+          description: The job, queued again.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
   /api/v1/jobs/{id}/result:
     parameters:
       - $ref: "#/components/parameters/Id"
@@ -490,8 +520,9 @@ components:
         kind: {type: string, enum: [simulate]}
         study_id: {type: [string, "null"]}
         status: {$ref: "#/components/schemas/State"}
-        attempts: {type: integer}
+        attempts: {type: integer, description: "runs of it started, less those interrupted because the process running them stopped (an interruption is not an attempt)"}
         max_attempts: {type: integer}
+        interruptions: {type: integer, description: "times the process running it stopped (kill -9, a crash) and it went back to the queue uncounted"}
         lease_worker: {type: [string, "null"]}
         lease_expires_ms: {type: [integer, "null"]}
         cancel_requested: {type: boolean}

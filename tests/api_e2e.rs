@@ -399,12 +399,8 @@ fn kill_9_mid_study_then_restart_completes_with_each_result_once() {
     assert_eq!(done["status"], "succeeded", "{done}");
     let runs = done["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 15);
-    let retried = runs.iter().filter(|r| r["attempts"] == 2).count();
-    assert!(
-        retried >= 1,
-        "the interrupted run was not run again: {done}"
-    );
-    assert!(runs.iter().all(|r| r["attempts"].as_u64().unwrap() <= 2));
+    // the interrupted run ran again, and the crash cost it no attempt
+    assert!(runs.iter().all(|r| r["attempts"] == 1), "{done}");
     let run_jobs: BTreeSet<String> = runs
         .iter()
         .map(|r| r["job_id"].as_str().unwrap().to_string())
@@ -420,9 +416,138 @@ fn kill_9_mid_study_then_restart_completes_with_each_result_once() {
             )
             .unwrap();
         assert_eq!(n, 15);
+        let interrupted: i64 = rt
+            .block_on(
+                sqlx::query_scalar("SELECT SUM(interruptions) FROM jobs WHERE study_id = ?")
+                    .bind(&id)
+                    .fetch_one(&s.read),
+            )
+            .unwrap();
+        assert_eq!(interrupted, 1, "the interrupted run was not run again");
         assert_eq!(rt.block_on(s.integrity_check()).unwrap(), "ok");
     });
     assert_eq!(run_jobs.len(), 15);
+}
+
+#[test]
+fn ten_kill_9s_during_a_study_cost_no_run_its_attempts_and_lose_nothing() {
+    let dir = TempDir::new("crashloop");
+    let db = dir.path().join("remora.db");
+    // the default --max-attempts 3; runs of 1.5 to 2.5 s
+    let args = ["--workers", "1", "--threads", "1", "--lease-s", "0.5"];
+    let study = pulloff_study(2e-6, 4e-6).to_string();
+    let mut srv = Server::start(&db, &args, &[]);
+    let id = srv.post("/api/v1/studies", &study, &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    // a fixed, irregular schedule of kills (deterministic, no RNG crate)
+    let waits_ms = [700u64, 1100, 900, 1300, 800, 1200, 1000, 750, 1250, 950];
+    let mut kills = 0;
+    for w in waits_ms {
+        std::thread::sleep(Duration::from_millis(w));
+        let v = srv.get(&format!("/api/v1/studies/{id}")).json();
+        if v["status"] == "succeeded" {
+            break;
+        }
+        srv.kill9();
+        kills += 1;
+        srv = Server::start(&db, &args, &[]);
+    }
+    let done = srv.wait_study(&id, Duration::from_secs(120));
+    assert_eq!(done["status"], "succeeded", "after {kills} kills: {done}");
+    assert!(
+        kills >= 5,
+        "the study finished before it was hit: {kills} kills"
+    );
+    let runs = done["runs"].as_array().unwrap();
+    assert!(runs.iter().all(|r| r["attempts"] == 1), "{done}");
+    with_store(&srv.db, |s, rt| {
+        let n: i64 = rt
+            .block_on(
+                sqlx::query_scalar(
+                    "SELECT COUNT(*) FROM results WHERE job_id IN (SELECT job_id FROM runs WHERE study_id = ?)",
+                )
+                .bind(&id)
+                .fetch_one(&s.read),
+            )
+            .unwrap();
+        assert_eq!(n, 15);
+        assert_eq!(rt.block_on(s.integrity_check()).unwrap(), "ok");
+    });
+    // the confirmation run was queued even if a kill fell between the last
+    // run and it (the start-up recovery)
+    let o = srv.get(&format!("/api/v1/studies/{id}/optimum")).json();
+    assert!(o["confirmation"]["job_id"].is_string(), "{o}");
+}
+
+#[test]
+fn failed_runs_can_be_retried_through_the_api() {
+    let dir = TempDir::new("retry");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);
+    let mut study = pulloff_study(1e-3, 3e-3);
+    study["goals"] = serde_json::json!([]);
+    let id = srv.post("/api/v1/studies", &study.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        srv.wait_study(&id, Duration::from_secs(60))["status"],
+        "succeeded"
+    );
+    assert_eq!(
+        srv.post(&format!("/api/v1/studies/{id}/retry"), "", &[])
+            .status,
+        409
+    );
+    // two runs failed out of their attempts (as after a panic), behind the server's back
+    let failed: Vec<String> = with_store(&srv.db, |s, rt| {
+        rt.block_on(async {
+            let ids: Vec<String> = sqlx::query_scalar(
+                "SELECT job_id FROM runs WHERE study_id = ? ORDER BY std_order LIMIT 2",
+            )
+            .bind(&id)
+            .fetch_all(&s.read)
+            .await
+            .unwrap();
+            for j in &ids {
+                sqlx::query("DELETE FROM results WHERE job_id = ?")
+                    .bind(j)
+                    .execute(&s.write)
+                    .await
+                    .unwrap();
+                sqlx::query(
+                    "UPDATE jobs SET state = 'failed', attempts = 3, error = 'panicked' WHERE id = ?",
+                )
+                .bind(j)
+                .execute(&s.write)
+                .await
+                .unwrap();
+            }
+            ids
+        })
+    });
+    let v = srv.get(&format!("/api/v1/studies/{id}")).json();
+    assert_eq!(v["status"], "failed", "{v}");
+    assert_eq!(
+        srv.get(&format!("/api/v1/studies/{id}/analysis")).status,
+        409
+    );
+    // one job by itself, then the rest of the study
+    let r = srv.post(&format!("/api/v1/jobs/{}/retry", failed[0]), "", &[]);
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert_eq!(r.json()["attempts"], 0);
+    let r = srv.post(&format!("/api/v1/studies/{id}/retry"), "", &[]);
+    assert_eq!(r.status, 200, "{}", r.body);
+    let done = srv.wait_study(&id, Duration::from_secs(60));
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(
+        srv.get(&format!("/api/v1/studies/{id}/analysis")).status,
+        200
+    );
+    let r = srv.post(&format!("/api/v1/jobs/{}/retry", failed[0]), "", &[]);
+    assert_eq!(r.status, 409, "{}", r.body);
+    assert_eq!(srv.post("/api/v1/jobs/nope/retry", "", &[]).status, 404);
 }
 
 /// Cancels `spec` once it has run `after` and checks the worker is free for
@@ -535,7 +660,29 @@ fn token_guards_mutations_and_non_loopback_needs_one() {
         &[("Authorization", "Bearer s3cret")],
     );
     assert_eq!(r.status, 201, "{}", r.body);
+    // the scheme name is case-insensitive (RFC 7235)
+    for scheme in ["bearer", "BEARER"] {
+        let r = srv.post(
+            "/api/v1/simulations",
+            sim,
+            &[("Authorization", &format!("{scheme} s3cret"))],
+        );
+        assert_eq!(r.status, 201, "{scheme}: {}", r.body);
+    }
     assert_eq!(srv.get("/api/v1/jobs").status, 200);
+    // a blank token would authorise nothing: refused at start
+    let out = Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(["serve", "--bind", "0.0.0.0:0", "--db"])
+        .arg(format!(
+            "sqlite://{}",
+            dir.path().join("blank.db").display()
+        ))
+        .env("REMORA_API_TOKEN", "   ")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("REMORA_API_TOKEN") && e.contains("blank"), "{e}");
     let out = Command::new(env!("CARGO_BIN_EXE_remora"))
         .args(["serve", "--bind", "0.0.0.0:0", "--db"])
         .arg(format!(
@@ -747,6 +894,30 @@ fn study_run_offline_prints_the_analysis_and_the_optimum() {
         .unwrap();
     let s = String::from_utf8_lossy(&text.stdout);
     assert!(s.contains("ANOVA") && s.contains("Solution 1"), "{s}");
+}
+
+#[test]
+fn cancelling_a_finished_study_keeps_its_results_usable() {
+    let dir = TempDir::new("cancel-done");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);
+    let mut study = pulloff_study(1e-3, 3e-3);
+    study["goals"] = serde_json::json!([]);
+    let id = srv.post("/api/v1/studies", &study.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        srv.wait_study(&id, Duration::from_secs(60))["status"],
+        "succeeded"
+    );
+    let r = srv.delete(&format!("/api/v1/studies/{id}"));
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert_eq!(r.json()["status"], "succeeded", "{}", r.body);
+    let r = srv.get(&format!(
+        "/api/v1/studies/{id}/analysis?response=peak_force_n"
+    ));
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert!(r.json()["anova"].is_array());
 }
 
 #[test]

@@ -44,9 +44,11 @@ fn a_worker_that_lost_its_lease_writes_nothing_and_each_job_has_one_result() {
             s.claim("w2", 10_000).await.unwrap().is_none(),
             "claimed twice"
         );
-        assert_eq!(s.requeue_expired().await.unwrap(), 1);
+        assert_eq!(s.requeue_expired(20).await.unwrap(), 1);
         let c2 = s.claim("w2", 10_000).await.unwrap().unwrap();
-        assert_eq!(c2.attempts, 2);
+        // the expired lease was an interruption, not an attempt
+        assert_eq!(c2.attempts, 1);
+        assert_eq!(s.get_job("j1").await.unwrap().unwrap().interruptions, 1);
         // the stale worker can neither renew nor complete
         assert!(!s.heartbeat("j1", "w1", 0.5, 10_000).await.unwrap());
         assert!(!s
@@ -77,15 +79,28 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
     rt.block_on(async {
         s.insert_job(&job("a", 2), 100).await.unwrap();
         s.insert_job(&job("b", 3), 100).await.unwrap();
-        // a: two expired attempts, then failed
-        assert_eq!(s.claim("w", -1).await.unwrap().unwrap().id, "a");
-        s.requeue_expired().await.unwrap();
-        assert_eq!(s.get_job("a").await.unwrap().unwrap().state, "queued");
-        assert_eq!(s.claim("w", -1).await.unwrap().unwrap().id, "a");
-        s.requeue_expired().await.unwrap();
+        // a: expired leases (its process stopped) use up no attempt; after
+        // `max_interruptions` of them (here 3) it fails
+        for k in 1..=3 {
+            assert_eq!(s.claim("w", -1).await.unwrap().unwrap().id, "a");
+            s.requeue_expired(3).await.unwrap();
+            let a = s.get_job("a").await.unwrap().unwrap();
+            assert_eq!((a.attempts, a.interruptions), (0, k));
+            assert_eq!(a.state, if k < 3 { "queued" } else { "failed" });
+            assert!(a.error.unwrap().contains("expired"));
+        }
+        // a failed job can be retried, with fresh attempts
+        assert_eq!(s.retry_job("a").await.unwrap().as_deref(), Some("queued"));
         let a = s.get_job("a").await.unwrap().unwrap();
-        assert_eq!((a.state.as_str(), a.attempts), ("failed", 2));
-        assert!(a.error.unwrap().contains("expired"));
+        assert_eq!((a.attempts, a.interruptions, a.error), (0, 0, None));
+        assert_eq!(s.claim("w", 10_000).await.unwrap().unwrap().id, "a");
+        s.complete("a", "w", "{}", "{}", 1.0, 0.1).await.unwrap();
+        // a succeeded job is not retried
+        assert_eq!(
+            s.retry_job("a").await.unwrap().as_deref(),
+            Some("succeeded")
+        );
+        assert_eq!(s.retry_job("nope").await.unwrap(), None);
         // b: a retryable failure goes back to the queue, a final one fails it
         assert_eq!(s.claim("w", 10_000).await.unwrap().unwrap().id, "b");
         s.fail_attempt("b", "w", "panicked", true).await.unwrap();

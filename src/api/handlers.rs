@@ -301,6 +301,12 @@ pub async fn cancel_study(State(st): State<AppState>, Path(id): Path<String>) ->
     ok_json(&st.svc.cancel_study(&id).await?)
 }
 
+/// Re-queues the study's failed runs (and its failed confirmation run) with
+/// fresh attempts; 409 when none failed.
+pub async fn retry_study(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.retry_study(&id).await?)
+}
+
 pub async fn study_runs(
     State(st): State<AppState>,
     Path(id): Path<String>,
@@ -430,6 +436,11 @@ pub async fn get_job(State(st): State<AppState>, Path(id): Path<String>) -> Answ
 
 pub async fn cancel_job(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
     ok_json(&job_json(&st.svc.cancel_job(&id).await?))
+}
+
+/// Re-queues a failed job with fresh attempts; 409 unless it failed.
+pub async fn retry_job(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&job_json(&st.svc.retry_job(&id).await?))
 }
 
 pub async fn job_result(State(st): State<AppState>, Path(id): Path<String>) -> Answer {

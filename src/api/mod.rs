@@ -96,6 +96,7 @@ fn routes() -> Routes {
         .get("/api/v1/studies", h::list_studies)
         .get("/api/v1/studies/{id}", h::get_study)
         .delete("/api/v1/studies/{id}", h::cancel_study)
+        .post("/api/v1/studies/{id}/retry", h::retry_study)
         .get("/api/v1/studies/{id}/runs", h::study_runs)
         .get("/api/v1/studies/{id}/runs.csv", h::runs_csv)
         .get("/api/v1/studies/{id}/events", h::events)
@@ -105,6 +106,7 @@ fn routes() -> Routes {
         .get("/api/v1/jobs", h::list_jobs)
         .get("/api/v1/jobs/{id}", h::get_job)
         .delete("/api/v1/jobs/{id}", h::cancel_job)
+        .post("/api/v1/jobs/{id}/retry", h::retry_job)
         .get("/api/v1/jobs/{id}/result", h::job_result)
 }
 
@@ -168,8 +170,7 @@ async fn auth(State(st): State<AppState>, req: Request, next: Next) -> Response 
         .headers()
         .get(header::AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "))
-        .map(str::trim);
+        .and_then(bearer);
     match given {
         Some(g) if constant_time_eq(g.as_bytes(), token.as_bytes()) => next.run(req).await,
         _ => {
@@ -185,6 +186,16 @@ async fn auth(State(st): State<AppState>, req: Request, next: Next) -> Response 
             r
         }
     }
+}
+
+/// The credentials of a `Bearer` Authorization value; the scheme name is
+/// case-insensitive (RFC 7235 §2.1).
+fn bearer(v: &str) -> Option<&str> {
+    let (scheme, rest) = v.trim_start().split_once(' ')?;
+    scheme
+        .eq_ignore_ascii_case("bearer")
+        .then(|| rest.trim())
+        .filter(|t| !t.is_empty())
 }
 
 fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
@@ -237,4 +248,20 @@ async fn problems(req: Request, next: Next) -> Response {
         }
     }
     r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bearer;
+
+    #[test]
+    fn the_bearer_scheme_is_case_insensitive_and_needs_credentials() {
+        assert_eq!(bearer("Bearer abc"), Some("abc"));
+        assert_eq!(bearer("bearer abc"), Some("abc"));
+        assert_eq!(bearer("BEARER  abc "), Some("abc"));
+        assert_eq!(bearer("Basic abc"), None);
+        assert_eq!(bearer("Bearer"), None);
+        assert_eq!(bearer("Bearer    "), None);
+        assert_eq!(bearer("Bearerabc"), None);
+    }
 }

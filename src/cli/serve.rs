@@ -29,9 +29,14 @@ pub struct QueueArgs {
     /// Most particles per job (over it a POST answers 422).
     #[arg(long, default_value_t = 2_000_000)]
     pub max_particles: u64,
-    /// Attempts per job (first run plus retries).
+    /// Attempts per job (first run plus retries after a panic or a timeout);
+    /// a run interrupted because the process running it stopped is not an attempt.
     #[arg(long, default_value_t = 3)]
     pub max_attempts: i64,
+    /// Interruptions (the process running a job stopped: kill -9, a crash)
+    /// after which the job fails instead of running again.
+    #[arg(long, default_value_t = 20)]
+    pub max_interruptions: i64,
 }
 
 impl QueueArgs {
@@ -45,6 +50,9 @@ impl QueueArgs {
         if self.max_attempts < 1 {
             bail!("--max-attempts: must be at least 1");
         }
+        if self.max_interruptions < 1 {
+            bail!("--max-interruptions: must be at least 1");
+        }
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let threads = self.threads.unwrap_or((cores / self.workers).max(1));
         if threads == 0 {
@@ -57,6 +65,7 @@ impl QueueArgs {
             max_queued: self.max_queued,
             max_particles: self.max_particles,
             max_attempts: self.max_attempts,
+            max_interruptions: self.max_interruptions,
         })
     }
 }
@@ -92,8 +101,15 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
         .bind
         .parse()
         .with_context(|| format!("--bind: not an address:port: {}", a.bind))?;
-    let token = std::env::var("REMORA_API_TOKEN")
-        .ok()
+    let token = std::env::var("REMORA_API_TOKEN").ok();
+    if token
+        .as_deref()
+        .is_some_and(|t| !t.is_empty() && t.trim().is_empty())
+    {
+        bail!("REMORA_API_TOKEN: is blank (only whitespace): no request could ever be authorised; set a real token or unset it");
+    }
+    let token = token
+        .map(|t| t.trim().to_string())
         .filter(|t| !t.is_empty());
     if !addr.ip().is_loopback() && token.is_none() {
         bail!(
@@ -114,6 +130,11 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
     rt.block_on(async move {
         let store = Store::open(&db_url(&a.db)).await?;
         let svc = Service::new(store, qcfg);
+        match svc.recover().await {
+            Ok(0) => {}
+            Ok(n) => tracing::info!(n, "queued confirmation runs a stopped process had not"),
+            Err(e) => tracing::warn!("recovering confirmation runs: {e}"),
+        }
         svc.queue.start();
         let state = AppState {
             svc: svc.clone(),

@@ -161,7 +161,7 @@ fn resume(a: StudyResumeArgs) -> Result<()> {
         let store = Store::open(&db).await?;
         let id = pick_study(&store, a.id.as_deref(), &a.db).await?;
         let n = store
-            .resume_study(&id)
+            .requeue_study(&id, true)
             .await?
             .ok_or_else(|| anyhow!("study {id}: not in {}", a.db))?;
         eprintln!(

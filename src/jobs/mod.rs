@@ -65,8 +65,12 @@ pub struct QueueConfig {
     pub max_queued: i64,
     /// Most particles per job; over it a POST answers 422.
     pub max_particles: u64,
-    /// Attempts per job (first run plus retries).
+    /// Attempts per job (first run plus retries); an interruption (the
+    /// process running it stopped) is not an attempt.
     pub max_attempts: i64,
+    /// Interruptions after which a job fails (one that keeps taking its
+    /// process down with it).
+    pub max_interruptions: i64,
 }
 
 impl Default for QueueConfig {
@@ -79,6 +83,7 @@ impl Default for QueueConfig {
             max_queued: 10_000,
             max_particles: 2_000_000,
             max_attempts: 3,
+            max_interruptions: 20,
         }
     }
 }
@@ -246,7 +251,7 @@ impl Queue {
             let mut tick = tokio::time::interval(Duration::from_millis(500));
             loop {
                 tick.tick().await;
-                match q.store.requeue_expired().await {
+                match q.store.requeue_expired(q.cfg.max_interruptions).await {
                     Ok(0) => {}
                     Ok(n) => {
                         tracing::warn!(n, "re-queued jobs whose lease expired");

@@ -80,12 +80,14 @@ pub fn study_status(cancelled: bool, states: &[&str]) -> &'static str {
         n("failed"),
         n("cancelled"),
     );
-    if cancelled || (c > 0 && q + r == 0 && f == 0) {
+    // a study whose every run succeeded stays succeeded: cancelling it after
+    // the fact must not lock its results away
+    if states.is_empty() || ok == states.len() {
+        "succeeded"
+    } else if cancelled || (c > 0 && q + r == 0 && f == 0) {
         "cancelled"
     } else if q + r == 0 && f > 0 {
         "failed"
-    } else if states.is_empty() || ok == states.len() {
-        "succeeded"
     } else if r == 0 && ok + f + c == 0 {
         "queued"
     } else {
@@ -336,6 +338,56 @@ impl Service {
         let row = self.study_row(id).await?;
         let runs = self.store.study_runs(id).await?;
         self.view(&row, &runs, false)
+    }
+
+    /// Re-queues a failed job with fresh attempts (409 unless it failed).
+    pub async fn retry_job(&self, id: &str) -> Result<JobRow> {
+        match self.store.retry_job(id).await?.as_deref() {
+            None => return Err(ServiceError::NotFound(format!("job {id}"))),
+            Some("queued") => {}
+            Some(state) => {
+                return Err(ServiceError::Conflict(format!(
+                    "job {id} is {state}: only a failed job can be retried"
+                )))
+            }
+        }
+        self.queue.notify.notify_waiters();
+        self.get_job(id).await
+    }
+
+    /// Re-queues a study's failed runs and its failed confirmation run with
+    /// fresh attempts (409 when none failed; cancelled runs stay cancelled).
+    pub async fn retry_study(&self, id: &str) -> Result<StudyOut> {
+        let n = self
+            .store
+            .requeue_study(id, false)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
+        if n == 0 {
+            return Err(ServiceError::Conflict(format!(
+                "study {id} has no failed run to retry"
+            )));
+        }
+        self.queue.notify.notify_waiters();
+        self.get_study(id).await
+    }
+
+    /// Start-up recovery: queues the confirmation run of every study whose
+    /// last design point ended while no process could queue it (a crash
+    /// between the last result and the confirmation). Returns how many.
+    pub async fn recover(&self) -> Result<usize> {
+        let (rows, _) = self.store.list_studies(i64::MAX, 0).await?;
+        let mut n = 0;
+        for r in rows
+            .iter()
+            .filter(|r| r.confirmation_job_id.is_none() && !r.cancelled)
+        {
+            self.maybe_confirm(&r.id).await?;
+            if self.study_row(&r.id).await?.confirmation_job_id.is_some() {
+                n += 1;
+            }
+        }
+        Ok(n)
     }
 
     /// The study, its design and the results by standard order; refuses (409)

@@ -25,8 +25,14 @@ pub fn now_ms() -> i64 {
         .unwrap_or(0)
 }
 
-const MIGRATIONS: &[(i64, &str, &str)] =
-    &[(1, "init", include_str!("../../migrations/0001_init.sql"))];
+const MIGRATIONS: &[(i64, &str, &str)] = &[
+    (1, "init", include_str!("../../migrations/0001_init.sql")),
+    (
+        2,
+        "interruptions",
+        include_str!("../../migrations/0002_interruptions.sql"),
+    ),
+];
 
 fn migrator() -> sqlx::migrate::Migrator {
     let migrations = MIGRATIONS
@@ -73,6 +79,8 @@ pub struct JobRow {
     pub state: String,
     pub attempts: i64,
     pub max_attempts: i64,
+    /// Times the process running it stopped (uncounted in `attempts`).
+    pub interruptions: i64,
     pub lease_worker: Option<String>,
     pub lease_expires_ms: Option<i64>,
     pub cancel_requested: bool,
@@ -85,7 +93,7 @@ pub struct JobRow {
     pub wall_s: Option<f64>,
 }
 
-const JOB_COLS: &str = "id, kind, payload, study_id, state, attempts, max_attempts, lease_worker, \
+const JOB_COLS: &str = "id, kind, payload, study_id, state, attempts, max_attempts, interruptions, lease_worker, \
      lease_expires_ms, cancel_requested, error, progress, particles, created_ms, started_ms, finished_ms, wall_s";
 
 fn job_row(r: &sqlx::sqlite::SqliteRow) -> JobRow {
@@ -97,6 +105,7 @@ fn job_row(r: &sqlx::sqlite::SqliteRow) -> JobRow {
         state: r.get("state"),
         attempts: r.get("attempts"),
         max_attempts: r.get("max_attempts"),
+        interruptions: r.get("interruptions"),
         lease_worker: r.get("lease_worker"),
         lease_expires_ms: r.get("lease_expires_ms"),
         cancel_requested: r.get::<i64, _>("cancel_requested") != 0,
@@ -479,19 +488,43 @@ impl Store {
         .map(|_| ())
     }
 
-    /// Re-queues running jobs whose lease expired (or fails them when out of
-    /// attempts). Returns how many were touched.
-    pub async fn requeue_expired(&self) -> Result<u64> {
+    /// Re-queues running jobs whose lease expired: the process running them
+    /// stopped (its heartbeat renews the lease however long the run takes).
+    /// That is not the run's failure, so the attempt is not counted; a job
+    /// interrupted `max_interruptions` times (one that takes its process down
+    /// with it) fails. Returns how many were touched.
+    pub async fn requeue_expired(&self, max_interruptions: i64) -> Result<u64> {
         let r = sqlx::query(
-            "UPDATE jobs SET state = CASE WHEN attempts < max_attempts THEN 'queued' ELSE 'failed' END, \
-               error = 'lease of ' || COALESCE(lease_worker, '?') || ' expired (attempt ' || attempts || ')', \
-               lease_worker = NULL, lease_expires_ms = NULL, progress = 0 \
-             WHERE state = 'running' AND lease_expires_ms < ?",
+            "UPDATE jobs SET state = CASE WHEN interruptions + 1 < ?2 THEN 'queued' ELSE 'failed' END, \
+               error = 'lease of ' || COALESCE(lease_worker, '?') || ' expired: the process running it stopped (interruption ' \
+                 || (interruptions + 1) || ' of at most ' || ?2 || '; not counted as an attempt)', \
+               attempts = MAX(attempts - 1, 0), interruptions = interruptions + 1, \
+               lease_worker = NULL, lease_expires_ms = NULL, progress = 0, \
+               finished_ms = CASE WHEN interruptions + 1 < ?2 THEN finished_ms ELSE ?1 END \
+             WHERE state = 'running' AND lease_expires_ms < ?1",
         )
         .bind(now_ms())
+        .bind(max_interruptions)
         .execute(&self.write)
         .await?;
         Ok(r.rows_affected())
+    }
+
+    /// Re-queues a failed job with fresh attempts. Returns its state
+    /// afterwards (`None`: no such job); a job that is not failed is left as it is.
+    pub async fn retry_job(&self, id: &str) -> Result<Option<String>> {
+        sqlx::query(
+            "UPDATE jobs SET state = 'queued', attempts = 0, interruptions = 0, error = NULL, \
+               lease_worker = NULL, lease_expires_ms = NULL, progress = 0, finished_ms = NULL \
+             WHERE id = ? AND state = 'failed'",
+        )
+        .bind(id)
+        .execute(&self.write)
+        .await?;
+        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.write)
+            .await
     }
 
     /// Hands back the jobs a stopping process holds (worker ids starting with
@@ -549,26 +582,35 @@ impl Store {
         Ok(Some(ids))
     }
 
-    /// Puts a study back to work (`remora study resume`): clears its cancelled
-    /// flag and re-queues its failed and cancelled jobs with fresh attempts.
-    /// Succeeded jobs keep their results; running ones keep their lease (a dead
-    /// holder's lease expires and the reaper re-queues it). Returns how many
-    /// jobs were re-queued; `None` when there is no such study.
-    pub async fn resume_study(&self, id: &str) -> Result<Option<u64>> {
+    /// Puts a study back to work: re-queues its failed jobs (and with
+    /// `cancelled` also its cancelled ones, clearing the study's cancelled
+    /// flag: `remora study resume`) with fresh attempts. Succeeded jobs keep
+    /// their results; running ones keep their lease (a dead holder's lease
+    /// expires and the reaper re-queues it). Returns how many jobs were
+    /// re-queued; `None` when there is no such study.
+    pub async fn requeue_study(&self, id: &str, cancelled: bool) -> Result<Option<u64>> {
         let mut tx = self.write.begin().await?;
-        let r = sqlx::query("UPDATE studies SET cancelled = 0 WHERE id = ?")
+        let exists: Option<String> = sqlx::query_scalar("SELECT id FROM studies WHERE id = ?")
             .bind(id)
-            .execute(&mut *tx)
+            .fetch_optional(&mut *tx)
             .await?;
-        if r.rows_affected() == 0 {
+        if exists.is_none() {
             return Ok(None);
         }
+        if cancelled {
+            sqlx::query("UPDATE studies SET cancelled = 0 WHERE id = ?")
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+        }
         let n = sqlx::query(
-            "UPDATE jobs SET state = 'queued', attempts = 0, error = NULL, cancel_requested = 0, \
-               lease_worker = NULL, lease_expires_ms = NULL, progress = 0, finished_ms = NULL \
-             WHERE study_id = ? AND state IN ('failed', 'cancelled')",
+            "UPDATE jobs SET state = 'queued', attempts = 0, interruptions = 0, error = NULL, \
+               cancel_requested = 0, lease_worker = NULL, lease_expires_ms = NULL, progress = 0, \
+               finished_ms = NULL \
+             WHERE study_id = ?1 AND (state = 'failed' OR (?2 AND state = 'cancelled'))",
         )
         .bind(id)
+        .bind(cancelled)
         .execute(&mut *tx)
         .await?
         .rows_affected();
