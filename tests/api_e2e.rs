@@ -482,6 +482,35 @@ fn ten_kill_9s_during_a_study_cost_no_run_its_attempts_and_lose_nothing() {
 }
 
 #[test]
+fn a_run_past_the_job_time_limit_fails_with_that_reason_and_frees_the_worker() {
+    let dir = TempDir::new("timeout");
+    let srv = Server::start(
+        &dir.path().join("remora.db"),
+        &["--threads", "1", "--job-timeout-s", "1"],
+        &[],
+    );
+    // ~1e4 s of DEM: only the limit ends it
+    let r = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"speed_m_s\":1e-9}",
+        &[],
+    );
+    let job = r.json()["id"].as_str().unwrap().to_string();
+    let t0 = Instant::now();
+    let j = loop {
+        let j = srv.get(&format!("/api/v1/jobs/{job}")).json();
+        if j["status"] == "failed" {
+            break j;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(10), "{j}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(j["error"].as_str().unwrap().contains("timed out"), "{j}");
+    assert_eq!(j["attempts"], 1, "a timeout is not retried: {j}");
+    assert!(t0.elapsed() < Duration::from_secs(4));
+}
+
+#[test]
 fn failed_runs_can_be_retried_through_the_api() {
     let dir = TempDir::new("retry");
     let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);

@@ -397,6 +397,51 @@ fn doe_cli_fit_bad_input_says_what_and_where() {
         "sextic",
     ]);
     assert!(e.contains("sextic"), "{e}");
+    // a constant response has no fit: said, not fitted to rounding noise
+    let flat = temp(
+        "flat.csv",
+        "A,B,y\n-1,-1,2.5\n1,-1,2.5\n-1,1,2.5\n1,1,2.5\n0,0,2.5\n0,0,2.5\n",
+    );
+    let e = fails(&[
+        "fit",
+        "--data",
+        &flat,
+        "--response",
+        "y",
+        "--model",
+        "linear",
+    ]);
+    assert!(
+        e.contains("response 'y' is constant") && e.contains("2.5"),
+        "{e}"
+    );
+    // ragged rows, duplicate column names and overflowing values are refused
+    let short = temp("short.csv", "A,B,y\n-1,-1,1\n1,-1\n-1,1,3\n1,1,4\n0,0,5\n");
+    let e = fails(&["fit", "--data", &short, "--response", "y"]);
+    assert!(e.contains("line 3") && e.contains("2 cells"), "{e}");
+    let long = temp(
+        "long.csv",
+        "A,B,y\n-1,-1,1\n1,-1,2,9\n-1,1,3\n1,1,4\n0,0,5\n",
+    );
+    let e = fails(&["fit", "--data", &long, "--response", "y"]);
+    assert!(e.contains("line 3") && e.contains("4 cells"), "{e}");
+    let dup = temp("dup.csv", "A,A,y\n-1,-1,1\n1,-1,2\n-1,1,3\n1,1,4\n0,0,5\n");
+    let e = fails(&["fit", "--data", &dup, "--response", "y"]);
+    assert!(e.contains("column 'A' appears twice"), "{e}");
+    let huge = temp(
+        "huge.csv",
+        "A,B,y\n-1,-1,1e300\n1,-1,2e300\n-1,1,3e300\n1,1,4e300\n0,0,5e300\n0,0,6e300\n",
+    );
+    let e = fails(&[
+        "fit",
+        "--data",
+        &huge,
+        "--response",
+        "y",
+        "--model",
+        "linear",
+    ]);
+    assert!(e.contains("overflows"), "{e}");
 }
 
 #[test]

@@ -279,12 +279,28 @@ impl Table {
             .iter()
             .map(|s| s.trim().to_string())
             .collect();
+        for (i, h) in headers.iter().enumerate() {
+            if let Some(j) = headers[..i].iter().position(|o| o == h) {
+                bail!(
+                    "{path}: column '{h}' appears twice in the header (columns {} and {}): name each column once",
+                    j + 1,
+                    i + 1
+                );
+            }
+        }
         let mut rows = Vec::new();
         for rec in r.records() {
             let rec = rec.with_context(|| format!("{path}: malformed CSV"))?;
             let line = rec.position().map_or(0, |p| p.line());
             if rec.iter().all(|c| c.trim().is_empty()) {
                 continue;
+            }
+            if rec.len() != headers.len() {
+                bail!(
+                    "{path} line {line}: {} cells, but the header has {} columns",
+                    rec.len(),
+                    headers.len()
+                );
             }
             rows.push((line, rec.iter().map(|s| s.trim().to_string()).collect()));
         }
@@ -770,6 +786,7 @@ pub(crate) fn render_analysis(an: &Analysis, diagnostics: bool) -> String {
     let mut s = String::new();
     if let Some(fs) = &an.fit_summary {
         let _ = writeln!(s, "Fit summary (suggested model: {})", fs.suggested);
+        let _ = writeln!(s, "  ({})", fs.note);
         let _ = writeln!(
             s,
             "{:<24}{:>16}{:>5}{:>16}{:>14}{:>10}",

@@ -37,6 +37,10 @@ pub struct QueueArgs {
     /// after which the job fails instead of running again.
     #[arg(long, default_value_t = 20)]
     pub max_interruptions: i64,
+    /// Wall-time limit of one run, seconds: past it the run is stopped and
+    /// fails with that reason (0: no limit).
+    #[arg(long, default_value_t = 21_600.0)]
+    pub job_timeout_s: f64,
 }
 
 impl QueueArgs {
@@ -53,6 +57,9 @@ impl QueueArgs {
         if self.max_interruptions < 1 {
             bail!("--max-interruptions: must be at least 1");
         }
+        if !(self.job_timeout_s.is_finite() && self.job_timeout_s >= 0.0) {
+            bail!("--job-timeout-s: must be a number of seconds >= 0 (0: no limit)");
+        }
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let threads = self.threads.unwrap_or((cores / self.workers).max(1));
         if threads == 0 {
@@ -66,6 +73,8 @@ impl QueueArgs {
             max_particles: self.max_particles,
             max_attempts: self.max_attempts,
             max_interruptions: self.max_interruptions,
+            job_timeout: (self.job_timeout_s > 0.0)
+                .then(|| Duration::from_secs_f64(self.job_timeout_s)),
         })
     }
 }

@@ -151,6 +151,14 @@ pub fn analyze_design(
 /// A response that does not vary (see [`noise::constant_value`]) has no ANOVA:
 /// it is refused with [`DoeError::ConstantResponse`], which carries its value.
 pub fn analyze(obs: &Observations, opts: &AnalysisOptions) -> Result<Analysis, DoeError> {
+    // squares of values past 1e150 overflow: every statistic would be NaN
+    if let Some(big) = obs.response.iter().find(|v| v.abs() > 1e150) {
+        return Err(DoeError::Data(format!(
+            "response '{}' has a value of {big:e}: its square overflows, so no sum of squares \
+             exists; rescale it (other units)",
+            obs.response_name
+        )));
+    }
     if let Some(value) = noise::constant_value(&obs.response) {
         return Err(DoeError::ConstantResponse {
             name: obs.response_name.clone(),

@@ -56,6 +56,13 @@ pub struct FitSummary {
     /// The highest-order non-aliased model whose added terms are significant
     /// (sequential p < 0.05) and whose lack of fit is not (p > 0.10 or untestable).
     pub suggested: String,
+    /// Whether lack of fit could be tested: it needs replicates that measure
+    /// some noise (pure error with df > 0 and a non-zero sum of squares).
+    #[serde(default)]
+    pub lack_of_fit_testable: bool,
+    /// How the suggestion was made, in one sentence.
+    #[serde(default)]
+    pub note: String,
 }
 
 const NAMES: [&str; 5] = ["Mean", "Linear", "2FI", "Quadratic", "Cubic"];
@@ -178,14 +185,20 @@ pub fn fit_summary(obs: &Observations) -> Result<FitSummary, DoeError> {
     } else {
         f64::NAN
     };
+    // replicates that gave identical responses (one deterministic run repeated)
+    // measure no noise: F = MS/0 is no test
+    let scale = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let testable = df_pe > 0 && ms_pe.sqrt() > crate::doe::noise::CONSTANT_RELATIVE_RANGE * scale;
     for i in 1..5 {
         let df_res = n.saturating_sub(rank[i]);
         let df = df_res.saturating_sub(df_pe);
         let ss = rss[i] - ss_pe;
-        let (ms, f, p) = if df > 0 && df_pe > 0 {
+        let (ms, f, p) = if df > 0 && testable {
             let ms = ss / df as f64;
             let f = ms / ms_pe;
             (Some(ms), Some(f), Some(f_sf(f, df as f64, df_pe as f64)))
+        } else if df > 0 {
+            (Some(ss / df as f64), None, None)
         } else {
             (None, None, None)
         };
@@ -244,10 +257,73 @@ pub fn fit_summary(obs: &Observations) -> Result<FitSummary, DoeError> {
             suggested = name;
         }
     }
+    let note = if testable {
+        "the highest-order model whose added terms are significant (sequential p < 0.05), \
+         not aliased, with lack of fit not significant (p > 0.10)"
+            .to_string()
+    } else if df_pe > 0 {
+        "lack of fit is not testable (the replicates gave identical responses: pure error 0); \
+         suggested on the sequential F test alone (p < 0.05, not aliased); compare the models' \
+         adjusted and predicted R²"
+            .to_string()
+    } else {
+        "lack of fit is not testable (no replicated points); suggested on the sequential F test \
+         alone (p < 0.05, not aliased); compare the models' adjusted and predicted R²"
+            .to_string()
+    };
     Ok(FitSummary {
         sequential,
         lack_of_fit,
         model_summary,
         suggested,
+        lack_of_fit_testable: testable,
+        note,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::doe::Factor;
+
+    /// A 3^2 factorial with three centre points: y linear in A, B.
+    fn obs(centre: [f64; 3]) -> Observations {
+        let f = |n: &str| Factor {
+            name: n.into(),
+            unit: String::new(),
+            low: -1.0,
+            high: 1.0,
+        };
+        let mut runs = Vec::new();
+        let mut y = Vec::new();
+        for a in [-1.0, 0.0, 1.0] {
+            for b in [-1.0, 0.0, 1.0] {
+                if a == 0.0 && b == 0.0 {
+                    continue;
+                }
+                runs.push(vec![a, b]);
+                y.push(10.0 + 2.0 * a - b + 0.01 * a * b * b);
+            }
+        }
+        for c in centre {
+            runs.push(vec![0.0, 0.0]);
+            y.push(c);
+        }
+        Observations::new(vec![f("A"), f("B")], runs, "y", y).unwrap()
+    }
+
+    #[test]
+    fn identical_replicates_make_lack_of_fit_untestable_not_a_veto() {
+        // deterministic replicates: pure error 0, the linear model is plainly there
+        let s = fit_summary(&obs([10.0; 3])).unwrap();
+        assert!(!s.lack_of_fit_testable);
+        assert!(s.lack_of_fit.iter().all(|l| l.p_value.is_none()), "{s:?}");
+        assert_ne!(s.suggested, "Mean", "{s:?}");
+        assert!(s.note.contains("not testable"), "{}", s.note);
+        // noisy replicates: the test is made
+        let s = fit_summary(&obs([9.9, 10.1, 10.05])).unwrap();
+        assert!(s.lack_of_fit_testable);
+        assert!(s.lack_of_fit[0].p_value.is_some());
+        assert_eq!(s.suggested, "Linear", "{s:?}");
+    }
 }

@@ -71,6 +71,9 @@ pub struct QueueConfig {
     /// Interruptions after which a job fails (one that keeps taking its
     /// process down with it).
     pub max_interruptions: i64,
+    /// Wall-time limit of one attempt; past it the job is stopped and fails
+    /// with that reason (`None`: no limit).
+    pub job_timeout: Option<Duration>,
 }
 
 impl Default for QueueConfig {
@@ -84,6 +87,7 @@ impl Default for QueueConfig {
             max_particles: 2_000_000,
             max_attempts: 3,
             max_interruptions: 20,
+            job_timeout: Some(Duration::from_secs(6 * 3600)),
         }
     }
 }
@@ -319,9 +323,18 @@ impl Queue {
         let beat = Duration::from_millis((lease_ms as u64 / 4).clamp(100, 1000));
         let mut tick = tokio::time::interval(beat);
         tick.tick().await;
+        let timeout = self.cfg.job_timeout;
+        let deadline = tokio::time::sleep(timeout.unwrap_or(Duration::MAX / 4));
+        tokio::pin!(deadline);
+        let mut timed_out = false;
         let outcome = loop {
             tokio::select! {
                 r = &mut handle => break r,
+                _ = &mut deadline, if timeout.is_some() && !timed_out => {
+                    // the run polls this flag and stops within a second
+                    timed_out = true;
+                    cancel.store(true, Ordering::Relaxed);
+                }
                 _ = tick.tick() => {
                     let f = f64::from_bits(progress.load(Ordering::Relaxed));
                     match self.store.heartbeat(&job.id, worker, f, lease_ms).await {
@@ -365,6 +378,22 @@ impl Queue {
                         "finished, but the job was cancelled or taken over; result dropped"
                     ),
                     Err(e) => tracing::error!("storing the result: {e}"),
+                }
+            }
+            Ok(Err(JobFailure::Cancelled)) if timed_out => {
+                self.metrics.failed_attempts.fetch_add(1, Ordering::Relaxed);
+                let message = format!(
+                    "timed out: the run took longer than the job time limit of {} s (--job-timeout-s)",
+                    timeout.unwrap_or_default().as_secs_f64()
+                );
+                tracing::warn!("{message}");
+                // the same spec would time out again: no retry
+                if let Err(e) = self
+                    .store
+                    .fail_attempt(&job.id, worker, &message, false)
+                    .await
+                {
+                    tracing::error!("recording the failure: {e}");
                 }
             }
             Ok(Err(JobFailure::Cancelled)) => tracing::info!("cancelled"),
