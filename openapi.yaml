@@ -79,6 +79,25 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Created"}
+          links:
+            GetStudy:
+              operationId: getStudy
+              parameters: {id: "$response.body#/id"}
+            StudyRuns:
+              operationId: listStudyRuns
+              parameters: {id: "$response.body#/id"}
+            StudyAnalysis:
+              operationId: studyAnalysis
+              parameters: {id: "$response.body#/id"}
+            StudyOptimum:
+              operationId: studyOptimum
+              parameters: {id: "$response.body#/id"}
+            CancelStudy:
+              operationId: cancelStudy
+              parameters: {id: "$response.body#/id"}
+            RetryStudy:
+              operationId: retryStudy
+              parameters: {id: "$response.body#/id"}
         "400": {$ref: "#/components/responses/Problem"}
         "401": {$ref: "#/components/responses/Problem"}
         "413": {$ref: "#/components/responses/Problem"}
@@ -243,6 +262,19 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Created"}
+          links:
+            GetJob:
+              operationId: getJob
+              parameters: {id: "$response.body#/id"}
+            JobResult:
+              operationId: getJobResult
+              parameters: {id: "$response.body#/id"}
+            CancelJob:
+              operationId: cancelJob
+              parameters: {id: "$response.body#/id"}
+            RetryJob:
+              operationId: retryJob
+              parameters: {id: "$response.body#/id"}
         "400": {$ref: "#/components/responses/Problem"}
         "401": {$ref: "#/components/responses/Problem"}
         "413": {$ref: "#/components/responses/Problem"}
