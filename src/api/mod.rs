@@ -129,7 +129,17 @@ pub fn app(state: AppState) -> Router {
             metrics::track,
         ))
         .layer(middleware::from_fn(problems))
-        .layer(tower_http::trace::TraceLayer::new_for_http());
+        .layer(
+            // one line per request at info (REMORA_LOG=info), as docs/service.md says
+            tower_http::trace::TraceLayer::new_for_http()
+                .make_span_with(
+                    tower_http::trace::DefaultMakeSpan::new().level(tracing::Level::INFO),
+                )
+                .on_request(tower_http::trace::DefaultOnRequest::new().level(tracing::Level::DEBUG))
+                .on_response(
+                    tower_http::trace::DefaultOnResponse::new().level(tracing::Level::INFO),
+                ),
+        );
     if let Some(cors) = cors_layer(&state.cfg.cors_origins) {
         router = router.layer(cors);
     }

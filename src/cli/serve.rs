@@ -106,10 +106,23 @@ pub(crate) fn runtime() -> Result<tokio::runtime::Runtime> {
 }
 
 pub fn run_serve(a: ServeArgs) -> Result<()> {
-    let addr: SocketAddr = a
-        .bind
-        .parse()
-        .with_context(|| format!("--bind: not an address:port: {}", a.bind))?;
+    // an address, or a host name that resolves (`localhost:8080`)
+    let addr: SocketAddr = match a.bind.parse() {
+        Ok(addr) => addr,
+        Err(_) => {
+            use std::net::ToSocketAddrs;
+            let mut all: Vec<SocketAddr> = a
+                .bind
+                .to_socket_addrs()
+                .with_context(|| format!("--bind: not an address:port or host:port: {}", a.bind))?
+                .collect();
+            // prefer IPv4 loopback, as 127.0.0.1 is the default
+            all.sort_by_key(|s| !s.is_ipv4());
+            all.into_iter()
+                .next()
+                .with_context(|| format!("--bind: {} resolves to no address", a.bind))?
+        }
+    };
     let token = std::env::var("REMORA_API_TOKEN").ok();
     if token
         .as_deref()

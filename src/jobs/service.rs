@@ -70,6 +70,22 @@ pub struct StudyOut {
     pub runs: Option<Vec<RunOut>>,
 }
 
+/// A factor level as written in the runs CSV: 12 significant digits, so a
+/// level computed as 0.49999999999999994 reads 0.5 (the design's precision).
+fn level(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return v.to_string();
+    }
+    let digits = 11 - v.abs().log10().floor() as i32;
+    let p = 10f64.powi(digits.clamp(0, 300));
+    let r = (v * p).round() / p;
+    if r.is_finite() {
+        r.to_string()
+    } else {
+        v.to_string()
+    }
+}
+
 /// Status of a study from its runs' states.
 pub fn study_status(cancelled: bool, states: &[&str]) -> &'static str {
     let n = |s: &str| states.iter().filter(|&&x| x == s).count();
@@ -630,7 +646,7 @@ impl Service {
                 rec.push(
                     factors
                         .get(f.name.trim())
-                        .map(|v| v.to_string())
+                        .map(|v| level(*v))
                         .unwrap_or_default(),
                 );
             }
@@ -643,5 +659,20 @@ impl Service {
             .into_inner()
             .map_err(|e| ServiceError::Internal(e.to_string()))?;
         String::from_utf8(bytes).map_err(|e| ServiceError::Internal(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::level;
+
+    #[test]
+    fn levels_are_written_at_the_designs_precision() {
+        assert_eq!(level(0.49999999999999994), "0.5");
+        assert_eq!(level(10.000000000000002), "10");
+        assert_eq!(level(-1.0 / 3.0), "-0.333333333333");
+        assert_eq!(level(2e-5), "0.00002");
+        assert_eq!(level(0.0), "0");
+        assert_eq!(level(14.0), "14");
     }
 }
