@@ -83,6 +83,9 @@ paths:
             GetStudy:
               operationId: getStudy
               parameters: {id: "$response.body#/id"}
+            GetStudySpec:
+              operationId: getStudySpec
+              parameters: {id: "$response.body#/id"}
             StudyRuns:
               operationId: listStudyRuns
               parameters: {id: "$response.body#/id"}
@@ -105,11 +108,19 @@ paths:
         "422": {$ref: "#/components/responses/Problem"}
         "429": {$ref: "#/components/responses/Problem"}
     get:
-      summary: List studies, newest first.
+      summary: List studies, newest first, optionally filtered by status and name.
       operationId: listStudies
       parameters:
         - $ref: "#/components/parameters/Limit"
         - $ref: "#/components/parameters/Offset"
+        - name: status
+          in: query
+          description: Only studies in this status.
+          schema: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+        - name: name
+          in: query
+          description: Only studies whose name contains this (case-insensitive).
+          schema: {type: string}
       responses:
         "200":
           description: A page of studies (without their runs).
@@ -140,6 +151,19 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/StudyStatus"}
         "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/spec:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: The study's definition as stored (the posted JSON with defaults filled in), ready to post again.
+      operationId: getStudySpec
+      responses:
+        "200":
+          description: The study definition.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Study"}
         "404": {$ref: "#/components/responses/Problem"}
   /api/v1/studies/{id}/retry:
     parameters:

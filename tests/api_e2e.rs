@@ -511,6 +511,61 @@ fn a_run_past_the_job_time_limit_fails_with_that_reason_and_frees_the_worker() {
 }
 
 #[test]
+fn studies_list_by_status_and_name_and_give_their_definition_back() {
+    let dir = TempDir::new("filter");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);
+    let mut a = pulloff_study(1e-3, 3e-3);
+    a["name"] = "Alpha pull-off".into();
+    a["goals"] = serde_json::json!([]);
+    let mut b = a.clone();
+    b["name"] = "beta & more".into();
+    let ida = srv.post("/api/v1/studies", &a.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    srv.wait_study(&ida, Duration::from_secs(60));
+    let idb = srv.post("/api/v1/studies", &b.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    srv.delete(&format!("/api/v1/studies/{idb}"));
+    let ids = |path: &str| -> Vec<String> {
+        let r = srv.get(path);
+        assert_eq!(r.status, 200, "{path}: {}", r.body);
+        r.json()["items"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["id"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(ids("/api/v1/studies?status=succeeded"), vec![ida.clone()]);
+    assert_eq!(ids("/api/v1/studies?status=cancelled"), vec![idb.clone()]);
+    assert_eq!(ids("/api/v1/studies?name=ALPHA"), vec![ida.clone()]);
+    assert_eq!(ids("/api/v1/studies?name=%26%20more"), vec![idb.clone()]);
+    assert_eq!(ids("/api/v1/studies?status=failed"), Vec::<String>::new());
+    let r = srv.get("/api/v1/studies?status=done");
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (400, Some("status"))
+    );
+    let p = srv.get("/api/v1/studies?name=a&limit=1").json();
+    assert_eq!(p["total"], 2, "{p}");
+    assert_eq!(p["next"], "/api/v1/studies?limit=1&offset=1&name=a");
+    // the definition back, ready to post again
+    let r = srv.get(&format!("/api/v1/studies/{ida}/spec"));
+    assert_eq!(r.status, 200, "{}", r.body);
+    let spec = r.json();
+    assert_eq!(spec["name"], "Alpha pull-off");
+    assert_eq!(spec["design"]["center_points"], 3);
+    assert_eq!(
+        srv.post("/api/v1/studies", &spec.to_string(), &[]).status,
+        201
+    );
+    assert_eq!(srv.get("/api/v1/studies/nope/spec").status, 404);
+}
+
+#[test]
 fn failed_runs_can_be_retried_through_the_api() {
     let dir = TempDir::new("retry");
     let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);

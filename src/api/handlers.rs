@@ -284,13 +284,57 @@ fn paged(path: &str, items: Value, p: &Page, total: i64, extra: &str) -> Value {
     json!({"items": items, "limit": p.limit, "offset": p.offset, "total": total, "next": next})
 }
 
+/// The `status` query parameter, checked.
+fn status_param(q: &HashMap<String, String>) -> Result<Option<&str>, Problem> {
+    let status = q.get("status").map(String::as_str);
+    if let Some(s) = status {
+        if !["queued", "running", "succeeded", "failed", "cancelled"].contains(&s) {
+            return Err(Problem::new(
+                StatusCode::BAD_REQUEST,
+                "invalid-query",
+                format!(
+                    "`status` must be queued, running, succeeded, failed or cancelled (got `{s}`)"
+                ),
+            )
+            .field("status"));
+        }
+    }
+    Ok(status)
+}
+
+/// Percent-encodes a query value (RFC 3986 unreserved characters kept).
+fn query_value(v: &str) -> String {
+    v.bytes()
+        .map(|b| match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'.' | b'_' | b'~' => {
+                (b as char).to_string()
+            }
+            _ => format!("%{b:02X}"),
+        })
+        .collect()
+}
+
 pub async fn list_studies(
     State(st): State<AppState>,
     Query(q): Query<HashMap<String, String>>,
 ) -> Answer {
     let p = page(&q)?;
-    let (items, total) = st.svc.list_studies(p.limit, p.offset).await?;
-    ok_json(&paged("/api/v1/studies", json!(items), &p, total, ""))
+    let status = status_param(&q)?;
+    let name = q.get("name").map(String::as_str).filter(|n| !n.is_empty());
+    let (items, total) = st.svc.find_studies(p.limit, p.offset, status, name).await?;
+    let mut extra = String::new();
+    if let Some(s) = status {
+        extra.push_str(&format!("&status={s}"));
+    }
+    if let Some(n) = name {
+        extra.push_str(&format!("&name={}", query_value(n)));
+    }
+    ok_json(&paged("/api/v1/studies", json!(items), &p, total, &extra))
+}
+
+/// The study's definition as stored (the posted JSON, defaults filled in).
+pub async fn study_spec(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.study_spec(&id).await?)
 }
 
 pub async fn get_study(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
@@ -389,19 +433,7 @@ pub async fn list_jobs(
     Query(q): Query<HashMap<String, String>>,
 ) -> Answer {
     let p = page(&q)?;
-    let status = q.get("status").map(String::as_str);
-    if let Some(s) = status {
-        if !["queued", "running", "succeeded", "failed", "cancelled"].contains(&s) {
-            return Err(Problem::new(
-                StatusCode::BAD_REQUEST,
-                "invalid-query",
-                format!(
-                    "`status` must be queued, running, succeeded, failed or cancelled (got `{s}`)"
-                ),
-            )
-            .field("status"));
-        }
-    }
+    let status = status_param(&q)?;
     let study = q.get("study_id").map(String::as_str);
     let (items, total) = st
         .svc
@@ -414,7 +446,7 @@ pub async fn list_jobs(
         extra.push_str(&format!("&status={s}"));
     }
     if let Some(s) = study {
-        extra.push_str(&format!("&study_id={s}"));
+        extra.push_str(&format!("&study_id={}", query_value(s)));
     }
     let items: Vec<Value> = items.iter().map(job_json).collect();
     ok_json(&paged("/api/v1/jobs", json!(items), &p, total, &extra))

@@ -97,6 +97,7 @@ fn routes() -> Routes {
         .get("/api/v1/studies/{id}", h::get_study)
         .delete("/api/v1/studies/{id}", h::cancel_study)
         .post("/api/v1/studies/{id}/retry", h::retry_study)
+        .get("/api/v1/studies/{id}/spec", h::study_spec)
         .get("/api/v1/studies/{id}/runs", h::study_runs)
         .get("/api/v1/studies/{id}/runs.csv", h::runs_csv)
         .get("/api/v1/studies/{id}/events", h::events)

@@ -318,6 +318,44 @@ impl Service {
         Ok((out, total))
     }
 
+    /// Studies, newest first, filtered by status and by a case-insensitive
+    /// part of the name; returns the page and the number that matched.
+    pub async fn find_studies(
+        &self,
+        limit: i64,
+        offset: i64,
+        status: Option<&str>,
+        name: Option<&str>,
+    ) -> Result<(Vec<StudyOut>, i64)> {
+        if status.is_none() && name.is_none() {
+            return self.list_studies(limit, offset).await;
+        }
+        // the status comes from the runs' states: filter after assembling
+        let (rows, _) = self.store.list_studies(i64::MAX, 0).await?;
+        let needle = name.map(str::to_lowercase);
+        let mut all = Vec::new();
+        for r in rows {
+            if needle
+                .as_deref()
+                .is_some_and(|n| !r.name.to_lowercase().contains(n))
+            {
+                continue;
+            }
+            let runs = self.store.study_runs(&r.id).await?;
+            let v = self.view(&r, &runs, false)?;
+            if status.is_none_or(|s| v.status == s) {
+                all.push(v);
+            }
+        }
+        let total = all.len() as i64;
+        let page = all
+            .into_iter()
+            .skip(offset.max(0) as usize)
+            .take(limit.max(0) as usize)
+            .collect();
+        Ok((page, total))
+    }
+
     pub async fn get_job(&self, id: &str) -> Result<JobRow> {
         self.store
             .get_job(id)
