@@ -242,6 +242,10 @@ paths:
           in: query
           description: Backward elimination with this alpha to exit (hierarchy kept).
           schema: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        - name: partial
+          in: query
+          description: "true: analyse the runs that succeeded so far, whatever the study's state; the answer adds `partial: true`, `runs_used` and `runs_left_out` (standard orders). 409 while no run has succeeded."
+          schema: {type: boolean}
       responses:
         "200":
           description: The analysis.
@@ -608,6 +612,9 @@ components:
         value: {type: number, description: "the constant value (constant responses only)"}
         runs: {type: integer}
         reason: {type: string, description: "why there is no ANOVA (constant or not estimable only)"}
+        partial: {type: boolean, description: "present (true) with ?partial=true"}
+        runs_used: {type: integer}
+        runs_left_out: {type: array, items: {type: integer}, description: "standard orders of the runs not (yet) succeeded"}
         anova: {type: array, items: {type: object}}
         coefficients: {type: array, items: {type: object}}
         fit_statistics: {type: object}

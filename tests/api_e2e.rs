@@ -617,6 +617,21 @@ fn failed_runs_can_be_retried_through_the_api() {
         srv.get(&format!("/api/v1/studies/{id}/analysis")).status,
         409
     );
+    // what did succeed can be analysed, marked partial, with the runs left out
+    let r = srv.get(&format!(
+        "/api/v1/studies/{id}/analysis?response=peak_force_n&partial=true"
+    ));
+    assert_eq!(r.status, 200, "{}", r.body);
+    let a = r.json();
+    assert_eq!(a["partial"], true);
+    assert_eq!(a["runs_used"], 13);
+    assert_eq!(a["runs_left_out"], serde_json::json!([1, 2]));
+    assert!(a["anova"].is_array(), "{a}");
+    let r = srv.get(&format!("/api/v1/studies/{id}/analysis?partial=maybe"));
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (400, Some("partial"))
+    );
     // one job by itself, then the rest of the study
     let r = srv.post(&format!("/api/v1/jobs/{}/retry", failed[0]), "", &[]);
     assert_eq!(r.status, 200, "{}", r.body);

@@ -409,9 +409,27 @@ pub async fn analysis(
             }
         },
     };
+    let partial = match q.get("partial").map(String::as_str) {
+        None | Some("false") => false,
+        Some("true") => true,
+        Some(other) => {
+            return Err(Problem::new(
+                StatusCode::BAD_REQUEST,
+                "invalid-query",
+                format!("`partial` must be true or false (got `{other}`)"),
+            )
+            .field("partial"))
+        }
+    };
     let body = st
         .svc
-        .analysis(&id, q.get("response").map(String::as_str), model, reduce)
+        .analysis(
+            &id,
+            q.get("response").map(String::as_str),
+            model,
+            reduce,
+            partial,
+        )
         .await
         .map_err(|e| match e {
             // a model the data cannot support is a bad query, not a bad study

@@ -332,7 +332,7 @@ async fn steps(svc: &Arc<Service>, id: &str, db: &str, out: &mut Out) -> Result<
     let mut analysis = Map::new();
     let mut failed = None;
     for r in &status.responses {
-        match svc.analyze(id, Some(r), None, None).await {
+        match svc.analyze(id, Some(r), None, None, false).await {
             Ok(an) => {
                 out.text(&render_response(&an));
                 analysis.insert(r.clone(), an.to_json());

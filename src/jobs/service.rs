@@ -480,14 +480,24 @@ impl Service {
     /// A constant response, or one the study's own model cannot be fitted to,
     /// is an outcome ([`study::ResponseAnalysis`]); a `model` or `reduce` the
     /// caller asked for that the runs cannot support is an invalid `model`.
+    ///
+    /// `partial`: analyse the runs that succeeded so far, whatever the study's
+    /// state (the runs left out are listed by [`Service::partial_design`]).
     pub async fn analyze(
         &self,
         id: &str,
         response: Option<&str>,
         model: Option<crate::doe::ModelSpec>,
         reduce: Option<f64>,
+        partial: bool,
     ) -> Result<study::ResponseAnalysis> {
-        let (_, spec, design, results) = self.finished(id).await?;
+        let (spec, design, results) = if partial {
+            let (spec, design, results, _) = self.partial_design(id).await?;
+            (spec, design, results)
+        } else {
+            let (_, spec, design, results) = self.finished(id).await?;
+            (spec, design, results)
+        };
         let response = match response {
             Some(r) => {
                 if !spec.responses.iter().any(|x| x == r) {
@@ -527,9 +537,52 @@ impl Service {
         response: Option<&str>,
         model: Option<crate::doe::ModelSpec>,
         reduce: Option<f64>,
+        partial: bool,
     ) -> Result<String> {
-        let an = self.analyze(id, response, model, reduce).await?;
-        Ok(an.to_json().to_string())
+        let an = self.analyze(id, response, model, reduce, partial).await?;
+        let mut v = an.to_json();
+        if partial {
+            let (_, design, _, left_out) = self.partial_design(id).await?;
+            v["partial"] = Value::Bool(true);
+            v["runs_used"] = design.runs.len().into();
+            v["runs_left_out"] = serde_json::to_value(left_out).unwrap_or_default();
+        }
+        Ok(v.to_string())
+    }
+
+    /// The study's design cut to the runs that succeeded so far, their
+    /// results, and the standard orders of the runs left out.
+    pub async fn partial_design(
+        &self,
+        id: &str,
+    ) -> Result<(
+        StudySpec,
+        crate::doe::Design,
+        BTreeMap<usize, BTreeMap<String, f64>>,
+        Vec<usize>,
+    )> {
+        let row = self.study_row(id).await?;
+        let runs = self.store.study_runs(id).await?;
+        let spec: StudySpec = parse_json(&row.spec)?;
+        let mut design: crate::doe::Design = parse_json(&row.design)?;
+        let mut results = BTreeMap::new();
+        for r in runs.iter().filter(|r| r.state == "succeeded") {
+            let s: BTreeMap<String, f64> = parse_json(r.scalars.as_deref().unwrap_or("{}"))?;
+            results.insert(r.std_order as usize, s);
+        }
+        let left_out: Vec<usize> = design
+            .runs
+            .iter()
+            .map(|r| r.std_order)
+            .filter(|o| !results.contains_key(o))
+            .collect();
+        design.runs.retain(|r| results.contains_key(&r.std_order));
+        if design.runs.is_empty() {
+            return Err(ServiceError::Conflict(format!(
+                "study {id} has no succeeded run yet: nothing to analyse"
+            )));
+        }
+        Ok((spec, design, results, left_out))
     }
 
     /// Ranked solutions over the goals that can take part, the goals left out
