@@ -322,6 +322,23 @@ impl StudySpec {
         let design = self.build_design(&factors)?;
         self.check_model(&design)?;
         let template = self.template()?;
+        // a response must be a scalar the scenario can give, or every run
+        // would finish before the study could say so
+        if let Ok(spec) = scenario_from_value(&template) {
+            let names = spec.scalar_names();
+            for (i, r) in self.responses.iter().enumerate() {
+                if !names.contains(&r.as_str()) {
+                    return Err(FieldError::new(
+                        format!("responses[{i}]"),
+                        format!(
+                            "`{r}` is not a scalar of the {} scenario; it gives: {}",
+                            template["kind"].as_str().unwrap_or("?"),
+                            names.join(", ")
+                        ),
+                    ));
+                }
+            }
+        }
         let mut points = Vec::with_capacity(design.runs.len());
         for run in &design.runs {
             let mut scenario = template.clone();
@@ -1057,7 +1074,7 @@ mod tests {
     #[test]
     fn a_constant_response_is_reported_and_left_out_of_the_optimum() {
         let s = two_goal_study(&[("flat", Goal::Minimize), ("bowl", Goal::Minimize)]);
-        let plan = s.plan().unwrap();
+        let plan = study().plan().unwrap();
         let res = results(&plan);
         let opts = analysis_options(ModelSpec::Quadratic, None);
         let flat = analyze_response(&plan.design, &res, "flat", &opts);
@@ -1091,7 +1108,7 @@ mod tests {
     #[test]
     fn with_no_goal_left_the_optimum_says_why() {
         let s = two_goal_study(&[("flat", Goal::Maximize), ("noisy", Goal::Minimize)]);
-        let plan = s.plan().unwrap();
+        let plan = study().plan().unwrap();
         let res = results(&plan);
         let o = optimum(&s, &plan.design, &res);
         assert!(o.optimization.is_none());
@@ -1112,7 +1129,7 @@ mod tests {
     #[test]
     fn a_model_the_runs_cannot_support_is_not_estimable_and_keeps_the_others() {
         let s = two_goal_study(&[("bowl", Goal::Minimize)]);
-        let plan = s.plan().unwrap();
+        let plan = study().plan().unwrap();
         let res = results(&plan);
         let cubic = analysis_options(ModelSpec::Cubic, None);
         let an = analyze_response(&plan.design, &res, "bowl", &cubic);
@@ -1129,7 +1146,7 @@ mod tests {
     fn a_factor_whose_levels_the_runs_cannot_tell_apart_is_named() {
         let mut s = two_goal_study(&[("noc", Goal::Minimize)]);
         s.responses = vec!["flat".into(), "noc".into()];
-        let plan = s.plan().unwrap();
+        let plan = study().plan().unwrap();
         let mut res = results(&plan);
         for r in &plan.design.runs {
             let x = &r.coded;

@@ -248,6 +248,17 @@ fn bad_input_is_a_problem_naming_the_field_and_the_server_stays_up() {
             "factors[0].low",
         ),
         (
+            "a response the scenario does not give",
+            with(&|v| {
+                v["responses"]
+                    .as_array_mut()
+                    .unwrap()
+                    .push("no_such_scalar".into())
+            }),
+            422,
+            "responses[2]",
+        ),
+        (
             "low above high",
             with(&|v| v["factors"][2]["low"] = 40.into()),
             422,

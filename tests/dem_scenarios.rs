@@ -294,3 +294,35 @@ fn pressing_the_paste_before_the_turn_keeps_every_particle_and_reports_the_force
         "{bad}"
     );
 }
+
+/// `ScenarioSpec::scalar_names` (what a study may record, checked at POST) is
+/// what the results hold: every scalar of a result is listed, and every listed
+/// one is in the result but for the few that appear only in some runs.
+#[test]
+fn scalar_names_are_the_scalars_results_hold() {
+    // short runs of every kind and geometry; the press and a broken contact
+    // are the conditional scalars
+    let specs = [
+        r#"{"kind":"pulloff","geometry":"sphere_pair","speed_m_s":3e-3}"#,
+        r#"{"kind":"pulloff","geometry":"sphere_wall","speed_m_s":3e-3}"#,
+        r#"{"kind":"pulloff","geometry":"plates","paste_mass_g":0.3,"speed_m_s":0.01,"settle_s":0.05,"pull_mm":0.5}"#,
+        r#"{"kind":"drip_droop","settle_s":0.05,"hold_s":0.05,"tilt_duration_s":0.05}"#,
+        r#"{"kind":"rib_drop","settle_s":0.05,"hold_s":0.05,"tilt_duration_s":0.05}"#,
+        r#"{"kind":"bulk_density","settle_s":0.05}"#,
+    ];
+    let conditional = ["press_force_n"];
+    for text in specs {
+        let spec = ScenarioSpec::from_json(text).unwrap();
+        let names = spec.scalar_names();
+        let r = spec.run(2, &mut RunControl::default()).unwrap();
+        for k in r.scalars.keys() {
+            assert!(names.contains(&k.as_str()), "{text}: `{k}` is not listed");
+        }
+        for n in &names {
+            assert!(
+                r.scalars.contains_key(*n) || conditional.contains(n),
+                "{text}: `{n}` is listed but not in the result"
+            );
+        }
+    }
+}

@@ -72,6 +72,83 @@ impl ScenarioSpec {
         }
     }
 
+    /// Every scalar this spec's result can hold (`SimResult.scalars`): the
+    /// responses a study may record. Some appear only in some runs (a press's
+    /// `press_force_n`; a pull-off's `break_separation_m` once the contact
+    /// broke), so a listed name is possible, not promised. Tested against the
+    /// results of every scenario and geometry.
+    pub fn scalar_names(&self) -> Vec<&'static str> {
+        const PASTE: [&str; 11] = [
+            "dropped_mass_g",
+            "dropped_particles",
+            "early_stopped",
+            "particles",
+            "planned_s",
+            "press_force_n",
+            "residual_fraction",
+            "residual_mass_g",
+            "settle_end_s",
+            "simulated_s",
+            "time_saved_s",
+        ];
+        let mut v: Vec<&'static str> = match self {
+            ScenarioSpec::Pulloff(p) => match p.geometry {
+                PulloffGeometry::SpherePair | PulloffGeometry::SphereWall => vec![
+                    "break_separation_m",
+                    "break_separation_theory_m",
+                    "effective_modulus_pa",
+                    "effective_radius_m",
+                    "max_compressive_force_n",
+                    "peak_force_n",
+                    "pulloff_error_percent",
+                    "pulloff_theory_n",
+                    "separation_at_peak_m",
+                    "surface_energy_j_m2",
+                    "zero_load_overlap_m",
+                ],
+                PulloffGeometry::Plates => vec![
+                    "displacement_at_peak_m",
+                    "final_force_n",
+                    "hanging_weight_n",
+                    "layer_m",
+                    "lost_particles",
+                    "particles",
+                    "paste_mass_g",
+                    "peak_force_n",
+                    "press_force_n",
+                    "separated",
+                    "settle_end_s",
+                    "tensile_strength_pa",
+                    "upper_mass_fraction",
+                    "work_of_separation_j",
+                ],
+            },
+            ScenarioSpec::DripDroop(_) => {
+                let mut v = PASTE.to_vec();
+                v.extend(["droop_length_mm", "wall_pulloff_over_weight"]);
+                v
+            }
+            ScenarioSpec::RibDrop(_) => {
+                let mut v = PASTE.to_vec();
+                v.extend(["covered_fraction", "thickness_cv", "thickness_mean_mm"]);
+                v
+            }
+            ScenarioSpec::BulkDensity(_) => vec![
+                "beaker_height_mm",
+                "beaker_radius_mm",
+                "bulk_density_kg_m3",
+                "fill_height_mm",
+                "fill_volume_ml",
+                "overflowing_particles",
+                "particles",
+                "simulated_s",
+                "solid_fraction",
+            ],
+        };
+        v.sort_unstable();
+        v
+    }
+
     /// Parses a spec from JSON; the error names the offending field.
     pub fn from_json(text: &str) -> Result<ScenarioSpec, ScenarioError> {
         let spec: ScenarioSpec =
