@@ -1007,6 +1007,15 @@ mod tests {
     }
 
     #[test]
+    fn responses_must_be_scalars_of_the_scenario() {
+        let mut s = study();
+        s.responses.push("thickness_cv".into());
+        let e = s.plan().unwrap_err();
+        assert_eq!(e.field, "responses[1]");
+        assert!(e.message.contains("peak_force_n"), "{e}");
+    }
+
+    #[test]
     fn plan_writes_levels_at_paths() {
         let p = study().plan().unwrap();
         assert_eq!(p.points.len(), 15);
@@ -1128,7 +1137,6 @@ mod tests {
 
     #[test]
     fn a_model_the_runs_cannot_support_is_not_estimable_and_keeps_the_others() {
-        let s = two_goal_study(&[("bowl", Goal::Minimize)]);
         let plan = study().plan().unwrap();
         let res = results(&plan);
         let cubic = analysis_options(ModelSpec::Cubic, None);
