@@ -142,14 +142,22 @@ paths:
               schema: {$ref: "#/components/schemas/StudyStatus"}
         "404": {$ref: "#/components/responses/Problem"}
     delete:
-      summary: Cancel the study (its unfinished jobs stop within a second); records are kept.
+      summary: Cancel the study (its unfinished jobs stop within a second; a study whose runs all succeeded stays usable); records are kept, or with `purge=true` deleted.
       operationId: cancelStudy
+      parameters:
+        - name: purge
+          in: query
+          description: "true: delete the study, its runs, jobs and results outright (204)."
+          schema: {type: boolean}
       responses:
         "200":
           description: The study after cancellation.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/StudyStatus"}
+        "204":
+          description: Purged.
+        "400": {$ref: "#/components/responses/Problem"}
         "401": {$ref: "#/components/responses/Problem"}
         "404": {$ref: "#/components/responses/Problem"}
   /api/v1/studies/{id}/spec:

@@ -574,6 +574,20 @@ fn studies_list_by_status_and_name_and_give_their_definition_back() {
         201
     );
     assert_eq!(srv.get("/api/v1/studies/nope/spec").status, 404);
+    // purged: gone with its runs, jobs and results
+    let r = srv.delete(&format!("/api/v1/studies/{ida}?purge=true"));
+    assert_eq!(r.status, 204, "{}", r.body);
+    assert_eq!(srv.get(&format!("/api/v1/studies/{ida}")).status, 404);
+    assert_eq!(
+        srv.delete(&format!("/api/v1/studies/{ida}?purge=true"))
+            .status,
+        404
+    );
+    let jobs = srv.get(&format!("/api/v1/jobs?study_id={ida}")).json();
+    assert_eq!(jobs["total"], 0, "{jobs}");
+    with_store(&srv.db, |s, rt| {
+        assert_eq!(rt.block_on(s.integrity_check()).unwrap(), "ok");
+    });
 }
 
 #[test]

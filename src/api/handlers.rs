@@ -341,8 +341,25 @@ pub async fn get_study(State(st): State<AppState>, Path(id): Path<String>) -> An
     ok_json(&st.svc.get_study(&id).await?)
 }
 
-pub async fn cancel_study(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
-    ok_json(&st.svc.cancel_study(&id).await?)
+/// Cancels the study; with `?purge=true` deletes it and everything it ran (204).
+pub async fn cancel_study(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Answer {
+    match q.get("purge").map(String::as_str) {
+        None | Some("false") => ok_json(&st.svc.cancel_study(&id).await?),
+        Some("true") => {
+            st.svc.purge_study(&id).await?;
+            Ok(StatusCode::NO_CONTENT.into_response())
+        }
+        Some(other) => Err(Problem::new(
+            StatusCode::BAD_REQUEST,
+            "invalid-query",
+            format!("`purge` must be true or false (got `{other}`)"),
+        )
+        .field("purge")),
+    }
 }
 
 /// Re-queues the study's failed runs (and its failed confirmation run) with

@@ -394,6 +394,18 @@ impl Service {
         self.view(&row, &runs, false)
     }
 
+    /// Deletes a study and everything it ran; its running jobs stop first.
+    pub async fn purge_study(&self, id: &str) -> Result<()> {
+        let ids = self
+            .store
+            .cancel_study(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
+        self.queue.signal_cancel(&ids);
+        self.store.purge_study(id).await?;
+        Ok(())
+    }
+
     /// Re-queues a failed job with fresh attempts (409 unless it failed).
     pub async fn retry_job(&self, id: &str) -> Result<JobRow> {
         match self.store.retry_job(id).await?.as_deref() {

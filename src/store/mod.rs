@@ -618,6 +618,32 @@ impl Store {
         Ok(Some(n))
     }
 
+    /// Deletes a study outright: its results, runs and jobs (the
+    /// confirmation run's too) and the study, in one transaction. Returns
+    /// false when there is no such study.
+    pub async fn purge_study(&self, id: &str) -> Result<bool> {
+        let mut tx = self.write.begin().await?;
+        sqlx::query("DELETE FROM results WHERE job_id IN (SELECT id FROM jobs WHERE study_id = ?)")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM runs WHERE study_id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM jobs WHERE study_id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        let n = sqlx::query("DELETE FROM studies WHERE id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        tx.commit().await?;
+        Ok(n > 0)
+    }
+
     pub async fn get_study(&self, id: &str) -> Result<Option<StudyRow>> {
         let r = sqlx::query("SELECT * FROM studies WHERE id = ?")
             .bind(id)
