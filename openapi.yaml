@@ -222,8 +222,13 @@ paths:
     parameters:
       - $ref: "#/components/parameters/Id"
     get:
-      summary: "Server-sent events: `progress` whenever the study changes, `done` when it is finished."
+      summary: "Server-sent events: `progress` whenever the study changes, `done` when it is finished. Each event's `id` tags the state it carries; reconnecting with `Last-Event-ID` skips that state."
       operationId: studyEvents
+      parameters:
+        - name: Last-Event-ID
+          in: header
+          description: The `id` of the last event received; the stream stays silent until the state differs from it.
+          schema: {type: string}
       responses:
         "200":
           description: An event stream; each `data` is a StudyEvent.

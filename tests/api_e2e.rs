@@ -994,6 +994,65 @@ fn events_stream_progress_live_and_end_when_the_study_is_cancelled() {
 }
 
 #[test]
+fn events_carry_ids_and_a_reconnect_with_last_event_id_skips_what_it_saw() {
+    use std::io::{Read, Write};
+    let dir = TempDir::new("sse-id");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);
+    // a study stuck behind a job that only a cancel ends: its state stays put
+    let blocker = srv.post(
+        "/api/v1/simulations",
+        "{\"kind\":\"pulloff\",\"speed_m_s\":1e-9}",
+        &[],
+    );
+    let blocker = blocker.json()["id"].as_str().unwrap().to_string();
+    let id = srv
+        .post(
+            "/api/v1/studies",
+            &pulloff_study(1e-3, 3e-3).to_string(),
+            &[],
+        )
+        .json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let read_for = |last: Option<&str>, wait: Duration| -> String {
+        let mut s = std::net::TcpStream::connect(&srv.addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
+        let extra = last.map_or(String::new(), |l| format!("Last-Event-ID: {l}\r\n"));
+        write!(
+            s,
+            "GET /api/v1/studies/{id}/events HTTP/1.1\r\nHost: x\r\n{extra}Connection: close\r\n\r\n"
+        )
+        .unwrap();
+        let mut seen = String::new();
+        let mut buf = [0u8; 4096];
+        let t0 = Instant::now();
+        while t0.elapsed() < wait {
+            if let Ok(n) = s.read(&mut buf) {
+                seen.push_str(&String::from_utf8_lossy(&buf[..n]));
+            }
+        }
+        seen
+    };
+    let first = read_for(None, Duration::from_millis(1500));
+    assert!(first.contains("event: progress"), "{first}");
+    let tag = first
+        .lines()
+        .find_map(|l| l.strip_prefix("id: "))
+        .unwrap_or_else(|| panic!("no event id in {first}"))
+        .trim()
+        .to_string();
+    let again = read_for(Some(&tag), Duration::from_millis(1500));
+    assert!(!again.contains("event: progress"), "{again}");
+    // once the state changes, the stream speaks again
+    srv.delete(&format!("/api/v1/studies/{id}"));
+    let done = read_for(Some(&tag), Duration::from_millis(1500));
+    assert!(done.contains("event: done"), "{done}");
+    srv.delete(&format!("/api/v1/jobs/{blocker}"));
+}
+
+#[test]
 fn study_run_offline_prints_the_analysis_and_the_optimum() {
     let out = Command::new(env!("CARGO_BIN_EXE_remora"))
         .args(["study", "run", "examples/pulloff-study.json", "--json"])

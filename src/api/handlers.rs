@@ -515,7 +515,15 @@ pub async fn job_result(State(st): State<AppState>, Path(id): Path<String>) -> A
 }
 
 /// Server-sent events: `progress` whenever the study's state changes, then `done`.
-pub async fn events(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+///
+/// Each event's `id` is a hash of the state it carries (every event is a whole
+/// snapshot), so a client that reconnects with `Last-Event-ID` gets nothing
+/// until the state changes from the one it saw last.
+pub async fn events(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Answer {
     st.svc.get_study(&id).await?;
     struct S {
         st: AppState,
@@ -523,10 +531,14 @@ pub async fn events(State(st): State<AppState>, Path(id): Path<String>) -> Answe
         last: Option<String>,
         finished: bool,
     }
+    let last_seen = headers
+        .get("last-event-id")
+        .and_then(|v| v.to_str().ok())
+        .map(|v| v.trim().to_string());
     let init = S {
         st,
         id,
-        last: None,
+        last: last_seen,
         finished: false,
     };
     let stream = futures_util::stream::unfold(init, |mut s| async move {
@@ -545,12 +557,14 @@ pub async fn events(State(st): State<AppState>, Path(id): Path<String>) -> Answe
                 .collect();
             let data = json!({"id": v.id, "status": v.status, "progress": v.progress, "counts": v.counts, "runs": runs})
                 .to_string();
-            if terminal || s.last.as_deref() != Some(data.as_str()) {
+            let tag = fnv1a(data.as_bytes());
+            if terminal || s.last.as_deref() != Some(tag.as_str()) {
                 s.finished = terminal;
-                s.last = Some(data.clone());
                 let ev = Event::default()
                     .event(if terminal { "done" } else { "progress" })
+                    .id(tag.clone())
                     .data(data);
+                s.last = Some(tag);
                 return Some((Ok::<_, Infallible>(ev), s));
             }
             tokio::time::sleep(Duration::from_millis(500)).await;
