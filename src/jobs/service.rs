@@ -9,7 +9,7 @@ use crate::store::{self, JobRow, NewJob, NewRun, Store, StudyRow};
 use crate::study::{self, FieldError, SolutionView, StudySpec};
 use serde::Serialize;
 use serde_json::Value;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, Weak};
 
 #[derive(Debug, thiserror::Error)]
@@ -35,6 +35,26 @@ pub type Result<T> = std::result::Result<T, ServiceError>;
 pub struct Service {
     pub store: Store,
     pub queue: Arc<Queue>,
+    /// The optimum of each study for the results it was computed from (the
+    /// fits and the search are the costly part of `/optimum`).
+    optima: std::sync::Mutex<HashMap<String, (u64, Arc<study::OptimumOutcome>)>>,
+}
+
+/// Most studies whose optimum is kept.
+const OPTIMA_KEPT: usize = 1024;
+
+/// A hash of a study's results: the version its optimum was computed for.
+fn results_version(results: &BTreeMap<usize, BTreeMap<String, f64>>) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for (k, m) in results {
+        k.hash(&mut h);
+        for (name, v) in m {
+            name.hash(&mut h);
+            v.to_bits().hash(&mut h);
+        }
+    }
+    h.finish()
 }
 
 /// A design point as the API shows it.
@@ -118,7 +138,11 @@ fn parse_json<T: serde::de::DeserializeOwned>(s: &str) -> Result<T> {
 impl Service {
     pub fn new(store: Store, cfg: QueueConfig) -> Arc<Service> {
         let queue = Queue::new(store.clone(), cfg);
-        let svc = Arc::new(Service { store, queue });
+        let svc = Arc::new(Service {
+            store,
+            queue,
+            optima: Default::default(),
+        });
         let weak: Weak<Service> = Arc::downgrade(&svc);
         *svc.queue.on_done.lock().unwrap_or_else(|e| e.into_inner()) =
             Some(Arc::new(move |study: String| {
@@ -403,6 +427,10 @@ impl Service {
             .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
         self.queue.signal_cancel(&ids);
         self.store.purge_study(id).await?;
+        self.optima
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(id);
         Ok(())
     }
 
@@ -603,10 +631,33 @@ impl Service {
     /// succeeded, whatever its responses did.
     pub async fn optimum(&self, id: &str) -> Result<Value> {
         let (row, spec, design, results) = self.finished(id).await?;
-        let spec2 = spec.clone();
-        let out = tokio::task::spawn_blocking(move || study::optimum(&spec2, &design, &results))
-            .await
-            .map_err(|e| ServiceError::Internal(e.to_string()))?;
+        let version = results_version(&results);
+        let cached = self
+            .optima
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(id)
+            .filter(|(v, _)| *v == version)
+            .map(|(_, o)| o.clone());
+        let out = match cached {
+            Some(o) => o,
+            None => {
+                let spec2 = spec.clone();
+                let o = Arc::new(
+                    tokio::task::spawn_blocking(move || {
+                        study::optimum(&spec2, &design, &results)
+                    })
+                    .await
+                    .map_err(|e| ServiceError::Internal(e.to_string()))?,
+                );
+                let mut m = self.optima.lock().unwrap_or_else(|e| e.into_inner());
+                if m.len() >= OPTIMA_KEPT {
+                    m.clear();
+                }
+                m.insert(id.to_string(), (version, o.clone()));
+                o
+            }
+        };
         let names: Vec<String> = spec.doe_factors().into_iter().map(|f| f.name).collect();
         let (goals, solutions): (Value, Vec<SolutionView>) = match &out.optimization {
             Some(opt) => (
