@@ -155,19 +155,23 @@ impl std::error::Error for FieldError {}
 
 /// Parses JSON into `T`; the error names the path where it failed.
 pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
+    // a UTF-8 byte-order mark, as some editors write, is not content
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     match serde_path_to_error::deserialize::<_, T>(de) {
         Ok(v) => Ok(v),
         Err(e) => {
             let path = e.path().to_string();
             let inner = e.into_inner();
+            let text = String::from_utf8_lossy(bytes);
+            let detail = crate::dem::scenarios::json_error(&text, &inner);
             let field = if path == "." || path.is_empty() {
                 // a syntax error before any field, or a missing top-level field
                 missing_field(&inner.to_string()).unwrap_or_else(|| "body".into())
             } else {
                 path
             };
-            Err(FieldError::new(field, inner.to_string()))
+            Err(FieldError::new(field, detail))
         }
     }
 }
@@ -463,6 +467,32 @@ impl StudySpec {
             Err(e) => e,
         };
         let msg = err.to_string();
+        // an integer parameter at a level that is not a whole number
+        if [
+            "expected usize",
+            "expected u64",
+            "expected u32",
+            "expected i64",
+            "expected u16",
+        ]
+        .iter()
+        .any(|x| msg.contains(x))
+        {
+            if let Some((i, sf)) = self
+                .factors
+                .iter()
+                .enumerate()
+                .find(|(i, _)| levels[*i].fract() != 0.0)
+            {
+                return Err(FieldError::new(
+                    format!("factors[{i}].parameter"),
+                    format!(
+                        "`{}` takes whole numbers, but the design puts it at {} (choose levels and a design whose points are whole numbers, e.g. a BBD with an even range)",
+                        sf.parameter, levels[i]
+                    ),
+                ));
+            }
+        }
         for (i, sf) in self.factors.iter().enumerate() {
             // an unknown key on the path (serde names the first one it meets)
             if sf
@@ -519,7 +549,12 @@ fn parse_alpha(s: &str) -> Result<(doe::design::CcdVariant, Option<f64>), String
     })
 }
 
+/// A level as JSON: a whole number as an integer (so integer parameters such
+/// as `series_points` take it), anything else as a float.
 fn number(v: f64) -> Value {
+    if v.fract() == 0.0 && v.abs() < 9.0e15 {
+        return Value::from(v as i64);
+    }
     serde_json::Number::from_f64(v)
         .map(Value::Number)
         .unwrap_or(Value::Null)
@@ -1013,6 +1048,39 @@ mod tests {
         let e = s.plan().unwrap_err();
         assert_eq!(e.field, "responses[1]");
         assert!(e.message.contains("peak_force_n"), "{e}");
+    }
+
+    #[test]
+    fn integer_parameters_take_whole_levels_and_name_the_factor_otherwise() {
+        let mut s = study();
+        s.factors[0] = StudyFactor {
+            name: "points".into(),
+            unit: String::new(),
+            low: 50.0,
+            high: 150.0,
+            parameter: "series_points".into(),
+        };
+        let p = s.plan().unwrap();
+        assert!(p
+            .points
+            .iter()
+            .any(|pt| pt.scenario["series_points"] == serde_json::json!(100)));
+        s.factors[0].high = 151.0;
+        let e = s.plan().unwrap_err();
+        assert_eq!(e.field, "factors[0].parameter", "{e}");
+        assert!(
+            e.message.contains("whole numbers") && e.message.contains("100.5"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_skipped_and_nan_is_named() {
+        let mut text = b"\xef\xbb\xbf".to_vec();
+        text.extend_from_slice(serde_json::to_string(&study()).unwrap().as_bytes());
+        assert_eq!(parse_json::<StudySpec>(&text).unwrap(), study());
+        let e = parse_json::<StudySpec>(br#"{"name": NaN}"#).unwrap_err();
+        assert!(e.message.contains("found `NaN"), "{e}");
     }
 
     #[test]

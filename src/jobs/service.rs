@@ -644,11 +644,9 @@ impl Service {
             None => {
                 let spec2 = spec.clone();
                 let o = Arc::new(
-                    tokio::task::spawn_blocking(move || {
-                        study::optimum(&spec2, &design, &results)
-                    })
-                    .await
-                    .map_err(|e| ServiceError::Internal(e.to_string()))?,
+                    tokio::task::spawn_blocking(move || study::optimum(&spec2, &design, &results))
+                        .await
+                        .map_err(|e| ServiceError::Internal(e.to_string()))?,
                 );
                 let mut m = self.optima.lock().unwrap_or_else(|e| e.into_inner());
                 if m.len() >= OPTIMA_KEPT {

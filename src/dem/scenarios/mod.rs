@@ -149,10 +149,12 @@ impl ScenarioSpec {
         v
     }
 
-    /// Parses a spec from JSON; the error names the offending field.
+    /// Parses a spec from JSON; the error names the offending field. A UTF-8
+    /// byte-order mark (as some editors write) is skipped.
     pub fn from_json(text: &str) -> Result<ScenarioSpec, ScenarioError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let spec: ScenarioSpec =
-            serde_json::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+            serde_json::from_str(text).map_err(|e| ScenarioError::Parse(json_error(text, &e)))?;
         spec.validate()?;
         Ok(spec)
     }
@@ -256,9 +258,53 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
 }
 
 impl ScenarioError {
+    /// `field: reason`, unless the reason already names the field (or a
+    /// field under it: `ribs.strip_depth_mm: ...`).
     pub fn field(field: &str, reason: impl std::fmt::Display) -> Self {
-        ScenarioError::Invalid(format!("{field}: {reason}"))
+        let reason = reason.to_string();
+        let named = reason
+            .strip_prefix(field)
+            .is_some_and(|rest| rest.starts_with(':') || rest.starts_with('.'));
+        if named {
+            ScenarioError::Invalid(reason)
+        } else {
+            ScenarioError::Invalid(format!("{field}: {reason}"))
+        }
     }
+}
+
+/// serde_json's message, plus what stands where a syntax error was found
+/// (`NaN` is not JSON, nor a stray byte-order mark), so the user sees it.
+pub fn json_error(text: &str, e: &serde_json::Error) -> String {
+    let msg = e.to_string();
+    if !matches!(
+        e.classify(),
+        serde_json::error::Category::Syntax | serde_json::error::Category::Eof
+    ) || e.line() == 0
+    {
+        return msg;
+    }
+    let Some(line) = text.lines().nth(e.line() - 1) else {
+        return msg;
+    };
+    let at: String = line
+        .chars()
+        .skip(e.column().saturating_sub(1))
+        .take(12)
+        .collect();
+    let at = at.trim_end();
+    if at.is_empty() {
+        return msg;
+    }
+    let hint = if at.starts_with("NaN") || at.starts_with("Infinity") || at.starts_with("-Infinity")
+    {
+        " (not a JSON number: write a finite number)"
+    } else if at.starts_with('\u{feff}') {
+        " (a byte-order mark: save the file as UTF-8 without BOM)"
+    } else {
+        ""
+    };
+    format!("{msg}: found `{at}`{hint}")
 }
 
 /// A time series.
