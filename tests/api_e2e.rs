@@ -1173,4 +1173,33 @@ fn constant_responses_get_an_analysis_that_says_so_and_an_optimum_without_them()
         "/api/v1/studies/{id}/analysis?response=peak_force_n&model=cubic"
     ));
     assert_eq!(r.status, 422, "{}", r.body);
+
+    // every response constant: each analysis and the optimum answer 200
+    study["responses"] = serde_json::json!(["surface_energy_j_m2", "effective_modulus_pa"]);
+    study["goals"] = serde_json::json!([
+        {"response": "surface_energy_j_m2", "goal": "maximize"},
+        {"response": "effective_modulus_pa", "goal": "minimize"}
+    ]);
+    let id = srv.post("/api/v1/studies", &study.to_string(), &[]).json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        srv.wait_study(&id, Duration::from_secs(120))["status"],
+        "succeeded"
+    );
+    for resp in ["surface_energy_j_m2", "effective_modulus_pa"] {
+        let r = srv.get(&format!("/api/v1/studies/{id}/analysis?response={resp}"));
+        assert_eq!(r.status, 200, "{}", r.body);
+        assert_eq!(r.json()["constant"], true, "{}", r.body);
+    }
+    let r = srv.get(&format!("/api/v1/studies/{id}/optimum"));
+    assert_eq!(r.status, 200, "{}", r.body);
+    let o = r.json();
+    assert_eq!(o["solutions"], serde_json::json!([]));
+    assert!(
+        o["reason"].as_str().unwrap().contains("no goal is left"),
+        "{o}"
+    );
+    assert_eq!(o["skipped_goals"].as_array().unwrap().len(), 2);
 }
