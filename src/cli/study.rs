@@ -516,7 +516,13 @@ fn short(v: f64) -> String {
         let t = s.trim_end_matches('0').trim_end_matches('.');
         t.to_string()
     } else {
-        format!("{v:.5e}")
+        let s = format!("{v:.5e}");
+        match s.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => s,
+        }
     }
 }
 
@@ -634,4 +640,19 @@ fn tempdir() -> Result<PathBuf> {
     let p = std::env::temp_dir().join(format!("remora-study-{}", uuid::Uuid::new_v4().simple()));
     std::fs::create_dir_all(&p).with_context(|| format!("cannot create {}", p.display()))?;
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::short;
+
+    #[test]
+    fn numbers_print_in_six_significant_digits_without_trailing_zeros() {
+        assert_eq!(short(5e-7), "5e-7");
+        assert_eq!(short(1.28913e-5), "1.28913e-5");
+        assert_eq!(short(12.494131262), "12.494131");
+        assert_eq!(short(0.0), "0");
+        assert_eq!(short(3.0), "3");
+        assert_eq!(short(2.5e7), "2.5e7");
+    }
 }
