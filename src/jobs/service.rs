@@ -406,13 +406,19 @@ impl Service {
         self.get_job(id).await
     }
 
-    pub async fn cancel_study(&self, id: &str) -> Result<StudyOut> {
+    /// Marks the study cancelled and stops its unfinished jobs.
+    async fn stop_study(&self, id: &str) -> Result<()> {
         let ids = self
             .store
             .cancel_study(id)
             .await?
             .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
         self.queue.signal_cancel(&ids);
+        Ok(())
+    }
+
+    pub async fn cancel_study(&self, id: &str) -> Result<StudyOut> {
+        self.stop_study(id).await?;
         let row = self.study_row(id).await?;
         let runs = self.store.study_runs(id).await?;
         self.view(&row, &runs, false)
@@ -420,12 +426,7 @@ impl Service {
 
     /// Deletes a study and everything it ran; its running jobs stop first.
     pub async fn purge_study(&self, id: &str) -> Result<()> {
-        let ids = self
-            .store
-            .cancel_study(id)
-            .await?
-            .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
-        self.queue.signal_cancel(&ids);
+        self.stop_study(id).await?;
         self.store.purge_study(id).await?;
         self.optima
             .lock()

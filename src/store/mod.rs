@@ -60,6 +60,11 @@ pub fn database_file(url: &str) -> Option<std::path::PathBuf> {
     (f.to_str() != Some(":memory:")).then(|| f.to_path_buf())
 }
 
+/// The columns of a job put back in the queue with fresh attempts (retry,
+/// resume).
+const REQUEUED_FRESH: &str = "state = 'queued', attempts = 0, interruptions = 0, error = NULL, \
+     lease_worker = NULL, lease_expires_ms = NULL, progress = 0, finished_ms = NULL";
+
 #[derive(Clone)]
 pub struct Store {
     /// Reads.
@@ -513,11 +518,9 @@ impl Store {
     /// Re-queues a failed job with fresh attempts. Returns its state
     /// afterwards (`None`: no such job); a job that is not failed is left as it is.
     pub async fn retry_job(&self, id: &str) -> Result<Option<String>> {
-        sqlx::query(
-            "UPDATE jobs SET state = 'queued', attempts = 0, interruptions = 0, error = NULL, \
-               lease_worker = NULL, lease_expires_ms = NULL, progress = 0, finished_ms = NULL \
-             WHERE id = ? AND state = 'failed'",
-        )
+        sqlx::query(&format!(
+            "UPDATE jobs SET {REQUEUED_FRESH} WHERE id = ? AND state = 'failed'"
+        ))
         .bind(id)
         .execute(&self.write)
         .await?;
@@ -603,12 +606,10 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
-        let n = sqlx::query(
-            "UPDATE jobs SET state = 'queued', attempts = 0, interruptions = 0, error = NULL, \
-               cancel_requested = 0, lease_worker = NULL, lease_expires_ms = NULL, progress = 0, \
-               finished_ms = NULL \
-             WHERE study_id = ?1 AND (state = 'failed' OR (?2 AND state = 'cancelled'))",
-        )
+        let n = sqlx::query(&format!(
+            "UPDATE jobs SET {REQUEUED_FRESH}, cancel_requested = 0 \
+             WHERE study_id = ?1 AND (state = 'failed' OR (?2 AND state = 'cancelled'))"
+        ))
         .bind(id)
         .bind(cancelled)
         .execute(&mut *tx)
