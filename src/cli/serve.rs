@@ -13,9 +13,10 @@ use std::time::Duration;
 
 #[derive(Debug, Args, Clone)]
 pub struct QueueArgs {
-    /// Jobs run at once.
-    #[arg(long, default_value_t = 1)]
-    pub workers: usize,
+    /// Jobs run at once (default: 1 for `serve`; for `study run` and `study
+    /// resume` one per core, each on one thread).
+    #[arg(long)]
+    pub workers: Option<usize>,
     /// Rayon threads per job (default: all cores / workers).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -44,8 +45,10 @@ pub struct QueueArgs {
 }
 
 impl QueueArgs {
-    pub(crate) fn config(&self) -> Result<QueueConfig> {
-        if self.workers == 0 {
+    /// The queue settings; `--workers` defaults to `default_workers`.
+    pub(crate) fn config(&self, default_workers: usize) -> Result<QueueConfig> {
+        let workers = self.workers.unwrap_or(default_workers.max(1));
+        if workers == 0 {
             bail!("--workers: must be at least 1");
         }
         if !(self.lease_s.is_finite() && self.lease_s >= 0.2) {
@@ -61,12 +64,12 @@ impl QueueArgs {
             bail!("--job-timeout-s: must be a number of seconds >= 0 (0: no limit)");
         }
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let threads = self.threads.unwrap_or((cores / self.workers).max(1));
+        let threads = self.threads.unwrap_or((cores / workers).max(1));
         if threads == 0 {
             bail!("--threads: must be at least 1");
         }
         Ok(QueueConfig {
-            workers: self.workers,
+            workers,
             threads,
             lease: Duration::from_secs_f64(self.lease_s),
             max_queued: self.max_queued,
@@ -147,7 +150,7 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
                 .map(String::from),
         );
     }
-    let qcfg = a.queue.config()?;
+    let qcfg = a.queue.config(1)?;
     let rt = runtime()?;
     rt.block_on(async move {
         let store = Store::open(&db_url(&a.db)).await?;
