@@ -115,6 +115,21 @@ fn three() -> u32 {
 }
 
 impl GoalSpec {
+    /// A goal with the defaults a posted one gets (weights 1, importance 3).
+    pub fn new(response: &str, goal: Goal) -> GoalSpec {
+        let d = doe::optimize::ResponseGoal::new(response, goal);
+        GoalSpec {
+            response: d.response,
+            goal: d.goal,
+            low: None,
+            high: None,
+            target: None,
+            weight_low: d.weight_low,
+            weight_high: d.weight_high,
+            importance: d.importance,
+        }
+    }
+
     pub fn to_doe(&self) -> doe::optimize::ResponseGoal {
         doe::optimize::ResponseGoal {
             response: self.response.clone(),
@@ -1132,19 +1147,7 @@ mod tests {
     fn two_goal_study(goals: &[(&str, Goal)]) -> StudySpec {
         let mut s = study();
         s.responses = vec!["flat".into(), "bowl".into(), "noisy".into()];
-        s.goals = goals
-            .iter()
-            .map(|(r, g)| GoalSpec {
-                response: r.to_string(),
-                goal: *g,
-                low: None,
-                high: None,
-                target: None,
-                weight_low: 1.0,
-                weight_high: 1.0,
-                importance: 3,
-            })
-            .collect();
+        s.goals = goals.iter().map(|(r, g)| GoalSpec::new(r, *g)).collect();
         s
     }
 

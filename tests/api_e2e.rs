@@ -594,16 +594,7 @@ fn studies_list_by_status_and_name_and_give_their_definition_back() {
 fn failed_runs_can_be_retried_through_the_api() {
     let dir = TempDir::new("retry");
     let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);
-    let mut study = pulloff_study(1e-3, 3e-3);
-    study["goals"] = serde_json::json!([]);
-    let id = srv.post("/api/v1/studies", &study.to_string(), &[]).json()["id"]
-        .as_str()
-        .unwrap()
-        .to_string();
-    assert_eq!(
-        srv.wait_study(&id, Duration::from_secs(60))["status"],
-        "succeeded"
-    );
+    let id = finished_study_without_goals(&srv);
     assert_eq!(
         srv.post(&format!("/api/v1/studies/{id}/retry"), "", &[])
             .status,
@@ -1079,10 +1070,9 @@ fn study_run_offline_prints_the_analysis_and_the_optimum() {
     assert!(s.contains("ANOVA") && s.contains("Solution 1"), "{s}");
 }
 
-#[test]
-fn cancelling_a_finished_study_keeps_its_results_usable() {
-    let dir = TempDir::new("cancel-done");
-    let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);
+/// Posts the example pull-off study without goals (no confirmation run) and
+/// waits until every run succeeded; returns its id.
+fn finished_study_without_goals(srv: &Server) -> String {
     let mut study = pulloff_study(1e-3, 3e-3);
     study["goals"] = serde_json::json!([]);
     let id = srv.post("/api/v1/studies", &study.to_string(), &[]).json()["id"]
@@ -1093,6 +1083,14 @@ fn cancelling_a_finished_study_keeps_its_results_usable() {
         srv.wait_study(&id, Duration::from_secs(60))["status"],
         "succeeded"
     );
+    id
+}
+
+#[test]
+fn cancelling_a_finished_study_keeps_its_results_usable() {
+    let dir = TempDir::new("cancel-done");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--threads", "1"], &[]);
+    let id = finished_study_without_goals(&srv);
     let r = srv.delete(&format!("/api/v1/studies/{id}"));
     assert_eq!(r.status, 200, "{}", r.body);
     assert_eq!(r.json()["status"], "succeeded", "{}", r.body);

@@ -90,17 +90,17 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
             assert!(a.error.unwrap().contains("expired"));
         }
         // a failed job can be retried, with fresh attempts
-        assert_eq!(s.retry_job("a").await.unwrap().as_deref(), Some("queued"));
-        let a = s.get_job("a").await.unwrap().unwrap();
-        assert_eq!((a.attempts, a.interruptions, a.error), (0, 0, None));
+        let a = s.retry_job("a").await.unwrap().unwrap();
+        assert_eq!(
+            (a.state.as_str(), a.attempts, a.interruptions, a.error),
+            ("queued", 0, 0, None)
+        );
         assert_eq!(s.claim("w", 10_000).await.unwrap().unwrap().id, "a");
         s.complete("a", "w", "{}", "{}", 1.0, 0.1).await.unwrap();
-        // a succeeded job is not retried
-        assert_eq!(
-            s.retry_job("a").await.unwrap().as_deref(),
-            Some("succeeded")
-        );
-        assert_eq!(s.retry_job("nope").await.unwrap(), None);
+        // a succeeded job is not retried, and is left as it is
+        assert!(s.retry_job("a").await.unwrap().is_none());
+        assert_eq!(s.get_job("a").await.unwrap().unwrap().state, "succeeded");
+        assert!(s.retry_job("nope").await.unwrap().is_none());
         // b: a retryable failure goes back to the queue, a final one fails it
         assert_eq!(s.claim("w", 10_000).await.unwrap().unwrap().id, "b");
         s.fail_attempt("b", "w", "panicked", true).await.unwrap();

@@ -437,17 +437,19 @@ impl Service {
 
     /// Re-queues a failed job with fresh attempts (409 unless it failed).
     pub async fn retry_job(&self, id: &str) -> Result<JobRow> {
-        match self.store.retry_job(id).await?.as_deref() {
-            None => return Err(ServiceError::NotFound(format!("job {id}"))),
-            Some("queued") => {}
-            Some(state) => {
-                return Err(ServiceError::Conflict(format!(
-                    "job {id} is {state}: only a failed job can be retried"
+        match self.store.retry_job(id).await? {
+            Some(row) => {
+                self.queue.notify.notify_waiters();
+                Ok(row)
+            }
+            None => {
+                let job = self.get_job(id).await?;
+                Err(ServiceError::Conflict(format!(
+                    "job {id} is {}: only a failed job can be retried",
+                    job.state
                 )))
             }
         }
-        self.queue.notify.notify_waiters();
-        self.get_job(id).await
     }
 
     /// Re-queues a study's failed runs and its failed confirmation run with

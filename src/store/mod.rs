@@ -515,19 +515,18 @@ impl Store {
         Ok(r.rows_affected())
     }
 
-    /// Re-queues a failed job with fresh attempts. Returns its state
-    /// afterwards (`None`: no such job); a job that is not failed is left as it is.
-    pub async fn retry_job(&self, id: &str) -> Result<Option<String>> {
-        sqlx::query(&format!(
-            "UPDATE jobs SET {REQUEUED_FRESH} WHERE id = ? AND state = 'failed'"
+    /// Re-queues a failed job with fresh attempts and returns it as re-queued
+    /// (read in the same statement, so a worker that claims it at once does
+    /// not change the answer); `None` when there is no such job or it is not
+    /// failed (it is then left as it is).
+    pub async fn retry_job(&self, id: &str) -> Result<Option<JobRow>> {
+        let row = sqlx::query(&format!(
+            "UPDATE jobs SET {REQUEUED_FRESH} WHERE id = ? AND state = 'failed' RETURNING {JOB_COLS}"
         ))
         .bind(id)
-        .execute(&self.write)
+        .fetch_optional(&self.write)
         .await?;
-        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.write)
-            .await
+        Ok(row.as_ref().map(job_row))
     }
 
     /// Hands back the jobs a stopping process holds (worker ids starting with
@@ -545,6 +544,15 @@ impl Store {
         Ok(r.rows_affected())
     }
 
+    /// A job's state (None: no such job), read on the writer so it sees the
+    /// write just made.
+    async fn job_state(&self, id: &str) -> Result<Option<String>> {
+        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.write)
+            .await
+    }
+
     /// Cancels a queued or running job; returns its state afterwards (None: no such job).
     pub async fn cancel_job(&self, id: &str) -> Result<Option<String>> {
         sqlx::query(
@@ -556,10 +564,7 @@ impl Store {
         .bind(id)
         .execute(&self.write)
         .await?;
-        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.write)
-            .await
+        self.job_state(id).await
     }
 
     /// Cancels a study and its unfinished jobs; returns the ids of the jobs cancelled.
