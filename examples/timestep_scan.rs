@@ -52,7 +52,6 @@ fn main() {
     {
         let spec = bed::BedSpec {
             time_step_fraction: frac,
-            threads: 2,
             keep_velocities: true,
             damping_integration,
         };
@@ -60,10 +59,10 @@ fn main() {
         let steps = (t_end / ts.dt_s).ceil() as u64;
         // the first half lets the contact springs (which start unloaded) settle
         let mut max_ke: f64 = 0.0;
-        let half = sim.time + 0.5 * t_end;
+        let half = sim.state.time + 0.5 * t_end;
         sim.run(steps, 50, &mut RunControl::default(), |s| {
-            let ke = s.particles.kinetic_energy();
-            if s.time > half {
+            let ke = s.state.particles.kinetic_energy();
+            if s.state.time > half {
                 max_ke = max_ke.max(ke);
             }
             if ke > pe_layer {
@@ -72,7 +71,7 @@ fn main() {
                 Flow::Continue
             }
         });
-        let st = bed::bed_stats(&sim.particles.pos, &sim.particles.radius);
+        let st = bed::bed_stats(&sim.state.particles.pos, &sim.state.particles.radius);
         let ok = (st.coordination_number / peer.coordination_number - 1.0).abs() < 0.02
             && (st.height_m / peer.height_m - 1.0).abs() < 0.02
             && max_ke < 1e-4 * pe_layer;

@@ -463,3 +463,128 @@ fn every_scenario_file_in_examples_validates_at_both_fidelities() {
     }
     assert!(seen >= 7, "{seen} scenario examples");
 }
+
+/// Runs `remora simulate SPEC --json --threads 1 ARGS`; the result's JSON.
+fn simulate_json(spec: &std::path::Path, args: &[&str]) -> serde_json::Value {
+    let out = remora()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--json",
+            "--threads",
+            "1",
+        ])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+#[test]
+fn a_saved_settled_bed_continues_bit_for_bit_and_serves_branches() {
+    const DRIP: &str = r#""kind":"drip_droop","paste_mass_g":1.5,"tilt_duration_s":0.1,"hold_s":0.05,"settle_s":0.15,"steady":{"full_hold":true}"#;
+    let spec = write_spec("state-drip.json", &format!("{{{DRIP}}}"));
+    let state = spec.with_file_name("drip.state");
+    let _ = std::fs::remove_file(&state);
+    let whole = simulate_json(&spec, &[]);
+    let saving = simulate_json(&spec, &["--save-state", state.to_str().unwrap()]);
+    let bytes = std::fs::read(&state).expect("the state file");
+    assert!(bytes.starts_with(b"RMRSTATE"), "magic");
+    let resumed = simulate_json(&spec, &["--from-state", state.to_str().unwrap()]);
+    // saving disturbs nothing; continuing the bed is the unbroken run, bit for bit
+    for r in [&saving, &resumed] {
+        assert_eq!(r["scalars"], whole["scalars"]);
+        assert_eq!(r["series"], whole["series"]);
+    }
+    assert!(whole["manifest"].get("started_from").is_none());
+    let from = resumed["manifest"]["started_from"].as_str().unwrap();
+    assert!(from.contains("settled `drip_droop` bed"), "{from}");
+    // one settle, many branches: the hold swept from the same bed (with
+    // Table 1 nothing drips at any tilt, so the tilt would show nothing)
+    let out = remora()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--json",
+            "--threads",
+            "1",
+        ])
+        .args([
+            "--from-state",
+            state.to_str().unwrap(),
+            "--sweep",
+            "hold_s=0.02,0.05",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sweep: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let runs = sweep["results"].as_array().unwrap();
+    assert_eq!(
+        runs[1]["scalars"], whole["scalars"],
+        "hold 0.05 s is the saved run"
+    );
+    let (short, long) = (&runs[0]["scalars"], &whole["scalars"]);
+    assert_eq!(short["settle_end_s"], long["settle_end_s"]);
+    let d = long["simulated_s"].as_f64().unwrap() - short["simulated_s"].as_f64().unwrap();
+    assert!(
+        (d - 0.03).abs() < 1e-3,
+        "the short branch held 0.03 s less: {d}"
+    );
+
+    // what a branch may not change is refused, naming it, before anything runs
+    let refused = |body: &str, needle: &str| {
+        let other = write_spec("state-other.json", body);
+        let out = remora()
+            .args(["simulate", other.to_str().unwrap(), "--json"])
+            .args(["--from-state", state.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{body} must be refused");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+        assert!(err.contains(needle), "`{needle}` in: {err}");
+    };
+    refused(
+        &format!("{{{DRIP},\"seed\":2}}"),
+        "from_state: the bed settled with seed = 1, this spec has 2",
+    );
+    refused(
+        r#"{"kind":"bulk_density"}"#,
+        "is the settled stage of a `drip_droop` run",
+    );
+    refused(
+        r#"{"kind":"pulloff","geometry":"sphere_pair"}"#,
+        "has no settled bed to continue",
+    );
+    let not_state = write_spec("not.state", "{}");
+    let out = remora()
+        .args(["simulate", spec.to_str().unwrap(), "--from-state"])
+        .arg(&not_state)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a Remora state file"));
+    // --save-state keeps one run's bed
+    let out = remora()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--sweep",
+            "tilt_deg=30,90",
+        ])
+        .args(["--save-state", state.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--save-state"));
+}

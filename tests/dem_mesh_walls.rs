@@ -49,7 +49,6 @@ fn sim_with(set: MaterialSet, particles: &[ParticleInit], walls: &[Wall], g: Vec
         dt: 2e-6,
         gravity: g,
         skin: 0.25 * R,
-        threads: 1,
         reorder: false,
         damping_integration: Default::default(),
     };
@@ -98,7 +97,7 @@ fn resting_on_a_mesh_equals_resting_on_the_plane_on_faces_edges_and_vertices() {
         let mut b = sim(&p, &[mesh_floor()], G);
         run(&mut a, 0.02);
         run(&mut b, 0.02);
-        let (za, zb) = (a.particles.pos[0].z, b.particles.pos[0].z);
+        let (za, zb) = (a.state.particles.pos[0].z, b.state.particles.pos[0].z);
         assert!((za - zb).abs() < 1e-12, "{what}: plane {za}, mesh {zb}");
         assert!(
             R - za > 10e-6,
@@ -124,14 +123,14 @@ fn sliding_across_facets_keeps_the_tangential_history() {
     let mut b = sim_with(dry(), &[throw], &[mesh_floor()], G);
     run(&mut a, 0.02);
     run(&mut b, 0.02);
-    let (pa, pb) = (a.particles.pos[0], b.particles.pos[0]);
+    let (pa, pb) = (a.state.particles.pos[0], b.state.particles.pos[0]);
     let travelled = (pa - throw.pos).norm();
     assert!(
         travelled > 1e-3,
         "it moved over several facets: {travelled}"
     );
     assert!((pa - pb).norm() < 1e-9, "plane {pa:?}, mesh {pb:?}");
-    assert!((a.particles.omega[0] - b.particles.omega[0]).norm() < 1e-6);
+    assert!((a.state.particles.omega[0] - b.state.particles.omega[0]).norm() < 1e-6);
 }
 
 #[test]
@@ -165,7 +164,7 @@ fn rolling_over_a_convex_edge_keeps_one_contact() {
         most = most.max(c);
         Flow::Continue
     });
-    let p = b.particles.pos[0];
+    let p = b.state.particles.pos[0];
     assert!(p.x > 0.001, "it rolled over the edge: {p:?}");
     assert_eq!(lost, 0, "the contact was never lost");
     assert_eq!(most, 1, "one contact on a convex surface, also on the edge");
@@ -202,7 +201,7 @@ fn a_concave_mesh_corner_gives_one_contact_per_face_as_two_planes_do() {
     let mut b = sim(&p, &[corner], g);
     run(&mut a, 0.02);
     run(&mut b, 0.02);
-    let (pa, pb) = (a.particles.pos[0], b.particles.pos[0]);
+    let (pa, pb) = (a.state.particles.pos[0], b.state.particles.pos[0]);
     assert!((pa - pb).norm() < 1e-12, "planes {pa:?}, mesh {pb:?}");
     assert_eq!(a.contact_stats().wall_contacts, 2);
     assert_eq!(b.contact_stats().wall_contacts, 2, "floor and wall");
@@ -242,11 +241,14 @@ fn a_turned_mesh_plate_carries_its_paste_like_the_analytic_plate() {
         };
         let mut s = sim(&p, &[w], G);
         run(&mut s, 0.1);
-        assert_eq!(s.particles.len(), 3);
+        assert_eq!(s.state.particles.len(), 3);
         ends.push(s);
     }
     for k in 0..3 {
-        let (a, b) = (ends[0].particles.pos[k], ends[1].particles.pos[k]);
+        let (a, b) = (
+            ends[0].state.particles.pos[k],
+            ends[1].state.particles.pos[k],
+        );
         assert!(
             (a - b).norm() < 1e-9,
             "particle {k}: plate {a:?}, mesh {b:?}"
@@ -290,8 +292,8 @@ fn a_triangulated_beaker_wall_holds_a_particle_like_the_analytic_tube() {
         let mut b = sim(&p, std::slice::from_ref(&mesh), g);
         run(&mut a, 0.02);
         run(&mut b, 0.02);
-        let ra = a.particles.pos[0].x.hypot(a.particles.pos[0].y);
-        let rb = b.particles.pos[0].x.hypot(b.particles.pos[0].y);
+        let ra = a.state.particles.pos[0].x.hypot(a.state.particles.pos[0].y);
+        let rb = b.state.particles.pos[0].x.hypot(b.state.particles.pos[0].y);
         assert!(
             (ra - rb).abs() <= sag + 1e-9,
             "{what}: tube {ra}, mesh {rb}, sag {sag}"
@@ -311,7 +313,7 @@ fn a_mesh_read_from_stl_in_millimetres_is_the_same_wall() {
     run(&mut a, 0.01);
     run(&mut b, 0.01);
     // STL stores 32-bit floats: the surface is where it was to ~1e-9 m
-    assert!((a.particles.pos[0].z - b.particles.pos[0].z).abs() < 1e-8);
+    assert!((a.state.particles.pos[0].z - b.state.particles.pos[0].z).abs() < 1e-8);
 }
 
 #[test]
@@ -333,7 +335,6 @@ fn a_bad_mesh_is_refused_naming_the_field() {
             dt: 1e-6,
             gravity: G,
             skin: 1e-4,
-            threads: 1,
             reorder: false,
             damping_integration: Default::default(),
         },

@@ -9,7 +9,7 @@ use remora::dem::materials::{MaterialSet, PASTE};
 use remora::dem::particles::{ParticleInit, Particles};
 use remora::dem::scenarios::{bed, PulloffGeometry, PulloffSpec, ScenarioSpec, SimResult};
 use remora::dem::walls::{Wall, WallShape};
-use remora::dem::world::{Flow, RunControl, RunOutcome, SimConfig, Simulation};
+use remora::dem::world::{with_threads, Flow, RunControl, RunOutcome, SimConfig, Simulation};
 use remora::dem::Vec3;
 use std::sync::atomic::AtomicBool;
 
@@ -140,7 +140,6 @@ fn sim(set: MaterialSet, particles: Particles, walls: &[Wall], dt: f64, g: Vec3)
         dt,
         gravity: g,
         skin: 0.25 * R,
-        threads: 1,
         reorder: true,
         damping_integration: Default::default(),
     };
@@ -180,14 +179,14 @@ fn rebound_has_the_set_restitution() {
                 Vec3::ZERO,
             );
             let out = s.run(1_000_000, 1, &mut RunControl::default(), |s| {
-                if s.particles.pos[0].z > R + 5e-5 {
+                if s.state.particles.pos[0].z > R + 5e-5 {
                     Flow::Stop
                 } else {
                     Flow::Continue
                 }
             });
             assert_eq!(out, RunOutcome::Stopped);
-            let got = s.particles.vel[0].z / v0;
+            let got = s.state.particles.vel[0].z / v0;
             assert!(
                 rel(got, e) < 0.02,
                 "e = {e}, v0 = {v0}: rebound ratio {got}"
@@ -222,15 +221,19 @@ fn undamped_frictionless_collisions_conserve_energy() {
         2e-6,
         Vec3::ZERO,
     );
-    let e0 = s.particles.kinetic_energy();
+    let e0 = s.state.particles.kinetic_energy();
     s.run(15_000, 1000, &mut RunControl::default(), |_| Flow::Continue);
-    let e1 = s.particles.kinetic_energy();
+    let e1 = s.state.particles.kinetic_energy();
     // the collision happened: the velocities changed direction
-    assert!(s.particles.vel[0].x < 0.45, "{:?}", s.particles.vel[0]);
     assert!(
-        s.particles.vel[0].z > 0.0,
+        s.state.particles.vel[0].x < 0.45,
+        "{:?}",
+        s.state.particles.vel[0]
+    );
+    assert!(
+        s.state.particles.vel[0].z > 0.0,
         "bounced off the floor: {:?}",
-        s.particles.vel[0]
+        s.state.particles.vel[0]
     );
     assert!(rel(e1, e0) < 1e-3, "energy {e0} -> {e1}");
 }
@@ -256,12 +259,12 @@ fn incline_run(
     let mut s = sim(plain_set(0.5, mu, mu_r, model), p, &floor(), dt, g);
     let half = (0.5 * t / dt) as u64;
     s.run(half, 1000, &mut RunControl::default(), |_| Flow::Continue);
-    let v_half = s.particles.vel[0].x;
+    let v_half = s.state.particles.vel[0].x;
     s.run(half, 1000, &mut RunControl::default(), |_| Flow::Continue);
     (
-        s.particles.pos[0].x,
-        s.particles.vel[0].x,
-        s.particles.omega[0].y,
+        s.state.particles.pos[0].x,
+        s.state.particles.vel[0].x,
+        s.state.particles.omega[0].y,
         v_half,
     )
 }
@@ -336,24 +339,23 @@ fn rolling_resistance_stops_a_rolling_sphere_where_theory_puts_it() {
             &mut RunControl::default(),
             |_| Flow::Continue,
         );
-        let x = s.particles.pos[0].x;
+        let x = s.state.particles.pos[0].x;
         let theory = 0.7 * v0 * v0 / (mu_r * 9.81);
         assert!(
             rel(x, theory) < 0.02,
             "mu_r {mu_r}: stopped at {x}, theory {theory}"
         );
         assert!(
-            s.particles.vel[0].norm() < 1e-4 && s.particles.omega[0].norm() * R < 1e-4,
+            s.state.particles.vel[0].norm() < 1e-4 && s.state.particles.omega[0].norm() * R < 1e-4,
             "at rest"
         );
     }
 }
 
-fn bed556(threads: usize) -> Simulation {
+fn bed556() -> Simulation {
     let data = lammps_data::parse(lammps_data::BED_556).unwrap();
     let spec = bed::BedSpec {
         time_step_fraction: 0.05,
-        threads,
         keep_velocities: true,
         damping_integration: Default::default(),
     };
@@ -366,10 +368,10 @@ fn bed556_rests_like_lammps() {
     let pos: Vec<Vec3> = data.atoms.iter().map(|a| a.pos).collect();
     let rad: Vec<f64> = data.atoms.iter().map(|a| 0.5 * a.diameter).collect();
     let lammps = bed::bed_stats(&pos, &rad);
-    let mut s = bed556(1);
+    let mut s = bed556();
     // 0.025 s of rest (6000 steps): the bed must keep its structure
     s.run(6000, 1000, &mut RunControl::default(), |_| Flow::Continue);
-    let ours = bed::bed_stats(&s.particles.pos, &s.particles.radius);
+    let ours = bed::bed_stats(&s.state.particles.pos, &s.state.particles.radius);
     assert!(
         rel(ours.coordination_number, lammps.coordination_number) < 0.02,
         "{ours:?} vs {lammps:?}"
@@ -390,9 +392,9 @@ fn bed556_rests_like_lammps() {
     // at rest: kinetic energy far below the potential energy of one layer
     let pe_layer = 556.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3) * RHO * 9.81 * 2.0 * R;
     assert!(
-        s.particles.kinetic_energy() < 1e-5 * pe_layer,
+        s.state.particles.kinetic_energy() < 1e-5 * pe_layer,
         "ke {}",
-        s.particles.kinetic_energy()
+        s.state.particles.kinetic_energy()
     );
 }
 
@@ -400,13 +402,16 @@ fn bed556_rests_like_lammps() {
 fn same_thread_count_gives_bitwise_identical_runs() {
     let runs: Vec<Vec<[f64; 3]>> = (0..2)
         .map(|_| {
-            let mut s = bed556(2);
-            // stir it so contacts change
-            for v in &mut s.particles.vel {
-                v.z += 0.05;
-            }
-            s.run(400, 1000, &mut RunControl::default(), |_| Flow::Continue);
-            s.particles.pos.iter().map(|p| p.to_array()).collect()
+            with_threads(2, || {
+                let mut s = bed556();
+                // stir it so contacts change
+                for v in &mut s.state.particles.vel {
+                    v.z += 0.05;
+                }
+                s.run(400, 1000, &mut RunControl::default(), |_| Flow::Continue);
+                s.state.particles.pos.iter().map(|p| p.to_array()).collect()
+            })
+            .unwrap()
         })
         .collect();
     assert_eq!(runs[0], runs[1]);
@@ -414,7 +419,7 @@ fn same_thread_count_gives_bitwise_identical_runs() {
 
 #[test]
 fn cancel_flag_stops_and_progress_reports() {
-    let mut s = bed556(1);
+    let mut s = bed556();
     let cancel = AtomicBool::new(false);
     let mut seen: Vec<(f64, f64)> = Vec::new();
     {
@@ -439,12 +444,12 @@ fn cancel_flag_stops_and_progress_reports() {
         progress_every: 100,
         ..Default::default()
     };
-    let t0 = s.time;
+    let t0 = s.state.time;
     assert_eq!(
         s.run(1_000_000, 1000, &mut ctl, |_| Flow::Continue),
         RunOutcome::Cancelled
     );
-    assert!(s.time - t0 < 101.0 * s.config.dt);
+    assert!(s.state.time - t0 < 101.0 * s.config.dt);
 }
 
 #[test]
@@ -466,14 +471,14 @@ fn a_moving_wall_carries_a_resting_particle() {
         Vec3::new(0.0, 0.0, -9.81),
     );
     s.run(50_000, 1000, &mut RunControl::default(), |_| Flow::Continue);
-    let plate_z = 0.01 * s.time;
-    let gap = s.particles.pos[0].z - R - plate_z;
+    let plate_z = 0.01 * s.state.time;
+    let gap = s.state.particles.pos[0].z - R - plate_z;
     assert!(plate_z > 10.0 * s.config.skin);
     assert!(gap < 0.0 && gap > -1e-5, "rides on the plate: gap {gap}");
     assert!(
-        (s.particles.vel[0].z - 0.01).abs() < 1e-4,
+        (s.state.particles.vel[0].z - 0.01).abs() < 1e-4,
         "{:?}",
-        s.particles.vel[0]
+        s.state.particles.vel[0]
     );
     assert!(
         s.wall_reaction(0).z < 0.0,

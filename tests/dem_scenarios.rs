@@ -147,6 +147,46 @@ fn full_hold_runs_to_the_end() {
 }
 
 #[test]
+fn a_creeping_paste_is_held_to_the_end_and_the_manifest_says_why() {
+    let spec = DripDroopSpec {
+        paste_mass_g: 1.0,
+        tilt_duration_s: 0.1,
+        hold_s: Some(0.6),
+        settle_s: Some(0.15),
+        ..DripDroopSpec::default()
+    };
+    // Table 1 (rate-independent): at rest after the turn, the hold stops early
+    let plain = run(spec.clone());
+    assert_eq!(plain.scalars["early_stopped"], 1.0, "{:?}", plain.scalars);
+    assert!(plain.scalars["time_saved_s"] > 0.1);
+    let why = plain.manifest.early_stop.as_deref().unwrap();
+    assert!(why.starts_with("on: every contact family"), "{why}");
+    // the same paste with tangential creep: looking at rest proves nothing
+    let model: remora::dem::contact::ContactModelSpec = serde_json::from_value(
+        serde_json::json!({"tangential": {"type": "maxwell_creep", "relaxation_time_s": 0.05}}),
+    )
+    .unwrap();
+    let creep = run(DripDroopSpec {
+        contact_model: Some(model),
+        ..spec
+    });
+    assert_eq!(creep.scalars["early_stopped"], 0.0);
+    assert!((creep.scalars["simulated_s"] - creep.scalars["planned_s"]).abs() < 1e-3);
+    let why = creep.manifest.early_stop.as_deref().unwrap();
+    assert!(
+        why.starts_with("off: tangential maxwell_creep changes at rest"),
+        "{why}"
+    );
+    assert!(
+        creep.manifest.conventions["contact.tangential.maxwell_creep"].contains("exp(-dt/tau)")
+    );
+    assert!(plain
+        .manifest
+        .conventions
+        .contains_key("contact.tangential.mindlin"));
+}
+
+#[test]
 fn ribbed_tape_keeps_table_1_paste_and_maps_its_thickness() {
     use remora::dem::scenarios::RibDropSpec;
     let spec = RibDropSpec {

@@ -4,7 +4,7 @@
 
 use remora::dem::lammps_data;
 use remora::dem::scenarios::{bed, PulloffSpec, ScenarioSpec};
-use remora::dem::world::{Flow, RunControl};
+use remora::dem::world::{with_threads, Flow, RunControl};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -110,13 +110,15 @@ fn live_lammps_bed556_keeps_the_same_contact_number() {
     let data = lammps_data::parse(lammps_data::BED_556).unwrap();
     let spec = bed::BedSpec {
         time_step_fraction: 0.05,
-        threads: 2,
         keep_velocities: true,
         damping_integration: Default::default(),
     };
-    let (mut sim, _) = bed::build(&data, &spec).unwrap();
-    sim.run(4000, 1000, &mut RunControl::default(), |_| Flow::Continue);
-    let cn = sim.contact_stats().coordination_number;
+    let cn = with_threads(2, || {
+        let (mut sim, _) = bed::build(&data, &spec).unwrap();
+        sim.run(4000, 1000, &mut RunControl::default(), |_| Flow::Continue);
+        sim.contact_stats().coordination_number
+    })
+    .unwrap();
     assert!(
         (cn - cn_lammps).abs() / cn_lammps < 0.02,
         "engine {cn}, LAMMPS {cn_lammps}"
@@ -132,18 +134,20 @@ fn bed14000_rests_like_lammps() {
     let peer = bed::bed_stats(&pos, &rad);
     let spec = bed::BedSpec {
         time_step_fraction: 0.1,
-        threads: 2,
         keep_velocities: true,
         damping_integration: Default::default(),
     };
-    let (mut sim, ts) = bed::build(&data, &spec).unwrap();
-    sim.run(
-        (0.03 / ts.dt_s) as u64,
-        1000,
-        &mut RunControl::default(),
-        |_| Flow::Continue,
-    );
-    let ours = bed::bed_stats(&sim.particles.pos, &sim.particles.radius);
+    let ours = with_threads(2, || {
+        let (mut sim, ts) = bed::build(&data, &spec).unwrap();
+        sim.run(
+            (0.03 / ts.dt_s) as u64,
+            1000,
+            &mut RunControl::default(),
+            |_| Flow::Continue,
+        );
+        bed::bed_stats(&sim.state.particles.pos, &sim.state.particles.radius)
+    })
+    .unwrap();
     for (a, b, what) in [
         (
             ours.coordination_number,

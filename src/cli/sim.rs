@@ -1,8 +1,9 @@
 //! CLI commands of the engine: `simulate`, `scenario example`, `bench dem`.
 
+use crate::dem::checkpoint::Checkpoint;
 use crate::dem::lammps_data;
 use crate::dem::scenarios::{bed, ScenarioSpec, SimResult};
-use crate::dem::world::{Flow, RunControl};
+use crate::dem::world::{with_threads, Flow, RunControl};
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use serde::Serialize;
@@ -32,6 +33,37 @@ pub struct SimulateArgs {
     /// --out each run writes into DIR/KEY=VALUE.
     #[arg(long, value_name = "KEY=V1,V2,...")]
     pub sweep: Option<String>,
+    /// Save the settled bed (the paste placed and settled, before the press,
+    /// turn, pull or measurement) to FILE, a binary state that --from-state
+    /// continues bit for bit.
+    #[arg(long, value_name = "FILE")]
+    pub save_state: Option<PathBuf>,
+    /// Start from a bed saved with --save-state instead of placing and
+    /// settling the paste: the spec may change what acts after the settle
+    /// (the turn, the hold, the press, the pull, the materials) but not the
+    /// bed itself. With --sweep every run branches from the one bed.
+    #[arg(long, value_name = "FILE")]
+    pub from_state: Option<PathBuf>,
+}
+
+/// Reads a state saved with --save-state.
+fn read_state(path: &std::path::Path) -> Result<Checkpoint> {
+    let bytes = std::fs::read(path)
+        .with_context(|| format!("--from-state: cannot read {}", path.display()))?;
+    Checkpoint::from_bytes(&bytes)
+        .map_err(|e| anyhow::anyhow!("--from-state: {}: {e}", path.display()))
+}
+
+/// Writes a settled bed to `path` (through a temporary file, so a failed
+/// write leaves no half state behind).
+fn write_state(path: &std::path::Path, cp: &Checkpoint) -> Result<()> {
+    let bytes = cp
+        .to_bytes()
+        .map_err(|e| anyhow::anyhow!("--save-state: {e}"))?;
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, &bytes)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .with_context(|| format!("--save-state: cannot write {}", path.display()))
 }
 
 /// The specs of `--sweep KEY=V1,V2,...`: each value set at the dotted `key`,
@@ -119,9 +151,9 @@ impl FrameWriter {
             return;
         }
         // walls are written again only when one of them moved
-        let poses: Vec<_> = sim.walls.iter().map(|w| *w.pose()).collect();
+        let poses: Vec<_> = sim.state.walls.iter().map(|w| *w.pose()).collect();
         if self.walls_file.is_none() || poses != self.walls_pose {
-            let p = &sim.particles;
+            let p = &sim.state.particles;
             let c = p.pos.iter().fold(crate::dem::Vec3::ZERO, |a, &x| a + x)
                 * (1.0 / p.len().max(1) as f64);
             let extent = p.pos.iter().map(|&x| (x - c).norm()).fold(0.0, f64::max) + 0.005;
@@ -132,9 +164,9 @@ impl FrameWriter {
             self.walls_file = Some(wname);
             self.walls_pose = poses;
         }
-        self.frames.push((sim.time, 0, name));
+        self.frames.push((sim.state.time, 0, name));
         if let Some(w) = &self.walls_file {
-            self.frames.push((sim.time, 1, w.clone()));
+            self.frames.push((sim.state.time, 1, w.clone()));
         }
     }
 }
@@ -195,8 +227,13 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
     if !(a.snapshot_every.is_finite() && a.snapshot_every > 0.0) {
         bail!("--snapshot-every: must be a finite number of seconds > 0");
     }
+    if a.sweep.is_some() && a.save_state.is_some() {
+        bail!("--save-state: saves one run's bed; run it once without --sweep, then --from-state it with --sweep");
+    }
+    let from_state = a.from_state.as_deref().map(read_state).transpose()?;
+    let from_state = from_state.as_ref();
     let Some(sweep) = &a.sweep else {
-        let result = run_one(&spec, &a, a.out.clone())?;
+        let result = run_one(&spec, &a, a.out.clone(), from_state)?;
         if a.json {
             println!("{}", serde_json::to_string(&result)?);
         } else {
@@ -213,7 +250,7 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
             eprintln!("{key} = {x}");
         }
         let out = a.out.as_ref().map(|d| d.join(format!("{key}={x}")));
-        results.push(run_one(s, &a, out)?);
+        results.push(run_one(s, &a, out, from_state)?);
     }
     if a.json {
         println!(
@@ -264,7 +301,12 @@ fn print_sweep(key: &str, values: &[f64], results: &[SimResult]) {
 }
 
 /// Runs one spec with the progress bar and, with `out`, the ParaView frames.
-fn run_one(spec: &ScenarioSpec, a: &SimulateArgs, out: Option<PathBuf>) -> Result<SimResult> {
+fn run_one(
+    spec: &ScenarioSpec,
+    a: &SimulateArgs,
+    out: Option<PathBuf>,
+    from_state: Option<&Checkpoint>,
+) -> Result<SimResult> {
     let bar = if a.json {
         None
     } else {
@@ -303,12 +345,20 @@ fn run_one(spec: &ScenarioSpec, a: &SimulateArgs, out: Option<PathBuf>) -> Resul
             w.frame(sim);
         }
     };
+    let mut saved: Option<Result<()>> = None;
+    let mut on_settled = |cp: &Checkpoint| {
+        if let Some(path) = &a.save_state {
+            saved = Some(write_state(path, cp));
+        }
+    };
     let mut control = RunControl {
         cancel: None,
         progress: Some(&mut progress),
         progress_every: 2000,
         snapshot: if out.is_some() { Some(&mut snap) } else { None },
         snapshot_every_s: a.snapshot_every,
+        from_state,
+        on_settled: a.save_state.as_ref().map(|_| &mut on_settled as _),
         ..Default::default()
     };
     let result = spec.run(a.threads, &mut control);
@@ -316,6 +366,19 @@ fn run_one(spec: &ScenarioSpec, a: &SimulateArgs, out: Option<PathBuf>) -> Resul
         b.finish_and_clear();
     }
     let result = result?;
+    if let Some(path) = &a.save_state {
+        match saved {
+            Some(r) => r?,
+            None => bail!(
+                "--save-state: the run ended before its bed settled (outcome {}); nothing saved to {}",
+                result.manifest.outcome,
+                path.display()
+            ),
+        }
+        if !a.json {
+            eprintln!("saved the settled bed to {}", path.display());
+        }
+    }
     if let (Some(dir), Some(w)) = (&out, frames.take()) {
         if let Some(e) = w.error {
             bail!(e);
@@ -418,31 +481,34 @@ pub fn run_bench(a: BenchArgs) -> Result<()> {
     }
     let spec = bed::BedSpec {
         time_step_fraction: b.dt_fraction,
-        threads: b.threads,
         keep_velocities: true,
         damping_integration: Default::default(),
     };
-    let (mut sim, ts) = bed::build(&data, &spec)?;
-    let mut ctl = RunControl::default();
-    sim.run(200, 1000, &mut ctl, |_| Flow::Continue);
-    let (s0, w0, nb0) = (
-        sim.counters.steps,
-        sim.counters.wall_s,
-        sim.neighbor_builds(),
-    );
-    sim.run(b.steps, u64::MAX, &mut ctl, |_| Flow::Continue);
-    let steps = sim.counters.steps - s0;
-    let wall = sim.counters.wall_s - w0;
+    // the whole bench on a pool of --threads workers
+    let (sim, ts, s0, w0, nb0) = with_threads(b.threads, || -> Result<_> {
+        let (mut sim, ts) = bed::build(&data, &spec)?;
+        let mut ctl = RunControl::default();
+        sim.run(200, 1000, &mut ctl, |_| Flow::Continue);
+        let (s0, w0, nb0) = (
+            sim.state.counters.steps,
+            sim.state.counters.wall_s,
+            sim.neighbor_builds(),
+        );
+        sim.run(b.steps, u64::MAX, &mut ctl, |_| Flow::Continue);
+        Ok((sim, ts, s0, w0, nb0))
+    })??;
+    let steps = sim.state.counters.steps - s0;
+    let wall = sim.state.counters.wall_s - w0;
     let stats = sim.contact_stats();
     let rep = BenchReport {
-        particles: sim.particles.len(),
+        particles: sim.state.particles.len(),
         threads: b.threads,
         steps,
         time_step_s: ts.dt_s,
         time_step_fraction: ts.fraction,
         contacts_per_particle: stats.coordination_number,
-        neighbor_pairs_per_particle: stats.neighbor_pairs as f64 / sim.particles.len() as f64,
-        particle_steps_per_s: sim.particles.len() as f64 * steps as f64 / wall,
+        neighbor_pairs_per_particle: stats.neighbor_pairs as f64 / sim.state.particles.len() as f64,
+        particle_steps_per_s: sim.state.particles.len() as f64 * steps as f64 / wall,
         wall_s: wall,
         neighbor_builds: sim.neighbor_builds() - nb0,
         memory_bytes_per_particle: sim.bytes_per_particle(),

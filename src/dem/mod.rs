@@ -7,6 +7,7 @@
 //! ([`scenarios`]) build a simulation from a JSON spec, run its protocol and
 //! measure it into a [`scenarios::SimResult`] with a manifest.
 
+pub mod checkpoint;
 pub mod contact;
 pub mod lammps_data;
 pub mod materials;

@@ -6,7 +6,7 @@
 
 use super::vec3::Vec3;
 
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
 pub struct NeighborList {
     /// First and second slot of each pair (`pair_i[k] < pair_j[k]`), sorted by `pair_i`.
     pub pair_i: Vec<u32>,
@@ -21,6 +21,8 @@ pub struct NeighborList {
     pub reach: f64,
     pub skin: f64,
     pub builds: u64,
+    /// Rebuilt from the positions at every build: not part of a saved state.
+    #[serde(skip)]
     grid: Grid,
 }
 

@@ -6,7 +6,7 @@ use super::vec3::Vec3;
 use std::f64::consts::PI;
 
 /// How a particle moves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Motion {
     /// Newton–Euler under gravity and contact forces.
     #[default]
@@ -16,7 +16,7 @@ pub enum Motion {
     Prescribed,
 }
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     pub id: Vec<u32>,
     pub pos: Vec<Vec3>,
@@ -126,6 +126,29 @@ impl Particles {
     /// Slot of the particle with stable id `id` (linear search; for measurements).
     pub fn slot_of(&self, id: u32) -> Option<usize> {
         self.id.iter().position(|&k| k == id)
+    }
+
+    /// Every column has one entry per particle and the ids are below `next_id`
+    /// (what a loaded state must satisfy before it is stepped).
+    pub fn is_consistent(&self) -> bool {
+        let n = self.len();
+        [
+            self.id.len(),
+            self.vel.len(),
+            self.omega.len(),
+            self.force.len(),
+            self.torque.len(),
+            self.radius.len(),
+            self.mass.len(),
+            self.inv_mass.len(),
+            self.inertia.len(),
+            self.inv_inertia.len(),
+            self.material.len(),
+            self.motion.len(),
+        ]
+        .iter()
+        .all(|&l| l == n)
+            && self.id.iter().all(|&k| k < self.next_id)
     }
 
     /// Bytes held per particle by the store.

@@ -11,10 +11,10 @@ use std::fmt::Write;
 /// `material`, `velocity` (m/s) and `omega` (rad/s). In ParaView, show it with
 /// the Point Gaussian representation scaled by `radius`, or a Glyph filter.
 pub fn particles_vtp(sim: &Simulation) -> String {
-    let p = &sim.particles;
+    let p = &sim.state.particles;
     let n = p.len();
     let mut s = String::with_capacity(200 + n * 160);
-    header(&mut s, sim.time);
+    header(&mut s, sim.state.time);
     let _ = writeln!(
         s,
         "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
@@ -47,7 +47,7 @@ pub fn particles_vtp(sim: &Simulation) -> String {
 /// triangles, with the wall's index as cell data `wall`. Infinite planes are
 /// drawn as squares of half-side `plane_extent` (m) around the particles.
 pub fn walls_vtp(sim: &Simulation, plane_extent: f64) -> String {
-    let p = &sim.particles;
+    let p = &sim.state.particles;
     let around = if p.is_empty() {
         Vec3::ZERO
     } else {
@@ -56,7 +56,7 @@ pub fn walls_vtp(sim: &Simulation, plane_extent: f64) -> String {
     let mut verts: Vec<Vec3> = Vec::new();
     let mut tris: Vec<[u32; 3]> = Vec::new();
     let mut owner: Vec<usize> = Vec::new();
-    for (k, w) in sim.walls.iter().enumerate() {
+    for (k, w) in sim.state.walls.iter().enumerate() {
         let (v, t) = w.surface(around, plane_extent);
         let off = verts.len() as u32;
         verts.extend(v);
@@ -64,7 +64,7 @@ pub fn walls_vtp(sim: &Simulation, plane_extent: f64) -> String {
         tris.extend(t.iter().map(|t| [t[0] + off, t[1] + off, t[2] + off]));
     }
     let mut s = String::with_capacity(200 + verts.len() * 60 + tris.len() * 30);
-    header(&mut s, sim.time);
+    header(&mut s, sim.state.time);
     let _ = writeln!(
         s,
         "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
@@ -204,7 +204,6 @@ mod tests {
             dt: 1e-6,
             gravity: Vec3::new(0.0, 0.0, -9.81),
             skin: 2e-4,
-            threads: 1,
             reorder: false,
             damping_integration: Default::default(),
         };

@@ -5,6 +5,7 @@
 //! gravity). Every sum has a fixed order, so the same thread count gives
 //! bitwise-identical results. Nothing is allocated per step.
 
+use super::checkpoint::Checkpoint;
 use super::contact::{interact, ContactHistory, ContactInput, ContactOutput, PairCoeffs};
 use super::materials::{MaterialError, MaterialSet};
 use super::neighbors::NeighborList;
@@ -18,14 +19,12 @@ use std::time::Instant;
 /// Items per parallel work chunk.
 const CHUNK: usize = 256;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SimConfig {
     pub dt: f64,
     pub gravity: Vec3,
     /// Neighbour-list skin (m).
     pub skin: f64,
-    /// Worker threads (0 = all cores).
-    pub threads: usize,
     /// Reorder particle slots by cell at each neighbour rebuild.
     pub reorder: bool,
     pub damping_integration: DampingIntegration,
@@ -52,7 +51,7 @@ pub enum SimError {
 }
 
 /// Counters of the work done, for the manifest and benchmarks.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct Counters {
     pub steps: u64,
     pub neighbor_builds: u64,
@@ -93,6 +92,12 @@ pub struct RunControl<'a> {
     /// own end), so progress over a protocol run in many calls (a hold in
     /// chunks) counts towards its end rather than each chunk's.
     pub plan_end_s: f64,
+    /// Start from this settled bed instead of placing and settling the paste
+    /// (paste scenarios; the spec may differ only where a branch may, see
+    /// [`crate::dem::scenarios::branch_paths`]).
+    pub from_state: Option<&'a Checkpoint>,
+    /// Handed the settled bed of a paste scenario, before its protocol goes on.
+    pub on_settled: Option<&'a mut (dyn FnMut(&Checkpoint) + Send)>,
 }
 
 impl RunControl<'_> {
@@ -100,14 +105,14 @@ impl RunControl<'_> {
     fn snapshot_due(&mut self, sim: &Simulation) {
         if let Some(f) = self.snapshot.as_mut() {
             // a half-step tolerance so frames land on the steps nearest the times
-            if sim.time + 0.5 * sim.config.dt >= self.snapshot_next_s {
+            if sim.state.time + 0.5 * sim.config.dt >= self.snapshot_next_s {
                 f(sim);
                 let every = if self.snapshot_every_s > 0.0 {
                     self.snapshot_every_s
                 } else {
                     f64::INFINITY
                 };
-                while self.snapshot_next_s <= sim.time + 0.5 * sim.config.dt {
+                while self.snapshot_next_s <= sim.state.time + 0.5 * sim.config.dt {
                     self.snapshot_next_s += every;
                 }
             }
@@ -118,29 +123,33 @@ impl RunControl<'_> {
     pub fn final_snapshot(&mut self, sim: &Simulation) {
         if let Some(f) = self.snapshot.as_mut() {
             let every = self.snapshot_every_s.max(0.0);
-            if self.snapshot_next_s - every < sim.time - 0.5 * sim.config.dt || every == 0.0 {
+            if self.snapshot_next_s - every < sim.state.time - 0.5 * sim.config.dt || every == 0.0 {
                 f(sim);
             }
         }
     }
 }
 
-pub struct Simulation {
+/// Everything a run changes as it goes: the particles, the walls and their
+/// poses, the time, and every contact's history (the neighbour list the pair
+/// histories are indexed by, the particle–wall candidates and theirs, and the
+/// wall forces of the last force computation). `Clone` to branch a run and
+/// serde to save it: [`Simulation::from_state`] continues a saved state bit for
+/// bit as the unbroken run would have (same thread count), and a clone steps
+/// without touching its parent. What is derived from the materials and the
+/// settings (coefficient tables, reach) is not here: a state can be continued
+/// under other materials with the same names ([`Simulation::from_state`]).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct State {
     pub particles: Particles,
     pub walls: Vec<WallState>,
-    pub materials: MaterialSet,
-    pub config: SimConfig,
     pub time: f64,
     pub counters: Counters,
-    n_mat: usize,
-    coeffs: Vec<Option<PairCoeffs>>,
-    /// Per wall, per particle material.
-    wall_coeffs: Vec<Vec<Option<PairCoeffs>>>,
+    /// The names of the materials that `particles.material` and
+    /// `walls[k].material` index.
+    pub material_names: Vec<String>,
     nl: NeighborList,
     pair_hist: Vec<ContactHistory>,
-    /// Per-task force/torque accumulators, `tasks × N` (see `compute_forces`).
-    acc: Vec<Acc>,
-    tasks: usize,
     /// Particle–wall candidates (within reach + skin at the last rebuild),
     /// grouped by particle: `wc_start[i]..wc_start[i + 1]`.
     wc_start: Vec<u32>,
@@ -152,10 +161,42 @@ pub struct Simulation {
     /// then (moving walls trigger rebuilds too).
     wall_ref: Vec<crate::dem::walls::Pose>,
     probe_ref: Vec<Vec3>,
-    reach: f64,
-    pool: Option<rayon::ThreadPool>,
-    scratch: Scratch,
+    /// `particles.force`/`torque` and `wc_out` belong to the current positions.
     forces_valid: bool,
+}
+
+/// A simulation: its [`State`], the model it is stepped under (materials,
+/// settings and the coefficient tables derived from them) and the stepping
+/// pipeline's work buffers. It owns no threads: [`Simulation::run`] and
+/// [`Simulation::step`] run on the rayon pool they are called in (a scenario
+/// installs one per run, see [`with_threads`]); the same thread count gives
+/// the same results, bit for bit.
+pub struct Simulation {
+    pub state: State,
+    pub materials: MaterialSet,
+    pub config: SimConfig,
+    n_mat: usize,
+    coeffs: Vec<Option<PairCoeffs>>,
+    /// Per wall, per particle material.
+    wall_coeffs: Vec<Vec<Option<PairCoeffs>>>,
+    reach: f64,
+    /// Per-task force/torque accumulators, `tasks × N` (see `compute_forces`).
+    acc: Vec<Acc>,
+    tasks: usize,
+    scratch: Scratch,
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (0: the global pool, all
+/// cores): the way a caller gives the stepping pipeline its threads.
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T, SimError> {
+    if threads == 0 {
+        return Ok(f());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SimError::Invalid(format!("threads: {e}")))?;
+    Ok(pool.install(f))
 }
 
 #[derive(Default)]
@@ -177,15 +218,147 @@ impl Simulation {
         walls: &[Wall],
         config: SimConfig,
     ) -> Result<Self, SimError> {
+        Self::check(&materials, &config)?;
+        let mut wall_states = Vec::new();
+        for (k, w) in walls.iter().enumerate() {
+            let wm = materials.material_index(&w.material).map_err(|_| {
+                SimError::Invalid(format!(
+                    "walls[{k}].material: unknown material `{}`",
+                    w.material
+                ))
+            })?;
+            wall_states.push(
+                WallState::new(w, wm as u16)
+                    .map_err(|e| SimError::Invalid(format!("walls[{k}].{e}")))?,
+            );
+        }
+        for (k, (p, r)) in particles.pos.iter().zip(&particles.radius).enumerate() {
+            if !(p.is_finite() && r.is_finite() && *r > 0.0) {
+                return Err(SimError::Invalid(format!(
+                    "particles[{k}]: position and radius must be finite, radius > 0"
+                )));
+            }
+        }
+        let n = particles.len();
+        let state = State {
+            particles,
+            walls: wall_states,
+            time: 0.0,
+            counters: Counters::default(),
+            material_names: materials.materials.iter().map(|m| m.name.clone()).collect(),
+            nl: NeighborList::new(config.skin),
+            pair_hist: Vec::new(),
+            wc_start: vec![0; n + 1],
+            wc_wall: Vec::new(),
+            wc_hist: Vec::new(),
+            wc_out: Vec::new(),
+            wall_ref: Vec::new(),
+            probe_ref: Vec::new(),
+            forces_valid: false,
+        };
+        let mut sim = Self::assemble(materials, config, state)?;
+        sim.rebuild();
+        Ok(sim)
+    }
+
+    /// Continues a saved or cloned [`State`] under `materials` and `config`.
+    /// With the materials and settings it was made under, and the same thread
+    /// count, the run goes on bit for bit as it would have unbroken. Other
+    /// materials (a calibration candidate) must name the state's materials;
+    /// particles and walls keep them by name. When the new physics reaches
+    /// farther (a stronger adhesion) or the skin differs, the contact lists are
+    /// rebuilt first, histories kept.
+    pub fn from_state(
+        materials: MaterialSet,
+        config: SimConfig,
+        mut state: State,
+    ) -> Result<Self, SimError> {
+        Self::check(&materials, &config)?;
+        let map = state
+            .material_names
+            .iter()
+            .map(|name| {
+                materials
+                    .material_index(name)
+                    .map(|k| k as u16)
+                    .map_err(|_| {
+                        SimError::Invalid(format!(
+                            "state: material `{name}` is not in the material set"
+                        ))
+                    })
+            })
+            .collect::<Result<Vec<u16>, _>>()?;
+        let remap = |k: u16| -> Result<u16, SimError> {
+            map.get(k as usize)
+                .copied()
+                .ok_or_else(|| SimError::Invalid(format!("state: material index {k} has no name")))
+        };
+        for m in &mut state.particles.material {
+            *m = remap(*m)?;
+        }
+        for w in &mut state.walls {
+            w.material = remap(w.material)?;
+        }
+        state.material_names = materials.materials.iter().map(|m| m.name.clone()).collect();
+        let n = state.particles.len();
+        let consistent = state.particles.is_consistent()
+            && state.nl.row_start.len() == n + 1
+            && state.pair_hist.len() == state.nl.len()
+            && state.wc_start.len() == n + 1
+            && state.wc_wall.len() == state.wc_hist.len()
+            && state.wc_out.len() == state.wc_hist.len()
+            && state.wall_ref.len() == state.walls.len();
+        if !consistent {
+            return Err(SimError::Invalid(
+                "state: its particle, pair and wall tables do not match (a damaged file?)".into(),
+            ));
+        }
+        let (skin, reach) = (state.nl.skin, state.nl.reach);
+        let mut sim = Self::assemble(materials, config, state)?;
+        if sim.config.skin != skin || sim.reach > reach {
+            sim.rebuild();
+            sim.state.counters.neighbor_builds += 1;
+        } else {
+            sim.size_workspace();
+        }
+        Ok(sim)
+    }
+
+    /// A copy to run another way (another protocol, other materials through
+    /// [`Simulation::from_state`]); stepping it leaves `self` as it was.
+    pub fn branch(&self) -> Simulation {
+        let mut b = Simulation {
+            state: self.state.clone(),
+            materials: self.materials.clone(),
+            config: self.config.clone(),
+            n_mat: self.n_mat,
+            coeffs: self.coeffs.clone(),
+            wall_coeffs: self.wall_coeffs.clone(),
+            reach: self.reach,
+            acc: Vec::new(),
+            tasks: 1,
+            scratch: Scratch::default(),
+        };
+        b.size_workspace();
+        b
+    }
+
+    fn check(materials: &MaterialSet, config: &SimConfig) -> Result<(), SimError> {
         materials.validate()?;
         if !(config.dt.is_finite() && config.dt > 0.0) {
             return Err(SimError::Invalid(
                 "time step must be a finite number > 0".into(),
             ));
         }
+        Ok(())
+    }
+
+    /// The model around a state: the coefficient tables of the materials in
+    /// use and the reach of the farthest-reaching contact law.
+    fn assemble(materials: MaterialSet, config: SimConfig, state: State) -> Result<Self, SimError> {
         let n_mat = materials.materials.len();
         let used: Vec<bool> = (0..n_mat)
-            .map(|m| particles.material.iter().any(|&k| k as usize == m))
+            .map(|m| state.particles.material.iter().any(|&k| k as usize == m))
             .collect();
         let mk = |a: usize, b: usize| -> Result<PairCoeffs, MaterialError> {
             let (ma, mb) = (&materials.materials[a], &materials.materials[b]);
@@ -205,79 +378,56 @@ impl Simulation {
                 }
             }
         }
-        let mut wall_states = Vec::new();
         let mut wall_coeffs = Vec::new();
-        for (k, w) in walls.iter().enumerate() {
-            let wm = materials.material_index(&w.material).map_err(|_| {
-                SimError::Invalid(format!(
-                    "walls[{k}].material: unknown material `{}`",
-                    w.material
-                ))
-            })?;
-            wall_states.push(
-                WallState::new(w, wm as u16)
-                    .map_err(|e| SimError::Invalid(format!("walls[{k}].{e}")))?,
-            );
+        for w in &state.walls {
             let mut row = vec![None; n_mat];
             for (m, slot) in row.iter_mut().enumerate() {
                 if used[m] {
-                    *slot = Some(mk(m, wm)?);
+                    *slot = Some(mk(m, w.material as usize)?);
                 }
             }
             wall_coeffs.push(row);
         }
-        let rmax = particles.radius.iter().cloned().fold(0.0, f64::max);
+        let rmax = state.particles.radius.iter().cloned().fold(0.0, f64::max);
         let reach = coeffs
             .iter()
             .chain(wall_coeffs.iter().flatten())
             .flatten()
             .map(|c| c.max_break_separation(rmax.max(1e-12)))
             .fold(0.0, f64::max);
-        let pool = if config.threads > 0 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(config.threads)
-                    .build()
-                    .map_err(|e| SimError::Invalid(format!("threads: {e}")))?,
-            )
-        } else {
-            None
-        };
-        for (k, (p, r)) in particles.pos.iter().zip(&particles.radius).enumerate() {
-            if !(p.is_finite() && r.is_finite() && *r > 0.0) {
-                return Err(SimError::Invalid(format!(
-                    "particles[{k}]: position and radius must be finite, radius > 0"
-                )));
-            }
-        }
-        let n = particles.len();
-        let mut sim = Simulation {
-            particles,
-            walls: wall_states,
+        Ok(Simulation {
+            state,
             materials,
-            nl: NeighborList::new(config.skin),
             config,
-            time: 0.0,
-            counters: Counters::default(),
             n_mat,
             coeffs,
             wall_coeffs,
-            pair_hist: Vec::new(),
+            reach,
             acc: Vec::new(),
             tasks: 1,
-            wc_start: vec![0; n + 1],
-            wc_wall: Vec::new(),
-            wc_hist: Vec::new(),
-            wc_out: Vec::new(),
-            wall_ref: Vec::new(),
-            probe_ref: Vec::new(),
-            reach,
-            pool,
             scratch: Scratch::default(),
-            forces_valid: false,
-        };
-        sim.rebuild();
-        Ok(sim)
+        })
+    }
+
+    /// The contact families in use (any material pair of the particles, with
+    /// each other or a wall) whose force changes at rest; empty when a bed at
+    /// rest must stay at rest.
+    pub fn rate_dependent_families(&self) -> Vec<String> {
+        let mut v: Vec<String> = self
+            .coeffs
+            .iter()
+            .chain(self.wall_coeffs.iter().flatten())
+            .flatten()
+            .flat_map(|c| c.spec.rate_dependent_families())
+            .collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
+    /// The state as it is now (a copy to save or to branch from).
+    pub fn snapshot(&self) -> State {
+        self.state.clone()
     }
 
     /// Coefficients of the contact between particle materials `a` and `b`.
@@ -297,15 +447,15 @@ impl Simulation {
 
     /// [`rebuild`](Self::rebuild), dropping the slots where `keep` is false.
     fn rebuild_keeping(&mut self, keep: Option<&[bool]>) {
-        let n_old = self.particles.len();
+        let n_old = self.state.particles.len();
         let s = &mut self.scratch;
-        std::mem::swap(&mut s.old_nl, &mut self.nl);
-        self.nl.skin = self.config.skin;
-        self.nl.builds = s.old_nl.builds;
+        std::mem::swap(&mut s.old_nl, &mut self.state.nl);
+        self.state.nl.skin = self.config.skin;
+        self.state.nl.builds = s.old_nl.builds;
         if self.config.reorder {
-            self.nl.cell_order(
-                &self.particles.pos,
-                &self.particles.radius,
+            self.state.nl.cell_order(
+                &self.state.particles.pos,
+                &self.state.particles.radius,
                 self.reach,
                 &mut s.perm,
             );
@@ -317,22 +467,25 @@ impl Simulation {
             s.perm.retain(|&o| keep[o as usize]);
         }
         if self.config.reorder || keep.is_some() {
-            self.particles.permute(&s.perm, &mut s.permute);
+            self.state.particles.permute(&s.perm, &mut s.permute);
         }
-        let n = self.particles.len();
-        self.nl
-            .build(&self.particles.pos, &self.particles.radius, self.reach);
+        self.state.nl.build(
+            &self.state.particles.pos,
+            &self.state.particles.radius,
+            self.reach,
+        );
         // carry pair history over: new pair (i, j) was old (perm[i], perm[j])
-        std::mem::swap(&mut s.hist, &mut self.pair_hist);
-        self.pair_hist.clear();
-        self.pair_hist
-            .resize(self.nl.len(), ContactHistory::default());
+        std::mem::swap(&mut s.hist, &mut self.state.pair_hist);
+        self.state.pair_hist.clear();
+        self.state
+            .pair_hist
+            .resize(self.state.nl.len(), ContactHistory::default());
         let old = &s.old_nl;
         if !s.hist.is_empty() && old.row_start.len() == n_old + 1 {
-            for k in 0..self.nl.len() {
+            for k in 0..self.state.nl.len() {
                 let (oi, oj) = (
-                    s.perm[self.nl.pair_i[k] as usize],
-                    s.perm[self.nl.pair_j[k] as usize],
+                    s.perm[self.state.nl.pair_i[k] as usize],
+                    s.perm[self.state.nl.pair_j[k] as usize],
                 );
                 let (a, b, swapped) = if oi < oj {
                     (oi, oj, false)
@@ -341,44 +494,48 @@ impl Simulation {
                 };
                 if let Some(ko) = old.find(a, b) {
                     let h = s.hist[ko];
-                    self.pair_hist[k] = if swapped { h.swapped() } else { h };
+                    self.state.pair_hist[k] = if swapped { h.swapped() } else { h };
                 }
             }
         }
-        self.tasks = match &self.pool {
-            Some(p) => p.current_num_threads(),
-            None => rayon::current_num_threads(),
-        }
-        .max(1);
-        // small systems are not worth splitting
-        if self.nl.len() < 2 * CHUNK {
-            self.tasks = 1;
-        }
+        s.inv.clear();
+        self.size_workspace();
+        self.rebuild_wall_candidates();
+        self.state.forces_valid = false;
+    }
+
+    /// Splits the pair pass into one task per thread of the pool it runs in
+    /// (one for small systems) and sizes the task accumulators.
+    fn size_workspace(&mut self) {
+        let n = self.state.particles.len();
+        self.tasks = if self.state.nl.len() < 2 * CHUNK {
+            // small systems are not worth splitting
+            1
+        } else {
+            rayon::current_num_threads().max(1)
+        };
         self.acc.clear();
         self.acc.resize(self.tasks * n, Acc::default());
-        s.inv.clear();
-        self.rebuild_wall_candidates();
-        self.forces_valid = false;
     }
 
     /// Lists the walls each particle may touch before the next rebuild and
     /// carries the wall-contact history over (slots may have been permuted).
     fn rebuild_wall_candidates(&mut self) {
-        let n = self.particles.len();
+        let n = self.state.particles.len();
         let s = &mut self.scratch;
-        std::mem::swap(&mut s.wc_start, &mut self.wc_start);
-        std::mem::swap(&mut s.wc_wall, &mut self.wc_wall);
-        std::mem::swap(&mut s.wc_hist, &mut self.wc_hist);
+        std::mem::swap(&mut s.wc_start, &mut self.state.wc_start);
+        std::mem::swap(&mut s.wc_wall, &mut self.state.wc_wall);
+        std::mem::swap(&mut s.wc_hist, &mut self.state.wc_hist);
         // the previous candidates, indexed by the slots before `s.perm`
         let have_old = !s.wc_start.is_empty();
-        self.wc_start.clear();
-        self.wc_wall.clear();
-        self.wc_hist.clear();
+        self.state.wc_start.clear();
+        self.state.wc_wall.clear();
+        self.state.wc_hist.clear();
         let reach = self.reach + self.config.skin;
-        let p = &self.particles;
+        let p = &self.state.particles;
         for i in 0..n {
-            self.wc_start.push(self.wc_wall.len() as u32);
-            for (w, wall) in self.walls.iter().enumerate() {
+            self.state.wc_start.push(self.state.wc_wall.len() as u32);
+            for (w, wall) in self.state.walls.iter().enumerate() {
                 if wall.contact(p.pos[i], p.radius[i], reach).is_none() {
                     continue;
                 }
@@ -390,17 +547,21 @@ impl Simulation {
                         h = s.wc_hist[a + k];
                     }
                 }
-                self.wc_wall.push(w as u16);
-                self.wc_hist.push(h);
+                self.state.wc_wall.push(w as u16);
+                self.state.wc_hist.push(h);
             }
         }
-        self.wc_start.push(self.wc_wall.len() as u32);
-        self.wc_out.clear();
-        self.wc_out.resize(self.wc_wall.len(), Acc::default());
-        self.wall_ref.clear();
-        self.wall_ref.extend(self.walls.iter().map(|w| *w.pose()));
+        self.state.wc_start.push(self.state.wc_wall.len() as u32);
+        self.state.wc_out.clear();
+        self.state
+            .wc_out
+            .resize(self.state.wc_wall.len(), Acc::default());
+        self.state.wall_ref.clear();
+        self.state
+            .wall_ref
+            .extend(self.state.walls.iter().map(|w| *w.pose()));
         // the corners of the particles' bounding box probe how far a wall moved
-        self.probe_ref.clear();
+        self.state.probe_ref.clear();
         if n > 0 {
             let (mut lo, mut hi) = (p.pos[0], p.pos[0]);
             for x in &p.pos {
@@ -409,7 +570,7 @@ impl Simulation {
             }
             for k in 0..8 {
                 let pick = |bit: usize, a: f64, b: f64| if k & bit == 0 { a } else { b };
-                self.probe_ref.push(Vec3::new(
+                self.state.probe_ref.push(Vec3::new(
                     pick(1, lo.x, hi.x),
                     pick(2, lo.y, hi.y),
                     pick(4, lo.z, hi.z),
@@ -422,14 +583,19 @@ impl Simulation {
     /// since the last rebuild (translation and rotation alike).
     fn walls_moved(&self) -> bool {
         let lim = 0.25 * self.config.skin * self.config.skin;
-        self.walls.iter().zip(&self.wall_ref).any(|(w, old)| {
-            let now = w.pose();
-            now != old
-                && self
-                    .probe_ref
-                    .iter()
-                    .any(|&c| (now.to_world(old.to_body(c)) - c).norm2() > lim)
-        })
+        self.state
+            .walls
+            .iter()
+            .zip(&self.state.wall_ref)
+            .any(|(w, old)| {
+                let now = w.pose();
+                now != old
+                    && self
+                        .state
+                        .probe_ref
+                        .iter()
+                        .any(|&c| (now.to_world(old.to_body(c)) - c).norm2() > lim)
+            })
     }
 
     /// Removes the particles for which `remove(particles, slot)` is true and
@@ -438,7 +604,7 @@ impl Simulation {
         &mut self,
         remove: impl Fn(&Particles, usize) -> bool,
     ) -> Vec<(u32, f64)> {
-        let p = &self.particles;
+        let p = &self.state.particles;
         let keep: Vec<bool> = (0..p.len()).map(|i| !remove(p, i)).collect();
         let gone: Vec<(u32, f64)> = (0..p.len())
             .filter(|&i| !keep[i])
@@ -446,34 +612,34 @@ impl Simulation {
             .collect();
         if !gone.is_empty() {
             self.rebuild_keeping(Some(&keep));
-            self.counters.neighbor_builds += 1;
+            self.state.counters.neighbor_builds += 1;
         }
         gone
     }
 
     /// Advances one time step.
     pub fn step(&mut self) {
-        if !self.forces_valid {
+        if !self.state.forces_valid {
             self.compute_forces();
         }
         let dt = self.config.dt;
         self.kick(0.5 * dt);
         self.drift(dt);
-        let t_next = self.time + dt;
-        for w in &mut self.walls {
+        let t_next = self.state.time + dt;
+        for w in &mut self.state.walls {
             w.set_time(t_next);
         }
-        if self.nl.needs_rebuild(&self.particles.pos) || self.walls_moved() {
+        if self.state.nl.needs_rebuild(&self.state.particles.pos) || self.walls_moved() {
             self.rebuild();
-            self.counters.neighbor_builds += 1;
+            self.state.counters.neighbor_builds += 1;
         }
         self.compute_forces();
         self.kick(0.5 * dt);
-        self.time += dt;
-        self.counters.steps += 1;
+        self.state.time += dt;
+        self.state.counters.steps += 1;
     }
 
-    /// Runs `steps` steps inside the engine's thread pool. `observe` is called
+    /// Runs `steps` steps on the rayon pool it is called in. `observe` is called
     /// every `every` steps and may stop the run.
     pub fn run(
         &mut self,
@@ -483,7 +649,7 @@ impl Simulation {
         mut observe: impl FnMut(&Simulation) -> Flow + Send,
     ) -> RunOutcome {
         let t0 = Instant::now();
-        let planned = self.time + steps as f64 * self.config.dt;
+        let planned = self.state.time + steps as f64 * self.config.dt;
         let every = every.max(1);
         let progress_every = if control.progress_every == 0 {
             1000
@@ -498,7 +664,6 @@ impl Simulation {
         if cancelled(control) {
             return RunOutcome::Cancelled;
         }
-        let pool = self.pool.take();
         let mut body = |sim: &mut Simulation, control: &mut RunControl| -> RunOutcome {
             control.snapshot_due(sim);
             for k in 1..=steps {
@@ -511,23 +676,19 @@ impl Simulation {
                 }
                 // counted over the whole simulation, not this call: calls
                 // shorter than `progress_every` still poll
-                if sim.counters.steps.is_multiple_of(progress_every) {
+                if sim.state.counters.steps.is_multiple_of(progress_every) {
                     if cancelled(control) {
                         return RunOutcome::Cancelled;
                     }
                     if let Some(p) = control.progress.as_mut() {
-                        p(sim.time, planned);
+                        p(sim.state.time, planned);
                     }
                 }
             }
             RunOutcome::Completed
         };
-        let out = match &pool {
-            Some(p) => p.install(|| body(self, control)),
-            None => body(self, control),
-        };
-        self.pool = pool;
-        self.counters.wall_s += t0.elapsed().as_secs_f64();
+        let out = body(self, control);
+        self.state.counters.wall_s += t0.elapsed().as_secs_f64();
         out
     }
 
@@ -541,7 +702,7 @@ impl Simulation {
     }
 
     fn kick(&mut self, h: f64) {
-        let p = &mut self.particles;
+        let p = &mut self.state.particles;
         let c = if p.len() < 2 * CHUNK {
             p.len().max(1)
         } else {
@@ -564,7 +725,7 @@ impl Simulation {
     }
 
     fn drift(&mut self, dt: f64) {
-        let p = &mut self.particles;
+        let p = &mut self.state.particles;
         let c = if p.len() < 2 * CHUNK {
             p.len().max(1)
         } else {
@@ -588,25 +749,26 @@ impl Simulation {
             DampingIntegration::Explicit => 0.0,
         };
         let n_mat = self.n_mat;
-        let n = self.particles.len();
+        let n = self.state.particles.len();
         if n == 0 {
-            self.forces_valid = true;
+            self.state.forces_valid = true;
             return;
         }
         // Pass 1, per pair: the pair list is cut into `tasks` contiguous ranges;
         // task t adds its pairs' forces into its own accumulator t (fixed order),
         // so no locks or atomics are needed and a given thread count always
         // gives the same sums, bit for bit.
-        let np = self.nl.len();
+        let np = self.state.nl.len();
         let per_task = np.div_ceil(self.tasks).max(1);
         {
-            let p = &self.particles;
-            let nl = &self.nl;
+            let p = &self.state.particles;
+            let nl = &self.state.nl;
             let coeffs = &self.coeffs;
             self.acc
                 .par_chunks_mut(n)
                 .for_each(|a| a.fill(Acc::default()));
-            self.pair_hist
+            self.state
+                .pair_hist
                 .par_chunks_mut(per_task)
                 .zip(self.acc.par_chunks_mut(n))
                 .enumerate()
@@ -625,18 +787,19 @@ impl Simulation {
         }
         // Pass 2, per particle–wall candidate: each writes its own output slot.
         {
-            let p = &self.particles;
-            let walls = &self.walls;
+            let p = &self.state.particles;
+            let walls = &self.state.walls;
             let wall_coeffs = &self.wall_coeffs;
             let reach = self.reach;
-            let wc_owner = &self.wc_start;
-            let wc_wall = &self.wc_wall;
-            let m = self.wc_hist.len();
+            let wc_owner = &self.state.wc_start;
+            let wc_wall = &self.state.wc_wall;
+            let m = self.state.wc_hist.len();
             let cw = self.chunk(m);
             // owner of candidate k: found by walking wc_start alongside k
-            self.wc_hist
+            self.state
+                .wc_hist
                 .par_chunks_mut(cw)
-                .zip(self.wc_out.par_chunks_mut(cw))
+                .zip(self.state.wc_out.par_chunks_mut(cw))
                 .enumerate()
                 .for_each(|(ci, (hs, outs))| {
                     let base = ci * cw;
@@ -655,12 +818,12 @@ impl Simulation {
         // Pass 3, per particle: the task accumulators in order, walls, gravity.
         let c = self.chunk(n);
         let g = self.config.gravity;
-        let p = &mut self.particles;
+        let p = &mut self.state.particles;
         let (mass, motion) = (&p.mass, &p.motion);
         let acc = &self.acc;
         let tasks = self.tasks;
-        let wc_start = &self.wc_start;
-        let wc_out = &self.wc_out;
+        let wc_start = &self.state.wc_start;
+        let wc_out = &self.state.wc_out;
         p.force
             .par_chunks_mut(c)
             .zip(p.torque.par_chunks_mut(c))
@@ -687,13 +850,13 @@ impl Simulation {
                     ts[k] = t;
                 }
             });
-        self.forces_valid = true;
+        self.state.forces_valid = true;
     }
 
     /// Total force that the particles exert on wall `w` (sum of reactions).
     pub fn wall_reaction(&self, w: usize) -> Vec3 {
         let mut f = Vec3::ZERO;
-        for (o, &ww) in self.wc_out.iter().zip(&self.wc_wall) {
+        for (o, &ww) in self.state.wc_out.iter().zip(&self.state.wc_wall) {
             if ww as usize == w {
                 f -= o.f;
             }
@@ -703,8 +866,9 @@ impl Simulation {
 
     /// Contact statistics at the current state.
     pub fn contact_stats(&self) -> ContactStats {
-        let pp = self.pair_hist.iter().filter(|h| h.touching).count();
+        let pp = self.state.pair_hist.iter().filter(|h| h.touching).count();
         let pw = self
+            .state
             .wc_hist
             .iter()
             .map(|h| {
@@ -714,29 +878,29 @@ impl Simulation {
                     .count()
             })
             .sum();
-        let n = self.particles.len().max(1) as f64;
+        let n = self.state.particles.len().max(1) as f64;
         ContactStats {
             particle_contacts: pp,
             wall_contacts: pw,
             coordination_number: 2.0 * pp as f64 / n,
-            neighbor_pairs: self.nl.len(),
+            neighbor_pairs: self.state.nl.len(),
         }
     }
 
     /// Neighbour-list builds so far (including the initial one).
     pub fn neighbor_builds(&self) -> u64 {
-        self.nl.builds
+        self.state.nl.builds
     }
 
     /// Bytes held per particle by the engine (particles, pair and wall state).
     pub fn bytes_per_particle(&self) -> f64 {
-        let n = self.particles.len().max(1) as f64;
-        let pairs = self.nl.len() as f64;
+        let n = self.state.particles.len().max(1) as f64;
+        let pairs = self.state.nl.len() as f64;
         let per_pair =
             (8 + std::mem::size_of::<ContactHistory>() + std::mem::size_of::<ContactOutput>() + 4)
                 as f64;
         let per_wall = (2 + std::mem::size_of::<WallHist>() + std::mem::size_of::<Acc>()) as f64;
-        let walls = per_wall * self.wc_wall.len() as f64 / n + 4.0;
+        let walls = per_wall * self.state.wc_wall.len() as f64 / n + 4.0;
         let acc = (self.tasks * std::mem::size_of::<Acc>()) as f64;
         Particles::bytes_per_particle() as f64 + 24.0 + acc + walls + per_pair * pairs / n
     }
@@ -747,13 +911,13 @@ impl Simulation {
 /// places at once). A mesh contact keeps its history from step to step when it
 /// stays on the same flat patch, or else when its normal turned by less than
 /// [`CARRY_COS`] (rolling over an edge from one face to the next).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 struct WallHist {
     n: u8,
     slot: [WallSlot; MAX_WALL_CONTACTS],
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 struct WallSlot {
     h: ContactHistory,
     normal: Vec3,
@@ -765,7 +929,7 @@ struct WallSlot {
 const CARRY_COS: f64 = 0.866;
 
 /// Force and torque accumulated on one particle by one task.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 struct Acc {
     f: Vec3,
     t: Vec3,
@@ -953,3 +1117,7 @@ fn pair_contact(
     };
     Some(interact(c, &inp, h).unwrap_or_default())
 }
+
+#[cfg(test)]
+#[path = "world_tests.rs"]
+mod tests;

@@ -19,6 +19,24 @@ pub enum DampingModel {
     None,
 }
 
+impl DampingModel {
+    /// A dashpot's force vanishes at rest: rate-independent in the sense the
+    /// early stop needs (a bed at rest stays at rest).
+    pub fn rate_independent(&self) -> bool {
+        true
+    }
+
+    pub fn convention(&self) -> (&'static str, &'static str) {
+        match self {
+            DampingModel::EdemRestitution => (
+                "edem_restitution",
+                "EDEM Hertz-Mindlin: beta = ln e/sqrt(ln^2 e + pi^2), c = 2 sqrt(5/6) |beta| sqrt(S m*), S_n = 2E*a, S_t = 8G*a",
+            ),
+            DampingModel::None => ("none", "no dashpots"),
+        }
+    }
+}
+
 /// η = 2√(5/6)·|β| for restitution `e` (0 for `e = 1`).
 pub fn eta_from_restitution(e: f64) -> f64 {
     let l = e.ln();

@@ -52,6 +52,38 @@ impl Default for ContactModelSpec {
 }
 
 impl ContactModelSpec {
+    /// Whether a contact at rest keeps its forces under every family in use:
+    /// then a bed that stopped moving cannot change any more, and a run may
+    /// stop early once it is at rest. The normal (Hertz, JKR), damping
+    /// (vanishes at rest), rolling and Mindlin families are; `maxwell_creep`
+    /// is not.
+    pub fn rate_independent(&self) -> bool {
+        self.rate_dependent_families().is_empty()
+    }
+
+    /// The families that are not rate-independent, as `family name`.
+    pub fn rate_dependent_families(&self) -> Vec<String> {
+        self.families()
+            .into_iter()
+            .filter(|(_, _, _, ri)| !ri)
+            .map(|(family, name, _, _)| format!("{family} {name}"))
+            .collect()
+    }
+
+    /// Each family in use: (family, name, convention, rate-independent).
+    pub fn families(&self) -> [(&'static str, &'static str, &'static str, bool); 4] {
+        let (nn, nc) = self.normal.convention();
+        let (dn, dc) = self.damping.convention();
+        let (tn, tc) = self.tangential.convention();
+        let (rn, rc) = self.rolling.convention();
+        [
+            ("normal", nn, nc, self.normal.rate_independent()),
+            ("damping", dn, dc, self.damping.rate_independent()),
+            ("tangential", tn, tc, self.tangential.rate_independent()),
+            ("rolling", rn, rc, self.rolling.rate_independent()),
+        ]
+    }
+
     /// Err((field, reason)) for a non-physical value.
     pub fn validate(&self) -> Result<(), (String, String)> {
         if !(self.rolling_stiffness_n_m.is_finite() && self.rolling_stiffness_n_m >= 0.0) {
@@ -102,7 +134,9 @@ impl PairCoeffs {
             g_star: eff.g_star,
             eta,
             mu: match spec.tangential {
-                TangentialModel::Mindlin => p.static_friction,
+                TangentialModel::Mindlin | TangentialModel::MaxwellCreep { .. } => {
+                    p.static_friction
+                }
                 TangentialModel::None => 0.0,
             },
             mu_r: p.rolling_friction,
@@ -143,7 +177,7 @@ pub struct ContactInput {
 }
 
 /// History carried by a contact between steps.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactHistory {
     pub touching: bool,
     /// Elastic tangential spring force on i (N), built incrementally.
@@ -204,14 +238,18 @@ pub fn interact(
     let f_crit = c.spec.friction_load.critical(f_n, f_el, f_po);
     let mut torque_i = Vec3::ZERO;
     let mut torque_j = Vec3::ZERO;
-    if c.spec.tangential == TangentialModel::Mindlin {
+    if c.spec.tangential != TangentialModel::None {
         let v_t = inp.v_rel - n * v_n;
         let k_t = 8.0 * c.g_star * a;
         let c_t = damping::implicit(
             c_n * c.tangential_damping_ratio,
             inp.damp_dt * inp.inv_m_tangential,
         );
-        let f_t = tangential::mindlin(&mut h.xi_t, n, v_t, inp.dt, k_t, c_t, c.mu * f_crit);
+        let f_t = c
+            .spec
+            .tangential
+            .apply(&mut h.xi_t, n, v_t, inp.dt, k_t, c_t, c.mu * f_crit)
+            .unwrap_or_default();
         force += f_t;
         let nxf = n.cross(f_t);
         torque_i = nxf * (-inp.l_i);

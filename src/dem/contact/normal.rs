@@ -20,6 +20,23 @@ pub enum NormalModel {
     Jkr,
 }
 
+impl NormalModel {
+    /// The elastic (and adhesive) force depends on the overlap only.
+    pub fn rate_independent(&self) -> bool {
+        true
+    }
+
+    pub fn convention(&self) -> (&'static str, &'static str) {
+        match self {
+            NormalModel::Hertz => ("hertz", "F = 4E*a^3/(3R*), a = sqrt(R* delta)"),
+            NormalModel::Jkr => (
+                "jkr",
+                "EDEM's JKR (seed eq. 6): F = 4E*a^3/(3R*) - 4 sqrt(pi gamma E* a^3), a the exact root of delta = a^2/R* - 2 sqrt(pi gamma a/E*); work of adhesion 2 gamma, pull-off 3 pi gamma R*",
+            ),
+        }
+    }
+}
+
 /// Where a JKR contact that is pulled apart lets go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

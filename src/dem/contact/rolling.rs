@@ -24,6 +24,28 @@ pub enum RollingModel {
     None,
 }
 
+impl RollingModel {
+    /// Both resist rolling with a torque set by the rolling history and the
+    /// load; neither changes at rest.
+    pub fn rate_independent(&self) -> bool {
+        true
+    }
+
+    pub fn convention(&self) -> (&'static str, &'static str) {
+        match self {
+            RollingModel::ConstantTorque => (
+                "constant_torque",
+                "EDEM type A: tau = -mu_r F_crit l omega_r/|omega_r| while rolling, a stiff stick stage below it",
+            ),
+            RollingModel::SpringDashpot => (
+                "spring_dashpot",
+                "LAMMPS sds: F_r = -k_r psi - gamma_r v_r capped at mu_r F_crit, tau_i = R* n x F_r",
+            ),
+            RollingModel::None => ("none", "no rolling resistance"),
+        }
+    }
+}
+
 /// Stiffness of the stick stage of `constant_torque`, as κ·I_red/dt²
 /// (ω_n·dt = √κ per contact), and its damping ratio. A particle shares its
 /// rotation among ~6–12 contacts, so each contact's stage must be soft enough

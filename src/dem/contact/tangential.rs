@@ -1,4 +1,6 @@
-//! Tangential sub-models: Mindlin spring with history and a Coulomb cap.
+//! Tangential sub-models: Mindlin spring with history and a Coulomb cap, and
+//! the same spring in series with a dashpot (`maxwell_creep`, the example
+//! family of `docs/contact-models.md`).
 //!
 //! The history (the elastic tangential force) is carried in the tangent plane
 //! (rotated with the contact normal, magnitude kept) and grows by −k_t·v_t·dt
@@ -9,14 +11,133 @@
 use super::super::vec3::Vec3;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// Written as a name (`"mindlin"`, `"none"`) or, for a family with
+/// parameters, as `{"type": "maxwell_creep", "relaxation_time_s": 0.5}`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(try_from = "TangentialRepr", into = "TangentialRepr")]
 pub enum TangentialModel {
     /// Mindlin (no-slip) spring k_t = 8G*a with history, Coulomb cap.
     #[default]
     Mindlin,
+    /// The Mindlin spring in series with a dashpot (a Maxwell element): a held
+    /// tangential load relaxes as exp(−t/τ), so a paste under a steady shear
+    /// creeps at F/(k_t τ) instead of standing still. Rate-dependent: at rest
+    /// its force still changes, so a run's early stop is switched off.
+    MaxwellCreep {
+        /// τ (s), > 0.
+        relaxation_time_s: f64,
+    },
     /// Frictionless.
     None,
+}
+
+/// How a [`TangentialModel`] is written in JSON.
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum TangentialRepr {
+    Name(String),
+    Tagged {
+        #[serde(rename = "type")]
+        kind: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        relaxation_time_s: Option<f64>,
+    },
+}
+
+impl TryFrom<TangentialRepr> for TangentialModel {
+    type Error = String;
+    fn try_from(r: TangentialRepr) -> Result<Self, String> {
+        let (kind, tau) = match r {
+            TangentialRepr::Name(k) => (k, None),
+            TangentialRepr::Tagged {
+                kind,
+                relaxation_time_s,
+            } => (kind, relaxation_time_s),
+        };
+        match (kind.as_str(), tau) {
+            ("mindlin", None) => Ok(TangentialModel::Mindlin),
+            ("none", None) => Ok(TangentialModel::None),
+            ("maxwell_creep", Some(t)) if t.is_finite() && t > 0.0 => {
+                Ok(TangentialModel::MaxwellCreep {
+                    relaxation_time_s: t,
+                })
+            }
+            ("maxwell_creep", Some(t)) => Err(format!(
+                "tangential.relaxation_time_s: must be a finite number > 0 (got {t})"
+            )),
+            ("maxwell_creep", None) => Err(
+                "tangential: maxwell_creep needs relaxation_time_s: {\"type\": \"maxwell_creep\", \"relaxation_time_s\": 0.5}".into(),
+            ),
+            ("mindlin" | "none", Some(_)) => {
+                Err(format!("tangential: `{kind}` takes no relaxation_time_s"))
+            }
+            _ => Err(format!(
+                "tangential: unknown model `{kind}` (mindlin | maxwell_creep | none)"
+            )),
+        }
+    }
+}
+
+impl From<TangentialModel> for TangentialRepr {
+    fn from(m: TangentialModel) -> Self {
+        match m {
+            TangentialModel::Mindlin => TangentialRepr::Name("mindlin".into()),
+            TangentialModel::None => TangentialRepr::Name("none".into()),
+            TangentialModel::MaxwellCreep { relaxation_time_s } => TangentialRepr::Tagged {
+                kind: "maxwell_creep".into(),
+                relaxation_time_s: Some(relaxation_time_s),
+            },
+        }
+    }
+}
+
+impl TangentialModel {
+    /// Whether a contact at rest keeps its force: true for the Mindlin spring
+    /// (its force changes only with motion), false for `maxwell_creep`.
+    pub fn rate_independent(&self) -> bool {
+        !matches!(self, TangentialModel::MaxwellCreep { .. })
+    }
+
+    /// The family's name and the convention it follows (for manifests).
+    pub fn convention(&self) -> (&'static str, &'static str) {
+        match self {
+            TangentialModel::Mindlin => (
+                "mindlin",
+                "incremental spring F_s <- rot(F_s) - k_t v_t dt, k_t = 8G*a, F_t = F_s - c_t v_t, |F_t| <= mu F_crit (LAMMPS mindlin/force)",
+            ),
+            TangentialModel::MaxwellCreep { .. } => (
+                "maxwell_creep",
+                "the mindlin spring in series with a dashpot: F_s <- F_s exp(-dt/tau) before each increment; held load relaxes as exp(-t/tau), steady sliding at v gives F = k_t v tau (1 - exp(-t/tau))",
+            ),
+            TangentialModel::None => ("none", "frictionless"),
+        }
+    }
+
+    /// The tangential force on `i` for one step, with this family's history
+    /// (the spring force `history`); `None` for a frictionless contact.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply(
+        &self,
+        history: &mut Vec3,
+        n: Vec3,
+        v_t: Vec3,
+        dt: f64,
+        k_t: f64,
+        c_t: f64,
+        cap: f64,
+    ) -> Option<Vec3> {
+        match self {
+            TangentialModel::None => None,
+            TangentialModel::Mindlin => Some(mindlin(history, n, v_t, dt, k_t, c_t, cap)),
+            TangentialModel::MaxwellCreep { relaxation_time_s } => {
+                // the dashpot in series relaxes the spring over the step (exact
+                // for a held spring), then the spring takes the step's motion
+                *history = *history * (-dt / relaxation_time_s).exp();
+                Some(mindlin(history, n, v_t, dt, k_t, c_t, cap))
+            }
+        }
+    }
 }
 
 /// The normal load F_crit that caps friction (and rolling resistance).
@@ -131,6 +252,85 @@ mod tests {
         );
         let f1 = mindlin(&mut h, n, Vec3::ZERO, 1e-3, 4000.0, 0.0, 10.0);
         assert_eq!(f0, f1, "the held force does not grow with the stiffness");
+    }
+
+    #[test]
+    fn maxwell_creep_relaxes_a_held_spring_and_slides_at_the_maxwell_force() {
+        let n = Vec3::new(0.0, 0.0, 1.0);
+        let (dt, k, tau) = (1e-5, 1000.0, 2e-3);
+        let m = TangentialModel::MaxwellCreep {
+            relaxation_time_s: tau,
+        };
+        assert!(!m.rate_independent() && TangentialModel::Mindlin.rate_independent());
+        // load the spring, then hold: F(t) = F0 exp(-t/tau)
+        let mut h = Vec3::ZERO;
+        let f0 = m
+            .apply(&mut h, n, Vec3::new(0.1, 0.0, 0.0), dt, k, 0.0, 10.0)
+            .unwrap();
+        let steps = 300;
+        let mut f = f0;
+        for _ in 0..steps {
+            f = m.apply(&mut h, n, Vec3::ZERO, dt, k, 0.0, 10.0).unwrap();
+        }
+        let theory = f0.x * (-(steps as f64) * dt / tau).exp();
+        assert!(
+            (f.x - theory).abs() < 1e-12 * f0.x.abs(),
+            "{} vs {theory}",
+            f.x
+        );
+        // steady sliding at v: the force tends to k v tau (the Maxwell element),
+        // where the plain Mindlin spring would grow without bound to the cap
+        let v = Vec3::new(1e-3, 0.0, 0.0);
+        let mut h = Vec3::ZERO;
+        let mut f = Vec3::ZERO;
+        let t_end = 10.0 * tau;
+        for _ in 0..(t_end / dt) as usize {
+            f = m.apply(&mut h, n, v, dt, k, 0.0, 10.0).unwrap();
+        }
+        let steady = k * v.x * tau;
+        // the discrete recursion's fixed point: k v dt / (1 - exp(-dt/tau))
+        let discrete = k * v.x * dt / (1.0 - (-dt / tau).exp());
+        assert!(
+            (f.x + discrete).abs() < 1e-6 * steady,
+            "{} vs {discrete}",
+            f.x
+        );
+        assert!(
+            (discrete / steady - 1.0).abs() < dt / tau,
+            "within O(dt/tau) of k v tau"
+        );
+    }
+
+    #[test]
+    fn families_are_written_as_names_or_tagged_objects_and_bad_ones_are_named() {
+        let m: TangentialModel = serde_json::from_str("\"mindlin\"").unwrap();
+        assert_eq!(m, TangentialModel::Mindlin);
+        let c: TangentialModel =
+            serde_json::from_str(r#"{"type": "maxwell_creep", "relaxation_time_s": 0.5}"#).unwrap();
+        assert_eq!(
+            c,
+            TangentialModel::MaxwellCreep {
+                relaxation_time_s: 0.5
+            }
+        );
+        assert_eq!(
+            serde_json::to_string(&c).unwrap(),
+            r#"{"type":"maxwell_creep","relaxation_time_s":0.5}"#
+        );
+        assert_eq!(serde_json::to_string(&m).unwrap(), "\"mindlin\"");
+        for (bad, needle) in [
+            (r#"{"type": "maxwell_creep"}"#, "needs relaxation_time_s"),
+            (
+                r#"{"type": "maxwell_creep", "relaxation_time_s": -1}"#,
+                "relaxation_time_s: must be",
+            ),
+            ("\"coulomb\"", "unknown model `coulomb`"),
+        ] {
+            let e = serde_json::from_str::<TangentialModel>(bad)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "{bad}: {e}");
+        }
     }
 
     #[test]

@@ -21,7 +21,6 @@ use serde::Serialize;
 #[derive(Debug, Clone)]
 pub struct BedSpec {
     pub time_step_fraction: f64,
-    pub threads: usize,
     /// Keep the velocities stored in the data file.
     pub keep_velocities: bool,
     pub damping_integration: DampingIntegration,
@@ -105,7 +104,6 @@ pub fn build(data: &DataFile, spec: &BedSpec) -> Result<(Simulation, TimeStep), 
         dt: ts.dt_s,
         gravity: Vec3::new(0.0, 0.0, -9.81),
         skin: 0.25 * rmin,
-        threads: spec.threads,
         reorder: true,
         damping_integration: spec.damping_integration,
     };

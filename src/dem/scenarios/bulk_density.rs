@@ -110,11 +110,16 @@ impl BulkDensitySpec {
         Ok(())
     }
 
-    pub fn run(
-        &self,
-        threads: usize,
-        control: &mut RunControl,
-    ) -> Result<SimResult, ScenarioError> {
+    /// The spec as run: every default filled in.
+    pub fn as_run(&self) -> BulkDensitySpec {
+        BulkDensitySpec {
+            paste_mass_g: Some(self.mass_g()),
+            particle_radius_mm: Some(self.radius_mm()),
+            ..self.clone()
+        }
+    }
+
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
         let Paste {
             set,
             index: paste_idx,
@@ -185,29 +190,45 @@ impl BulkDensitySpec {
                 &self.beaker_material,
             ),
         ];
-        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
-        let mut sim = Simulation::new(set, particles, &walls, config)?;
+        let config = super::paste::settling_config(&ts, r, self.damping_integration);
         let steps = (self.settle_s / ts.dt_s).ceil() as u64;
         let every = ((0.002 / ts.dt_s).round() as u64).max(1);
         let window = (0.1 / ts.dt_s).ceil() as u64;
         let mut quiet = 0u64;
         let mut fill = Series::default();
-        let outcome = sim.run(steps, every, control, |s| {
-            fill.push(s.time, surface_height(s, radius, r));
-            // settled once nothing moves faster than 5 mm/s for 0.1 s (after 0.1 s)
-            quiet = if max_speed(s) < 5e-3 {
-                quiet + every
-            } else {
-                0
-            };
-            if s.time > 0.1 && quiet >= window {
-                Flow::Stop
-            } else {
-                Flow::Continue
-            }
-        });
+        let spec = self.as_run();
+        let (sim, outcome) = super::settled_bed(
+            control,
+            &super::ScenarioSpec::BulkDensity(self.clone()),
+            &serde_json::to_value(&spec).unwrap_or(serde_json::Value::Null),
+            set,
+            config,
+            |set, config| Simulation::new(set, particles, &walls, config),
+            |sim, control| {
+                sim.run(steps, every, control, |s| {
+                    fill.push(s.state.time, surface_height(s, radius, r));
+                    // settled once nothing moves faster than 5 mm/s for 0.1 s (after 0.1 s)
+                    quiet = if max_speed(s) < 5e-3 {
+                        quiet + every
+                    } else {
+                        0
+                    };
+                    if s.state.time > 0.1 && quiet >= window {
+                        Flow::Stop
+                    } else {
+                        Flow::Continue
+                    }
+                })
+            },
+        )?;
         let h = surface_height(&sim, radius, r);
-        let inside = sim.particles.pos.iter().filter(|p| p.z < height).count();
+        let inside = sim
+            .state
+            .particles
+            .pos
+            .iter()
+            .filter(|p| p.z < height)
+            .count();
         let mass_in = m_p * inside as f64;
         let volume = PI * radius * radius * h.min(height);
         let mut scalars = BTreeMap::new();
@@ -229,17 +250,12 @@ impl BulkDensitySpec {
         );
         scalars.insert("particles".into(), count as f64);
         scalars.insert("overflowing_particles".into(), (count - inside) as f64);
-        scalars.insert("simulated_s".into(), sim.time);
+        scalars.insert("simulated_s".into(), sim.state.time);
         let mut series = BTreeMap::new();
         for v in &mut fill.values {
             *v *= 1e3;
         }
         series.insert("fill_height_mm".into(), fill);
-        let spec = BulkDensitySpec {
-            paste_mass_g: Some(self.mass_g()),
-            particle_radius_mm: Some(self.radius_mm()),
-            ..self.clone()
-        };
         Ok(finish(
             control,
             "bulk_density",
@@ -259,7 +275,7 @@ impl BulkDensitySpec {
 fn surface_height(s: &Simulation, radius: f64, r: f64) -> f64 {
     let n = ((2.0 * radius) / (4.0 * r)).floor().max(1.0) as usize;
     let mut top = vec![f64::NEG_INFINITY; n * n];
-    for (p, rr) in s.particles.pos.iter().zip(&s.particles.radius) {
+    for (p, rr) in s.state.particles.pos.iter().zip(&s.state.particles.radius) {
         let (fx, fy) = (
             (p.x + radius) / (2.0 * radius),
             (p.y + radius) / (2.0 * radius),

@@ -12,8 +12,10 @@ use super::super::vec3::Vec3;
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
 use super::paste::Paste;
-use super::protocol::{lowest_z, settle_turn_hold, Press, SteadyStop};
-use super::{finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
+use super::protocol::{lowest_z, settle, turn_hold, Press, SteadyStop};
+use super::{
+    finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, ScenarioSpec, SimResult,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -146,11 +148,17 @@ impl DripDroopSpec {
         Ok(())
     }
 
-    pub fn run(
-        &self,
-        threads: usize,
-        control: &mut RunControl,
-    ) -> Result<SimResult, ScenarioError> {
+    /// The spec as run: every default filled in.
+    pub fn as_run(&self) -> DripDroopSpec {
+        DripDroopSpec {
+            hold_s: Some(self.hold()),
+            settle_s: Some(self.settle()),
+            particle_radius_mm: Some(self.radius_mm()),
+            ..self.clone()
+        }
+    }
+
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
         let pst = self.paste()?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // a column above the plate tall enough for the count
@@ -174,7 +182,7 @@ impl DripDroopSpec {
             },
             &self.substrate,
         );
-        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
+        let config = super::paste::settling_config(&ts, r, self.damping_integration);
         let mut walls = vec![plate];
         let mut set = set;
         let plan = self
@@ -191,7 +199,25 @@ impl DripDroopSpec {
                 )
             })
             .transpose()?;
-        let mut sim = Simulation::new(set, particles, &walls, config)?;
+        let hold = self.hold();
+        let spec = self.as_run();
+        let (mut sim, settled) = super::settled_bed(
+            control,
+            &ScenarioSpec::DripDroop(self.clone()),
+            &serde_json::to_value(&spec).unwrap_or(serde_json::Value::Null),
+            set,
+            config,
+            |set, config| Simulation::new(set, particles, &walls, config),
+            |sim, control| {
+                settle(
+                    sim,
+                    self.settle(),
+                    self.tilt_duration_s + hold,
+                    self.steady,
+                    control,
+                )
+            },
+        )?;
         let corners: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
             .iter()
             .map(|&(x, y)| Vec3::new(x, y, 0.0))
@@ -205,10 +231,9 @@ impl DripDroopSpec {
             start_s: 0.0,
             duration_s: self.tilt_duration_s,
         };
-        let hold = self.hold();
-        let out = settle_turn_hold(
+        let out = turn_hold(
             &mut sim,
-            self.settle(),
+            settled,
             plan.as_ref(),
             &[(0, turn)],
             self.tilt_duration_s + hold,
@@ -229,10 +254,11 @@ impl DripDroopSpec {
             ],
         );
         let lowest = sim
+            .state
             .particles
             .pos
             .iter()
-            .zip(&sim.particles.radius)
+            .zip(&sim.state.particles.radius)
             .map(|(p, r)| p.z - r)
             .fold(f64::INFINITY, f64::min);
         let c = *sim
@@ -279,13 +305,7 @@ impl DripDroopSpec {
         let outcome = out
             .run
             .unwrap_or(super::super::world::RunOutcome::Completed);
-        let spec = DripDroopSpec {
-            hold_s: Some(hold),
-            settle_s: Some(self.settle()),
-            particle_radius_mm: Some(self.radius_mm()),
-            ..self.clone()
-        };
-        Ok(finish(
+        let mut result = finish(
             control,
             "drip_droop",
             &spec,
@@ -295,6 +315,8 @@ impl DripDroopSpec {
             outcome,
             scalars,
             series,
-        ))
+        );
+        result.manifest.early_stop = Some(out.early_stop);
+        Ok(result)
     }
 }

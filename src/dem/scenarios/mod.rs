@@ -168,20 +168,134 @@ impl ScenarioSpec {
         }
     }
 
-    /// Builds, runs and measures the scenario.
+    /// Builds, runs and measures the scenario on a pool of `threads` workers
+    /// (0: all cores). `control.from_state` continues a saved settled bed;
+    /// `control.on_settled` is handed this run's.
     pub fn run(
         &self,
         threads: usize,
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
         self.validate()?;
-        match self {
-            ScenarioSpec::Pulloff(s) => s.run(threads, control),
-            ScenarioSpec::DripDroop(s) => s.run(threads, control),
-            ScenarioSpec::RibDrop(s) => s.run(threads, control),
-            ScenarioSpec::BulkDensity(s) => s.run(threads, control),
+        if control.from_state.is_some() && self.branch_paths().is_empty() {
+            return Err(ScenarioError::field(
+                "from_state",
+                format!(
+                    "a `{}` run has no settled bed to continue (only paste scenarios do)",
+                    self.kind()
+                ),
+            ));
+        }
+        super::world::with_threads(threads, || match self {
+            ScenarioSpec::Pulloff(s) => s.run(control),
+            ScenarioSpec::DripDroop(s) => s.run(control),
+            ScenarioSpec::RibDrop(s) => s.run(control),
+            ScenarioSpec::BulkDensity(s) => s.run(control),
+        })?
+    }
+
+    /// The spec paths a run continued from a saved settled bed may change
+    /// (everything that acts only after the settle, and the materials: a
+    /// calibration candidate's physics); every other path must be as it was
+    /// when the bed settled. Empty: the kind has no settled bed to save.
+    pub fn branch_paths(&self) -> &'static [&'static str] {
+        branch_paths(self.kind(), self)
+    }
+}
+
+/// See [`ScenarioSpec::branch_paths`].
+pub fn branch_paths(kind: &str, spec: &ScenarioSpec) -> &'static [&'static str] {
+    const TURN: &[&str] = &[
+        "material_set",
+        "contact_model",
+        "damping_integration",
+        "tilt_deg",
+        "tilt_duration_s",
+        "hold_s",
+        "map_cells",
+        "steady.full_hold",
+        "press.to_mm",
+        "press.speed_m_s",
+        "press.hold_s",
+        "press.lift_speed_m_s",
+        "fidelity",
+    ];
+    const PLATES: &[&str] = &[
+        "material_set",
+        "contact_model",
+        "damping_integration",
+        "layer_mm",
+        "press_speed_m_s",
+        "speed_m_s",
+        "pull_mm",
+        "series_points",
+    ];
+    const BULK: &[&str] = &["material_set", "contact_model", "damping_integration"];
+    match (kind, spec) {
+        ("pulloff", ScenarioSpec::Pulloff(p)) if p.geometry == PulloffGeometry::Plates => PLATES,
+        ("drip_droop", _) | ("rib_drop", _) => TURN,
+        ("bulk_density", _) => BULK,
+        _ => &[],
+    }
+}
+
+/// The simulation at the end of a paste scenario's settle. Either built by
+/// `build` and settled by `settle` (the settled bed then goes to
+/// `control.on_settled`), or continued from `control.from_state`, which must
+/// be a settled bed of this kind whose spec differs from `spec` (the spec as
+/// run, defaults filled in) only in the scenario's branch paths; it then runs
+/// under this spec's materials and settings.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn settled_bed(
+    control: &mut RunControl,
+    scenario: &ScenarioSpec,
+    spec: &serde_json::Value,
+    set: MaterialSet,
+    config: super::world::SimConfig,
+    build: impl FnOnce(MaterialSet, super::world::SimConfig) -> Result<Simulation, SimError>,
+    settle: impl FnOnce(&mut Simulation, &mut RunControl) -> super::world::RunOutcome,
+) -> Result<(Simulation, super::world::RunOutcome), ScenarioError> {
+    use super::checkpoint::{first_difference, Checkpoint, SETTLED};
+    let kind = scenario.kind();
+    if let Some(cp) = control.from_state {
+        let free = scenario.branch_paths();
+        if cp.kind != kind || cp.stage != SETTLED {
+            return Err(ScenarioError::field(
+                "from_state",
+                format!(
+                    "the state is the {} stage of a `{}` run; this is a `{kind}` run, which continues a `{SETTLED}` `{kind}` bed",
+                    cp.stage, cp.kind
+                ),
+            ));
+        }
+        if let Some(path) = first_difference(&cp.spec, spec, free) {
+            let at = |v: &serde_json::Value| {
+                path.split('.')
+                    .try_fold(v, |v, k| v.get(k))
+                    .map(|x| x.to_string())
+                    .unwrap_or_else(|| "absent".into())
+            };
+            return Err(ScenarioError::field(
+                "from_state",
+                format!(
+                    "the bed settled with {path} = {}, this spec has {}; a branch may change only {}",
+                    at(&cp.spec),
+                    at(spec),
+                    free.join(", ")
+                ),
+            ));
+        }
+        let sim = Simulation::from_state(set, config, cp.state.clone())?;
+        return Ok((sim, super::world::RunOutcome::Completed));
+    }
+    let mut sim = build(set, config)?;
+    let outcome = settle(&mut sim, control);
+    if outcome != super::world::RunOutcome::Cancelled {
+        if let Some(f) = control.on_settled.as_mut() {
+            f(&Checkpoint::of(&sim, kind, SETTLED, spec.clone()));
         }
     }
+    Ok((sim, outcome))
 }
 
 /// A material set named (built in) or given inline.
@@ -352,6 +466,13 @@ pub struct Manifest {
     pub spec: serde_json::Value,
     /// `completed`, `stopped` (protocol reached its end early) or `cancelled`.
     pub outcome: String,
+    /// Set when the run continued a saved settled bed instead of settling its
+    /// own: the stage, kind, simulated time and engine of that bed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub started_from: Option<String>,
+    /// Scenarios with a hold: whether it could stop early once at rest, and why.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub early_stop: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -434,8 +555,8 @@ pub(crate) fn finish(
     let set = &sim.materials;
     let mut models = Vec::new();
     let used: Vec<u16> = {
-        let mut u: Vec<u16> = sim.particles.material.clone();
-        u.extend(sim.walls.iter().map(|w| w.material));
+        let mut u: Vec<u16> = sim.state.particles.material.clone();
+        u.extend(sim.state.walls.iter().map(|w| w.material));
         u.sort_unstable();
         u.dedup();
         u
@@ -454,9 +575,16 @@ pub(crate) fn finish(
             }
         }
     }
-    let steps = sim.counters.steps;
-    let wall = sim.counters.wall_s;
-    let ps = sim.particles.len() as f64 * steps as f64 / wall.max(1e-12);
+    // the conventions of the contact families in force
+    let mut conventions = conventions();
+    for m in &models {
+        for (family, name, text, _) in m.model.families() {
+            conventions.insert(format!("contact.{family}.{name}"), text.to_string());
+        }
+    }
+    let steps = sim.state.counters.steps;
+    let wall = sim.state.counters.wall_s;
+    let ps = sim.state.particles.len() as f64 * steps as f64 / wall.max(1e-12);
     let g = sim.config.gravity;
     SimResult {
         kind: kind.to_string(),
@@ -471,15 +599,11 @@ pub(crate) fn finish(
             rayleigh_time_s: ts.rayleigh_time_s,
             integrator: "velocity Verlet with rotation (contact forces from half-step velocities)"
                 .into(),
-            conventions: conventions(),
+            conventions,
             material_set: set.clone(),
             contact_models: models,
             gravity_m_s2: [g.x, g.y, g.z],
-            threads: if sim.config.threads == 0 {
-                rayon::current_num_threads()
-            } else {
-                sim.config.threads
-            },
+            threads: rayon::current_num_threads(),
             neighbor_builds: sim.neighbor_builds(),
             wall_time_s: wall,
             particle_steps_per_s: ps,
@@ -490,10 +614,17 @@ pub(crate) fn finish(
                 super::world::RunOutcome::Cancelled => "cancelled",
             }
             .into(),
+            early_stop: None,
+            started_from: control.from_state.map(|cp| {
+                format!(
+                    "the {} `{}` bed at t = {} s ({})",
+                    cp.stage, cp.kind, cp.state.time, cp.engine_version
+                )
+            }),
         },
         performance: Performance {
             steps,
-            particles: sim.particles.len(),
+            particles: sim.state.particles.len(),
             wall_s: wall,
             particle_steps_per_s: ps,
             time_step_s: ts.dt_s,

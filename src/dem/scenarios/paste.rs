@@ -123,14 +123,12 @@ impl Paste {
 pub(crate) fn settling_config(
     ts: &TimeStep,
     radius: f64,
-    threads: usize,
     damping_integration: DampingIntegration,
 ) -> SimConfig {
     SimConfig {
         dt: ts.dt_s,
         gravity: Vec3::new(0.0, 0.0, -9.81),
         skin: 0.25 * radius,
-        threads,
         reorder: true,
         damping_integration,
     }

@@ -4,7 +4,9 @@
 //! the substrate are counted as dropped (with the time) and removed. When nothing
 //! moves and nothing has detached for a window after the turn, the hold stops
 //! early (a rate-independent contact model cannot change any more) unless the
-//! whole hold is asked for; the simulated time saved is reported.
+//! whole hold is asked for or a contact family in use is rate-dependent (a
+//! creeping paste changes exactly while it looks at rest); the simulated time
+//! saved and the reason are reported (`manifest.early_stop`).
 
 use super::super::vec3::Vec3;
 use super::super::walls::{Rotation, Wall, WallShape};
@@ -154,15 +156,15 @@ pub fn press(
 ) -> (RunOutcome, f64) {
     let (w, z0, to_z, p) = (plan.wall, plan.z0, plan.to_z, &plan.press);
     let dt = sim.config.dt;
-    let z_of = |s: &Simulation| s.walls[w].pose().to_world(Vec3::new(0.0, 0.0, z0)).z;
+    let z_of = |s: &Simulation| s.state.walls[w].pose().to_world(Vec3::new(0.0, 0.0, z0)).z;
     let mut peak = 0.0f64;
     let mut phase = |sim: &mut Simulation, v: f64, steps: u64, control: &mut RunControl| {
-        sim.walls[w].set_velocity(Vec3::new(0.0, 0.0, v));
+        sim.state.walls[w].set_velocity(Vec3::new(0.0, 0.0, v));
         let r = sim.run(steps, 10, control, |s| {
             peak = peak.max(s.wall_reaction(w).z);
             Flow::Continue
         });
-        sim.walls[w].set_velocity(Vec3::ZERO);
+        sim.state.walls[w].set_velocity(Vec3::ZERO);
         r
     };
     let down = ((z_of(sim) - to_z).max(0.0) / p.speed_m_s / dt).ceil() as u64;
@@ -191,33 +193,27 @@ pub struct Outcome {
     pub planned_s: f64,
     /// Largest force on the press plate (N), 0 without a press.
     pub press_force_n: f64,
+    /// Whether the hold could stop once at rest, and why (for the manifest).
+    pub early_stop: String,
 }
 
-/// Runs the settle (up to `settle_s`, ending early once the bed is at rest),
-/// then installs the `turns` (wall index, rotation with `start_s` counted from
-/// the end of the settle) and holds for `turn_and_hold_s`. `below_z(sim)` is
-/// the height under which a particle counts as dropped.
-#[allow(clippy::too_many_arguments)]
-pub fn settle_turn_hold(
+/// Settles the paste (up to `settle_s`, ending early once the bed is at rest:
+/// no particle faster than `steady.speed_m_s` for `steady.window_s`, or for half
+/// the settle when that is shorter).
+pub fn settle(
     sim: &mut Simulation,
     settle_s: f64,
-    press_plan: Option<&PressPlan>,
-    turns: &[(usize, Rotation)],
     turn_and_hold_s: f64,
     steady: SteadyStop,
     control: &mut RunControl,
-    below_z: &dyn Fn(&Simulation) -> f64,
-) -> Outcome {
+) -> RunOutcome {
     let dt = sim.config.dt;
-    let mut out = Outcome::default();
     let every = ((0.002 / dt).round() as u64).max(1);
-    let total_mass: f64 = sim.particles.mass.iter().sum();
-    // settle: stop once at rest for a window
     let window_steps = ((steady.window_s / dt).ceil() as u64).max(1);
     let mut rest_steps = 0u64;
     let settle_steps = (settle_s / dt).ceil() as u64;
-    control.plan_end_s = sim.time + settle_s + turn_and_hold_s;
-    let r = sim.run(settle_steps, every, control, |s| {
+    control.plan_end_s = sim.state.time + settle_s + turn_and_hold_s;
+    sim.run(settle_steps, every, control, |s| {
         if max_speed(s) < steady.speed_m_s {
             rest_steps += every;
         } else {
@@ -228,11 +224,36 @@ pub fn settle_turn_hold(
         } else {
             Flow::Continue
         }
-    });
-    out.settle_end_s = sim.time;
-    if r == RunOutcome::Cancelled {
-        out.run = Some(r);
+    })
+}
+
+/// After the [`settle`] (whose outcome is `settled`): the press if any, then
+/// installs the `turns` (wall index, rotation with `start_s` counted from the
+/// end of the press) and holds for `turn_and_hold_s`. `below_z(sim)` is the
+/// height under which a particle counts as dropped.
+#[allow(clippy::too_many_arguments)]
+pub fn turn_hold(
+    sim: &mut Simulation,
+    settled: RunOutcome,
+    press_plan: Option<&PressPlan>,
+    turns: &[(usize, Rotation)],
+    turn_and_hold_s: f64,
+    steady: SteadyStop,
+    control: &mut RunControl,
+    below_z: &dyn Fn(&Simulation) -> f64,
+) -> Outcome {
+    let dt = sim.config.dt;
+    let mut out = Outcome::default();
+    let every = ((0.002 / dt).round() as u64).max(1);
+    let total_mass: f64 = sim.state.particles.mass.iter().sum();
+    out.settle_end_s = sim.state.time;
+    if settled == RunOutcome::Cancelled {
+        out.run = Some(settled);
         return out;
+    }
+    if control.plan_end_s < sim.state.time {
+        // continued from a saved bed: the settle's plan is not known here
+        control.plan_end_s = sim.state.time + turn_and_hold_s;
     }
     if let Some(plan) = press_plan {
         let (r, f) = press(sim, plan, control);
@@ -242,15 +263,33 @@ pub fn settle_turn_hold(
             return out;
         }
     }
+    // the early stop assumes that a bed at rest stays at rest: true only when
+    // every contact family in use is rate-independent
+    let slow = sim.rate_dependent_families();
+    let may_stop = !steady.full_hold && slow.is_empty();
+    out.early_stop = if steady.full_hold {
+        "off: the whole hold was asked for (steady.full_hold)".into()
+    } else if !slow.is_empty() {
+        format!(
+            "off: {} changes at rest (rate-dependent), so the whole hold was run",
+            slow.join(", ")
+        )
+    } else {
+        format!(
+            "on: every contact family in use is rate-independent, so the hold stops once nothing moved faster than {} m/s and nothing detached for {} s",
+            steady.speed_m_s, steady.window_s
+        )
+    };
     // the vice starts turning now
-    let t0 = sim.time;
+    let t0 = sim.state.time;
     for (w, rot) in turns {
         let mut rot = rot.clone();
         rot.start_s += t0;
-        sim.walls[*w].rotation = Some(rot);
-        sim.walls[*w].set_time(t0);
+        sim.state.walls[*w].rotation = Some(rot);
+        sim.state.walls[*w].set_time(t0);
     }
     let turn_end = sim
+        .state
         .walls
         .iter()
         .filter_map(|w| w.rotation.as_ref().map(|r| r.start_s + r.duration_s))
@@ -258,13 +297,13 @@ pub fn settle_turn_hold(
     let end = t0 + turn_and_hold_s;
     out.planned_s = end;
     control.plan_end_s = end;
-    let steps = ((end - sim.time) / dt).ceil().max(0.0) as u64;
+    let steps = ((end - sim.state.time) / dt).ceil().max(0.0) as u64;
     let mut dropped = 0.0;
     let mut count = 0usize;
     let mut quiet_since = f64::NAN;
     let mut drops: Vec<f64> = Vec::new();
     let mut series = Series::default();
-    series.push(sim.time, total_mass);
+    series.push(sim.state.time, total_mass);
     // the run loop hands out `&Simulation`; removal needs `&mut`, so the hold
     // runs in chunks of `every` steps
     let mut left = steps;
@@ -278,21 +317,21 @@ pub fn settle_turn_hold(
         for (_, m) in &gone {
             dropped += m;
             count += 1;
-            drops.push(sim.time);
+            drops.push(sim.state.time);
         }
-        series.push(sim.time, total_mass - dropped);
+        series.push(sim.state.time, total_mass - dropped);
         if r == RunOutcome::Cancelled {
             result = r;
             break;
         }
         // steady state after the turn: nothing moving, nothing detached
-        if sim.time > turn_end && !steady.full_hold {
+        if sim.state.time > turn_end && may_stop {
             let quiet = gone.is_empty() && max_speed(sim) < steady.speed_m_s;
             if !quiet {
                 quiet_since = f64::NAN;
             } else if quiet_since.is_nan() {
-                quiet_since = sim.time;
-            } else if sim.time - quiet_since >= steady.window_s {
+                quiet_since = sim.state.time;
+            } else if sim.state.time - quiet_since >= steady.window_s {
                 out.early_stopped = true;
                 result = RunOutcome::Stopped;
                 break;
@@ -304,13 +343,14 @@ pub fn settle_turn_hold(
     out.dropped_count = count;
     out.residual_mass = series;
     out.drop_times_s = drops;
-    out.simulated_s = sim.time;
+    out.simulated_s = sim.state.time;
     out
 }
 
 /// Largest particle speed.
 pub fn max_speed(s: &Simulation) -> f64 {
-    s.particles
+    s.state
+        .particles
         .vel
         .iter()
         .map(|v| v.norm2())
@@ -320,7 +360,7 @@ pub fn max_speed(s: &Simulation) -> f64 {
 
 /// Lowest world z of a set of body-frame points of wall `w`.
 pub fn lowest_z(s: &Simulation, w: usize, body_points: &[Vec3]) -> f64 {
-    let pose = s.walls[w].pose();
+    let pose = s.state.walls[w].pose();
     body_points
         .iter()
         .map(|&p| pose.to_world(p).z)

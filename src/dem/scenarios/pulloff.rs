@@ -200,13 +200,9 @@ impl PulloffSpec {
         )
     }
 
-    pub fn run(
-        &self,
-        threads: usize,
-        control: &mut RunControl,
-    ) -> Result<SimResult, ScenarioError> {
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
         if self.geometry == PulloffGeometry::Plates {
-            return self.run_plates(threads, control);
+            return self.run_plates(control);
         }
         let set = self.material_set.resolve(self.contact_model.as_ref())?;
         let paste_idx = set
@@ -248,7 +244,6 @@ impl PulloffSpec {
             dt: ts.dt_s,
             gravity: Vec3::ZERO,
             skin: 0.25 * r,
-            threads,
             reorder: false,
             damping_integration: self.damping_integration,
         };
@@ -266,13 +261,13 @@ impl PulloffSpec {
         // separation of the surfaces (negative = overlap) and the force on the probe
         let separation = |s: &Simulation| -> f64 {
             if pair {
-                (s.particles.pos[1] - s.particles.pos[0]).norm() - 2.0 * r
+                (s.state.particles.pos[1] - s.state.particles.pos[0]).norm() - 2.0 * r
             } else {
-                s.particles.pos[0].x - r
+                s.state.particles.pos[0].x - r
             }
         };
         // force pushing the probe away from the other body (positive = repulsive)
-        let force = |s: &Simulation| -> f64 { s.particles.force[probe].x };
+        let force = |s: &Simulation| -> f64 { s.state.particles.force[probe].x };
 
         let approach_steps = ((gap + preload) / v / ts.dt_s).ceil() as u64;
         let retract_dist = preload + brk + 0.5 * brk.max(1e-6) + 1e-6;
@@ -292,11 +287,11 @@ impl PulloffSpec {
             k += 1;
             let (f, d) = (force(s), separation(s));
             if k.is_multiple_of(every) {
-                f_series.push(s.time, f);
-                s_series.push(s.time, d);
+                f_series.push(s.state.time, f);
+                s_series.push(s.state.time, d);
             }
             max_f = max_f.max(f);
-            if s.counters.steps > approach_steps {
+            if s.state.counters.steps > approach_steps {
                 if f < min_f {
                     min_f = f;
                     sep_at_min = d;
@@ -320,9 +315,9 @@ impl PulloffSpec {
         let mut outcome = sim.run(approach_steps, 1, control, &mut observe);
         if outcome == RunOutcome::Completed {
             // reverse the grips: the probe moves away, its partner (if any) too
-            sim.particles.vel[probe] = -approach_v;
+            sim.state.particles.vel[probe] = -approach_v;
             if pair {
-                sim.particles.vel[0] = approach_v;
+                sim.state.particles.vel[0] = approach_v;
             }
             outcome = sim.run(retract_steps, 1, control, &mut observe);
         }
@@ -364,11 +359,7 @@ impl PulloffSpec {
     /// the upper plate gives `peak_force_n` (largest tension), `tensile_strength_pa`
     /// (over the plate area) and `work_of_separation_j`; where the paste ends up
     /// (`upper_mass_fraction`) tells adhesive from cohesive failure.
-    fn run_plates(
-        &self,
-        threads: usize,
-        control: &mut RunControl,
-    ) -> Result<SimResult, ScenarioError> {
+    fn run_plates(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
         let pst = self.paste()?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // poured over the middle 90 % of the plate
@@ -395,11 +386,15 @@ impl PulloffSpec {
         };
         let top0 = col_top + 2.0 * r;
         let walls = [plate(0.0, 1.0), plate(top0, -1.0)];
-        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
-        let mut sim = Simulation::new(set, particles, &walls, config)?;
+        let config = super::paste::settling_config(&ts, r, self.damping_integration);
         let dt = ts.dt_s;
         let every = ((0.001 / dt).round() as u64).max(1);
-        let upper_z = move |s: &Simulation| s.walls[1].pose().to_world(Vec3::new(0.0, 0.0, top0)).z;
+        let upper_z = move |s: &Simulation| {
+            s.state.walls[1]
+                .pose()
+                .to_world(Vec3::new(0.0, 0.0, top0))
+                .z
+        };
         // tension on the upper plate: the paste pulling it down
         let tension = |s: &Simulation| -s.wall_reaction(1).z;
         let fall_out = |s: &mut Simulation| {
@@ -408,28 +403,44 @@ impl PulloffSpec {
         };
 
         // 1. settle under gravity (until at rest)
-        let rest = 5e-3;
-        let settle_steps = (self.settle_s / dt).ceil() as u64;
-        let mut quiet = 0u64;
-        let window = ((0.02 / dt).ceil() as u64).max(1);
-        let mut outcome = sim.run(settle_steps, every, control, |s| {
-            quiet = if max_speed(s) < rest {
-                quiet + every
-            } else {
-                0
-            };
-            if quiet >= window {
-                Flow::Stop
-            } else {
-                Flow::Continue
-            }
-        });
-        let settle_end = sim.time;
+        let settle = |sim: &mut Simulation, control: &mut RunControl| {
+            let rest = 5e-3;
+            let settle_steps = (self.settle_s / dt).ceil() as u64;
+            let mut quiet = 0u64;
+            let window = ((0.02 / dt).ceil() as u64).max(1);
+            sim.run(settle_steps, every, control, |s| {
+                quiet = if max_speed(s) < rest {
+                    quiet + every
+                } else {
+                    0
+                };
+                if quiet >= window {
+                    Flow::Stop
+                } else {
+                    Flow::Continue
+                }
+            })
+        };
+        let settled_spec = PulloffSpec {
+            paste_mass_g: Some(self.mass_g()),
+            ..self.clone()
+        };
+        let (mut sim, mut outcome) = super::settled_bed(
+            control,
+            &super::ScenarioSpec::Pulloff(self.clone()),
+            &serde_json::to_value(&settled_spec).unwrap_or(serde_json::Value::Null),
+            set,
+            config,
+            |set, config| Simulation::new(set, particles, &walls, config),
+            settle,
+        )?;
+        let settle_end = sim.state.time;
         let top = sim
+            .state
             .particles
             .pos
             .iter()
-            .zip(&sim.particles.radius)
+            .zip(&sim.state.particles.radius)
             .map(|(p, rr)| p.z + rr)
             .fold(0.0, f64::max);
         let layer = self.layer_mm.map(|l| l * 1e-3).unwrap_or(0.85 * top);
@@ -437,10 +448,10 @@ impl PulloffSpec {
         // 2. press: the upper plate comes down to the layer height
         if outcome != RunOutcome::Cancelled {
             let v = self.press_speed_m_s;
-            sim.walls[1].set_velocity(Vec3::new(0.0, 0.0, -v));
+            sim.state.walls[1].set_velocity(Vec3::new(0.0, 0.0, -v));
             let steps = ((upper_z(&sim) - layer) / v / dt).ceil().max(0.0) as u64;
             outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
-            sim.walls[1].set_velocity(Vec3::ZERO);
+            sim.state.walls[1].set_velocity(Vec3::ZERO);
             lost += fall_out(&mut sim);
         }
         let press_force = tension(&sim).min(0.0).abs();
@@ -459,6 +470,7 @@ impl PulloffSpec {
         let v = self.speed_m_s;
         // heights before the pull, by particle id (slots are reordered)
         let ids = sim
+            .state
             .particles
             .id
             .iter()
@@ -466,11 +478,11 @@ impl PulloffSpec {
             .max()
             .unwrap_or(0);
         let mut z_before = vec![f64::NAN; ids];
-        for (k, p) in sim.particles.id.iter().zip(&sim.particles.pos) {
+        for (k, p) in sim.state.particles.id.iter().zip(&sim.state.particles.pos) {
             z_before[*k as usize] = p.z;
         }
         if outcome != RunOutcome::Cancelled {
-            sim.walls[1].set_velocity(Vec3::new(0.0, 0.0, v));
+            sim.state.walls[1].set_velocity(Vec3::new(0.0, 0.0, v));
             let steps = (self.pull_mm * 1e-3 / v / dt).ceil() as u64;
             let keep = (steps / self.series_points as u64).max(1);
             let mut k = 0u64;
@@ -484,21 +496,22 @@ impl PulloffSpec {
                     disp_at_peak = d;
                 }
                 if k.is_multiple_of(keep) {
-                    f_series.push(s.time, f);
-                    s_series.push(s.time, d);
+                    f_series.push(s.state.time, f);
+                    s_series.push(s.state.time, d);
                 }
                 Flow::Continue
             });
-            sim.walls[1].set_velocity(Vec3::ZERO);
+            sim.state.walls[1].set_velocity(Vec3::ZERO);
         }
         lost += fall_out(&mut sim);
         // paste that went up with the upper plate (more than half the pull)
         let lift = upper_z(&sim) - z_pressed;
         let upper = sim
+            .state
             .particles
             .id
             .iter()
-            .zip(&sim.particles.pos)
+            .zip(&sim.state.particles.pos)
             .filter(|(k, p)| p.z - z_before[**k as usize] > 0.5 * lift)
             .count();
         let final_tension = tension(&sim);
@@ -518,7 +531,7 @@ impl PulloffSpec {
         scalars.insert("separated".into(), if separated { 1.0 } else { 0.0 });
         scalars.insert("particles".into(), count as f64);
         scalars.insert("lost_particles".into(), lost as f64);
-        let left = sim.particles.len().max(1) as f64;
+        let left = sim.state.particles.len().max(1) as f64;
         scalars.insert("upper_mass_fraction".into(), upper as f64 / left);
         scalars.insert("paste_mass_g".into(), m_p * count as f64 * 1e3);
         scalars.insert("settle_end_s".into(), settle_end);

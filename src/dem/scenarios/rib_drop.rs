@@ -16,8 +16,11 @@ use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
 use super::paste::Paste;
-use super::protocol::{settle_turn_hold, Press, SteadyStop};
-use super::{finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
+use super::protocol::{settle, turn_hold, Press, SteadyStop};
+use super::{
+    finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, ScenarioSpec,
+    SimResult,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -223,11 +226,19 @@ impl RibDropSpec {
         Ok(())
     }
 
-    pub fn run(
-        &self,
-        threads: usize,
-        control: &mut RunControl,
-    ) -> Result<SimResult, ScenarioError> {
+    /// The spec as run: every default filled in.
+    pub fn as_run(&self) -> RibDropSpec {
+        RibDropSpec {
+            paste_mass_g: Some(self.mass_g()),
+            window_mm: Some(self.window()),
+            hold_s: Some(self.hold()),
+            settle_s: Some(self.settle()),
+            particle_radius_mm: Some(self.radius_mm()),
+            ..self.clone()
+        }
+    }
+
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
         let pst = self.paste()?;
         let ribs = self.rib_spec();
         let [l, w] = self.window();
@@ -255,7 +266,7 @@ impl RibDropSpec {
             ),
             TapeSurface::Mesh => Wall::mesh(&self.tape_mesh()?, &self.substrate),
         };
-        let config = super::paste::settling_config(&ts, r, threads, self.damping_integration);
+        let config = super::paste::settling_config(&ts, r, self.damping_integration);
         let mut walls = vec![tape];
         let mut set = set;
         let plan = self
@@ -272,7 +283,25 @@ impl RibDropSpec {
                 )
             })
             .transpose()?;
-        let mut sim = Simulation::new(set, particles, &walls, config)?;
+        let hold = self.hold();
+        let spec = self.as_run();
+        let (mut sim, settled) = super::settled_bed(
+            control,
+            &ScenarioSpec::RibDrop(self.clone()),
+            &serde_json::to_value(&spec).unwrap_or(serde_json::Value::Null),
+            set,
+            config,
+            |set, config| Simulation::new(set, particles, &walls, config),
+            |sim, control| {
+                settle(
+                    sim,
+                    self.settle(),
+                    self.tilt_duration_s + hold,
+                    self.steady,
+                    control,
+                )
+            },
+        )?;
         // the tape's reach: its footprint and its crests
         let bounds: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
             .iter()
@@ -287,10 +316,9 @@ impl RibDropSpec {
             start_s: 0.0,
             duration_s: self.tilt_duration_s,
         };
-        let hold = self.hold();
-        let out = settle_turn_hold(
+        let out = turn_hold(
             &mut sim,
-            self.settle(),
+            settled,
             plan.as_ref(),
             &[(0, turn)],
             self.tilt_duration_s + hold,
@@ -300,9 +328,15 @@ impl RibDropSpec {
         );
         // thickness map in the tape's frame
         let [nx, ny] = self.map_cells;
-        let pose = *sim.walls[0].pose();
+        let pose = *sim.state.walls[0].pose();
         let mut cells = vec![0.0f64; nx * ny];
-        for (p, rr) in sim.particles.pos.iter().zip(&sim.particles.radius) {
+        for (p, rr) in sim
+            .state
+            .particles
+            .pos
+            .iter()
+            .zip(&sim.state.particles.radius)
+        {
             let b = pose.to_body(*p);
             let (fx, fy) = ((b.x + hx) / (2.0 * hx), (b.y + hy) / (2.0 * hy));
             if !(0.0..1.0).contains(&fx) || !(0.0..1.0).contains(&fy) {
@@ -366,18 +400,11 @@ impl RibDropSpec {
         let outcome = out
             .run
             .unwrap_or(super::super::world::RunOutcome::Completed);
-        let spec = RibDropSpec {
-            paste_mass_g: Some(self.mass_g()),
-            window_mm: Some(self.window()),
-            hold_s: Some(hold),
-            settle_s: Some(self.settle()),
-            particle_radius_mm: Some(self.radius_mm()),
-            ..self.clone()
-        };
         let mut result = finish(
             control, "rib_drop", &spec, self.seed, &ts, &sim, outcome, scalars, series,
         );
         result.maps.insert("thickness_mm".into(), map);
+        result.manifest.early_stop = Some(out.early_stop);
         Ok(result)
     }
 }

@@ -196,6 +196,51 @@ pub struct WallState {
     time: f64,
 }
 
+/// What a saved [`WallState`] holds: the shape (its body-frame geometry is
+/// rebuilt from it on load, the same way as the first time) and the motion.
+#[derive(Serialize, Deserialize)]
+struct WallStateData {
+    shape: WallShape,
+    material: u16,
+    velocity: Vec3,
+    rotation: Option<Rotation>,
+    offset: Vec3,
+    pose: Pose,
+    time: f64,
+}
+
+impl Serialize for WallState {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        WallStateData {
+            shape: self.shape.clone(),
+            material: self.material,
+            velocity: self.velocity,
+            rotation: self.rotation.clone(),
+            offset: self.offset,
+            pose: self.pose,
+            time: self.time,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for WallState {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let w = WallStateData::deserialize(d)?;
+        let wall = Wall {
+            shape: w.shape,
+            material: String::new(),
+            velocity: w.velocity.to_array(),
+            rotation: w.rotation,
+        };
+        let mut st = WallState::new(&wall, w.material).map_err(serde::de::Error::custom)?;
+        st.offset = w.offset;
+        st.pose = w.pose;
+        st.time = w.time;
+        Ok(st)
+    }
+}
+
 /// Two unit vectors completing `n` to a right-handed orthonormal frame.
 fn tangent_axes(n: Vec3) -> (Vec3, Vec3) {
     let a = if n.x.abs() < 0.9 {

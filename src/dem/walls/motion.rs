@@ -54,7 +54,7 @@ impl Rotation {
 }
 
 /// A 3×3 rotation matrix (rows).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Mat3(pub [Vec3; 3]);
 
 impl Mat3 {
@@ -100,7 +100,7 @@ impl Mat3 {
 }
 
 /// Body → world: x_w = rot · x_b + trans.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
     pub rot: Mat3,
     pub trans: Vec3,
