@@ -1,0 +1,185 @@
+//! The neighbour list and the particle–wall candidates: rebuilt when a
+//! particle or a wall moved more than half the skin, slots reordered by cell,
+//! every contact history carried over to its new index.
+
+use super::*;
+
+impl Simulation {
+    /// Rebuilds the neighbour list (reordering slots by cell if configured) and
+    /// carries every contact's history over.
+    pub(super) fn rebuild(&mut self) {
+        self.rebuild_keeping(None);
+    }
+
+    /// [`rebuild`](Self::rebuild), dropping the slots where `keep` is false.
+    pub(super) fn rebuild_keeping(&mut self, keep: Option<&[bool]>) {
+        let n_old = self.state.particles.len();
+        let s = &mut self.scratch;
+        std::mem::swap(&mut s.old_nl, &mut self.state.nl);
+        self.state.nl.skin = self.config.skin;
+        self.state.nl.builds = s.old_nl.builds;
+        if self.config.reorder {
+            self.state.nl.cell_order(
+                &self.state.particles.pos,
+                &self.state.particles.radius,
+                self.reach,
+                &mut s.perm,
+            );
+        } else {
+            s.perm.clear();
+            s.perm.extend(0..n_old as u32);
+        }
+        if let Some(keep) = keep {
+            s.perm.retain(|&o| keep[o as usize]);
+        }
+        if self.config.reorder || keep.is_some() {
+            self.state.particles.permute(&s.perm, &mut s.permute);
+        }
+        self.state.nl.build(
+            &self.state.particles.pos,
+            &self.state.particles.radius,
+            self.reach,
+        );
+        // carry pair history over: new pair (i, j) was old (perm[i], perm[j])
+        std::mem::swap(&mut s.hist, &mut self.state.pair_hist);
+        self.state.pair_hist.clear();
+        self.state
+            .pair_hist
+            .resize(self.state.nl.len(), ContactHistory::default());
+        let old = &s.old_nl;
+        if !s.hist.is_empty() && old.row_start.len() == n_old + 1 {
+            for k in 0..self.state.nl.len() {
+                let (oi, oj) = (
+                    s.perm[self.state.nl.pair_i[k] as usize],
+                    s.perm[self.state.nl.pair_j[k] as usize],
+                );
+                let (a, b, swapped) = if oi < oj {
+                    (oi, oj, false)
+                } else {
+                    (oj, oi, true)
+                };
+                if let Some(ko) = old.find(a, b) {
+                    let h = s.hist[ko];
+                    self.state.pair_hist[k] = if swapped { h.swapped() } else { h };
+                }
+            }
+        }
+        s.inv.clear();
+        self.size_workspace();
+        self.rebuild_wall_candidates();
+        self.state.forces_valid = false;
+    }
+
+    /// Splits the pair pass into one task per thread of the pool it runs in
+    /// (one for small systems) and sizes the task accumulators.
+    pub(super) fn size_workspace(&mut self) {
+        let n = self.state.particles.len();
+        self.tasks = if self.state.nl.len() < 2 * CHUNK {
+            // small systems are not worth splitting
+            1
+        } else {
+            rayon::current_num_threads().max(1)
+        };
+        self.acc.clear();
+        self.acc.resize(self.tasks * n, Acc::default());
+    }
+
+    /// Lists the walls each particle may touch before the next rebuild and
+    /// carries the wall-contact history over (slots may have been permuted).
+    pub(super) fn rebuild_wall_candidates(&mut self) {
+        let n = self.state.particles.len();
+        let s = &mut self.scratch;
+        std::mem::swap(&mut s.wc_start, &mut self.state.wc_start);
+        std::mem::swap(&mut s.wc_wall, &mut self.state.wc_wall);
+        std::mem::swap(&mut s.wc_hist, &mut self.state.wc_hist);
+        // the previous candidates, indexed by the slots before `s.perm`
+        let have_old = !s.wc_start.is_empty();
+        self.state.wc_start.clear();
+        self.state.wc_wall.clear();
+        self.state.wc_hist.clear();
+        let reach = self.reach + self.config.skin;
+        let p = &self.state.particles;
+        for i in 0..n {
+            self.state.wc_start.push(self.state.wc_wall.len() as u32);
+            for (w, wall) in self.state.walls.iter().enumerate() {
+                if wall.contact(p.pos[i], p.radius[i], reach).is_none() {
+                    continue;
+                }
+                let mut h = WallHist::default();
+                if have_old {
+                    let o = s.perm[i] as usize;
+                    let (a, b) = (s.wc_start[o] as usize, s.wc_start[o + 1] as usize);
+                    if let Some(k) = s.wc_wall[a..b].iter().position(|&x| x as usize == w) {
+                        h = s.wc_hist[a + k];
+                    }
+                }
+                self.state.wc_wall.push(w as u16);
+                self.state.wc_hist.push(h);
+            }
+        }
+        self.state.wc_start.push(self.state.wc_wall.len() as u32);
+        self.state.wc_out.clear();
+        self.state
+            .wc_out
+            .resize(self.state.wc_wall.len(), Acc::default());
+        self.state.wall_ref.clear();
+        self.state
+            .wall_ref
+            .extend(self.state.walls.iter().map(|w| *w.pose()));
+        // the corners of the particles' bounding box probe how far a wall moved
+        self.state.probe_ref.clear();
+        if n > 0 {
+            let (mut lo, mut hi) = (p.pos[0], p.pos[0]);
+            for x in &p.pos {
+                lo = Vec3::new(lo.x.min(x.x), lo.y.min(x.y), lo.z.min(x.z));
+                hi = Vec3::new(hi.x.max(x.x), hi.y.max(x.y), hi.z.max(x.z));
+            }
+            for k in 0..8 {
+                let pick = |bit: usize, a: f64, b: f64| if k & bit == 0 { a } else { b };
+                self.state.probe_ref.push(Vec3::new(
+                    pick(1, lo.x, hi.x),
+                    pick(2, lo.y, hi.y),
+                    pick(4, lo.z, hi.z),
+                ));
+            }
+        }
+    }
+
+    /// True when a wall surface near the particles moved more than half the skin
+    /// since the last rebuild (translation and rotation alike).
+    pub(super) fn walls_moved(&self) -> bool {
+        let lim = 0.25 * self.config.skin * self.config.skin;
+        self.state
+            .walls
+            .iter()
+            .zip(&self.state.wall_ref)
+            .any(|(w, old)| {
+                let now = w.pose();
+                now != old
+                    && self
+                        .state
+                        .probe_ref
+                        .iter()
+                        .any(|&c| (now.to_world(old.to_body(c)) - c).norm2() > lim)
+            })
+    }
+
+    /// Removes the particles for which `remove(particles, slot)` is true and
+    /// returns their (id, mass); contacts of the others keep their history.
+    pub fn remove_particles(
+        &mut self,
+        remove: impl Fn(&Particles, usize) -> bool,
+    ) -> Vec<(u32, f64)> {
+        let p = &self.state.particles;
+        let keep: Vec<bool> = (0..p.len()).map(|i| !remove(p, i)).collect();
+        let gone: Vec<(u32, f64)> = (0..p.len())
+            .filter(|&i| !keep[i])
+            .map(|i| (p.id[i], p.mass[i]))
+            .collect();
+        if !gone.is_empty() {
+            self.rebuild_keeping(Some(&keep));
+            self.state.counters.neighbor_builds += 1;
+        }
+        gone
+    }
+}

@@ -1,0 +1,475 @@
+//! The simulation: particles, walls, contact tables and the step loop
+//! (velocity Verlet with rotation). The force computation is split in two
+//! lock-free passes: per pair (contact law, history; each task accumulates into
+//! its own buffer) and per particle (sum the task buffers in order, walls,
+//! gravity). Every sum has a fixed order, so the same thread count gives
+//! bitwise-identical results. Nothing is allocated per step.
+//!
+//! Here: the [`State`] and the [`Simulation`] around it (set-up, continuing a
+//! state, branching, the step and run loop); `lists` keeps the neighbour and
+//! wall-candidate lists (rebuilds carry every history over); `forces` holds the
+//! force passes and the contact kernels; `control` the run's cancel, progress,
+//! snapshot and state hooks.
+
+use super::checkpoint::Checkpoint;
+use super::contact::{interact, ContactHistory, ContactInput, ContactOutput, PairCoeffs};
+use super::materials::{MaterialError, MaterialSet};
+use super::neighbors::NeighborList;
+use super::particles::{Motion, Particles, PermuteScratch};
+use super::vec3::Vec3;
+use super::walls::{Wall, WallContactGeom, WallState, MAX_WALL_CONTACTS};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+mod control;
+mod forces;
+mod lists;
+pub use control::RunControl;
+pub use forces::ContactStats;
+use forces::{Acc, WallHist};
+
+/// Items per parallel work chunk.
+const CHUNK: usize = 256;
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimConfig {
+    pub dt: f64,
+    pub gravity: Vec3,
+    /// Neighbour-list skin (m).
+    pub skin: f64,
+    /// Reorder particle slots by cell at each neighbour rebuild.
+    pub reorder: bool,
+    pub damping_integration: DampingIntegration,
+}
+
+/// How the contact dashpots are integrated in time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingIntegration {
+    /// Backward Euler per contact, c/(1 + c·dt/m) (see `contact::damping::implicit`):
+    /// stable at larger steps, the same as `explicit` as dt → 0.
+    #[default]
+    Implicit,
+    /// EDEM's explicit damping force −c·v.
+    Explicit,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Material(#[from] MaterialError),
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Counters of the work done, for the manifest and benchmarks.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
+pub struct Counters {
+    pub steps: u64,
+    pub neighbor_builds: u64,
+    pub wall_s: f64,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunOutcome {
+    Completed,
+    Stopped,
+    Cancelled,
+}
+
+/// What an observer tells the run loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Stop,
+}
+
+/// Everything a run changes as it goes: the particles, the walls and their
+/// poses, the time, and every contact's history (the neighbour list the pair
+/// histories are indexed by, the particle–wall candidates and theirs, and the
+/// wall forces of the last force computation). `Clone` to branch a run and
+/// serde to save it: [`Simulation::from_state`] continues a saved state bit for
+/// bit as the unbroken run would have (same thread count), and a clone steps
+/// without touching its parent. What is derived from the materials and the
+/// settings (coefficient tables, reach) is not here: a state can be continued
+/// under other materials with the same names ([`Simulation::from_state`]).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct State {
+    pub particles: Particles,
+    pub walls: Vec<WallState>,
+    pub time: f64,
+    pub counters: Counters,
+    /// The names of the materials that `particles.material` and
+    /// `walls[k].material` index.
+    pub material_names: Vec<String>,
+    nl: NeighborList,
+    pair_hist: Vec<ContactHistory>,
+    /// Particle–wall candidates (within reach + skin at the last rebuild),
+    /// grouped by particle: `wc_start[i]..wc_start[i + 1]`.
+    wc_start: Vec<u32>,
+    wc_wall: Vec<u16>,
+    wc_hist: Vec<WallHist>,
+    /// Force and torque of each candidate contact on its particle.
+    wc_out: Vec<Acc>,
+    /// Wall poses at the last rebuild and the particles' bounding-box corners
+    /// then (moving walls trigger rebuilds too).
+    wall_ref: Vec<crate::dem::walls::Pose>,
+    probe_ref: Vec<Vec3>,
+    /// `particles.force`/`torque` and `wc_out` belong to the current positions.
+    forces_valid: bool,
+}
+
+/// A simulation: its [`State`], the model it is stepped under (materials,
+/// settings and the coefficient tables derived from them) and the stepping
+/// pipeline's work buffers. It owns no threads: [`Simulation::run`] and
+/// [`Simulation::step`] run on the rayon pool they are called in (a scenario
+/// installs one per run, see [`with_threads`]); the same thread count gives
+/// the same results, bit for bit.
+pub struct Simulation {
+    pub state: State,
+    pub materials: MaterialSet,
+    pub config: SimConfig,
+    n_mat: usize,
+    coeffs: Vec<Option<PairCoeffs>>,
+    /// Per wall, per particle material.
+    wall_coeffs: Vec<Vec<Option<PairCoeffs>>>,
+    reach: f64,
+    /// Per-task force/torque accumulators, `tasks × N` (see `compute_forces`).
+    acc: Vec<Acc>,
+    tasks: usize,
+    scratch: Scratch,
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (0: the global pool, all
+/// cores): the way a caller gives the stepping pipeline its threads.
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T, SimError> {
+    if threads == 0 {
+        return Ok(f());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SimError::Invalid(format!("threads: {e}")))?;
+    Ok(pool.install(f))
+}
+
+#[derive(Default)]
+struct Scratch {
+    perm: Vec<u32>,
+    inv: Vec<u32>,
+    permute: PermuteScratch,
+    hist: Vec<ContactHistory>,
+    wc_start: Vec<u32>,
+    wc_wall: Vec<u16>,
+    wc_hist: Vec<WallHist>,
+    old_nl: NeighborList,
+}
+
+impl Simulation {
+    pub fn new(
+        materials: MaterialSet,
+        particles: Particles,
+        walls: &[Wall],
+        config: SimConfig,
+    ) -> Result<Self, SimError> {
+        Self::check(&materials, &config)?;
+        let mut wall_states = Vec::new();
+        for (k, w) in walls.iter().enumerate() {
+            let wm = materials.material_index(&w.material).map_err(|_| {
+                SimError::Invalid(format!(
+                    "walls[{k}].material: unknown material `{}`",
+                    w.material
+                ))
+            })?;
+            wall_states.push(
+                WallState::new(w, wm as u16)
+                    .map_err(|e| SimError::Invalid(format!("walls[{k}].{e}")))?,
+            );
+        }
+        for (k, (p, r)) in particles.pos.iter().zip(&particles.radius).enumerate() {
+            if !(p.is_finite() && r.is_finite() && *r > 0.0) {
+                return Err(SimError::Invalid(format!(
+                    "particles[{k}]: position and radius must be finite, radius > 0"
+                )));
+            }
+        }
+        let n = particles.len();
+        let state = State {
+            particles,
+            walls: wall_states,
+            time: 0.0,
+            counters: Counters::default(),
+            material_names: materials.materials.iter().map(|m| m.name.clone()).collect(),
+            nl: NeighborList::new(config.skin),
+            pair_hist: Vec::new(),
+            wc_start: vec![0; n + 1],
+            wc_wall: Vec::new(),
+            wc_hist: Vec::new(),
+            wc_out: Vec::new(),
+            wall_ref: Vec::new(),
+            probe_ref: Vec::new(),
+            forces_valid: false,
+        };
+        let mut sim = Self::assemble(materials, config, state)?;
+        sim.rebuild();
+        Ok(sim)
+    }
+
+    /// Continues a saved or cloned [`State`] under `materials` and `config`.
+    /// With the materials and settings it was made under, and the same thread
+    /// count, the run goes on bit for bit as it would have unbroken. Other
+    /// materials (a calibration candidate) must name the state's materials;
+    /// particles and walls keep them by name. When the new physics reaches
+    /// farther (a stronger adhesion) or the skin differs, the contact lists are
+    /// rebuilt first, histories kept.
+    pub fn from_state(
+        materials: MaterialSet,
+        config: SimConfig,
+        mut state: State,
+    ) -> Result<Self, SimError> {
+        Self::check(&materials, &config)?;
+        let map = state
+            .material_names
+            .iter()
+            .map(|name| {
+                materials
+                    .material_index(name)
+                    .map(|k| k as u16)
+                    .map_err(|_| {
+                        SimError::Invalid(format!(
+                            "state: material `{name}` is not in the material set"
+                        ))
+                    })
+            })
+            .collect::<Result<Vec<u16>, _>>()?;
+        let remap = |k: u16| -> Result<u16, SimError> {
+            map.get(k as usize)
+                .copied()
+                .ok_or_else(|| SimError::Invalid(format!("state: material index {k} has no name")))
+        };
+        for m in &mut state.particles.material {
+            *m = remap(*m)?;
+        }
+        for w in &mut state.walls {
+            w.material = remap(w.material)?;
+        }
+        state.material_names = materials.materials.iter().map(|m| m.name.clone()).collect();
+        let n = state.particles.len();
+        let consistent = state.particles.is_consistent()
+            && state.nl.row_start.len() == n + 1
+            && state.pair_hist.len() == state.nl.len()
+            && state.wc_start.len() == n + 1
+            && state.wc_wall.len() == state.wc_hist.len()
+            && state.wc_out.len() == state.wc_hist.len()
+            && state.wall_ref.len() == state.walls.len();
+        if !consistent {
+            return Err(SimError::Invalid(
+                "state: its particle, pair and wall tables do not match (a damaged file?)".into(),
+            ));
+        }
+        let (skin, reach) = (state.nl.skin, state.nl.reach);
+        let mut sim = Self::assemble(materials, config, state)?;
+        if sim.config.skin != skin || sim.reach > reach {
+            sim.rebuild();
+            sim.state.counters.neighbor_builds += 1;
+        } else {
+            sim.size_workspace();
+        }
+        Ok(sim)
+    }
+
+    /// A copy to run another way (another protocol, other materials through
+    /// [`Simulation::from_state`]); stepping it leaves `self` as it was.
+    pub fn branch(&self) -> Simulation {
+        let mut b = Simulation {
+            state: self.state.clone(),
+            materials: self.materials.clone(),
+            config: self.config.clone(),
+            n_mat: self.n_mat,
+            coeffs: self.coeffs.clone(),
+            wall_coeffs: self.wall_coeffs.clone(),
+            reach: self.reach,
+            acc: Vec::new(),
+            tasks: 1,
+            scratch: Scratch::default(),
+        };
+        b.size_workspace();
+        b
+    }
+
+    fn check(materials: &MaterialSet, config: &SimConfig) -> Result<(), SimError> {
+        materials.validate()?;
+        if !(config.dt.is_finite() && config.dt > 0.0) {
+            return Err(SimError::Invalid(
+                "time step must be a finite number > 0".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The model around a state: the coefficient tables of the materials in
+    /// use and the reach of the farthest-reaching contact law.
+    fn assemble(materials: MaterialSet, config: SimConfig, state: State) -> Result<Self, SimError> {
+        let n_mat = materials.materials.len();
+        let used: Vec<bool> = (0..n_mat)
+            .map(|m| state.particles.material.iter().any(|&k| k as usize == m))
+            .collect();
+        let mk = |a: usize, b: usize| -> Result<PairCoeffs, MaterialError> {
+            let (ma, mb) = (&materials.materials[a], &materials.materials[b]);
+            let p = materials.interaction(&ma.name, &mb.name)?;
+            Ok(PairCoeffs::new(
+                ma,
+                mb,
+                p,
+                p.model.unwrap_or(materials.default_model),
+            ))
+        };
+        let mut coeffs = vec![None; n_mat * n_mat];
+        for a in 0..n_mat {
+            for b in 0..n_mat {
+                if used[a] && used[b] {
+                    coeffs[a * n_mat + b] = Some(mk(a, b)?);
+                }
+            }
+        }
+        let mut wall_coeffs = Vec::new();
+        for w in &state.walls {
+            let mut row = vec![None; n_mat];
+            for (m, slot) in row.iter_mut().enumerate() {
+                if used[m] {
+                    *slot = Some(mk(m, w.material as usize)?);
+                }
+            }
+            wall_coeffs.push(row);
+        }
+        let rmax = state.particles.radius.iter().cloned().fold(0.0, f64::max);
+        let reach = coeffs
+            .iter()
+            .chain(wall_coeffs.iter().flatten())
+            .flatten()
+            .map(|c| c.max_break_separation(rmax.max(1e-12)))
+            .fold(0.0, f64::max);
+        Ok(Simulation {
+            state,
+            materials,
+            config,
+            n_mat,
+            coeffs,
+            wall_coeffs,
+            reach,
+            acc: Vec::new(),
+            tasks: 1,
+            scratch: Scratch::default(),
+        })
+    }
+
+    /// The contact families in use (any material pair of the particles, with
+    /// each other or a wall) whose force changes at rest; empty when a bed at
+    /// rest must stay at rest.
+    pub fn rate_dependent_families(&self) -> Vec<String> {
+        let mut v: Vec<String> = self
+            .coeffs
+            .iter()
+            .chain(self.wall_coeffs.iter().flatten())
+            .flatten()
+            .flat_map(|c| c.spec.rate_dependent_families())
+            .collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
+    /// The state as it is now (a copy to save or to branch from).
+    pub fn snapshot(&self) -> State {
+        self.state.clone()
+    }
+
+    /// Coefficients of the contact between particle materials `a` and `b`.
+    pub fn pair_coeffs(&self, a: u16, b: u16) -> Option<&PairCoeffs> {
+        self.coeffs[a as usize * self.n_mat + b as usize].as_ref()
+    }
+
+    pub fn wall_pair_coeffs(&self, wall: usize, m: u16) -> Option<&PairCoeffs> {
+        self.wall_coeffs[wall][m as usize].as_ref()
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        if !self.state.forces_valid {
+            self.compute_forces();
+        }
+        let dt = self.config.dt;
+        self.kick(0.5 * dt);
+        self.drift(dt);
+        let t_next = self.state.time + dt;
+        for w in &mut self.state.walls {
+            w.set_time(t_next);
+        }
+        if self.state.nl.needs_rebuild(&self.state.particles.pos) || self.walls_moved() {
+            self.rebuild();
+            self.state.counters.neighbor_builds += 1;
+        }
+        self.compute_forces();
+        self.kick(0.5 * dt);
+        self.state.time += dt;
+        self.state.counters.steps += 1;
+    }
+
+    /// Runs `steps` steps on the rayon pool it is called in. `observe` is called
+    /// every `every` steps and may stop the run.
+    pub fn run(
+        &mut self,
+        steps: u64,
+        every: u64,
+        control: &mut RunControl,
+        mut observe: impl FnMut(&Simulation) -> Flow + Send,
+    ) -> RunOutcome {
+        let t0 = Instant::now();
+        let planned = self.state.time + steps as f64 * self.config.dt;
+        let every = every.max(1);
+        let progress_every = if control.progress_every == 0 {
+            1000
+        } else {
+            control.progress_every
+        };
+        let planned = planned.max(control.plan_end_s);
+        let cancelled =
+            |control: &RunControl| control.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+        // a protocol that runs in many short calls (a hold in chunks) must stop
+        // at once too
+        if cancelled(control) {
+            return RunOutcome::Cancelled;
+        }
+        let mut body = |sim: &mut Simulation, control: &mut RunControl| -> RunOutcome {
+            control.snapshot_due(sim);
+            for k in 1..=steps {
+                sim.step();
+                if control.snapshot.is_some() {
+                    control.snapshot_due(sim);
+                }
+                if k.is_multiple_of(every) && observe(sim) == Flow::Stop {
+                    return RunOutcome::Stopped;
+                }
+                // counted over the whole simulation, not this call: calls
+                // shorter than `progress_every` still poll
+                if sim.state.counters.steps.is_multiple_of(progress_every) {
+                    if cancelled(control) {
+                        return RunOutcome::Cancelled;
+                    }
+                    if let Some(p) = control.progress.as_mut() {
+                        p(sim.state.time, planned);
+                    }
+                }
+            }
+            RunOutcome::Completed
+        };
+        let out = body(self, control);
+        self.state.counters.wall_s += t0.elapsed().as_secs_f64();
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests;
