@@ -12,6 +12,7 @@ pub mod api;
 pub mod cli;
 pub mod dem;
 pub mod doe;
+pub mod error;
 pub mod jobs;
 pub mod store;
 pub mod study;

@@ -144,29 +144,9 @@ impl GoalSpec {
     }
 }
 
-/// Bad input, with the field it concerns (a JSON path like `factors[1].high`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FieldError {
-    pub field: String,
-    pub message: String,
-}
-
-impl FieldError {
-    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        FieldError {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-}
-
-impl std::fmt::Display for FieldError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}: {}", self.field, self.message)
-    }
-}
-
-impl std::error::Error for FieldError {}
+/// Bad input, with the path it concerns (`factors[1].high`): the one error
+/// type of the libraries.
+pub use crate::error::FieldError;
 
 /// Parses JSON into `T`; the error names the path where it failed.
 pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
@@ -526,8 +506,11 @@ impl StudySpec {
         }
         for (i, sf) in self.factors.iter().enumerate() {
             let last = sf.parameter.rsplit('.').next().unwrap_or(&sf.parameter);
-            let named = msg.starts_with(&format!("{}:", sf.parameter))
-                || msg.starts_with(&format!("{last}:"))
+            // a value error names its path; serde's parse errors only name the
+            // value they met
+            let named = err
+                .field_error()
+                .is_some_and(|f| f.path == sf.parameter || f.path == last)
                 || msg.starts_with(&format!("spec: invalid value: {last}"));
             if named {
                 let v = levels[i];
@@ -625,11 +608,9 @@ pub fn scenario_from_value(v: &Value) -> Result<ScenarioSpec, ScenarioError> {
 /// Maps a scenario error onto a field under `prefix` (`scenario.speed_m_s`).
 pub fn scenario_field_error(prefix: &str, e: &ScenarioError) -> FieldError {
     let msg = e.to_string();
-    if let ScenarioError::Invalid(s) = e {
-        if let Some((f, _)) = s.split_once(':') {
-            if !f.contains(' ') {
-                return FieldError::new(format!("{prefix}.{f}"), msg);
-            }
+    if let Some(f) = e.field_error() {
+        if !f.path.is_empty() {
+            return FieldError::new(format!("{prefix}.{}", f.path), msg);
         }
     }
     if let Some(rest) = msg.split("unknown field `").nth(1) {
@@ -1061,8 +1042,8 @@ mod tests {
         let mut s = study();
         s.responses.push("thickness_cv".into());
         let e = s.plan().unwrap_err();
-        assert_eq!(e.field, "responses[1]");
-        assert!(e.message.contains("peak_force_n"), "{e}");
+        assert_eq!(e.path, "responses[1]");
+        assert!(e.reason.contains("peak_force_n"), "{e}");
     }
 
     #[test]
@@ -1082,9 +1063,9 @@ mod tests {
             .any(|pt| pt.scenario["series_points"] == serde_json::json!(100)));
         s.factors[0].high = 151.0;
         let e = s.plan().unwrap_err();
-        assert_eq!(e.field, "factors[0].parameter", "{e}");
+        assert_eq!(e.path, "factors[0].parameter", "{e}");
         assert!(
-            e.message.contains("whole numbers") && e.message.contains("100.5"),
+            e.reason.contains("whole numbers") && e.reason.contains("100.5"),
             "{e}"
         );
     }
@@ -1095,7 +1076,7 @@ mod tests {
         text.extend_from_slice(serde_json::to_string(&study()).unwrap().as_bytes());
         assert_eq!(parse_json::<StudySpec>(&text).unwrap(), study());
         let e = parse_json::<StudySpec>(br#"{"name": NaN}"#).unwrap_err();
-        assert!(e.message.contains("found `NaN"), "{e}");
+        assert!(e.reason.contains("found `NaN"), "{e}");
     }
 
     #[test]
@@ -1111,21 +1092,21 @@ mod tests {
     fn errors_name_the_field() {
         let mut s = study();
         s.factors[1].parameter = "nope.deeper".into();
-        assert_eq!(s.plan().unwrap_err().field, "factors[1].parameter");
+        assert_eq!(s.plan().unwrap_err().path, "factors[1].parameter");
         let mut s = study();
         s.factors[0].high = 5.0;
-        assert_eq!(s.plan().unwrap_err().field, "factors[0].high");
+        assert_eq!(s.plan().unwrap_err().path, "factors[0].high");
         let mut s = study();
         s.design.model = ModelSpec::Cubic;
         s.design.center_points = 0;
-        assert_eq!(s.plan().unwrap_err().field, "design.model");
+        assert_eq!(s.plan().unwrap_err().path, "design.model");
         let e = parse_json::<StudySpec>(
             br#"{"name":"x","factors":[{"name":"a","low":1,"high":2,"parameter":"p","bogus":1}]}"#,
         )
         .unwrap_err();
-        assert!(e.field.starts_with("factors[0]"), "{e:?}");
+        assert!(e.path.starts_with("factors[0]"), "{e:?}");
         let e = parse_json::<StudySpec>(br#"{"name":"x"}"#).unwrap_err();
-        assert_eq!(e.field, "factors", "{e:?}");
+        assert_eq!(e.path, "factors", "{e:?}");
     }
 
     /// Results of every design point: `flat` constant, `bowl` a quadratic with

@@ -208,7 +208,7 @@ fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, Problem>
         } else {
             (StatusCode::UNPROCESSABLE_ENTITY, "invalid-field")
         };
-        Problem::new(status, slug, e.to_string()).field(e.field)
+        Problem::new(status, slug, e.to_string()).field(e.path)
     })
 }
 
@@ -450,9 +450,9 @@ pub async fn analysis(
         .await
         .map_err(|e| match e {
             // a model the data cannot support is a bad query, not a bad study
-            ServiceError::Invalid(f) if f.field == "model" || f.field == "response" => {
-                Problem::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid-query", f.message)
-                    .field(f.field)
+            ServiceError::Invalid(f) if f.path == "model" || f.path == "response" => {
+                Problem::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid-query", f.reason)
+                    .field(f.path)
             }
             other => other.into(),
         })?;

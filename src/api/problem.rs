@@ -42,7 +42,7 @@ impl Problem {
             "invalid-field",
             e.to_string(),
         )
-        .field(e.field.clone())
+        .field(e.path.clone())
     }
 
     pub fn not_found(what: impl Into<String>) -> Problem {

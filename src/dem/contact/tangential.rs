@@ -283,16 +283,20 @@ mod tests {
         let v = Vec3::new(1e-3, 0.0, 0.0);
         let mut h = Vec3::ZERO;
         let mut f = Vec3::ZERO;
-        let t_end = 10.0 * tau;
-        for _ in 0..(t_end / dt) as usize {
+        let steps = (10.0 * tau / dt) as i32;
+        for _ in 0..steps {
             f = m.apply(&mut h, n, v, dt, k, 0.0, 10.0).unwrap();
         }
         let steady = k * v.x * tau;
-        // the discrete recursion's fixed point: k v dt / (1 - exp(-dt/tau))
-        let discrete = k * v.x * dt / (1.0 - (-dt / tau).exp());
+        // the recursion F <- q F - k v dt (q = exp(-dt/tau)) from 0 gives
+        // -k v dt (1 - q^n)/(1 - q); its fixed point k v dt/(1 - q) is k v tau + O(dt)
+        let q = (-dt / tau).exp();
+        let discrete = k * v.x * dt / (1.0 - q);
+        let exact = -discrete * (1.0 - q.powi(steps));
+        assert!((f.x - exact).abs() < 1e-9 * steady, "{} vs {exact}", f.x);
         assert!(
-            (f.x + discrete).abs() < 1e-6 * steady,
-            "{} vs {discrete}",
+            (f.x + steady).abs() < dt / tau * steady,
+            "{} vs -{steady}",
             f.x
         );
         assert!(

@@ -84,8 +84,12 @@ pub fn build(data: &DataFile, spec: &BedSpec) -> Result<(Simulation, TimeStep), 
         }
         particles.push(p);
     }
-    let ts = TimeStep::rayleigh([(&paste, rmin)], spec.time_step_fraction)
-        .ok_or_else(|| SimError::Invalid("time_step_fraction: gives no time step".into()))?;
+    let ts = TimeStep::rayleigh([(&paste, rmin)], spec.time_step_fraction).ok_or_else(|| {
+        SimError::Invalid(crate::error::FieldError::new(
+            "time_step_fraction",
+            "gives no time step",
+        ))
+    })?;
     let plane = |point: [f64; 3], normal: [f64; 3], material: &str| Wall {
         shape: WallShape::Plane { point, normal },
         material: material.into(),

@@ -14,6 +14,7 @@ pub mod rib_drop;
 use super::contact::ContactModelSpec;
 use super::materials::MaterialSet;
 use super::world::{RunControl, SimError, Simulation};
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -327,8 +328,9 @@ impl MaterialSetRef {
                 p.model = None;
             }
         }
-        set.validate()
-            .map_err(|e| ScenarioError::Invalid(format!("material_set.{e}")))?;
+        set.validate().map_err(|e| {
+            ScenarioError::Invalid(FieldError::from_text(&e.to_string()).under("material_set"))
+        })?;
         Ok(set)
     }
 }
@@ -347,9 +349,9 @@ pub enum ScenarioError {
     /// Malformed JSON or an unknown/mistyped field (serde's message names it).
     #[error("spec: {0}")]
     Parse(String),
-    /// `field: reason`.
+    /// A value out of range or inconsistent, with its path.
     #[error("{0}")]
-    Invalid(String),
+    Invalid(FieldError),
     #[error(transparent)]
     Sim(#[from] SimError),
 }
@@ -373,16 +375,27 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
 
 impl ScenarioError {
     /// `field: reason`, unless the reason already names the field (or a
-    /// field under it: `ribs.strip_depth_mm: ...`).
+    /// field under it: `ribs.strip_depth_mm: ...`), whose path is then kept.
     pub fn field(field: &str, reason: impl std::fmt::Display) -> Self {
         let reason = reason.to_string();
         let named = reason
             .strip_prefix(field)
             .is_some_and(|rest| rest.starts_with(':') || rest.starts_with('.'));
         if named {
-            ScenarioError::Invalid(reason)
-        } else {
-            ScenarioError::Invalid(format!("{field}: {reason}"))
+            let e = FieldError::from_text(&reason);
+            if e.path.starts_with(field) {
+                return ScenarioError::Invalid(e);
+            }
+        }
+        ScenarioError::Invalid(FieldError::new(field, reason))
+    }
+
+    /// The path and reason of a value error (none for a parse error, whose
+    /// text is serde's).
+    pub fn field_error(&self) -> Option<&FieldError> {
+        match self {
+            ScenarioError::Invalid(e) | ScenarioError::Sim(SimError::Invalid(e)) => Some(e),
+            _ => None,
         }
     }
 }

@@ -158,8 +158,9 @@ impl RibDropSpec {
     /// z = 0, centred on the origin): what `surface: mesh` simulates and what
     /// `remora geometry` exports to STL.
     pub fn tape_mesh(&self) -> Result<TriMesh, ScenarioError> {
-        ribbed_window(&self.rib_spec(), self.window())
-            .map_err(|e| ScenarioError::Invalid(e.to_string()))
+        ribbed_window(&self.rib_spec(), self.window()).map_err(|e| {
+            ScenarioError::Invalid(crate::error::FieldError::from_text(&e.to_string()))
+        })
     }
 
     /// The paste set-up this spec asks for (material set, paste, substrate, time step, count).

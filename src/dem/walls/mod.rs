@@ -18,6 +18,7 @@ pub mod ribbed;
 pub mod stl;
 
 use super::vec3::Vec3;
+use crate::error::FieldError;
 pub use motion::{Mat3, Pose, Rotation};
 use serde::{Deserialize, Serialize};
 
@@ -252,24 +253,26 @@ fn tangent_axes(n: Vec3) -> (Vec3, Vec3) {
     (u, n.cross(u))
 }
 
-fn unit(a: [f64; 3], field: &str) -> Result<Vec3, String> {
+fn unit(a: [f64; 3], field: &str) -> Result<Vec3, FieldError> {
     let n = Vec3::from_array(a);
     if !(n.is_finite() && n.norm() > 0.0) {
-        return Err(format!("{field}: must be a non-zero finite vector"));
+        return Err(FieldError::new(field, "must be a non-zero finite vector"));
     }
     Ok(n.normalized())
 }
 
-fn finite(a: [f64; 3], field: &str) -> Result<Vec3, String> {
+fn finite(a: [f64; 3], field: &str) -> Result<Vec3, FieldError> {
     let v = Vec3::from_array(a);
     if !v.is_finite() {
-        return Err(format!("{field}: must be finite"));
+        return Err(FieldError::new(field, "must be finite"));
     }
     Ok(v)
 }
 
 impl WallState {
-    pub fn new(w: &Wall, material: u16) -> Result<Self, String> {
+    /// The wall prepared; a bad shape or motion is refused with its path
+    /// (`shape.radius`, `rotation.axis`, relative to the wall).
+    pub fn new(w: &Wall, material: u16) -> Result<Self, FieldError> {
         let geometry = match &w.shape {
             WallShape::Plane { point, normal } => Geometry::Plane {
                 point: finite(*point, "shape.point")?,
@@ -277,7 +280,10 @@ impl WallState {
             },
             WallShape::Sphere { center, radius } => {
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err("shape.radius: must be a finite number > 0".into());
+                    return Err(FieldError::new(
+                        "shape.radius",
+                        "must be a finite number > 0",
+                    ));
                 }
                 Geometry::Sphere {
                     center: finite(*center, "shape.center")?,
@@ -291,10 +297,16 @@ impl WallState {
                 height,
             } => {
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err("shape.radius: must be a finite number > 0".into());
+                    return Err(FieldError::new(
+                        "shape.radius",
+                        "must be a finite number > 0",
+                    ));
                 }
                 if !(height.is_finite() && *height > 0.0) {
-                    return Err("shape.height: must be a finite number > 0".into());
+                    return Err(FieldError::new(
+                        "shape.height",
+                        "must be a finite number > 0",
+                    ));
                 }
                 Geometry::Tube {
                     base: finite(*base, "shape.base")?,
@@ -309,11 +321,14 @@ impl WallState {
                 smooth_fold_deg,
             } => {
                 if !(smooth_fold_deg.is_finite() && *smooth_fold_deg >= 0.0) {
-                    return Err("shape.smooth_fold_deg: must be a finite number >= 0".into());
+                    return Err(FieldError::new(
+                        "shape.smooth_fold_deg",
+                        "must be a finite number >= 0",
+                    ));
                 }
                 let v = vertices.iter().map(|&a| Vec3::from_array(a)).collect();
                 let m = mesh::TriMesh::new(v, triangles.clone())
-                    .map_err(|e| format!("shape.{e}"))?
+                    .map_err(|e| FieldError::from_text(&e.to_string()).under("shape"))?
                     .with_smooth_folds(*smooth_fold_deg);
                 Geometry::Mesh(std::sync::Arc::new(m))
             }
@@ -331,11 +346,17 @@ impl WallState {
                 let u0 = unit(*u_axis, "shape.u_axis")?;
                 let u = (u0 - n * u0.dot(n)).normalized();
                 if u.norm() == 0.0 {
-                    return Err("shape.u_axis: must not be parallel to the normal".into());
+                    return Err(FieldError::new(
+                        "shape.u_axis",
+                        "must not be parallel to the normal",
+                    ));
                 }
                 let [hu, hv] = *half_extents;
                 if !(hu.is_finite() && hv.is_finite() && hu > 0.0 && hv > 0.0) {
-                    return Err("shape.half_extents: must be finite numbers > 0".into());
+                    return Err(FieldError::new(
+                        "shape.half_extents",
+                        "must be finite numbers > 0",
+                    ));
                 }
                 Geometry::Rectangle {
                     center: finite(*center, "shape.center")?,
@@ -356,12 +377,18 @@ impl WallState {
                 },
                 _,
             ) => {
-                tape.validate().map_err(|e| format!("shape.tape.{e}"))?;
+                tape.validate()
+                    .map_err(|e| FieldError::from_text(&e.to_string()).under("shape.tape"))?;
                 let [l, wd] = match window_mm {
                     Some([a, b]) if a.is_finite() && b.is_finite() && *a > 0.0 && *b > 0.0 => {
                         [a.min(tape.tape_mm[0]), b.min(tape.tape_mm[1])]
                     }
-                    Some(_) => return Err("shape.window_mm: must be finite numbers > 0".into()),
+                    Some(_) => {
+                        return Err(FieldError::new(
+                            "shape.window_mm",
+                            "must be finite numbers > 0",
+                        ))
+                    }
                     None => tape.tape_mm,
                 };
                 let max_h = tape.strip_depth_mm + tape.rib_height_mm + tape.rounding_mm;
@@ -375,7 +402,8 @@ impl WallState {
             (_, g) => g,
         };
         if let Some(r) = &w.rotation {
-            r.validate().map_err(|e| format!("rotation.{e}"))?;
+            r.validate()
+                .map_err(|e| FieldError::from_text(&e).under("rotation"))?;
         }
         let velocity = finite(w.velocity, "velocity")?;
         Ok(WallState {

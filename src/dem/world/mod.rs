@@ -18,6 +18,7 @@ use super::neighbors::NeighborList;
 use super::particles::{Motion, Particles, PermuteScratch};
 use super::vec3::Vec3;
 use super::walls::{Wall, WallContactGeom, WallState, MAX_WALL_CONTACTS};
+use crate::error::FieldError;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -60,7 +61,7 @@ pub enum SimError {
     #[error(transparent)]
     Material(#[from] MaterialError),
     #[error("{0}")]
-    Invalid(String),
+    Invalid(FieldError),
 }
 
 /// Counters of the work done, for the manifest and benchmarks.
@@ -151,7 +152,7 @@ pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Re
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| SimError::Invalid(format!("threads: {e}")))?;
+        .map_err(|e| SimError::Invalid(FieldError::new("threads", e.to_string())))?;
     Ok(pool.install(f))
 }
 
@@ -178,20 +179,21 @@ impl Simulation {
         let mut wall_states = Vec::new();
         for (k, w) in walls.iter().enumerate() {
             let wm = materials.material_index(&w.material).map_err(|_| {
-                SimError::Invalid(format!(
-                    "walls[{k}].material: unknown material `{}`",
-                    w.material
+                SimError::Invalid(FieldError::new(
+                    format!("walls[{k}].material"),
+                    format!("unknown material `{}`", w.material),
                 ))
             })?;
             wall_states.push(
                 WallState::new(w, wm as u16)
-                    .map_err(|e| SimError::Invalid(format!("walls[{k}].{e}")))?,
+                    .map_err(|e| SimError::Invalid(e.under(&format!("walls[{k}]"))))?,
             );
         }
         for (k, (p, r)) in particles.pos.iter().zip(&particles.radius).enumerate() {
             if !(p.is_finite() && r.is_finite() && *r > 0.0) {
-                return Err(SimError::Invalid(format!(
-                    "particles[{k}]: position and radius must be finite, radius > 0"
+                return Err(SimError::Invalid(FieldError::new(
+                    format!("particles[{k}]"),
+                    "position and radius must be finite, radius > 0",
                 )));
             }
         }
@@ -238,16 +240,20 @@ impl Simulation {
                     .material_index(name)
                     .map(|k| k as u16)
                     .map_err(|_| {
-                        SimError::Invalid(format!(
-                            "state: material `{name}` is not in the material set"
+                        SimError::Invalid(FieldError::new(
+                            "state",
+                            format!("material `{name}` is not in the material set"),
                         ))
                     })
             })
             .collect::<Result<Vec<u16>, _>>()?;
         let remap = |k: u16| -> Result<u16, SimError> {
-            map.get(k as usize)
-                .copied()
-                .ok_or_else(|| SimError::Invalid(format!("state: material index {k} has no name")))
+            map.get(k as usize).copied().ok_or_else(|| {
+                SimError::Invalid(FieldError::new(
+                    "state",
+                    format!("material index {k} has no name"),
+                ))
+            })
         };
         for m in &mut state.particles.material {
             *m = remap(*m)?;
@@ -265,9 +271,10 @@ impl Simulation {
             && state.wc_out.len() == state.wc_hist.len()
             && state.wall_ref.len() == state.walls.len();
         if !consistent {
-            return Err(SimError::Invalid(
-                "state: its particle, pair and wall tables do not match (a damaged file?)".into(),
-            ));
+            return Err(SimError::Invalid(FieldError::new(
+                "state",
+                "its particle, pair and wall tables do not match (a damaged file?)",
+            )));
         }
         let (skin, reach) = (state.nl.skin, state.nl.reach);
         let mut sim = Self::assemble(materials, config, state)?;
@@ -302,9 +309,10 @@ impl Simulation {
     fn check(materials: &MaterialSet, config: &SimConfig) -> Result<(), SimError> {
         materials.validate()?;
         if !(config.dt.is_finite() && config.dt > 0.0) {
-            return Err(SimError::Invalid(
-                "time step must be a finite number > 0".into(),
-            ));
+            return Err(SimError::Invalid(FieldError::new(
+                "time_step",
+                "must be a finite number > 0",
+            )));
         }
         Ok(())
     }
