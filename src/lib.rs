@@ -14,5 +14,6 @@ pub mod dem;
 pub mod doe;
 pub mod error;
 pub mod jobs;
+pub mod status;
 pub mod store;
 pub mod study;

@@ -1,6 +1,7 @@
 //! The queue's invariants at the store level: atomic claims, lease fencing
 //! (a worker that lost its lease writes nothing), one result per job, the retry limit.
 
+use remora::status::Status;
 use remora::store::{NewJob, Store};
 
 fn job(id: &str, max_attempts: i64) -> NewJob {
@@ -67,7 +68,10 @@ fn a_worker_that_lost_its_lease_writes_nothing_and_each_job_has_one_result() {
             .unwrap());
         assert_eq!(s.results_count().await.unwrap(), 1);
         assert_eq!(s.job_result("j1").await.unwrap().unwrap(), "{\"w\":2}");
-        assert_eq!(s.get_job("j1").await.unwrap().unwrap().state, "succeeded");
+        assert_eq!(
+            s.get_job("j1").await.unwrap().unwrap().state,
+            Status::Succeeded
+        );
     });
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -86,7 +90,14 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
             s.requeue_expired(3).await.unwrap();
             let a = s.get_job("a").await.unwrap().unwrap();
             assert_eq!((a.attempts, a.interruptions), (0, k));
-            assert_eq!(a.state, if k < 3 { "queued" } else { "failed" });
+            assert_eq!(
+                a.state,
+                if k < 3 {
+                    Status::Queued
+                } else {
+                    Status::Failed
+                }
+            );
             assert!(a.error.unwrap().contains("expired"));
         }
         // a failed job can be retried, with fresh attempts
@@ -99,15 +110,18 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
         s.complete("a", "w", "{}", "{}", 1.0, 0.1).await.unwrap();
         // a succeeded job is not retried, and is left as it is
         assert!(s.retry_job("a").await.unwrap().is_none());
-        assert_eq!(s.get_job("a").await.unwrap().unwrap().state, "succeeded");
+        assert_eq!(
+            s.get_job("a").await.unwrap().unwrap().state,
+            Status::Succeeded
+        );
         assert!(s.retry_job("nope").await.unwrap().is_none());
         // b: a retryable failure goes back to the queue, a final one fails it
         assert_eq!(s.claim("w", 10_000).await.unwrap().unwrap().id, "b");
         s.fail_attempt("b", "w", "panicked", true).await.unwrap();
-        assert_eq!(s.get_job("b").await.unwrap().unwrap().state, "queued");
+        assert_eq!(s.get_job("b").await.unwrap().unwrap().state, Status::Queued);
         s.claim("w", 10_000).await.unwrap().unwrap();
         s.fail_attempt("b", "w", "bad spec", false).await.unwrap();
-        assert_eq!(s.get_job("b").await.unwrap().unwrap().state, "failed");
+        assert_eq!(s.get_job("b").await.unwrap().unwrap().state, Status::Failed);
         // a cancelled running job cannot be completed
         s.insert_job(&job("c", 3), 100).await.unwrap();
         s.claim("w", 10_000).await.unwrap().unwrap();
@@ -116,7 +130,10 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
             Some("cancelled")
         );
         assert!(!s.complete("c", "w", "{}", "{}", 1.0, 0.1).await.unwrap());
-        assert_eq!(s.get_job("c").await.unwrap().unwrap().state, "cancelled");
+        assert_eq!(
+            s.get_job("c").await.unwrap().unwrap().state,
+            Status::Cancelled
+        );
         // the queue limit
         assert!(!s.insert_job(&job("d", 3), 0).await.unwrap());
         assert_eq!(s.integrity_check().await.unwrap(), "ok");

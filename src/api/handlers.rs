@@ -285,21 +285,20 @@ fn paged(path: &str, items: Value, p: &Page, total: i64, extra: &str) -> Value {
 }
 
 /// The `status` query parameter, checked.
-fn status_param(q: &HashMap<String, String>) -> Result<Option<&str>, Problem> {
-    let status = q.get("status").map(String::as_str);
-    if let Some(s) = status {
-        if !["queued", "running", "succeeded", "failed", "cancelled"].contains(&s) {
-            return Err(Problem::new(
+fn status_param(q: &HashMap<String, String>) -> Result<Option<crate::status::Status>, Problem> {
+    match q.get("status") {
+        None => Ok(None),
+        Some(s) => s.parse().map(Some).map_err(|_| {
+            Problem::new(
                 StatusCode::BAD_REQUEST,
                 "invalid-query",
                 format!(
                     "`status` must be queued, running, succeeded, failed or cancelled (got `{s}`)"
                 ),
             )
-            .field("status"));
-        }
+            .field("status")
+        }),
     }
-    Ok(status)
 }
 
 /// Percent-encodes a query value (RFC 3986 unreserved characters kept).
@@ -547,7 +546,7 @@ pub async fn events(
         }
         loop {
             let v = s.st.svc.get_study(&s.id).await.ok()?;
-            let terminal = matches!(v.status.as_str(), "succeeded" | "failed" | "cancelled");
+            let terminal = v.status.is_terminal();
             let runs: Vec<Value> = v
                 .runs
                 .as_deref()

@@ -103,7 +103,7 @@ pub async fn render(st: &AppState) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "# HELP remora_jobs Jobs by state.");
     let _ = writeln!(out, "# TYPE remora_jobs gauge");
-    let mut by: BTreeMap<String, i64> = ["queued", "running", "succeeded", "failed", "cancelled"]
+    let mut by: BTreeMap<String, i64> = crate::status::Status::ALL
         .iter()
         .map(|s| (s.to_string(), 0))
         .collect();

@@ -12,6 +12,7 @@ use super::serve::{db_url, runtime, QueueArgs};
 use super::Exit;
 use crate::jobs::service::{study_status, RunOut, StudyOut};
 use crate::jobs::{Service, ServiceError};
+use crate::status::Status;
 use crate::store::Store;
 use crate::study::{ResponseAnalysis, StudySpec};
 use anyhow::{anyhow, bail, Context, Result};
@@ -192,16 +193,16 @@ async fn pick_study(store: &Store, id: Option<&str>, db: &str) -> Result<String>
     let mut unfinished = Vec::new();
     for r in &rows {
         let runs = store.study_runs(&r.id).await?;
-        let states: Vec<&str> = runs.iter().map(|r| r.state.as_str()).collect();
+        let states: Vec<Status> = runs.iter().map(|r| r.state).collect();
         let status = study_status(r.cancelled, &states);
         let confirmed = match &r.confirmation_job_id {
             Some(j) => store
                 .get_job(j)
                 .await?
-                .is_some_and(|j| j.state == "succeeded"),
+                .is_some_and(|j| j.state == Status::Succeeded),
             None => false,
         };
-        if status != "succeeded" || !confirmed {
+        if status != Status::Succeeded || !confirmed {
             unfinished.push((r.id.clone(), r.name.clone(), status));
         }
     }
@@ -290,7 +291,10 @@ async fn steps(svc: &Arc<Service>, id: &str, db: &str, out: &mut Out) -> Result<
     out.text(&format!("Runs\n{csv}"));
     out.set("runs_csv", json!(csv));
     let runs = status.runs.as_deref().unwrap_or_default();
-    let done = runs.iter().filter(|r| r.status == "succeeded").count();
+    let done = runs
+        .iter()
+        .filter(|r| r.status == Status::Succeeded)
+        .count();
     if interrupted {
         svc.queue.release().await;
         return Err(exit(
@@ -302,13 +306,13 @@ async fn steps(svc: &Arc<Service>, id: &str, db: &str, out: &mut Out) -> Result<
             ),
         ));
     }
-    if status.status != "succeeded" {
+    if status.status != Status::Succeeded {
         let errs: Vec<String> = runs
             .iter()
             .filter_map(|r| {
                 r.error
                     .as_ref()
-                    .filter(|_| r.status != "succeeded")
+                    .filter(|_| r.status != Status::Succeeded)
                     .map(|e| format!("run std {}: {e}", r.std_order))
             })
             .collect();
@@ -448,7 +452,7 @@ async fn follow(
     loop {
         let s = svc.get_study(id).await?;
         let runs = s.runs.as_deref().unwrap_or_default();
-        let finished = |r: &&RunOut| matches!(r.status.as_str(), "succeeded" | "failed");
+        let finished = |r: &&RunOut| matches!(r.status, Status::Succeeded | Status::Failed);
         for r in runs.iter().filter(finished) {
             if printed.insert(r.id.clone()) {
                 let line = run_line(r, printed.len(), runs.len(), &s.responses);
@@ -467,7 +471,7 @@ async fn follow(
             s.counts.get("succeeded").copied().unwrap_or(0),
             runs.len()
         ));
-        if matches!(s.status.as_str(), "succeeded" | "failed" | "cancelled") {
+        if s.status.is_terminal() {
             bar.finish_and_clear();
             return Ok((s, false));
         }
@@ -489,7 +493,7 @@ async fn wait_job(svc: &Arc<Service>, jid: &str, json: bool) -> Result<bool, Ser
     tokio::pin!(stop);
     loop {
         let j = svc.get_job(jid).await?;
-        if !matches!(j.state.as_str(), "queued" | "running") {
+        if j.state.is_terminal() {
             bar.finish_and_clear();
             return Ok(false);
         }
@@ -534,8 +538,8 @@ fn run_line(r: &RunOut, k: usize, n: usize, responses: &[String]) -> String {
         .collect::<Vec<_>>()
         .join(", ");
     let head = format!("run {k:>2}/{n} (std {}): {factors}", r.std_order);
-    match (&r.results, r.status.as_str()) {
-        (Some(res), "succeeded") => {
+    match (&r.results, r.status) {
+        (Some(res), Status::Succeeded) => {
             let vals = responses
                 .iter()
                 .map(|name| {

@@ -5,6 +5,7 @@
 //! and queues one confirmation run there.
 
 use super::{JobKind, Queue, QueueConfig, SimulatePayload};
+use crate::status::Status;
 use crate::store::{self, JobRow, NewJob, NewRun, Store, StudyRow};
 use crate::study::{self, FieldError, SolutionView, StudySpec};
 use serde::Serialize;
@@ -65,7 +66,7 @@ pub struct RunOut {
     pub run_order: i64,
     pub block: i64,
     pub factors: BTreeMap<String, f64>,
-    pub status: String,
+    pub status: Status,
     pub progress: f64,
     pub attempts: i64,
     pub error: Option<String>,
@@ -79,8 +80,7 @@ pub struct RunOut {
 pub struct StudyOut {
     pub id: String,
     pub name: String,
-    /// queued | running | succeeded | failed | cancelled
-    pub status: String,
+    pub status: Status,
     pub progress: f64,
     pub created_ms: i64,
     pub counts: BTreeMap<String, usize>,
@@ -107,27 +107,27 @@ fn level(v: f64) -> String {
 }
 
 /// Status of a study from its runs' states.
-pub fn study_status(cancelled: bool, states: &[&str]) -> &'static str {
-    let n = |s: &str| states.iter().filter(|&&x| x == s).count();
+pub fn study_status(cancelled: bool, states: &[Status]) -> Status {
+    let n = |s: Status| states.iter().filter(|&&x| x == s).count();
     let (q, r, ok, f, c) = (
-        n("queued"),
-        n("running"),
-        n("succeeded"),
-        n("failed"),
-        n("cancelled"),
+        n(Status::Queued),
+        n(Status::Running),
+        n(Status::Succeeded),
+        n(Status::Failed),
+        n(Status::Cancelled),
     );
     // a study whose every run succeeded stays succeeded: cancelling it after
     // the fact must not lock its results away
     if states.is_empty() || ok == states.len() {
-        "succeeded"
+        Status::Succeeded
     } else if cancelled || (c > 0 && q + r == 0 && f == 0) {
-        "cancelled"
+        Status::Cancelled
     } else if q + r == 0 && f > 0 {
-        "failed"
+        Status::Failed
     } else if r == 0 && ok + f + c == 0 {
-        "queued"
+        Status::Queued
     } else {
-        "running"
+        Status::Running
     }
 }
 
@@ -261,9 +261,9 @@ impl Service {
 
     fn view(&self, row: &StudyRow, runs: &[store::RunView], with_runs: bool) -> Result<StudyOut> {
         let spec: StudySpec = parse_json(&row.spec)?;
-        let states: Vec<&str> = runs.iter().map(|r| r.state.as_str()).collect();
+        let states: Vec<Status> = runs.iter().map(|r| r.state).collect();
         let mut counts = BTreeMap::new();
-        for s in ["queued", "running", "succeeded", "failed", "cancelled"] {
+        for s in Status::ALL {
             counts.insert(s.to_string(), states.iter().filter(|&&x| x == s).count());
         }
         let progress = if runs.is_empty() {
@@ -271,7 +271,7 @@ impl Service {
         } else {
             runs.iter()
                 .map(|r| {
-                    if r.state == "succeeded" {
+                    if r.state == Status::Succeeded {
                         1.0
                     } else {
                         r.progress
@@ -289,8 +289,8 @@ impl Service {
                     run_order: r.run_order,
                     block: r.block,
                     factors: parse_json(&r.factors)?,
-                    status: r.state.clone(),
-                    progress: if r.state == "succeeded" {
+                    status: r.state,
+                    progress: if r.state == Status::Succeeded {
                         1.0
                     } else {
                         r.progress
@@ -311,7 +311,7 @@ impl Service {
         Ok(StudyOut {
             id: row.id.clone(),
             name: row.name.clone(),
-            status: study_status(row.cancelled, &states).into(),
+            status: study_status(row.cancelled, &states),
             progress,
             created_ms: row.created_ms,
             counts,
@@ -348,7 +348,7 @@ impl Service {
         &self,
         limit: i64,
         offset: i64,
-        status: Option<&str>,
+        status: Option<Status>,
         name: Option<&str>,
     ) -> Result<(Vec<StudyOut>, i64)> {
         if status.is_none() && name.is_none() {
@@ -500,10 +500,10 @@ impl Service {
     )> {
         let row = self.study_row(id).await?;
         let runs = self.store.study_runs(id).await?;
-        let states: Vec<&str> = runs.iter().map(|r| r.state.as_str()).collect();
+        let states: Vec<Status> = runs.iter().map(|r| r.state).collect();
         let status = study_status(row.cancelled, &states);
-        if status != "succeeded" {
-            let done = states.iter().filter(|&&s| s == "succeeded").count();
+        if status != Status::Succeeded {
+            let done = states.iter().filter(|&&s| s == Status::Succeeded).count();
             return Err(ServiceError::Conflict(format!(
                 "study {id} is {status} ({done} of {} runs succeeded); the analysis needs every run",
                 runs.len()
@@ -609,7 +609,7 @@ impl Service {
         let spec: StudySpec = parse_json(&row.spec)?;
         let mut design: crate::doe::Design = parse_json(&row.design)?;
         let mut results = BTreeMap::new();
-        for r in runs.iter().filter(|r| r.state == "succeeded") {
+        for r in runs.iter().filter(|r| r.state == Status::Succeeded) {
             let s: BTreeMap<String, f64> = parse_json(r.scalars.as_deref().unwrap_or("{}"))?;
             results.insert(r.std_order as usize, s);
         }
@@ -711,10 +711,10 @@ impl Service {
             "status": job.state,
             "factors": names.iter().cloned().zip(point.iter().copied()).collect::<BTreeMap<_, _>>(),
         });
-        if job.state == "failed" {
+        if job.state == Status::Failed {
             c["error"] = serde_json::to_value(&job.error).unwrap_or_default();
         }
-        if job.state == "succeeded" {
+        if job.state == Status::Succeeded {
             let scalars: BTreeMap<String, f64> = match self.store.job_result(jid).await? {
                 Some(r) => parse_json::<Value>(&r)?
                     .get("scalars")

@@ -8,6 +8,7 @@
 //! `running` (under this worker's lease) to `succeeded`, and `results` has the
 //! job id as primary key, so a result is written at most once.
 
+use crate::status::Status;
 use serde::Serialize;
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{Row, SqlitePool};
@@ -81,7 +82,7 @@ pub struct JobRow {
     #[serde(skip)]
     pub payload: String,
     pub study_id: Option<String>,
-    pub state: String,
+    pub state: Status,
     pub attempts: i64,
     pub max_attempts: i64,
     /// Times the process running it stopped (uncounted in `attempts`).
@@ -107,7 +108,7 @@ fn job_row(r: &sqlx::sqlite::SqliteRow) -> JobRow {
         kind: r.get("kind"),
         payload: r.get("payload"),
         study_id: r.get("study_id"),
-        state: r.get("state"),
+        state: Status::stored(r.get("state")),
         attempts: r.get("attempts"),
         max_attempts: r.get("max_attempts"),
         interruptions: r.get("interruptions"),
@@ -180,7 +181,7 @@ pub struct RunView {
     pub block: i64,
     pub factors: String,
     pub job_id: String,
-    pub state: String,
+    pub state: Status,
     pub progress: f64,
     pub attempts: i64,
     pub error: Option<String>,
@@ -691,7 +692,7 @@ impl Store {
                 block: r.get("block"),
                 factors: r.get("factors"),
                 job_id: r.get("job_id"),
-                state: r.get("state"),
+                state: Status::stored(r.get("state")),
                 progress: r.get("progress"),
                 attempts: r.get("attempts"),
                 error: r.get("error"),
@@ -710,11 +711,12 @@ impl Store {
 
     pub async fn list_jobs(
         &self,
-        state: Option<&str>,
+        state: Option<Status>,
         study: Option<&str>,
         limit: i64,
         offset: i64,
     ) -> Result<(Vec<JobRow>, i64)> {
+        let state = state.map(Status::as_str);
         let filter = "WHERE (?1 IS NULL OR state = ?1) AND (?2 IS NULL OR study_id = ?2)";
         let rows = sqlx::query(&format!(
             "SELECT {JOB_COLS} FROM jobs {filter} ORDER BY created_ms, rowid LIMIT ?3 OFFSET ?4"
