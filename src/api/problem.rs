@@ -70,18 +70,52 @@ impl From<ServiceError> for Problem {
             ServiceError::Busy(m) => {
                 Problem::new(StatusCode::TOO_MANY_REQUESTS, "queue-full", m.clone())
             }
+            // the database's and the server's own error text stay in the
+            // server's log: they can name tables, files and queries
             ServiceError::Db(err) => {
                 tracing::error!("database: {err}");
                 Problem::new(
                     StatusCode::SERVICE_UNAVAILABLE,
                     "storage",
-                    format!("storage error: {err}"),
+                    "the database could not complete the request (the cause is in the server's log)",
                 )
             }
             ServiceError::Internal(m) => {
                 tracing::error!("internal: {m}");
-                Problem::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", m.clone())
+                Problem::new(
+                    StatusCode::INTERNAL_SERVER_ERROR,
+                    "internal",
+                    "an internal error (the cause is in the server's log)",
+                )
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn storage_and_internal_errors_keep_their_text_out_of_the_answer() {
+        let db = Problem::from(ServiceError::Db(sqlx::Error::Protocol(
+            "no such table: jobs_secret at /srv/remora.db".into(),
+        )));
+        assert_eq!(db.status, 503);
+        assert!(
+            !db.detail.contains("jobs_secret") && !db.detail.contains("/srv"),
+            "{}",
+            db.detail
+        );
+        let internal = Problem::from(ServiceError::Internal("stored JSON: line 3".into()));
+        assert_eq!(internal.status, 500);
+        assert!(
+            !internal.detail.contains("stored JSON"),
+            "{}",
+            internal.detail
+        );
+        // a client's own mistake is still explained to it
+        let bad = Problem::from(ServiceError::Conflict("run 3 is running".into()));
+        assert!(bad.detail.contains("run 3"));
     }
 }
