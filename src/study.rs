@@ -343,8 +343,7 @@ impl StudySpec {
             let mut scenario = template.clone();
             let mut values = BTreeMap::new();
             for (i, (sf, &v)) in self.factors.iter().zip(&run.actual).enumerate() {
-                set_path(&mut scenario, &sf.parameter)
-                    .map(|slot| *slot = number(v))
+                set_number(&mut scenario, &sf.parameter, v)
                     .map_err(|m| FieldError::new(format!("factors[{i}].parameter"), m))?;
                 values.insert(factors[i].name.clone(), v);
             }
@@ -547,6 +546,15 @@ fn parse_alpha(s: &str) -> Result<(doe::design::CcdVariant, Option<f64>), String
     })
 }
 
+/// Writes the number `v` at the dotted `path` of a JSON spec (objects made
+/// on the way; a whole number as an integer, so integer parameters take it):
+/// the one patcher behind study factors and `simulate --sweep`. Refuses to
+/// replace a value that is not a number.
+pub fn set_number(root: &mut Value, path: &str, v: f64) -> Result<(), String> {
+    *set_path(root, path)? = number(v);
+    Ok(())
+}
+
 /// A level as JSON: a whole number as an integer (so integer parameters such
 /// as `series_points` take it), anything else as a float.
 fn number(v: f64) -> Value {
@@ -566,7 +574,7 @@ fn set_path<'a>(root: &'a mut Value, path: &str) -> Result<&'a mut Value, String
     for (k, seg) in segs.iter().enumerate() {
         let Some(obj) = cur.as_object_mut() else {
             return Err(format!(
-                "`{}` is not an object in the scenario template",
+                "`{}` is not an object in the spec",
                 segs[..k].join(".")
             ));
         };
@@ -580,7 +588,7 @@ fn set_path<'a>(root: &'a mut Value, path: &str) -> Result<&'a mut Value, String
         });
         if last && !(slot.is_number() || slot.is_null()) {
             return Err(format!(
-                "`{path}` holds {} in the scenario template, not a number",
+                "`{path}` holds {} in the spec, not a number",
                 kind_of(slot)
             ));
         }
@@ -1011,8 +1019,7 @@ impl SolutionView {
 pub fn scenario_at(spec: &StudySpec, actual: &[f64]) -> Result<Value, FieldError> {
     let mut t = spec.template()?;
     for (i, (sf, &v)) in spec.factors.iter().zip(actual).enumerate() {
-        set_path(&mut t, &sf.parameter)
-            .map(|slot| *slot = number(v))
+        set_number(&mut t, &sf.parameter, v)
             .map_err(|m| FieldError::new(format!("factors[{i}].parameter"), m))?;
     }
     spec.check_point(&t, actual)?;

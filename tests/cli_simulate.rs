@@ -588,3 +588,45 @@ fn a_saved_settled_bed_continues_bit_for_bit_and_serves_branches() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--save-state"));
 }
+
+#[test]
+fn a_sweep_writes_whole_numbers_as_integers_and_refuses_a_non_numeric_key() {
+    // series_points takes whole numbers: the sweep's patcher writes 40, not 40.0
+    let spec = write_spec(
+        "sweep-int.json",
+        r#"{"kind":"pulloff","geometry":"sphere_pair","speed_m_s":1e-4}"#,
+    );
+    let out = remora()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--json",
+            "--threads",
+            "1",
+        ])
+        .args(["--sweep", "series_points=40,60"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["results"][1]["manifest"]["spec"]["series_points"], 60);
+    let out = remora()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--sweep",
+            "substrate=1,2",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("`substrate` holds a string in the spec, not a number"),
+        "{err}"
+    );
+}

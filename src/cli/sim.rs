@@ -93,20 +93,7 @@ fn sweep_specs(
     let mut specs = Vec::new();
     for &x in &values {
         let mut v = base.clone();
-        let mut node = &mut v;
-        let parts: Vec<&str> = key.split('.').collect();
-        for (k, part) in parts.iter().enumerate() {
-            let Some(obj) = node.as_object_mut() else {
-                bail!("--sweep: `{key}`: `{part}` is not inside an object");
-            };
-            if k + 1 == parts.len() {
-                obj.insert(part.to_string(), serde_json::json!(x));
-                break;
-            }
-            node = obj
-                .entry(part.to_string())
-                .or_insert_with(|| serde_json::json!({}));
-        }
+        crate::study::set_number(&mut v, key, x).map_err(|e| anyhow::anyhow!("--sweep: {e}"))?;
         let spec = ScenarioSpec::from_json(&v.to_string())
             .map_err(|e| anyhow::anyhow!("--sweep {key}={x}: {e}"))?;
         specs.push(spec);
