@@ -186,6 +186,10 @@ pub struct Point {
     pub factors: BTreeMap<String, f64>,
     /// The template with the values written in (validated).
     pub scenario: Value,
+    /// The same, parsed: what the point runs.
+    pub spec: ScenarioSpec,
+    /// Particles it will simulate (for per-job limits), when the spec tells.
+    pub particles: Option<u64>,
 }
 
 /// A validated study: its design and points.
@@ -347,12 +351,14 @@ impl StudySpec {
                     .map_err(|m| FieldError::new(format!("factors[{i}].parameter"), m))?;
                 values.insert(factors[i].name.clone(), v);
             }
-            self.check_point(&scenario, &run.actual)?;
+            let spec = self.check_point(&scenario, &run.actual)?;
             points.push(Point {
                 std_order: run.std_order,
                 run_order: run.run_order,
                 block: run.block,
                 factors: values,
+                particles: spec.particle_count(),
+                spec,
                 scenario,
             });
         }
@@ -455,9 +461,10 @@ impl StudySpec {
         Ok(t)
     }
 
-    fn check_point(&self, scenario: &Value, levels: &[f64]) -> Result<(), FieldError> {
-        let err = match scenario_from_value(scenario).and_then(|s| s.validate()) {
-            Ok(()) => return Ok(()),
+    /// The point's scenario parsed and validated, or the factor it went wrong on.
+    fn check_point(&self, scenario: &Value, levels: &[f64]) -> Result<ScenarioSpec, FieldError> {
+        let err = match scenario_from_value(scenario) {
+            Ok(s) => return Ok(s),
             Err(e) => e,
         };
         let msg = err.to_string();
@@ -1015,15 +1022,16 @@ impl SolutionView {
     }
 }
 
-/// The template with the factor values of a point (in actual units) written in.
-pub fn scenario_at(spec: &StudySpec, actual: &[f64]) -> Result<Value, FieldError> {
+/// The template with the factor values of a point (in actual units) written
+/// in, and the same parsed.
+pub fn scenario_at(spec: &StudySpec, actual: &[f64]) -> Result<(Value, ScenarioSpec), FieldError> {
     let mut t = spec.template()?;
     for (i, (sf, &v)) in spec.factors.iter().zip(actual).enumerate() {
         set_number(&mut t, &sf.parameter, v)
             .map_err(|m| FieldError::new(format!("factors[{i}].parameter"), m))?;
     }
-    spec.check_point(&t, actual)?;
-    Ok(t)
+    let parsed = spec.check_point(&t, actual)?;
+    Ok((t, parsed))
 }
 
 #[cfg(test)]

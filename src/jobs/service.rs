@@ -157,10 +157,8 @@ impl Service {
         svc
     }
 
-    fn check_particles(&self, field: &str, scenario: &Value) -> Result<Option<i64>> {
-        let spec = study::scenario_from_value(scenario)
-            .map_err(|e| study::scenario_field_error(field, &e))?;
-        let n = study::estimated_particles(&spec);
+    /// The per-job particle limit, for a scenario of `n` particles.
+    fn check_particles(&self, field: &str, n: Option<u64>) -> Result<Option<i64>> {
         if let Some(n) = n {
             if n > self.queue.cfg.max_particles {
                 return Err(FieldError::new(
@@ -200,7 +198,8 @@ impl Service {
         let id = uuid::Uuid::new_v4().to_string();
         let mut runs = Vec::with_capacity(plan.points.len());
         for p in plan.points {
-            let particles = self.check_particles("scenario", &p.scenario)?;
+            // the plan parsed and counted every point already
+            let particles = self.check_particles("scenario", p.particles)?;
             runs.push(NewRun {
                 id: uuid::Uuid::new_v4().to_string(),
                 std_order: p.std_order as i64,
@@ -235,9 +234,9 @@ impl Service {
 
     /// Validates and queues one scenario. Returns the job id.
     pub async fn create_simulation(&self, scenario: Value) -> Result<String> {
-        let particles = self.check_particles("scenario", &scenario)?;
         let spec = study::scenario_from_value(&scenario)
             .map_err(|e| study::scenario_field_error("scenario", &e))?;
+        let particles = self.check_particles("scenario", study::estimated_particles(&spec))?;
         let canonical =
             serde_json::to_value(&spec).map_err(|e| ServiceError::Internal(e.to_string()))?;
         let job = self.new_job(canonical, None, particles);
@@ -763,8 +762,8 @@ impl Service {
         .await
         .map_err(|e| ServiceError::Internal(e.to_string()))?;
         let Some(point) = best else { return Ok(()) };
-        let scenario = study::scenario_at(&spec, &point)?;
-        let particles = self.check_particles("scenario", &scenario)?;
+        let (scenario, parsed) = study::scenario_at(&spec, &point)?;
+        let particles = self.check_particles("scenario", parsed.particle_count())?;
         let job = self.new_job(scenario, Some(id), particles);
         let point_json = serde_json::to_string(&point).unwrap_or_default();
         if self
