@@ -199,8 +199,9 @@ impl BulkDensitySpec {
         let spec = self.as_run();
         let (sim, outcome) = super::settled_bed(
             control,
-            &super::ScenarioSpec::BulkDensity(self.clone()),
-            &serde_json::to_value(&spec).unwrap_or(serde_json::Value::Null),
+            "bulk_density",
+            super::BULK_BRANCH,
+            &spec,
             set,
             config,
             |set, config| Simulation::new(set, particles, &walls, config),

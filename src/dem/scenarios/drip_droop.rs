@@ -13,9 +13,7 @@ use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
 use super::paste::Paste;
 use super::protocol::{lowest_z, settle, turn_hold, Press, SteadyStop};
-use super::{
-    finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, ScenarioSpec, SimResult,
-};
+use super::{finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -203,8 +201,9 @@ impl DripDroopSpec {
         let spec = self.as_run();
         let (mut sim, settled) = super::settled_bed(
             control,
-            &ScenarioSpec::DripDroop(self.clone()),
-            &serde_json::to_value(&spec).unwrap_or(serde_json::Value::Null),
+            "drip_droop",
+            super::TURN_BRANCH,
+            &spec,
             set,
             config,
             |set, config| Simulation::new(set, particles, &walls, config),

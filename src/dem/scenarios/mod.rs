@@ -200,66 +200,66 @@ impl ScenarioSpec {
     /// calibration candidate's physics); every other path must be as it was
     /// when the bed settled. Empty: the kind has no settled bed to save.
     pub fn branch_paths(&self) -> &'static [&'static str] {
-        branch_paths(self.kind(), self)
+        match self {
+            ScenarioSpec::Pulloff(p) if p.geometry == PulloffGeometry::Plates => PLATES_BRANCH,
+            ScenarioSpec::Pulloff(_) => &[],
+            ScenarioSpec::DripDroop(_) | ScenarioSpec::RibDrop(_) => TURN_BRANCH,
+            ScenarioSpec::BulkDensity(_) => BULK_BRANCH,
+        }
     }
 }
 
-/// See [`ScenarioSpec::branch_paths`].
-pub fn branch_paths(kind: &str, spec: &ScenarioSpec) -> &'static [&'static str] {
-    const TURN: &[&str] = &[
-        "material_set",
-        "contact_model",
-        "damping_integration",
-        "tilt_deg",
-        "tilt_duration_s",
-        "hold_s",
-        "map_cells",
-        "steady.full_hold",
-        "press.to_mm",
-        "press.speed_m_s",
-        "press.hold_s",
-        "press.lift_speed_m_s",
-        "fidelity",
-    ];
-    const PLATES: &[&str] = &[
-        "material_set",
-        "contact_model",
-        "damping_integration",
-        "layer_mm",
-        "press_speed_m_s",
-        "speed_m_s",
-        "pull_mm",
-        "series_points",
-    ];
-    const BULK: &[&str] = &["material_set", "contact_model", "damping_integration"];
-    match (kind, spec) {
-        ("pulloff", ScenarioSpec::Pulloff(p)) if p.geometry == PulloffGeometry::Plates => PLATES,
-        ("drip_droop", _) | ("rib_drop", _) => TURN,
-        ("bulk_density", _) => BULK,
-        _ => &[],
-    }
-}
+/// What a branch of a settle → (press) → turn → hold bed may change.
+pub(crate) const TURN_BRANCH: &[&str] = &[
+    "material_set",
+    "contact_model",
+    "damping_integration",
+    "tilt_deg",
+    "tilt_duration_s",
+    "hold_s",
+    "map_cells",
+    "steady.full_hold",
+    "press.to_mm",
+    "press.speed_m_s",
+    "press.hold_s",
+    "press.lift_speed_m_s",
+    "fidelity",
+];
+/// What a branch of a plates pull-off bed may change.
+pub(crate) const PLATES_BRANCH: &[&str] = &[
+    "material_set",
+    "contact_model",
+    "damping_integration",
+    "layer_mm",
+    "press_speed_m_s",
+    "speed_m_s",
+    "pull_mm",
+    "series_points",
+];
+/// What a branch of a bulk-density bed may change (only the physics it is
+/// measured under).
+pub(crate) const BULK_BRANCH: &[&str] = &["material_set", "contact_model", "damping_integration"];
 
 /// The simulation at the end of a paste scenario's settle. Either built by
 /// `build` and settled by `settle` (the settled bed then goes to
 /// `control.on_settled`), or continued from `control.from_state`, which must
-/// be a settled bed of this kind whose spec differs from `spec` (the spec as
-/// run, defaults filled in) only in the scenario's branch paths; it then runs
-/// under this spec's materials and settings.
+/// be a settled bed of `kind` whose spec differs from `spec` (the spec as run,
+/// defaults filled in) only in the `free` paths; it then runs under this
+/// spec's materials and settings.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn settled_bed(
     control: &mut RunControl,
-    scenario: &ScenarioSpec,
-    spec: &serde_json::Value,
+    kind: &str,
+    free: &[&str],
+    spec: &impl Serialize,
     set: MaterialSet,
     config: super::world::SimConfig,
     build: impl FnOnce(MaterialSet, super::world::SimConfig) -> Result<Simulation, SimError>,
     settle: impl FnOnce(&mut Simulation, &mut RunControl) -> super::world::RunOutcome,
 ) -> Result<(Simulation, super::world::RunOutcome), ScenarioError> {
     use super::checkpoint::{first_difference, Checkpoint, SETTLED};
-    let kind = scenario.kind();
+    let spec = &serde_json::to_value(spec).unwrap_or(serde_json::Value::Null);
     if let Some(cp) = control.from_state {
-        let free = scenario.branch_paths();
         if cp.kind != kind || cp.stage != SETTLED {
             return Err(ScenarioError::field(
                 "from_state",

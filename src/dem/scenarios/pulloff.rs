@@ -427,8 +427,9 @@ impl PulloffSpec {
         };
         let (mut sim, mut outcome) = super::settled_bed(
             control,
-            &super::ScenarioSpec::Pulloff(self.clone()),
-            &serde_json::to_value(&settled_spec).unwrap_or(serde_json::Value::Null),
+            "pulloff",
+            super::PLATES_BRANCH,
+            &settled_spec,
             set,
             config,
             |set, config| Simulation::new(set, particles, &walls, config),

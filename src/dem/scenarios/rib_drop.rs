@@ -17,10 +17,7 @@ use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
 use super::paste::Paste;
 use super::protocol::{settle, turn_hold, Press, SteadyStop};
-use super::{
-    finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, ScenarioSpec,
-    SimResult,
-};
+use super::{finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -288,8 +285,9 @@ impl RibDropSpec {
         let spec = self.as_run();
         let (mut sim, settled) = super::settled_bed(
             control,
-            &ScenarioSpec::RibDrop(self.clone()),
-            &serde_json::to_value(&spec).unwrap_or(serde_json::Value::Null),
+            "rib_drop",
+            super::TURN_BRANCH,
+            &spec,
             set,
             config,
             |set, config| Simulation::new(set, particles, &walls, config),

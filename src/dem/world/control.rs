@@ -24,7 +24,7 @@ pub struct RunControl<'a> {
     pub plan_end_s: f64,
     /// Start from this settled bed instead of placing and settling the paste
     /// (paste scenarios; the spec may differ only where a branch may, see
-    /// [`crate::dem::scenarios::branch_paths`]).
+    /// [`crate::dem::scenarios::ScenarioSpec::branch_paths`]).
     pub from_state: Option<&'a Checkpoint>,
     /// Handed the settled bed of a paste scenario, before its protocol goes on.
     pub on_settled: Option<&'a mut (dyn FnMut(&Checkpoint) + Send)>,
