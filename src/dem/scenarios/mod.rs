@@ -378,13 +378,15 @@ impl ScenarioError {
     /// field under it: `ribs.strip_depth_mm: ...`), whose path is then kept.
     pub fn field(field: &str, reason: impl std::fmt::Display) -> Self {
         let reason = reason.to_string();
-        let named = reason
-            .strip_prefix(field)
-            .is_some_and(|rest| rest.starts_with(':') || rest.starts_with('.'));
-        if named {
-            let e = FieldError::from_text(&reason);
-            if e.path.starts_with(field) {
-                return ScenarioError::Invalid(e);
+        if let Some(rest) = reason.strip_prefix(field) {
+            if let Some(r) = rest.strip_prefix(':') {
+                return ScenarioError::Invalid(FieldError::new(field, r.trim_start()));
+            }
+            if rest.starts_with('.') {
+                let e = FieldError::from_text(&reason);
+                if e.path.starts_with(field) {
+                    return ScenarioError::Invalid(e);
+                }
             }
         }
         ScenarioError::Invalid(FieldError::new(field, reason))

@@ -402,8 +402,7 @@ impl WallState {
             (_, g) => g,
         };
         if let Some(r) = &w.rotation {
-            r.validate()
-                .map_err(|e| FieldError::from_text(&e).under("rotation"))?;
+            r.validate().map_err(|e| e.under("rotation"))?;
         }
         let velocity = finite(w.velocity, "velocity")?;
         Ok(WallState {

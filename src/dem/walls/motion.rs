@@ -18,22 +18,31 @@ pub struct Rotation {
 }
 
 impl Rotation {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::error::FieldError> {
         let a = Vec3::from_array(self.axis);
         if !(a.is_finite() && a.norm() > 0.0) {
-            return Err("axis: must be a non-zero finite vector".into());
+            return Err(crate::error::FieldError::new(
+                "axis",
+                "must be a non-zero finite vector",
+            ));
         }
         if !Vec3::from_array(self.pivot).is_finite() {
-            return Err("pivot: must be finite".into());
+            return Err(crate::error::FieldError::new("pivot", "must be finite"));
         }
         if !self.angle_deg.is_finite() {
-            return Err("angle_deg: must be finite".into());
+            return Err(crate::error::FieldError::new("angle_deg", "must be finite"));
         }
         if !(self.start_s.is_finite() && self.start_s >= 0.0) {
-            return Err("start_s: must be a finite number >= 0".into());
+            return Err(crate::error::FieldError::new(
+                "start_s",
+                "must be a finite number >= 0",
+            ));
         }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
-            return Err("duration_s: must be a finite number > 0".into());
+            return Err(crate::error::FieldError::new(
+                "duration_s",
+                "must be a finite number > 0",
+            ));
         }
         Ok(())
     }
