@@ -506,28 +506,11 @@ fn a_saved_settled_bed_continues_bit_for_bit_and_serves_branches() {
     assert!(from.contains("settled `drip_droop` bed"), "{from}");
     // one settle, many branches: the hold swept from the same bed (with
     // Table 1 nothing drips at any tilt, so the tilt would show nothing)
-    let out = remora()
-        .args([
-            "simulate",
-            spec.to_str().unwrap(),
-            "--json",
-            "--threads",
-            "1",
-        ])
-        .args([
-            "--from-state",
-            state.to_str().unwrap(),
-            "--sweep",
-            "hold_s=0.02,0.05",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let state_arg = state.to_str().unwrap();
+    let sweep = simulate_json(
+        &spec,
+        &["--from-state", state_arg, "--sweep", "hold_s=0.02,0.05"],
     );
-    let sweep: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let runs = sweep["results"].as_array().unwrap();
     assert_eq!(
         runs[1]["scalars"], whole["scalars"],
@@ -596,23 +579,7 @@ fn a_sweep_writes_whole_numbers_as_integers_and_refuses_a_non_numeric_key() {
         "sweep-int.json",
         r#"{"kind":"pulloff","geometry":"sphere_pair","speed_m_s":1e-4}"#,
     );
-    let out = remora()
-        .args([
-            "simulate",
-            spec.to_str().unwrap(),
-            "--json",
-            "--threads",
-            "1",
-        ])
-        .args(["--sweep", "series_points=40,60"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = simulate_json(&spec, &["--sweep", "series_points=40,60"]);
     assert_eq!(v["results"][1]["manifest"]["spec"]["series_points"], 60);
     let out = remora()
         .args([
