@@ -572,8 +572,11 @@ impl WallState {
         let mut n = Vec3::new(0.0, 0.0, 1.0);
         let mut dist = 0.0;
         for _ in 0..3 {
-            let h = 1e-3 * ribbed::height_mm(tape, 1e3 * x, 1e3 * y);
-            n = ribbed::normal(tape, 1e3 * x, 1e3 * y);
+            // height and slopes in one evaluation (the central-difference
+            // normal took four more heights: three quarters of a rib_drop run)
+            let (h, hx, hy) = ribbed::height_slope_mm(tape, 1e3 * x, 1e3 * y);
+            let h = 1e-3 * h;
+            n = Vec3::new(-hx, -hy, 1.0).normalized();
             dist = (d - Vec3::new(x, y, h)).dot(n);
             let c = d - n * dist;
             x = c.x.clamp(-half[0], half[0]);

@@ -314,11 +314,80 @@ pub fn ribbed_window(spec: &RibSpec, window_mm: [f64; 2]) -> Result<TriMesh, Rib
     Ok(mesh.with_smooth_folds(spec.smooth_fold_deg))
 }
 
-/// Unit normal of the analytic surface (upwards), from central differences.
+/// The profile and its slope d/ds at cell coordinate `s` ∈ [0, 1]. At a kink
+/// (the triangular crest and groove, the ends of a rectangular flank) the slope
+/// is the mean of its two one-sided values, as a central difference gives.
+#[inline]
+fn profile_slope(spec: &RibSpec, s: f64, cell_mm: f64) -> (f64, f64) {
+    use std::f64::consts::{PI, TAU};
+    match spec.profile {
+        RibProfile::Sinusoidal => {
+            let (sn, cs) = (TAU * s).sin_cos();
+            (0.5 - 0.5 * cs, PI * sn)
+        }
+        RibProfile::Triangular => {
+            let v = 2.0 * s - 1.0;
+            let slope = if v == 0.0 || s <= 0.0 || s >= 1.0 {
+                0.0
+            } else {
+                -2.0 * v.signum()
+            };
+            (1.0 - v.abs(), slope)
+        }
+        RibProfile::Rectangular => {
+            let c = 0.5 * spec.crest_fraction;
+            let rho = (spec.rounding_mm / cell_mm)
+                .min(spec.crest_fraction)
+                .min(1.0 - spec.crest_fraction);
+            let u = (s - 0.5).abs();
+            if rho <= 0.0 {
+                return (if u <= c { 1.0 } else { 0.0 }, 0.0);
+            }
+            let (u0, u1) = (c - 0.5 * rho, c + 0.5 * rho);
+            if u <= u0 {
+                (1.0, 0.0)
+            } else if u >= u1 {
+                (0.0, 0.0)
+            } else {
+                let (sn, cs) = (PI * (u - u0) / rho).sin_cos();
+                let du_ds = if s > 0.5 { 1.0 } else { -1.0 };
+                (0.5 + 0.5 * cs, -0.5 * PI / rho * sn * du_ds)
+            }
+        }
+    }
+}
+
+/// Height of the tape surface (as [`height_mm`]) and its slopes ∂h/∂x, ∂h/∂y
+/// in one evaluation: what the contact search needs at every step, without
+/// the four extra height evaluations of a central difference.
+pub fn height_slope_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> (f64, f64, f64) {
+    let [l, w] = spec.tape_mm;
+    let (mut h, mut hx, mut hy) = (0.0, 0.0, 0.0);
+    let c = spec.transverse_frequency;
+    if c > 0.0 && spec.strip_depth_mm > 0.0 {
+        let t = c * (x_mm + 0.5 * l) / l;
+        let (p, dp) = profile_slope(spec, t - t.floor(), l / c);
+        h += spec.strip_depth_mm * p;
+        hx = spec.strip_depth_mm * dp * c / l;
+    }
+    let a = spec.longitudinal_frequency;
+    if a > 0.0 && spec.rib_height_mm > 0.0 {
+        let cell = w / a;
+        let pw = spec.pleat_width_mm.min(cell);
+        let t = (y_mm + 0.5 * w) / cell;
+        let u = (t - t.floor() - 0.5) * cell;
+        if u.abs() < 0.5 * pw {
+            let (p, dp) = profile_slope(spec, 0.5 + u / pw, pw);
+            h += spec.rib_height_mm * p;
+            hy = spec.rib_height_mm * dp / pw;
+        }
+    }
+    (h, hx, hy)
+}
+
+/// Unit normal of the analytic surface (upwards), from its analytic slopes.
 pub fn normal(spec: &RibSpec, x_mm: f64, y_mm: f64) -> Vec3 {
-    let e = 1e-4;
-    let hx = (height_mm(spec, x_mm + e, y_mm) - height_mm(spec, x_mm - e, y_mm)) / (2.0 * e);
-    let hy = (height_mm(spec, x_mm, y_mm + e) - height_mm(spec, x_mm, y_mm - e)) / (2.0 * e);
+    let (_, hx, hy) = height_slope_mm(spec, x_mm, y_mm);
     Vec3::new(-hx, -hy, 1.0).normalized()
 }
 
@@ -387,6 +456,46 @@ mod tests {
             ..RibSpec::default()
         };
         assert!(matches!(ribbed_tape(&s), Err(RibError::TooFine { .. })));
+    }
+
+    #[test]
+    fn analytic_slopes_match_central_differences_and_heights_match() {
+        let e = 1e-5;
+        for p in [
+            RibProfile::Sinusoidal,
+            RibProfile::Triangular,
+            RibProfile::Rectangular,
+        ] {
+            for (a, c) in [(1.0, 2.0), (2.0, 4.0), (3.0, 6.0), (1.7, 3.3)] {
+                let s = RibSpec {
+                    profile: p,
+                    longitudinal_frequency: a,
+                    transverse_frequency: c,
+                    ..RibSpec::default()
+                };
+                let mut checked = 0;
+                for i in 0..4000 {
+                    // a deterministic scatter over the tape and a little beyond
+                    let x = -110.0 + 220.0 * ((i as f64 * 0.618_033_988_7) % 1.0);
+                    let y = -110.0 + 220.0 * ((i as f64 * 0.414_213_562_3) % 1.0);
+                    let (h, hx, hy) = height_slope_mm(&s, x, y);
+                    assert_eq!(h, height_mm(&s, x, y), "{p:?} at ({x}, {y})");
+                    // skip points with a kink inside the stencil (one-sided slopes differ)
+                    let (_, ax, ay) = height_slope_mm(&s, x - 2.0 * e, y - 2.0 * e);
+                    let (_, bx, by) = height_slope_mm(&s, x + 2.0 * e, y + 2.0 * e);
+                    if (ax - bx).abs() > 1e-3 || (ay - by).abs() > 1e-3 {
+                        continue;
+                    }
+                    let fx = (height_mm(&s, x + e, y) - height_mm(&s, x - e, y)) / (2.0 * e);
+                    let fy = (height_mm(&s, x, y + e) - height_mm(&s, x, y - e)) / (2.0 * e);
+                    let close = |g: f64, f: f64| (f - g).abs() < 1e-5 * (1.0 + g.abs());
+                    assert!(close(hx, fx), "{p:?} ∂h/∂x at ({x}, {y}): {hx} vs {fx}");
+                    assert!(close(hy, fy), "{p:?} ∂h/∂y at ({x}, {y}): {hy} vs {fy}");
+                    checked += 1;
+                }
+                assert!(checked > 3500, "{p:?}: only {checked} smooth points");
+            }
+        }
     }
 
     #[test]
