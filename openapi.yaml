@@ -487,7 +487,8 @@ components:
       properties:
         type: {type: string, enum: [bbd, ccd, factorial]}
         center_points: {type: integer, minimum: 0, maximum: 50, default: 3}
-        seed: {type: integer, minimum: 0, description: Randomises the run order.}
+        seed: {type: integer, minimum: 0, description: "Randomises the run order; with replicate_seeds, also the seed every run's placement seed is drawn from (default: the template's seed, else 1)."}
+        replicate_seeds: {type: boolean, default: true, description: "Each run places its paste with its own seed (written into its scenario's seed, drawn from the study's seed and its standard order), so centre points measure the DEM's placement noise and give pure error; false runs every point with the template's seed."}
         model:
           description: The model the design must support and the analysis fits.
           oneOf:
@@ -531,6 +532,7 @@ components:
         attempts: {type: integer}
         error: {type: [string, "null"]}
         job_id: {type: string}
+        seed: {type: [integer, "null"], minimum: 0, description: "The placement seed the run's scenario ran with (its own per run unless design.replicate_seeds is false)."}
         results: {type: [object, "null"], additionalProperties: {type: number}}
     StudyStatus:
       type: object
@@ -633,7 +635,7 @@ components:
         fit_statistics: {type: object}
         noise:
           type: object
-          description: "the design's response range against its replicate noise: noise_limited is true when the range is not larger than d2(runs) x the pure-error SD (a surface fitted to noise); identical_replicates when the replicates repeat one deterministic run"
+          description: "the design's response range against its replicate noise: noise_limited is true when the range is not larger than pure noise spans over as many runs in 95 % of cases (noise_range_95 = the 95 % quantile of the range of runs normal samples x the pure-error SD: a surface fitted to noise); noise_range is the mean such range, d2(runs) x SD; identical_replicates when the replicates repeat one deterministic run"
           properties:
             runs: {type: integer}
             replicated_points: {type: integer}
@@ -641,6 +643,7 @@ components:
             pure_error_sd: {type: [number, "null"]}
             response_range: {type: number}
             noise_range: {type: [number, "null"]}
+            noise_range_95: {type: [number, "null"]}
             range_over_noise: {type: [number, "null"]}
             noise_limited: {type: boolean}
             identical_replicates: {type: boolean}

@@ -78,6 +78,17 @@ pub struct DesignSpec {
     /// BBD only: the published orthogonal blocks (4–7 factors).
     #[serde(default)]
     pub blocks: bool,
+    /// Each run draws its own placement seed (written into its scenario's
+    /// `seed`) from the study's seed and its standard order, so replicated
+    /// points (centre points) measure the DEM's placement noise and give the
+    /// lack-of-fit test its pure error. `false` runs every point with the
+    /// template's `seed` (replicates are then copies of one run).
+    #[serde(default = "yes")]
+    pub replicate_seeds: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn default_center() -> usize {
@@ -147,6 +158,9 @@ impl GoalSpec {
 /// Bad input, with the path it concerns (`factors[1].high`): the one error
 /// type of the libraries.
 pub use crate::error::FieldError;
+
+/// The seed index of a study's confirmation run: past any design's runs.
+pub const CONFIRMATION_SEED_INDEX: u64 = 1 << 32;
 
 /// Parses JSON into `T`; the error names the path where it failed.
 pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, FieldError> {
@@ -351,6 +365,7 @@ impl StudySpec {
                     .map_err(|m| FieldError::new(format!("factors[{i}].parameter"), m))?;
                 values.insert(factors[i].name.clone(), v);
             }
+            self.put_run_seed(&mut scenario, run.std_order as u64);
             let spec = self.check_point(&scenario, &run.actual)?;
             points.push(Point {
                 std_order: run.std_order,
@@ -459,6 +474,33 @@ impl StudySpec {
         spec.validate()
             .map_err(|e| scenario_field_error("scenario", &e))?;
         Ok(t)
+    }
+
+    /// The seed the run with standard order `index` places its paste with
+    /// (see [`DesignSpec::replicate_seeds`]): SplitMix64 of the study's seed
+    /// (`design.seed`, else the template's `seed`, else 1) and `index`, kept
+    /// to 32 bits so every JSON reader holds it exactly. `None` when the study
+    /// keeps the template's seed, or a factor drives `seed` itself.
+    pub fn run_seed(&self, index: u64) -> Option<u64> {
+        if !self.design.replicate_seeds || self.factors.iter().any(|f| f.parameter == "seed") {
+            return None;
+        }
+        let base = self
+            .design
+            .seed
+            .or_else(|| self.scenario.get("seed").and_then(Value::as_u64))
+            .unwrap_or(1);
+        let mut rng = crate::dem::scenarios::factory::Rng::new(
+            base ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        Some(rng.next_u64() >> 32)
+    }
+
+    /// Writes the run's own seed into its scenario (when the study draws one).
+    fn put_run_seed(&self, scenario: &mut Value, index: u64) {
+        if let (Some(seed), Some(obj)) = (self.run_seed(index), scenario.as_object_mut()) {
+            obj.insert("seed".into(), Value::from(seed));
+        }
     }
 
     /// The point's scenario parsed and validated, or the factor it went wrong on.
@@ -1030,6 +1072,8 @@ pub fn scenario_at(spec: &StudySpec, actual: &[f64]) -> Result<(Value, ScenarioS
         set_number(&mut t, &sf.parameter, v)
             .map_err(|m| FieldError::new(format!("factors[{i}].parameter"), m))?;
     }
+    // a seed of its own, after every design run's (standard orders 1..=n)
+    spec.put_run_seed(&mut t, CONFIRMATION_SEED_INDEX);
     let parsed = spec.check_point(&t, actual)?;
     Ok((t, parsed))
 }
@@ -1050,6 +1094,75 @@ mod tests {
               "goals":[{"response":"peak_force_n","goal":"maximize"}]}"#,
         )
         .unwrap()
+    }
+
+    fn seeds(s: &StudySpec) -> Vec<Option<u64>> {
+        s.plan()
+            .unwrap()
+            .points
+            .iter()
+            .map(|p| p.scenario.get("seed").and_then(Value::as_u64))
+            .collect()
+    }
+
+    #[test]
+    fn every_run_draws_its_own_seed_from_the_study_seed_unless_told_not_to() {
+        let s = study();
+        let a = seeds(&s);
+        assert_eq!(a.len(), 15);
+        let mut distinct: Vec<u64> = a.iter().map(|v| v.unwrap()).collect();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert_eq!(
+            distinct.len(),
+            15,
+            "the centre points must not repeat one run"
+        );
+        // the parsed spec runs that seed too, and it fits a JSON number exactly
+        let plan = s.plan().unwrap();
+        for p in &plan.points {
+            let seed = p.scenario["seed"].as_u64().unwrap();
+            assert!(seed < 1 << 32);
+            let ScenarioSpec::Pulloff(ps) = &p.spec else {
+                panic!()
+            };
+            assert_eq!(ps.seed, seed);
+        }
+        // deterministic: the same study gives the same seeds, by standard order
+        assert_eq!(seeds(&s), a);
+        for (p, seed) in plan.points.iter().zip(&a) {
+            assert_eq!(*seed, s.run_seed(p.std_order as u64));
+        }
+        // another study seed, other seeds
+        let mut t = s.clone();
+        t.design.seed = Some(8);
+        assert_ne!(seeds(&t), a);
+        // the confirmation run gets one of its own
+        let (conf, _) = scenario_at(&s, &[0.002, 0.7, 20.0]).unwrap();
+        assert!(!distinct.contains(&conf["seed"].as_u64().unwrap()));
+        // replicate_seeds: false keeps the template's seed everywhere
+        let mut k = s.clone();
+        k.design.replicate_seeds = false;
+        k.scenario["seed"] = Value::from(5);
+        assert!(seeds(&k).iter().all(|v| *v == Some(5)));
+        // a factor that drives the seed itself wins
+        let mut f = s.clone();
+        f.factors[2].parameter = "seed".into();
+        f.factors[2].low = 1.0;
+        f.factors[2].high = 3.0;
+        assert!(f.run_seed(1).is_none());
+    }
+
+    #[test]
+    fn replicate_seeds_is_on_by_default_and_can_be_turned_off_in_json() {
+        assert!(study().design.replicate_seeds);
+        let s: StudySpec = parse_json(
+            br#"{"name":"t","factors":[{"name":"a","low":0,"high":1,"parameter":"speed_m_s"}],
+              "design":{"type":"factorial","replicate_seeds":false},
+              "scenario":{"kind":"pulloff"},"responses":["peak_force_n"]}"#,
+        )
+        .unwrap();
+        assert!(!s.design.replicate_seeds);
     }
 
     #[test]

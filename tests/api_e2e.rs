@@ -95,6 +95,11 @@ fn study_end_to_end_agrees_with_remora_fit() {
         assert!(r["results"]["peak_force_n"].as_f64().unwrap() > 0.0);
         assert_eq!(r["factors"].as_object().unwrap().len(), 3);
     }
+    // every run ran with a placement seed of its own (replicate_seeds defaults to on)
+    let mut seeds: Vec<u64> = runs.iter().map(|r| r["seed"].as_u64().unwrap()).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    assert_eq!(seeds.len(), 15, "{runs:?}");
     // pagination
     let p = srv
         .get(&format!("/api/v1/studies/{id}/runs?limit=4&offset=12"))

@@ -537,7 +537,8 @@ fn run_line(r: &RunOut, k: usize, n: usize, responses: &[String]) -> String {
         .map(|(name, v)| format!("{name} = {}", short(*v)))
         .collect::<Vec<_>>()
         .join(", ");
-    let head = format!("run {k:>2}/{n} (std {}): {factors}", r.std_order);
+    let seed = r.seed.map_or(String::new(), |s| format!(", seed {s}"));
+    let head = format!("run {k:>2}/{n} (std {}{seed}): {factors}", r.std_order);
     match (&r.results, r.status) {
         (Some(res), Status::Succeeded) => {
             let vals = responses

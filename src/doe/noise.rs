@@ -74,6 +74,48 @@ pub fn expected_normal_range(n: usize) -> f64 {
     s * h / 3.0
 }
 
+/// P(W ≤ w) for the range W of `n` independent standard normal samples,
+/// n ∫ φ(x) (Φ(x + w) − Φ(x))ⁿ⁻¹ dx (Simpson on [−12, 12]).
+pub fn normal_range_cdf(n: usize, w: f64) -> f64 {
+    if n < 2 || w <= 0.0 {
+        return if n < 2 { 1.0 } else { 0.0 };
+    }
+    let Ok(norm) = Normal::new(0.0, 1.0) else {
+        return f64::NAN;
+    };
+    let k = n as i32 - 1;
+    let f = |x: f64| {
+        let phi = (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+        phi * (norm.cdf(x + w) - norm.cdf(x)).max(0.0).powi(k)
+    };
+    let (a, b, m) = (-12.0f64, 12.0f64, 4800usize);
+    let h = (b - a) / m as f64;
+    let mut s = f(a) + f(b);
+    for i in 1..m {
+        let x = a + i as f64 * h;
+        s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(x);
+    }
+    (n as f64 * s * h / 3.0).clamp(0.0, 1.0)
+}
+
+/// The `p` quantile of the range of `n` standard normal samples (bisection on
+/// [`normal_range_cdf`]); 0 for n < 2.
+pub fn normal_range_quantile(n: usize, p: f64) -> f64 {
+    if n < 2 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 20.0f64);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if normal_range_cdf(n, mid) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// Whether a response's range over the design stands above its replicate noise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NoiseCheck {
@@ -89,10 +131,14 @@ pub struct NoiseCheck {
     pub response_range: f64,
     /// d₂(runs) · pure_error_sd: the range pure noise would span over as many runs.
     pub noise_range: Option<f64>,
+    /// The 95 % quantile of that range (pure noise spans more in 1 case in 20).
+    pub noise_range_95: Option<f64>,
     /// response_range / noise_range (`None` without replicates or with zero noise).
     pub range_over_noise: Option<f64>,
-    /// True when the design's range is not larger than the noise alone gives:
-    /// a surface fitted to noise, whose optimum is not a finding.
+    /// True when the design's range is not larger than noise alone spans in
+    /// 95 % of cases (`noise_range_95`): a range pure noise gives 1 time in 20
+    /// or more often, so a surface fitted to it is a surface fitted to noise
+    /// and its optimum is not a finding.
     pub noise_limited: bool,
     /// The replicates returned identical values (pure error 0 within rounding):
     /// they repeat one deterministic run and measure no noise.
@@ -132,10 +178,12 @@ pub fn noise_check(obs: &Observations) -> NoiseCheck {
     let identical = sd.is_some_and(|s| s <= CONSTANT_RELATIVE_RANGE * scale);
     let d2 = expected_normal_range(n);
     let noise_range = sd.map(|s| d2 * s);
+    let q95 = normal_range_quantile(n, 0.95);
+    let noise_range_95 = sd.map(|s| q95 * s);
     let range_over_noise = noise_range
         .filter(|&r| r > 0.0 && !identical)
         .map(|r| range / r);
-    let noise_limited = !identical && noise_range.is_some_and(|r| range <= r);
+    let noise_limited = !identical && noise_range_95.is_some_and(|r| range <= r);
     let verdict = match (sd, noise_range) {
         (None, _) | (_, None) => format!(
             "no replicated design points: the replicate noise is not measured, so nothing \
@@ -148,12 +196,16 @@ pub fn noise_check(obs: &Observations) -> NoiseCheck {
              significance are judged against the model residual only"
         ),
         (Some(s), Some(r)) if noise_limited => format!(
-            "NOT ABOVE NOISE: the range over the design ({}) is not larger than \
-             replicate noise alone spans over {n} runs ({} = {d2:.3} x s, s = {}): \
-             the surface is fitted to noise and its optimum is not a finding",
+            "NOT ABOVE NOISE: the range over the design ({}) is {:.2} x what replicate \
+             noise alone spans over {n} runs on average ({} = {d2:.3} x s, s = {}) and \
+             within what it spans in 95 % of cases ({} = {q95:.3} x s): the surface is \
+             fitted to noise and its optimum is not a finding (more replicates, a \
+             larger bed or a wider factor range would tell)",
             sig(range),
+            range / r,
             sig(r),
-            sig(s)
+            sig(s),
+            sig(q95 * s)
         ),
         (Some(s), Some(r)) => format!(
             "the range over the design ({}) is {:.2} x what replicate noise alone \
@@ -171,6 +223,7 @@ pub fn noise_check(obs: &Observations) -> NoiseCheck {
         pure_error_sd: sd,
         response_range: range,
         noise_range,
+        noise_range_95,
         range_over_noise,
         noise_limited,
         identical_replicates: identical,
@@ -218,6 +271,27 @@ mod tests {
             assert!((got - d2).abs() < 1e-5, "d2({n}) = {got}, table {d2}");
         }
         assert_eq!(expected_normal_range(1), 0.0);
+    }
+
+    #[test]
+    fn range_quantiles_match_the_tables() {
+        // n = 2: W = √2 |Z|, so the 95 % point is √2 · 1.959964
+        let q2 = normal_range_quantile(2, 0.95);
+        assert!(
+            (q2 - std::f64::consts::SQRT_2 * 1.959964).abs() < 1e-5,
+            "{q2}"
+        );
+        // upper 5 % points of the range (Pearson & Hartley, Biometrika Tables, table 22)
+        for (n, q) in [(3, 3.31), (5, 3.86), (10, 4.47), (20, 5.01)] {
+            let got = normal_range_quantile(n, 0.95);
+            assert!((got - q).abs() < 0.01, "q95({n}) = {got}, table {q}");
+        }
+        // the CDF's mean is d2: ∫ (1 − F) dw
+        let (h, mut mean) = (0.01, 0.0);
+        for i in 0..1500 {
+            mean += h * (1.0 - normal_range_cdf(5, (i as f64 + 0.5) * h));
+        }
+        assert!((mean - expected_normal_range(5)).abs() < 1e-4, "{mean}");
     }
 
     fn square(centre: &[f64], corners: [f64; 4]) -> Observations {

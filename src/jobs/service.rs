@@ -71,6 +71,9 @@ pub struct RunOut {
     pub attempts: i64,
     pub error: Option<String>,
     pub job_id: String,
+    /// The placement seed the run's scenario ran with (each run draws its
+    /// own unless the study sets `design.replicate_seeds: false`).
+    pub seed: Option<u64>,
     /// The scalars of the result (null until it succeeded).
     pub results: Option<BTreeMap<String, f64>>,
 }
@@ -297,6 +300,7 @@ impl Service {
                     attempts: r.attempts,
                     error: r.error.clone(),
                     job_id: r.job_id.clone(),
+                    seed: r.seed.and_then(|v| u64::try_from(v).ok()),
                     results: match &r.scalars {
                         Some(s) => Some(parse_json(s)?),
                         None => None,

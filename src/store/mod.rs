@@ -186,6 +186,8 @@ pub struct RunView {
     pub attempts: i64,
     pub error: Option<String>,
     pub scalars: Option<String>,
+    /// The `seed` of the run's scenario (its placement seed), when it has one.
+    pub seed: Option<i64>,
 }
 
 /// A claimed job.
@@ -676,7 +678,7 @@ impl Store {
     pub async fn study_runs(&self, study: &str) -> Result<Vec<RunView>> {
         let rows = sqlx::query(
             "SELECT r.id, r.std_order, r.run_order, r.block, r.factors, r.job_id, j.state, j.progress, \
-               j.attempts, j.error, res.scalars \
+               j.attempts, j.error, res.scalars, json_extract(j.payload, '$.scenario.seed') AS seed \
              FROM runs r JOIN jobs j ON j.id = r.job_id LEFT JOIN results res ON res.job_id = r.job_id \
              WHERE r.study_id = ? ORDER BY r.std_order",
         )
@@ -697,6 +699,7 @@ impl Store {
                 attempts: r.get("attempts"),
                 error: r.get("error"),
                 scalars: r.get("scalars"),
+                seed: r.try_get::<Option<i64>, _>("seed").ok().flatten(),
             })
             .collect())
     }
