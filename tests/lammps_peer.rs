@@ -3,7 +3,7 @@
 //! `benches/data`, and the 14,000-particle bed. They fail, not skip, without `lmp`.
 
 use remora::dem::lammps_data;
-use remora::dem::scenarios::{bed, PulloffSpec, ScenarioSpec};
+use remora::dem::scenarios::{bed, BulkDensitySpec, PulloffSpec, ScenarioSpec};
 use remora::dem::world::{with_threads, Flow, RunControl};
 use std::path::PathBuf;
 use std::process::Command;
@@ -18,7 +18,9 @@ fn deck_dir() -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     for e in std::fs::read_dir(src).unwrap() {
         let e = e.unwrap();
-        std::fs::copy(e.path(), dir.join(e.file_name())).unwrap();
+        if e.path().is_file() {
+            std::fs::copy(e.path(), dir.join(e.file_name())).unwrap();
+        }
     }
     dir
 }
@@ -77,6 +79,53 @@ fn live_lammps_pulloff_agrees_with_the_engine() {
         (peak + fmin).abs() / peak < 1e-3,
         "engine {peak} N, LAMMPS {} N",
         -fmin
+    );
+}
+
+/// The beaker-fill protocol (`benches/data/bulk`, from `peers/lammps/bulk`) in
+/// both codes: a random loose column at rest (solid fraction 0.25, 1,840
+/// spheres of 1.5 mm) collapsing into the 50 mL steel beaker, JKR walls,
+/// `sds` rolling with the deck's k_r, γ_r, μ_r; bulk density = mass of the
+/// centres below the 50 mL line over 50 mL.
+#[test]
+#[ignore = "runs LAMMPS"]
+fn live_lammps_beaker_fill_agrees_on_bulk_density() {
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/data/bulk");
+    let work = std::env::temp_dir().join(format!("remora-beaker-{}", std::process::id()));
+    let out = Command::new("sh")
+        .arg(here.join("run_beaker.sh"))
+        .args(["0.0015", "1840", "1", "0.25", "1"])
+        .arg(&work)
+        .output()
+        .expect("sh");
+    assert!(
+        out.status.success(),
+        "run_beaker.sh failed (LAMMPS `lmp` and `mpirun` must be installed): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let res: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(work.join("res.json")).unwrap()).unwrap();
+    let lammps = res["rho_bulk_centres"].as_f64().unwrap();
+    let spec: BulkDensitySpec = serde_json::from_value(serde_json::json!({
+        "particle_radius_mm": 1.5,
+        // 1,840 spheres of 1.5 mm at 1677 kg/m³
+        "paste_mass_g": 1840.0 * 1677.0 * 4.0 / 3.0 * std::f64::consts::PI * 1.5e-3f64.powi(3) * 1e3,
+        "fill": {"type": "loose_column", "solid_fraction": 0.25},
+        "contact_model": {"rolling": "spring_dashpot"}
+    }))
+    .unwrap();
+    let ours = ScenarioSpec::BulkDensity(spec)
+        .run(2, &mut RunControl::default())
+        .unwrap();
+    assert_eq!(ours.scalars["particles"], 1840.0);
+    let rho = ours.scalars["bulk_density_kg_m3"];
+    let gap = (rho - lammps) / lammps;
+    // measured 2026-12-17: 614.0 against 598.9 kg/m³ (+2.5 %); the lattice
+    // column gives 678 (+13 %), so this separates a physical fill from the lattice
+    assert!(
+        gap.abs() < 0.035,
+        "Remora {rho:.1} kg/m³, LAMMPS {lammps:.1} kg/m³ ({:+.1} %)",
+        100.0 * gap
     );
 }
 

@@ -14,7 +14,7 @@ use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
 use super::super::world::{DampingIntegration, Flow, RunControl, Simulation};
 use super::factory::{fill_box, Rng};
-use super::paste::Paste;
+use super::paste::{Fill, Paste};
 use super::protocol::max_speed;
 use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
@@ -45,6 +45,10 @@ pub struct BulkDensitySpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
+    /// How the paste is put down before it settles (`{"type": "lattice"}`,
+    /// the default, or `{"type": "loose_column", "solid_fraction": 0.25}`).
+    #[serde(skip_serializing_if = "Fill::is_lattice")]
+    pub fill: Fill,
     pub time_step_fraction: f64,
     pub damping_integration: DampingIntegration,
     pub fidelity: Fidelity,
@@ -62,6 +66,7 @@ impl Default for BulkDensitySpec {
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 1,
+            fill: Fill::Lattice,
             time_step_fraction: DEFAULT_FRACTION,
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
@@ -97,6 +102,7 @@ impl BulkDensitySpec {
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.fill.validate()?;
         positive("beaker_ml", self.beaker_ml)?;
         positive("settle_s", self.settle_s)?;
         self.paste()?;
@@ -144,32 +150,44 @@ impl BulkDensitySpec {
         let lo = Vec3::new(-half, -half, 0.05 * r);
         let hi = Vec3::new(half, half, 0.05 * r + layers * pitch + 2.0 * r);
         let mut rng = Rng::new(self.seed);
-        let sites = fill_box(lo, hi, r_max, usize::MAX, 0.05, &mut rng)
-            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
-        let sites: Vec<Vec3> = sites
-            .into_iter()
-            .filter(|p| (p.x * p.x + p.y * p.y).sqrt() <= half)
-            .take(count)
-            .collect();
-        if sites.len() < count {
-            return Err(ScenarioError::field(
-                "paste_mass_g",
-                "the pour column cannot hold it",
-            ));
-        }
-        let hi = Vec3::new(
-            hi.x,
-            hi.y,
-            sites.iter().map(|p| p.z).fold(0.0, f64::max) + r,
-        );
         let mut particles = Particles::default();
-        for (p, &rk) in sites.into_iter().zip(&radii) {
-            let vz = -rng.range(0.0, 0.5);
-            particles.push(ParticleInit {
-                vel: Vec3::new(0.0, 0.0, vz),
-                ..ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx)
-            });
-        }
+        let region = super::factory::Region::Disc { radius };
+        let hi = if let Some(column) = self.fill.random_sites(region, 0.0, &radii, self.seed) {
+            // LAMMPS's beaker protocol: a random loose column at rest in the
+            // whole beaker section, collapsing under gravity
+            let (sites, top) = column?;
+            for (p, &rk) in sites.into_iter().zip(&radii) {
+                particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
+            }
+            Vec3::new(radius, radius, top)
+        } else {
+            let sites = fill_box(lo, hi, r_max, usize::MAX, 0.05, &mut rng)
+                .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+            let sites: Vec<Vec3> = sites
+                .into_iter()
+                .filter(|p| (p.x * p.x + p.y * p.y).sqrt() <= half)
+                .take(count)
+                .collect();
+            if sites.len() < count {
+                return Err(ScenarioError::field(
+                    "paste_mass_g",
+                    "the pour column cannot hold it",
+                ));
+            }
+            let hi = Vec3::new(
+                hi.x,
+                hi.y,
+                sites.iter().map(|p| p.z).fold(0.0, f64::max) + r,
+            );
+            for (p, &rk) in sites.into_iter().zip(&radii) {
+                let vz = -rng.range(0.0, 0.5);
+                particles.push(ParticleInit {
+                    vel: Vec3::new(0.0, 0.0, vz),
+                    ..ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx)
+                });
+            }
+            hi
+        };
         // the side wall reaches above the pour column so nothing spills while settling
         let tube_h = (hi.z + 2.0 * r).max(height);
         let walls = [

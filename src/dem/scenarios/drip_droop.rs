@@ -11,7 +11,7 @@ use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
-use super::paste::Paste;
+use super::paste::{Fill, Paste};
 use super::protocol::{lowest_z, settle, turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
@@ -47,6 +47,10 @@ pub struct DripDroopSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
+    /// How the paste is put down before it settles (`{"type": "lattice"}`,
+    /// the default, or `{"type": "loose_column", "solid_fraction": 0.25}`).
+    #[serde(skip_serializing_if = "Fill::is_lattice")]
+    pub fill: Fill,
     pub time_step_fraction: f64,
     pub damping_integration: DampingIntegration,
     pub fidelity: Fidelity,
@@ -69,6 +73,7 @@ impl Default for DripDroopSpec {
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 1,
+            fill: Fill::Lattice,
             time_step_fraction: DEFAULT_FRACTION,
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
@@ -111,6 +116,7 @@ impl DripDroopSpec {
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.fill.validate()?;
         positive("plate_mm[0]", self.plate_mm[0])?;
         positive("plate_mm[1]", self.plate_mm[1])?;
         if !(self.tilt_deg.is_finite() && self.tilt_deg.abs() <= 360.0) {
@@ -160,7 +166,8 @@ impl DripDroopSpec {
         let pst = self.paste()?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // a column above the plate tall enough for the count
-        let (particles, col_top) = pst.column([hx, hy], 0.05 * pst.radius, self.seed)?;
+        let (particles, col_top) =
+            pst.column([hx, hy], 0.05 * pst.radius, self.seed, &self.fill)?;
         let Paste {
             set,
             index: paste_idx,

@@ -9,8 +9,9 @@ use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::TimeStep;
 use super::super::vec3::Vec3;
 use super::super::world::{DampingIntegration, SimConfig};
-use super::factory::{fill_box, Rng};
+use super::factory::{fill_box, loose_column, Region, Rng};
 use super::{positive, MaterialSetRef, ScenarioError};
+use serde::{Deserialize, Serialize};
 
 /// The most particles one scenario may hold.
 pub const MAX_PARTICLES: f64 = 2.0e6;
@@ -134,6 +135,65 @@ pub(crate) fn settling_config(
     }
 }
 
+/// How a paste scenario puts its paste down before it settles (`fill` in
+/// every paste scenario's spec).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Fill {
+    /// Sites on a cubic lattice of pitch 2.1 r_max, jittered by 5 %, bottom
+    /// layers first (today's default: the settled bed keeps much of it).
+    #[default]
+    Lattice,
+    /// A random loose column at rest of the given solid fraction that
+    /// collapses under gravity: the protocol of LAMMPS's
+    /// `peers/lammps/bulk/gen_column.py` (random sequential addition, 5 % gap).
+    LooseColumn { solid_fraction: f64 },
+}
+
+impl Fill {
+    pub fn is_lattice(&self) -> bool {
+        *self == Fill::Lattice
+    }
+
+    /// Checks the fill's fields; the error names `fill.FIELD`.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        match *self {
+            Fill::Lattice => Ok(()),
+            Fill::LooseColumn { solid_fraction } => {
+                if solid_fraction > 0.0 && solid_fraction <= 0.3 {
+                    Ok(())
+                } else {
+                    Err(ScenarioError::field(
+                        "fill.solid_fraction",
+                        format!(
+                            "must lie in (0, 0.3] (got {solid_fraction}); random sequential addition with a 5 % gap jams near 0.33"
+                        ),
+                    ))
+                }
+            }
+        }
+    }
+
+    /// Centres for `radii` by this fill in `region` from height `z0` up, and
+    /// the column's top, or `None` for the lattice (each scenario keeps its
+    /// own lattice column).
+    pub fn random_sites(
+        &self,
+        region: Region,
+        z0: f64,
+        radii: &[f64],
+        seed: u64,
+    ) -> Option<Result<(Vec<Vec3>, f64), ScenarioError>> {
+        match *self {
+            Fill::Lattice => None,
+            Fill::LooseColumn { solid_fraction } => Some(
+                loose_column(region, z0, radii, solid_fraction, &mut Rng::new(seed))
+                    .map_err(|e| ScenarioError::field("fill", e)),
+            ),
+        }
+    }
+}
+
 impl Paste {
     /// The paste as particles in a column over the rectangle of half extents
     /// `half` (m), from height `z0` up, tall enough for the count: a seeded
@@ -144,8 +204,22 @@ impl Paste {
         half: [f64; 2],
         z0: f64,
         seed: u64,
+        fill: &Fill,
     ) -> Result<(Particles, f64), ScenarioError> {
         let [hx, hy] = half;
+        if let Some(sites) = fill.random_sites(Region::Rect { hx, hy }, z0, &self.radii, seed) {
+            let (sites, top) = sites?;
+            let mut particles = Particles::default();
+            for (p, &r) in sites.into_iter().zip(&self.radii) {
+                particles.push(ParticleInit::at(
+                    p,
+                    r,
+                    self.material.density_kg_m3,
+                    self.index,
+                ));
+            }
+            return Ok((particles, top));
+        }
         let pitch = 2.0 * self.r_max * 1.05;
         let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
         let layers = (self.count as f64 / per_layer).ceil() + 1.0;
@@ -181,6 +255,55 @@ mod tests {
             5.0,
             ("substrate", "galvanized_steel"),
         )
+    }
+
+    #[test]
+    fn every_paste_scenario_takes_a_fill_and_names_a_bad_one() {
+        use super::super::ScenarioSpec;
+        for kind in ["drip_droop", "rib_drop", "bulk_density", "pulloff"] {
+            let mut v = serde_json::json!({"kind": kind});
+            if kind == "pulloff" {
+                v["geometry"] = "plates".into();
+            }
+            // the lattice is the default and is not written out
+            let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
+            assert!(
+                serde_json::to_value(&s).unwrap().get("fill").is_none(),
+                "{kind}"
+            );
+            v["fill"] = serde_json::json!({"type": "loose_column", "solid_fraction": 0.25});
+            let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
+            s.validate().unwrap();
+            assert_eq!(
+                serde_json::to_value(&s).unwrap()["fill"],
+                v["fill"],
+                "{kind}"
+            );
+            v["fill"]["solid_fraction"] = 0.45.into();
+            let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.starts_with("fill.solid_fraction:"), "{kind}: {e}");
+            v["fill"] = serde_json::json!({"type": "poured"});
+            assert!(serde_json::from_value::<ScenarioSpec>(v).is_err(), "{kind}");
+        }
+    }
+
+    #[test]
+    fn a_loose_column_paste_is_placed_without_overlap_and_by_seed() {
+        let p = prep(0.2, 1).unwrap();
+        let fill = Fill::LooseColumn {
+            solid_fraction: 0.2,
+        };
+        let (a, top) = p.column([0.01, 0.01], 0.0, 5, &fill).unwrap();
+        let (b, _) = p.column([0.01, 0.01], 0.0, 6, &fill).unwrap();
+        assert_eq!(a.len(), p.count);
+        assert_ne!(a.pos, b.pos);
+        for (k, q) in a.pos.iter().enumerate() {
+            assert!(q.z <= top && q.x.abs() < 0.01);
+            for (j, o) in a.pos.iter().enumerate().skip(k + 1) {
+                assert!((*q - *o).norm() >= a.radius[k] + a.radius[j], "overlap");
+            }
+        }
     }
 
     #[test]

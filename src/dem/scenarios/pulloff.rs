@@ -13,7 +13,7 @@ use super::super::walls::{Wall, WallShape};
 use super::super::world::{
     DampingIntegration, Flow, RunControl, RunOutcome, SimConfig, Simulation,
 };
-use super::paste::Paste;
+use super::paste::{Fill, Paste};
 use super::protocol::max_speed;
 use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
@@ -54,6 +54,10 @@ pub struct PulloffSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
+    /// How the paste is put down before it settles (`{"type": "lattice"}`,
+    /// the default, or `{"type": "loose_column", "solid_fraction": 0.25}`).
+    #[serde(skip_serializing_if = "Fill::is_lattice")]
+    pub fill: Fill,
     pub time_step_fraction: f64,
     pub damping_integration: DampingIntegration,
     pub fidelity: Fidelity,
@@ -89,6 +93,7 @@ impl Default for PulloffSpec {
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 0,
+            fill: Fill::Lattice,
             time_step_fraction: DEFAULT_FRACTION,
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
@@ -105,6 +110,7 @@ impl Default for PulloffSpec {
 
 impl PulloffSpec {
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.fill.validate()?;
         positive("speed_m_s", self.speed_m_s)?;
         if self.speed_m_s > 1.0 {
             return Err(ScenarioError::field(
@@ -363,8 +369,12 @@ impl PulloffSpec {
         let pst = self.paste()?;
         let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
         // poured over the middle 90 % of the plate
-        let (particles, col_top) =
-            pst.column([0.9 * hx, 0.9 * hy], 0.05 * pst.radius, self.seed)?;
+        let (particles, col_top) = pst.column(
+            [0.9 * hx, 0.9 * hy],
+            0.05 * pst.radius,
+            self.seed,
+            &self.fill,
+        )?;
         let Paste {
             set,
             radius: r,

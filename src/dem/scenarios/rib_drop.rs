@@ -15,7 +15,7 @@ use super::super::walls::mesh::TriMesh;
 use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
-use super::paste::Paste;
+use super::paste::{Fill, Paste};
 use super::protocol::{settle, turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
@@ -78,6 +78,10 @@ pub struct RibDropSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
+    /// How the paste is put down before it settles (`{"type": "lattice"}`,
+    /// the default, or `{"type": "loose_column", "solid_fraction": 0.25}`).
+    #[serde(skip_serializing_if = "Fill::is_lattice")]
+    pub fill: Fill,
     pub time_step_fraction: f64,
     pub damping_integration: DampingIntegration,
     pub fidelity: Fidelity,
@@ -107,6 +111,7 @@ impl Default for RibDropSpec {
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 1,
+            fill: Fill::Lattice,
             time_step_fraction: DEFAULT_FRACTION,
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
@@ -175,6 +180,7 @@ impl RibDropSpec {
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.fill.validate()?;
         positive("tape_mm[0]", self.tape_mm[0])?;
         positive("tape_mm[1]", self.tape_mm[1])?;
         if let Some([a, b]) = self.window_mm {
@@ -243,7 +249,7 @@ impl RibDropSpec {
         let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
         let top =
             1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * pst.radius;
-        let (particles, col_top) = pst.column([hx, hy], top, self.seed)?;
+        let (particles, col_top) = pst.column([hx, hy], top, self.seed, &self.fill)?;
         let Paste {
             set,
             radius: r,
