@@ -63,8 +63,12 @@ pub fn expected_normal_range(n: usize) -> f64 {
         let p = norm.cdf(x);
         1.0 - p.powi(nf) - (1.0 - p).powi(nf)
     };
-    // Simpson on [-12, 12]: the integrand is below 1e-30 outside for n ≤ 1e6.
-    let (a, b, m) = (-12.0f64, 12.0f64, 4800usize);
+    // the integrand is below 1e-30 outside [-12, 12] for n ≤ 1e6
+    simpson(f, -12.0, 12.0, 4800)
+}
+
+/// Composite Simpson's rule for ∫ₐᵇ f with `m` (even) intervals.
+fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, m: usize) -> f64 {
     let h = (b - a) / m as f64;
     let mut s = f(a) + f(b);
     for i in 1..m {
@@ -75,7 +79,7 @@ pub fn expected_normal_range(n: usize) -> f64 {
 }
 
 /// P(W ≤ w) for the range W of `n` independent standard normal samples,
-/// n ∫ φ(x) (Φ(x + w) − Φ(x))ⁿ⁻¹ dx (Simpson on [−12, 12]).
+/// n ∫ φ(x) (Φ(x + w) − Φ(x))ⁿ⁻¹ dx over [−12, 12].
 pub fn normal_range_cdf(n: usize, w: f64) -> f64 {
     if n < 2 || w <= 0.0 {
         return if n < 2 { 1.0 } else { 0.0 };
@@ -88,14 +92,7 @@ pub fn normal_range_cdf(n: usize, w: f64) -> f64 {
         let phi = (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
         phi * (norm.cdf(x + w) - norm.cdf(x)).max(0.0).powi(k)
     };
-    let (a, b, m) = (-12.0f64, 12.0f64, 4800usize);
-    let h = (b - a) / m as f64;
-    let mut s = f(a) + f(b);
-    for i in 1..m {
-        let x = a + i as f64 * h;
-        s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(x);
-    }
-    (n as f64 * s * h / 3.0).clamp(0.0, 1.0)
+    (n as f64 * simpson(f, -12.0, 12.0, 4800)).clamp(0.0, 1.0)
 }
 
 /// The `p` quantile of the range of `n` standard normal samples (bisection on

@@ -219,55 +219,11 @@ impl RibSpec {
     }
 }
 
-/// The profile value at cell coordinate `s` ∈ [0, 1] for a cell `cell_mm` long.
-#[inline]
-fn profile(spec: &RibSpec, s: f64, cell_mm: f64) -> f64 {
-    match spec.profile {
-        RibProfile::Sinusoidal => 0.5 - 0.5 * (2.0 * std::f64::consts::PI * s).cos(),
-        RibProfile::Triangular => 1.0 - (2.0 * s - 1.0).abs(),
-        RibProfile::Rectangular => {
-            let c = 0.5 * spec.crest_fraction;
-            let rho = (spec.rounding_mm / cell_mm)
-                .min(spec.crest_fraction)
-                .min(1.0 - spec.crest_fraction);
-            let u = (s - 0.5).abs();
-            if rho <= 0.0 {
-                return if u <= c { 1.0 } else { 0.0 };
-            }
-            let (u0, u1) = (c - 0.5 * rho, c + 0.5 * rho);
-            if u <= u0 {
-                1.0
-            } else if u >= u1 {
-                0.0
-            } else {
-                0.5 + 0.5 * (std::f64::consts::PI * (u - u0) / rho).cos()
-            }
-        }
-    }
-}
-
 /// Height of the tape surface above the groove bottom at (`x_mm`, `y_mm`),
 /// tape centred on the origin (x along the tape). Points beyond the tape
 /// continue the pattern.
 pub fn height_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> f64 {
-    let [l, w] = spec.tape_mm;
-    let mut h = 0.0;
-    let c = spec.transverse_frequency;
-    if c > 0.0 && spec.strip_depth_mm > 0.0 {
-        let t = c * (x_mm + 0.5 * l) / l;
-        h += spec.strip_depth_mm * profile(spec, t - t.floor(), l / c);
-    }
-    let a = spec.longitudinal_frequency;
-    if a > 0.0 && spec.rib_height_mm > 0.0 {
-        let cell = w / a;
-        let pw = spec.pleat_width_mm.min(cell);
-        let t = (y_mm + 0.5 * w) / cell;
-        let u = (t - t.floor() - 0.5) * cell;
-        if u.abs() < 0.5 * pw {
-            h += spec.rib_height_mm * profile(spec, 0.5 + u / pw, pw);
-        }
-    }
-    h
+    height_slope_mm(spec, x_mm, y_mm).0
 }
 
 /// The tape as a triangle mesh in metres (the height field sampled every
@@ -406,9 +362,12 @@ mod tests {
                 profile: p,
                 ..RibSpec::default()
             };
-            assert!(profile(&s, 0.0, 50.0).abs() < 1e-12, "{p:?}");
-            assert!((profile(&s, 0.5, 50.0) - 1.0).abs() < 1e-12, "{p:?}");
-            assert!(profile(&s, 1.0, 50.0).abs() < 1e-12, "{p:?}");
+            assert!(profile_slope(&s, 0.0, 50.0).0.abs() < 1e-12, "{p:?}");
+            assert!(
+                (profile_slope(&s, 0.5, 50.0).0 - 1.0).abs() < 1e-12,
+                "{p:?}"
+            );
+            assert!(profile_slope(&s, 1.0, 50.0).0.abs() < 1e-12, "{p:?}");
         }
     }
 
@@ -459,7 +418,7 @@ mod tests {
     }
 
     #[test]
-    fn analytic_slopes_match_central_differences_and_heights_match() {
+    fn analytic_slopes_match_central_differences() {
         let e = 1e-5;
         for p in [
             RibProfile::Sinusoidal,
@@ -478,8 +437,7 @@ mod tests {
                     // a deterministic scatter over the tape and a little beyond
                     let x = -110.0 + 220.0 * ((i as f64 * 0.618_033_988_7) % 1.0);
                     let y = -110.0 + 220.0 * ((i as f64 * 0.414_213_562_3) % 1.0);
-                    let (h, hx, hy) = height_slope_mm(&s, x, y);
-                    assert_eq!(h, height_mm(&s, x, y), "{p:?} at ({x}, {y})");
+                    let (_, hx, hy) = height_slope_mm(&s, x, y);
                     // skip points with a kink inside the stencil (one-sided slopes differ)
                     let (_, ax, ay) = height_slope_mm(&s, x - 2.0 * e, y - 2.0 * e);
                     let (_, bx, by) = height_slope_mm(&s, x + 2.0 * e, y + 2.0 * e);
