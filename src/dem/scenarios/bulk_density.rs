@@ -13,7 +13,7 @@ use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
 use super::super::world::{DampingIntegration, Flow, RunControl, Simulation};
-use super::factory::{fill_box, Rng};
+use super::factory::{fill_box, Region, Rng};
 use super::paste::{Fill, Paste};
 use super::protocol::max_speed;
 use super::{
@@ -126,6 +126,13 @@ impl BulkDensitySpec {
     }
 
     pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
+        // a beaker as tall as it is wide: V = π R² · 2R
+        let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
+        let height = 2.0 * radius;
+        let pst = self.paste()?;
+        // LAMMPS's beaker protocol: a random loose column at rest in the whole
+        // beaker section, collapsing under gravity
+        let loose = pst.random_column(&self.fill, Region::Disc { radius }, 0.0, self.seed);
         let Paste {
             set,
             index: paste_idx,
@@ -136,60 +143,47 @@ impl BulkDensitySpec {
             ts,
             particle_mass: m_p,
             count,
-        } = self.paste()?;
-        // a beaker as tall as it is wide: V = π R² · 2R
-        let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
-        let height = 2.0 * radius;
-        // pour: a column filling the beaker's cross-section (lattice sites inside
-        // the circle), each particle with its own random downward speed so they
-        // arrive one by one and build the packing as they land
-        let half = radius - 1.01 * r_max;
-        let pitch = 2.0 * r_max * 1.05;
-        let per_layer = (PI * half * half / (pitch * pitch)).floor().max(1.0);
-        let layers = (1.3 * count as f64 / per_layer).ceil() + 2.0;
-        let lo = Vec3::new(-half, -half, 0.05 * r);
-        let hi = Vec3::new(half, half, 0.05 * r + layers * pitch + 2.0 * r);
-        let mut rng = Rng::new(self.seed);
-        let mut particles = Particles::default();
-        let region = super::factory::Region::Disc { radius };
-        let hi = if let Some(column) = self.fill.random_sites(region, 0.0, &radii, self.seed) {
-            // LAMMPS's beaker protocol: a random loose column at rest in the
-            // whole beaker section, collapsing under gravity
-            let (sites, top) = column?;
-            for (p, &rk) in sites.into_iter().zip(&radii) {
-                particles.push(ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx));
+        } = pst;
+        let (particles, top) = match loose {
+            Some(placed) => placed?,
+            None => {
+                // a lattice column filling the beaker's cross-section (sites
+                // inside the circle), each particle with its own random downward
+                // speed so they arrive one by one and build the packing as they land
+                let half = radius - 1.01 * r_max;
+                let pitch = 2.0 * r_max * 1.05;
+                let per_layer = (PI * half * half / (pitch * pitch)).floor().max(1.0);
+                let layers = (1.3 * count as f64 / per_layer).ceil() + 2.0;
+                let lo = Vec3::new(-half, -half, 0.05 * r);
+                let hi = Vec3::new(half, half, 0.05 * r + layers * pitch + 2.0 * r);
+                let mut rng = Rng::new(self.seed);
+                let sites = fill_box(lo, hi, r_max, usize::MAX, 0.05, &mut rng)
+                    .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+                let sites: Vec<Vec3> = sites
+                    .into_iter()
+                    .filter(|p| (p.x * p.x + p.y * p.y).sqrt() <= half)
+                    .take(count)
+                    .collect();
+                if sites.len() < count {
+                    return Err(ScenarioError::field(
+                        "paste_mass_g",
+                        "the pour column cannot hold it",
+                    ));
+                }
+                let top = sites.iter().map(|p| p.z).fold(0.0, f64::max) + r;
+                let mut particles = Particles::default();
+                for (p, &rk) in sites.into_iter().zip(&radii) {
+                    let vz = -rng.range(0.0, 0.5);
+                    particles.push(ParticleInit {
+                        vel: Vec3::new(0.0, 0.0, vz),
+                        ..ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx)
+                    });
+                }
+                (particles, top)
             }
-            Vec3::new(radius, radius, top)
-        } else {
-            let sites = fill_box(lo, hi, r_max, usize::MAX, 0.05, &mut rng)
-                .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
-            let sites: Vec<Vec3> = sites
-                .into_iter()
-                .filter(|p| (p.x * p.x + p.y * p.y).sqrt() <= half)
-                .take(count)
-                .collect();
-            if sites.len() < count {
-                return Err(ScenarioError::field(
-                    "paste_mass_g",
-                    "the pour column cannot hold it",
-                ));
-            }
-            let hi = Vec3::new(
-                hi.x,
-                hi.y,
-                sites.iter().map(|p| p.z).fold(0.0, f64::max) + r,
-            );
-            for (p, &rk) in sites.into_iter().zip(&radii) {
-                let vz = -rng.range(0.0, 0.5);
-                particles.push(ParticleInit {
-                    vel: Vec3::new(0.0, 0.0, vz),
-                    ..ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx)
-                });
-            }
-            hi
         };
         // the side wall reaches above the pour column so nothing spills while settling
-        let tube_h = (hi.z + 2.0 * r).max(height);
+        let tube_h = (top + 2.0 * r).max(height);
         let walls = [
             Wall::fixed(
                 WallShape::Plane {

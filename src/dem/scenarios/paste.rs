@@ -173,28 +173,38 @@ impl Fill {
             }
         }
     }
-
-    /// Centres for `radii` by this fill in `region` from height `z0` up, and
-    /// the column's top, or `None` for the lattice (each scenario keeps its
-    /// own lattice column).
-    pub fn random_sites(
-        &self,
-        region: Region,
-        z0: f64,
-        radii: &[f64],
-        seed: u64,
-    ) -> Option<Result<(Vec<Vec3>, f64), ScenarioError>> {
-        match *self {
-            Fill::Lattice => None,
-            Fill::LooseColumn { solid_fraction } => Some(
-                loose_column(region, z0, radii, solid_fraction, &mut Rng::new(seed))
-                    .map_err(|e| ScenarioError::field("fill", e)),
-            ),
-        }
-    }
 }
 
 impl Paste {
+    /// The paste placed by a random `fill` in `region` from height `z0` up, at
+    /// rest, and the column's top (m); `None` for the lattice, whose column
+    /// each scenario lays out itself.
+    pub fn random_column(
+        &self,
+        fill: &Fill,
+        region: Region,
+        z0: f64,
+        seed: u64,
+    ) -> Option<Result<(Particles, f64), ScenarioError>> {
+        let Fill::LooseColumn { solid_fraction } = *fill else {
+            return None;
+        };
+        let placed = loose_column(region, z0, &self.radii, solid_fraction, &mut Rng::new(seed))
+            .map_err(|e| ScenarioError::field("fill", e));
+        Some(placed.map(|(sites, top)| {
+            let mut particles = Particles::default();
+            for (p, &r) in sites.into_iter().zip(&self.radii) {
+                particles.push(ParticleInit::at(
+                    p,
+                    r,
+                    self.material.density_kg_m3,
+                    self.index,
+                ));
+            }
+            (particles, top)
+        }))
+    }
+
     /// The paste as particles in a column over the rectangle of half extents
     /// `half` (m), from height `z0` up, tall enough for the count: a seeded
     /// lattice without overlap (spacing from the largest radius), bottom layers
@@ -207,18 +217,8 @@ impl Paste {
         fill: &Fill,
     ) -> Result<(Particles, f64), ScenarioError> {
         let [hx, hy] = half;
-        if let Some(sites) = fill.random_sites(Region::Rect { hx, hy }, z0, &self.radii, seed) {
-            let (sites, top) = sites?;
-            let mut particles = Particles::default();
-            for (p, &r) in sites.into_iter().zip(&self.radii) {
-                particles.push(ParticleInit::at(
-                    p,
-                    r,
-                    self.material.density_kg_m3,
-                    self.index,
-                ));
-            }
-            return Ok((particles, top));
+        if let Some(placed) = self.random_column(fill, Region::Rect { hx, hy }, z0, seed) {
+            return placed;
         }
         let pitch = 2.0 * self.r_max * 1.05;
         let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
