@@ -512,13 +512,1096 @@ components:
         weight_low: {type: number, default: 1}
         weight_high: {type: number, default: 1}
         importance: {type: integer, minimum: 1, maximum: 5, default: 3}
-    ScenarioSpec:
-      type: object
-      required: [kind]
-      description: Any scenario spec of the engine (`remora scenario example KIND` prints one); `kind` selects it.
-      properties:
-        kind: {type: string, description: "pulloff | drip_droop | rib_drop (bulk_density when the engine has it)"}
-      additionalProperties: true
+    # generated from the engine's scenario types (tests/api_openapi.rs; REMORA_BLESS=1 rewrites it)
+    ContactModelSpec: {
+        "additionalProperties": false,
+        "description": "The sub-models of one material pair, by name. Recorded in every manifest.",
+        "properties": {
+          "damping": {
+            "$ref": "#/components/schemas/DampingModel",
+            "default": "edem_restitution"
+          },
+          "friction_load": {
+            "$ref": "#/components/schemas/FrictionLoad",
+            "default": "normal_plus2_pulloff",
+            "description": "The normal load that caps friction and rolling resistance."
+          },
+          "jkr_break": {
+            "$ref": "#/components/schemas/JkrBreak",
+            "default": "force_minimum"
+          },
+          "normal": {
+            "$ref": "#/components/schemas/NormalModel",
+            "default": "jkr"
+          },
+          "rolling": {
+            "$ref": "#/components/schemas/RollingModel",
+            "default": "constant_torque"
+          },
+          "rolling_damping_n_s_m": {
+            "default": 0.08,
+            "description": "`spring_dashpot` rolling dashpot γ_r (N·s/m).",
+            "format": "double",
+            "type": "number"
+          },
+          "rolling_stiffness_n_m": {
+            "default": 1000.0,
+            "description": "`spring_dashpot` rolling stiffness k_r (N/m on the rolling displacement).",
+            "format": "double",
+            "type": "number"
+          },
+          "tangential": {
+            "$ref": "#/components/schemas/TangentialModel",
+            "default": "mindlin"
+          }
+        },
+        "type": "object"
+      }
+    DampingIntegration: {
+        "description": "How the contact dashpots are integrated in time.",
+        "oneOf": [
+          {
+            "const": "implicit",
+            "description": "Backward Euler per contact, c/(1 + c·dt/m) (see `contact::damping::implicit`):\nstable at larger steps, the same as `explicit` as dt → 0.",
+            "type": "string"
+          },
+          {
+            "const": "explicit",
+            "description": "EDEM's explicit damping force −c·v.",
+            "type": "string"
+          }
+        ]
+      }
+    DampingModel: {
+        "oneOf": [
+          {
+            "const": "edem_restitution",
+            "description": "EDEM's Hertz–Mindlin restitution damping, normal and tangential.",
+            "type": "string"
+          },
+          {
+            "const": "none",
+            "description": "No dissipation in the normal or tangential spring (energy tests).",
+            "type": "string"
+          }
+        ]
+      }
+    Fidelity: {
+        "description": "Fidelity preset: `quick` keeps every scenario under a minute on 2 cores.",
+        "enum": [
+          "quick",
+          "paper"
+        ],
+        "type": "string"
+      }
+    Fill: {
+        "description": "How a paste scenario puts its paste down before it settles (`fill` in\nevery paste scenario's spec).",
+        "oneOf": [
+          {
+            "additionalProperties": false,
+            "description": "Sites on a cubic lattice of pitch 2.1 r_max, jittered by 5 %, bottom\nlayers first (today's default: the settled bed keeps much of it).",
+            "properties": {
+              "type": {
+                "const": "lattice",
+                "type": "string"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
+          },
+          {
+            "additionalProperties": false,
+            "description": "A random loose column at rest of the given solid fraction that\ncollapses under gravity: the protocol of LAMMPS's\n`peers/lammps/bulk/gen_column.py` (random sequential addition, 5 % gap).",
+            "properties": {
+              "solid_fraction": {
+                "format": "double",
+                "type": "number"
+              },
+              "type": {
+                "const": "loose_column",
+                "type": "string"
+              }
+            },
+            "required": [
+              "type",
+              "solid_fraction"
+            ],
+            "type": "object"
+          }
+        ]
+      }
+    FrictionLoad: {
+        "description": "The normal load F_crit that caps friction (and rolling resistance).",
+        "oneOf": [
+          {
+            "const": "normal_force",
+            "description": "|F_n|, the total normal force (EDEM's Hertz–Mindlin).",
+            "type": "string"
+          },
+          {
+            "const": "normal_plus2_pulloff",
+            "description": "|F_n,elastic + 2F_pulloff| with F_pulloff = 3πγR* (LAMMPS granular `jkr`):\nan adhesive contact at zero net load still resists sliding.",
+            "type": "string"
+          }
+        ]
+      }
+    JkrBreak: {
+        "description": "Where a JKR contact that is pulled apart lets go.",
+        "oneOf": [
+          {
+            "const": "force_minimum",
+            "description": "At the separation of the force minimum (load-controlled pull-off,\na³ = 9πγR*²/(4E*)): 13.28 µm for Table 1's paste pair. LAMMPS's `jkr`.",
+            "type": "string"
+          },
+          {
+            "const": "edem_eq3",
+            "description": "EDEM's eq. 3, α_f = (3F_nc²/(16R*E*²))^(1/3) with F_nc = 3πγR*: the\ndisplacement-controlled limit (dδ/da = 0), 27.6 µm for the paste pair.",
+            "type": "string"
+          }
+        ]
+      }
+    Material: {
+        "additionalProperties": false,
+        "properties": {
+          "density_kg_m3": {
+            "format": "double",
+            "type": "number"
+          },
+          "name": {
+            "type": "string"
+          },
+          "poisson_ratio": {
+            "format": "double",
+            "type": "number"
+          },
+          "shear_modulus_pa": {
+            "format": "double",
+            "type": "number"
+          }
+        },
+        "required": [
+          "name",
+          "density_kg_m3",
+          "poisson_ratio",
+          "shear_modulus_pa"
+        ],
+        "type": "object"
+      }
+    MaterialSet: {
+        "additionalProperties": false,
+        "properties": {
+          "default_model": {
+            "$ref": "#/components/schemas/ContactModelSpec",
+            "default": {
+              "damping": "edem_restitution",
+              "friction_load": "normal_plus2_pulloff",
+              "jkr_break": "force_minimum",
+              "normal": "jkr",
+              "rolling": "constant_torque",
+              "rolling_damping_n_s_m": 0.08,
+              "rolling_stiffness_n_m": 1000.0,
+              "tangential": "mindlin"
+            },
+            "description": "Default contact sub-models for every pair that names none."
+          },
+          "interactions": {
+            "items": {
+              "$ref": "#/components/schemas/PairInteraction"
+            },
+            "type": "array"
+          },
+          "materials": {
+            "items": {
+              "$ref": "#/components/schemas/Material"
+            },
+            "type": "array"
+          },
+          "name": {
+            "type": "string"
+          }
+        },
+        "required": [
+          "name",
+          "materials",
+          "interactions"
+        ],
+        "type": "object"
+      }
+    MaterialSetRef: {
+        "anyOf": [
+          {
+            "type": "string"
+          },
+          {
+            "$ref": "#/components/schemas/MaterialSet"
+          }
+        ],
+        "description": "A material set named (built in) or given inline."
+      }
+    NormalModel: {
+        "oneOf": [
+          {
+            "const": "hertz",
+            "description": "F = 4E*a³/(3R*), a = √(R*δ); touching only while δ > 0.",
+            "type": "string"
+          },
+          {
+            "const": "jkr",
+            "description": "EDEM's JKR (eq. 6–7), contact radius from the exact quartic root.",
+            "type": "string"
+          }
+        ]
+      }
+    PairInteraction: {
+        "additionalProperties": false,
+        "description": "Interaction parameters of one (unordered) material pair.",
+        "properties": {
+          "jkr_surface_energy_j_m2": {
+            "description": "JKR surface energy γ (J/m²) in EDEM's convention: work of adhesion 2γ,\npull-off force 3πγR*. Zero switches adhesion off.",
+            "format": "double",
+            "type": "number"
+          },
+          "materials": {
+            "items": {
+              "type": "string"
+            },
+            "maxItems": 2,
+            "minItems": 2,
+            "type": "array"
+          },
+          "model": {
+            "anyOf": [
+              {
+                "$ref": "#/components/schemas/ContactModelSpec"
+              },
+              {
+                "type": "null"
+              }
+            ],
+            "description": "Contact sub-models for this pair; `None` takes the set's default."
+          },
+          "restitution": {
+            "format": "double",
+            "type": "number"
+          },
+          "rolling_friction": {
+            "format": "double",
+            "type": "number"
+          },
+          "static_friction": {
+            "format": "double",
+            "type": "number"
+          }
+        },
+        "required": [
+          "materials",
+          "restitution",
+          "static_friction",
+          "rolling_friction",
+          "jkr_surface_energy_j_m2"
+        ],
+        "type": "object"
+      }
+    Press: {
+        "additionalProperties": false,
+        "description": "Pressing the settled paste before the turn (the paper presses the paste onto\nthe tape): a non-stick plate the size of the substrate comes down at\n`speed_m_s` to `to_mm` above the substrate's base (the plate's surface, the\ntape's groove bottom), holds `hold_s`, and is lifted clear at `lift_speed_m_s`.",
+        "properties": {
+          "hold_s": {
+            "default": 0.05,
+            "format": "double",
+            "type": "number"
+          },
+          "lift_speed_m_s": {
+            "default": 0.5,
+            "format": "double",
+            "type": "number"
+          },
+          "speed_m_s": {
+            "default": 0.02,
+            "format": "double",
+            "type": "number"
+          },
+          "to_mm": {
+            "default": 3.0,
+            "format": "double",
+            "type": "number"
+          }
+        },
+        "type": "object"
+      }
+    PulloffGeometry: {
+        "oneOf": [
+          {
+            "enum": [
+              "sphere_pair",
+              "sphere_wall"
+            ],
+            "type": "string"
+          },
+          {
+            "const": "plates",
+            "description": "Two `substrate` plates bonded by a paste layer, pulled apart (Figure 4d).",
+            "type": "string"
+          }
+        ]
+      }
+    RibProfile: {
+        "description": "Cross-section of a rib over one cell, 0 at the cell ends and 1 at its middle.",
+        "oneOf": [
+          {
+            "const": "sinusoidal",
+            "description": "`(1 − cos 2πs) / 2`: smooth crests and grooves.",
+            "type": "string"
+          },
+          {
+            "const": "triangular",
+            "description": "A tent: straight flanks, sharp crest and groove.",
+            "type": "string"
+          },
+          {
+            "const": "rectangular",
+            "description": "A flat crest of `crest_fraction` of the cell with raised-cosine flanks\n`rounding_mm` wide (a rectangle with rounded edges).",
+            "type": "string"
+          }
+        ]
+      }
+    RibSpec: {
+        "additionalProperties": false,
+        "description": "The ribbed tape (all lengths in mm).",
+        "properties": {
+          "crest_fraction": {
+            "default": 0.5,
+            "description": "`rectangular` only: crest plateau as a fraction of the cell (0–1).",
+            "format": "double",
+            "type": "number"
+          },
+          "longitudinal_frequency": {
+            "default": 2.0,
+            "description": "Table 2 factor A (levels 1, 2, 3): longitudinal pleats across the width.",
+            "format": "double",
+            "type": "number"
+          },
+          "pleat_width_mm": {
+            "default": 3.5,
+            "description": "Base width of each longitudinal pleat, mm (at most its cell, W/A).",
+            "format": "double",
+            "type": "number"
+          },
+          "profile": {
+            "$ref": "#/components/schemas/RibProfile",
+            "default": "sinusoidal",
+            "description": "Shape of lamellae and pleats."
+          },
+          "resolution_mm": {
+            "default": 0.5,
+            "description": "Mesh grid spacing, mm.",
+            "format": "double",
+            "type": "number"
+          },
+          "rib_height_mm": {
+            "default": 1.2,
+            "description": "Height of each longitudinal pleat, mm.",
+            "format": "double",
+            "type": "number"
+          },
+          "rounding_mm": {
+            "default": 2.0,
+            "description": "`rectangular` only: width of each rounded flank, mm (clamped to fit the cell).",
+            "format": "double",
+            "type": "number"
+          },
+          "smooth_fold_deg": {
+            "default": 20.0,
+            "description": "Concave folds between facets flatter than this (degrees) are treated as\nthe smooth surface they tessellate: one contact, not one per facet near\neach crease (see `TriMesh::with_smooth_folds`); 0 = exact polyhedron.",
+            "format": "double",
+            "type": "number"
+          },
+          "strip_depth_mm": {
+            "default": 14.0,
+            "description": "Table 2 factor B (levels 10, 14, 18): lamella crest-to-groove depth, mm.",
+            "format": "double",
+            "type": "number"
+          },
+          "tape_mm": {
+            "default": [
+              200.0,
+              200.0
+            ],
+            "description": "Tape length (x) and width (y), mm.",
+            "items": {
+              "format": "double",
+              "type": "number"
+            },
+            "maxItems": 2,
+            "minItems": 2,
+            "type": "array"
+          },
+          "transverse_frequency": {
+            "default": 4.0,
+            "description": "Table 2 factor C (levels 2, 4, 6): transverse lamellae along the length.",
+            "format": "double",
+            "type": "number"
+          }
+        },
+        "type": "object"
+      }
+    RollingModel: {
+        "oneOf": [
+          {
+            "const": "constant_torque",
+            "description": "EDEM's constant directional torque (type A).",
+            "type": "string"
+          },
+          {
+            "const": "spring_dashpot",
+            "description": "Elastic–plastic spring–dashpot (LAMMPS `sds`).",
+            "type": "string"
+          },
+          {
+            "const": "none",
+            "description": "No rolling resistance.",
+            "type": "string"
+          }
+        ]
+      }
+    ScenarioSpec: {
+        "description": "A scenario spec; `kind` selects the variant.",
+        "oneOf": [
+          {
+            "additionalProperties": false,
+            "properties": {
+              "contact_model": {
+                "anyOf": [
+                  {
+                    "$ref": "#/components/schemas/ContactModelSpec"
+                  },
+                  {
+                    "type": "null"
+                  }
+                ],
+                "description": "Contact sub-models for every pair (overrides the set's)."
+              },
+              "damping_integration": {
+                "$ref": "#/components/schemas/DampingIntegration",
+                "default": "implicit"
+              },
+              "fidelity": {
+                "$ref": "#/components/schemas/Fidelity",
+                "default": "quick"
+              },
+              "fill": {
+                "$ref": "#/components/schemas/Fill",
+                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+              },
+              "geometry": {
+                "$ref": "#/components/schemas/PulloffGeometry",
+                "default": "sphere_pair"
+              },
+              "initial_gap_um": {
+                "default": 2.0,
+                "description": "Surface gap at the start (µm).",
+                "format": "double",
+                "type": "number"
+              },
+              "kind": {
+                "const": "pulloff",
+                "type": "string"
+              },
+              "layer_mm": {
+                "description": "`plates`: gap the upper plate presses the layer to (mm); default 85 % of\nthe settled paste's height.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "material_set": {
+                "$ref": "#/components/schemas/MaterialSetRef",
+                "default": "paper-table-1"
+              },
+              "particle_radius_mm": {
+                "default": 0.8,
+                "format": "double",
+                "type": "number"
+              },
+              "paste_mass_g": {
+                "description": "`plates`: paste between the plates (g); default by fidelity: paper 2, quick 0.6.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "plate_mm": {
+                "default": [
+                  20.0,
+                  20.0
+                ],
+                "description": "`plates`: plate size (mm), both plates.",
+                "items": {
+                  "format": "double",
+                  "type": "number"
+                },
+                "maxItems": 2,
+                "minItems": 2,
+                "type": "array"
+              },
+              "preload_overlap_um": {
+                "default": 40.0,
+                "description": "Overlap reached on approach before retraction (µm).",
+                "format": "double",
+                "type": "number"
+              },
+              "press_speed_m_s": {
+                "default": 0.02,
+                "description": "`plates`: speed of the upper plate while pressing (m/s).",
+                "format": "double",
+                "type": "number"
+              },
+              "pull_mm": {
+                "default": 1.0,
+                "description": "`plates`: how far the upper plate is pulled up (mm) at `speed_m_s`.",
+                "format": "double",
+                "type": "number"
+              },
+              "radius_spread": {
+                "description": "`plates`: size distribution: radii spread uniformly over r(1 ± radius_spread)\n(0 = one size; at most 0.5); the time step follows the smallest.",
+                "format": "double",
+                "type": "number"
+              },
+              "seed": {
+                "default": 0,
+                "format": "uint64",
+                "minimum": 0,
+                "type": "integer"
+              },
+              "series_points": {
+                "default": 2000,
+                "description": "Points kept in each series.",
+                "format": "uint",
+                "minimum": 0,
+                "type": "integer"
+              },
+              "settle_s": {
+                "default": 0.3,
+                "description": "`plates`: longest settle of the poured layer before pressing (s).",
+                "format": "double",
+                "type": "number"
+              },
+              "speed_m_s": {
+                "default": 0.0001,
+                "description": "Separation speed of the two bodies (m/s): each sphere of a pair moves at half of it.",
+                "format": "double",
+                "type": "number"
+              },
+              "substrate": {
+                "default": "fiberboard_tape",
+                "description": "Plate material for `sphere_wall` (`galvanized_steel` | `fiberboard_tape` | any in the set).",
+                "type": "string"
+              },
+              "time_step_fraction": {
+                "default": 0.1,
+                "format": "double",
+                "type": "number"
+              }
+            },
+            "required": [
+              "kind"
+            ],
+            "type": "object"
+          },
+          {
+            "additionalProperties": false,
+            "properties": {
+              "contact_model": {
+                "anyOf": [
+                  {
+                    "$ref": "#/components/schemas/ContactModelSpec"
+                  },
+                  {
+                    "type": "null"
+                  }
+                ]
+              },
+              "damping_integration": {
+                "$ref": "#/components/schemas/DampingIntegration",
+                "default": "implicit"
+              },
+              "fidelity": {
+                "$ref": "#/components/schemas/Fidelity",
+                "default": "quick"
+              },
+              "fill": {
+                "$ref": "#/components/schemas/Fill",
+                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+              },
+              "hold_s": {
+                "description": "Hold after the turn (s); default by fidelity: quick 5, paper 300.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "kind": {
+                "const": "drip_droop",
+                "type": "string"
+              },
+              "material_set": {
+                "$ref": "#/components/schemas/MaterialSetRef",
+                "default": "paper-table-1"
+              },
+              "particle_radius_mm": {
+                "description": "Particle radius (mm); default by fidelity: quick 1.0, paper 0.8.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "paste_mass_g": {
+                "default": 2.0,
+                "format": "double",
+                "type": "number"
+              },
+              "plate_mm": {
+                "default": [
+                  30.0,
+                  30.0
+                ],
+                "items": {
+                  "format": "double",
+                  "type": "number"
+                },
+                "maxItems": 2,
+                "minItems": 2,
+                "type": "array"
+              },
+              "press": {
+                "anyOf": [
+                  {
+                    "$ref": "#/components/schemas/Press"
+                  },
+                  {
+                    "type": "null"
+                  }
+                ],
+                "description": "Press the settled paste with a non-stick plate before the turn (off by default)."
+              },
+              "radius_spread": {
+                "description": "Size distribution: radii spread uniformly over r(1 ± radius_spread)\n(0 = one size; at most 0.5); the time step follows the smallest.",
+                "format": "double",
+                "type": "number"
+              },
+              "seed": {
+                "default": 1,
+                "format": "uint64",
+                "minimum": 0,
+                "type": "integer"
+              },
+              "settle_s": {
+                "description": "Longest settle before the turn (s); default by fidelity: quick 0.3, paper 1.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "steady": {
+                "$ref": "#/components/schemas/SteadyStop",
+                "default": {
+                  "full_hold": false,
+                  "speed_m_s": 0.005,
+                  "window_s": 0.25
+                }
+              },
+              "substrate": {
+                "default": "galvanized_steel",
+                "description": "Plate material (`galvanized_steel` | `fiberboard_tape` | any in the set).",
+                "type": "string"
+              },
+              "tilt_deg": {
+                "default": 90.0,
+                "format": "double",
+                "type": "number"
+              },
+              "tilt_duration_s": {
+                "default": 1.0,
+                "format": "double",
+                "type": "number"
+              },
+              "time_step_fraction": {
+                "default": 0.1,
+                "format": "double",
+                "type": "number"
+              }
+            },
+            "required": [
+              "kind"
+            ],
+            "type": "object"
+          },
+          {
+            "additionalProperties": false,
+            "properties": {
+              "contact_model": {
+                "anyOf": [
+                  {
+                    "$ref": "#/components/schemas/ContactModelSpec"
+                  },
+                  {
+                    "type": "null"
+                  }
+                ]
+              },
+              "damping_integration": {
+                "$ref": "#/components/schemas/DampingIntegration",
+                "default": "implicit"
+              },
+              "fidelity": {
+                "$ref": "#/components/schemas/Fidelity",
+                "default": "quick"
+              },
+              "fill": {
+                "$ref": "#/components/schemas/Fill",
+                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+              },
+              "hold_s": {
+                "description": "Hold after the turn (s); default by fidelity: paper 180, quick 5.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "kind": {
+                "const": "rib_drop",
+                "type": "string"
+              },
+              "map_cells": {
+                "default": [
+                  10,
+                  10
+                ],
+                "description": "Cells of the thickness map along x and y.",
+                "items": {
+                  "format": "uint",
+                  "minimum": 0,
+                  "type": "integer"
+                },
+                "maxItems": 2,
+                "minItems": 2,
+                "type": "array"
+              },
+              "material_set": {
+                "$ref": "#/components/schemas/MaterialSetRef",
+                "default": "paper-table-1"
+              },
+              "particle_radius_mm": {
+                "description": "Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "paste_mass_g": {
+                "description": "Paste mass (g); default by fidelity: paper 50, quick 50 scaled to the tape area.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "press": {
+                "anyOf": [
+                  {
+                    "$ref": "#/components/schemas/Press"
+                  },
+                  {
+                    "type": "null"
+                  }
+                ],
+                "description": "Press the settled paste with a non-stick plate before the turn (off by default)."
+              },
+              "radius_spread": {
+                "description": "Size distribution: radii spread uniformly over r(1 ± radius_spread)\n(0 = one size; at most 0.5); the time step follows the smallest.",
+                "format": "double",
+                "type": "number"
+              },
+              "ribs": {
+                "$ref": "#/components/schemas/RibSpec",
+                "default": {
+                  "crest_fraction": 0.5,
+                  "longitudinal_frequency": 2.0,
+                  "pleat_width_mm": 3.5,
+                  "profile": "sinusoidal",
+                  "resolution_mm": 1.0,
+                  "rib_height_mm": 1.2,
+                  "rounding_mm": 2.0,
+                  "smooth_fold_deg": 20.0,
+                  "strip_depth_mm": 14.0,
+                  "tape_mm": [
+                    200.0,
+                    200.0
+                  ],
+                  "transverse_frequency": 4.0
+                },
+                "description": "The rib geometry (Table 2's factors and the profile; see docs/ribbed-tape.md)."
+              },
+              "seed": {
+                "default": 1,
+                "format": "uint64",
+                "minimum": 0,
+                "type": "integer"
+              },
+              "settle_s": {
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "steady": {
+                "$ref": "#/components/schemas/SteadyStop",
+                "default": {
+                  "full_hold": false,
+                  "speed_m_s": 0.005,
+                  "window_s": 0.25
+                }
+              },
+              "substrate": {
+                "default": "fiberboard_tape",
+                "type": "string"
+              },
+              "surface": {
+                "$ref": "#/components/schemas/TapeSurface",
+                "default": "analytic",
+                "description": "`analytic` (default) or `mesh`."
+              },
+              "tape_mm": {
+                "default": [
+                  200.0,
+                  200.0
+                ],
+                "description": "Tape size (mm): the rib pattern is laid out over it (Table 2's frequencies count over it).",
+                "items": {
+                  "format": "double",
+                  "type": "number"
+                },
+                "maxItems": 2,
+                "minItems": 2,
+                "type": "array"
+              },
+              "tilt_deg": {
+                "default": 180.0,
+                "format": "double",
+                "type": "number"
+              },
+              "tilt_duration_s": {
+                "default": 1.0,
+                "format": "double",
+                "type": "number"
+              },
+              "time_step_fraction": {
+                "default": 0.1,
+                "format": "double",
+                "type": "number"
+              },
+              "window_mm": {
+                "description": "The simulated central window of the tape (mm), the same ribs, less tape;\ndefault by fidelity: paper the whole tape, quick [50, 200]: a strip\nalong the lamellae's direction across the whole width, so every\nlongitudinal pleat is in it. (A central 100 × 100 window holds only the\ncentral pleat for both 1 and 3 pleats: those two levels were the same\nsimulation.)",
+                "items": {
+                  "format": "double",
+                  "type": "number"
+                },
+                "maxItems": 2,
+                "minItems": 2,
+                "type": [
+                  "array",
+                  "null"
+                ]
+              }
+            },
+            "required": [
+              "kind"
+            ],
+            "type": "object"
+          },
+          {
+            "additionalProperties": false,
+            "properties": {
+              "beaker_material": {
+                "default": "galvanized_steel",
+                "description": "Beaker wall material.",
+                "type": "string"
+              },
+              "beaker_ml": {
+                "default": 50.0,
+                "format": "double",
+                "type": "number"
+              },
+              "contact_model": {
+                "anyOf": [
+                  {
+                    "$ref": "#/components/schemas/ContactModelSpec"
+                  },
+                  {
+                    "type": "null"
+                  }
+                ]
+              },
+              "damping_integration": {
+                "$ref": "#/components/schemas/DampingIntegration",
+                "default": "implicit"
+              },
+              "fidelity": {
+                "$ref": "#/components/schemas/Fidelity",
+                "default": "quick"
+              },
+              "fill": {
+                "$ref": "#/components/schemas/Fill",
+                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+              },
+              "kind": {
+                "const": "bulk_density",
+                "type": "string"
+              },
+              "material_set": {
+                "$ref": "#/components/schemas/MaterialSetRef",
+                "default": "paper-table-1"
+              },
+              "particle_radius_mm": {
+                "description": "Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "paste_mass_g": {
+                "description": "Paste poured in (g); default by fidelity: paper 50, quick 20.",
+                "format": "double",
+                "type": [
+                  "number",
+                  "null"
+                ]
+              },
+              "radius_spread": {
+                "description": "Size distribution: radii spread uniformly over r(1 ± radius_spread)\n(0 = one size; at most 0.5); the time step follows the smallest.",
+                "format": "double",
+                "type": "number"
+              },
+              "seed": {
+                "default": 1,
+                "format": "uint64",
+                "minimum": 0,
+                "type": "integer"
+              },
+              "settle_s": {
+                "default": 1.0,
+                "description": "Longest settling time (s); it ends earlier once nothing moves faster than 5 mm/s.",
+                "format": "double",
+                "type": "number"
+              },
+              "time_step_fraction": {
+                "default": 0.1,
+                "format": "double",
+                "type": "number"
+              }
+            },
+            "required": [
+              "kind"
+            ],
+            "type": "object"
+          }
+        ]
+      }
+    SteadyStop: {
+        "additionalProperties": false,
+        "description": "Hold and early-stop settings.",
+        "properties": {
+          "full_hold": {
+            "default": false,
+            "description": "Run the whole hold even when the bed is at rest.",
+            "type": "boolean"
+          },
+          "speed_m_s": {
+            "default": 0.005,
+            "description": "The bed is at rest when no particle moves faster than this (m/s) ...",
+            "format": "double",
+            "type": "number"
+          },
+          "window_s": {
+            "default": 0.25,
+            "description": "... and nothing detached, for this long (s).",
+            "format": "double",
+            "type": "number"
+          }
+        },
+        "type": "object"
+      }
+    TangentialModel: {
+        "oneOf": [
+          {
+            "enum": [
+              "mindlin",
+              "none"
+            ],
+            "type": "string"
+          },
+          {
+            "additionalProperties": false,
+            "properties": {
+              "type": {
+                "enum": [
+                  "mindlin",
+                  "none"
+                ],
+                "type": "string"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
+          },
+          {
+            "additionalProperties": false,
+            "properties": {
+              "relaxation_time_s": {
+                "exclusiveMinimum": 0,
+                "type": "number"
+              },
+              "type": {
+                "const": "maxwell_creep"
+              }
+            },
+            "required": [
+              "type",
+              "relaxation_time_s"
+            ],
+            "type": "object"
+          }
+        ]
+      }
+    TapeSurface: {
+        "description": "How the tape's surface is represented in the contact computation.",
+        "oneOf": [
+          {
+            "const": "analytic",
+            "description": "The analytic height function (closest point by tangent-plane projection).",
+            "type": "string"
+          },
+          {
+            "const": "mesh",
+            "description": "The triangulated tape (`ribs.resolution_mm` grid) as a mesh wall: the\nsurface a user would export to STL, with face/edge/vertex contacts.",
+            "type": "string"
+          }
+        ]
+      }
+    # end of the generated scenario schemas
     Run:
       type: object
       properties:

@@ -6,6 +6,7 @@
 //! It is the one place that knows both `dem` (scenario specs) and `doe`
 //! (designs); neither of those knows the other.
 
+use crate::dem::scenarios::limits::JobLimits;
 use crate::dem::scenarios::{Fidelity, ScenarioError, ScenarioSpec};
 use crate::doe::{self, optimize::Goal, AnalysisOptions, Design, DoeError, Factor, ModelSpec};
 use serde::{Deserialize, Serialize};
@@ -224,6 +225,23 @@ impl StudySpec {
                 high: f.high,
             })
             .collect()
+    }
+
+    /// [`StudySpec::plan`], with every point (and the confirmation run's
+    /// template) checked against a queue's per-job `limits`: an error names
+    /// the factor level or template field to change and the design point.
+    pub fn plan_within(&self, limits: &JobLimits) -> Result<Plan, FieldError> {
+        let plan = self.plan()?;
+        for (p, run) in plan.points.iter().zip(&plan.design.runs) {
+            if let Err(e) = limits.check(&p.spec) {
+                let f = self.point_error(&e, &run.actual, true);
+                return Err(FieldError::new(
+                    f.path,
+                    format!("design point {} (std order): {}", p.std_order, f.reason),
+                ));
+            }
+        }
+        Ok(plan)
     }
 
     /// Validates everything that can be checked before running and builds the
@@ -505,10 +523,13 @@ impl StudySpec {
 
     /// The point's scenario parsed and validated, or the factor it went wrong on.
     fn check_point(&self, scenario: &Value, levels: &[f64]) -> Result<ScenarioSpec, FieldError> {
-        let err = match scenario_from_value(scenario) {
-            Ok(s) => return Ok(s),
-            Err(e) => e,
-        };
+        scenario_from_value(scenario).map_err(|e| self.point_error(&e, levels, false))
+    }
+
+    /// A design point's error (at factor `levels`) as the field to change: the
+    /// factor whose level it is, else (for a limit, `on_template`) the
+    /// template's field.
+    fn point_error(&self, err: &ScenarioError, levels: &[f64], on_template: bool) -> FieldError {
         let msg = err.to_string();
         // an integer parameter at a level that is not a whole number
         if [
@@ -527,13 +548,13 @@ impl StudySpec {
                 .enumerate()
                 .find(|(i, _)| levels[*i].fract() != 0.0)
             {
-                return Err(FieldError::new(
+                return FieldError::new(
                     format!("factors[{i}].parameter"),
                     format!(
                         "`{}` takes whole numbers, but the design puts it at {} (choose levels and a design whose points are whole numbers, e.g. a BBD with an even range)",
                         sf.parameter, levels[i]
                     ),
-                ));
+                );
             }
         }
         for (i, sf) in self.factors.iter().enumerate() {
@@ -543,13 +564,13 @@ impl StudySpec {
                 .split('.')
                 .any(|seg| msg.contains(&format!("unknown field `{seg}`")))
             {
-                return Err(FieldError::new(
+                return FieldError::new(
                     format!("factors[{i}].parameter"),
                     format!(
                         "`{}` is not a parameter of the scenario: {msg}",
                         sf.parameter
                     ),
-                ));
+                );
             }
         }
         for (i, sf) in self.factors.iter().enumerate() {
@@ -562,23 +583,33 @@ impl StudySpec {
                 || msg.starts_with(&format!("spec: invalid value: {last}"));
             if named {
                 let v = levels[i];
-                let which = if v == sf.low {
+                // coded levels come back through floating point
+                let near = |x: f64| (v - x).abs() <= 1e-9 * (sf.high - sf.low).abs().max(x.abs());
+                let which = if near(sf.low) {
                     "low"
-                } else if v == sf.high {
+                } else if near(sf.high) {
                     "high"
                 } else {
                     "parameter"
                 };
-                return Err(FieldError::new(
+                let reason = err.field_error().map_or(msg.clone(), |f| f.reason.clone());
+                return FieldError::new(
                     format!("factors[{i}].{which}"),
-                    format!("level {v} of `{}` is out of range: {msg}", sf.parameter),
-                ));
+                    format!(
+                        "level {} of `{}` is out of range: {reason}",
+                        crate::doe::fmt_level(v),
+                        sf.parameter
+                    ),
+                );
             }
         }
-        Err(FieldError::new(
+        if on_template {
+            return scenario_field_error("scenario", err);
+        }
+        FieldError::new(
             "factors",
             format!("a design point is not a valid scenario: {msg}"),
-        ))
+        )
     }
 }
 
@@ -667,7 +698,7 @@ pub fn scenario_field_error(prefix: &str, e: &ScenarioError) -> FieldError {
     let msg = e.to_string();
     if let Some(f) = e.field_error() {
         if !f.path.is_empty() {
-            return FieldError::new(format!("{prefix}.{}", f.path), msg);
+            return FieldError::new(format!("{prefix}.{}", f.path), f.reason.clone());
         }
     }
     if let Some(rest) = msg.split("unknown field `").nth(1) {
@@ -676,12 +707,6 @@ pub fn scenario_field_error(prefix: &str, e: &ScenarioError) -> FieldError {
         }
     }
     FieldError::new(prefix, msg)
-}
-
-/// The particle count of a scenario (for the per-job limit); `None` when
-/// the spec cannot tell.
-pub fn estimated_particles(spec: &ScenarioSpec) -> Option<u64> {
-    spec.particle_count()
 }
 
 /// Analysis options for a study's response (the study's model unless overridden).

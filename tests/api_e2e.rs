@@ -912,6 +912,79 @@ fn backpressure_refuses_over_the_queue_and_particle_limits() {
 }
 
 #[test]
+fn endless_and_absurd_specs_are_refused_with_the_field_and_the_estimate() {
+    let dir = TempDir::new("work-limits");
+    let srv = Server::start(&dir.path().join("remora.db"), &[], &[]);
+    let post = |body: &str| srv.post("/api/v1/simulations", body, &[]);
+    // outside the documented plausible range: the range is in the message
+    for (body, field, range) in [
+        (
+            r#"{"kind":"bulk_density","beaker_ml":1e9}"#,
+            "scenario.beaker_ml",
+            "1–5000 mL",
+        ),
+        (
+            r#"{"kind":"pulloff","particle_radius_mm":1e9}"#,
+            "scenario.particle_radius_mm",
+            "0.01–20 mm",
+        ),
+        (
+            r#"{"kind":"pulloff","time_step_fraction":1e-12}"#,
+            "scenario.time_step_fraction",
+            "plausible range",
+        ),
+    ] {
+        let r = post(body);
+        assert_eq!(r.status, 422, "{body}: {}", r.body);
+        assert_eq!(r.json()["field"], field, "{}", r.body);
+        assert!(
+            r.json()["detail"].as_str().unwrap().contains(range),
+            "{}",
+            r.body
+        );
+    }
+    assert_eq!(srv.get("/api/v1/jobs").json()["total"], 0);
+    drop(srv);
+
+    // research may allow extreme inputs; the planned work still has a limit
+    let srv = Server::start(
+        &dir.path().join("remora.db"),
+        &["--allow-extreme", "--max-particle-steps", "1e9"],
+        &[],
+    );
+    let post = |body: &str| srv.post("/api/v1/simulations", body, &[]);
+    let r = post(r#"{"kind":"bulk_density","beaker_ml":1e4}"#);
+    assert_eq!(r.status, 201, "{}", r.body);
+    for (body, field) in [
+        (
+            r#"{"kind":"pulloff","time_step_fraction":1e-12}"#,
+            "scenario.time_step_fraction",
+        ),
+        (
+            r#"{"kind":"pulloff","speed_m_s":1e-300}"#,
+            "scenario.speed_m_s",
+        ),
+        (r#"{"kind":"rib_drop","hold_s":1e7}"#, "scenario.hold_s"),
+    ] {
+        let r = post(body);
+        assert_eq!(r.status, 422, "{body}: {}", r.body);
+        assert_eq!(r.json()["field"], field, "{}", r.body);
+        let detail = r.json()["detail"].as_str().unwrap().to_string();
+        assert!(
+            detail.contains("particle-steps") && detail.contains("--max-particle-steps"),
+            "{detail}"
+        );
+    }
+    // a study whose factor level makes a point too long names the level
+    let mut study = pulloff_study(1e-3, 3e-3);
+    study["factors"][0]["low"] = 1e-12.into();
+    let r = srv.post("/api/v1/studies", &study.to_string(), &[]);
+    assert_eq!(r.status, 422, "{}", r.body);
+    assert_eq!(r.json()["field"], "factors[0].low", "{}", r.body);
+    assert_eq!(srv.get("/api/v1/studies").json()["total"], 0);
+}
+
+#[test]
 fn sigterm_hands_the_running_job_back_uncounted() {
     let dir = TempDir::new("term");
     let mut srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);

@@ -72,3 +72,73 @@ fn the_papers_study_plans_seventeen_rib_drop_runs() {
     let plan = spec.plan().expect("the paper's study plans");
     assert_eq!(plan.points.len(), 17);
 }
+
+const BEGIN: &str =
+    "    # generated from the engine's scenario types (tests/api_openapi.rs; REMORA_BLESS=1 rewrites it)\n";
+const END: &str = "    # end of the generated scenario schemas\n";
+
+/// The generated scenario schemas as they sit in openapi.yaml: one entry per
+/// schema, pretty JSON (valid YAML flow style) indented to the schemas' level.
+fn generated_block() -> String {
+    let mut out = String::from(BEGIN);
+    for (name, schema) in remora::dem::scenarios::ScenarioSpec::json_schemas() {
+        let pretty = serde_json::to_string_pretty(&schema).unwrap();
+        out.push_str(&format!(
+            "    {name}: {}\n",
+            pretty.replace('\n', "\n      ")
+        ));
+    }
+    out.push_str(END);
+    out
+}
+
+#[test]
+fn the_scenario_schemas_are_generated_from_the_engines_types() {
+    let want = generated_block();
+    let text = remora::api::OPENAPI_YAML;
+    let a = text
+        .find(BEGIN)
+        .expect("the generated block's first line in openapi.yaml");
+    let b = text
+        .find(END)
+        .expect("the generated block's last line in openapi.yaml")
+        + END.len();
+    if std::env::var_os("REMORA_BLESS").is_some() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml");
+        std::fs::write(path, format!("{}{want}{}", &text[..a], &text[b..])).unwrap();
+        return;
+    }
+    assert!(
+        text[a..b] == want,
+        "openapi.yaml's scenario schemas are not the engine's: regenerate them with \
+         `REMORA_BLESS=1 cargo test --release --test api_openapi`"
+    );
+    // no hand-written schema has a generated one's name (YAML would keep one)
+    let outside = format!("{}{}", &text[..a], &text[b..]);
+    for name in remora::dem::scenarios::ScenarioSpec::json_schemas().keys() {
+        assert!(!outside.contains(&format!("\n    {name}:")), "{name} twice");
+    }
+}
+
+#[test]
+fn the_scenario_schema_names_every_kind_and_refuses_unknown_keys() {
+    let schemas = remora::dem::scenarios::ScenarioSpec::json_schemas();
+    let text = serde_json::to_string(&schemas).unwrap();
+    for ex in remora::dem::scenarios::ScenarioSpec::examples() {
+        assert!(
+            text.contains(&format!("\"{}\"", ex.kind())),
+            "{}",
+            ex.kind()
+        );
+        // every key an example writes is a property of the schema
+        for k in serde_json::to_value(&ex)
+            .unwrap()
+            .as_object()
+            .unwrap()
+            .keys()
+        {
+            assert!(text.contains(&format!("\"{k}\":")), "{}.{k}", ex.kind());
+        }
+    }
+    assert!(text.contains("\"additionalProperties\":false"), "{text}");
+}

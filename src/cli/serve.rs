@@ -2,6 +2,7 @@
 //! shares).
 
 use crate::api::{self, ApiConfig, AppState};
+use crate::dem::scenarios::limits::{JobLimits, DEFAULT_MAX_PARTICLE_STEPS};
 use crate::jobs::{QueueConfig, Service};
 use crate::store::Store;
 use anyhow::{bail, Context, Result};
@@ -30,6 +31,15 @@ pub struct QueueArgs {
     /// Most particles per job (over it a POST answers 422).
     #[arg(long, default_value_t = 2_000_000)]
     pub max_particles: u64,
+    /// Most planned particle-steps per job (particles × time steps, every
+    /// phase at its planned length); over it a POST answers 422 naming the
+    /// field that makes the run long, with the estimate.
+    #[arg(long, default_value_t = DEFAULT_MAX_PARTICLE_STEPS)]
+    pub max_particle_steps: f64,
+    /// Admit physical inputs outside their documented plausible range
+    /// (docs/service.md, "Limits on a job"); without it they are refused with the range.
+    #[arg(long)]
+    pub allow_extreme: bool,
     /// Attempts per job (first run plus retries after a panic or a timeout);
     /// a run interrupted because the process running it stopped is not an attempt.
     #[arg(long, default_value_t = 3)]
@@ -60,6 +70,9 @@ impl QueueArgs {
         if self.max_interruptions < 1 {
             bail!("--max-interruptions: must be at least 1");
         }
+        if !(self.max_particle_steps.is_finite() && self.max_particle_steps >= 1.0) {
+            bail!("--max-particle-steps: must be a number >= 1");
+        }
         if !(self.job_timeout_s.is_finite() && self.job_timeout_s >= 0.0) {
             bail!("--job-timeout-s: must be a number of seconds >= 0 (0: no limit)");
         }
@@ -73,7 +86,11 @@ impl QueueArgs {
             threads,
             lease: Duration::from_secs_f64(self.lease_s),
             max_queued: self.max_queued,
-            max_particles: self.max_particles,
+            limits: JobLimits {
+                max_particles: self.max_particles,
+                max_particle_steps: self.max_particle_steps,
+                allow_extreme: self.allow_extreme,
+            },
             max_attempts: self.max_attempts,
             max_interruptions: self.max_interruptions,
             job_timeout: (self.job_timeout_s > 0.0)

@@ -44,6 +44,10 @@ pub struct SimulateArgs {
     /// bed itself. With --sweep every run branches from the one bed.
     #[arg(long, value_name = "FILE")]
     pub from_state: Option<PathBuf>,
+    /// Run physical inputs outside their documented plausible range
+    /// (docs/service.md, "Limits on a job"); without it they are refused with the range.
+    #[arg(long)]
+    pub allow_extreme: bool,
 }
 
 /// Reads a state saved with --save-state.
@@ -211,6 +215,13 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.spec)
         .with_context(|| format!("cannot read {}", a.spec.display()))?;
     let spec = ScenarioSpec::from_json(&text)?;
+    let plausible = |s: &ScenarioSpec| -> Result<()> {
+        if !a.allow_extreme {
+            crate::dem::scenarios::limits::check_plausible(s)?;
+        }
+        Ok(())
+    };
+    plausible(&spec)?;
     if !(a.snapshot_every.is_finite() && a.snapshot_every > 0.0) {
         bail!("--snapshot-every: must be a finite number of seconds > 0");
     }
@@ -231,6 +242,9 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
     // the spec as written, with its defaults filled in, is what the sweep varies
     let base = serde_json::to_value(&spec)?;
     let (key, values, specs) = sweep_specs(&base, sweep)?;
+    for (x, s) in values.iter().zip(&specs) {
+        plausible(s).map_err(|e| anyhow::anyhow!("--sweep {key}={x}: {e}"))?;
+    }
     let mut results = Vec::new();
     for (x, s) in values.iter().zip(&specs) {
         if !a.json {

@@ -106,9 +106,9 @@ fn run_new(a: StudyRunArgs) -> Result<()> {
     let spec: StudySpec =
         crate::study::parse_json(&text).map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
     // everything that can be checked is checked before a database exists
-    spec.plan()
-        .map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
     let qcfg = a.queue.config(study_workers())?;
+    spec.plan_within(&qcfg.limits)
+        .map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
     let tmp = match &a.db {
         Some(_) => None,
         None => Some(tempdir()?),

@@ -14,7 +14,7 @@ pub const PASTE: &str = "polymer";
 pub const GALVANIZED_STEEL: &str = "galvanized_steel";
 pub const FIBERBOARD_TAPE: &str = "fiberboard_tape";
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
     pub name: String,
@@ -31,7 +31,7 @@ impl Material {
 }
 
 /// Interaction parameters of one (unordered) material pair.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PairInteraction {
     pub materials: [String; 2],
@@ -46,7 +46,7 @@ pub struct PairInteraction {
     pub model: Option<ContactModelSpec>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSet {
     pub name: String,

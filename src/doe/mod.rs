@@ -198,3 +198,19 @@ pub fn analyze(obs: &Observations, opts: &AnalysisOptions) -> Result<Analysis, D
         noise: Some(noise::noise_check(obs)),
     })
 }
+
+/// A factor level as written in the runs CSV: 12 significant digits, so a
+/// level computed as 0.49999999999999994 reads 0.5 (the design's precision).
+pub fn fmt_level(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return v.to_string();
+    }
+    let digits = 11 - v.abs().log10().floor() as i32;
+    let p = 10f64.powi(digits.clamp(0, 300));
+    let r = (v * p).round() / p;
+    if r.is_finite() {
+        r.to_string()
+    } else {
+        v.to_string()
+    }
+}

@@ -12,6 +12,7 @@
 
 pub mod service;
 
+use crate::dem::scenarios::limits::JobLimits;
 use crate::dem::scenarios::ScenarioSpec;
 use crate::dem::world::RunControl;
 use crate::store::Store;
@@ -63,8 +64,9 @@ pub struct QueueConfig {
     pub lease: Duration,
     /// Most queued jobs; over it a POST answers 429.
     pub max_queued: i64,
-    /// Most particles per job; over it a POST answers 422.
-    pub max_particles: u64,
+    /// Per-job limits (particles, planned particle-steps, plausible inputs);
+    /// over them a POST answers 422 naming the field.
+    pub limits: JobLimits,
     /// Attempts per job (first run plus retries); an interruption (the
     /// process running it stopped) is not an attempt.
     pub max_attempts: i64,
@@ -84,7 +86,7 @@ impl Default for QueueConfig {
             threads: cores,
             lease: Duration::from_secs(10),
             max_queued: 10_000,
-            max_particles: 2_000_000,
+            limits: JobLimits::default(),
             max_attempts: 3,
             max_interruptions: 20,
             job_timeout: Some(Duration::from_secs(6 * 3600)),

@@ -5,6 +5,7 @@
 //! and queues one confirmation run there.
 
 use super::{JobKind, Queue, QueueConfig, SimulatePayload};
+use crate::dem::scenarios::ScenarioSpec;
 use crate::status::Status;
 use crate::store::{self, JobRow, NewJob, NewRun, Store, StudyRow};
 use crate::study::{self, FieldError, SolutionView, StudySpec};
@@ -93,22 +94,6 @@ pub struct StudyOut {
     pub runs: Option<Vec<RunOut>>,
 }
 
-/// A factor level as written in the runs CSV: 12 significant digits, so a
-/// level computed as 0.49999999999999994 reads 0.5 (the design's precision).
-fn level(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return v.to_string();
-    }
-    let digits = 11 - v.abs().log10().floor() as i32;
-    let p = 10f64.powi(digits.clamp(0, 300));
-    let r = (v * p).round() / p;
-    if r.is_finite() {
-        r.to_string()
-    } else {
-        v.to_string()
-    }
-}
-
 /// Status of a study from its runs' states.
 pub fn study_status(cancelled: bool, states: &[Status]) -> Status {
     let n = |s: Status| states.iter().filter(|&&x| x == s).count();
@@ -160,21 +145,16 @@ impl Service {
         svc
     }
 
-    /// The per-job particle limit, for a scenario of `n` particles.
-    fn check_particles(&self, field: &str, n: Option<u64>) -> Result<Option<i64>> {
-        if let Some(n) = n {
-            if n > self.queue.cfg.max_particles {
-                return Err(FieldError::new(
-                    field,
-                    format!(
-                        "{n} particles exceed the limit of {} per job",
-                        self.queue.cfg.max_particles
-                    ),
-                )
-                .into());
-            }
-        }
-        Ok(n.map(|n| n as i64))
+    /// The per-job limits on a scenario (an error names the field under
+    /// `prefix`); the particle count to store with its job.
+    fn check_limits(&self, prefix: &str, spec: &ScenarioSpec) -> Result<Option<i64>> {
+        let work = self
+            .queue
+            .cfg
+            .limits
+            .check(spec)
+            .map_err(|e| study::scenario_field_error(prefix, &e))?;
+        Ok(Some(work.particles as i64))
     }
 
     fn new_job(&self, scenario: Value, study_id: Option<&str>, particles: Option<i64>) -> NewJob {
@@ -197,12 +177,12 @@ impl Service {
 
     /// Validates and stores a study, one job per design point. Returns its id.
     pub async fn create_study(&self, spec: StudySpec) -> Result<String> {
-        let plan = spec.plan()?;
+        let plan = spec.plan_within(&self.queue.cfg.limits)?;
         let id = uuid::Uuid::new_v4().to_string();
         let mut runs = Vec::with_capacity(plan.points.len());
         for p in plan.points {
-            // the plan parsed and counted every point already
-            let particles = self.check_particles("scenario", p.particles)?;
+            // the plan parsed and checked every point against the limits
+            let particles = p.particles.map(|n| n as i64);
             runs.push(NewRun {
                 id: uuid::Uuid::new_v4().to_string(),
                 std_order: p.std_order as i64,
@@ -239,7 +219,7 @@ impl Service {
     pub async fn create_simulation(&self, scenario: Value) -> Result<String> {
         let spec = study::scenario_from_value(&scenario)
             .map_err(|e| study::scenario_field_error("scenario", &e))?;
-        let particles = self.check_particles("scenario", study::estimated_particles(&spec))?;
+        let particles = self.check_limits("scenario", &spec)?;
         let canonical =
             serde_json::to_value(&spec).map_err(|e| ServiceError::Internal(e.to_string()))?;
         let job = self.new_job(canonical, None, particles);
@@ -767,7 +747,7 @@ impl Service {
         .map_err(|e| ServiceError::Internal(e.to_string()))?;
         let Some(point) = best else { return Ok(()) };
         let (scenario, parsed) = study::scenario_at(&spec, &point)?;
-        let particles = self.check_particles("scenario", parsed.particle_count())?;
+        let particles = self.check_limits("scenario", &parsed)?;
         let job = self.new_job(scenario, Some(id), particles);
         let point_json = serde_json::to_string(&point).unwrap_or_default();
         if self
@@ -804,7 +784,7 @@ impl Service {
                 rec.push(
                     factors
                         .get(f.name.trim())
-                        .map(|v| level(*v))
+                        .map(|v| crate::doe::fmt_level(*v))
                         .unwrap_or_default(),
                 );
             }
@@ -822,15 +802,14 @@ impl Service {
 
 #[cfg(test)]
 mod tests {
-    use super::level;
 
     #[test]
     fn levels_are_written_at_the_designs_precision() {
-        assert_eq!(level(0.49999999999999994), "0.5");
-        assert_eq!(level(10.000000000000002), "10");
-        assert_eq!(level(-1.0 / 3.0), "-0.333333333333");
-        assert_eq!(level(2e-5), "0.00002");
-        assert_eq!(level(0.0), "0");
-        assert_eq!(level(14.0), "14");
+        assert_eq!(crate::doe::fmt_level(0.49999999999999994), "0.5");
+        assert_eq!(crate::doe::fmt_level(10.000000000000002), "10");
+        assert_eq!(crate::doe::fmt_level(-1.0 / 3.0), "-0.333333333333");
+        assert_eq!(crate::doe::fmt_level(2e-5), "0.00002");
+        assert_eq!(crate::doe::fmt_level(0.0), "0");
+        assert_eq!(crate::doe::fmt_level(14.0), "14");
     }
 }

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 pub use tangential::{FrictionLoad, TangentialModel};
 
 /// The sub-models of one material pair, by name. Recorded in every manifest.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ContactModelSpec {
     pub normal: NormalModel,

@@ -10,7 +10,9 @@
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum NormalModel {
     /// F = 4E*a³/(3R*), a = √(R*δ); touching only while δ > 0.
@@ -38,7 +40,9 @@ impl NormalModel {
 }
 
 /// Where a JKR contact that is pulled apart lets go.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum JkrBreak {
     /// At the separation of the force minimum (load-controlled pull-off,

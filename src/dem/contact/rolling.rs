@@ -12,7 +12,9 @@ use super::super::vec3::Vec3;
 use super::tangential::rotate_into_plane;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum RollingModel {
     /// EDEM's constant directional torque (type A).

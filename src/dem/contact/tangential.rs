@@ -44,6 +44,35 @@ enum TangentialRepr {
     },
 }
 
+/// The JSON [`TangentialRepr`] reads: a name, or the tagged creep family.
+impl schemars::JsonSchema for TangentialModel {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "TangentialModel".into()
+    }
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "oneOf": [
+                {"type": "string", "enum": ["mindlin", "none"]},
+                {
+                    "type": "object",
+                    "additionalProperties": false,
+                    "required": ["type"],
+                    "properties": {"type": {"type": "string", "enum": ["mindlin", "none"]}}
+                },
+                {
+                    "type": "object",
+                    "additionalProperties": false,
+                    "required": ["type", "relaxation_time_s"],
+                    "properties": {
+                        "type": {"const": "maxwell_creep"},
+                        "relaxation_time_s": {"type": "number", "exclusiveMinimum": 0}
+                    }
+                }
+            ]
+        })
+    }
+}
+
 impl TryFrom<TangentialRepr> for TangentialModel {
     type Error = String;
     fn try_from(r: TangentialRepr) -> Result<Self, String> {
@@ -141,7 +170,9 @@ impl TangentialModel {
 }
 
 /// The normal load F_crit that caps friction (and rolling resistance).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum FrictionLoad {
     /// |F_n|, the total normal force (EDEM's Hertz–Mindlin).

@@ -14,6 +14,7 @@ use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
 use super::super::world::{DampingIntegration, Flow, RunControl, Simulation};
 use super::factory::{fill_box, Region, Rng};
+use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
 use super::protocol::max_speed;
 use super::{
@@ -23,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BulkDensitySpec {
     /// Paste poured in (g); default by fidelity: paper 50, quick 20.
@@ -114,6 +115,13 @@ impl BulkDensitySpec {
             ));
         }
         Ok(())
+    }
+
+    /// The most work a run is planned to take (the whole settle).
+    pub(crate) fn planned_work(&self) -> Result<PlannedWork, ScenarioError> {
+        let pst = self.paste()?;
+        let phases = vec![Phase::new("settle_s", self.settle_s)];
+        Ok(PlannedWork::new(pst.count as u64, &pst.ts, phases))
     }
 
     /// The spec as run: every default filled in.

@@ -11,13 +11,14 @@ use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
+use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
 use super::protocol::{lowest_z, settle, turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DripDroopSpec {
     pub paste_mass_g: f64,
@@ -150,6 +151,20 @@ impl DripDroopSpec {
             }
         }
         Ok(())
+    }
+
+    /// The most work a run is planned to take (settle cap, press, turn, whole hold).
+    pub(crate) fn planned_work(&self) -> Result<PlannedWork, ScenarioError> {
+        let pst = self.paste()?;
+        let half = [0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]];
+        let mut phases = vec![Phase::new("settle_s", self.settle())];
+        if let Some(p) = &self.press {
+            let z0 = pst.column_top(half, 0.05 * pst.radius, &self.fill) + 2.0 * pst.r_max;
+            phases.extend(p.phases(z0, half, pst.r_max));
+        }
+        phases.push(Phase::new("tilt_duration_s", self.tilt_duration_s));
+        phases.push(Phase::new("hold_s", self.hold()));
+        Ok(PlannedWork::new(pst.count as u64, &pst.ts, phases))
     }
 
     /// The spec as run: every default filled in.

@@ -6,6 +6,7 @@ pub mod bed;
 pub mod bulk_density;
 pub mod drip_droop;
 pub mod factory;
+pub mod limits;
 mod paste;
 pub mod protocol;
 pub mod pulloff;
@@ -25,7 +26,7 @@ pub use pulloff::{PulloffGeometry, PulloffSpec};
 pub use rib_drop::{RibDropSpec, TapeSurface};
 
 /// A scenario spec; `kind` selects the variant.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ScenarioSpec {
     Pulloff(PulloffSpec),
@@ -70,6 +71,43 @@ impl ScenarioSpec {
             ScenarioSpec::DripDroop(s) => s.paste().ok().map(|p| p.count as u64),
             ScenarioSpec::RibDrop(s) => s.paste().ok().map(|p| p.count as u64),
             ScenarioSpec::BulkDensity(s) => s.paste().ok().map(|p| p.count as u64),
+        }
+    }
+
+    /// The JSON Schemas (2020-12) of a spec as the deserializer reads it, by
+    /// name: `ScenarioSpec` and every schema it refers to (as
+    /// `#/components/schemas/NAME`, so they drop into an OpenAPI document,
+    /// which is where `openapi.yaml` has them).
+    pub fn json_schemas() -> serde_json::Map<String, serde_json::Value> {
+        let mut settings = schemars::generate::SchemaSettings::draft2020_12();
+        settings.definitions_path = "/components/schemas/".into();
+        settings.meta_schema = None;
+        let mut generator = settings.into_generator();
+        generator.subschema_for::<ScenarioSpec>();
+        generator.take_definitions(true)
+    }
+
+    /// Whether the scenario simulates a paste of many particles (not the
+    /// two-body pull-off tests).
+    pub fn is_paste(&self) -> bool {
+        !matches!(
+            self,
+            ScenarioSpec::Pulloff(PulloffSpec {
+                geometry: PulloffGeometry::SpherePair | PulloffGeometry::SphereWall,
+                ..
+            })
+        )
+    }
+
+    /// The most work a run of this spec is planned to take (see
+    /// [`limits::PlannedWork`]); errors as [`ScenarioSpec::validate`] does.
+    pub fn planned_work(&self) -> Result<limits::PlannedWork, ScenarioError> {
+        self.validate()?;
+        match self {
+            ScenarioSpec::Pulloff(s) => s.planned_work(),
+            ScenarioSpec::DripDroop(s) => s.planned_work(),
+            ScenarioSpec::RibDrop(s) => s.planned_work(),
+            ScenarioSpec::BulkDensity(s) => s.planned_work(),
         }
     }
 
@@ -300,7 +338,7 @@ pub(crate) fn settled_bed(
 }
 
 /// A material set named (built in) or given inline.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum MaterialSetRef {
     Named(String),
@@ -336,7 +374,9 @@ impl MaterialSetRef {
 }
 
 /// Fidelity preset: `quick` keeps every scenario under a minute on 2 cores.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Fidelity {
     #[default]

@@ -137,7 +137,7 @@ pub(crate) fn settling_config(
 
 /// How a paste scenario puts its paste down before it settles (`fill` in
 /// every paste scenario's spec).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Fill {
     /// Sites on a cubic lattice of pitch 2.1 r_max, jittered by 5 %, bottom
@@ -205,6 +205,25 @@ impl Paste {
         }))
     }
 
+    /// The top (m) of the column [`Paste::column`] would put down over the
+    /// rectangle of half extents `half` from `z0`, without placing it: the
+    /// lattice's exactly, a loose column's from its solid fraction.
+    pub fn column_top(&self, half: [f64; 2], z0: f64, fill: &Fill) -> f64 {
+        let [hx, hy] = half;
+        if let Fill::LooseColumn { solid_fraction } = *fill {
+            let volume: f64 = self
+                .radii
+                .iter()
+                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+                .sum();
+            return z0 + volume / (4.0 * hx * hy * solid_fraction) + 2.0 * self.r_max;
+        }
+        let pitch = 2.0 * self.r_max * 1.05;
+        let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
+        let layers = (self.count as f64 / per_layer).ceil() + 1.0;
+        z0 + layers * pitch + 2.0 * self.radius
+    }
+
     /// The paste as particles in a column over the rectangle of half extents
     /// `half` (m), from height `z0` up, tall enough for the count: a seeded
     /// lattice without overlap (spacing from the largest radius), bottom layers
@@ -220,11 +239,8 @@ impl Paste {
         if let Some(placed) = self.random_column(fill, Region::Rect { hx, hy }, z0, seed) {
             return placed;
         }
-        let pitch = 2.0 * self.r_max * 1.05;
-        let per_layer = ((2.0 * hx / pitch).floor() * (2.0 * hy / pitch).floor()).max(1.0);
-        let layers = (self.count as f64 / per_layer).ceil() + 1.0;
         let lo = Vec3::new(-hx, -hy, z0);
-        let hi = Vec3::new(hx, hy, z0 + layers * pitch + 2.0 * self.radius);
+        let hi = Vec3::new(hx, hy, self.column_top(half, z0, fill));
         let sites = fill_box(lo, hi, self.r_max, self.count, 0.05, &mut Rng::new(seed))
             .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
         let mut particles = Particles::default();

@@ -15,7 +15,7 @@ use super::Series;
 use serde::{Deserialize, Serialize};
 
 /// Hold and early-stop settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SteadyStop {
     /// Run the whole hold even when the bed is at rest.
@@ -40,7 +40,7 @@ impl Default for SteadyStop {
 /// the tape): a non-stick plate the size of the substrate comes down at
 /// `speed_m_s` to `to_mm` above the substrate's base (the plate's surface, the
 /// tape's groove bottom), holds `hold_s`, and is lifted clear at `lift_speed_m_s`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Press {
     pub to_mm: f64,
@@ -108,6 +108,22 @@ impl Press {
             lift_z: z0 + 2.0 * half[0].max(half[1]) + 10.0 * r_max,
             press: self.clone(),
         })
+    }
+
+    /// The press's phases for [`super::limits::PlannedWork`]: the plate from
+    /// `z0` down to `to_mm`, the hold and the lift (as [`Press::plan`] sets them).
+    pub fn phases(&self, z0: f64, half: [f64; 2], r_max: f64) -> Vec<super::limits::Phase> {
+        use super::limits::Phase;
+        let to_z = self.to_mm * 1e-3;
+        let lift_z = z0 + 2.0 * half[0].max(half[1]) + 10.0 * r_max;
+        vec![
+            Phase::new("press.speed_m_s", (z0 - to_z).max(0.0) / self.speed_m_s),
+            Phase::new("press.hold_s", self.hold_s),
+            Phase::new(
+                "press.lift_speed_m_s",
+                (lift_z - to_z).max(0.0) / self.lift_speed_m_s,
+            ),
+        ]
     }
 
     /// Adds the non-stick press-plate material (a copy of `like`) to `set`.

@@ -13,16 +13,20 @@ use super::super::walls::{Wall, WallShape};
 use super::super::world::{
     DampingIntegration, Flow, RunControl, RunOutcome, SimConfig, Simulation,
 };
+use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
 use super::protocol::max_speed;
 use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
 };
 use crate::dem::contact::ContactModelSpec;
+use crate::dem::contact::PairCoeffs;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum PulloffGeometry {
     #[default]
@@ -32,7 +36,7 @@ pub enum PulloffGeometry {
     Plates,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PulloffSpec {
     pub geometry: PulloffGeometry,
@@ -183,6 +187,58 @@ impl PulloffSpec {
         Ok(())
     }
 
+    /// The most work a run is planned to take: for the spheres the approach
+    /// and the retraction to past the JKR break; for the plates the settle
+    /// cap, the press from the column's top, the relaxation and the pull.
+    pub(crate) fn planned_work(&self) -> Result<PlannedWork, ScenarioError> {
+        if self.geometry == PulloffGeometry::Plates {
+            let pst = self.paste()?;
+            let half = [0.45e-3 * self.plate_mm[0], 0.45e-3 * self.plate_mm[1]];
+            let top0 = pst.column_top(half, 0.05 * pst.radius, &self.fill) + 2.0 * pst.radius;
+            let layer = self.layer_mm.map_or(0.0, |l| l * 1e-3);
+            let phases = vec![
+                Phase::new("settle_s", self.settle_s),
+                Phase::new(
+                    "press_speed_m_s",
+                    (top0 - layer).max(0.0) / self.press_speed_m_s,
+                ),
+                Phase::new("", PLATES_RELAX_S),
+                Phase::new("speed_m_s", self.pull_mm * 1e-3 / self.speed_m_s),
+            ];
+            return Ok(PlannedWork::new(pst.count as u64, &pst.ts, phases));
+        }
+        let set = self.material_set.resolve(self.contact_model.as_ref())?;
+        let idx = set
+            .material_index(PASTE)
+            .map_err(|e| ScenarioError::field("material_set", e))?;
+        let paste = &set.materials[idx];
+        let r = self.particle_radius_mm * 1e-3;
+        let ts = TimeStep::rayleigh([(paste, r)], self.time_step_fraction)
+            .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
+        let pair = self.geometry == PulloffGeometry::SpherePair;
+        let other = if pair {
+            paste
+        } else {
+            set.material(&self.substrate)
+                .map_err(|e| ScenarioError::field("substrate", e))?
+        };
+        let p = set
+            .interaction(&paste.name, &other.name)
+            .map_err(|e| ScenarioError::field("substrate", e))?;
+        let c = PairCoeffs::new(paste, other, p, p.model.unwrap_or(set.default_model));
+        let brk = c.normal.break_separation(if pair { 0.5 * r } else { r });
+        let (gap, preload, v) = (
+            self.initial_gap_um * 1e-6,
+            self.preload_overlap_um * 1e-6,
+            self.speed_m_s,
+        );
+        let phases = vec![
+            Phase::new("speed_m_s", (gap + preload) / v),
+            Phase::new("speed_m_s", retract_distance(preload, brk) / v),
+        ];
+        Ok(PlannedWork::new(if pair { 2 } else { 1 }, &ts, phases))
+    }
+
     /// `plates`: the paste between the plates.
     pub fn mass_g(&self) -> f64 {
         self.paste_mass_g
@@ -276,7 +332,7 @@ impl PulloffSpec {
         let force = |s: &Simulation| -> f64 { s.state.particles.force[probe].x };
 
         let approach_steps = ((gap + preload) / v / ts.dt_s).ceil() as u64;
-        let retract_dist = preload + brk + 0.5 * brk.max(1e-6) + 1e-6;
+        let retract_dist = retract_distance(preload, brk);
         let retract_steps = (retract_dist / v / ts.dt_s).ceil() as u64;
         let total = approach_steps + retract_steps;
         let every = (total / self.series_points as u64).max(1);
@@ -357,6 +413,15 @@ impl PulloffSpec {
         ))
     }
 }
+
+/// How far the spheres are driven apart: out of the preload and past the
+/// JKR break separation `brk` (m).
+fn retract_distance(preload: f64, brk: f64) -> f64 {
+    preload + brk + 0.5 * brk.max(1e-6) + 1e-6
+}
+
+/// `plates`: how long the pressed layer relaxes before the pull (s).
+const PLATES_RELAX_S: f64 = 0.05;
 
 impl PulloffSpec {
     /// The plates test: paste poured on the lower plate settles, the upper plate
@@ -468,7 +533,7 @@ impl PulloffSpec {
         let press_force = tension(&sim).min(0.0).abs();
         // 3. relax at the pressed gap
         if outcome != RunOutcome::Cancelled {
-            let steps = (0.05 / dt).ceil() as u64;
+            let steps = (PLATES_RELAX_S / dt).ceil() as u64;
             outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
         }
         let z_pressed = upper_z(&sim);

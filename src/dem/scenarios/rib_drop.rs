@@ -15,6 +15,7 @@ use super::super::walls::mesh::TriMesh;
 use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
 use super::super::walls::{Rotation, Wall, WallShape};
 use super::super::world::{DampingIntegration, RunControl, Simulation};
+use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
 use super::protocol::{settle, turn_hold, Press, SteadyStop};
 use super::{finish, is_zero, positive, Fidelity, Map, MaterialSetRef, ScenarioError, SimResult};
@@ -22,7 +23,9 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// How the tape's surface is represented in the contact computation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum TapeSurface {
     /// The analytic height function (closest point by tangent-plane projection).
@@ -33,7 +36,7 @@ pub enum TapeSurface {
     Mesh,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RibDropSpec {
     /// Paste mass (g); default by fidelity: paper 50, quick 50 scaled to the tape area.
@@ -230,6 +233,28 @@ impl RibDropSpec {
         Ok(())
     }
 
+    /// The most work a run is planned to take (settle cap, press, turn, whole hold).
+    pub(crate) fn planned_work(&self) -> Result<PlannedWork, ScenarioError> {
+        let pst = self.paste()?;
+        let [l, w] = self.window();
+        let half = [0.5e-3 * l, 0.5e-3 * w];
+        let mut phases = vec![Phase::new("settle_s", self.settle())];
+        if let Some(p) = &self.press {
+            let z0 =
+                pst.column_top(half, self.column_base(pst.radius), &self.fill) + 2.0 * pst.r_max;
+            phases.extend(p.phases(z0, half, pst.r_max));
+        }
+        phases.push(Phase::new("tilt_duration_s", self.tilt_duration_s));
+        phases.push(Phase::new("hold_s", self.hold()));
+        Ok(PlannedWork::new(pst.count as u64, &pst.ts, phases))
+    }
+
+    /// Where the poured column starts (m): clear of the highest rib.
+    fn column_base(&self, radius: f64) -> f64 {
+        let ribs = &self.ribs;
+        1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * radius
+    }
+
     /// The spec as run: every default filled in.
     pub fn as_run(&self) -> RibDropSpec {
         RibDropSpec {
@@ -247,8 +272,7 @@ impl RibDropSpec {
         let ribs = self.rib_spec();
         let [l, w] = self.window();
         let (hx, hy) = (0.5e-3 * l, 0.5e-3 * w);
-        let top =
-            1e-3 * (ribs.strip_depth_mm + ribs.rib_height_mm + ribs.rounding_mm) + 0.2 * pst.radius;
+        let top = self.column_base(pst.radius);
         let (particles, col_top) = pst.column([hx, hy], top, self.seed, &self.fill)?;
         let Paste {
             set,

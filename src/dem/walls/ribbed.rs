@@ -29,7 +29,9 @@ use super::mesh::{height_field, MeshError, TriMesh};
 use serde::{Deserialize, Serialize};
 
 /// Cross-section of a rib over one cell, 0 at the cell ends and 1 at its middle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum RibProfile {
     /// `(1 − cos 2πs) / 2`: smooth crests and grooves.
@@ -43,7 +45,7 @@ pub enum RibProfile {
 }
 
 /// The ribbed tape (all lengths in mm).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RibSpec {
     /// Table 2 factor A (levels 1, 2, 3): longitudinal pleats across the width.

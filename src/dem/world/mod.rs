@@ -45,7 +45,17 @@ pub struct SimConfig {
 }
 
 /// How the contact dashpots are integrated in time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum DampingIntegration {
     /// Backward Euler per contact, c/(1 + c·dt/m) (see `contact::damping::implicit`):

@@ -1,0 +1,40 @@
+#!/usr/bin/env python3
+"""Validates every example against the request schemas openapi.yaml serves
+(a scenario file against ScenarioSpec, a study against Study), and checks that
+specs the server refuses for their shape are refused by the schema too.
+    scripts/check_schemas.py [openapi.yaml] [examples/]"""
+import glob, json, os, sys
+import yaml
+from jsonschema import Draft202012Validator
+from referencing import Registry, Resource
+from referencing.jsonschema import DRAFT202012
+
+spec_path = sys.argv[1] if len(sys.argv) > 1 else "openapi.yaml"
+ex_dir = sys.argv[2] if len(sys.argv) > 2 else "examples"
+doc = yaml.safe_load(open(spec_path))
+registry = Registry().with_resource("urn:openapi", Resource(doc, DRAFT202012))
+
+
+def validator(name):
+    return Draft202012Validator({"$ref": f"urn:openapi#/components/schemas/{name}"}, registry=registry)
+
+
+scenario, study = validator("ScenarioSpec"), validator("Study")
+bad = 0
+for path in sorted(glob.glob(os.path.join(ex_dir, "*.json"))):
+    v = json.load(open(path))
+    which = scenario if "kind" in v else study
+    errs = list(which.iter_errors(v))
+    if "kind" not in v:
+        errs += list(scenario.iter_errors(v["scenario"]))
+    for e in errs[:3]:
+        print(f"{path}: {'/'.join(map(str, e.absolute_path))}: {e.message[:200]}")
+    bad += bool(errs)
+    print(f"{path}: {'ok' if not errs else 'INVALID'}")
+for wrong in [{"kind": "no_such_kind"}, {"kind": "pulloff", "no_such_key": 1},
+              {"kind": "pulloff", "speed_m_s": "fast"}, {"kind": "rib_drop", "ribs": {"x": 1}},
+              {"kind": "pulloff", "fill": {"type": "loose_column"}}]:
+    if scenario.is_valid(wrong):
+        print(f"the schema accepts what the server refuses: {json.dumps(wrong)}")
+        bad += 1
+sys.exit(1 if bad else 0)
