@@ -667,6 +667,8 @@ components:
         "properties": {
           "density_kg_m3": {
             "format": "double",
+            "maximum": 30000.0,
+            "minimum": 10.0,
             "type": "number"
           },
           "name": {
@@ -678,6 +680,8 @@ components:
           },
           "shear_modulus_pa": {
             "format": "double",
+            "maximum": 1000000000000.0,
+            "minimum": 1000.0,
             "type": "number"
           }
         },
@@ -761,6 +765,8 @@ components:
           "jkr_surface_energy_j_m2": {
             "description": "JKR surface energy γ (J/m²) in EDEM's convention: work of adhesion 2γ,\npull-off force 3πγR*. Zero switches adhesion off.",
             "format": "double",
+            "maximum": 100.0,
+            "minimum": 0.0,
             "type": "number"
           },
           "materials": {
@@ -784,14 +790,20 @@ components:
           },
           "restitution": {
             "format": "double",
+            "maximum": 1.0,
+            "minimum": 0.0,
             "type": "number"
           },
           "rolling_friction": {
             "format": "double",
+            "maximum": 10.0,
+            "minimum": 0.0,
             "type": "number"
           },
           "static_friction": {
             "format": "double",
+            "maximum": 10.0,
+            "minimum": 0.0,
             "type": "number"
           }
         },
@@ -811,21 +823,29 @@ components:
           "hold_s": {
             "default": 0.05,
             "format": "double",
+            "maximum": 3600.0,
+            "minimum": 0.0,
             "type": "number"
           },
           "lift_speed_m_s": {
             "default": 0.5,
             "format": "double",
+            "maximum": 10.0,
+            "minimum": 1.0e-6,
             "type": "number"
           },
           "speed_m_s": {
             "default": 0.02,
             "format": "double",
+            "maximum": 10.0,
+            "minimum": 1.0e-6,
             "type": "number"
           },
           "to_mm": {
             "default": 3.0,
             "format": "double",
+            "maximum": 1000.0,
+            "minimum": 0.01,
             "type": "number"
           }
         },
@@ -887,6 +907,8 @@ components:
             "default": 3.5,
             "description": "Base width of each longitudinal pleat, mm (at most its cell, W/A).",
             "format": "double",
+            "maximum": 200.0,
+            "minimum": 0.1,
             "type": "number"
           },
           "profile": {
@@ -904,6 +926,8 @@ components:
             "default": 1.2,
             "description": "Height of each longitudinal pleat, mm.",
             "format": "double",
+            "maximum": 50.0,
+            "minimum": 0.01,
             "type": "number"
           },
           "rounding_mm": {
@@ -922,6 +946,8 @@ components:
             "default": 14.0,
             "description": "Table 2 factor B (levels 10, 14, 18): lamella crest-to-groove depth, mm.",
             "format": "double",
+            "maximum": 1000.0,
+            "minimum": 0.1,
             "type": "number"
           },
           "tape_mm": {
@@ -932,6 +958,8 @@ components:
             "description": "Tape length (x) and width (y), mm.",
             "items": {
               "format": "double",
+              "maximum": 5000.0,
+              "minimum": 1.0,
               "type": "number"
             },
             "maxItems": 2,
@@ -1003,6 +1031,8 @@ components:
                 "default": 2.0,
                 "description": "Surface gap at the start (µm).",
                 "format": "double",
+                "maximum": 10000.0,
+                "minimum": 0.0,
                 "type": "number"
               },
               "kind": {
@@ -1012,6 +1042,8 @@ components:
               "layer_mm": {
                 "description": "`plates`: gap the upper plate presses the layer to (mm); default 85 % of\nthe settled paste's height.",
                 "format": "double",
+                "maximum": 1000.0,
+                "minimum": 0.01,
                 "type": [
                   "number",
                   "null"
@@ -1024,11 +1056,15 @@ components:
               "particle_radius_mm": {
                 "default": 0.8,
                 "format": "double",
+                "maximum": 20.0,
+                "minimum": 0.01,
                 "type": "number"
               },
               "paste_mass_g": {
                 "description": "`plates`: paste between the plates (g); default by fidelity: paper 2, quick 0.6.",
                 "format": "double",
+                "maximum": 10000.0,
+                "minimum": 0.001,
                 "type": [
                   "number",
                   "null"
@@ -1042,6 +1078,8 @@ components:
                 "description": "`plates`: plate size (mm), both plates.",
                 "items": {
                   "format": "double",
+                  "maximum": 2000.0,
+                  "minimum": 1.0,
                   "type": "number"
                 },
                 "maxItems": 2,
@@ -1052,18 +1090,24 @@ components:
                 "default": 40.0,
                 "description": "Overlap reached on approach before retraction (µm).",
                 "format": "double",
+                "maximum": 10000.0,
+                "minimum": 0.001,
                 "type": "number"
               },
               "press_speed_m_s": {
                 "default": 0.02,
                 "description": "`plates`: speed of the upper plate while pressing (m/s).",
                 "format": "double",
+                "maximum": 10.0,
+                "minimum": 1.0e-6,
                 "type": "number"
               },
               "pull_mm": {
                 "default": 1.0,
                 "description": "`plates`: how far the upper plate is pulled up (mm) at `speed_m_s`.",
                 "format": "double",
+                "maximum": 1000.0,
+                "minimum": 0.001,
                 "type": "number"
               },
               "radius_spread": {
@@ -1088,12 +1132,16 @@ components:
                 "default": 0.3,
                 "description": "`plates`: longest settle of the poured layer before pressing (s).",
                 "format": "double",
+                "maximum": 3600.0,
+                "minimum": 0.001,
                 "type": "number"
               },
               "speed_m_s": {
                 "default": 0.0001,
                 "description": "Separation speed of the two bodies (m/s): each sphere of a pair moves at half of it.",
                 "format": "double",
+                "maximum": 1.0,
+                "minimum": 1.0e-9,
                 "type": "number"
               },
               "substrate": {
@@ -1104,6 +1152,8 @@ components:
               "time_step_fraction": {
                 "default": 0.1,
                 "format": "double",
+                "maximum": 1.0,
+                "minimum": 0.0001,
                 "type": "number"
               }
             },
@@ -1140,6 +1190,8 @@ components:
               "hold_s": {
                 "description": "Hold after the turn (s); default by fidelity: quick 5, paper 300.",
                 "format": "double",
+                "maximum": 3600.0,
+                "minimum": 0.0,
                 "type": [
                   "number",
                   "null"
@@ -1156,6 +1208,8 @@ components:
               "particle_radius_mm": {
                 "description": "Particle radius (mm); default by fidelity: quick 1.0, paper 0.8.",
                 "format": "double",
+                "maximum": 20.0,
+                "minimum": 0.01,
                 "type": [
                   "number",
                   "null"
@@ -1164,6 +1218,8 @@ components:
               "paste_mass_g": {
                 "default": 2.0,
                 "format": "double",
+                "maximum": 10000.0,
+                "minimum": 0.001,
                 "type": "number"
               },
               "plate_mm": {
@@ -1173,6 +1229,8 @@ components:
                 ],
                 "items": {
                   "format": "double",
+                  "maximum": 2000.0,
+                  "minimum": 1.0,
                   "type": "number"
                 },
                 "maxItems": 2,
@@ -1204,6 +1262,8 @@ components:
               "settle_s": {
                 "description": "Longest settle before the turn (s); default by fidelity: quick 0.3, paper 1.",
                 "format": "double",
+                "maximum": 3600.0,
+                "minimum": 0.001,
                 "type": [
                   "number",
                   "null"
@@ -1230,11 +1290,15 @@ components:
               "tilt_duration_s": {
                 "default": 1.0,
                 "format": "double",
+                "maximum": 600.0,
+                "minimum": 0.001,
                 "type": "number"
               },
               "time_step_fraction": {
                 "default": 0.1,
                 "format": "double",
+                "maximum": 1.0,
+                "minimum": 0.0001,
                 "type": "number"
               }
             },
@@ -1271,6 +1335,8 @@ components:
               "hold_s": {
                 "description": "Hold after the turn (s); default by fidelity: paper 180, quick 5.",
                 "format": "double",
+                "maximum": 3600.0,
+                "minimum": 0.0,
                 "type": [
                   "number",
                   "null"
@@ -1302,6 +1368,8 @@ components:
               "particle_radius_mm": {
                 "description": "Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.",
                 "format": "double",
+                "maximum": 20.0,
+                "minimum": 0.01,
                 "type": [
                   "number",
                   "null"
@@ -1310,6 +1378,8 @@ components:
               "paste_mass_g": {
                 "description": "Paste mass (g); default by fidelity: paper 50, quick 50 scaled to the tape area.",
                 "format": "double",
+                "maximum": 10000.0,
+                "minimum": 0.001,
                 "type": [
                   "number",
                   "null"
@@ -1359,6 +1429,8 @@ components:
               },
               "settle_s": {
                 "format": "double",
+                "maximum": 3600.0,
+                "minimum": 0.001,
                 "type": [
                   "number",
                   "null"
@@ -1389,6 +1461,8 @@ components:
                 "description": "Tape size (mm): the rib pattern is laid out over it (Table 2's frequencies count over it).",
                 "items": {
                   "format": "double",
+                  "maximum": 5000.0,
+                  "minimum": 1.0,
                   "type": "number"
                 },
                 "maxItems": 2,
@@ -1403,17 +1477,23 @@ components:
               "tilt_duration_s": {
                 "default": 1.0,
                 "format": "double",
+                "maximum": 600.0,
+                "minimum": 0.001,
                 "type": "number"
               },
               "time_step_fraction": {
                 "default": 0.1,
                 "format": "double",
+                "maximum": 1.0,
+                "minimum": 0.0001,
                 "type": "number"
               },
               "window_mm": {
                 "description": "The simulated central window of the tape (mm), the same ribs, less tape;\ndefault by fidelity: paper the whole tape, quick [50, 200]: a strip\nalong the lamellae's direction across the whole width, so every\nlongitudinal pleat is in it. (A central 100 × 100 window holds only the\ncentral pleat for both 1 and 3 pleats: those two levels were the same\nsimulation.)",
                 "items": {
                   "format": "double",
+                  "maximum": 5000.0,
+                  "minimum": 1.0,
                   "type": "number"
                 },
                 "maxItems": 2,
@@ -1440,6 +1520,8 @@ components:
               "beaker_ml": {
                 "default": 50.0,
                 "format": "double",
+                "maximum": 5000.0,
+                "minimum": 1.0,
                 "type": "number"
               },
               "contact_model": {
@@ -1475,6 +1557,8 @@ components:
               "particle_radius_mm": {
                 "description": "Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.",
                 "format": "double",
+                "maximum": 20.0,
+                "minimum": 0.01,
                 "type": [
                   "number",
                   "null"
@@ -1483,6 +1567,8 @@ components:
               "paste_mass_g": {
                 "description": "Paste poured in (g); default by fidelity: paper 50, quick 20.",
                 "format": "double",
+                "maximum": 10000.0,
+                "minimum": 0.001,
                 "type": [
                   "number",
                   "null"
@@ -1503,11 +1589,15 @@ components:
                 "default": 1.0,
                 "description": "Longest settling time (s); it ends earlier once nothing moves faster than 5 mm/s.",
                 "format": "double",
+                "maximum": 3600.0,
+                "minimum": 0.001,
                 "type": "number"
               },
               "time_step_fraction": {
                 "default": 0.1,
                 "format": "double",
+                "maximum": 1.0,
+                "minimum": 0.0001,
                 "type": "number"
               }
             },
@@ -1531,12 +1621,16 @@ components:
             "default": 0.005,
             "description": "The bed is at rest when no particle moves faster than this (m/s) ...",
             "format": "double",
+            "maximum": 1.0,
+            "minimum": 1.0e-6,
             "type": "number"
           },
           "window_s": {
             "default": 0.25,
             "description": "... and nothing detached, for this long (s).",
             "format": "double",
+            "maximum": 60.0,
+            "minimum": 0.001,
             "type": "number"
           }
         },

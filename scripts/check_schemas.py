@@ -21,6 +21,24 @@ def validator(name):
 
 scenario, study = validator("ScenarioSpec"), validator("Study")
 bad = 0
+
+
+def numeric_keywords(node, at="#"):
+    # YAML 1.1 reads 1e-9 (no dot, unsigned exponent) as a string
+    global bad
+    if isinstance(node, dict):
+        for k, v in node.items():
+            if k in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "multipleOf") \
+                    and not isinstance(v, (int, float)):
+                print(f"{at}/{k}: {v!r} is not a number as YAML reads it")
+                bad += 1
+            numeric_keywords(v, f"{at}/{k}")
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            numeric_keywords(v, f"{at}/{i}")
+
+
+numeric_keywords(doc)
 for path in sorted(glob.glob(os.path.join(ex_dir, "*.json"))):
     v = json.load(open(path))
     which = scenario if "kind" in v else study

@@ -82,7 +82,7 @@ const END: &str = "    # end of the generated scenario schemas\n";
 fn generated_block() -> String {
     let mut out = String::from(BEGIN);
     for (name, schema) in remora::dem::scenarios::ScenarioSpec::json_schemas() {
-        let pretty = serde_json::to_string_pretty(&schema).unwrap();
+        let pretty = yaml11_numbers(&serde_json::to_string_pretty(&schema).unwrap());
         out.push_str(&format!(
             "    {name}: {}\n",
             pretty.replace('\n', "\n      ")
@@ -90,6 +90,71 @@ fn generated_block() -> String {
     }
     out.push_str(END);
     out
+}
+
+/// JSON numbers in exponent form as YAML 1.1 (PyYAML, many clients) reads
+/// them as numbers: `1e-9` is a string there, `1.0e-9` a float (a mantissa
+/// with a dot and a signed exponent).
+fn yaml11_numbers(json: &str) -> String {
+    let mut out = String::with_capacity(json.len());
+    let (mut in_str, mut escaped) = (false, false);
+    let mut chars = json.chars().peekable();
+    while let Some(c) = chars.next() {
+        if in_str {
+            out.push(c);
+            match (escaped, c) {
+                (true, _) => escaped = false,
+                (false, '\\') => escaped = true,
+                (false, '"') => in_str = false,
+                _ => {}
+            }
+            continue;
+        }
+        if c == '"' {
+            in_str = true;
+            out.push(c);
+            continue;
+        }
+        if c == '-' || c.is_ascii_digit() {
+            let mut tok = String::from(c);
+            while let Some(&d) = chars.peek() {
+                if d.is_ascii_digit() || "+-.eE".contains(d) {
+                    tok.push(d);
+                    chars.next();
+                } else {
+                    break;
+                }
+            }
+            match tok.find(['e', 'E']) {
+                Some(i) => {
+                    let (m, e) = (&tok[..i], &tok[i + 1..]);
+                    let m = if m.contains('.') {
+                        m.to_string()
+                    } else {
+                        format!("{m}.0")
+                    };
+                    let e = if e.starts_with(['+', '-']) {
+                        e.to_string()
+                    } else {
+                        format!("+{e}")
+                    };
+                    out.push_str(&format!("{m}e{e}"));
+                }
+                None => out.push_str(&tok),
+            }
+            continue;
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[test]
+fn exponents_are_written_so_yaml_11_reads_numbers() {
+    assert_eq!(
+        yaml11_numbers(r#"{"a": 1e-9, "b": 1e12, "c": 2.5e-3, "d": -7, "e": "1e5", "f": 0.5}"#),
+        r#"{"a": 1.0e-9, "b": 1.0e+12, "c": 2.5e-3, "d": -7, "e": "1e5", "f": 0.5}"#
+    );
 }
 
 #[test]

@@ -340,6 +340,86 @@ pub fn check_plausible(spec: &ScenarioSpec) -> Result<(), ScenarioError> {
     Ok(())
 }
 
+/// Writes every [`PLAUSIBLE`] range into the generated scenario schemas (by
+/// name, as [`ScenarioSpec::json_schemas`] gives them) as `minimum` and
+/// `maximum`, so the schema describes what a default server accepts.
+/// Returns the paths that found no numeric schema (none, tested).
+pub(crate) fn plausible_in_schemas(
+    schemas: &mut serde_json::Map<String, Value>,
+) -> Vec<&'static str> {
+    let mut missed = Vec::new();
+    let mut doc =
+        serde_json::json!({"components": {"schemas": Value::Object(std::mem::take(schemas))}});
+    for p in PLAUSIBLE {
+        let mut here = expand(&doc, "/components/schemas/ScenarioSpec");
+        for seg in p.path.split('.') {
+            let (key, each) = match seg.strip_suffix("[*]") {
+                Some(k) => (k, true),
+                None => (seg, false),
+            };
+            let mut next = Vec::new();
+            for ptr in here {
+                let prop = format!("{ptr}/properties/{key}");
+                if doc.pointer(&prop).is_none() {
+                    continue;
+                }
+                if each {
+                    for q in expand(&doc, &prop) {
+                        next.extend(expand(&doc, &format!("{q}/items")));
+                    }
+                } else {
+                    next.extend(expand(&doc, &prop));
+                }
+            }
+            next.sort();
+            next.dedup();
+            here = next;
+        }
+        let mut found = false;
+        for ptr in here {
+            let Some(Value::Object(leaf)) = doc.pointer_mut(&ptr) else {
+                continue;
+            };
+            let numeric = match leaf.get("type") {
+                Some(Value::String(t)) => t == "number" || t == "integer",
+                Some(Value::Array(ts)) => ts.iter().any(|t| t == "number" || t == "integer"),
+                _ => false,
+            };
+            if numeric {
+                leaf.insert("minimum".into(), p.low.into());
+                leaf.insert("maximum".into(), p.high.into());
+                found = true;
+            }
+        }
+        if !found {
+            missed.push(p.path);
+        }
+    }
+    if let Value::Object(m) = doc["components"]["schemas"].take() {
+        *schemas = m;
+    }
+    missed
+}
+
+/// The schema nodes `ptr` stands for: through `$ref` (to this document) and
+/// into each alternative of `anyOf`/`oneOf`/`allOf`.
+fn expand(doc: &Value, ptr: &str) -> Vec<String> {
+    let Some(node) = doc.pointer(ptr) else {
+        return Vec::new();
+    };
+    if let Some(r) = node.get("$ref").and_then(Value::as_str) {
+        return expand(doc, r.trim_start_matches('#'));
+    }
+    for alt in ["anyOf", "oneOf", "allOf"] {
+        if let Some(items) = node.get(alt).and_then(Value::as_array) {
+            return (0..items.len())
+                .flat_map(|i| expand(doc, &format!("{ptr}/{alt}/{i}")))
+                .collect();
+        }
+    }
+    vec![ptr.to_string()]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -460,6 +540,22 @@ mod tests {
             let row = format!("| `{}` | {}–{}", p.path, num(p.low), num(p.high));
             assert!(doc.contains(&row), "docs/service.md lacks: {row}");
         }
+    }
+
+    #[test]
+    fn every_plausible_range_is_in_the_request_schema() {
+        let mut schemas = ScenarioSpec::schemas_as_derived();
+        assert_eq!(plausible_in_schemas(&mut schemas), Vec::<&str>::new());
+        let press = &schemas["Press"]["properties"]["speed_m_s"];
+        assert_eq!(
+            (press["minimum"].as_f64(), press["maximum"].as_f64()),
+            (Some(1e-6), Some(10.0))
+        );
+        let variants = schemas["ScenarioSpec"]["oneOf"].as_array().unwrap();
+        let bulk = variants
+            .iter()
+            .find(|v| v["properties"]["kind"]["const"] == "bulk_density");
+        assert_eq!(bulk.unwrap()["properties"]["beaker_ml"]["maximum"], 5000.0);
     }
 
     #[test]

@@ -77,8 +77,16 @@ impl ScenarioSpec {
     /// The JSON Schemas (2020-12) of a spec as the deserializer reads it, by
     /// name: `ScenarioSpec` and every schema it refers to (as
     /// `#/components/schemas/NAME`, so they drop into an OpenAPI document,
-    /// which is where `openapi.yaml` has them).
+    /// which is where `openapi.yaml` has them), with every plausible range
+    /// ([`limits::PLAUSIBLE`]) as `minimum`/`maximum`.
     pub fn json_schemas() -> serde_json::Map<String, serde_json::Value> {
+        let mut schemas = Self::schemas_as_derived();
+        limits::plausible_in_schemas(&mut schemas);
+        schemas
+    }
+
+    /// The schemas as schemars derives them from the serde types.
+    pub(crate) fn schemas_as_derived() -> serde_json::Map<String, serde_json::Value> {
         let mut settings = schemars::generate::SchemaSettings::draft2020_12();
         settings.definitions_path = "/components/schemas/".into();
         settings.meta_schema = None;
