@@ -193,6 +193,44 @@ fn bench_dem_reports_its_figures() {
 }
 
 #[test]
+fn bench_scenarios_times_each_kind_beside_the_bed() {
+    let out = remora()
+        .args(["bench", "scenarios", "--kinds", "pulloff", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["bed"]["particles"], 14000);
+    let rows = v["scenarios"].as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0]["kind"], "pulloff");
+    assert_eq!(rows[0]["particles"], 2);
+    let (rate, share) = (
+        rows[0]["particle_steps_per_s"].as_f64().unwrap(),
+        rows[0]["share_of_bed_rate"].as_f64().unwrap(),
+    );
+    let bed = v["bed"]["particle_steps_per_s"].as_f64().unwrap();
+    assert!(
+        rate > 0.0 && (share - rate / bed).abs() < 1e-9 * share,
+        "{v}"
+    );
+    let bad = remora()
+        .args(["bench", "scenarios", "--kinds", "nope"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("--kinds") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+}
+
+#[test]
 fn every_listed_kind_has_an_example_that_validates() {
     let out = remora().args(["scenario", "list"]).output().unwrap();
     let kinds = String::from_utf8_lossy(&out.stdout).to_string();

@@ -189,6 +189,24 @@ pub struct BenchArgs {
 pub enum BenchCommand {
     /// Time the engine on a dense resting JKR bed (the beds LAMMPS was timed on).
     Dem(BenchDemArgs),
+    /// Time every scenario's example at a fidelity, beside the 14,000 bed in
+    /// the same run: particle-steps/s inside each scenario and as a share of
+    /// the bed's rate (small systems pay per-step overhead).
+    Scenarios(BenchScenariosArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchScenariosArgs {
+    /// `quick` or `paper` (a paper-fidelity rib_drop runs for many minutes).
+    #[arg(long, default_value = "quick")]
+    pub fidelity: String,
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Scenario kinds to time (comma-separated; default: every kind).
+    #[arg(long, value_delimiter = ',')]
+    pub kinds: Vec<String>,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -454,7 +472,10 @@ struct BenchReport {
 }
 
 pub fn run_bench(a: BenchArgs) -> Result<()> {
-    let BenchCommand::Dem(b) = a.command;
+    let b = match a.command {
+        BenchCommand::Dem(b) => b,
+        BenchCommand::Scenarios(b) => return run_bench_scenarios(b),
+    };
     if b.threads == 0 {
         bail!("--threads: must be at least 1");
     }
@@ -480,40 +501,7 @@ pub fn run_bench(a: BenchArgs) -> Result<()> {
             b.particles
         );
     }
-    let spec = bed::BedSpec {
-        time_step_fraction: b.dt_fraction,
-        keep_velocities: true,
-        damping_integration: Default::default(),
-    };
-    // the whole bench on a pool of --threads workers
-    let (sim, ts, s0, w0, nb0) = with_threads(b.threads, || -> Result<_> {
-        let (mut sim, ts) = bed::build(&data, &spec)?;
-        let mut ctl = RunControl::default();
-        sim.run(200, 1000, &mut ctl, |_| Flow::Continue);
-        let (s0, w0, nb0) = (
-            sim.state.counters.steps,
-            sim.state.counters.wall_s,
-            sim.neighbor_builds(),
-        );
-        sim.run(b.steps, u64::MAX, &mut ctl, |_| Flow::Continue);
-        Ok((sim, ts, s0, w0, nb0))
-    })??;
-    let steps = sim.state.counters.steps - s0;
-    let wall = sim.state.counters.wall_s - w0;
-    let stats = sim.contact_stats();
-    let rep = BenchReport {
-        particles: sim.state.particles.len(),
-        threads: b.threads,
-        steps,
-        time_step_s: ts.dt_s,
-        time_step_fraction: ts.fraction,
-        contacts_per_particle: stats.coordination_number,
-        neighbor_pairs_per_particle: stats.neighbor_pairs as f64 / sim.state.particles.len() as f64,
-        particle_steps_per_s: sim.state.particles.len() as f64 * steps as f64 / wall,
-        wall_s: wall,
-        neighbor_builds: sim.neighbor_builds() - nb0,
-        memory_bytes_per_particle: sim.bytes_per_particle(),
-    };
+    let rep = bench_bed(&data, b.threads, b.steps, b.dt_fraction)?;
     if b.json {
         println!("{}", serde_json::to_string(&rep)?);
     } else {
@@ -526,6 +514,139 @@ pub fn run_bench(a: BenchArgs) -> Result<()> {
             rep.particle_steps_per_s,
             rep.contacts_per_particle,
             rep.memory_bytes_per_particle
+        );
+    }
+    Ok(())
+}
+
+/// Times `steps` steps (after 200 warm-up steps) of a resting bed on a pool
+/// of `threads` workers.
+fn bench_bed(
+    data: &lammps_data::DataFile,
+    threads: usize,
+    steps: u64,
+    dt_fraction: f64,
+) -> Result<BenchReport> {
+    let spec = bed::BedSpec {
+        time_step_fraction: dt_fraction,
+        keep_velocities: true,
+        damping_integration: Default::default(),
+    };
+    // the whole bench on a pool of `threads` workers
+    let (sim, ts, s0, w0, nb0) = with_threads(threads, || -> Result<_> {
+        let (mut sim, ts) = bed::build(data, &spec)?;
+        let mut ctl = RunControl::default();
+        sim.run(200, 1000, &mut ctl, |_| Flow::Continue);
+        let (s0, w0, nb0) = (
+            sim.state.counters.steps,
+            sim.state.counters.wall_s,
+            sim.neighbor_builds(),
+        );
+        sim.run(steps, u64::MAX, &mut ctl, |_| Flow::Continue);
+        Ok((sim, ts, s0, w0, nb0))
+    })??;
+    let steps = sim.state.counters.steps - s0;
+    let wall = sim.state.counters.wall_s - w0;
+    let stats = sim.contact_stats();
+    let rep = BenchReport {
+        particles: sim.state.particles.len(),
+        threads,
+        steps,
+        time_step_s: ts.dt_s,
+        time_step_fraction: ts.fraction,
+        contacts_per_particle: stats.coordination_number,
+        neighbor_pairs_per_particle: stats.neighbor_pairs as f64 / sim.state.particles.len() as f64,
+        particle_steps_per_s: sim.state.particles.len() as f64 * steps as f64 / wall,
+        wall_s: wall,
+        neighbor_builds: sim.neighbor_builds() - nb0,
+        memory_bytes_per_particle: sim.bytes_per_particle(),
+    };
+    Ok(rep)
+}
+
+/// One scenario's figures in `remora bench scenarios`.
+#[derive(Debug, Serialize)]
+struct ScenarioBench {
+    kind: String,
+    particles: usize,
+    steps: u64,
+    simulated_s: f64,
+    wall_s: f64,
+    particle_steps_per_s: f64,
+    /// The scenario's rate over the 14,000 bed's, same threads, same run.
+    share_of_bed_rate: f64,
+}
+
+fn run_bench_scenarios(b: BenchScenariosArgs) -> Result<()> {
+    if b.threads == 0 {
+        bail!("--threads: must be at least 1");
+    }
+    let fidelity = match b.fidelity.as_str() {
+        "quick" | "paper" => b.fidelity.clone(),
+        other => bail!("--fidelity: `quick` or `paper` (got `{other}`)"),
+    };
+    let mut specs = Vec::new();
+    for ex in ScenarioSpec::examples() {
+        if !b.kinds.is_empty() && !b.kinds.iter().any(|k| k == ex.kind()) {
+            continue;
+        }
+        let mut v = serde_json::to_value(&ex)?;
+        v["fidelity"] = fidelity.clone().into();
+        specs.push(serde_json::from_value::<ScenarioSpec>(v)?);
+    }
+    if let Some(k) = b.kinds.iter().find(|k| ScenarioSpec::example(k).is_none()) {
+        bail!("--kinds: no scenario kind `{k}`");
+    }
+    let data = lammps_data::parse(lammps_data::BED_14000).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let bed = bench_bed(&data, b.threads, 1000, 0.05)?;
+    let mut rows = Vec::new();
+    for spec in &specs {
+        if !b.json {
+            eprintln!("{} ({fidelity}) ...", spec.kind());
+        }
+        let r = spec.run(b.threads, &mut RunControl::default())?;
+        let p = &r.performance;
+        rows.push(ScenarioBench {
+            kind: spec.kind().to_string(),
+            particles: p.particles,
+            steps: p.steps,
+            simulated_s: r
+                .scalars
+                .get("simulated_s")
+                .copied()
+                .unwrap_or(p.steps as f64 * p.time_step_s),
+            wall_s: p.wall_s,
+            particle_steps_per_s: p.particle_steps_per_s,
+            share_of_bed_rate: p.particle_steps_per_s / bed.particle_steps_per_s,
+        });
+    }
+    if b.json {
+        println!(
+            "{}",
+            serde_json::to_string(
+                &serde_json::json!({"fidelity": fidelity, "threads": b.threads, "bed": bed, "scenarios": rows})
+            )?
+        );
+        return Ok(());
+    }
+    println!(
+        "{} thread(s), {fidelity} fidelity; the 14,000 bed: {:.3e} particle-steps/s",
+        b.threads, bed.particle_steps_per_s
+    );
+    println!(
+        "{:<13} {:>9} {:>10} {:>11} {:>9} {:>16} {:>8}",
+        "scenario", "particles", "steps", "simulated s", "wall s", "particle-steps/s", "of bed"
+    );
+    for r in &rows {
+        println!(
+            "{:<13} {:>9} {:>10} {:>11.3} {:>9.2} {:>16.3e} {:>7.0}%",
+            r.kind,
+            r.particles,
+            r.steps,
+            r.simulated_s,
+            r.wall_s,
+            r.particle_steps_per_s,
+            100.0 * r.share_of_bed_rate
         );
     }
     Ok(())

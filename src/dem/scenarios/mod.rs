@@ -200,10 +200,41 @@ impl ScenarioSpec {
     /// byte-order mark (as some editors write) is skipped.
     pub fn from_json(text: &str) -> Result<ScenarioSpec, ScenarioError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let spec: ScenarioSpec =
-            serde_json::from_str(text).map_err(|e| ScenarioError::Parse(json_error(text, &e)))?;
+        let parse = |e: serde_json::Error| ScenarioError::Parse(json_error(text, &e));
+        let value: serde_json::Value = serde_json::from_str(text).map_err(parse)?;
+        // a known kind: its fields are read with their path tracked (serde's
+        // tagged enum buffers them and forgets where an error was)
+        let spec = match Self::read_variant(&value) {
+            Some(read) => read?,
+            None => serde_json::from_value(value).map_err(parse)?,
+        };
         spec.validate()?;
         Ok(spec)
+    }
+
+    /// The spec of a JSON object whose `kind` is known, with a wrong value's
+    /// path in the error (`series_points: invalid type ...`); `None` for any
+    /// other value (serde's own error then says what is wrong).
+    fn read_variant(value: &serde_json::Value) -> Option<Result<ScenarioSpec, ScenarioError>> {
+        fn read<T: serde::de::DeserializeOwned>(
+            body: serde_json::Value,
+        ) -> Result<T, ScenarioError> {
+            serde_path_to_error::deserialize(body).map_err(|e| {
+                let path = e.path().to_string();
+                let path = if path == "." { String::new() } else { path };
+                ScenarioError::Invalid(FieldError::new(path, e.inner().to_string()))
+            })
+        }
+        let mut body = value.as_object()?.clone();
+        let kind = body.remove("kind")?;
+        let body = serde_json::Value::Object(body);
+        Some(match kind.as_str()? {
+            "pulloff" => read(body).map(ScenarioSpec::Pulloff),
+            "drip_droop" => read(body).map(ScenarioSpec::DripDroop),
+            "rib_drop" => read(body).map(ScenarioSpec::RibDrop),
+            "bulk_density" => read(body).map(ScenarioSpec::BulkDensity),
+            _ => return None,
+        })
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
@@ -692,5 +723,44 @@ pub(crate) fn finish(
             particle_steps_per_s: ps,
             time_step_s: ts.dt_s,
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_wrong_value_is_named_by_its_path() {
+        for (json, path) in [
+            (r#"{"kind":"pulloff","series_points":2.5}"#, "series_points"),
+            (
+                r#"{"kind":"rib_drop","ribs":{"tape_mm":[1,"x"]}}"#,
+                "ribs.tape_mm[1]",
+            ),
+            (
+                r#"{"kind":"drip_droop","press":{"speed_m_s":"fast"}}"#,
+                "press.speed_m_s",
+            ),
+            (r#"{"kind":"bulk_density","nope":1}"#, "nope"),
+        ] {
+            let e = ScenarioSpec::from_json(json).unwrap_err();
+            assert_eq!(
+                e.field_error().map(|f| f.path.as_str()),
+                Some(path),
+                "{json}: {e}"
+            );
+        }
+        // an unknown kind and bad JSON are serde's to describe
+        for json in [r#"{"kind":"zz"}"#, r#"{"kind":"pulloff","x":NaN}"#, "[1]"] {
+            assert!(matches!(
+                ScenarioSpec::from_json(json),
+                Err(ScenarioError::Parse(_))
+            ));
+        }
+        // what reads well reads the same as before
+        let ex = ScenarioSpec::example("rib_drop").unwrap();
+        let text = serde_json::to_string(&ex).unwrap();
+        assert_eq!(ScenarioSpec::from_json(&text).unwrap(), ex);
     }
 }
