@@ -227,9 +227,10 @@ impl StudySpec {
             .collect()
     }
 
-    /// [`StudySpec::plan`], with every point (and the confirmation run's
-    /// template) checked against a queue's per-job `limits`: an error names
-    /// the factor level or template field to change and the design point.
+    /// [`StudySpec::plan`], with every design point checked against a queue's
+    /// per-job `limits` (the confirmation run is checked when it is queued):
+    /// an error names the factor level or template field to change and the
+    /// design point.
     pub fn plan_within(&self, limits: &JobLimits) -> Result<Plan, FieldError> {
         let plan = self.plan()?;
         for (p, run) in plan.points.iter().zip(&plan.design.runs) {
