@@ -691,7 +691,7 @@ fn kind_of(v: &Value) -> &'static str {
 
 /// Parses a scenario spec from a JSON value (same errors as `ScenarioSpec::from_json`).
 pub fn scenario_from_value(v: &Value) -> Result<ScenarioSpec, ScenarioError> {
-    ScenarioSpec::from_json(&v.to_string())
+    ScenarioSpec::from_value(v.clone())
 }
 
 /// Maps a scenario error onto a field under `prefix` (`scenario.speed_m_s`).

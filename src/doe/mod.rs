@@ -214,3 +214,18 @@ pub fn fmt_level(v: f64) -> String {
         v.to_string()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::fmt_level;
+
+    #[test]
+    fn levels_are_written_at_the_designs_precision() {
+        assert_eq!(fmt_level(0.49999999999999994), "0.5");
+        assert_eq!(fmt_level(10.000000000000002), "10");
+        assert_eq!(fmt_level(-1.0 / 3.0), "-0.333333333333");
+        assert_eq!(fmt_level(2e-5), "0.00002");
+        assert_eq!(fmt_level(0.0), "0");
+        assert_eq!(fmt_level(14.0), "14");
+    }
+}

@@ -799,17 +799,3 @@ impl Service {
         String::from_utf8(bytes).map_err(|e| ServiceError::Internal(e.to_string()))
     }
 }
-
-#[cfg(test)]
-mod tests {
-
-    #[test]
-    fn levels_are_written_at_the_designs_precision() {
-        assert_eq!(crate::doe::fmt_level(0.49999999999999994), "0.5");
-        assert_eq!(crate::doe::fmt_level(10.000000000000002), "10");
-        assert_eq!(crate::doe::fmt_level(-1.0 / 3.0), "-0.333333333333");
-        assert_eq!(crate::doe::fmt_level(2e-5), "0.00002");
-        assert_eq!(crate::doe::fmt_level(0.0), "0");
-        assert_eq!(crate::doe::fmt_level(14.0), "14");
-    }
-}

@@ -10,7 +10,7 @@ pub mod normal;
 pub mod rolling;
 pub mod tangential;
 
-use super::materials::{EffectiveElastic, Material, PairInteraction};
+use super::materials::{EffectiveElastic, Material, MaterialError, MaterialSet, PairInteraction};
 use super::vec3::Vec3;
 pub use damping::DampingModel;
 pub use normal::{JkrBreak, NormalCoeffs, NormalModel};
@@ -117,6 +117,19 @@ pub struct PairCoeffs {
 }
 
 impl PairCoeffs {
+    /// The coefficients of materials `a` and `b` (indices into `set`): their
+    /// interaction, with its own sub-models or else the set's default.
+    pub fn of_set(set: &MaterialSet, a: usize, b: usize) -> Result<Self, MaterialError> {
+        let (ma, mb) = (&set.materials[a], &set.materials[b]);
+        let p = set.interaction(&ma.name, &mb.name)?;
+        Ok(PairCoeffs::new(
+            ma,
+            mb,
+            p,
+            p.model.unwrap_or(set.default_model),
+        ))
+    }
+
     pub fn new(a: &Material, b: &Material, p: &PairInteraction, spec: ContactModelSpec) -> Self {
         let eff = EffectiveElastic::mix(a, b);
         let eta = match spec.damping {

@@ -107,10 +107,9 @@ impl ScenarioSpec {
         )
     }
 
-    /// The most work a run of this spec is planned to take (see
-    /// [`limits::PlannedWork`]); errors as [`ScenarioSpec::validate`] does.
+    /// The most work a run of this (validated) spec is planned to take (see
+    /// [`limits::PlannedWork`]).
     pub fn planned_work(&self) -> Result<limits::PlannedWork, ScenarioError> {
-        self.validate()?;
         match self {
             ScenarioSpec::Pulloff(s) => s.planned_work(),
             ScenarioSpec::DripDroop(s) => s.planned_work(),
@@ -200,22 +199,16 @@ impl ScenarioSpec {
     /// byte-order mark (as some editors write) is skipped.
     pub fn from_json(text: &str) -> Result<ScenarioSpec, ScenarioError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let parse = |e: serde_json::Error| ScenarioError::Parse(json_error(text, &e));
-        let value: serde_json::Value = serde_json::from_str(text).map_err(parse)?;
-        // a known kind: its fields are read with their path tracked (serde's
-        // tagged enum buffers them and forgets where an error was)
-        let spec = match Self::read_variant(&value) {
-            Some(read) => read?,
-            None => serde_json::from_value(value).map_err(parse)?,
-        };
-        spec.validate()?;
-        Ok(spec)
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ScenarioError::Parse(json_error(text, &e)))?;
+        Self::from_value(value)
     }
 
-    /// The spec of a JSON object whose `kind` is known, with a wrong value's
-    /// path in the error (`series_points: invalid type ...`); `None` for any
-    /// other value (serde's own error then says what is wrong).
-    fn read_variant(value: &serde_json::Value) -> Option<Result<ScenarioSpec, ScenarioError>> {
+    /// Reads and validates a spec from a JSON value. A known `kind`'s fields
+    /// are read with their path tracked (serde's tagged enum buffers them and
+    /// forgets where an error was), so a wrong value is named by its path
+    /// (`series_points: invalid type ...`); anything else is serde's to describe.
+    pub fn from_value(value: serde_json::Value) -> Result<ScenarioSpec, ScenarioError> {
         fn read<T: serde::de::DeserializeOwned>(
             body: serde_json::Value,
         ) -> Result<T, ScenarioError> {
@@ -225,16 +218,29 @@ impl ScenarioSpec {
                 ScenarioError::Invalid(FieldError::new(path, e.inner().to_string()))
             })
         }
-        let mut body = value.as_object()?.clone();
-        let kind = body.remove("kind")?;
-        let body = serde_json::Value::Object(body);
-        Some(match kind.as_str()? {
-            "pulloff" => read(body).map(ScenarioSpec::Pulloff),
-            "drip_droop" => read(body).map(ScenarioSpec::DripDroop),
-            "rib_drop" => read(body).map(ScenarioSpec::RibDrop),
-            "bulk_density" => read(body).map(ScenarioSpec::BulkDensity),
-            _ => return None,
-        })
+        let known = ["pulloff", "drip_droop", "rib_drop", "bulk_density"];
+        let kind = value
+            .get("kind")
+            .and_then(|k| k.as_str())
+            .map(str::to_string);
+        let spec = match (kind.as_deref(), value) {
+            (Some(k), serde_json::Value::Object(mut body)) if known.contains(&k) => {
+                body.remove("kind");
+                let body = serde_json::Value::Object(body);
+                match k {
+                    "pulloff" => read(body).map(ScenarioSpec::Pulloff),
+                    "drip_droop" => read(body).map(ScenarioSpec::DripDroop),
+                    "rib_drop" => read(body).map(ScenarioSpec::RibDrop),
+                    _ => read(body).map(ScenarioSpec::BulkDensity),
+                }?
+            }
+            // no kind, another kind or not an object
+            (_, value) => {
+                serde_json::from_value(value).map_err(|e| ScenarioError::Parse(e.to_string()))?
+            }
+        };
+        spec.validate()?;
+        Ok(spec)
     }
 
     pub fn validate(&self) -> Result<(), ScenarioError> {

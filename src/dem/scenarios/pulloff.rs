@@ -211,21 +211,19 @@ impl PulloffSpec {
         let idx = set
             .material_index(PASTE)
             .map_err(|e| ScenarioError::field("material_set", e))?;
-        let paste = &set.materials[idx];
         let r = self.particle_radius_mm * 1e-3;
-        let ts = TimeStep::rayleigh([(paste, r)], self.time_step_fraction)
+        let ts = TimeStep::rayleigh([(&set.materials[idx], r)], self.time_step_fraction)
             .ok_or_else(|| ScenarioError::field("time_step_fraction", "gives no time step"))?;
         let pair = self.geometry == PulloffGeometry::SpherePair;
         let other = if pair {
-            paste
+            idx
         } else {
-            set.material(&self.substrate)
+            set.material_index(&self.substrate)
                 .map_err(|e| ScenarioError::field("substrate", e))?
         };
-        let p = set
-            .interaction(&paste.name, &other.name)
+        // as the run's simulation mixes them
+        let c = PairCoeffs::of_set(&set, idx, other)
             .map_err(|e| ScenarioError::field("substrate", e))?;
-        let c = PairCoeffs::new(paste, other, p, p.model.unwrap_or(set.default_model));
         let brk = c.normal.break_separation(if pair { 0.5 * r } else { r });
         let (gap, preload, v) = (
             self.initial_gap_um * 1e-6,

@@ -334,16 +334,7 @@ impl Simulation {
         let used: Vec<bool> = (0..n_mat)
             .map(|m| state.particles.material.iter().any(|&k| k as usize == m))
             .collect();
-        let mk = |a: usize, b: usize| -> Result<PairCoeffs, MaterialError> {
-            let (ma, mb) = (&materials.materials[a], &materials.materials[b]);
-            let p = materials.interaction(&ma.name, &mb.name)?;
-            Ok(PairCoeffs::new(
-                ma,
-                mb,
-                p,
-                p.model.unwrap_or(materials.default_model),
-            ))
-        };
+        let mk = |a: usize, b: usize| PairCoeffs::of_set(&materials, a, b);
         let mut coeffs = vec![None; n_mat * n_mat];
         for a in 0..n_mat {
             for b in 0..n_mat {
