@@ -19,6 +19,58 @@ security:
   - {}
   - bearer: []
 paths:
+  /:
+    get:
+      summary: "The web dashboard (HTML; its scripts and styles are under /assets). It uses only this API."
+      operationId: dashboard
+      security: [{}]
+      responses:
+        "200":
+          description: The dashboard page.
+          content:
+            text/html:
+              schema: {type: string}
+  /assets/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        schema: {type: string}
+    get:
+      summary: "One of the dashboard's files, embedded in the binary: app.js, app.css, plotly.min.js (Plotly.js 4.3.1, MIT), LICENSE-plotly.js.txt."
+      operationId: dashboardAsset
+      security: [{}]
+      responses:
+        "200":
+          description: The file.
+          content:
+            text/javascript:
+              schema: {type: string}
+            text/css:
+              schema: {type: string}
+            text/plain:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/templates:
+    get:
+      summary: "Starting points for a new study: the example studies (examples/*.json) and every scenario kind's default spec."
+      operationId: templates
+      responses:
+        "200":
+          description: The templates.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Templates"}
+  /api/v1/events:
+    get:
+      summary: "Server-sent events for lists: a `study` event (the study as GET /api/v1/studies/{id} gives it, without `runs`) each time a study changes: created, a run claimed, progressed or ended, cancelled, retried, its confirmation run queued. Fed by the server's in-process broadcast; the stream stays open."
+      operationId: allEvents
+      responses:
+        "200":
+          description: An event stream; each `data` is a StudyStatus without `runs`.
+          content:
+            text/event-stream:
+              schema: {$ref: "#/components/schemas/StudyStatus"}
   /healthz:
     get:
       summary: Liveness (the process answers).
@@ -1732,6 +1784,7 @@ components:
         status: {$ref: "#/components/schemas/State"}
         progress: {type: number}
         counts: {type: object, additionalProperties: {type: integer}}
+        confirmation_job_id: {type: [string, "null"]}
         runs:
           type: array
           items:
@@ -1791,8 +1844,55 @@ components:
         kind: {type: string}
         scalars: {type: object, additionalProperties: {type: number}}
         series: {type: object}
+        maps: {type: object, description: "maps over the tape (thickness_mm): {nx, ny, x_mm, y_mm, values[j*nx+i]}"}
         manifest: {type: object}
         performance: {type: object}
+        final_state: {$ref: "#/components/schemas/Frame"}
+    Frame:
+      type: object
+      description: "The particles and walls at the end of a run, in mm (rounded to 32-bit floats): every particle up to 60,000, beyond that every `particles_every`-th; walls as triangles (infinite planes as squares around the particles)."
+      required: [time_s, particle_count, particles_every, x_mm, y_mm, z_mm, radius_mm, material, materials, walls]
+      properties:
+        time_s: {type: number}
+        particle_count: {type: integer, minimum: 0}
+        particles_every: {type: integer, minimum: 1}
+        x_mm: {type: array, items: {type: number}}
+        y_mm: {type: array, items: {type: number}}
+        z_mm: {type: array, items: {type: number}}
+        radius_mm: {type: array, items: {type: number}}
+        material: {type: array, items: {type: integer, minimum: 0}, description: "index into materials"}
+        materials: {type: array, items: {type: string}}
+        walls:
+          type: array
+          items:
+            type: object
+            required: [shape, material, vertices_mm, triangles]
+            properties:
+              shape: {type: string, description: "plane, sphere, rectangle, ribbed, tube, mesh, ..."}
+              material: {type: string}
+              vertices_mm: {type: array, items: {type: array, items: {type: number}, minItems: 3, maxItems: 3}}
+              triangles: {type: array, items: {type: array, items: {type: integer, minimum: 0}, minItems: 3, maxItems: 3}}
+    Templates:
+      type: object
+      required: [studies, scenarios]
+      properties:
+        studies:
+          type: array
+          items:
+            type: object
+            required: [file, spec]
+            properties:
+              file: {type: string}
+              name: {type: string}
+              spec: {type: object, description: "a Study request body"}
+        scenarios:
+          type: array
+          items:
+            type: object
+            required: [kind, spec]
+            properties:
+              kind: {type: string}
+              spec: {type: object}
     Analysis:
       type: object
       description: "The JSON of `remora fit --json` (docs/doe.md): anova, coefficients, fit_statistics, canonical, equations, diagnostics, fit_summary, reduction, box_cox, ridge, noise, with `constant: false, estimable: true`. A response that does not vary over the design answers `{response, constant: true, estimable: false, value, runs, reason}` (no ANOVA exists); one the study's model cannot be fitted to (aliased, singular, too few runs, or a scalar the results lack) answers `{response, constant: false, estimable: false, reason}`."

@@ -5,6 +5,9 @@
 # and fails on any 5xx, a status code or content type the spec does not
 # declare, or a response that does not match its schema. Bounded: a fresh
 # server on a free loopback port, --max-examples per operation.
+# /api/v1/events is left out: it is an event stream that stays open by
+# design, which a request/response tool can only time out on; the Rust API
+# tests (tests/api_e2e.rs) and the browser tests read it.
 #   scripts/schemathesis.sh [BIN] [MAX_EXAMPLES]
 set -euo pipefail
 bin=${1:-target/release/remora}
@@ -22,6 +25,7 @@ for _ in $(seq 100); do
 done
 [ -n "$addr" ] || { echo "the server did not start"; cat "$dir/serve.err"; exit 1; }
 timeout 600 st run "http://$addr/openapi.yaml" -n "$n" --request-timeout 15 \
+  --exclude-path /api/v1/events \
   --checks not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance,response_headers_conformance \
   --generation-deterministic
 # the server survived it and its database is consistent

@@ -163,6 +163,18 @@ fn doe_box_cox_suggests_log_for_multiplicative_response() {
     assert!(bc.best_lambda.abs() < 0.1, "{bc:?}");
     assert_eq!(bc.recommendation, "log");
     assert!(bc.ci_low <= 0.0 && 0.0 <= bc.ci_high && bc.ci_high < 1.0);
+    // the plot's curve: λ = −3…3 by 0.1, through the current and best values
+    assert_eq!(bc.curve.len(), 61);
+    assert!((bc.curve[0][0] + 3.0).abs() < 1e-12 && (bc.curve[60][0] - 3.0).abs() < 1e-9);
+    let at_one = bc.curve.iter().find(|p| (p[0] - 1.0).abs() < 1e-9).unwrap();
+    assert!((at_one[1] - bc.ln_rss_current).abs() < 1e-9);
+    let lowest = bc.curve.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+    assert!(lowest >= bc.ln_rss_best - 1e-9 && lowest < bc.ln_rss_limit);
+    // the interval is where the curve lies under the limit line
+    for p in &bc.curve {
+        let inside = p[0] >= bc.ci_low - 1e-9 && p[0] <= bc.ci_high + 1e-9;
+        assert_eq!(inside, p[1] <= bc.ln_rss_limit + 1e-12, "{p:?}");
+    }
 }
 
 #[test]

@@ -9,13 +9,10 @@ use crate::study::{self, FieldError, StudySpec};
 use axum::body::Bytes;
 use axum::extract::{Path, Query, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
-use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use serde_json::{json, Value};
 use std::collections::HashMap;
-use std::convert::Infallible;
 use std::sync::atomic::Ordering;
-use std::time::Duration;
 
 type Answer = Result<Response, Problem>;
 
@@ -97,7 +94,7 @@ fn check_json_content_type(headers: &HeaderMap) -> Result<(), Problem> {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> String {
+pub(super) fn fnv1a(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
     for &b in bytes {
         h ^= b as u64;
@@ -518,62 +515,6 @@ pub async fn job_result(State(st): State<AppState>, Path(id): Path<String>) -> A
 /// Each event's `id` is a hash of the state it carries (every event is a whole
 /// snapshot), so a client that reconnects with `Last-Event-ID` gets nothing
 /// until the state changes from the one it saw last.
-pub async fn events(
-    State(st): State<AppState>,
-    Path(id): Path<String>,
-    headers: HeaderMap,
-) -> Answer {
-    st.svc.get_study(&id).await?;
-    struct S {
-        st: AppState,
-        id: String,
-        last: Option<String>,
-        finished: bool,
-    }
-    let last_seen = headers
-        .get("last-event-id")
-        .and_then(|v| v.to_str().ok())
-        .map(|v| v.trim().to_string());
-    let init = S {
-        st,
-        id,
-        last: last_seen,
-        finished: false,
-    };
-    let stream = futures_util::stream::unfold(init, |mut s| async move {
-        if s.finished {
-            return None;
-        }
-        loop {
-            let v = s.st.svc.get_study(&s.id).await.ok()?;
-            let terminal = v.status.is_terminal();
-            let runs: Vec<Value> = v
-                .runs
-                .as_deref()
-                .unwrap_or_default()
-                .iter()
-                .map(|r| json!({"std_order": r.std_order, "status": r.status, "progress": r.progress}))
-                .collect();
-            let data = json!({"id": v.id, "status": v.status, "progress": v.progress, "counts": v.counts, "runs": runs})
-                .to_string();
-            let tag = fnv1a(data.as_bytes());
-            if terminal || s.last.as_deref() != Some(tag.as_str()) {
-                s.finished = terminal;
-                let ev = Event::default()
-                    .event(if terminal { "done" } else { "progress" })
-                    .id(tag.clone())
-                    .data(data);
-                s.last = Some(tag);
-                return Some((Ok::<_, Infallible>(ev), s));
-            }
-            tokio::time::sleep(Duration::from_millis(500)).await;
-        }
-    });
-    Ok(Sse::new(stream)
-        .keep_alive(KeepAlive::default())
-        .into_response())
-}
-
 impl From<FieldError> for Problem {
     fn from(e: FieldError) -> Problem {
         Problem::invalid(&e)

@@ -5,9 +5,11 @@
 //! Every route is added through [`Routes`], which records (method, path), so
 //! the test against `openapi.yaml` sees exactly what the router serves.
 
+mod events;
 mod handlers;
 pub mod metrics;
 pub mod problem;
+mod web;
 
 use crate::jobs::Service;
 use axum::extract::{Request, State};
@@ -88,6 +90,9 @@ impl Routes {
 fn routes() -> Routes {
     use handlers as h;
     Routes::new()
+        .get("/", web::index)
+        .get("/assets/{name}", web::asset)
+        .get("/api/v1/templates", web::templates_handler)
         .get("/healthz", h::healthz)
         .get("/readyz", h::readyz)
         .get("/metrics", h::metrics)
@@ -100,7 +105,8 @@ fn routes() -> Routes {
         .get("/api/v1/studies/{id}/spec", h::study_spec)
         .get("/api/v1/studies/{id}/runs", h::study_runs)
         .get("/api/v1/studies/{id}/runs.csv", h::runs_csv)
-        .get("/api/v1/studies/{id}/events", h::events)
+        .get("/api/v1/studies/{id}/events", events::study)
+        .get("/api/v1/events", events::all)
         .get("/api/v1/studies/{id}/analysis", h::analysis)
         .get("/api/v1/studies/{id}/optimum", h::optimum)
         .post("/api/v1/simulations", h::create_simulation)

@@ -9,6 +9,7 @@
 
 pub mod checkpoint;
 pub mod contact;
+pub mod frame;
 pub mod lammps_data;
 pub mod materials;
 pub mod neighbors;

@@ -23,6 +23,13 @@ pub struct BoxCox {
     /// nearest the best λ (`inverse`, `inverse square root`, `log`, `square root`, `square`, …).
     pub recommendation: String,
     pub recommended_lambda: f64,
+    /// ln(residual SS) against λ every 0.1 over −3…3, for the Box–Cox plot.
+    #[serde(default)]
+    pub curve: Vec<[f64; 2]>,
+    /// ln of the residual SS that bounds the 95 % interval of λ (the plot's
+    /// horizontal line).
+    #[serde(default)]
+    pub ln_rss_limit: f64,
 }
 
 fn rss_at(obs: &Observations, x: &[Vec<f64>], lambda: f64) -> f64 {
@@ -117,5 +124,12 @@ pub fn box_cox(obs: &Observations, terms: &[Term]) -> Result<BoxCox, DoeError> {
         ln_rss_best: best_rss.ln(),
         recommendation,
         recommended_lambda,
+        curve: grid
+            .iter()
+            .zip(&vals)
+            .step_by(10)
+            .map(|(&l, &v)| [l, v.ln()])
+            .collect(),
+        ln_rss_limit: limit.ln(),
     })
 }

@@ -12,6 +12,7 @@
 
 pub mod service;
 
+use crate::dem::frame::Frame;
 use crate::dem::scenarios::limits::JobLimits;
 use crate::dem::scenarios::ScenarioSpec;
 use crate::dem::world::RunControl;
@@ -21,7 +22,7 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tokio::sync::Notify;
+use tokio::sync::{broadcast, Notify};
 
 pub use service::{Service, ServiceError};
 
@@ -149,15 +150,22 @@ pub fn execute(
             };
             // poll the cancel flag often enough to stop within a second on big systems
             let every = (200_000 / particles_hint.unwrap_or(2).max(1) as u64).clamp(1, 2000);
-            let mut control = RunControl {
-                cancel: Some(cancel),
-                progress: Some(&mut report),
-                progress_every: every,
-                ..Default::default()
+            // the last state the scenario hands over is kept for viewers
+            let mut last: Option<Frame> = None;
+            let mut r = {
+                let mut keep = |s: &crate::dem::world::Simulation| last = Some(Frame::of(s));
+                let mut control = RunControl {
+                    cancel: Some(cancel),
+                    progress: Some(&mut report),
+                    progress_every: every,
+                    snapshot: Some(&mut keep),
+                    snapshot_every_s: 0.0,
+                    ..Default::default()
+                };
+                spec.run(threads, &mut control)
+                    .map_err(|e| bad(e.to_string()))?
             };
-            let r = spec
-                .run(threads, &mut control)
-                .map_err(|e| bad(e.to_string()))?;
+            r.final_state = last;
             if r.manifest.outcome == "cancelled" {
                 return Err(JobFailure::Cancelled);
             }
@@ -192,6 +200,16 @@ pub struct Queue {
     pub on_done: Mutex<Option<DoneHook>>,
     /// Set on shutdown: workers claim nothing more.
     stopping: AtomicBool,
+    /// Told whenever a job or study this process touches changes (claimed,
+    /// progressed, ended, created, cancelled, retried): the server-sent
+    /// event streams wait on it instead of polling the database.
+    pub changes: broadcast::Sender<Change>,
+}
+
+/// What changed: a job, and the study it belongs to (none: a simulation).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Change {
+    pub study_id: Option<String>,
 }
 
 impl Queue {
@@ -209,7 +227,16 @@ impl Queue {
             ),
             on_done: Mutex::new(None),
             stopping: AtomicBool::new(false),
+            changes: broadcast::channel(1024).0,
         })
+    }
+
+    /// Tells the event streams that something of `study_id` (or of a
+    /// simulation: `None`) changed. Nobody listening is fine.
+    pub fn changed(&self, study_id: Option<&str>) {
+        let _ = self.changes.send(Change {
+            study_id: study_id.map(str::to_string),
+        });
     }
 
     /// Flips the cancel flags of jobs this process is running.
@@ -304,6 +331,7 @@ impl Queue {
 
     async fn run_job(self: &Arc<Self>, worker: &str, job: crate::store::Claimed) {
         tracing::info!("started");
+        self.changed(job.study_id.as_deref());
         let cancel = Arc::new(AtomicBool::new(false));
         let progress = Arc::new(AtomicU64::new(0f64.to_bits()));
         self.running
@@ -340,7 +368,7 @@ impl Queue {
                 _ = tick.tick() => {
                     let f = f64::from_bits(progress.load(Ordering::Relaxed));
                     match self.store.heartbeat(&job.id, worker, f, lease_ms).await {
-                        Ok(true) => {}
+                        Ok(true) => self.changed(job.study_id.as_deref()),
                         Ok(false) => cancel.store(true, Ordering::Relaxed),
                         Err(e) => tracing::warn!("heartbeat: {e}"),
                     }
@@ -420,6 +448,7 @@ impl Queue {
                     .await;
             }
         }
+        self.changed(job.study_id.as_deref());
         if let Ok(Some(row)) = self.store.get_job(&job.id).await {
             if let Some(study) = row.study_id {
                 let hook = self

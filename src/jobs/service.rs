@@ -212,6 +212,7 @@ impl Service {
             return Err(self.busy(runs.len()));
         }
         self.queue.notify.notify_waiters();
+        self.queue.changed(Some(&id));
         Ok(id)
     }
 
@@ -231,6 +232,7 @@ impl Service {
             return Err(self.busy(1));
         }
         self.queue.notify.notify_waiters();
+        self.queue.changed(None);
         Ok(job.id)
     }
 
@@ -386,7 +388,9 @@ impl Service {
             return Err(ServiceError::NotFound(format!("job {id}")));
         }
         self.queue.signal_cancel(&[id.to_string()]);
-        self.get_job(id).await
+        let job = self.get_job(id).await?;
+        self.queue.changed(job.study_id.as_deref());
+        Ok(job)
     }
 
     /// Marks the study cancelled and stops its unfinished jobs.
@@ -397,6 +401,7 @@ impl Service {
             .await?
             .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
         self.queue.signal_cancel(&ids);
+        self.queue.changed(Some(id));
         Ok(())
     }
 
@@ -423,6 +428,7 @@ impl Service {
         match self.store.retry_job(id).await? {
             Some(row) => {
                 self.queue.notify.notify_waiters();
+                self.queue.changed(row.study_id.as_deref());
                 Ok(row)
             }
             None => {
@@ -449,6 +455,7 @@ impl Service {
             )));
         }
         self.queue.notify.notify_waiters();
+        self.queue.changed(Some(id));
         self.get_study(id).await
     }
 
@@ -756,6 +763,7 @@ impl Service {
             .await?
         {
             self.queue.notify.notify_waiters();
+            self.queue.changed(Some(id));
         }
         Ok(())
     }

@@ -199,6 +199,8 @@ pub struct Claimed {
     pub attempts: i64,
     pub max_attempts: i64,
     pub particles: Option<i64>,
+    /// The study the job is a run of (none: a single simulation).
+    pub study_id: Option<String>,
 }
 
 /// Outcome of starting an idempotent request.
@@ -386,7 +388,7 @@ impl Store {
                lease_heartbeat_ms = ?2, lease_expires_ms = ?3, started_ms = ?2, progress = 0, error = NULL \
              WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND cancel_requested = 0 \
                          ORDER BY created_ms, rowid LIMIT 1) \
-             RETURNING id, kind, payload, attempts, max_attempts, particles",
+             RETURNING id, kind, payload, attempts, max_attempts, particles, study_id",
         )
         .bind(worker)
         .bind(now)
@@ -400,6 +402,7 @@ impl Store {
             attempts: r.get("attempts"),
             max_attempts: r.get("max_attempts"),
             particles: r.get("particles"),
+            study_id: r.get("study_id"),
         }))
     }
 

@@ -602,6 +602,10 @@ pub struct SimResult {
     pub maps: BTreeMap<String, Map>,
     pub manifest: Manifest,
     pub performance: Performance,
+    /// The particles and walls at the end of the run, when the runner asked
+    /// for them (the job queue does; `remora simulate` leaves it out).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_state: Option<super::frame::Frame>,
 }
 
 /// The conventions every manifest states.
@@ -729,6 +733,7 @@ pub(crate) fn finish(
             particle_steps_per_s: ps,
             time_step_s: ts.dt_s,
         },
+        final_state: None,
     }
 }
 
