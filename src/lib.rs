@@ -5,7 +5,7 @@
 //! - [`doe`]: design and analysis of experiments, a pure library that knows nothing of DEM;
 //! - [`study`]: a study (scenario template + factors + design) as design points, and their analysis; pure;
 //! - [`store`]: SQLite storage (sqlx); [`jobs`]: the durable job queue and service layer;
-//!   [`api`]: the HTTP API (axum);
+//!   [`api`]: the HTTP API (axum); [`web`]: the dashboard's page and assets, embedded;
 //! - [`cli`]: the command-line front end.
 
 pub mod api;
@@ -17,3 +17,4 @@ pub mod jobs;
 pub mod status;
 pub mod store;
 pub mod study;
+pub mod web;

@@ -183,3 +183,67 @@ fn a_run_result_keeps_its_final_particles_and_walls() {
         "{radius} vs {spec_r}"
     );
 }
+
+#[test]
+fn the_all_studies_stream_tells_when_the_confirmation_run_ends() {
+    // the study's summary does not change when its confirmation run ends, but
+    // a dashboard showing the optimum must hear of it (runs of a few hundred
+    // ms, so the end is well after the start)
+    let dir = TempDir::new("dash-confirm");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);
+    let mut s = std::net::TcpStream::connect(&srv.addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    write!(
+        s,
+        "GET /api/v1/events HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    let id = srv
+        .post(
+            "/api/v1/studies",
+            &pulloff_study(1e-5, 3e-5).to_string(),
+            &[],
+        )
+        .json()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let now_ms = || {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_millis() as i64
+    };
+    let t0 = Instant::now();
+    let mut arrivals: Vec<i64> = Vec::new();
+    let mut buf = [0u8; 8192];
+    let mut finished_ms = None;
+    loop {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "no event after the confirmation run ended"
+        );
+        if let Ok(n) = s.read(&mut buf) {
+            let chunk = String::from_utf8_lossy(&buf[..n]);
+            for _ in chunk.matches("event: study") {
+                arrivals.push(now_ms());
+            }
+        }
+        if finished_ms.is_none() {
+            let v = srv.get(&format!("/api/v1/studies/{id}")).json();
+            if let Some(job) = v["confirmation_job_id"].as_str() {
+                let j = srv.get(&format!("/api/v1/jobs/{job}")).json();
+                if j["status"] == "succeeded" {
+                    finished_ms = j["finished_ms"].as_i64();
+                }
+            }
+        }
+        if let Some(f) = finished_ms {
+            if arrivals.iter().any(|&a| a >= f) {
+                break;
+            }
+        }
+    }
+}

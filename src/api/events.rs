@@ -124,8 +124,8 @@ pub async fn study(
 
 /// `GET /api/v1/events`: a `study` event (the study as
 /// `GET /api/v1/studies/{id}` gives it, without its runs) each time a study
-/// changes: created, a run claimed, progressed or ended, cancelled, retried.
-/// The stream does not end.
+/// changes: created, a run claimed, progressed or ended (its confirmation run
+/// too), cancelled, retried. The stream does not end.
 pub async fn all(State(st): State<AppState>) -> Response {
     struct S {
         st: AppState,
@@ -145,31 +145,40 @@ pub async fn all(State(st): State<AppState>) -> Response {
             if let Some(ev) = s.pending.pop() {
                 return Some((Ok::<_, Infallible>(ev), s));
             }
-            // gather the studies that changed (all unfinished ones on a fallback)
-            let mut ids: Vec<String> = Vec::new();
-            let got = tokio::time::timeout(FALLBACK, s.rx.recv()).await;
-            match got {
-                Ok(Ok(Change { study_id: Some(id) })) => ids.push(id),
+            // the studies that changed (told by the broadcast: always sent,
+            // as a change may lie outside the study's summary, such as its
+            // confirmation run ending), or on the fallback read every
+            // unfinished one (sent only when its summary differs)
+            let mut told: Vec<String> = Vec::new();
+            let mut polled: Vec<String> = Vec::new();
+            match tokio::time::timeout(FALLBACK, s.rx.recv()).await {
+                Ok(Ok(Change { study_id: Some(id) })) => told.push(id),
                 Ok(Ok(Change { study_id: None })) => continue,
                 Ok(Err(RecvError::Closed)) => return None,
                 Ok(Err(RecvError::Lagged(_))) | Err(_) => {
                     let (list, _) = s.st.svc.list_studies(200, 0).await.ok()?;
-                    ids.extend(
+                    polled.extend(
                         list.into_iter()
                             .filter(|v| !v.status.is_terminal() || !s.sent.contains_key(&v.id))
                             .map(|v| v.id),
                     );
                 }
             }
+            // coalesce a burst (several runs' heartbeats) into one read each
             tokio::time::sleep(Duration::from_millis(100)).await;
             while let Ok(c) = s.rx.try_recv() {
                 if let Some(id) = c.study_id {
-                    ids.push(id);
+                    told.push(id);
                 }
             }
-            ids.sort();
-            ids.dedup();
-            for id in ids {
+            told.sort();
+            told.dedup();
+            polled.retain(|id| told.binary_search(id).is_err());
+            for (id, always) in told
+                .into_iter()
+                .map(|i| (i, true))
+                .chain(polled.into_iter().map(|i| (i, false)))
+            {
                 let Ok(mut v) = s.st.svc.get_study(&id).await else {
                     continue;
                 };
@@ -177,7 +186,7 @@ pub async fn all(State(st): State<AppState>) -> Response {
                 let Ok(data) = serde_json::to_string(&v) else {
                     continue;
                 };
-                if s.sent.get(&id) != Some(&data) {
+                if always || s.sent.get(&id) != Some(&data) {
                     s.sent.insert(id, data.clone());
                     s.pending.push(Event::default().event("study").data(data));
                 }

@@ -94,7 +94,8 @@ fn check_json_content_type(headers: &HeaderMap) -> Result<(), Problem> {
     }
 }
 
-pub(super) fn fnv1a(bytes: &[u8]) -> String {
+/// FNV-1a of `bytes` as 16 hex digits (event ids, asset ETags).
+pub fn fnv1a(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
     for &b in bytes {
         h ^= b as u64;

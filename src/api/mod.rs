@@ -9,7 +9,8 @@ mod events;
 mod handlers;
 pub mod metrics;
 pub mod problem;
-mod web;
+
+pub use handlers::fnv1a;
 
 use crate::jobs::Service;
 use axum::extract::{Request, State};
@@ -88,6 +89,7 @@ impl Routes {
 }
 
 fn routes() -> Routes {
+    use crate::web;
     use handlers as h;
     Routes::new()
         .get("/", web::index)

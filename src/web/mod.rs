@@ -1,9 +1,9 @@
-//! The web dashboard: a page and its assets, compiled into the binary (no
-//! CDN, no build step), and the templates its form starts from. The page
-//! talks only to the public REST API.
+//! The web dashboard: a page and its assets (this folder), compiled into
+//! the binary (no CDN, no build step), and the templates its form starts
+//! from. The page talks only to the public REST API; `crate::api` routes
+//! `/`, `/assets/{name}` and `/api/v1/templates` here.
 
-use super::handlers::fnv1a;
-use super::problem::Problem;
+use crate::api::problem::Problem;
 use crate::dem::scenarios::ScenarioSpec;
 use axum::extract::Path;
 use axum::http::{header, HeaderValue, StatusCode};
@@ -15,28 +15,28 @@ const ASSETS: &[(&str, &str, &[u8])] = &[
     (
         "app.js",
         "text/javascript; charset=utf-8",
-        include_bytes!("../../web/app.js"),
+        include_bytes!("app.js"),
     ),
     (
         "app.css",
         "text/css; charset=utf-8",
-        include_bytes!("../../web/app.css"),
+        include_bytes!("app.css"),
     ),
     (
         // Plotly.js 4.3.1, `plotly.js-dist-min` from the npm registry (MIT,
-        // web/vendor/LICENSE-plotly.js.txt)
+        // src/web/vendor/LICENSE-plotly.js.txt)
         "plotly.min.js",
         "text/javascript; charset=utf-8",
-        include_bytes!("../../web/vendor/plotly-4.3.1.min.js"),
+        include_bytes!("vendor/plotly-4.3.1.min.js"),
     ),
     (
         "LICENSE-plotly.js.txt",
         "text/plain; charset=utf-8",
-        include_bytes!("../../web/vendor/LICENSE-plotly.js.txt"),
+        include_bytes!("vendor/LICENSE-plotly.js.txt"),
     ),
 ];
 
-const INDEX: &str = include_str!("../../web/index.html");
+const INDEX: &str = include_str!("index.html");
 
 /// The example studies the form offers as templates: (file, JSON).
 const STUDY_TEMPLATES: &[(&str, &str)] = &[
@@ -77,7 +77,7 @@ pub async fn asset(Path(name): Path<String>) -> Result<Response, Problem> {
     h.insert(header::CONTENT_TYPE, HeaderValue::from_static(ctype));
     // revalidated by ETag: a new binary serves new assets at once
     h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
-    if let Ok(v) = HeaderValue::from_str(&format!("\"{}\"", fnv1a(bytes))) {
+    if let Ok(v) = HeaderValue::from_str(&format!("\"{}\"", crate::api::fnv1a(bytes))) {
         h.insert(header::ETAG, v);
     }
     Ok(r)
