@@ -140,3 +140,53 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
     });
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_idempotency_key_matches_its_body_by_fingerprint_and_accepts_the_old_one() {
+    use remora::store::IdemBegin;
+    let dir = tmp("idem");
+    let (s, rt) = store(&dir);
+    rt.block_on(async {
+        let (new, old) = ("sha256:aa", "00ff");
+        assert!(matches!(
+            s.idempotency_begin("k", "/r", new, Some(old))
+                .await
+                .unwrap(),
+            IdemBegin::New
+        ));
+        s.idempotency_finish("k", "/r", 201, Some("/x"), "{}")
+            .await
+            .unwrap();
+        // the same body replays; another body is refused
+        assert!(matches!(
+            s.idempotency_begin("k", "/r", new, Some(old))
+                .await
+                .unwrap(),
+            IdemBegin::Replay { status: 201, .. }
+        ));
+        assert!(matches!(
+            s.idempotency_begin("k", "/r", "sha256:bb", Some("11ee"))
+                .await
+                .unwrap(),
+            IdemBegin::Mismatch
+        ));
+        // a key stored by a version that fingerprinted with FNV-1a still replays
+        assert!(matches!(
+            s.idempotency_begin("k2", "/r", old, None).await.unwrap(),
+            IdemBegin::New
+        ));
+        s.idempotency_finish("k2", "/r", 201, Some("/y"), "{}")
+            .await
+            .unwrap();
+        assert!(matches!(
+            s.idempotency_begin("k2", "/r", new, Some(old))
+                .await
+                .unwrap(),
+            IdemBegin::Replay { status: 201, .. }
+        ));
+        assert!(matches!(
+            s.idempotency_begin("k2", "/r", new, None).await.unwrap(),
+            IdemBegin::Mismatch
+        ));
+    });
+}

@@ -94,7 +94,22 @@ fn check_json_content_type(headers: &HeaderMap) -> Result<(), Problem> {
     }
 }
 
-/// FNV-1a of `bytes` as 16 hex digits (event ids, asset ETags).
+/// The fingerprint of an idempotent request's body: `sha256:` and 64 hex
+/// digits (a key reused with another body is refused, so two bodies must not
+/// share one).
+pub fn request_hash(body: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    let d = Sha256::digest(body);
+    let mut s = String::with_capacity(7 + 64);
+    s.push_str("sha256:");
+    for b in d {
+        s.push_str(&format!("{b:02x}"));
+    }
+    s
+}
+
+/// FNV-1a of `bytes` as 16 hex digits (event ids, asset ETags: tags, not
+/// fingerprints; [`request_hash`] is the one for request bodies).
 pub fn fnv1a(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
     for &b in bytes {
@@ -143,9 +158,11 @@ where
         return Ok(created(loc, body));
     };
     let store = &st.svc.store;
-    let hash = fnv1a(body);
+    let hash = request_hash(body);
+    // keys stored before the SHA-256 fingerprint carry the FNV-1a one
+    let legacy = fnv1a(body);
     match store
-        .idempotency_begin(&key, route, &hash)
+        .idempotency_begin(&key, route, &hash, Some(&legacy))
         .await
         .map_err(ServiceError::from)?
     {
@@ -519,5 +536,18 @@ pub async fn job_result(State(st): State<AppState>, Path(id): Path<String>) -> A
 impl From<FieldError> for Problem {
     fn from(e: FieldError) -> Problem {
         Problem::invalid(&e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_request_fingerprint_is_sha_256() {
+        // FIPS 180-2's "abc" vector
+        assert_eq!(
+            super::request_hash(b"abc"),
+            "sha256:ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert_ne!(super::request_hash(b"{}"), super::request_hash(b"{ }"));
     }
 }

@@ -762,7 +762,15 @@ impl Store {
             .await
     }
 
-    pub async fn idempotency_begin(&self, key: &str, route: &str, hash: &str) -> Result<IdemBegin> {
+    /// `legacy`: the same body's fingerprint as an older version stored it,
+    /// accepted as a match for keys stored then.
+    pub async fn idempotency_begin(
+        &self,
+        key: &str,
+        route: &str,
+        hash: &str,
+        legacy: Option<&str>,
+    ) -> Result<IdemBegin> {
         let ins = sqlx::query(
             "INSERT INTO idempotency_keys (key, route, request_hash, created_ms) VALUES (?, ?, ?, ?) \
              ON CONFLICT(key, route) DO NOTHING",
@@ -784,7 +792,7 @@ impl Store {
         .fetch_one(&self.write)
         .await?;
         let stored: String = r.get("request_hash");
-        if stored != hash {
+        if stored != hash && legacy != Some(stored.as_str()) {
             return Ok(IdemBegin::Mismatch);
         }
         Ok(match r.get::<Option<i64>, _>("status") {

@@ -569,8 +569,8 @@ function analysisView(an, study, spec) {
   const out = [];
   if (an.constant) {
     out.push(el('div', { class: 'note', id: 'constant-response' },
-      `${an.response} is constant: all ${an.runs ?? ''} runs gave ${fmt(an.value, 6)}. There is no ANOVA to show; that is a finding of the model, not a failure. `,
-      an.reason ? el('span', { class: 'muted' }, an.reason) : null));
+      el('strong', {}, `${an.response} is constant`), ` (${fmt(an.value, 6)} in all ${an.runs ?? ''} runs): there is no ANOVA to show. That is a finding of the model, not a failure. `,
+      an.reason ? el('span', { class: 'muted' }, `(${an.reason})`) : null));
     return out;
   }
   if (an.estimable === false) {
