@@ -548,19 +548,19 @@ async function pageStudy(id) {
   setPage(head, runsBox, analysisBox, optimumBox);
   renderAnalysis();
   renderOptimum();
-  // live: the run table follows the study's events; the confirmation run too
-  if (!['succeeded', 'failed', 'cancelled'].includes(study.status) || !study.confirmation_job_id) {
-    let pending = false;
-    const onEvent = () => {
-      if (pending) return;
-      pending = true;
-      setTimeout(async () => { pending = false; try { await refresh(); renderOptimum(); } catch { /* next event */ } }, 150);
-    };
+  // live: the run table follows the study's own stream while it runs; the
+  // all-studies stream also tells when its confirmation run starts and ends
+  let pending = false;
+  const onEvent = () => {
+    if (pending) return;
+    pending = true;
+    setTimeout(async () => { pending = false; try { await refresh(); renderOptimum(); } catch { /* next event */ } }, 150);
+  };
+  if (!['succeeded', 'failed', 'cancelled'].includes(study.status)) {
     // the stream ends with `done`; closed then, or EventSource would reconnect to hear it again
     const es = openStream(`/api/v1/studies/${id}/events`, { progress: onEvent, done: () => { es.close(); onEvent(); } });
-    // the confirmation run is queued after the last design point: follow it
-    openStream('/api/v1/events', { study: (s) => { if (s.id === id) onEvent(); } });
   }
+  openStream('/api/v1/events', { study: (s) => { if (s.id === id) onEvent(); } });
 }
 
 const SOURCE_ORDER_NOTE = 'Terms with p < 0.05 are in bold and marked significant.';
