@@ -83,12 +83,11 @@ fn templates_offer_the_example_studies_and_every_scenario_kind() {
     }
 }
 
-#[test]
-fn the_all_studies_stream_follows_a_study_from_creation_to_its_end() {
-    let dir = TempDir::new("dash-events");
-    let srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);
-    let mut s = std::net::TcpStream::connect(&srv.addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_millis(200)))
+/// Opens `GET /api/v1/events` (reads time out after 100 ms, so a test can
+/// poll) and gives the server a moment to subscribe.
+fn open_events(addr: &str) -> std::net::TcpStream {
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
     write!(
         s,
@@ -96,17 +95,27 @@ fn the_all_studies_stream_follows_a_study_from_creation_to_its_end() {
     )
     .unwrap();
     std::thread::sleep(Duration::from_millis(200));
+    s
+}
+
+/// Posts the pull-off study with these speed levels; its id.
+fn post_study(srv: &Server, speed_low: f64, speed_high: f64) -> String {
+    let r = srv.post(
+        "/api/v1/studies",
+        &pulloff_study(speed_low, speed_high).to_string(),
+        &[],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    r.json()["id"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn the_all_studies_stream_follows_a_study_from_creation_to_its_end() {
+    let dir = TempDir::new("dash-events");
+    let srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);
+    let mut s = open_events(&srv.addr);
     // runs of seconds each: the study is seen queued or running, then cancelled
-    let id = srv
-        .post(
-            "/api/v1/studies",
-            &pulloff_study(1e-6, 3e-6).to_string(),
-            &[],
-        )
-        .json()["id"]
-        .as_str()
-        .unwrap()
-        .to_string();
+    let id = post_study(&srv, 1e-6, 3e-6);
     let t0 = Instant::now();
     let mut seen = String::new();
     let mut buf = [0u8; 8192];
@@ -191,25 +200,8 @@ fn the_all_studies_stream_tells_when_the_confirmation_run_ends() {
     // ms, so the end is well after the start)
     let dir = TempDir::new("dash-confirm");
     let srv = Server::start(&dir.path().join("remora.db"), &["--workers", "1"], &[]);
-    let mut s = std::net::TcpStream::connect(&srv.addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_millis(100)))
-        .unwrap();
-    write!(
-        s,
-        "GET /api/v1/events HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"
-    )
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(200));
-    let id = srv
-        .post(
-            "/api/v1/studies",
-            &pulloff_study(1e-5, 3e-5).to_string(),
-            &[],
-        )
-        .json()["id"]
-        .as_str()
-        .unwrap()
-        .to_string();
+    let mut s = open_events(&srv.addr);
+    let id = post_study(&srv, 1e-5, 3e-5);
     let now_ms = || {
         std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)

@@ -78,10 +78,7 @@ impl Frame {
             .map(|w| {
                 let (v, t) = w.surface(around, extent);
                 FrameWall {
-                    shape: serde_json::to_value(&w.shape)
-                        .ok()
-                        .and_then(|s| s.get("type").and_then(|t| t.as_str()).map(str::to_string))
-                        .unwrap_or_default(),
+                    shape: w.shape.type_name().to_string(),
                     material: names.get(w.material as usize).cloned().unwrap_or_default(),
                     vertices_mm: v.iter().map(|x| [mm(x.x), mm(x.y), mm(x.z)]).collect(),
                     triangles: t,
@@ -113,14 +110,14 @@ mod tests {
     fn a_frame_lists_every_particle_and_the_walls_at_the_end() {
         let spec =
             ScenarioSpec::from_json(r#"{"kind":"pulloff","geometry":"sphere_wall"}"#).unwrap();
-        let mut last: Option<Frame> = None;
-        let mut hook = |s: &Simulation| last = Some(Frame::of(s));
-        let mut control = RunControl {
-            snapshot: Some(&mut hook),
-            ..Default::default()
+        let mut frames: Vec<Frame> = Vec::new();
+        let r = {
+            let mut hook = |s: &Simulation| frames.push(Frame::of(s));
+            spec.run(1, &mut RunControl::final_state_only(&mut hook))
+                .unwrap()
         };
-        let r = spec.run(1, &mut control).unwrap();
-        let f = last.expect("the scenario hands its last state to the hook");
+        assert_eq!(frames.len(), 1, "only the final state is handed over");
+        let f = frames.pop().unwrap();
         assert_eq!(f.particle_count, r.performance.particles);
         assert_eq!(f.particles_every, 1);
         assert_eq!(f.x_mm.len(), f.particle_count);

@@ -158,9 +158,7 @@ pub fn execute(
                     cancel: Some(cancel),
                     progress: Some(&mut report),
                     progress_every: every,
-                    snapshot: Some(&mut keep),
-                    snapshot_every_s: 0.0,
-                    ..Default::default()
+                    ..RunControl::final_state_only(&mut keep)
                 };
                 spec.run(threads, &mut control)
                     .map_err(|e| bad(e.to_string()))?

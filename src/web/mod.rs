@@ -123,13 +123,6 @@ mod tests {
             spec.plan_within(&Default::default())
                 .unwrap_or_else(|e| panic!("{}: {e}", s["file"]));
         }
-        let kinds: Vec<&str> = t["scenarios"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|s| s["kind"].as_str().unwrap())
-            .collect();
-        assert_eq!(kinds, ["pulloff", "drip_droop", "rib_drop", "bulk_density"]);
     }
 
     #[test]

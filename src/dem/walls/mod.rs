@@ -75,6 +75,20 @@ pub enum WallShape {
     },
 }
 
+impl WallShape {
+    /// The shape's `type` tag as specs write it (`plane`, `ribbed`, `mesh`, ...).
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            WallShape::Plane { .. } => "plane",
+            WallShape::Sphere { .. } => "sphere",
+            WallShape::Rectangle { .. } => "rectangle",
+            WallShape::Ribbed { .. } => "ribbed",
+            WallShape::Tube { .. } => "tube",
+            WallShape::Mesh { .. } => "mesh",
+        }
+    }
+}
+
 /// Most contacts one particle has with one wall at a time (a mesh's concave
 /// corner gives up to three; the deepest are kept).
 pub const MAX_WALL_CONTACTS: usize = 4;
@@ -815,6 +829,46 @@ impl WallState {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_shapes_type_name_is_its_serde_tag() {
+        let z = [0.0; 3];
+        for shape in [
+            WallShape::Plane {
+                point: z,
+                normal: [0.0, 0.0, 1.0],
+            },
+            WallShape::Sphere {
+                center: z,
+                radius: 1.0,
+            },
+            WallShape::Rectangle {
+                center: z,
+                normal: [0.0, 0.0, 1.0],
+                u_axis: [1.0, 0.0, 0.0],
+                half_extents: [1.0, 1.0],
+            },
+            WallShape::Ribbed {
+                tape: ribbed::RibSpec::default(),
+                center: z,
+                window_mm: None,
+            },
+            WallShape::Tube {
+                base: z,
+                axis: [0.0, 0.0, 1.0],
+                radius: 1.0,
+                height: 1.0,
+            },
+            WallShape::Mesh {
+                vertices: vec![z],
+                triangles: vec![],
+                smooth_fold_deg: 0.0,
+            },
+        ] {
+            let v = serde_json::to_value(&shape).unwrap();
+            assert_eq!(v["type"], shape.type_name());
+        }
+    }
 
     fn rect() -> WallState {
         let w = Wall::fixed(

@@ -17,6 +17,8 @@ pub struct RunControl<'a> {
     pub snapshot: Option<&'a mut (dyn FnMut(&Simulation) + Send)>,
     pub snapshot_every_s: f64,
     /// Simulated time of the next snapshot (kept across `run` calls).
+    /// [`RunControl::final_state_only`] sets it to infinity with
+    /// `snapshot_every_s` 0: then only the scenario's end is handed over.
     pub snapshot_next_s: f64,
     /// Simulated time the whole protocol plans to reach (0: each `run` call's
     /// own end), so progress over a protocol run in many calls (a hold in
@@ -30,7 +32,18 @@ pub struct RunControl<'a> {
     pub on_settled: Option<&'a mut (dyn FnMut(&Checkpoint) + Send)>,
 }
 
-impl RunControl<'_> {
+impl<'a> RunControl<'a> {
+    /// A control whose snapshot hook is called once, with the final state
+    /// (not at t = 0, not on the way).
+    pub fn final_state_only(hook: &'a mut (dyn FnMut(&Simulation) + Send)) -> Self {
+        RunControl {
+            snapshot: Some(hook),
+            snapshot_every_s: 0.0,
+            snapshot_next_s: f64::INFINITY,
+            ..Default::default()
+        }
+    }
+
     /// Takes a snapshot now if one is due.
     pub(super) fn snapshot_due(&mut self, sim: &Simulation) {
         if let Some(f) = self.snapshot.as_mut() {
