@@ -567,7 +567,7 @@ components:
     # generated from the engine's scenario types (tests/api_openapi.rs; REMORA_BLESS=1 rewrites it)
     ContactModelSpec: {
         "additionalProperties": false,
-        "description": "The sub-models of one material pair, by name. Recorded in every manifest.",
+        "description": "The sub-models of one material pair, by name; a family with parameters carries them in its variant. Recorded in every manifest.",
         "properties": {
           "damping": {
             "$ref": "#/components/schemas/DampingModel",
@@ -591,16 +591,24 @@ components:
             "default": "constant_torque"
           },
           "rolling_damping_n_s_m": {
-            "default": 0.08,
-            "description": "`spring_dashpot` rolling dashpot γ_r (N·s/m).",
+            "default": null,
+            "deprecated": true,
+            "description": "Deprecated: write `rolling: {\"type\": \"spring_dashpot\", \"damping_n_s_m\": ...}`.",
             "format": "double",
-            "type": "number"
+            "type": [
+              "number",
+              "null"
+            ]
           },
           "rolling_stiffness_n_m": {
-            "default": 1000.0,
-            "description": "`spring_dashpot` rolling stiffness k_r (N/m on the rolling displacement).",
+            "default": null,
+            "deprecated": true,
+            "description": "Deprecated: write `rolling: {\"type\": \"spring_dashpot\", \"stiffness_n_m\": ...}`.",
             "format": "double",
-            "type": "number"
+            "type": [
+              "number",
+              "null"
+            ]
           },
           "tangential": {
             "$ref": "#/components/schemas/TangentialModel",
@@ -756,8 +764,6 @@ components:
               "jkr_break": "force_minimum",
               "normal": "jkr",
               "rolling": "constant_torque",
-              "rolling_damping_n_s_m": 0.08,
-              "rolling_stiffness_n_m": 1000.0,
               "tangential": "mindlin"
             },
             "description": "Default contact sub-models for every pair that names none."
@@ -1030,19 +1036,50 @@ components:
     RollingModel: {
         "oneOf": [
           {
-            "const": "constant_torque",
-            "description": "EDEM's constant directional torque (type A).",
+            "enum": [
+              "constant_torque",
+              "spring_dashpot",
+              "none"
+            ],
             "type": "string"
           },
           {
-            "const": "spring_dashpot",
-            "description": "Elastic–plastic spring–dashpot (LAMMPS `sds`).",
-            "type": "string"
+            "additionalProperties": false,
+            "properties": {
+              "type": {
+                "enum": [
+                  "constant_torque",
+                  "none"
+                ],
+                "type": "string"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
           },
           {
-            "const": "none",
-            "description": "No rolling resistance.",
-            "type": "string"
+            "additionalProperties": false,
+            "properties": {
+              "damping_n_s_m": {
+                "default": 0.08,
+                "minimum": 0,
+                "type": "number"
+              },
+              "stiffness_n_m": {
+                "default": 1000.0,
+                "minimum": 0,
+                "type": "number"
+              },
+              "type": {
+                "const": "spring_dashpot"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
           }
         ]
       }

@@ -277,13 +277,14 @@ fn sphere_on_incline_starts_to_slide_at_tan_theta_mu() {
     // rolling resistance stronger than friction, as a spring that can hold a
     // static torque (type A's constant torque lets a loaded sphere creep):
     // the sphere can only slide
-    let (x_below, v_below, _, _) = incline_run(crit - 1.0, mu, 0.6, RollingModel::SpringDashpot, t);
+    let (x_below, v_below, _, _) =
+        incline_run(crit - 1.0, mu, 0.6, RollingModel::spring_dashpot(), t);
     assert!(
         x_below.abs() < 2e-6 && v_below.abs() < 1e-5,
         "held below the friction angle: x = {x_below}"
     );
     let th = (crit + 1.0).to_radians();
-    let (_, v, w, v_half) = incline_run(crit + 1.0, mu, 0.6, RollingModel::SpringDashpot, t);
+    let (_, v, w, v_half) = incline_run(crit + 1.0, mu, 0.6, RollingModel::spring_dashpot(), t);
     // after the first contact transient, it accelerates at g(sin θ − μ cos θ)
     let a = 9.81 * (th.sin() - mu * th.cos());
     let got = (v - v_half) / (0.5 * t);

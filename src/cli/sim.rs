@@ -233,6 +233,9 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.spec)
         .with_context(|| format!("cannot read {}", a.spec.display()))?;
     let spec = ScenarioSpec::from_json(&text)?;
+    for d in spec.deprecations() {
+        eprintln!("warning: {d}");
+    }
     let plausible = |s: &ScenarioSpec| -> Result<()> {
         if !a.allow_extreme {
             crate::dem::scenarios::limits::check_plausible(s)?;

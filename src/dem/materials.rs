@@ -6,7 +6,7 @@
 //! in as the material set `paper-table-1`; users can supply their own set in JSON
 //! with the same shape.
 
-use super::contact::ContactModelSpec;
+use super::contact::{ContactModelSpec, PairCoeffs, PairProperties};
 use serde::{Deserialize, Serialize};
 
 /// Names of the built-in materials of Table 1.
@@ -143,6 +143,42 @@ impl MaterialSet {
                     || (p.materials[0] == b && p.materials[1] == a)
             })
             .ok_or_else(|| MaterialError::MissingPair(a.to_string(), b.to_string()))
+    }
+
+    /// The contact coefficients of materials `a` and `b` (indices into
+    /// `materials`): their interaction, with its own sub-models or else the
+    /// set's default.
+    pub fn pair_coeffs(&self, a: usize, b: usize) -> Result<PairCoeffs, MaterialError> {
+        let (ma, mb) = (&self.materials[a], &self.materials[b]);
+        let p = self.interaction(&ma.name, &mb.name)?;
+        let eff = EffectiveElastic::mix(ma, mb);
+        let props = PairProperties {
+            e_star: eff.e_star,
+            g_star: eff.g_star,
+            restitution: p.restitution,
+            static_friction: p.static_friction,
+            rolling_friction: p.rolling_friction,
+            surface_energy_j_m2: p.jkr_surface_energy_j_m2,
+        };
+        Ok(PairCoeffs::new(
+            &props,
+            p.model.unwrap_or(self.default_model),
+        ))
+    }
+
+    /// One line per deprecated key the set's contact models were read with.
+    pub fn deprecations(&self) -> Vec<String> {
+        let mut out = self.default_model.deprecations();
+        for p in &self.interactions {
+            if let Some(m) = &p.model {
+                for d in m.deprecations() {
+                    if !out.contains(&d) {
+                        out.push(d);
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// Checks every value is physical; the error names the offending field.

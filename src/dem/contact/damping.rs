@@ -6,6 +6,7 @@
 //! stays real while a JKR contact holds at negative overlap (the NaN of LAMMPS
 //! issue 4180 came from a damping stiffness built from the total force).
 
+use super::ContactInput;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -35,6 +36,58 @@ impl DampingModel {
                 "EDEM Hertz-Mindlin: beta = ln e/sqrt(ln^2 e + pi^2), c = 2 sqrt(5/6) |beta| sqrt(S m*), S_n = 2E*a, S_t = 8G*a",
             ),
             DampingModel::None => ("none", "no dashpots"),
+        }
+    }
+}
+
+/// The damping family of one material pair: η, the mixed modulus E* of the
+/// normal stiffness S_n = 2E*a, and √(S_t/S_n) = √(4G*/E*).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DampingCoeffs {
+    pub model: DampingModel,
+    /// η = 2√(5/6)|β| (0 when damping is off).
+    pub eta: f64,
+    pub e_star: f64,
+    /// √(S_t/S_n) = √(4G*/E*).
+    pub tangential_ratio: f64,
+}
+
+/// The dashpots of one contact for this step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dashpots {
+    /// The normal dashpot's force along n on `i`, −c_n·v_n.
+    pub normal_force: f64,
+    /// The tangential dashpot coefficient c_t (implicit when asked).
+    pub c_t: f64,
+}
+
+impl DampingCoeffs {
+    pub fn new(model: DampingModel, restitution: f64, e_star: f64, g_star: f64) -> Self {
+        DampingCoeffs {
+            model,
+            eta: match model {
+                DampingModel::EdemRestitution => eta_from_restitution(restitution),
+                DampingModel::None => 0.0,
+            },
+            e_star,
+            tangential_ratio: (4.0 * g_star / e_star).sqrt(),
+        }
+    }
+
+    /// The dashpots of a contact of radius `a` closing at relative normal
+    /// speed `v_n`. One square root serves both: c_t = c_n·√(S_t/S_n). The
+    /// normal dashpot stays explicit (EDEM's restitution exactly); the
+    /// tangential one, which acts on the small rotational inertia and bounds
+    /// the explicit step, is integrated implicitly when `inp.damp_dt > 0`.
+    #[inline(always)]
+    pub fn apply(&self, inp: &ContactInput, a: f64, v_n: f64) -> Dashpots {
+        let c_n = coefficient(self.eta, 2.0 * self.e_star * a, inp.m_star);
+        Dashpots {
+            normal_force: -(c_n * v_n),
+            c_t: implicit(
+                c_n * self.tangential_ratio,
+                inp.damp_dt * inp.inv_m_tangential,
+            ),
         }
     }
 }

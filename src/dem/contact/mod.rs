@@ -10,17 +10,18 @@ pub mod normal;
 pub mod rolling;
 pub mod tangential;
 
-use super::materials::{EffectiveElastic, Material, MaterialError, MaterialSet, PairInteraction};
 use super::vec3::Vec3;
-pub use damping::DampingModel;
-pub use normal::{JkrBreak, NormalCoeffs, NormalModel};
-pub use rolling::RollingModel;
+pub use damping::{DampingCoeffs, DampingModel};
+pub use normal::{JkrBreak, NormalCoeffs, NormalForce, NormalModel};
+pub use rolling::{RollingCoeffs, RollingModel};
 use serde::{Deserialize, Serialize};
-pub use tangential::{FrictionLoad, TangentialModel};
+pub use tangential::{FrictionLoad, TangentialCoeffs, TangentialModel};
 
-/// The sub-models of one material pair, by name. Recorded in every manifest.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields, default)]
+/// The sub-models of one material pair, by name; a family with parameters
+/// carries them in its variant (`{"type": "spring_dashpot", "stiffness_n_m":
+/// 1000}`). Recorded in every manifest.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ContactModelSpecRepr")]
 pub struct ContactModelSpec {
     pub normal: NormalModel,
     pub damping: DampingModel,
@@ -29,10 +30,11 @@ pub struct ContactModelSpec {
     /// The normal load that caps friction and rolling resistance.
     pub friction_load: FrictionLoad,
     pub jkr_break: JkrBreak,
-    /// `spring_dashpot` rolling stiffness k_r (N/m on the rolling displacement).
-    pub rolling_stiffness_n_m: f64,
-    /// `spring_dashpot` rolling dashpot γ_r (N·s/m).
-    pub rolling_damping_n_s_m: f64,
+    /// Set when the spec was read with the deprecated flat keys
+    /// `rolling_stiffness_n_m` / `rolling_damping_n_s_m` (see
+    /// [`deprecations`](Self::deprecations)); never written.
+    #[serde(skip)]
+    pub read_flat_rolling_keys: bool,
 }
 
 impl Default for ContactModelSpec {
@@ -44,10 +46,123 @@ impl Default for ContactModelSpec {
             rolling: RollingModel::ConstantTorque,
             friction_load: FrictionLoad::NormalPlus2Pulloff,
             jkr_break: JkrBreak::ForceMinimum,
-            // LAMMPS peer deck values (params.lmp): ~ 2E*a at zero load, light dashpot
-            rolling_stiffness_n_m: 1000.0,
-            rolling_damping_n_s_m: 0.08,
+            read_flat_rolling_keys: false,
         }
+    }
+}
+
+/// How a [`ContactModelSpec`] is read: every family optional, and the flat
+/// `rolling_*` keys of the first releases still accepted.
+#[derive(Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(
+    rename = "ContactModelSpec",
+    description = "The sub-models of one material pair, by name; a family with parameters carries them in its variant. Recorded in every manifest."
+)]
+struct ContactModelSpecRepr {
+    #[serde(default)]
+    #[schemars(default = "default_normal")]
+    normal: NormalModel,
+    #[serde(default)]
+    #[schemars(default = "default_damping")]
+    damping: DampingModel,
+    #[serde(default)]
+    #[schemars(default = "default_tangential")]
+    tangential: TangentialModel,
+    #[serde(default)]
+    #[schemars(with = "RollingModel", default = "default_rolling")]
+    rolling: Option<rolling::RollingRepr>,
+    /// The normal load that caps friction and rolling resistance.
+    #[serde(default)]
+    #[schemars(default = "default_friction_load")]
+    friction_load: FrictionLoad,
+    #[serde(default)]
+    #[schemars(default = "default_jkr_break")]
+    jkr_break: JkrBreak,
+    /// Deprecated: write `rolling: {"type": "spring_dashpot", "stiffness_n_m": ...}`.
+    #[serde(default)]
+    #[schemars(extend("deprecated" = true))]
+    rolling_stiffness_n_m: Option<f64>,
+    /// Deprecated: write `rolling: {"type": "spring_dashpot", "damping_n_s_m": ...}`.
+    #[serde(default)]
+    #[schemars(extend("deprecated" = true))]
+    rolling_damping_n_s_m: Option<f64>,
+}
+
+fn default_normal() -> NormalModel {
+    ContactModelSpec::default().normal
+}
+fn default_damping() -> DampingModel {
+    ContactModelSpec::default().damping
+}
+fn default_tangential() -> TangentialModel {
+    ContactModelSpec::default().tangential
+}
+fn default_rolling() -> RollingModel {
+    ContactModelSpec::default().rolling
+}
+fn default_friction_load() -> FrictionLoad {
+    ContactModelSpec::default().friction_load
+}
+fn default_jkr_break() -> JkrBreak {
+    ContactModelSpec::default().jkr_break
+}
+
+impl schemars::JsonSchema for ContactModelSpec {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "ContactModelSpec".into()
+    }
+    fn json_schema(g: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        ContactModelSpecRepr::json_schema(g)
+    }
+}
+
+impl TryFrom<ContactModelSpecRepr> for ContactModelSpec {
+    type Error = String;
+    fn try_from(r: ContactModelSpecRepr) -> Result<Self, String> {
+        let flat = r.rolling_stiffness_n_m.is_some() || r.rolling_damping_n_s_m.is_some();
+        let rolling = match r.rolling {
+            None => ContactModelSpec::default().rolling,
+            Some(repr) => {
+                let (k, g) = repr.params();
+                for (key, inner, outer) in [
+                    ("stiffness_n_m", k, r.rolling_stiffness_n_m),
+                    ("damping_n_s_m", g, r.rolling_damping_n_s_m),
+                ] {
+                    if inner.is_some() && outer.is_some() {
+                        return Err(format!(
+                            "rolling_{key}: given twice, here and as rolling.{key}; keep rolling.{key} (the flat key is deprecated)"
+                        ));
+                    }
+                }
+                let mut m = RollingModel::try_from(repr)?;
+                // the deprecated flat keys set spring_dashpot's parameters
+                if let RollingModel::SpringDashpot {
+                    stiffness_n_m,
+                    damping_n_s_m,
+                } = &mut m
+                {
+                    if let Some(v) = r.rolling_stiffness_n_m {
+                        *stiffness_n_m = v;
+                    }
+                    if let Some(v) = r.rolling_damping_n_s_m {
+                        *damping_n_s_m = v;
+                    }
+                }
+                m
+            }
+        };
+        let spec = ContactModelSpec {
+            normal: r.normal,
+            damping: r.damping,
+            tangential: r.tangential,
+            rolling,
+            friction_load: r.friction_load,
+            jkr_break: r.jkr_break,
+            read_flat_rolling_keys: flat,
+        };
+        spec.validate().map_err(|(f, why)| format!("{f}: {why}"))?;
+        Ok(spec)
     }
 }
 
@@ -86,74 +201,67 @@ impl ContactModelSpec {
 
     /// Err((field, reason)) for a non-physical value.
     pub fn validate(&self) -> Result<(), (String, String)> {
-        if !(self.rolling_stiffness_n_m.is_finite() && self.rolling_stiffness_n_m >= 0.0) {
-            return Err((
-                "rolling_stiffness_n_m".into(),
-                "must be a finite number >= 0".into(),
-            ));
+        self.rolling.validate()
+    }
+
+    /// One line per deprecated key this spec was read with, saying what to
+    /// write instead (the CLI prints them; manifests list them).
+    pub fn deprecations(&self) -> Vec<String> {
+        if !self.read_flat_rolling_keys {
+            return Vec::new();
         }
-        if !(self.rolling_damping_n_s_m.is_finite() && self.rolling_damping_n_s_m >= 0.0) {
-            return Err((
-                "rolling_damping_n_s_m".into(),
-                "must be a finite number >= 0".into(),
-            ));
-        }
-        Ok(())
+        let line = match self.rolling {
+            RollingModel::SpringDashpot {
+                stiffness_n_m,
+                damping_n_s_m,
+            } => format!(
+                "contact model: rolling_stiffness_n_m / rolling_damping_n_s_m are deprecated; write \
+                 \"rolling\": {{\"type\": \"spring_dashpot\", \"stiffness_n_m\": {stiffness_n_m:?}, \"damping_n_s_m\": {damping_n_s_m:?}}}"
+            ),
+            _ => format!(
+                "contact model: rolling_stiffness_n_m / rolling_damping_n_s_m are deprecated and ignored: they are parameters of spring_dashpot, and the rolling model is {}",
+                self.rolling.convention().0
+            ),
+        };
+        vec![line]
     }
 }
 
-/// Coefficients of one material pair, mixed once at set-up.
+/// The mixed properties of one material pair that the families need.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairProperties {
+    /// E* = 1/((1−ν₁²)/E₁ + (1−ν₂²)/E₂).
+    pub e_star: f64,
+    /// G* = 1/((2−ν₁)/G₁ + (2−ν₂)/G₂).
+    pub g_star: f64,
+    pub restitution: f64,
+    pub static_friction: f64,
+    pub rolling_friction: f64,
+    /// JKR surface energy γ (J/m², EDEM's convention).
+    pub surface_energy_j_m2: f64,
+}
+
+/// Coefficients of one material pair, mixed once at set-up: each family's own.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairCoeffs {
     pub spec: ContactModelSpec,
     pub normal: NormalCoeffs,
-    pub g_star: f64,
-    /// η = 2√(5/6)|β| (0 when damping is off).
-    pub eta: f64,
-    pub mu: f64,
-    pub mu_r: f64,
-    /// √(S_t/S_n) = √(4G*/E*).
-    pub tangential_damping_ratio: f64,
+    pub damping: DampingCoeffs,
+    pub tangential: TangentialCoeffs,
+    pub rolling: RollingCoeffs,
 }
 
 impl PairCoeffs {
-    /// The coefficients of materials `a` and `b` (indices into `set`): their
-    /// interaction, with its own sub-models or else the set's default.
-    pub fn of_set(set: &MaterialSet, a: usize, b: usize) -> Result<Self, MaterialError> {
-        let (ma, mb) = (&set.materials[a], &set.materials[b]);
-        let p = set.interaction(&ma.name, &mb.name)?;
-        Ok(PairCoeffs::new(
-            ma,
-            mb,
-            p,
-            p.model.unwrap_or(set.default_model),
-        ))
-    }
-
-    pub fn new(a: &Material, b: &Material, p: &PairInteraction, spec: ContactModelSpec) -> Self {
-        let eff = EffectiveElastic::mix(a, b);
-        let eta = match spec.damping {
-            DampingModel::EdemRestitution => damping::eta_from_restitution(p.restitution),
-            DampingModel::None => 0.0,
-        };
+    pub fn new(p: &PairProperties, spec: ContactModelSpec) -> Self {
         PairCoeffs {
             spec,
-            normal: NormalCoeffs::new(
-                spec.normal,
-                eff.e_star,
-                p.jkr_surface_energy_j_m2,
-                spec.jkr_break,
-            ),
-            g_star: eff.g_star,
-            eta,
-            mu: match spec.tangential {
-                TangentialModel::Mindlin | TangentialModel::MaxwellCreep { .. } => {
-                    p.static_friction
-                }
-                TangentialModel::None => 0.0,
+            normal: NormalCoeffs::new(spec.normal, p.e_star, p.surface_energy_j_m2, spec.jkr_break),
+            damping: DampingCoeffs::new(spec.damping, p.restitution, p.e_star, p.g_star),
+            tangential: TangentialCoeffs::new(spec.tangential, p.g_star, p.static_friction),
+            rolling: RollingCoeffs {
+                model: spec.rolling,
+                mu_r: p.rolling_friction,
             },
-            mu_r: p.rolling_friction,
-            tangential_damping_ratio: (4.0 * eff.g_star / eff.e_star).sqrt(),
         }
     }
 
@@ -193,8 +301,10 @@ pub struct ContactInput {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactHistory {
     pub touching: bool,
-    /// Elastic tangential spring force on i (N), built incrementally.
-    pub xi_t: Vec3,
+    /// The tangential family's history: the elastic spring force on i (N),
+    /// built incrementally (`xi_t` in states saved before 0.x).
+    #[serde(alias = "xi_t")]
+    pub spring_t: Vec3,
     /// Rolling history: the spring displacement ψ (m) of `spring_dashpot`, or
     /// the stick-stage tilt θ (rad) of `constant_torque`.
     pub xi_r: Vec3,
@@ -207,7 +317,7 @@ impl ContactHistory {
     #[inline]
     pub fn swapped(self) -> Self {
         ContactHistory {
-            xi_t: -self.xi_t,
+            spring_t: -self.spring_t,
             ..self
         }
     }
@@ -222,92 +332,195 @@ pub struct ContactOutput {
     pub torque_j: Vec3,
 }
 
-/// Composes the sub-models for one contact; updates the history.
-/// Returns `None` when the bodies do not touch (history reset).
+/// Composes the families for one contact and updates the history: the normal
+/// force and contact radius, the dashpots, the critical load that caps
+/// friction and rolling, then the tangential force (and its torques) and the
+/// rolling torques. Returns `None` when the bodies do not touch (history reset).
 #[inline(always)]
 pub fn interact(
     c: &PairCoeffs,
     inp: &ContactInput,
     h: &mut ContactHistory,
 ) -> Option<ContactOutput> {
-    let nc = &c.normal;
-    if !nc.touching(inp.delta, inp.r_star, h.touching) {
+    if !c.normal.touching(inp.delta, inp.r_star, h.touching) {
         *h = ContactHistory::default();
         return None;
     }
     h.touching = true;
     let n = inp.n;
-    let a = nc.contact_radius_warm(inp.delta, inp.r_star, &mut h.sqrt_a);
-    let f_el = nc.force_with_sqrt(a, h.sqrt_a, inp.r_star);
+    let nf = c.normal.apply(inp.delta, inp.r_star, &mut h.sqrt_a);
     let v_n = inp.v_rel.dot(n);
-    // one square root serves both dampers: c_t = c_n·√(S_t/S_n) = c_n·√(4G*/E*)
-    // the normal dashpot stays explicit (EDEM's restitution exactly); the
-    // tangential and rolling ones, which act on the small rotational inertia
-    // and bound the explicit step, may be integrated implicitly
-    let c_n = damping::coefficient(c.eta, 2.0 * nc.e_star * a, inp.m_star);
-    let f_n = f_el - c_n * v_n;
+    let dash = c.damping.apply(inp, nf.a, v_n);
+    let f_n = nf.elastic + dash.normal_force;
     let mut force = n * f_n;
-    let f_po = nc.pulloff_force(inp.r_star);
-    let f_crit = c.spec.friction_load.critical(f_n, f_el, f_po);
+    let f_crit = c.spec.friction_load.critical(f_n, nf.elastic, nf.pulloff);
     let mut torque_i = Vec3::ZERO;
     let mut torque_j = Vec3::ZERO;
-    if c.spec.tangential != TangentialModel::None {
-        let v_t = inp.v_rel - n * v_n;
-        let k_t = 8.0 * c.g_star * a;
-        let c_t = damping::implicit(
-            c_n * c.tangential_damping_ratio,
-            inp.damp_dt * inp.inv_m_tangential,
-        );
-        let f_t = c
-            .spec
-            .tangential
-            .apply(&mut h.xi_t, n, v_t, inp.dt, k_t, c_t, c.mu * f_crit)
-            .unwrap_or_default();
+    if let Some(f_t) = c
+        .tangential
+        .apply(inp, nf.a, v_n, dash.c_t, f_crit, &mut h.spring_t)
+    {
         force += f_t;
         let nxf = n.cross(f_t);
         torque_i = nxf * (-inp.l_i);
         torque_j = nxf * (-inp.l_j);
     }
-    match c.spec.rolling {
-        RollingModel::None => {}
-        RollingModel::ConstantTorque => {
-            let (ti, tj) = rolling::constant_torque(
-                &mut h.xi_r,
-                n,
-                inp.w_rel,
-                c.mu_r,
-                f_crit,
-                inp.l_i,
-                inp.l_j,
-                inp.i_red,
-                inp.dt,
-            );
-            torque_i += ti;
-            torque_j += tj;
-        }
-        RollingModel::SpringDashpot => {
-            let (ti, tj) = rolling::spring_dashpot(
-                &mut h.xi_r,
-                n,
-                inp.w_rel,
-                inp.r_star,
-                c.spec.rolling_stiffness_n_m,
-                // the rolling dashpot acts on the rolling displacement R*θ of
-                // inertia I_red/R*²: integrated implicitly like the others
-                damping::implicit(
-                    c.spec.rolling_damping_n_s_m,
-                    inp.damp_dt * inp.r_star * inp.r_star / inp.i_red,
-                ),
-                c.mu_r * f_crit,
-                inp.dt,
-            );
-            torque_i += ti;
-            torque_j += tj;
-        }
+    if let Some((ti, tj)) = c.rolling.apply(inp, f_crit, &mut h.xi_r) {
+        torque_i += ti;
+        torque_j += tj;
     }
     Some(ContactOutput {
         force,
         torque_i,
         torque_j,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(json: &str) -> Result<ContactModelSpec, String> {
+        serde_json::from_str(json).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn variant_parameters_live_in_their_variant() {
+        let s = read(r#"{"rolling": {"type": "spring_dashpot", "stiffness_n_m": 500}}"#).unwrap();
+        assert_eq!(
+            s.rolling,
+            RollingModel::SpringDashpot {
+                stiffness_n_m: 500.0,
+                damping_n_s_m: rolling::SPRING_DASHPOT_DAMPING_N_S_M
+            }
+        );
+        assert!(s.deprecations().is_empty());
+        // a bare name takes the defaults; written back, the parameters are explicit
+        let s = read(r#"{"rolling": "spring_dashpot"}"#).unwrap();
+        assert_eq!(s.rolling, RollingModel::spring_dashpot());
+        let v = serde_json::to_value(s).unwrap();
+        assert_eq!(
+            v["rolling"],
+            serde_json::json!({"type": "spring_dashpot", "stiffness_n_m": 1000.0, "damping_n_s_m": 0.08})
+        );
+        assert!(v.get("rolling_stiffness_n_m").is_none());
+        assert_eq!(read(&v.to_string()).unwrap(), s, "round trip");
+        // parameters of another variant are refused with the family named
+        let e =
+            read(r#"{"rolling": {"type": "constant_torque", "stiffness_n_m": 5}}"#).unwrap_err();
+        assert!(
+            e.contains("rolling: `constant_torque` takes no parameters"),
+            "{e}"
+        );
+        let e =
+            read(r#"{"rolling": {"type": "spring_dashpot", "damping_n_s_m": -1}}"#).unwrap_err();
+        assert!(
+            e.contains("rolling.damping_n_s_m: must be a finite number >= 0"),
+            "{e}"
+        );
+        let e = read(r#"{"rolling": "sds"}"#).unwrap_err();
+        assert!(e.contains("unknown model `sds`"), "{e}");
+    }
+
+    #[test]
+    fn the_old_flat_keys_are_read_with_a_deprecation_line() {
+        let s =
+            read(r#"{"rolling": "spring_dashpot", "rolling_stiffness_n_m": 250, "rolling_damping_n_s_m": 0.5}"#)
+                .unwrap();
+        assert_eq!(
+            s.rolling,
+            RollingModel::SpringDashpot {
+                stiffness_n_m: 250.0,
+                damping_n_s_m: 0.5
+            }
+        );
+        let d = s.deprecations();
+        assert_eq!(d.len(), 1);
+        assert!(
+            d[0].contains("deprecated") && d[0].contains(r#""stiffness_n_m": 250.0"#),
+            "{d:?}"
+        );
+        // written back in the new form only
+        let v = serde_json::to_value(s).unwrap();
+        assert!(v.get("rolling_stiffness_n_m").is_none(), "{v}");
+        // under another rolling model they were ignored before and still are, said so
+        let s = read(r#"{"rolling_stiffness_n_m": 250}"#).unwrap();
+        assert_eq!(s.rolling, RollingModel::ConstantTorque);
+        assert!(
+            s.deprecations()[0].contains("ignored"),
+            "{:?}",
+            s.deprecations()
+        );
+        // the same parameter twice is refused, naming both places
+        let e = read(r#"{"rolling": {"type": "spring_dashpot", "stiffness_n_m": 5}, "rolling_stiffness_n_m": 5}"#)
+            .unwrap_err();
+        assert!(e.contains("rolling_stiffness_n_m: given twice"), "{e}");
+        let e = read(r#"{"rolling_stiffnes_n_m": 5}"#).unwrap_err();
+        assert!(e.contains("unknown field `rolling_stiffnes_n_m`"), "{e}");
+    }
+
+    #[test]
+    fn the_composer_adds_the_families_forces() {
+        // a Hertz contact sliding at constant speed: the normal force is the
+        // Hertz spring less the dashpot, the tangential one the capped Mindlin
+        // spring, and each family contributes only through its own apply
+        let props = PairProperties {
+            e_star: 2.0e6,
+            g_star: 0.8e6,
+            restitution: 0.5,
+            static_friction: 0.3,
+            rolling_friction: 0.1,
+            surface_energy_j_m2: 0.0,
+        };
+        let spec = ContactModelSpec {
+            normal: NormalModel::Hertz,
+            rolling: RollingModel::None,
+            ..ContactModelSpec::default()
+        };
+        let c = PairCoeffs::new(&props, spec);
+        let n = Vec3::new(0.0, 0.0, 1.0);
+        let inp = ContactInput {
+            n,
+            delta: 1e-5,
+            r_star: 5e-4,
+            m_star: 1e-6,
+            inv_m_tangential: 3e6,
+            damp_dt: 0.0,
+            i_red: 1e-13,
+            l_i: 1e-3,
+            l_j: 1e-3,
+            v_rel: Vec3::new(0.01, 0.0, -0.001),
+            w_rel: Vec3::ZERO,
+            dt: 1e-6,
+        };
+        let mut h = ContactHistory::default();
+        let out = interact(&c, &inp, &mut h).unwrap();
+        let a = (inp.r_star * inp.delta).sqrt();
+        let f_el = 4.0 * props.e_star * a.powi(3) / (3.0 * inp.r_star);
+        let c_n = damping::eta_from_restitution(0.5) * (2.0 * props.e_star * a * inp.m_star).sqrt();
+        let f_n = f_el + c_n * 0.001;
+        assert!(
+            (out.force.z - f_n).abs() < 1e-12 * f_n,
+            "{} vs {f_n}",
+            out.force.z
+        );
+        // first step: spring −k_t v_t dt with k_t = 8G*a, plus the dashpot
+        let k_t = 8.0 * props.g_star * a;
+        let c_t = c_n * (4.0 * props.g_star / props.e_star).sqrt();
+        let f_t = -(k_t * 0.01 * inp.dt) - c_t * 0.01;
+        let f_t = f_t.max(-0.3 * f_n);
+        assert!(
+            (out.force.x - f_t).abs() < 1e-12 * f_t.abs(),
+            "{} vs {f_t}",
+            out.force.x
+        );
+        // the tangential force's torque on i is −l_i n × F_t
+        assert!(
+            (out.torque_i.y + inp.l_i * f_t).abs() < 1e-18,
+            "{:?}",
+            out.torque_i
+        );
+        let spring = -(k_t * 0.01 * inp.dt);
+        assert!((h.spring_t.x - spring).abs() < 1e-12 * spring.abs());
+    }
 }

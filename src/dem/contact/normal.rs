@@ -195,6 +195,31 @@ impl NormalCoeffs {
     }
 }
 
+/// What the normal family hands to the others for one contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NormalForce {
+    /// Contact radius a (m).
+    pub a: f64,
+    /// Elastic (+ adhesive) normal force along n on `i` (N; positive repels).
+    pub elastic: f64,
+    /// Pull-off force magnitude 3πγR* (N; 0 without adhesion).
+    pub pulloff: f64,
+}
+
+impl NormalCoeffs {
+    /// The normal force of a touching contact at overlap δ, with this
+    /// family's history (`sqrt_a`, the JKR warm start).
+    #[inline(always)]
+    pub fn apply(&self, delta: f64, r_star: f64, sqrt_a: &mut f64) -> NormalForce {
+        let a = self.contact_radius_warm(delta, r_star, sqrt_a);
+        NormalForce {
+            a,
+            elastic: self.force_with_sqrt(a, *sqrt_a, r_star),
+            pulloff: self.pulloff_force(r_star),
+        }
+    }
+}
+
 /// Cube root to full double precision without libm's slow path: an exponent
 /// bit-trick seed (≈3 % error) refined by two Halley steps (cubic convergence,
 /// error below 1e-15 relative), for positive finite `x`; other inputs go to libm.

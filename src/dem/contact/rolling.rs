@@ -9,24 +9,45 @@
 //!   F_r = −k_r ψ − γ_r v_r capped at μ_r F_crit (plastic); τ_i = R* n × F_r, τ_j = −τ_i.
 
 use super::super::vec3::Vec3;
+use super::damping::implicit;
 use super::tangential::rotate_into_plane;
+use super::ContactInput;
 use serde::{Deserialize, Serialize};
 
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
-)]
-#[serde(rename_all = "snake_case")]
+/// Written as a name (`"constant_torque"`, `"spring_dashpot"`, `"none"`) or,
+/// with parameters, as `{"type": "spring_dashpot", "stiffness_n_m": 1000,
+/// "damping_n_s_m": 0.08}` (a parameter left out takes its default).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(try_from = "RollingRepr", into = "RollingRepr")]
 pub enum RollingModel {
     /// EDEM's constant directional torque (type A).
     #[default]
     ConstantTorque,
     /// Elastic–plastic spring–dashpot (LAMMPS `sds`).
-    SpringDashpot,
+    SpringDashpot {
+        /// k_r (N/m on the rolling displacement), >= 0.
+        stiffness_n_m: f64,
+        /// γ_r (N·s/m), >= 0.
+        damping_n_s_m: f64,
+    },
     /// No rolling resistance.
     None,
 }
 
+/// `spring_dashpot`'s defaults: the LAMMPS peer deck's values (params.lmp),
+/// about 2E*a at zero load, and a light dashpot.
+pub const SPRING_DASHPOT_STIFFNESS_N_M: f64 = 1000.0;
+pub const SPRING_DASHPOT_DAMPING_N_S_M: f64 = 0.08;
+
 impl RollingModel {
+    /// `spring_dashpot` with its default parameters.
+    pub const fn spring_dashpot() -> Self {
+        RollingModel::SpringDashpot {
+            stiffness_n_m: SPRING_DASHPOT_STIFFNESS_N_M,
+            damping_n_s_m: SPRING_DASHPOT_DAMPING_N_S_M,
+        }
+    }
+
     /// Both resist rolling with a torque set by the rolling history and the
     /// load; neither changes at rest.
     pub fn rate_independent(&self) -> bool {
@@ -39,12 +60,184 @@ impl RollingModel {
                 "constant_torque",
                 "EDEM type A: tau = -mu_r F_crit l omega_r/|omega_r| while rolling, a stiff stick stage below it",
             ),
-            RollingModel::SpringDashpot => (
+            RollingModel::SpringDashpot { .. } => (
                 "spring_dashpot",
                 "LAMMPS sds: F_r = -k_r psi - gamma_r v_r capped at mu_r F_crit, tau_i = R* n x F_r",
             ),
             RollingModel::None => ("none", "no rolling resistance"),
         }
+    }
+
+    /// Err((field, reason)) for a non-physical parameter.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if let RollingModel::SpringDashpot {
+            stiffness_n_m,
+            damping_n_s_m,
+        } = *self
+        {
+            for (name, v) in [
+                ("stiffness_n_m", stiffness_n_m),
+                ("damping_n_s_m", damping_n_s_m),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err((
+                        format!("rolling.{name}"),
+                        format!("must be a finite number >= 0 (got {v})"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How a [`RollingModel`] is written in JSON.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum RollingRepr {
+    Name(String),
+    Tagged {
+        #[serde(rename = "type")]
+        kind: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        stiffness_n_m: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        damping_n_s_m: Option<f64>,
+    },
+}
+
+impl RollingRepr {
+    /// The parameters written in the variant itself: (stiffness, damping).
+    pub(crate) fn params(&self) -> (Option<f64>, Option<f64>) {
+        match self {
+            RollingRepr::Name(_) => (None, None),
+            RollingRepr::Tagged {
+                stiffness_n_m,
+                damping_n_s_m,
+                ..
+            } => (*stiffness_n_m, *damping_n_s_m),
+        }
+    }
+}
+
+impl schemars::JsonSchema for RollingModel {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "RollingModel".into()
+    }
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "oneOf": [
+                {"type": "string", "enum": ["constant_torque", "spring_dashpot", "none"]},
+                {
+                    "type": "object",
+                    "additionalProperties": false,
+                    "required": ["type"],
+                    "properties": {"type": {"type": "string", "enum": ["constant_torque", "none"]}}
+                },
+                {
+                    "type": "object",
+                    "additionalProperties": false,
+                    "required": ["type"],
+                    "properties": {
+                        "type": {"const": "spring_dashpot"},
+                        "stiffness_n_m": {"type": "number", "minimum": 0, "default": SPRING_DASHPOT_STIFFNESS_N_M},
+                        "damping_n_s_m": {"type": "number", "minimum": 0, "default": SPRING_DASHPOT_DAMPING_N_S_M}
+                    }
+                }
+            ]
+        })
+    }
+}
+
+impl TryFrom<RollingRepr> for RollingModel {
+    type Error = String;
+    fn try_from(r: RollingRepr) -> Result<Self, String> {
+        let (k, g) = r.params();
+        let kind = match r {
+            RollingRepr::Name(k) | RollingRepr::Tagged { kind: k, .. } => k,
+        };
+        let m = match kind.as_str() {
+            "constant_torque" | "none" if k.is_some() || g.is_some() => {
+                return Err(format!(
+                    "rolling: `{kind}` takes no parameters (stiffness_n_m and damping_n_s_m belong to spring_dashpot)"
+                ))
+            }
+            "constant_torque" => RollingModel::ConstantTorque,
+            "none" => RollingModel::None,
+            "spring_dashpot" => RollingModel::SpringDashpot {
+                stiffness_n_m: k.unwrap_or(SPRING_DASHPOT_STIFFNESS_N_M),
+                damping_n_s_m: g.unwrap_or(SPRING_DASHPOT_DAMPING_N_S_M),
+            },
+            _ => {
+                return Err(format!(
+                    "rolling: unknown model `{kind}` (constant_torque | spring_dashpot | none)"
+                ))
+            }
+        };
+        m.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        Ok(m)
+    }
+}
+
+impl From<RollingModel> for RollingRepr {
+    fn from(m: RollingModel) -> Self {
+        match m {
+            RollingModel::ConstantTorque => RollingRepr::Name("constant_torque".into()),
+            RollingModel::None => RollingRepr::Name("none".into()),
+            RollingModel::SpringDashpot {
+                stiffness_n_m,
+                damping_n_s_m,
+            } => RollingRepr::Tagged {
+                kind: "spring_dashpot".into(),
+                stiffness_n_m: Some(stiffness_n_m),
+                damping_n_s_m: Some(damping_n_s_m),
+            },
+        }
+    }
+}
+
+/// The rolling family of one material pair: its model and the mixed rolling
+/// friction μ_r.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RollingCoeffs {
+    pub model: RollingModel,
+    pub mu_r: f64,
+}
+
+impl RollingCoeffs {
+    /// The rolling torques (τ_i, τ_j) of one contact under the critical load
+    /// `f_crit`, with this family's history (`xi_r`); `None` for `none`.
+    #[inline(always)]
+    pub fn apply(
+        &self,
+        inp: &ContactInput,
+        f_crit: f64,
+        history: &mut Vec3,
+    ) -> Option<(Vec3, Vec3)> {
+        Some(match self.model {
+            RollingModel::None => return None,
+            RollingModel::ConstantTorque => constant_torque(
+                history, inp.n, inp.w_rel, self.mu_r, f_crit, inp.l_i, inp.l_j, inp.i_red, inp.dt,
+            ),
+            RollingModel::SpringDashpot {
+                stiffness_n_m,
+                damping_n_s_m,
+            } => spring_dashpot(
+                history,
+                inp.n,
+                inp.w_rel,
+                inp.r_star,
+                stiffness_n_m,
+                // the rolling dashpot acts on the rolling displacement R*θ of
+                // inertia I_red/R*²: integrated implicitly like the others
+                implicit(
+                    damping_n_s_m,
+                    inp.damp_dt * inp.r_star * inp.r_star / inp.i_red,
+                ),
+                self.mu_r * f_crit,
+                inp.dt,
+            ),
+        })
     }
 }
 

@@ -9,6 +9,7 @@
 //! capped force (sliding).
 
 use super::super::vec3::Vec3;
+use super::ContactInput;
 use serde::{Deserialize, Serialize};
 
 /// Written as a name (`"mindlin"`, `"none"`) or, for a family with
@@ -142,11 +143,12 @@ impl TangentialModel {
         }
     }
 
-    /// The tangential force on `i` for one step, with this family's history
-    /// (the spring force `history`); `None` for a frictionless contact.
+    /// One step of the spring at stiffness `k_t`, dashpot `c_t` and Coulomb
+    /// cap `cap`: the tangential force on `i`, with this family's history (the
+    /// spring force `history`); `None` for a frictionless contact.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn apply(
+    pub fn step(
         &self,
         history: &mut Vec3,
         n: Vec3,
@@ -166,6 +168,51 @@ impl TangentialModel {
                 Some(mindlin(history, n, v_t, dt, k_t, c_t, cap))
             }
         }
+    }
+}
+
+/// The tangential family of one material pair: its model, the mixed shear
+/// modulus G* (the Mindlin stiffness k_t = 8G*a) and the static friction μ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TangentialCoeffs {
+    pub model: TangentialModel,
+    pub g_star: f64,
+    pub mu: f64,
+}
+
+impl TangentialCoeffs {
+    pub fn new(model: TangentialModel, g_star: f64, static_friction: f64) -> Self {
+        TangentialCoeffs {
+            model,
+            g_star,
+            mu: match model {
+                TangentialModel::Mindlin | TangentialModel::MaxwellCreep { .. } => static_friction,
+                TangentialModel::None => 0.0,
+            },
+        }
+    }
+
+    /// The tangential force on `i` of a contact of radius `a` whose relative
+    /// normal speed is `v_n`, under the dashpot `c_t` and the critical load
+    /// `f_crit` (the cap is μ·F_crit), with this family's history (the spring
+    /// force); `None` for a frictionless contact.
+    #[inline(always)]
+    pub fn apply(
+        &self,
+        inp: &ContactInput,
+        a: f64,
+        v_n: f64,
+        c_t: f64,
+        f_crit: f64,
+        history: &mut Vec3,
+    ) -> Option<Vec3> {
+        if self.model == TangentialModel::None {
+            return None;
+        }
+        let v_t = inp.v_rel - inp.n * v_n;
+        let k_t = 8.0 * self.g_star * a;
+        self.model
+            .step(history, inp.n, v_t, inp.dt, k_t, c_t, self.mu * f_crit)
     }
 }
 
@@ -296,12 +343,12 @@ mod tests {
         // load the spring, then hold: F(t) = F0 exp(-t/tau)
         let mut h = Vec3::ZERO;
         let f0 = m
-            .apply(&mut h, n, Vec3::new(0.1, 0.0, 0.0), dt, k, 0.0, 10.0)
+            .step(&mut h, n, Vec3::new(0.1, 0.0, 0.0), dt, k, 0.0, 10.0)
             .unwrap();
         let steps = 300;
         let mut f = f0;
         for _ in 0..steps {
-            f = m.apply(&mut h, n, Vec3::ZERO, dt, k, 0.0, 10.0).unwrap();
+            f = m.step(&mut h, n, Vec3::ZERO, dt, k, 0.0, 10.0).unwrap();
         }
         let theory = f0.x * (-(steps as f64) * dt / tau).exp();
         assert!(
@@ -316,7 +363,7 @@ mod tests {
         let mut f = Vec3::ZERO;
         let steps = (10.0 * tau / dt) as i32;
         for _ in 0..steps {
-            f = m.apply(&mut h, n, v, dt, k, 0.0, 10.0).unwrap();
+            f = m.step(&mut h, n, v, dt, k, 0.0, 10.0).unwrap();
         }
         let steady = k * v.x * tau;
         // the recursion F <- q F - k v dt (q = exp(-dt/tau)) from 0 gives

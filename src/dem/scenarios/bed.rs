@@ -37,7 +37,7 @@ pub fn peer_material_set() -> MaterialSet {
     set.name = "lammps-peer-bed".into();
     set.materials = vec![paste.clone(), like_paste("plate"), like_paste("side_wall")];
     let spring = ContactModelSpec {
-        rolling: RollingModel::SpringDashpot,
+        rolling: RollingModel::spring_dashpot(),
         ..ContactModelSpec::default()
     };
     set.default_model = spring;

@@ -59,6 +59,21 @@ impl ScenarioSpec {
         Self::examples().into_iter().find(|s| s.kind() == kind)
     }
 
+    /// One line per deprecated key the spec was read with, saying what to
+    /// write instead (empty when there is none, or the material set does not
+    /// resolve: that is an error of its own).
+    pub fn deprecations(&self) -> Vec<String> {
+        let (set, model) = match self {
+            ScenarioSpec::Pulloff(s) => (&s.material_set, &s.contact_model),
+            ScenarioSpec::DripDroop(s) => (&s.material_set, &s.contact_model),
+            ScenarioSpec::RibDrop(s) => (&s.material_set, &s.contact_model),
+            ScenarioSpec::BulkDensity(s) => (&s.material_set, &s.contact_model),
+        };
+        set.resolve(model.as_ref())
+            .map(|s| s.deprecations())
+            .unwrap_or_default()
+    }
+
     /// Particles the scenario will simulate (for job limits), `None` when the
     /// spec is invalid.
     pub fn particle_count(&self) -> Option<u64> {
@@ -215,7 +230,8 @@ impl ScenarioSpec {
             serde_path_to_error::deserialize(body).map_err(|e| {
                 let path = e.path().to_string();
                 let path = if path == "." { String::new() } else { path };
-                ScenarioError::Invalid(FieldError::new(path, e.inner().to_string()))
+                let (path, reason) = join_error_path(&path, &e.inner().to_string());
+                ScenarioError::Invalid(FieldError::new(path, reason))
             })
         }
         let known = ["pulloff", "drip_droop", "rib_drop", "bulk_density"];
@@ -380,6 +396,34 @@ pub(crate) fn settled_bed(
         }
     }
     Ok((sim, outcome))
+}
+
+/// The field path of an error raised at `path` whose message starts with a
+/// path of its own (a family's `TryFrom` names its parameter:
+/// `tangential.relaxation_time_s: must be ...`): one path, the shared segment
+/// once (`contact_model.tangential` + `tangential.relaxation_time_s` is
+/// `contact_model.tangential.relaxation_time_s`).
+fn join_error_path(path: &str, message: &str) -> (String, String) {
+    let is_path = |q: &str| {
+        !q.is_empty()
+            && q.chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '[' | ']'))
+    };
+    match message.split_once(": ") {
+        Some((q, reason)) if is_path(q) => {
+            let last = path.rsplit('.').next().unwrap_or("");
+            let first = q.split(['.', '[']).next().unwrap_or("");
+            let joined = if path.is_empty() {
+                q.to_string()
+            } else if last == first {
+                format!("{path}{}", &q[first.len()..])
+            } else {
+                format!("{path}.{q}")
+            };
+            (joined, reason.to_string())
+        }
+        _ => (path.to_string(), message.to_string()),
+    }
 }
 
 /// A material set named (built in) or given inline.
@@ -570,6 +614,9 @@ pub struct Manifest {
     /// own: the stage, kind, simulated time and engine of that bed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub started_from: Option<String>,
+    /// Deprecated keys the spec was read with, and what to write instead.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub deprecations: Vec<String>,
     /// Scenarios with a hold: whether it could stop early once at rest, and why.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub early_stop: Option<String>,
@@ -705,6 +752,7 @@ pub(crate) fn finish(
                 .into(),
             conventions,
             material_set: set.clone(),
+            deprecations: set.deprecations(),
             contact_models: models,
             gravity_m_s2: [g.x, g.y, g.z],
             threads: rayon::current_num_threads(),
@@ -754,6 +802,15 @@ mod tests {
                 "press.speed_m_s",
             ),
             (r#"{"kind":"bulk_density","nope":1}"#, "nope"),
+            // a contact family's parameter, named by the family's own path
+            (
+                r#"{"kind":"pulloff","contact_model":{"tangential":{"type":"maxwell_creep","relaxation_time_s":-1}}}"#,
+                "contact_model.tangential.relaxation_time_s",
+            ),
+            (
+                r#"{"kind":"drip_droop","contact_model":{"rolling":{"type":"spring_dashpot","stiffness_n_m":-1}}}"#,
+                "contact_model.rolling.stiffness_n_m",
+            ),
         ] {
             let e = ScenarioSpec::from_json(json).unwrap_err();
             assert_eq!(

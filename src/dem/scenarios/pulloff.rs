@@ -20,7 +20,6 @@ use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
 };
 use crate::dem::contact::ContactModelSpec;
-use crate::dem::contact::PairCoeffs;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -222,7 +221,8 @@ impl PulloffSpec {
                 .map_err(|e| ScenarioError::field("substrate", e))?
         };
         // as the run's simulation mixes them
-        let c = PairCoeffs::of_set(&set, idx, other)
+        let c = set
+            .pair_coeffs(idx, other)
             .map_err(|e| ScenarioError::field("substrate", e))?;
         let brk = c.normal.break_separation(if pair { 0.5 * r } else { r });
         let (gap, preload, v) = (

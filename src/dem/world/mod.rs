@@ -334,7 +334,7 @@ impl Simulation {
         let used: Vec<bool> = (0..n_mat)
             .map(|m| state.particles.material.iter().any(|&k| k as usize == m))
             .collect();
-        let mk = |a: usize, b: usize| PairCoeffs::of_set(&materials, a, b);
+        let mk = |a: usize, b: usize| materials.pair_coeffs(a, b);
         let mut coeffs = vec![None; n_mat * n_mat];
         for a in 0..n_mat {
             for b in 0..n_mat {
