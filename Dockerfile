@@ -24,11 +24,12 @@ RUN apt-get update \
     && mkdir -p /data && chown remora:remora /data
 COPY --from=build /src/target/release/remora /usr/local/bin/remora
 COPY --from=build /src/examples /usr/share/remora/examples
+COPY --from=build /src/benches/data /usr/share/remora/benches
 USER remora
 WORKDIR /data
 VOLUME ["/data"]
 EXPOSE 8080
-ENV REMORA_LOG=info
+ENV REMORA_LOG=info REMORA_BENCH_DATA=/usr/share/remora/benches
 HEALTHCHECK --interval=30s --timeout=3s --start-period=10s --retries=3 \
     CMD curl -fsS http://127.0.0.1:8080/readyz || exit 1
 ENTRYPOINT ["remora"]

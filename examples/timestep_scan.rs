@@ -25,9 +25,9 @@ fn main() {
         None => vec![0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3],
     };
     let text = if n == 14000 {
-        lammps_data::BED_14000
+        include_str!("../benches/data/bed14000_L60.data")
     } else {
-        lammps_data::BED_556
+        include_str!("../benches/data/bed556.data")
     };
     let data = lammps_data::parse(text).expect("embedded bed");
     let pos: Vec<_> = data.atoms.iter().map(|a| a.pos).collect();

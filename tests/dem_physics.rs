@@ -354,7 +354,7 @@ fn rolling_resistance_stops_a_rolling_sphere_where_theory_puts_it() {
 }
 
 fn bed556() -> Simulation {
-    let data = lammps_data::parse(lammps_data::BED_556).unwrap();
+    let data = lammps_data::parse(include_str!("../benches/data/bed556.data")).unwrap();
     let spec = bed::BedSpec {
         time_step_fraction: 0.05,
         keep_velocities: true,
@@ -365,7 +365,7 @@ fn bed556() -> Simulation {
 
 #[test]
 fn bed556_rests_like_lammps() {
-    let data = lammps_data::parse(lammps_data::BED_556).unwrap();
+    let data = lammps_data::parse(include_str!("../benches/data/bed556.data")).unwrap();
     let pos: Vec<Vec3> = data.atoms.iter().map(|a| a.pos).collect();
     let rad: Vec<f64> = data.atoms.iter().map(|a| 0.5 * a.diameter).collect();
     let lammps = bed::bed_stats(&pos, &rad);

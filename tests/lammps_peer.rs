@@ -156,7 +156,7 @@ fn live_lammps_bed556_keeps_the_same_contact_number() {
         .find(|l| l.split_whitespace().count() == 5 && l.trim_start().starts_with(char::is_numeric))
         .and_then(|l| l.split_whitespace().nth(4).and_then(|v| v.parse().ok()))
         .expect("LAMMPS thermo output");
-    let data = lammps_data::parse(lammps_data::BED_556).unwrap();
+    let data = lammps_data::parse(include_str!("../benches/data/bed556.data")).unwrap();
     let spec = bed::BedSpec {
         time_step_fraction: 0.05,
         keep_velocities: true,
@@ -177,7 +177,7 @@ fn live_lammps_bed556_keeps_the_same_contact_number() {
 #[test]
 #[ignore = "long: 14,000 particles"]
 fn bed14000_rests_like_lammps() {
-    let data = lammps_data::parse(lammps_data::BED_14000).unwrap();
+    let data = lammps_data::parse(include_str!("../benches/data/bed14000_L60.data")).unwrap();
     let pos: Vec<_> = data.atoms.iter().map(|a| a.pos).collect();
     let rad: Vec<_> = data.atoms.iter().map(|a| 0.5 * a.diameter).collect();
     let peer = bed::bed_stats(&pos, &rad);

@@ -488,13 +488,7 @@ pub fn run_bench(a: BenchArgs) -> Result<()> {
     let text = match &b.data {
         Some(p) => std::fs::read_to_string(p)
             .with_context(|| format!("--data: cannot read {}", p.display()))?,
-        None => match b.particles {
-            556 => lammps_data::BED_556.to_string(),
-            14000 => lammps_data::BED_14000.to_string(),
-            n => bail!(
-                "--particles: no embedded bed of {n} particles (556 or 14000; or give --data FILE)"
-            ),
-        },
+        None => bench_bed_text(b.particles)?,
     };
     let data = lammps_data::parse(&text).map_err(|e| anyhow::anyhow!("--data: {e}"))?;
     if b.data.is_some() && data.atoms.len() != b.particles {
@@ -520,6 +514,37 @@ pub fn run_bench(a: BenchArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The text of the LAMMPS bed of `particles` particles: embedded with the
+/// `bench-beds` feature, else read from `$REMORA_BENCH_DATA` or the
+/// checkout's `benches/data` (the Docker image sets the former).
+fn bench_bed_text(particles: usize) -> Result<String> {
+    let Some(&(_, name)) = lammps_data::BEDS.iter().find(|(n, _)| *n == particles) else {
+        bail!("--particles: no LAMMPS bed of {particles} particles (556 or 14000; or give --data FILE)")
+    };
+    #[cfg(feature = "bench-beds")]
+    {
+        let _ = name;
+        Ok(match particles {
+            556 => include_str!("../../benches/data/bed556.data"),
+            _ => include_str!("../../benches/data/bed14000_L60.data"),
+        }
+        .to_string())
+    }
+    #[cfg(not(feature = "bench-beds"))]
+    {
+        let dir = std::env::var_os("REMORA_BENCH_DATA")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/benches/data")));
+        let path = dir.join(name);
+        std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "--particles {particles}: cannot read the bed {} (set REMORA_BENCH_DATA to the folder holding {name}, build with --features bench-beds, or give --data FILE)",
+                path.display()
+            )
+        })
+    }
 }
 
 /// Times `steps` steps (after 200 warm-up steps) of a resting bed on a pool
@@ -600,7 +625,7 @@ fn run_bench_scenarios(b: BenchScenariosArgs) -> Result<()> {
     if let Some(k) = b.kinds.iter().find(|k| ScenarioSpec::example(k).is_none()) {
         bail!("--kinds: no scenario kind `{k}`");
     }
-    let data = lammps_data::parse(lammps_data::BED_14000).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let data = lammps_data::parse(&bench_bed_text(14000)?).map_err(|e| anyhow::anyhow!("{e}"))?;
     let bed = bench_bed(&data, b.threads, 1000, 0.05)?;
     let mut rows = Vec::new();
     for spec in &specs {
