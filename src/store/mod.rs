@@ -68,10 +68,11 @@ const REQUEUED_FRESH: &str = "state = 'queued', attempts = 0, interruptions = 0,
 
 #[derive(Clone)]
 pub struct Store {
-    /// Reads.
-    pub read: SqlitePool,
+    /// Reads. The pools are the store's own: everything else goes through
+    /// its methods, so a second backend (PostgreSQL) can stand behind them.
+    read: SqlitePool,
     /// Writes (one connection).
-    pub write: SqlitePool,
+    write: SqlitePool,
 }
 
 /// A job as stored.

@@ -225,14 +225,45 @@ pub fn pulloff_study(speed_low: f64, speed_high: f64) -> serde_json::Value {
 }
 
 /// Opens the server's database (read-side checks) on a throwaway runtime.
-pub fn with_store<T>(
-    db: &str,
-    f: impl FnOnce(&remora::store::Store, &tokio::runtime::Runtime) -> T,
-) -> T {
+/// A test's own connection to a database file, beside the store that the
+/// server uses: for reading rows and for breaking the database behind the
+/// server's back (the store's pools are its own). `read` and `write` are the
+/// same pool.
+pub struct Db {
+    pub read: sqlx::SqlitePool,
+    pub write: sqlx::SqlitePool,
+    store: remora::store::Store,
+}
+
+/// The store's own API (`integrity_check`, `get_job`, ...).
+impl std::ops::Deref for Db {
+    type Target = remora::store::Store;
+    fn deref(&self) -> &remora::store::Store {
+        &self.store
+    }
+}
+
+pub fn with_store<T>(db: &str, f: impl FnOnce(&Db, &tokio::runtime::Runtime) -> T) -> T {
+    use std::str::FromStr;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .unwrap();
     let store = rt.block_on(remora::store::Store::open(db)).unwrap();
-    f(&store, &rt)
+    let opts = sqlx::sqlite::SqliteConnectOptions::from_str(db)
+        .unwrap()
+        .busy_timeout(std::time::Duration::from_secs(10));
+    let pool = rt
+        .block_on(
+            sqlx::sqlite::SqlitePoolOptions::new()
+                .max_connections(1)
+                .connect_with(opts),
+        )
+        .unwrap();
+    let db = Db {
+        read: pool.clone(),
+        write: pool,
+        store,
+    };
+    f(&db, &rt)
 }
