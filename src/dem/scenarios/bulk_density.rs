@@ -12,17 +12,25 @@ use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::DEFAULT_FRACTION;
 use super::super::vec3::Vec3;
 use super::super::walls::{Wall, WallShape};
-use super::super::world::{DampingIntegration, Flow, RunControl, Simulation};
+use super::super::world::{DampingIntegration, RunControl, Simulation};
 use super::factory::{fill_box, Region, Rng};
 use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
-use super::protocol::max_speed;
+use super::protocol::{settle_at_rest, AtRest, SETTLE_SAMPLE_S};
 use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
+
+/// The beaker's bed is settled once no particle moves faster than this (m/s) ...
+const BULK_AT_REST_M_S: f64 = 5e-3;
+/// ... for this long (s) ...
+const BULK_AT_REST_WINDOW_S: f64 = 0.1;
+/// ... and not before this much settling (s): a falling column passes
+/// through a slow instant at its first impact.
+const BULK_MIN_SETTLE_S: f64 = 0.1;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
@@ -211,10 +219,14 @@ impl BulkDensitySpec {
             ),
         ];
         let config = super::paste::settling_config(&ts, r, self.damping_integration);
-        let steps = (self.settle_s / ts.dt_s).ceil() as u64;
-        let every = ((0.002 / ts.dt_s).round() as u64).max(1);
-        let window = (0.1 / ts.dt_s).ceil() as u64;
-        let mut quiet = 0u64;
+        let rest = AtRest {
+            max_s: self.settle_s,
+            speed_m_s: BULK_AT_REST_M_S,
+            window_s: BULK_AT_REST_WINDOW_S,
+            min_s: BULK_MIN_SETTLE_S,
+            sample_s: SETTLE_SAMPLE_S,
+            window_at_most_half: false,
+        };
         let mut fill = Series::default();
         let spec = self.as_run();
         let (sim, outcome) = super::settled_bed(
@@ -226,19 +238,8 @@ impl BulkDensitySpec {
             config,
             |set, config| Simulation::new(set, particles, &walls, config),
             |sim, control| {
-                sim.run(steps, every, control, |s| {
-                    fill.push(s.state.time, surface_height(s, radius, r));
-                    // settled once nothing moves faster than 5 mm/s for 0.1 s (after 0.1 s)
-                    quiet = if max_speed(s) < 5e-3 {
-                        quiet + every
-                    } else {
-                        0
-                    };
-                    if s.state.time > 0.1 && quiet >= window {
-                        Flow::Stop
-                    } else {
-                        Flow::Continue
-                    }
+                settle_at_rest(sim, &rest, control, |s| {
+                    fill.push(s.state.time, surface_height(s, radius, r))
                 })
             },
         )?;

@@ -213,9 +213,68 @@ pub struct Outcome {
     pub early_stop: String,
 }
 
-/// Settles the paste (up to `settle_s`, ending early once the bed is at rest:
-/// no particle faster than `steady.speed_m_s` for `steady.window_s`, or for half
-/// the settle when that is shorter).
+/// How often a settle samples the particles' speeds (s of simulated time).
+pub const SETTLE_SAMPLE_S: f64 = 0.002;
+
+/// When a settling bed counts as at rest: no particle faster than
+/// `speed_m_s` for `window_s`, sampled every `sample_s`, not before `min_s`
+/// of settling, and within at most `max_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AtRest {
+    /// The longest settle (s).
+    pub max_s: f64,
+    /// At rest below this speed (m/s) ...
+    pub speed_m_s: f64,
+    /// ... for this long (s).
+    pub window_s: f64,
+    /// Never at rest before this much settling (s; 0 = from the start).
+    pub min_s: f64,
+    /// How often the speeds are sampled (s).
+    pub sample_s: f64,
+    /// A settle shorter than twice its window stops after half of it at rest
+    /// (the turn tests: a short settle is still a settle).
+    pub window_at_most_half: bool,
+}
+
+/// The one "settle until at rest" of the engine: runs `sim` up to
+/// `rest.max_s`, calling `on_sample` at each sample, and stops once the bed
+/// is at rest by `rest`'s criterion.
+pub fn settle_at_rest(
+    sim: &mut Simulation,
+    rest: &AtRest,
+    control: &mut RunControl,
+    mut on_sample: impl FnMut(&Simulation) + Send,
+) -> RunOutcome {
+    let dt = sim.config.dt;
+    let every = ((rest.sample_s / dt).round() as u64).max(1);
+    let settle_steps = (rest.max_s / dt).ceil() as u64;
+    let window_steps = ((rest.window_s / dt).ceil() as u64).max(1);
+    let window_steps = if rest.window_at_most_half {
+        window_steps.min(settle_steps / 2 + 1)
+    } else {
+        window_steps
+    };
+    let t0 = sim.state.time;
+    let mut rest_steps = 0u64;
+    sim.run(settle_steps, every, control, |s| {
+        on_sample(s);
+        if max_speed(s) < rest.speed_m_s {
+            rest_steps += every;
+        } else {
+            rest_steps = 0;
+        }
+        let long_enough = rest.min_s <= 0.0 || s.state.time - t0 > rest.min_s;
+        if long_enough && rest_steps >= window_steps {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    })
+}
+
+/// Settles the paste of a turn test (up to `settle_s`, ending early once the
+/// bed is at rest: no particle faster than `steady.speed_m_s` for
+/// `steady.window_s`, or for half the settle when that is shorter).
 pub fn settle(
     sim: &mut Simulation,
     settle_s: f64,
@@ -223,24 +282,16 @@ pub fn settle(
     steady: SteadyStop,
     control: &mut RunControl,
 ) -> RunOutcome {
-    let dt = sim.config.dt;
-    let every = ((0.002 / dt).round() as u64).max(1);
-    let window_steps = ((steady.window_s / dt).ceil() as u64).max(1);
-    let mut rest_steps = 0u64;
-    let settle_steps = (settle_s / dt).ceil() as u64;
     control.plan_end_s = sim.state.time + settle_s + turn_and_hold_s;
-    sim.run(settle_steps, every, control, |s| {
-        if max_speed(s) < steady.speed_m_s {
-            rest_steps += every;
-        } else {
-            rest_steps = 0;
-        }
-        if rest_steps >= window_steps.min(settle_steps / 2 + 1) {
-            Flow::Stop
-        } else {
-            Flow::Continue
-        }
-    })
+    let rest = AtRest {
+        max_s: settle_s,
+        speed_m_s: steady.speed_m_s,
+        window_s: steady.window_s,
+        min_s: 0.0,
+        sample_s: SETTLE_SAMPLE_S,
+        window_at_most_half: true,
+    };
+    settle_at_rest(sim, &rest, control, |_| {})
 }
 
 /// After the [`settle`] (whose outcome is `settled`): the press if any, then

@@ -15,7 +15,7 @@ use super::super::world::{
 };
 use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
-use super::protocol::max_speed;
+use super::protocol::{settle_at_rest, AtRest};
 use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
 };
@@ -420,6 +420,13 @@ fn retract_distance(preload: f64, brk: f64) -> f64 {
 
 /// `plates`: how long the pressed layer relaxes before the pull (s).
 const PLATES_RELAX_S: f64 = 0.05;
+/// `plates`: the poured paste is settled once no particle moves faster than
+/// this (m/s) ...
+const PLATES_AT_REST_M_S: f64 = 5e-3;
+/// ... for this long (s) ...
+const PLATES_AT_REST_WINDOW_S: f64 = 0.02;
+/// ... sampled this often (s).
+const PLATES_SAMPLE_S: f64 = 0.001;
 
 impl PulloffSpec {
     /// The plates test: paste poured on the lower plate settles, the upper plate
@@ -461,7 +468,6 @@ impl PulloffSpec {
         let walls = [plate(0.0, 1.0), plate(top0, -1.0)];
         let config = super::paste::settling_config(&ts, r, self.damping_integration);
         let dt = ts.dt_s;
-        let every = ((0.001 / dt).round() as u64).max(1);
         let upper_z = move |s: &Simulation| {
             s.state.walls[1]
                 .pose()
@@ -476,23 +482,16 @@ impl PulloffSpec {
         };
 
         // 1. settle under gravity (until at rest)
+        let rest = AtRest {
+            max_s: self.settle_s,
+            speed_m_s: PLATES_AT_REST_M_S,
+            window_s: PLATES_AT_REST_WINDOW_S,
+            min_s: 0.0,
+            sample_s: PLATES_SAMPLE_S,
+            window_at_most_half: false,
+        };
         let settle = |sim: &mut Simulation, control: &mut RunControl| {
-            let rest = 5e-3;
-            let settle_steps = (self.settle_s / dt).ceil() as u64;
-            let mut quiet = 0u64;
-            let window = ((0.02 / dt).ceil() as u64).max(1);
-            sim.run(settle_steps, every, control, |s| {
-                quiet = if max_speed(s) < rest {
-                    quiet + every
-                } else {
-                    0
-                };
-                if quiet >= window {
-                    Flow::Stop
-                } else {
-                    Flow::Continue
-                }
-            })
+            settle_at_rest(sim, &rest, control, |_| {})
         };
         let settled_spec = PulloffSpec {
             paste_mass_g: Some(self.mass_g()),
