@@ -874,6 +874,46 @@ components:
         ],
         "type": "object"
       }
+    PlateSurface: {
+        "oneOf": [
+          {
+            "enum": [
+              "plate"
+            ],
+            "type": "string"
+          },
+          {
+            "additionalProperties": false,
+            "description": "A user's STL as the substrate: `path` (the CLI reads it) or `data_base64` (the file's bytes; the service reads no paths), in `units`. Placed with its footprint centred on the origin and its lowest point at z = 0, facing up.",
+            "properties": {
+              "data_base64": {
+                "contentEncoding": "base64",
+                "type": "string"
+              },
+              "path": {
+                "type": "string"
+              },
+              "type": {
+                "const": "stl"
+              },
+              "units": {
+                "default": "mm",
+                "enum": [
+                  "mm",
+                  "cm",
+                  "m",
+                  "in"
+                ],
+                "type": "string"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
+          }
+        ]
+      }
     Press: {
         "additionalProperties": false,
         "description": "Pressing the settled paste before the turn (the paper presses the paste onto\nthe tape): a non-stick plate the size of the substrate comes down at\n`speed_m_s` to `to_mm` above the substrate's base (the plate's surface, the\ntape's groove bottom), holds `hold_s`, and is lifted clear at `lift_speed_m_s`.",
@@ -1277,7 +1317,7 @@ components:
                 "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
               },
               "hold_s": {
-                "description": "Hold after the turn (s); default by fidelity: quick 5, paper 300.",
+                "description": "Hold after the turn (s); default by fidelity: quick 5.0, paper 300.0.",
                 "format": "double",
                 "maximum": 3600.0,
                 "minimum": 0.0,
@@ -1349,7 +1389,7 @@ components:
                 "type": "integer"
               },
               "settle_s": {
-                "description": "Longest settle before the turn (s); default by fidelity: quick 0.3, paper 1.",
+                "description": "Longest settle before the turn (s); default by fidelity: quick 0.3, paper 1.0.",
                 "format": "double",
                 "maximum": 3600.0,
                 "minimum": 0.001,
@@ -1368,16 +1408,22 @@ components:
               },
               "substrate": {
                 "default": "galvanized_steel",
-                "description": "Plate material (`galvanized_steel` | `fiberboard_tape` | any in the set).",
+                "description": "The substrate's material (`galvanized_steel` | `fiberboard_tape` | any in the set).",
                 "type": "string"
+              },
+              "surface": {
+                "$ref": "#/components/schemas/PlateSurface",
+                "description": "`\"plate\"` (default) or a user's STL as the substrate."
               },
               "tilt_deg": {
                 "default": 90.0,
+                "description": "How far the vice turns the substrate about its x axis (°).",
                 "format": "double",
                 "type": "number"
               },
               "tilt_duration_s": {
                 "default": 1.0,
+                "description": "How long the turn takes (s).",
                 "format": "double",
                 "maximum": 600.0,
                 "minimum": 0.001,
@@ -1422,7 +1468,7 @@ components:
                 "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
               },
               "hold_s": {
-                "description": "Hold after the turn (s); default by fidelity: paper 180, quick 5.",
+                "description": "Hold after the turn (s); default by fidelity: quick 5.0, paper 180.0.",
                 "format": "double",
                 "maximum": 3600.0,
                 "minimum": 0.0,
@@ -1455,7 +1501,7 @@ components:
                 "default": "paper-table-1"
               },
               "particle_radius_mm": {
-                "description": "Particle radius (mm); default by fidelity: paper 0.8, quick 1.5.",
+                "description": "Particle radius (mm); default by fidelity: quick 1.5, paper 0.8.",
                 "format": "double",
                 "maximum": 20.0,
                 "minimum": 0.01,
@@ -1517,6 +1563,7 @@ components:
                 "type": "integer"
               },
               "settle_s": {
+                "description": "Longest settle before the turn (s); default by fidelity: quick 0.4, paper 1.0.",
                 "format": "double",
                 "maximum": 3600.0,
                 "minimum": 0.001,
@@ -1535,6 +1582,7 @@ components:
               },
               "substrate": {
                 "default": "fiberboard_tape",
+                "description": "The substrate's material (`galvanized_steel` | `fiberboard_tape` | any in the set).",
                 "type": "string"
               },
               "surface": {
@@ -1560,11 +1608,13 @@ components:
               },
               "tilt_deg": {
                 "default": 180.0,
+                "description": "How far the vice turns the substrate about its x axis (°).",
                 "format": "double",
                 "type": "number"
               },
               "tilt_duration_s": {
                 "default": 1.0,
+                "description": "How long the turn takes (s).",
                 "format": "double",
                 "maximum": 600.0,
                 "minimum": 0.001,
@@ -1770,17 +1820,43 @@ components:
         ]
       }
     TapeSurface: {
-        "description": "How the tape's surface is represented in the contact computation.",
         "oneOf": [
           {
-            "const": "analytic",
-            "description": "The analytic height function (closest point by tangent-plane projection).",
+            "enum": [
+              "analytic",
+              "mesh"
+            ],
             "type": "string"
           },
           {
-            "const": "mesh",
-            "description": "The triangulated tape (`ribs.resolution_mm` grid) as a mesh wall: the\nsurface a user would export to STL, with face/edge/vertex contacts.",
-            "type": "string"
+            "additionalProperties": false,
+            "description": "A user's STL as the substrate: `path` (the CLI reads it) or `data_base64` (the file's bytes; the service reads no paths), in `units`. Placed with its footprint centred on the origin and its lowest point at z = 0, facing up.",
+            "properties": {
+              "data_base64": {
+                "contentEncoding": "base64",
+                "type": "string"
+              },
+              "path": {
+                "type": "string"
+              },
+              "type": {
+                "const": "stl"
+              },
+              "units": {
+                "default": "mm",
+                "enum": [
+                  "mm",
+                  "cm",
+                  "m",
+                  "in"
+                ],
+                "type": "string"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
           }
         ]
       }

@@ -331,6 +331,30 @@ fn bad_input_is_a_problem_naming_the_field_and_the_server_stays_up() {
             assert_eq!(p["field"], *field, "{what}: {p}");
         }
     }
+    // an STL substrate by path: the service reads no files, and says what to send
+    let r = srv.post(
+        "/api/v1/simulations",
+        r#"{"kind":"drip_droop","surface":{"type":"stl","path":"/etc/scan.stl"}}"#,
+        &[],
+    );
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (422, Some("scenario.surface.path")),
+        "{}",
+        r.body
+    );
+    assert!(r.json()["detail"].as_str().unwrap().contains("data_base64"));
+    let r = srv.post(
+        "/api/v1/simulations",
+        r#"{"kind":"rib_drop","surface":{"type":"stl","data_base64":"c29saWQgeAplbmRzb2xpZCB4Cg=="}}"#,
+        &[],
+    );
+    assert_eq!(
+        (r.status, r.json()["field"].as_str()),
+        (422, Some("scenario.surface.data_base64")),
+        "an STL without triangles: {}",
+        r.body
+    );
     // other bad requests
     let r = srv.post(
         "/api/v1/simulations",

@@ -635,3 +635,86 @@ fn a_sweep_writes_whole_numbers_as_integers_and_refuses_a_non_numeric_key() {
         "{err}"
     );
 }
+
+/// A 30 × 30 mm plate as a binary STL in mm, off the origin and raised (the
+/// substrate is placed by its footprint and lowest point).
+fn plate_stl(dir: &std::path::Path) -> std::path::PathBuf {
+    let m = remora::dem::walls::mesh::grid_plane(0.085, 0.115, 0.035, 0.065, 0.007, 3, 3);
+    let p = dir.join("plate.stl");
+    std::fs::write(&p, m.to_stl_binary_scaled(1e3)).unwrap();
+    p
+}
+
+#[test]
+fn a_users_stl_is_a_drip_tests_substrate_and_a_flat_one_drips_as_the_plate_does() {
+    let plate = write_spec("drip_plate.json", r#"{"kind":"drip_droop"}"#);
+    let dir = plate.parent().unwrap().to_path_buf();
+    plate_stl(&dir);
+    let stl = write_spec(
+        "drip_stl.json",
+        r#"{"kind":"drip_droop","surface":{"type":"stl","path":"plate.stl","units":"mm"}}"#,
+    );
+    let run = |spec: &std::path::Path| -> serde_json::Value {
+        let out = remora()
+            .args(["simulate", spec.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let (a, b) = (run(&plate), run(&stl));
+    // the same plate, as triangles: the same test to rounding
+    for k in [
+        "residual_mass_g",
+        "particles",
+        "droop_length_mm",
+        "settle_end_s",
+        "simulated_s",
+    ] {
+        let (x, y) = (
+            a["scalars"][k].as_f64().unwrap(),
+            b["scalars"][k].as_f64().unwrap(),
+        );
+        assert!(
+            (x - y).abs() <= 1e-6 * x.abs().max(1e-3),
+            "{k}: plate {x}, stl {y}"
+        );
+    }
+    // the manifest keeps the file's name beside its bytes
+    let surface = &b["manifest"]["spec"]["surface"];
+    assert_eq!(surface["type"], "stl");
+    assert_eq!(surface["path"], "plate.stl");
+    assert!(surface["data_base64"].as_str().unwrap().len() > 100);
+
+    // what is wrong with a file is said in one line, naming the field
+    for (body, needle) in [
+        (
+            r#"{"kind":"drip_droop","surface":{"type":"stl","path":"nope.stl"}}"#,
+            "surface.path: cannot read",
+        ),
+        (
+            r#"{"kind":"drip_droop","surface":{"type":"stl","path":"plate.stl","units":"m"}}"#,
+            "surface.units",
+        ),
+        (
+            r#"{"kind":"rib_drop","surface":{"type":"st1","path":"plate.stl"}}"#,
+            "surface: must be",
+        ),
+    ] {
+        let spec = write_spec("drip_bad.json", body);
+        let out = remora()
+            .args(["simulate", spec.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{body}: {err}");
+        assert!(
+            err.contains(needle) && err.lines().count() == 1,
+            "{body}: {err}"
+        );
+    }
+}

@@ -70,6 +70,29 @@ fn write_state(path: &std::path::Path, cp: &Checkpoint) -> Result<()> {
         .with_context(|| format!("--save-state: cannot write {}", path.display()))
 }
 
+/// The spec text with the files it names by path (an STL surface) read in,
+/// relative to the folder of `spec_path` (the library reads no files).
+pub(crate) fn inline_files(text: &str, spec_path: &std::path::Path) -> Result<String> {
+    let Ok(mut v) = serde_json::from_str::<serde_json::Value>(text.trim_start_matches('\u{feff}'))
+    else {
+        // not JSON: the parser names what is wrong
+        return Ok(text.to_string());
+    };
+    let base = spec_path.parent().map(PathBuf::from).unwrap_or_default();
+    let mut found = false;
+    crate::dem::scenarios::surface::inline_stl_files(&mut v, &mut |p| {
+        found = true;
+        let path = base.join(p);
+        std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(if found {
+        v.to_string()
+    } else {
+        text.to_string()
+    })
+}
+
 /// The specs of `--sweep KEY=V1,V2,...`: each value set at the dotted `key`,
 /// every spec validated before anything runs.
 fn sweep_specs(
@@ -232,6 +255,7 @@ pub struct BenchDemArgs {
 pub fn run_simulate(a: SimulateArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.spec)
         .with_context(|| format!("cannot read {}", a.spec.display()))?;
+    let text = inline_files(&text, &a.spec)?;
     let spec = ScenarioSpec::from_json(&text)?;
     for d in spec.deprecations() {
         eprintln!("warning: {d}");

@@ -103,6 +103,11 @@ pub fn run(a: StudyArgs) -> Result<()> {
 fn run_new(a: StudyRunArgs) -> Result<()> {
     let text =
         std::fs::read(&a.file).with_context(|| format!("cannot read {}", a.file.display()))?;
+    // an STL surface of the scenario named by path is read in beside the study file
+    let text = match std::str::from_utf8(&text) {
+        Ok(t) => super::sim::inline_files(t, &a.file)?.into_bytes(),
+        Err(_) => text,
+    };
     let spec: StudySpec =
         crate::study::parse_json(&text).map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
     // everything that can be checked is checked before a database exists

@@ -11,6 +11,8 @@ mod paste;
 pub mod protocol;
 pub mod pulloff;
 pub mod rib_drop;
+pub mod surface;
+mod turn_test;
 
 use super::contact::ContactModelSpec;
 use super::materials::MaterialSet;
