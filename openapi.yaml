@@ -336,6 +336,21 @@ paths:
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/Problem"}
         "422": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/report:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: The study's text report, as `remora study run` prints it (each response's ANOVA, fit statistics and equations, or why there is none; the optimum; the confirmation run). The JSON views are `/analysis` and `/optimum`.
+      operationId: studyReport
+      responses:
+        "200":
+          description: The report.
+          content:
+            text/plain:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
   /api/v1/simulations:
     post:
       summary: 'Queue one scenario run (the body is a scenario spec, or {"scenario": spec}).'

@@ -14,6 +14,7 @@ pub mod dem;
 pub mod doe;
 pub mod error;
 pub mod jobs;
+pub mod report;
 pub mod status;
 pub mod store;
 pub mod study;

@@ -182,6 +182,23 @@ fn study_end_to_end_agrees_with_remora_fit() {
     let pred = sols[0]["predicted"]["peak_force_n"].as_f64().unwrap();
     assert!(rel_close(obs, pred, 0.01), "{obs} vs {pred}");
 
+    // the text report, as `remora study run` prints it, from the same numbers
+    let rep = srv.get(&format!("/api/v1/studies/{id}/report"));
+    assert_eq!(rep.status, 200, "{}", rep.body);
+    assert_eq!(
+        rep.header("content-type"),
+        Some("text/plain; charset=utf-8")
+    );
+    assert!(rep.body.contains("== peak_force_n =="), "{}", rep.body);
+    assert!(rep.body.contains("Lack of Fit") && rep.body.contains("== Optimum =="));
+    assert!(
+        rep.body.contains("Confirmation run: succeeded"),
+        "{}",
+        rep.body
+    );
+    let missing = srv.get("/api/v1/studies/nope/report");
+    assert_eq!(missing.status, 404);
+
     // SSE: a finished study streams its final state and ends
     let ev = srv.get(&format!("/api/v1/studies/{id}/events"));
     assert_eq!(ev.status, 200);

@@ -473,6 +473,17 @@ pub async fn analysis(
     Ok(json_response(StatusCode::OK, body))
 }
 
+/// The study's text report (`remora study run`'s), as text/plain.
+pub async fn report(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    let text = st.svc.report(&id).await?;
+    let mut r = (StatusCode::OK, text).into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("text/plain; charset=utf-8"),
+    );
+    Ok(r)
+}
+
 pub async fn optimum(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
     ok_json(&st.svc.optimum(&id).await?)
 }

@@ -562,6 +562,28 @@ impl Service {
         }
     }
 
+    /// The study's text report, as `remora study run` prints it: each
+    /// response's ANOVA and fit (or why there is none), the optimum and its
+    /// confirmation run (`crate::report`). The study must have finished.
+    pub async fn report(&self, id: &str) -> Result<String> {
+        use crate::report::study::{render_confirmation, render_optimum, render_response};
+        let spec = self.study_spec(id).await?;
+        let mut s = String::new();
+        for r in &spec.responses {
+            s += &render_response(&self.analyze(id, Some(r), None, None, false).await?);
+        }
+        if spec.goals.is_empty() {
+            s += "== Optimum ==\nthe study has no goals: nothing to optimise\n";
+            return Ok(s);
+        }
+        let o = self.optimum(id).await?;
+        s += &render_optimum(&o);
+        if o["confirmation"].is_object() {
+            s += &render_confirmation(&o["confirmation"]);
+        }
+        Ok(s)
+    }
+
     /// [`Service::analyze`] as JSON (`remora fit --json`'s shape, or the
     /// constant / not-estimable outcome).
     pub async fn analysis(

@@ -1,0 +1,5 @@
+//! Reports: the text views of fits and studies, shared by the CLI and the
+//! service (and the JSON views are the types' own). Pure: strings out.
+
+pub mod fit;
+pub mod study;
