@@ -3,9 +3,7 @@
 //! (inside: concave; outside: convex), and STL round trips with welding.
 
 use remora::dem::walls::cylinder::{cylinder_mesh, Cylinder};
-use remora::dem::walls::mesh::{
-    grid_plane, mat_mul_vec, rotation_about, Feature, MeshContact, TriMesh,
-};
+use remora::dem::walls::mesh::{grid_plane, Feature, MeshContact, TriMesh};
 use remora::dem::walls::plate::Plate;
 use remora::dem::walls::ribbed::{height_mm, ribbed_tape, RibSpec};
 use remora::dem::walls::stl::{read_stl, StlEncoding};
@@ -82,10 +80,10 @@ fn mesh_plane_equals_analytic_plane_on_faces_edges_and_vertices() {
         ("regular", grid_plane(0.0, 1.0, 0.0, 1.0, 0.0, 10, 10)),
         ("jittered", jittered_plane()),
     ] {
-        let rot = rotation_about(Vec3::new(0.3, -1.0, 0.4), 0.6);
+        let rot = remora::dem::walls::Mat3::axis_angle(Vec3::new(0.3, -1.0, 0.4).normalized(), 0.6);
         let t = Vec3::new(0.2, -0.1, 0.3);
         let tilted = mesh.transformed(&rot, t);
-        let n_plane = mat_mul_vec(&rot, Vec3::new(0.0, 0.0, 1.0));
+        let n_plane = rot.mul(Vec3::new(0.0, 0.0, 1.0));
         let pts = probe_points(&mesh);
         // keep away from the sheet's outer rim (real edges there)
         let inner: Vec<Vec3> = pts
@@ -108,7 +106,7 @@ fn mesh_plane_equals_analytic_plane_on_faces_edges_and_vertices() {
                 // one flat patch: a history key that does not change from facet to facet
                 assert_eq!(out[0].patch, 0);
                 // the same through a rotation and translation
-                let cw = mat_mul_vec(&rot, c) + t;
+                let cw = rot.mul(c) + t;
                 let out = query(&tilted, cw, r, reach);
                 assert_eq!(out.len(), 1, "{name} tilted: at {c:?}: {out:?}");
                 assert!((out[0].delta - (r - h.abs())).abs() < 1e-12);

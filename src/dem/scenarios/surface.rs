@@ -242,8 +242,7 @@ impl StlSurface {
             ));
         }
         let shift = Vec3::new(-0.5 * (lo.x + hi.x), -0.5 * (lo.y + hi.y), -lo.z);
-        let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        let mesh = mesh.transformed(&identity, shift);
+        let mesh = mesh.transformed(&super::super::walls::Mat3::IDENTITY, shift);
         let half = [0.5 * sx, 0.5 * sy];
         let mut bins = vec![Vec::new(); BINS * BINS];
         let v = mesh.vertices();

@@ -8,7 +8,8 @@
 //! bottom, it touches the rim circle (an edge contact).
 
 use super::super::vec3::Vec3;
-use super::mesh::{mat_mul_vec, Mat3, MeshError, TriMesh};
+use super::mesh::{MeshError, TriMesh};
+use super::motion::Mat3;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ShapeError {
@@ -160,9 +161,9 @@ impl Cylinder {
     /// The cylinder moved rigidly: `x' = R x + t` (orthonormal `R`).
     pub fn transformed(&self, rotation: &Mat3, translation: Vec3) -> Cylinder {
         Cylinder {
-            base: mat_mul_vec(rotation, self.base) + translation,
-            axis: mat_mul_vec(rotation, self.axis),
-            perp: mat_mul_vec(rotation, self.perp),
+            base: rotation.mul(self.base) + translation,
+            axis: rotation.mul(self.axis),
+            perp: rotation.mul(self.perp),
             ..*self
         }
     }
@@ -220,11 +221,11 @@ impl Cylinder {
         // columns: the local x, y, z axes in the world
         let x = self.perp;
         let y = self.axis.cross(x);
-        let r = [
-            [x.x, y.x, self.axis.x],
-            [x.y, y.y, self.axis.y],
-            [x.z, y.z, self.axis.z],
-        ];
+        let r = Mat3([
+            Vec3::new(x.x, y.x, self.axis.x),
+            Vec3::new(x.y, y.y, self.axis.y),
+            Vec3::new(x.z, y.z, self.axis.z),
+        ]);
         Ok(m.transformed(&r, self.base))
     }
 }
@@ -369,16 +370,16 @@ mod tests {
     #[test]
     fn transformed_cylinder_moves_its_contacts() {
         let c = cyl();
-        let r = crate::dem::walls::mesh::rotation_about(Vec3::new(1.0, 0.0, 0.0), 1.0);
+        let r = Mat3::axis_angle(Vec3::new(1.0, 0.0, 0.0).normalized(), 1.0);
         let t = Vec3::new(0.1, 0.0, 0.0);
         let m = c.transformed(&r, t);
         let p = Vec3::new(0.0195, 0.0, 0.02);
         let (mut a, mut b) = (Vec::new(), Vec::new());
         c.contacts(p, 0.001, 0.0, &mut a);
-        m.contacts(mat_mul_vec(&r, p) + t, 0.001, 0.0, &mut b);
+        m.contacts(r.mul(p) + t, 0.001, 0.0, &mut b);
         assert_eq!(a.len(), b.len());
         assert!((a[0].delta - b[0].delta).abs() < 1e-15);
-        assert!((mat_mul_vec(&r, a[0].n) - b[0].n).norm() < 1e-12);
+        assert!((r.mul(a[0].n) - b[0].n).norm() < 1e-12);
     }
 
     #[test]

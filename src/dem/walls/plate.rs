@@ -5,7 +5,8 @@
 
 use super::super::vec3::Vec3;
 use super::cylinder::{check, ShapeError};
-use super::mesh::{mat_mul_vec, Mat3, TriMesh};
+use super::mesh::TriMesh;
+use super::motion::Mat3;
 
 /// Where on the plate a contact is. Edges: 0 is +u, 1 is +v, 2 is −u, 3 is −v;
 /// corners: 0 (+u,+v), 1 (−u,+v), 2 (−u,−v), 3 (+u,−v).
@@ -117,10 +118,10 @@ impl Plate {
     /// The plate moved rigidly: `x' = R x + t` (orthonormal `R`).
     pub fn transformed(&self, rotation: &Mat3, translation: Vec3) -> Plate {
         Plate {
-            center: mat_mul_vec(rotation, self.center) + translation,
-            n: mat_mul_vec(rotation, self.n),
-            u: mat_mul_vec(rotation, self.u),
-            v: mat_mul_vec(rotation, self.v),
+            center: rotation.mul(self.center) + translation,
+            n: rotation.mul(self.n),
+            u: rotation.mul(self.u),
+            v: rotation.mul(self.v),
             half: self.half,
         }
     }
@@ -199,8 +200,7 @@ mod tests {
         assert_eq!(c.part, PlatePart::Corner(2));
         assert!(p.contact(Vec3::new(0.0, 0.0, 0.0011), r, 0.0).is_none());
         // turned upside down (the drip-droop plate at 180°): the paste side faces down
-        let rot =
-            crate::dem::walls::mesh::rotation_about(Vec3::new(1.0, 0.0, 0.0), std::f64::consts::PI);
+        let rot = Mat3::axis_angle(Vec3::new(1.0, 0.0, 0.0).normalized(), std::f64::consts::PI);
         let q = p.transformed(&rot, Vec3::ZERO);
         let c = q.contact(Vec3::new(0.0, 0.0, -0.0009), r, 0.0).unwrap();
         assert_eq!(c.part, PlatePart::Face);
