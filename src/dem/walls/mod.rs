@@ -15,6 +15,7 @@ pub mod cylinder;
 pub mod mesh;
 pub mod plate;
 pub mod ribbed;
+pub mod shapes;
 pub mod stl;
 
 use super::vec3::Vec3;
@@ -162,37 +163,14 @@ thread_local! {
         const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Body-frame geometry of a wall.
+/// Body-frame geometry of a wall: one shape per file (`shapes/`, `mesh/`).
 #[derive(Debug, Clone)]
 enum Geometry {
-    Plane {
-        point: Vec3,
-        normal: Vec3,
-    },
-    Sphere {
-        center: Vec3,
-        radius: f64,
-    },
-    Rectangle {
-        center: Vec3,
-        n: Vec3,
-        u: Vec3,
-        v: Vec3,
-        hu: f64,
-        hv: f64,
-    },
-    Ribbed {
-        tape: Box<ribbed::RibSpec>,
-        center: Vec3,
-        half: [f64; 2],
-        max_h: f64,
-    },
-    Tube {
-        base: Vec3,
-        axis: Vec3,
-        radius: f64,
-        height: f64,
-    },
+    Plane(shapes::plane::Plane),
+    Sphere(shapes::sphere::Sphere),
+    Rectangle(shapes::rectangle::Rectangle),
+    Ribbed(shapes::tape::Tape),
+    Tube(shapes::tube::Tube),
     Mesh(std::sync::Arc<mesh::TriMesh>),
 }
 
@@ -256,79 +234,25 @@ impl<'de> Deserialize<'de> for WallState {
     }
 }
 
-/// Two unit vectors completing `n` to a right-handed orthonormal frame.
-fn tangent_axes(n: Vec3) -> (Vec3, Vec3) {
-    let a = if n.x.abs() < 0.9 {
-        Vec3::new(1.0, 0.0, 0.0)
-    } else {
-        Vec3::new(0.0, 1.0, 0.0)
-    };
-    let u = (a - n * a.dot(n)).normalized();
-    (u, n.cross(u))
-}
-
-fn unit(a: [f64; 3], field: &str) -> Result<Vec3, FieldError> {
-    let n = Vec3::from_array(a);
-    if !(n.is_finite() && n.norm() > 0.0) {
-        return Err(FieldError::new(field, "must be a non-zero finite vector"));
-    }
-    Ok(n.normalized())
-}
-
-fn finite(a: [f64; 3], field: &str) -> Result<Vec3, FieldError> {
-    let v = Vec3::from_array(a);
-    if !v.is_finite() {
-        return Err(FieldError::new(field, "must be finite"));
-    }
-    Ok(v)
-}
+use shapes::finite;
 
 impl WallState {
     /// The wall prepared; a bad shape or motion is refused with its path
     /// (`shape.radius`, `rotation.axis`, relative to the wall).
     pub fn new(w: &Wall, material: u16) -> Result<Self, FieldError> {
         let geometry = match &w.shape {
-            WallShape::Plane { point, normal } => Geometry::Plane {
-                point: finite(*point, "shape.point")?,
-                normal: unit(*normal, "shape.normal")?,
-            },
+            WallShape::Plane { point, normal } => {
+                Geometry::Plane(shapes::plane::Plane::new(*point, *normal)?)
+            }
             WallShape::Sphere { center, radius } => {
-                if !(radius.is_finite() && *radius > 0.0) {
-                    return Err(FieldError::new(
-                        "shape.radius",
-                        "must be a finite number > 0",
-                    ));
-                }
-                Geometry::Sphere {
-                    center: finite(*center, "shape.center")?,
-                    radius: *radius,
-                }
+                Geometry::Sphere(shapes::sphere::Sphere::new(*center, *radius)?)
             }
             WallShape::Tube {
                 base,
                 axis,
                 radius,
                 height,
-            } => {
-                if !(radius.is_finite() && *radius > 0.0) {
-                    return Err(FieldError::new(
-                        "shape.radius",
-                        "must be a finite number > 0",
-                    ));
-                }
-                if !(height.is_finite() && *height > 0.0) {
-                    return Err(FieldError::new(
-                        "shape.height",
-                        "must be a finite number > 0",
-                    ));
-                }
-                Geometry::Tube {
-                    base: finite(*base, "shape.base")?,
-                    axis: unit(*axis, "shape.axis")?,
-                    radius: *radius,
-                    height: *height,
-                }
-            }
+            } => Geometry::Tube(shapes::tube::Tube::new(*base, *axis, *radius, *height)?),
             WallShape::Mesh {
                 vertices,
                 triangles,
@@ -346,74 +270,22 @@ impl WallState {
                     .with_smooth_folds(*smooth_fold_deg);
                 Geometry::Mesh(std::sync::Arc::new(m))
             }
-            WallShape::Ribbed { center, .. } => Geometry::Plane {
-                point: finite(*center, "shape.center")?,
-                normal: Vec3::new(0.0, 0.0, 1.0),
-            },
+            WallShape::Ribbed {
+                tape,
+                center,
+                window_mm,
+            } => Geometry::Ribbed(shapes::tape::Tape::new(tape, *center, *window_mm)?),
             WallShape::Rectangle {
                 center,
                 normal,
                 u_axis,
                 half_extents,
-            } => {
-                let n = unit(*normal, "shape.normal")?;
-                let u0 = unit(*u_axis, "shape.u_axis")?;
-                let u = (u0 - n * u0.dot(n)).normalized();
-                if u.norm() == 0.0 {
-                    return Err(FieldError::new(
-                        "shape.u_axis",
-                        "must not be parallel to the normal",
-                    ));
-                }
-                let [hu, hv] = *half_extents;
-                if !(hu.is_finite() && hv.is_finite() && hu > 0.0 && hv > 0.0) {
-                    return Err(FieldError::new(
-                        "shape.half_extents",
-                        "must be finite numbers > 0",
-                    ));
-                }
-                Geometry::Rectangle {
-                    center: finite(*center, "shape.center")?,
-                    n,
-                    u,
-                    v: n.cross(u),
-                    hu,
-                    hv,
-                }
-            }
-        };
-        let geometry = match (&w.shape, geometry) {
-            (
-                WallShape::Ribbed {
-                    tape,
-                    center,
-                    window_mm,
-                },
-                _,
-            ) => {
-                tape.validate()
-                    .map_err(|e| FieldError::from_text(&e.to_string()).under("shape.tape"))?;
-                let [l, wd] = match window_mm {
-                    Some([a, b]) if a.is_finite() && b.is_finite() && *a > 0.0 && *b > 0.0 => {
-                        [a.min(tape.tape_mm[0]), b.min(tape.tape_mm[1])]
-                    }
-                    Some(_) => {
-                        return Err(FieldError::new(
-                            "shape.window_mm",
-                            "must be finite numbers > 0",
-                        ))
-                    }
-                    None => tape.tape_mm,
-                };
-                let max_h = tape.strip_depth_mm + tape.rib_height_mm + tape.rounding_mm;
-                Geometry::Ribbed {
-                    tape: Box::new(tape.clone()),
-                    center: finite(*center, "shape.center")?,
-                    half: [0.5e-3 * l, 0.5e-3 * wd],
-                    max_h: 1e-3 * max_h,
-                }
-            }
-            (_, g) => g,
+            } => Geometry::Rectangle(shapes::rectangle::Rectangle::new(
+                *center,
+                *normal,
+                *u_axis,
+                *half_extents,
+            )?),
         };
         if let Some(r) = &w.rotation {
             r.validate().map_err(|e| e.under("rotation"))?;
@@ -442,119 +314,11 @@ impl WallState {
                 let mut all = [WallContactGeom::default(); MAX_WALL_CONTACTS];
                 return (self.contacts(p, r, reach, &mut all) > 0).then_some(all[0]);
             }
-            Geometry::Tube {
-                base,
-                axis,
-                radius,
-                height,
-            } => {
-                let d = pb - *base;
-                let h = d.dot(*axis);
-                if h < -reach || h > *height + reach {
-                    return None;
-                }
-                let radial = d - *axis * h;
-                let rho = radial.norm();
-                let delta = r - (radius - rho);
-                if delta <= -reach || rho == 0.0 {
-                    return None;
-                }
-                WallContactGeom {
-                    n: radial * (-1.0 / rho),
-                    delta,
-                    wall_radius: f64::INFINITY,
-                    key: 0,
-                }
-            }
-            Geometry::Ribbed {
-                tape,
-                center,
-                half,
-                max_h,
-            } => {
-                return Self::ribbed_contact(tape, *center, *half, *max_h, pb, r, reach).map(|g| {
-                    if moving {
-                        WallContactGeom {
-                            n: self.pose.rot.mul(g.n),
-                            ..g
-                        }
-                    } else {
-                        g
-                    }
-                });
-            }
-            Geometry::Plane { point, normal } => {
-                let delta = r - (pb - *point).dot(*normal);
-                if delta <= -reach {
-                    return None;
-                }
-                WallContactGeom {
-                    n: *normal,
-                    delta,
-                    wall_radius: f64::INFINITY,
-                    key: 0,
-                }
-            }
-            Geometry::Sphere { center, radius } => {
-                let dv = pb - *center;
-                let d = dv.norm();
-                let delta = r + radius - d;
-                if delta <= -reach || d == 0.0 {
-                    return None;
-                }
-                WallContactGeom {
-                    n: dv * (1.0 / d),
-                    delta,
-                    wall_radius: *radius,
-                    key: 0,
-                }
-            }
-            Geometry::Rectangle {
-                center,
-                n,
-                u,
-                v,
-                hu,
-                hv,
-            } => {
-                let d = pb - *center;
-                let (a, b, h) = (d.dot(*u), d.dot(*v), d.dot(*n));
-                if h.abs() >= r + reach {
-                    return None;
-                }
-                let (ca, cb) = (a.clamp(-hu, *hu), b.clamp(-hv, *hv));
-                let inside = ca == a && cb == b;
-                if inside {
-                    // a face: the side the particle is on
-                    let (nn, dist) = if h >= 0.0 { (*n, h) } else { (-*n, -h) };
-                    if dist == 0.0 {
-                        return None;
-                    }
-                    WallContactGeom {
-                        n: nn,
-                        delta: r - dist,
-                        wall_radius: f64::INFINITY,
-                        key: 0,
-                    }
-                } else {
-                    // an edge or a corner: the closest point of the rectangle
-                    let cp = *u * ca + *v * cb;
-                    let dv = d - cp;
-                    let dist = dv.norm();
-                    let delta = r - dist;
-                    if delta <= -reach || dist == 0.0 {
-                        return None;
-                    }
-                    // as LIGGGHTS does for mesh edges: the contact law of a plane
-                    // (R* = r) along the normal to the closest point
-                    WallContactGeom {
-                        n: dv * (1.0 / dist),
-                        delta,
-                        wall_radius: f64::INFINITY,
-                        key: 0,
-                    }
-                }
-            }
+            Geometry::Tube(t) => t.contact(pb, r, reach)?,
+            Geometry::Ribbed(t) => t.contact(pb, r, reach)?,
+            Geometry::Plane(pl) => pl.contact(pb, r, reach)?,
+            Geometry::Sphere(sp) => sp.contact(pb, r, reach)?,
+            Geometry::Rectangle(re) => re.contact(pb, r, reach)?,
         };
         Some(if moving {
             WallContactGeom {
@@ -563,48 +327,6 @@ impl WallState {
             }
         } else {
             g
-        })
-    }
-
-    /// Closest point on the ribbed tape's surface by projection on the local
-    /// tangent plane (three refinements).
-    #[inline]
-    fn ribbed_contact(
-        tape: &ribbed::RibSpec,
-        center: Vec3,
-        half: [f64; 2],
-        max_h: f64,
-        pb: Vec3,
-        r: f64,
-        reach: f64,
-    ) -> Option<WallContactGeom> {
-        let d = pb - center;
-        if d.z > max_h + r + reach || d.x.abs() > half[0] || d.y.abs() > half[1] {
-            return None;
-        }
-        let (mut x, mut y) = (d.x, d.y);
-        let mut n = Vec3::new(0.0, 0.0, 1.0);
-        let mut dist = 0.0;
-        for _ in 0..3 {
-            // height and slopes in one evaluation (the central-difference
-            // normal took four more heights: three quarters of a rib_drop run)
-            let (h, hx, hy) = ribbed::height_slope_mm(tape, 1e3 * x, 1e3 * y);
-            let h = 1e-3 * h;
-            n = Vec3::new(-hx, -hy, 1.0).normalized();
-            dist = (d - Vec3::new(x, y, h)).dot(n);
-            let c = d - n * dist;
-            x = c.x.clamp(-half[0], half[0]);
-            y = c.y.clamp(-half[1], half[1]);
-        }
-        let delta = r - dist;
-        if dist < 0.0 || delta <= -reach {
-            return None;
-        }
-        Some(WallContactGeom {
-            n,
-            delta,
-            wall_radius: f64::INFINITY,
-            key: 0,
         })
     }
 
@@ -673,93 +395,11 @@ impl WallState {
     pub fn surface(&self, around: Vec3, extent: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let (v, t): (Vec<Vec3>, Vec<[u32; 3]>) = match &self.geometry {
             Geometry::Mesh(m) => (m.vertices().to_vec(), m.triangles().to_vec()),
-            Geometry::Plane { point, normal } => {
-                let a = self.pose.to_body(around);
-                let c = a - *normal * (a - *point).dot(*normal);
-                let (u, w) = tangent_axes(*normal);
-                let e = extent.max(1e-6);
-                let v = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                    .iter()
-                    .map(|&(x, y)| c + u * (e * x) + w * (e * y))
-                    .collect();
-                (v, vec![[0, 1, 2], [0, 2, 3]])
-            }
-            Geometry::Rectangle {
-                center,
-                u,
-                v,
-                hu,
-                hv,
-                ..
-            } => {
-                let p = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                    .iter()
-                    .map(|&(x, y)| *center + *u * (hu * x) + *v * (hv * y))
-                    .collect();
-                (p, vec![[0, 1, 2], [0, 2, 3]])
-            }
-            Geometry::Ribbed {
-                tape, center, half, ..
-            } => match ribbed::ribbed_window(tape, [2e3 * half[0], 2e3 * half[1]]) {
-                Ok(m) => (
-                    m.vertices().iter().map(|&x| x + *center).collect(),
-                    m.triangles().to_vec(),
-                ),
-                Err(_) => (Vec::new(), Vec::new()),
-            },
-            Geometry::Sphere { center, radius } => {
-                let (nu, nv) = (32u32, 16u32);
-                let mut v = vec![*center + Vec3::new(0.0, 0.0, *radius)];
-                for j in 1..nv {
-                    let th = std::f64::consts::PI * j as f64 / nv as f64;
-                    for i in 0..nu {
-                        let ph = std::f64::consts::TAU * i as f64 / nu as f64;
-                        v.push(
-                            *center
-                                + Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
-                                    * *radius,
-                        );
-                    }
-                }
-                v.push(*center - Vec3::new(0.0, 0.0, *radius));
-                let last = v.len() as u32 - 1;
-                let ring = |j: u32, i: u32| 1 + (j - 1) * nu + i % nu;
-                let mut t = Vec::new();
-                for i in 0..nu {
-                    t.push([0, ring(1, i), ring(1, i + 1)]);
-                    t.push([last, ring(nv - 1, i + 1), ring(nv - 1, i)]);
-                }
-                for j in 1..nv - 1 {
-                    for i in 0..nu {
-                        let (a, b, c, d) = (
-                            ring(j, i),
-                            ring(j, i + 1),
-                            ring(j + 1, i + 1),
-                            ring(j + 1, i),
-                        );
-                        t.push([a, d, c]);
-                        t.push([a, c, b]);
-                    }
-                }
-                (v, t)
-            }
-            Geometry::Tube {
-                base,
-                axis,
-                radius,
-                height,
-            } => match cylinder::cylinder_mesh(*radius, *height, 64, false) {
-                Ok(m) => {
-                    let (u, w) = tangent_axes(*axis);
-                    let v = m
-                        .vertices()
-                        .iter()
-                        .map(|p| *base + u * p.x + w * p.y + *axis * p.z)
-                        .collect();
-                    (v, m.triangles().to_vec())
-                }
-                Err(_) => (Vec::new(), Vec::new()),
-            },
+            Geometry::Plane(pl) => pl.surface(self.pose.to_body(around), extent),
+            Geometry::Rectangle(re) => re.surface(),
+            Geometry::Ribbed(t) => t.surface(),
+            Geometry::Sphere(sp) => sp.surface(),
+            Geometry::Tube(t) => t.surface(),
         };
         let v = if self.pose.is_identity() {
             v
