@@ -16,6 +16,7 @@ use super::surface::{read_surface, stl_value, surface_schema, PlacedStl, StlSurf
 use super::turn_test::{turn_test_spec, TurnSetup};
 use super::{positive, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// The drip test's substrate: the `plate_mm` plate (`"plate"`, the default)
 /// or a user's STL (`{"type": "stl", "path": ..., "units": "mm"}`, see
@@ -86,7 +87,7 @@ impl DripDroopSpec {
     }
 
     /// The user's STL placed, when the substrate is one (`None` otherwise).
-    fn stl(&self) -> Option<Result<PlacedStl, ScenarioError>> {
+    fn stl(&self) -> Option<Result<Arc<PlacedStl>, ScenarioError>> {
         match &self.surface {
             PlateSurface::Stl(stl) => {
                 Some(stl.place(1e-3 * self.radius_mm() * (1.0 + self.radius_spread)))
@@ -114,7 +115,6 @@ impl DripDroopSpec {
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let protocol = self.protocol();
-        protocol.fill.validate()?;
         positive("plate_mm[0]", self.plate_mm[0])?;
         positive("plate_mm[1]", self.plate_mm[1])?;
         protocol.validate()?;

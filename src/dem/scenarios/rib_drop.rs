@@ -19,6 +19,7 @@ use super::surface::{read_surface, stl_value, surface_schema, PlacedStl, StlSurf
 use super::turn_test::{turn_test_spec, TurnSetup};
 use super::{positive, Fidelity, Map, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// How the tape's surface is represented in the contact computation:
 /// `"analytic"`, `"mesh"`, or a user's STL (`{"type": "stl", "path": ...,
@@ -108,7 +109,7 @@ impl RibDropSpec {
         self.fidelity == Fidelity::Quick
     }
     /// The user's STL placed, when the surface is one (`None` otherwise).
-    fn stl(&self) -> Option<Result<PlacedStl, ScenarioError>> {
+    fn stl(&self) -> Option<Result<Arc<PlacedStl>, ScenarioError>> {
         match &self.surface {
             TapeSurface::Stl(stl) => {
                 Some(stl.place(1e-3 * self.radius_mm() * (1.0 + self.radius_spread)))
@@ -145,7 +146,7 @@ impl RibDropSpec {
     /// `remora geometry` exports to STL.
     pub fn tape_mesh(&self) -> Result<TriMesh, ScenarioError> {
         if let Some(p) = self.stl() {
-            return p.map(|p| p.mesh);
+            return p.map(|p| p.mesh.clone());
         }
         ribbed_window(&self.rib_spec(), self.window()).map_err(|e| {
             ScenarioError::Invalid(crate::error::FieldError::from_text(&e.to_string()))
@@ -164,7 +165,6 @@ impl RibDropSpec {
 
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let protocol = self.protocol();
-        protocol.fill.validate()?;
         positive("tape_mm[0]", self.tape_mm[0])?;
         positive("tape_mm[1]", self.tape_mm[1])?;
         if let Some([a, b]) = self.window_mm {

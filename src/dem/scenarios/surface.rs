@@ -15,8 +15,10 @@
 use super::super::vec3::Vec3;
 use super::super::walls::mesh::TriMesh;
 use super::ScenarioError;
+use crate::error::FieldError;
 use base64::Engine as _;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// The length unit an STL file is written in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -44,7 +46,7 @@ impl StlUnits {
 /// its `path` for the CLI, which reads the file (relative to the spec's
 /// folder) into `data_base64` before the spec is parsed and keeps the path
 /// as the bytes' name.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StlSurface {
     /// The STL file (ASCII or binary). Only the CLI reads paths; through the
@@ -57,6 +59,11 @@ pub struct StlSurface {
     /// The unit the file's coordinates are in (`mm`, `cm`, `m`, `in`).
     #[serde(default)]
     pub units: StlUnits,
+    /// The mesh read and placed, once: a spec asks for its footprint, height
+    /// and mesh many times (checks, planned work, the run), and clones of the
+    /// spec share it.
+    #[serde(skip)]
+    placed: std::sync::OnceLock<Result<Arc<PlacedStl>, FieldError>>,
 }
 
 /// Reads every STL surface of a spec given by `path` alone into its
@@ -87,6 +94,14 @@ pub fn inline_stl_files(
         }
         serde_json::Value::Array(a) => a.iter_mut().try_for_each(|v| inline_stl_files(v, read)),
         _ => Ok(()),
+    }
+}
+
+/// Equal when written the same (the placed mesh is derived from that).
+impl PartialEq for StlSurface {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.path, &self.data_base64, self.units)
+            == (&other.path, &other.data_base64, other.units)
     }
 }
 
@@ -194,9 +209,40 @@ impl StlSurface {
         }
     }
 
-    /// Reads, checks and places the mesh for paste particles of largest
-    /// radius `r_max` (m).
-    pub(crate) fn place(&self, r_max: f64) -> Result<PlacedStl, ScenarioError> {
+    /// The mesh, checked and placed, for paste particles of largest radius
+    /// `r_max` (m); read once per spec (and its clones).
+    pub(crate) fn place(&self, r_max: f64) -> Result<Arc<PlacedStl>, ScenarioError> {
+        let p = self
+            .placed
+            .get_or_init(|| {
+                self.read().map(Arc::new).map_err(|e| match e {
+                    ScenarioError::Invalid(f) => f,
+                    other => FieldError::new("surface", other.to_string()),
+                })
+            })
+            .clone()
+            .map_err(ScenarioError::Invalid)?;
+        let (sx, sy) = (2.0 * p.half[0], 2.0 * p.half[1]);
+        let mm = |v: f64| v / self.units.to_m();
+        let unit = format!("{:?}", self.units).to_lowercase();
+        let smallest = MIN_SIDE_DIAMETERS * 2.0 * r_max;
+        if sx.min(sy) < smallest {
+            return Err(ScenarioError::field(
+                "surface.units",
+                format!(
+                    "the mesh's footprint is {:.3} × {:.3} {unit}, narrower than {MIN_SIDE_DIAMETERS} particle diameters ({:.3} {unit}): are the units right?",
+                    mm(sx),
+                    mm(sy),
+                    mm(smallest)
+                ),
+            ));
+        }
+        Ok(p)
+    }
+
+    /// Reads the STL, checks that it is a surface of a plausible size, and
+    /// places it.
+    fn read(&self) -> Result<PlacedStl, ScenarioError> {
         let bytes = self.bytes()?;
         let field = "surface.data_base64";
         let mesh = TriMesh::from_stl(&bytes, self.units.to_m())
@@ -218,20 +264,7 @@ impl StlSurface {
         }
         let (lo, hi) = mesh.bounding_box();
         let (sx, sy) = (hi.x - lo.x, hi.y - lo.y);
-        let mm = |v: f64| v / self.units.to_m();
         let unit = format!("{:?}", self.units).to_lowercase();
-        let smallest = MIN_SIDE_DIAMETERS * 2.0 * r_max;
-        if sx.min(sy) < smallest {
-            return Err(ScenarioError::field(
-                "surface.units",
-                format!(
-                    "the mesh's footprint is {:.3} × {:.3} {unit}, narrower than {MIN_SIDE_DIAMETERS} particle diameters ({:.3} {unit}): are the units right?",
-                    mm(sx),
-                    mm(sy),
-                    mm(smallest)
-                ),
-            ));
-        }
         if sx.max(sy) > MAX_SIDE_M {
             return Err(ScenarioError::field(
                 "surface.units",
