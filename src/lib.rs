@@ -6,7 +6,7 @@
 //! - [`study`]: a study (scenario template + factors + design) as design points, and their analysis; pure;
 //! - [`store`]: SQLite storage (sqlx); [`jobs`]: the durable job queue and service layer;
 //!   [`api`]: the HTTP API (axum); [`web`]: the dashboard's page and assets, embedded;
-//! - [`cli`]: the command-line front end.
+//! - [`cli`]: the command-line front end; [`rng`]: the one seeded generator (`dem` and `doe`).
 
 pub mod api;
 pub mod cli;
@@ -15,6 +15,7 @@ pub mod doe;
 pub mod error;
 pub mod jobs;
 pub mod report;
+pub mod rng;
 pub mod status;
 pub mod store;
 pub mod study;

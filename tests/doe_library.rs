@@ -4,12 +4,13 @@
 
 use remora::doe::canonical::ridge_analysis;
 use remora::doe::compare::compare;
-use remora::doe::design::{box_behnken, SplitMix64};
+use remora::doe::design::box_behnken;
 use remora::doe::fit::fit;
 use remora::doe::optimize::{
     confirm, optimize, Goal, OptimizeOptions, Region, ResolvedGoal, ResponseGoal,
 };
 use remora::doe::{analyze, AnalysisOptions, DoeError, Factor, ModelSpec, Observations};
+use remora::rng::Rng;
 
 fn rel(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
@@ -79,7 +80,7 @@ fn s4_like(seed: u64) -> Observations {
         .map(|i| Factor::new(&format!("X{i}"), "", 0.0, 1.0 + i as f64).unwrap())
         .collect();
     let d = box_behnken(&factors, 3, false).unwrap();
-    let mut rng = SplitMix64(seed);
+    let mut rng = Rng::from_state(seed);
     let y: Vec<f64> = d
         .runs
         .iter()
@@ -89,7 +90,7 @@ fn s4_like(seed: u64) -> Observations {
                 - 0.8 * x[2] * x[3]
                 - 2.0 * x[0] * x[0]
                 + 0.6 * x[3] * x[3]
-                + 0.3 * (rng.next_f64() - 0.5)
+                + 0.3 * (rng.uniform() - 0.5)
         })
         .collect();
     Observations::new(
@@ -106,14 +107,14 @@ fn doe_ridge_analysis_is_the_constrained_optimum() {
     let obs = s4_like(3);
     let f = fit(&obs, &ModelSpec::Quadratic).unwrap();
     let ridge = ridge_analysis(&f, 1.0, 4).unwrap();
-    let mut rng = SplitMix64(9);
+    let mut rng = Rng::from_state(9);
     for (a, d) in ridge.ascent.iter().zip(&ridge.descent) {
         let r = a.radius;
         let n: f64 = a.coded.iter().map(|v| v * v).sum::<f64>().sqrt();
         assert!((n - r).abs() < 1e-9, "on the sphere");
         // No random point on the sphere beats the ridge.
         for _ in 0..2000 {
-            let v: Vec<f64> = (0..4).map(|_| rng.next_f64() - 0.5).collect();
+            let v: Vec<f64> = (0..4).map(|_| rng.uniform() - 0.5).collect();
             let nv = v.iter().map(|x| x * x).sum::<f64>().sqrt();
             let x: Vec<f64> = v.iter().map(|x| x * r / nv).collect();
             let y = f.predict_coded(&x);
@@ -133,14 +134,14 @@ fn doe_box_cox_suggests_log_for_multiplicative_response() {
         .map(|i| Factor::new(&format!("X{i}"), "", -1.0, 1.0).unwrap())
         .collect();
     let d = box_behnken(&factors, 5, false).unwrap();
-    let mut rng = SplitMix64(5);
+    let mut rng = Rng::from_state(5);
     let y: Vec<f64> = d
         .runs
         .iter()
         .map(|r| {
             (1.0 + 1.5 * r.coded[0] - 1.0 * r.coded[1]
                 + 0.7 * r.coded[2]
-                + 0.02 * (rng.next_f64() - 0.5))
+                + 0.02 * (rng.uniform() - 0.5))
                 .exp()
         })
         .collect();
@@ -352,8 +353,8 @@ fn doe_blocked_fit_separates_block_effects() {
     let beta: Vec<f64> = (0..terms.len())
         .map(|j| 1.0 + 0.5 * j as f64 * if j % 2 == 0 { 1.0 } else { -1.0 })
         .collect();
-    let mut rng = SplitMix64(8);
-    let mk = |noise: f64, rng: &mut SplitMix64| -> Observations {
+    let mut rng = Rng::from_state(8);
+    let mk = |noise: f64, rng: &mut Rng| -> Observations {
         let y: Vec<f64> = d
             .runs
             .iter()
@@ -364,7 +365,7 @@ fn doe_blocked_fit_separates_block_effects() {
                     .map(|(t, b)| b * t.eval(&r.coded))
                     .sum::<f64>()
                     + shift[r.block - 1]
-                    + noise * (rng.next_f64() - 0.5)
+                    + noise * (rng.uniform() - 0.5)
             })
             .collect();
         Observations::new(
@@ -404,7 +405,7 @@ fn doe_blocked_fit_separates_block_effects() {
     let unblocked = fit(
         &Observations {
             blocks: None,
-            ..mk(1.0, &mut SplitMix64(99))
+            ..mk(1.0, &mut Rng::from_state(99))
         },
         &ModelSpec::Quadratic,
     )

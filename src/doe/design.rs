@@ -4,6 +4,7 @@
 
 use crate::doe::error::DoeError;
 use crate::doe::factor::Factor;
+use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 
 /// Which family a design belongs to.
@@ -72,7 +73,7 @@ impl Design {
     /// Randomises the run order (within blocks) with a seeded generator;
     /// the same seed always gives the same order.
     pub fn randomize(&mut self, seed: u64) {
-        let mut rng = SplitMix64(seed);
+        let mut rng = Rng::from_state(seed);
         let mut next = 1;
         for b in 1..=self.blocks {
             let mut idx: Vec<usize> = (0..self.runs.len())
@@ -93,24 +94,6 @@ impl Design {
     /// Coded levels of all runs in standard order.
     pub fn coded_matrix(&self) -> Vec<Vec<f64>> {
         self.runs.iter().map(|r| r.coded.clone()).collect()
-    }
-}
-
-/// A small, good, seeded generator (SplitMix64); enough for run orders and starts.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 

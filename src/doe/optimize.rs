@@ -4,9 +4,11 @@
 //! rotatable designs), ranked solutions with predictions, CI and PI; and the
 //! check of confirmation runs against the prediction interval.
 
-use crate::doe::design::SplitMix64;
 use crate::doe::error::DoeError;
 use crate::doe::fit::FitResult;
+use crate::rng::Rng;
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::neldermead::NelderMead;
 use serde::{Deserialize, Serialize};
 
 /// What a response should do.
@@ -166,18 +168,18 @@ impl Region {
             }
         }
     }
-    fn sample(&self, k: usize, rng: &mut SplitMix64) -> Vec<f64> {
-        let mut x: Vec<f64> = (0..k).map(|_| 2.0 * rng.next_f64() - 1.0).collect();
+    fn sample(&self, k: usize, rng: &mut Rng) -> Vec<f64> {
+        let mut x: Vec<f64> = (0..k).map(|_| 2.0 * rng.uniform() - 1.0).collect();
         if let Region::Sphere { radius } = *self {
             // Uniform in the ball: direction from rejection in the cube, radius ∝ u^{1/k}.
             loop {
                 let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
                 if n > 1e-12 && n <= 1.0 {
-                    let r = radius * rng.next_f64().powf(1.0 / k as f64);
+                    let r = radius * rng.uniform().powf(1.0 / k as f64);
                     x.iter_mut().for_each(|v| *v *= r / n);
                     break;
                 }
-                x = (0..k).map(|_| 2.0 * rng.next_f64() - 1.0).collect();
+                x = (0..k).map(|_| 2.0 * rng.uniform() - 1.0).collect();
             }
         }
         x
@@ -337,82 +339,41 @@ pub fn overall_desirability(goals: &[ResolvedGoal], ys: &[f64]) -> f64 {
     }
 }
 
-/// Nelder–Mead minimisation of `f` from `x0` (projection onto the region is done inside `f`).
+/// The objective as an argmin problem.
+struct Objective<'a>(&'a dyn Fn(&[f64]) -> f64);
+
+impl CostFunction for Objective<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok((self.0)(x))
+    }
+}
+
+/// Nelder–Mead minimisation of `f` from `x0` (projection onto the region is
+/// done inside `f`), argmin's solver with the standard coefficients
+/// (reflection 1, expansion 2, contraction ½, shrink ½): the first simplex
+/// steps `step` along each axis (towards the centre), and the search stops
+/// when the spread of the simplex's values falls below 1e-14 or after
+/// `iters` iterations.
 fn nelder_mead(f: &dyn Fn(&[f64]) -> f64, x0: &[f64], step: f64, iters: usize) -> (Vec<f64>, f64) {
-    let k = x0.len();
     let mut simplex: Vec<Vec<f64>> = vec![x0.to_vec()];
-    for i in 0..k {
+    for i in 0..x0.len() {
         let mut x = x0.to_vec();
         x[i] += if x[i] > 0.0 { -step } else { step };
         simplex.push(x);
     }
-    let mut vals: Vec<f64> = simplex.iter().map(|x| f(x)).collect();
-    for _ in 0..iters {
-        let mut idx: Vec<usize> = (0..=k).collect();
-        idx.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]));
-        simplex = idx.iter().map(|&i| simplex[i].clone()).collect();
-        vals = idx.iter().map(|&i| vals[i]).collect();
-        if (vals[k] - vals[0]).abs() <= 1e-12 * (1.0 + vals[0].abs()) {
-            let size: f64 = simplex[1..]
-                .iter()
-                .map(|x| {
-                    x.iter()
-                        .zip(&simplex[0])
-                        .map(|(a, b)| (a - b).abs())
-                        .fold(0.0, f64::max)
-                })
-                .fold(0.0, f64::max);
-            if size < 1e-7 {
-                break;
-            }
-        }
-        let centroid: Vec<f64> = (0..k)
-            .map(|j| simplex[..k].iter().map(|x| x[j]).sum::<f64>() / k as f64)
-            .collect();
-        let along = |t: f64| -> Vec<f64> {
-            (0..k)
-                .map(|j| centroid[j] + t * (simplex[k][j] - centroid[j]))
-                .collect()
-        };
-        let xr = along(-1.0);
-        let fr = f(&xr);
-        if fr < vals[0] {
-            let xe = along(-2.0);
-            let fe = f(&xe);
-            if fe < fr {
-                simplex[k] = xe;
-                vals[k] = fe;
-            } else {
-                simplex[k] = xr;
-                vals[k] = fr;
-            }
-        } else if fr < vals[k - 1] {
-            simplex[k] = xr;
-            vals[k] = fr;
-        } else {
-            let xc = if fr < vals[k] {
-                along(-0.5)
-            } else {
-                along(0.5)
-            };
-            let fc = f(&xc);
-            if fc < vals[k].min(fr) {
-                simplex[k] = xc;
-                vals[k] = fc;
-            } else {
-                for i in 1..=k {
-                    simplex[i] = (0..k)
-                        .map(|j| simplex[0][j] + 0.5 * (simplex[i][j] - simplex[0][j]))
-                        .collect();
-                    vals[i] = f(&simplex[i]);
-                }
-            }
-        }
-    }
-    let best = (0..=k)
-        .min_by(|&a, &b| vals[a].total_cmp(&vals[b]))
-        .unwrap_or(0);
-    (simplex[best].clone(), vals[best])
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-14)
+        .expect("a non-negative tolerance");
+    let best = Executor::new(Objective(f), solver)
+        .configure(|s| s.max_iters(iters as u64))
+        .run()
+        .ok()
+        .and_then(|r| r.state().get_best_param().cloned());
+    let x = best.unwrap_or_else(|| x0.to_vec());
+    let v = f(&x);
+    (x, v)
 }
 
 /// Maximises the overall desirability of `goals` over the fitted models `fits`
@@ -476,7 +437,7 @@ pub fn optimize(
         region.project(&mut x);
         starts.push(x);
     }
-    let mut rng = SplitMix64(opts.seed);
+    let mut rng = Rng::from_state(opts.seed);
     for _ in 0..opts.random_starts {
         starts.push(region.sample(k, &mut rng));
     }

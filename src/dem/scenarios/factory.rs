@@ -1,34 +1,10 @@
 //! The particle factory: seeded placement of spheres in a box without initial
-//! overlap (a jittered lattice visited in a random order), and the seeded
-//! random numbers the scenarios use (SplitMix64: small, fast, the same on
-//! every platform).
+//! overlap (a jittered lattice visited in a random order, or a loose random
+//! column), drawn from the crate's one seeded generator ([`crate::rng::Rng`]).
 
 use super::super::vec3::Vec3;
 
-/// SplitMix64 (Steele, Lea & Flood 2014).
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed ^ 0x5DEE_CE66_D1CE_4E5B)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-    /// Uniform in [a, b).
-    pub fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.uniform()
-    }
-}
+pub use crate::rng::Rng;
 
 /// Places `count` spheres of radius up to `r_max` inside the box [lo, hi]
 /// (centres at least `r_max` from the faces) with no two closer than 2·r_max:
