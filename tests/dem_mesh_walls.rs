@@ -6,9 +6,7 @@
 
 use remora::dem::materials::{MaterialSet, GALVANIZED_STEEL, PASTE};
 use remora::dem::particles::{ParticleInit, Particles};
-use remora::dem::walls::cylinder::cylinder_mesh;
-use remora::dem::walls::mesh::{grid_plane, TriMesh};
-use remora::dem::walls::plate::Plate;
+use remora::dem::walls::mesh::{cylinder_mesh, grid_plane, TriMesh};
 use remora::dem::walls::{Rotation, Wall, WallShape};
 use remora::dem::world::{Flow, RunControl, SimConfig, Simulation};
 use remora::dem::Vec3;
@@ -209,7 +207,6 @@ fn a_concave_mesh_corner_gives_one_contact_per_face_as_two_planes_do() {
 
 #[test]
 fn a_turned_mesh_plate_carries_its_paste_like_the_analytic_plate() {
-    let plate = Plate::horizontal(Vec3::ZERO, [0.01, 0.01]).unwrap();
     let rect = Wall::fixed(
         WallShape::Rectangle {
             center: [0.0; 3],
@@ -219,7 +216,10 @@ fn a_turned_mesh_plate_carries_its_paste_like_the_analytic_plate() {
         },
         GALVANIZED_STEEL,
     );
-    let mesh = Wall::mesh(&plate.mesh(), GALVANIZED_STEEL);
+    let mesh = Wall::mesh(
+        &grid_plane(-0.005, 0.005, -0.005, 0.005, 0.0, 1, 1),
+        GALVANIZED_STEEL,
+    );
     let turn = Rotation {
         axis: [1.0, 0.0, 0.0],
         pivot: [0.0; 3],

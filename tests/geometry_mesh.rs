@@ -2,22 +2,20 @@
 //! with jittered, irregular triangles and a tilt), a finite plate, a cylinder
 //! (inside: concave; outside: convex), and STL round trips with welding.
 
-use remora::dem::walls::cylinder::{cylinder_mesh, Cylinder};
-use remora::dem::walls::mesh::{grid_plane, Feature, MeshContact, TriMesh};
-use remora::dem::walls::plate::Plate;
+use remora::dem::walls::mesh::{cylinder_mesh, grid_plane, Feature, MeshContact, TriMesh};
 use remora::dem::walls::ribbed::{height_mm, ribbed_tape, RibSpec};
+use remora::dem::walls::shapes::rectangle::Rectangle;
 use remora::dem::walls::stl::{read_stl, StlEncoding};
 use remora::dem::Vec3;
 
-/// A deterministic pseudo-random sequence in [0, 1).
-struct Lcg(u64);
-impl Lcg {
+/// The crate's seeded generator, uniform in [0, 1).
+struct Uniform(remora::rng::Rng);
+impl Uniform {
+    fn new(seed: u64) -> Self {
+        Uniform(remora::rng::Rng::from_state(seed))
+    }
     fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform()
     }
 }
 
@@ -31,7 +29,7 @@ fn query(m: &TriMesh, c: Vec3, r: f64, reach: f64) -> Vec<MeshContact> {
 /// in-plane, so shared edges run at many angles.
 fn jittered_plane() -> TriMesh {
     let g = grid_plane(0.0, 1.0, 0.0, 1.0, 0.0, 10, 10);
-    let mut rng = Lcg(7);
+    let mut rng = Uniform::new(7);
     let v: Vec<Vec3> = g
         .vertices()
         .iter()
@@ -65,7 +63,7 @@ fn probe_points(m: &TriMesh) -> Vec<Vec3> {
             * (1.0 / 3.0);
         pts.push(c);
     }
-    let mut rng = Lcg(11);
+    let mut rng = Uniform::new(11);
     for _ in 0..500 {
         pts.push(Vec3::new(rng.next(), rng.next(), 0.0));
     }
@@ -118,18 +116,20 @@ fn mesh_plane_equals_analytic_plane_on_faces_edges_and_vertices() {
 
 #[test]
 fn mesh_plate_equals_analytic_plate_everywhere() {
-    let plate = Plate::new(
-        Vec3::new(0.01, 0.02, 0.0),
-        Vec3::new(0.2, 0.1, 1.0),
-        Vec3::new(1.0, 0.3, 0.0),
+    // the engine's own rectangle (walls::shapes) and its two triangles
+    let plate = Rectangle::new(
+        [0.01, 0.02, 0.0],
+        [0.2, 0.1, 1.0],
+        [1.0, 0.3, 0.0],
         [0.015, 0.01],
     )
     .unwrap();
-    let mesh = plate.mesh();
+    let (vertices, triangles) = plate.surface();
+    let mesh = TriMesh::new(vertices, triangles).unwrap();
     let r = 0.002;
     let reach = 0.0005;
-    let mut rng = Lcg(3);
-    let (u, v) = plate.axes();
+    let mut rng = Uniform::new(3);
+    let (u, v) = (plate.u, plate.v);
     let mut kinds = [0usize; 3];
     for k in 0..20000 {
         let (a, b) = if k % 10 == 0 {
@@ -143,7 +143,7 @@ fn mesh_plate_equals_analytic_plate_everywhere() {
             )
         };
         let h = (rng.next() * 2.0 - 1.0) * 0.003;
-        let c = plate.center() + u * a + v * b + plate.normal() * h;
+        let c = plate.center + u * a + v * b + plate.n * h;
         let want = plate.contact(c, r, reach);
         let got = query(&mesh, c, r, reach);
         match want {
@@ -166,16 +166,55 @@ fn mesh_plate_equals_analytic_plate_everywhere() {
     );
 }
 
+/// The analytic oracle of the triangulated beaker: a closed cylinder on the z
+/// axis (bottom at z = 0), two-sided, every local minimum of the distance on
+/// its wall and its bottom disc (a particle in the inside corner touches both).
+/// Only what the test below samples: no rims.
+struct ClosedCylinder {
+    radius: f64,
+    height: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Oracle {
+    delta: f64,
+    n: Vec3,
+}
+
+impl ClosedCylinder {
+    fn contacts(&self, c: Vec3, r: f64, reach: f64, out: &mut Vec<Oracle>) {
+        let radial = Vec3::new(c.x, c.y, 0.0);
+        let rho = radial.norm();
+        if (0.0..=self.height).contains(&c.z) && rho > 0.0 {
+            let (dist, n) = if rho < self.radius {
+                (self.radius - rho, radial * (-1.0 / rho))
+            } else {
+                (rho - self.radius, radial * (1.0 / rho))
+            };
+            if r - dist > -reach {
+                out.push(Oracle { delta: r - dist, n });
+            }
+        }
+        if rho <= self.radius && c.z != 0.0 && r - c.z.abs() > -reach {
+            let n = Vec3::new(0.0, 0.0, c.z.signum());
+            out.push(Oracle {
+                delta: r - c.z.abs(),
+                n,
+            });
+        }
+    }
+}
+
 #[test]
 fn triangulated_cylinder_matches_the_analytic_one_within_the_sag() {
     let (radius, height, segments) = (0.02, 0.04, 64);
-    let cyl = Cylinder::new(Vec3::ZERO, Vec3::new(0.0, 0.0, 1.0), radius, height, true).unwrap();
+    let cyl = ClosedCylinder { radius, height };
     let mesh = cylinder_mesh(radius, height, segments, true).unwrap();
     let sag = radius * (1.0 - (std::f64::consts::PI / segments as f64).cos());
     let max_angle = std::f64::consts::PI / segments as f64 + 1e-9;
     let r = 0.0008;
     let reach = 0.0002;
-    let mut rng = Lcg(5);
+    let mut rng = Uniform::new(5);
     let mut a_out = Vec::new();
     let mut checked = 0;
     for k in 0..20000 {

@@ -1,7 +1,7 @@
 //! Walls (geometry the particles touch): the infinite plane, the sphere and the
 //! finite rectangular plate (whose edges and corners are real: a particle past
-//! an edge touches the edge line, past a corner the corner point). Meshes,
-//! cylinders and the ribbed tape plug in as further variants.
+//! an edge touches the edge line, past a corner the corner point), the tube,
+//! the ribbed tape and triangle meshes; one file per shape in [`shapes`].
 //!
 //! Each wall is a rigid body: its shape is given at t = 0 and moves with a
 //! prescribed motion, a constant translation velocity plus an optional turn by
@@ -9,11 +9,8 @@
 //! rotating vice). Contacts are computed in the wall's own frame, and the wall
 //! velocity at the contact point, v + ω × (x − pivot), enters damping and friction.
 
-pub mod motion;
-
-pub mod cylinder;
 pub mod mesh;
-pub mod plate;
+pub mod motion;
 pub mod ribbed;
 pub mod shapes;
 pub mod stl;

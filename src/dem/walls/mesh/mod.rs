@@ -27,7 +27,7 @@ mod index;
 mod query;
 mod weld;
 
-pub use generators::{grid_plane, height_field};
+pub use generators::{cylinder_mesh, grid_plane, height_field};
 pub use query::{Feature, MeshContact, QueryStats};
 pub use weld::weld;
 

@@ -110,3 +110,37 @@ impl Rectangle {
         (p, vec![[0, 1, 2], [0, 2, 3]])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Face, edge and corner of a 3 cm plate, from both sides.
+    #[test]
+    fn face_edge_corner() {
+        let p = Rectangle::new([0.0; 3], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.015, 0.015]).unwrap();
+        let r = 1e-3;
+        let c = p.contact(Vec3::new(0.0, 0.0, 0.0009), r, 0.0).unwrap();
+        assert!((c.delta - 1e-4).abs() < 1e-15 && (c.n.z - 1.0).abs() < 1e-15);
+        // under the plate: the other face
+        let c = p.contact(Vec3::new(0.001, 0.0, -0.0009), r, 0.0).unwrap();
+        assert!((c.delta - 1e-4).abs() < 1e-15 && (c.n.z + 1.0).abs() < 1e-15);
+        // past an edge: along the normal to the edge line
+        let c = p.contact(Vec3::new(0.0155, 0.0, 0.0), r, 0.0).unwrap();
+        assert!((c.n - Vec3::new(1.0, 0.0, 0.0)).norm() < 1e-12);
+        assert!((c.delta - 5e-4).abs() < 1e-15);
+        // past a corner: towards the corner point
+        let c = p.contact(Vec3::new(-0.0153, -0.0153, 0.0), r, 0.0).unwrap();
+        let d = 0.0003 * std::f64::consts::SQRT_2;
+        assert!((c.delta - (r - d)).abs() < 1e-15);
+        assert!((c.n - Vec3::new(-1.0, -1.0, 0.0).normalized()).norm() < 1e-12);
+        assert!(p.contact(Vec3::new(0.0, 0.0, 0.0011), r, 0.0).is_none());
+        // the checks name the field
+        let e = Rectangle::new([0.0; 3], [0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0]).unwrap_err();
+        assert_eq!(e.path, "shape.normal");
+        let e = Rectangle::new([0.0; 3], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0], [1.0, 1.0]).unwrap_err();
+        assert_eq!(e.path, "shape.u_axis");
+        let e = Rectangle::new([0.0; 3], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [1.0, 0.0]).unwrap_err();
+        assert_eq!(e.path, "shape.half_extents");
+    }
+}

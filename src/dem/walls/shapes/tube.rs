@@ -2,7 +2,7 @@
 //! ends, contact along the radius.
 
 use super::super::super::vec3::Vec3;
-use super::super::cylinder;
+use super::super::mesh::cylinder_mesh;
 use super::super::WallContactGeom;
 use super::{finite, positive, tangent_axes, unit, Surface};
 use crate::error::FieldError;
@@ -56,7 +56,7 @@ impl Tube {
 
     /// The side as 64 facets around.
     pub fn surface(&self) -> Surface {
-        match cylinder::cylinder_mesh(self.radius, self.height, 64, false) {
+        match cylinder_mesh(self.radius, self.height, 64, false) {
             Ok(m) => {
                 let (u, w) = tangent_axes(self.axis);
                 let v = m
