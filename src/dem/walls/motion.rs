@@ -3,6 +3,7 @@
 //! `start_s + duration_s` (the rotating vice of the seed's drip and rib tests).
 
 use super::super::vec3::Vec3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -62,49 +63,70 @@ impl Rotation {
     }
 }
 
-/// A 3×3 rotation matrix (rows).
+/// A 3×3 rotation matrix: nalgebra's `Matrix3`, saved as its three rows
+/// (the form saved states have always used).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Mat3(pub [Vec3; 3]);
+#[serde(from = "[Vec3; 3]", into = "[Vec3; 3]")]
+pub struct Mat3(pub Matrix3<f64>);
+
+impl From<[Vec3; 3]> for Mat3 {
+    fn from(rows: [Vec3; 3]) -> Mat3 {
+        let [a, b, c] = rows;
+        Mat3(Matrix3::new(a.x, a.y, a.z, b.x, b.y, b.z, c.x, c.y, c.z))
+    }
+}
+
+impl From<Mat3> for [Vec3; 3] {
+    fn from(m: Mat3) -> [Vec3; 3] {
+        let r = |i: usize| Vec3::new(m.0[(i, 0)], m.0[(i, 1)], m.0[(i, 2)]);
+        [r(0), r(1), r(2)]
+    }
+}
+
+#[inline(always)]
+fn na(v: Vec3) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+#[inline(always)]
+fn vec3(v: Vector3<f64>) -> Vec3 {
+    Vec3::new(v.x, v.y, v.z)
+}
 
 impl Mat3 {
-    pub const IDENTITY: Mat3 = Mat3([
-        Vec3::new(1.0, 0.0, 0.0),
-        Vec3::new(0.0, 1.0, 0.0),
-        Vec3::new(0.0, 0.0, 1.0),
-    ]);
+    pub const IDENTITY: Mat3 = Mat3(Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0));
 
-    /// Rodrigues: rotation by `angle` about unit `k`.
+    /// Rodrigues: rotation by `angle` about unit `k`,
+    /// R = cos θ I + sin θ \[k\]ₓ + (1 − cos θ) k kᵀ, each entry summed in
+    /// this order. Saved runs and their branches depend on these exact
+    /// roundings, so this is kept rather than nalgebra's
+    /// `Rotation3::from_axis_angle`, which rounds differently.
     pub fn axis_angle(k: Vec3, angle: f64) -> Mat3 {
         let (s, c) = angle.sin_cos();
         let t = 1.0 - c;
-        Mat3([
-            Vec3::new(
-                t * k.x * k.x + c,
-                t * k.x * k.y - s * k.z,
-                t * k.x * k.z + s * k.y,
-            ),
-            Vec3::new(
-                t * k.x * k.y + s * k.z,
-                t * k.y * k.y + c,
-                t * k.y * k.z - s * k.x,
-            ),
-            Vec3::new(
-                t * k.x * k.z - s * k.y,
-                t * k.y * k.z + s * k.x,
-                t * k.z * k.z + c,
-            ),
-        ])
+        Mat3(Matrix3::new(
+            t * k.x * k.x + c,
+            t * k.x * k.y - s * k.z,
+            t * k.x * k.z + s * k.y,
+            t * k.x * k.y + s * k.z,
+            t * k.y * k.y + c,
+            t * k.y * k.z - s * k.x,
+            t * k.x * k.z - s * k.y,
+            t * k.y * k.z + s * k.x,
+            t * k.z * k.z + c,
+        ))
     }
 
+    /// R · v.
     #[inline(always)]
     pub fn mul(&self, v: Vec3) -> Vec3 {
-        Vec3::new(self.0[0].dot(v), self.0[1].dot(v), self.0[2].dot(v))
+        vec3(self.0 * na(v))
     }
 
-    /// Transpose times v (the inverse rotation).
+    /// Rᵀ · v (the inverse rotation).
     #[inline(always)]
     pub fn mul_t(&self, v: Vec3) -> Vec3 {
-        self.0[0] * v.x + self.0[1] * v.y + self.0[2] * v.z
+        vec3(self.0.tr_mul(&na(v)))
     }
 }
 
