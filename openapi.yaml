@@ -1293,6 +1293,10 @@ components:
                 "description": "Plate material for `sphere_wall` (`galvanized_steel` | `fiberboard_tape` | any in the set).",
                 "type": "string"
               },
+              "surface": {
+                "$ref": "#/components/schemas/PlateSurface",
+                "description": "`plates`: the lower plate, `\"plate\"` (the default, `plate_mm` of\n`substrate`) or a user's STL (`{\"type\": \"stl\", \"path\": ..., \"units\":\n\"mm\"}`); the upper plate is then flat and covers the mesh's footprint."
+              },
               "time_step_fraction": {
                 "default": 0.1,
                 "format": "double",

@@ -718,3 +718,73 @@ fn a_users_stl_is_a_drip_tests_substrate_and_a_flat_one_drips_as_the_plate_does(
         );
     }
 }
+
+#[test]
+fn a_users_stl_is_the_lower_plate_of_the_plates_pulloff() {
+    let flat = write_spec(
+        "plates_flat.json",
+        r#"{"kind":"pulloff","geometry":"plates","plate_mm":[30,30],"speed_m_s":0.01,"substrate":"galvanized_steel"}"#,
+    );
+    let dir = flat.parent().unwrap().to_path_buf();
+    plate_stl(&dir);
+    let stl = write_spec(
+        "plates_stl.json",
+        r#"{"kind":"pulloff","geometry":"plates","speed_m_s":0.01,"substrate":"galvanized_steel",
+            "surface":{"type":"stl","path":"plate.stl","units":"mm"}}"#,
+    );
+    let run = |spec: &std::path::Path| -> serde_json::Value {
+        let out = remora()
+            .args(["simulate", spec.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let (a, b) = (run(&flat), run(&stl));
+    // the 30 mm plate as triangles (its footprint sets the upper plate): the
+    // same test to rounding
+    for k in [
+        "peak_force_n",
+        "tensile_strength_pa",
+        "layer_m",
+        "particles",
+        "upper_mass_fraction",
+        "settle_end_s",
+    ] {
+        let (x, y) = (
+            a["scalars"][k].as_f64().unwrap(),
+            b["scalars"][k].as_f64().unwrap(),
+        );
+        assert!(
+            (x - y).abs() <= 1e-6 * x.abs().max(1e-3),
+            "{k}: plate {x}, stl {y}"
+        );
+    }
+    assert_eq!(b["manifest"]["spec"]["surface"]["path"], "plate.stl");
+    for (body, needle) in [
+        (
+            r#"{"kind":"pulloff","surface":{"type":"stl","path":"plate.stl","units":"mm"}}"#,
+            "surface: applies to `plates` only",
+        ),
+        (
+            r#"{"kind":"pulloff","geometry":"plates","layer_mm":0.5,"surface":{"type":"stl","path":"plate.stl","units":"mm"}}"#,
+            "layer_mm: must be at least one particle diameter",
+        ),
+    ] {
+        let spec = write_spec("plates_bad.json", body);
+        let out = remora()
+            .args(["simulate", spec.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{body}: {err}");
+        assert!(
+            err.contains(needle) && err.lines().count() == 1,
+            "{body}: {err}"
+        );
+    }
+}

@@ -12,57 +12,11 @@ use super::super::world::RunControl;
 use super::limits::PlannedWork;
 use super::paste::Paste;
 use super::protocol::lowest_z;
-use super::surface::{read_surface, stl_value, surface_schema, PlacedStl, StlSurface};
+use super::surface::PlacedStl;
+pub use super::surface::PlateSurface;
 use super::turn_test::{turn_test_spec, TurnSetup};
 use super::{positive, ScenarioError, SimResult};
-use serde::{Deserialize, Serialize};
 use std::sync::Arc;
-
-/// The drip test's substrate: the `plate_mm` plate (`"plate"`, the default)
-/// or a user's STL (`{"type": "stl", "path": ..., "units": "mm"}`, see
-/// [`super::surface`]; `plate_mm` is then unused, the paste covers the mesh's
-/// footprint).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(try_from = "serde_json::Value", into = "serde_json::Value")]
-pub enum PlateSurface {
-    #[default]
-    Plate,
-    Stl(StlSurface),
-}
-
-impl PlateSurface {
-    pub fn is_plate(&self) -> bool {
-        *self == PlateSurface::Plate
-    }
-}
-
-impl TryFrom<serde_json::Value> for PlateSurface {
-    type Error = String;
-    fn try_from(v: serde_json::Value) -> Result<Self, String> {
-        Ok(match read_surface(v, &["plate"])? {
-            Ok(stl) => PlateSurface::Stl(stl),
-            Err(_) => PlateSurface::Plate,
-        })
-    }
-}
-
-impl From<PlateSurface> for serde_json::Value {
-    fn from(s: PlateSurface) -> Self {
-        match s {
-            PlateSurface::Plate => "plate".into(),
-            PlateSurface::Stl(stl) => stl_value(&stl),
-        }
-    }
-}
-
-impl schemars::JsonSchema for PlateSurface {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "PlateSurface".into()
-    }
-    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
-        surface_schema(&["plate"])
-    }
-}
 
 turn_test_spec! {
     pub struct DripDroopSpec {

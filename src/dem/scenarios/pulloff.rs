@@ -16,12 +16,14 @@ use super::super::world::{
 use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
 use super::protocol::{settle_at_rest, AtRest};
+use super::surface::{PlacedStl, PlateSurface};
 use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
 };
 use crate::dem::contact::ContactModelSpec;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
@@ -68,6 +70,11 @@ pub struct PulloffSpec {
     pub series_points: usize,
     /// `plates`: plate size (mm), both plates.
     pub plate_mm: [f64; 2],
+    /// `plates`: the lower plate, `"plate"` (the default, `plate_mm` of
+    /// `substrate`) or a user's STL (`{"type": "stl", "path": ..., "units":
+    /// "mm"}`); the upper plate is then flat and covers the mesh's footprint.
+    #[serde(skip_serializing_if = "PlateSurface::is_plate")]
+    pub surface: PlateSurface,
     /// `plates`: paste between the plates (g); default by fidelity: paper 2, quick 0.6.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub paste_mass_g: Option<f64>,
@@ -102,6 +109,7 @@ impl Default for PulloffSpec {
             fidelity: Fidelity::Quick,
             series_points: 2000,
             plate_mm: [20.0, 20.0],
+            surface: PlateSurface::Plate,
             paste_mass_g: None,
             layer_mm: None,
             press_speed_m_s: 0.02,
@@ -151,18 +159,35 @@ impl PulloffSpec {
                 "applies to `plates` only (the sphere tests use one radius)",
             ));
         }
+        if self.geometry != PulloffGeometry::Plates && !self.surface.is_plate() {
+            return Err(ScenarioError::field(
+                "surface",
+                "applies to `plates` only (the sphere tests meet a plane)",
+            ));
+        }
         if self.geometry == PulloffGeometry::Plates {
             positive("plate_mm[0]", self.plate_mm[0])?;
             positive("plate_mm[1]", self.plate_mm[1])?;
+            let crest = match self.stl() {
+                Some(p) => p?.top,
+                None => 0.0,
+            };
             positive("press_speed_m_s", self.press_speed_m_s)?;
             positive("pull_mm", self.pull_mm)?;
             positive("settle_s", self.settle_s)?;
             if let Some(l) = self.layer_mm {
                 positive("layer_mm", l)?;
-                if l < 2.0 * self.particle_radius_mm {
+                if l < 2.0 * self.particle_radius_mm + 1e3 * crest {
                     return Err(ScenarioError::field(
                         "layer_mm",
-                        "must be at least one particle diameter",
+                        if crest > 0.0 {
+                            format!(
+                                "must be at least one particle diameter above the surface's highest point ({:.3} mm)",
+                                1e3 * crest
+                            )
+                        } else {
+                            "must be at least one particle diameter".into()
+                        },
                     ));
                 }
             }
@@ -192,8 +217,9 @@ impl PulloffSpec {
     pub(crate) fn planned_work(&self) -> Result<PlannedWork, ScenarioError> {
         if self.geometry == PulloffGeometry::Plates {
             let pst = self.paste()?;
-            let half = [0.45e-3 * self.plate_mm[0], 0.45e-3 * self.plate_mm[1]];
-            let top0 = pst.column_top(half, 0.05 * pst.radius, &self.fill) + 2.0 * pst.radius;
+            let ([hx, hy], crest) = self.plates_substrate()?;
+            let top0 = pst.column_top([0.9 * hx, 0.9 * hy], crest + 0.05 * pst.radius, &self.fill)
+                + 2.0 * pst.radius;
             let layer = self.layer_mm.map_or(0.0, |l| l * 1e-3);
             let phases = vec![
                 Phase::new("settle_s", self.settle_s),
@@ -245,6 +271,25 @@ impl PulloffSpec {
             } else {
                 2.0
             })
+    }
+
+    /// `plates`: the user's STL placed, when the lower plate is one.
+    fn stl(&self) -> Option<Result<Arc<PlacedStl>, ScenarioError>> {
+        match &self.surface {
+            PlateSurface::Stl(stl) => {
+                Some(stl.place(1e-3 * self.particle_radius_mm * (1.0 + self.radius_spread)))
+            }
+            PlateSurface::Plate => None,
+        }
+    }
+
+    /// `plates`: the lower plate's half extents (m) and its highest point
+    /// (m): the flat plate's, or the STL's footprint and crest.
+    fn plates_substrate(&self) -> Result<([f64; 2], f64), ScenarioError> {
+        Ok(match self.stl().transpose()? {
+            Some(p) => (p.half, p.top),
+            None => ([0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]], 0.0),
+        })
     }
 
     pub(crate) fn paste(&self) -> Result<Paste, ScenarioError> {
@@ -437,11 +482,12 @@ impl PulloffSpec {
     /// (`upper_mass_fraction`) tells adhesive from cohesive failure.
     fn run_plates(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
         let pst = self.paste()?;
-        let (hx, hy) = (0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]);
-        // poured over the middle 90 % of the plate
+        let ([hx, hy], crest) = self.plates_substrate()?;
+        let stl = self.stl().transpose()?;
+        // poured over the middle 90 % of the plate, above its highest point
         let (particles, col_top) = pst.column(
             [0.9 * hx, 0.9 * hy],
-            0.05 * pst.radius,
+            crest + 0.05 * pst.radius,
             self.seed,
             &self.fill,
         )?;
@@ -465,7 +511,11 @@ impl PulloffSpec {
             )
         };
         let top0 = col_top + 2.0 * r;
-        let walls = [plate(0.0, 1.0), plate(top0, -1.0)];
+        let lower = match &stl {
+            Some(p) => Wall::mesh(&p.mesh, &self.substrate),
+            None => plate(0.0, 1.0),
+        };
+        let walls = [lower, plate(top0, -1.0)];
         let config = super::paste::settling_config(&ts, r, self.damping_integration);
         let dt = ts.dt_s;
         let upper_z = move |s: &Simulation| {
@@ -516,7 +566,11 @@ impl PulloffSpec {
             .zip(&sim.state.particles.radius)
             .map(|(p, rr)| p.z + rr)
             .fold(0.0, f64::max);
-        let layer = self.layer_mm.map(|l| l * 1e-3).unwrap_or(0.85 * top);
+        // by default 85 % of the paste's height over the substrate's highest point
+        let layer = self
+            .layer_mm
+            .map(|l| l * 1e-3)
+            .unwrap_or(crest + 0.85 * (top - crest));
         let mut lost = 0usize;
         // 2. press: the upper plate comes down to the layer height
         if outcome != RunOutcome::Cancelled {

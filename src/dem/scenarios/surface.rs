@@ -344,6 +344,52 @@ impl PlacedStl {
     }
 }
 
+/// A flat-plate substrate or a user's STL in its place (the drip test's plate,
+/// the lower plate of the plates pull-off): `"plate"` (the default, the
+/// scenario's `plate_mm`) or `{"type": "stl", "path": ..., "units": "mm"}`
+/// (`plate_mm` is then unused: the paste covers the mesh's footprint).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(try_from = "serde_json::Value", into = "serde_json::Value")]
+pub enum PlateSurface {
+    #[default]
+    Plate,
+    Stl(StlSurface),
+}
+
+impl PlateSurface {
+    pub fn is_plate(&self) -> bool {
+        *self == PlateSurface::Plate
+    }
+}
+
+impl TryFrom<serde_json::Value> for PlateSurface {
+    type Error = String;
+    fn try_from(v: serde_json::Value) -> Result<Self, String> {
+        Ok(match read_surface(v, &["plate"])? {
+            Ok(stl) => PlateSurface::Stl(stl),
+            Err(_) => PlateSurface::Plate,
+        })
+    }
+}
+
+impl From<PlateSurface> for serde_json::Value {
+    fn from(s: PlateSurface) -> Self {
+        match s {
+            PlateSurface::Plate => "plate".into(),
+            PlateSurface::Stl(stl) => stl_value(&stl),
+        }
+    }
+}
+
+impl schemars::JsonSchema for PlateSurface {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "PlateSurface".into()
+    }
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        surface_schema(&["plate"])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
