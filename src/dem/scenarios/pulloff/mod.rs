@@ -15,15 +15,16 @@ use super::super::world::{
 };
 use super::limits::{Phase, PlannedWork};
 use super::paste::{Fill, Paste};
-use super::protocol::{settle_at_rest, AtRest};
-use super::surface::{PlacedStl, PlateSurface};
+use super::surface::PlateSurface;
 use super::{
     finish, is_zero, positive, Fidelity, MaterialSetRef, ScenarioError, Series, SimResult,
 };
 use crate::dem::contact::ContactModelSpec;
 use serde::{Deserialize, Serialize};
+
+mod plates;
+use plates::PLATES_RELAX_S;
 use std::collections::BTreeMap;
-use std::sync::Arc;
 
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
@@ -273,25 +274,6 @@ impl PulloffSpec {
             })
     }
 
-    /// `plates`: the user's STL placed, when the lower plate is one.
-    fn stl(&self) -> Option<Result<Arc<PlacedStl>, ScenarioError>> {
-        match &self.surface {
-            PlateSurface::Stl(stl) => {
-                Some(stl.place(1e-3 * self.particle_radius_mm * (1.0 + self.radius_spread)))
-            }
-            PlateSurface::Plate => None,
-        }
-    }
-
-    /// `plates`: the lower plate's half extents (m) and its highest point
-    /// (m): the flat plate's, or the STL's footprint and crest.
-    fn plates_substrate(&self) -> Result<([f64; 2], f64), ScenarioError> {
-        Ok(match self.stl().transpose()? {
-            Some(p) => (p.half, p.top),
-            None => ([0.5e-3 * self.plate_mm[0], 0.5e-3 * self.plate_mm[1]], 0.0),
-        })
-    }
-
     pub(crate) fn paste(&self) -> Result<Paste, ScenarioError> {
         Paste::prepare(
             &self.material_set,
@@ -461,217 +443,4 @@ impl PulloffSpec {
 /// JKR break separation `brk` (m).
 fn retract_distance(preload: f64, brk: f64) -> f64 {
     preload + brk + 0.5 * brk.max(1e-6) + 1e-6
-}
-
-/// `plates`: how long the pressed layer relaxes before the pull (s).
-const PLATES_RELAX_S: f64 = 0.05;
-/// `plates`: the poured paste is settled once no particle moves faster than
-/// this (m/s) ...
-const PLATES_AT_REST_M_S: f64 = 5e-3;
-/// ... for this long (s) ...
-const PLATES_AT_REST_WINDOW_S: f64 = 0.02;
-/// ... sampled this often (s).
-const PLATES_SAMPLE_S: f64 = 0.001;
-
-impl PulloffSpec {
-    /// The plates test: paste poured on the lower plate settles, the upper plate
-    /// comes down and presses it to `layer_mm`, the layer relaxes, then the upper
-    /// plate is pulled up `pull_mm` at `speed_m_s`. The force the paste exerts on
-    /// the upper plate gives `peak_force_n` (largest tension), `tensile_strength_pa`
-    /// (over the plate area) and `work_of_separation_j`; where the paste ends up
-    /// (`upper_mass_fraction`) tells adhesive from cohesive failure.
-    fn run_plates(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
-        let pst = self.paste()?;
-        let ([hx, hy], crest) = self.plates_substrate()?;
-        let stl = self.stl().transpose()?;
-        // poured over the middle 90 % of the plate, above its highest point
-        let (particles, col_top) = pst.column(
-            [0.9 * hx, 0.9 * hy],
-            crest + 0.05 * pst.radius,
-            self.seed,
-            &self.fill,
-        )?;
-        let Paste {
-            set,
-            radius: r,
-            ts,
-            particle_mass: m_p,
-            count,
-            ..
-        } = pst;
-        let plate = |z: f64, nz: f64| {
-            Wall::fixed(
-                WallShape::Rectangle {
-                    center: [0.0, 0.0, z],
-                    normal: [0.0, 0.0, nz],
-                    u_axis: [1.0, 0.0, 0.0],
-                    half_extents: [hx, hy],
-                },
-                &self.substrate,
-            )
-        };
-        let top0 = col_top + 2.0 * r;
-        let lower = match &stl {
-            Some(p) => Wall::mesh(&p.mesh, &self.substrate),
-            None => plate(0.0, 1.0),
-        };
-        let walls = [lower, plate(top0, -1.0)];
-        let config = super::paste::settling_config(&ts, r, self.damping_integration);
-        let dt = ts.dt_s;
-        let upper_z = move |s: &Simulation| {
-            s.state.walls[1]
-                .pose()
-                .to_world(Vec3::new(0.0, 0.0, top0))
-                .z
-        };
-        // tension on the upper plate: the paste pulling it down
-        let tension = |s: &Simulation| -s.wall_reaction(1).z;
-        let fall_out = |s: &mut Simulation| {
-            s.remove_particles(|p, i| p.pos[i].z < -5.0 * r || !p.pos[i].is_finite())
-                .len()
-        };
-
-        // 1. settle under gravity (until at rest)
-        let rest = AtRest {
-            max_s: self.settle_s,
-            speed_m_s: PLATES_AT_REST_M_S,
-            window_s: PLATES_AT_REST_WINDOW_S,
-            min_s: 0.0,
-            sample_s: PLATES_SAMPLE_S,
-            window_at_most_half: false,
-        };
-        let settle = |sim: &mut Simulation, control: &mut RunControl| {
-            settle_at_rest(sim, &rest, control, |_| {})
-        };
-        let settled_spec = PulloffSpec {
-            paste_mass_g: Some(self.mass_g()),
-            ..self.clone()
-        };
-        let (mut sim, mut outcome) = super::settled_bed(
-            control,
-            "pulloff",
-            super::PLATES_BRANCH,
-            &settled_spec,
-            set,
-            config,
-            |set, config| Simulation::new(set, particles, &walls, config),
-            settle,
-        )?;
-        let settle_end = sim.state.time;
-        let top = sim
-            .state
-            .particles
-            .pos
-            .iter()
-            .zip(&sim.state.particles.radius)
-            .map(|(p, rr)| p.z + rr)
-            .fold(0.0, f64::max);
-        // by default 85 % of the paste's height over the substrate's highest point
-        let layer = self
-            .layer_mm
-            .map(|l| l * 1e-3)
-            .unwrap_or(crest + 0.85 * (top - crest));
-        let mut lost = 0usize;
-        // 2. press: the upper plate comes down to the layer height
-        if outcome != RunOutcome::Cancelled {
-            let v = self.press_speed_m_s;
-            sim.state.walls[1].set_velocity(Vec3::new(0.0, 0.0, -v));
-            let steps = ((upper_z(&sim) - layer) / v / dt).ceil().max(0.0) as u64;
-            outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
-            sim.state.walls[1].set_velocity(Vec3::ZERO);
-            lost += fall_out(&mut sim);
-        }
-        let press_force = tension(&sim).min(0.0).abs();
-        // 3. relax at the pressed gap
-        if outcome != RunOutcome::Cancelled {
-            let steps = (PLATES_RELAX_S / dt).ceil() as u64;
-            outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
-        }
-        let z_pressed = upper_z(&sim);
-        // 4. pull
-        let mut f_series = Series::default();
-        let mut s_series = Series::default();
-        let mut peak = 0.0f64;
-        let mut disp_at_peak = 0.0;
-        let mut work = 0.0;
-        let v = self.speed_m_s;
-        // heights before the pull, by particle id (slots are reordered)
-        let ids = sim
-            .state
-            .particles
-            .id
-            .iter()
-            .map(|&k| k as usize + 1)
-            .max()
-            .unwrap_or(0);
-        let mut z_before = vec![f64::NAN; ids];
-        for (k, p) in sim.state.particles.id.iter().zip(&sim.state.particles.pos) {
-            z_before[*k as usize] = p.z;
-        }
-        if outcome != RunOutcome::Cancelled {
-            sim.state.walls[1].set_velocity(Vec3::new(0.0, 0.0, v));
-            let steps = (self.pull_mm * 1e-3 / v / dt).ceil() as u64;
-            let keep = (steps / self.series_points as u64).max(1);
-            let mut k = 0u64;
-            outcome = sim.run(steps, 1, control, |s| {
-                k += 1;
-                let f = tension(s);
-                let d = upper_z(s) - z_pressed;
-                work += f.max(0.0) * v * dt;
-                if f > peak {
-                    peak = f;
-                    disp_at_peak = d;
-                }
-                if k.is_multiple_of(keep) {
-                    f_series.push(s.state.time, f);
-                    s_series.push(s.state.time, d);
-                }
-                Flow::Continue
-            });
-            sim.state.walls[1].set_velocity(Vec3::ZERO);
-        }
-        lost += fall_out(&mut sim);
-        // paste that went up with the upper plate (more than half the pull)
-        let lift = upper_z(&sim) - z_pressed;
-        let upper = sim
-            .state
-            .particles
-            .id
-            .iter()
-            .zip(&sim.state.particles.pos)
-            .filter(|(k, p)| p.z - z_before[**k as usize] > 0.5 * lift)
-            .count();
-        let final_tension = tension(&sim);
-        // apart: the upper plate carries only the paste hanging from it
-        let hanging = upper as f64 * m_p * 9.81;
-        let separated = (final_tension - hanging).abs() <= 0.1 * hanging + 1e-3 * peak.max(1e-12);
-        let area = 4.0 * hx * hy;
-        let mut scalars = BTreeMap::new();
-        scalars.insert("peak_force_n".into(), peak);
-        scalars.insert("tensile_strength_pa".into(), peak / area);
-        scalars.insert("work_of_separation_j".into(), work);
-        scalars.insert("displacement_at_peak_m".into(), disp_at_peak);
-        scalars.insert("layer_m".into(), z_pressed);
-        scalars.insert("press_force_n".into(), press_force);
-        scalars.insert("final_force_n".into(), final_tension);
-        scalars.insert("hanging_weight_n".into(), hanging);
-        scalars.insert("separated".into(), if separated { 1.0 } else { 0.0 });
-        scalars.insert("particles".into(), count as f64);
-        scalars.insert("lost_particles".into(), lost as f64);
-        let left = sim.state.particles.len().max(1) as f64;
-        scalars.insert("upper_mass_fraction".into(), upper as f64 / left);
-        scalars.insert("paste_mass_g".into(), m_p * count as f64 * 1e3);
-        scalars.insert("settle_end_s".into(), settle_end);
-        let mut series = BTreeMap::new();
-        series.insert("force_n".into(), f_series);
-        series.insert("separation_m".into(), s_series);
-        let spec = PulloffSpec {
-            paste_mass_g: Some(self.mass_g()),
-            layer_mm: Some(z_pressed * 1e3),
-            ..self.clone()
-        };
-        Ok(finish(
-            control, "pulloff", &spec, self.seed, &ts, &sim, outcome, scalars, series,
-        ))
-    }
 }
