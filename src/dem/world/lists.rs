@@ -3,6 +3,7 @@
 //! every contact history carried over to its new index.
 
 use super::*;
+use crate::dem::particles::ParticleInit;
 
 impl Simulation {
     /// Rebuilds the neighbour list (reordering slots by cell if configured) and
@@ -47,12 +48,18 @@ impl Simulation {
             .pair_hist
             .resize(self.state.nl.len(), ContactHistory::default());
         let old = &s.old_nl;
-        if !s.hist.is_empty() && old.row_start.len() == n_old + 1 {
+        // slots at or past the old list's count are particles added since
+        // (no history); the others are the slots the old list was built on
+        let n_listed = old.row_start.len().saturating_sub(1) as u32;
+        if !s.hist.is_empty() && n_listed as usize <= n_old {
             for k in 0..self.state.nl.len() {
                 let (oi, oj) = (
                     s.perm[self.state.nl.pair_i[k] as usize],
                     s.perm[self.state.nl.pair_j[k] as usize],
                 );
+                if oi >= n_listed || oj >= n_listed {
+                    continue;
+                }
                 let (a, b, swapped) = if oi < oj {
                     (oi, oj, false)
                 } else {
@@ -106,8 +113,8 @@ impl Simulation {
                     continue;
                 }
                 let mut h = WallHist::default();
-                if have_old {
-                    let o = s.perm[i] as usize;
+                let o = s.perm[i] as usize;
+                if have_old && o + 1 < s.wc_start.len() {
                     let (a, b) = (s.wc_start[o] as usize, s.wc_start[o + 1] as usize);
                     if let Some(k) = s.wc_wall[a..b].iter().position(|&x| x as usize == w) {
                         h = s.wc_hist[a + k];
@@ -162,6 +169,59 @@ impl Simulation {
                         .iter()
                         .any(|&c| (now.to_world(old.to_body(c)) - c).norm2() > lim)
             })
+    }
+
+    /// Adds particles (a factory's batch) and rebuilds the lists; the
+    /// contacts already there keep their history. New materials and a larger
+    /// radius than any before extend the coefficient tables and the reach.
+    pub fn add_particles(
+        &mut self,
+        new: impl IntoIterator<Item = ParticleInit>,
+    ) -> Result<usize, SimError> {
+        let before = self.state.particles.len();
+        let rmax = self
+            .state
+            .particles
+            .radius
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max);
+        let new: Vec<ParticleInit> = new.into_iter().collect();
+        // all checked before any is added: a refused batch changes nothing
+        for (k, p) in new.iter().enumerate() {
+            let at = format!("particles[{}]", before + k);
+            if !(p.pos.is_finite() && p.radius.is_finite() && p.radius > 0.0) {
+                return Err(SimError::Invalid(FieldError::new(
+                    at,
+                    "position and radius must be finite, radius > 0",
+                )));
+            }
+            if p.material as usize >= self.n_mat {
+                return Err(SimError::Invalid(FieldError::new(
+                    format!("{at}.material"),
+                    "is not a material of the set",
+                )));
+            }
+        }
+        for p in new {
+            self.state.particles.push(p);
+        }
+        let added = self.state.particles.len() - before;
+        if added == 0 {
+            return Ok(0);
+        }
+        let p = &self.state.particles;
+        let unseen = p.material[before..]
+            .iter()
+            .any(|m| !p.material[..before].contains(m));
+        if unseen || p.radius[before..].iter().any(|&r| r > rmax) {
+            let (coeffs, wall_coeffs, reach) = Self::tables(&self.materials, &self.state)?;
+            (self.coeffs, self.wall_coeffs) = (coeffs, wall_coeffs);
+            self.reach = self.reach.max(reach);
+        }
+        self.rebuild_keeping(None);
+        self.state.counters.neighbor_builds += 1;
+        Ok(added)
     }
 
     /// Removes the particles for which `remove(particles, slot)` is true and

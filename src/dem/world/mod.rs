@@ -330,6 +330,29 @@ impl Simulation {
     /// The model around a state: the coefficient tables of the materials in
     /// use and the reach of the farthest-reaching contact law.
     fn assemble(materials: MaterialSet, config: SimConfig, state: State) -> Result<Self, SimError> {
+        let (coeffs, wall_coeffs, reach) = Self::tables(&materials, &state)?;
+        Ok(Simulation {
+            state,
+            n_mat: materials.materials.len(),
+            materials,
+            config,
+            coeffs,
+            wall_coeffs,
+            reach,
+            acc: Vec::new(),
+            tasks: 1,
+            scratch: Scratch::default(),
+        })
+    }
+
+    /// The coefficient tables of the materials the state's particles use,
+    /// with each other and with its walls, and the reach of the
+    /// farthest-reaching contact law at the largest radius.
+    #[allow(clippy::type_complexity)]
+    fn tables(
+        materials: &MaterialSet,
+        state: &State,
+    ) -> Result<(Vec<Option<PairCoeffs>>, Vec<Vec<Option<PairCoeffs>>>, f64), SimError> {
         let n_mat = materials.materials.len();
         let used: Vec<bool> = (0..n_mat)
             .map(|m| state.particles.material.iter().any(|&k| k as usize == m))
@@ -360,18 +383,7 @@ impl Simulation {
             .flatten()
             .map(|c| c.max_break_separation(rmax.max(1e-12)))
             .fold(0.0, f64::max);
-        Ok(Simulation {
-            state,
-            materials,
-            config,
-            n_mat,
-            coeffs,
-            wall_coeffs,
-            reach,
-            acc: Vec::new(),
-            tasks: 1,
-            scratch: Scratch::default(),
-        })
+        Ok((coeffs, wall_coeffs, reach))
     }
 
     /// The contact families in use (any material pair of the particles, with

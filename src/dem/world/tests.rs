@@ -229,3 +229,72 @@ fn a_damaged_state_is_refused_before_it_is_stepped() {
         .unwrap();
     assert!(e.to_string().contains("do not match"), "{e}");
 }
+
+/// Every pair contact's history by the pair's particle ids.
+fn histories(sim: &Simulation) -> std::collections::BTreeMap<(u32, u32), String> {
+    let st = &sim.state;
+    (0..st.nl.len())
+        .filter(|&k| st.pair_hist[k].touching)
+        .map(|k| {
+            let (i, j) = (st.nl.pair_i[k] as usize, st.nl.pair_j[k] as usize);
+            let (a, b) = (st.particles.id[i], st.particles.id[j]);
+            let h = if a < b {
+                st.pair_hist[k]
+            } else {
+                st.pair_hist[k].swapped()
+            };
+            ((a.min(b), a.max(b)), format!("{h:?}"))
+        })
+        .collect()
+}
+
+#[test]
+fn particles_added_mid_run_leave_the_contacts_history_and_fall_in() {
+    with_threads(1, || {
+        let mut sim = bed(table1());
+        advance(&mut sim, 0, 200);
+        let before = histories(&sim);
+        assert!(before.len() > 50, "a bed with contacts: {}", before.len());
+        let n = sim.state.particles.len();
+        let idx = sim.materials.material_index(PASTE).unwrap() as u16;
+        let rho = sim.materials.material(PASTE).unwrap().density_kg_m3;
+        // two new particles high in the tube, one larger than any before
+        let added = sim
+            .add_particles([
+                ParticleInit::at(Vec3::new(0.0, 0.0, 18.0 * R), R, rho, idx),
+                ParticleInit::at(Vec3::new(4.0 * R, 0.0, 18.0 * R), 1.5 * R, rho, idx),
+            ])
+            .unwrap();
+        assert_eq!((added, sim.state.particles.len()), (2, n + 2));
+        assert_eq!(
+            histories(&sim),
+            before,
+            "the bed's contacts keep their history"
+        );
+        let newest = *sim.state.particles.id.iter().max().unwrap();
+        let new_ids = [newest - 1, newest];
+        let z = |s: &Simulation| {
+            s.state
+                .particles
+                .id
+                .iter()
+                .zip(&s.state.particles.pos)
+                .filter(|(k, _)| new_ids.contains(k))
+                .map(|(_, p)| p.z)
+                .sum::<f64>()
+        };
+        let z0 = z(&sim);
+        for _ in 0..300 {
+            sim.step();
+        }
+        assert!(z(&sim) < z0, "the new particles fall");
+        assert!(sim.state.particles.pos.iter().all(|p| p.is_finite()));
+        // a material outside the set is refused, naming the particle
+        let e = sim
+            .add_particles([ParticleInit::at(Vec3::ZERO, R, rho, 99)])
+            .unwrap_err();
+        assert!(e.to_string().contains("material"), "{e}");
+        assert_eq!(sim.state.particles.len(), n + 2, "nothing added");
+    })
+    .unwrap();
+}
