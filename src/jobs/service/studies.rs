@@ -1,0 +1,306 @@
+//! Reading and controlling studies and jobs: a study's status and view, the
+//! listings, cancel, purge, retry and recovery after a restart.
+
+use super::{parse_json, Result, Service, ServiceError};
+use crate::status::Status;
+use crate::store::{self, JobRow, StudyRow};
+use crate::study::StudySpec;
+use serde::Serialize;
+use serde_json::Value;
+use std::collections::BTreeMap;
+
+/// A design point as the API shows it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunOut {
+    pub id: String,
+    pub std_order: i64,
+    pub run_order: i64,
+    pub block: i64,
+    pub factors: BTreeMap<String, f64>,
+    pub status: Status,
+    pub progress: f64,
+    pub attempts: i64,
+    pub error: Option<String>,
+    pub job_id: String,
+    /// The placement seed the run's scenario ran with (each run draws its
+    /// own unless the study sets `design.replicate_seeds: false`).
+    pub seed: Option<u64>,
+    /// The scalars of the result (null until it succeeded).
+    pub results: Option<BTreeMap<String, f64>>,
+}
+
+/// A study with its status.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyOut {
+    pub id: String,
+    pub name: String,
+    pub status: Status,
+    pub progress: f64,
+    pub created_ms: i64,
+    pub counts: BTreeMap<String, usize>,
+    pub responses: Vec<String>,
+    pub confirmation_job_id: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub runs: Option<Vec<RunOut>>,
+}
+
+/// Status of a study from its runs' states.
+pub fn study_status(cancelled: bool, states: &[Status]) -> Status {
+    let n = |s: Status| states.iter().filter(|&&x| x == s).count();
+    let (q, r, ok, f, c) = (
+        n(Status::Queued),
+        n(Status::Running),
+        n(Status::Succeeded),
+        n(Status::Failed),
+        n(Status::Cancelled),
+    );
+    // a study whose every run succeeded stays succeeded: cancelling it after
+    // the fact must not lock its results away
+    if states.is_empty() || ok == states.len() {
+        Status::Succeeded
+    } else if cancelled || (c > 0 && q + r == 0 && f == 0) {
+        Status::Cancelled
+    } else if q + r == 0 && f > 0 {
+        Status::Failed
+    } else if r == 0 && ok + f + c == 0 {
+        Status::Queued
+    } else {
+        Status::Running
+    }
+}
+
+impl Service {
+    fn view(&self, row: &StudyRow, runs: &[store::RunView], with_runs: bool) -> Result<StudyOut> {
+        let spec: StudySpec = parse_json(&row.spec)?;
+        let states: Vec<Status> = runs.iter().map(|r| r.state).collect();
+        let mut counts = BTreeMap::new();
+        for s in Status::ALL {
+            counts.insert(s.to_string(), states.iter().filter(|&&x| x == s).count());
+        }
+        let progress = if runs.is_empty() {
+            1.0
+        } else {
+            runs.iter()
+                .map(|r| {
+                    if r.state == Status::Succeeded {
+                        1.0
+                    } else {
+                        r.progress
+                    }
+                })
+                .sum::<f64>()
+                / runs.len() as f64
+        };
+        let runs_out = if with_runs {
+            let mut v = Vec::with_capacity(runs.len());
+            for r in runs {
+                v.push(RunOut {
+                    id: r.id.clone(),
+                    std_order: r.std_order,
+                    run_order: r.run_order,
+                    block: r.block,
+                    factors: parse_json(&r.factors)?,
+                    status: r.state,
+                    progress: if r.state == Status::Succeeded {
+                        1.0
+                    } else {
+                        r.progress
+                    },
+                    attempts: r.attempts,
+                    error: r.error.clone(),
+                    job_id: r.job_id.clone(),
+                    seed: r.seed.and_then(|v| u64::try_from(v).ok()),
+                    results: match &r.scalars {
+                        Some(s) => Some(parse_json(s)?),
+                        None => None,
+                    },
+                });
+            }
+            Some(v)
+        } else {
+            None
+        };
+        Ok(StudyOut {
+            id: row.id.clone(),
+            name: row.name.clone(),
+            status: study_status(row.cancelled, &states),
+            progress,
+            created_ms: row.created_ms,
+            counts,
+            responses: spec.responses,
+            confirmation_job_id: row.confirmation_job_id.clone(),
+            runs: runs_out,
+        })
+    }
+
+    /// The study as it was posted (defaults filled in).
+    pub async fn study_spec(&self, id: &str) -> Result<StudySpec> {
+        parse_json(&self.study_row(id).await?.spec)
+    }
+
+    pub async fn get_study(&self, id: &str) -> Result<StudyOut> {
+        let row = self.study_row(id).await?;
+        let runs = self.store.study_runs(id).await?;
+        self.view(&row, &runs, true)
+    }
+
+    pub async fn list_studies(&self, limit: i64, offset: i64) -> Result<(Vec<StudyOut>, i64)> {
+        let (rows, total) = self.store.list_studies(limit, offset).await?;
+        let mut out = Vec::with_capacity(rows.len());
+        for r in rows {
+            let runs = self.store.study_runs(&r.id).await?;
+            out.push(self.view(&r, &runs, false)?);
+        }
+        Ok((out, total))
+    }
+
+    /// Studies, newest first, filtered by status and by a case-insensitive
+    /// part of the name; returns the page and the number that matched.
+    pub async fn find_studies(
+        &self,
+        limit: i64,
+        offset: i64,
+        status: Option<Status>,
+        name: Option<&str>,
+    ) -> Result<(Vec<StudyOut>, i64)> {
+        if status.is_none() && name.is_none() {
+            return self.list_studies(limit, offset).await;
+        }
+        // the status comes from the runs' states: filter after assembling
+        let (rows, _) = self.store.list_studies(i64::MAX, 0).await?;
+        let needle = name.map(str::to_lowercase);
+        let mut all = Vec::new();
+        for r in rows {
+            if needle
+                .as_deref()
+                .is_some_and(|n| !r.name.to_lowercase().contains(n))
+            {
+                continue;
+            }
+            let runs = self.store.study_runs(&r.id).await?;
+            let v = self.view(&r, &runs, false)?;
+            if status.is_none_or(|s| v.status == s) {
+                all.push(v);
+            }
+        }
+        let total = all.len() as i64;
+        let page = all
+            .into_iter()
+            .skip(offset.max(0) as usize)
+            .take(limit.max(0) as usize)
+            .collect();
+        Ok((page, total))
+    }
+
+    pub async fn get_job(&self, id: &str) -> Result<JobRow> {
+        self.store
+            .get_job(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("job {id}")))
+    }
+
+    pub async fn job_result(&self, id: &str) -> Result<Value> {
+        let job = self.get_job(id).await?;
+        match self.store.job_result(id).await? {
+            Some(r) => parse_json(&r),
+            None => Err(ServiceError::Conflict(format!(
+                "job {id} has no result (status {})",
+                job.state
+            ))),
+        }
+    }
+
+    pub async fn cancel_job(&self, id: &str) -> Result<JobRow> {
+        if self.store.cancel_job(id).await?.is_none() {
+            return Err(ServiceError::NotFound(format!("job {id}")));
+        }
+        self.queue.signal_cancel(&[id.to_string()]);
+        let job = self.get_job(id).await?;
+        self.queue.changed(job.study_id.as_deref());
+        Ok(job)
+    }
+
+    /// Marks the study cancelled and stops its unfinished jobs.
+    async fn stop_study(&self, id: &str) -> Result<()> {
+        let ids = self
+            .store
+            .cancel_study(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
+        self.queue.signal_cancel(&ids);
+        self.queue.changed(Some(id));
+        Ok(())
+    }
+
+    pub async fn cancel_study(&self, id: &str) -> Result<StudyOut> {
+        self.stop_study(id).await?;
+        let row = self.study_row(id).await?;
+        let runs = self.store.study_runs(id).await?;
+        self.view(&row, &runs, false)
+    }
+
+    /// Deletes a study and everything it ran; its running jobs stop first.
+    pub async fn purge_study(&self, id: &str) -> Result<()> {
+        self.stop_study(id).await?;
+        self.store.purge_study(id).await?;
+        self.optima
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(id);
+        Ok(())
+    }
+
+    /// Re-queues a failed job with fresh attempts (409 unless it failed).
+    pub async fn retry_job(&self, id: &str) -> Result<JobRow> {
+        match self.store.retry_job(id).await? {
+            Some(row) => {
+                self.queue.notify.notify_waiters();
+                self.queue.changed(row.study_id.as_deref());
+                Ok(row)
+            }
+            None => {
+                let job = self.get_job(id).await?;
+                Err(ServiceError::Conflict(format!(
+                    "job {id} is {}: only a failed job can be retried",
+                    job.state
+                )))
+            }
+        }
+    }
+
+    /// Re-queues a study's failed runs and its failed confirmation run with
+    /// fresh attempts (409 when none failed; cancelled runs stay cancelled).
+    pub async fn retry_study(&self, id: &str) -> Result<StudyOut> {
+        let n = self
+            .store
+            .requeue_study(id, false)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("study {id}")))?;
+        if n == 0 {
+            return Err(ServiceError::Conflict(format!(
+                "study {id} has no failed run to retry"
+            )));
+        }
+        self.queue.notify.notify_waiters();
+        self.queue.changed(Some(id));
+        self.get_study(id).await
+    }
+
+    /// Start-up recovery: queues the confirmation run of every study whose
+    /// last design point ended while no process could queue it (a crash
+    /// between the last result and the confirmation). Returns how many.
+    pub async fn recover(&self) -> Result<usize> {
+        let (rows, _) = self.store.list_studies(i64::MAX, 0).await?;
+        let mut n = 0;
+        for r in rows
+            .iter()
+            .filter(|r| r.confirmation_job_id.is_none() && !r.cancelled)
+        {
+            self.maybe_confirm(&r.id).await?;
+            if self.study_row(&r.id).await?.confirmation_job_id.is_some() {
+                n += 1;
+            }
+        }
+        Ok(n)
+    }
+}
