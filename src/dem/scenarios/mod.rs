@@ -5,11 +5,13 @@
 pub mod bed;
 pub mod bulk_density;
 pub mod drip_droop;
+mod error;
 pub mod factory;
 pub mod limits;
 mod paste;
 pub mod protocol;
 pub mod pulloff;
+mod result;
 pub mod rib_drop;
 pub mod surface;
 mod turn_test;
@@ -19,12 +21,16 @@ use super::materials::MaterialSet;
 use super::world::{RunControl, SimError, Simulation};
 use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 
 pub use bed::{BedSpec, BedStats};
 pub use bulk_density::BulkDensitySpec;
 pub use drip_droop::DripDroopSpec;
+use error::join_error_path;
+pub(crate) use error::{is_zero, positive};
+pub use error::{json_error, ScenarioError};
 pub use pulloff::{PulloffGeometry, PulloffSpec};
+pub(crate) use result::finish;
+pub use result::{conventions, Manifest, Map, PairModel, Performance, Series, SimResult};
 pub use rib_drop::{RibDropSpec, TapeSurface};
 
 /// A scenario spec; `kind` selects the variant.
@@ -400,34 +406,6 @@ pub(crate) fn settled_bed(
     Ok((sim, outcome))
 }
 
-/// The field path of an error raised at `path` whose message starts with a
-/// path of its own (a family's `TryFrom` names its parameter:
-/// `tangential.relaxation_time_s: must be ...`): one path, the shared segment
-/// once (`contact_model.tangential` + `tangential.relaxation_time_s` is
-/// `contact_model.tangential.relaxation_time_s`).
-fn join_error_path(path: &str, message: &str) -> (String, String) {
-    let is_path = |q: &str| {
-        !q.is_empty()
-            && q.chars()
-                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '[' | ']'))
-    };
-    match message.split_once(": ") {
-        Some((q, reason)) if is_path(q) => {
-            let last = path.rsplit('.').next().unwrap_or("");
-            let first = q.split(['.', '[']).next().unwrap_or("");
-            let joined = if path.is_empty() {
-                q.to_string()
-            } else if last == first {
-                format!("{path}{}", &q[first.len()..])
-            } else {
-                format!("{path}.{q}")
-            };
-            (joined, reason.to_string())
-        }
-        _ => (path.to_string(), message.to_string()),
-    }
-}
-
 /// A material set named (built in) or given inline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
@@ -475,362 +453,5 @@ pub enum Fidelity {
     Paper,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum ScenarioError {
-    /// Malformed JSON or an unknown/mistyped field (serde's message names it).
-    #[error("spec: {0}")]
-    Parse(String),
-    /// A value out of range or inconsistent, with its path.
-    #[error("{0}")]
-    Invalid(FieldError),
-    #[error(transparent)]
-    Sim(#[from] SimError),
-}
-
-/// For `skip_serializing_if`: a key left at 0 is not written.
-pub(crate) fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
-
-/// `Ok` for a finite number > 0, else an error naming `field`.
-pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ScenarioError::field(
-            field,
-            format!("must be a finite number > 0 (got {v})"),
-        ))
-    }
-}
-
-impl ScenarioError {
-    /// `field: reason`, unless the reason already names the field (or a
-    /// field under it: `ribs.strip_depth_mm: ...`), whose path is then kept.
-    pub fn field(field: &str, reason: impl std::fmt::Display) -> Self {
-        let reason = reason.to_string();
-        if let Some(rest) = reason.strip_prefix(field) {
-            if let Some(r) = rest.strip_prefix(':') {
-                return ScenarioError::Invalid(FieldError::new(field, r.trim_start()));
-            }
-            if rest.starts_with('.') {
-                let e = FieldError::from_text(&reason);
-                if e.path.starts_with(field) {
-                    return ScenarioError::Invalid(e);
-                }
-            }
-        }
-        ScenarioError::Invalid(FieldError::new(field, reason))
-    }
-
-    /// The path and reason of a value error (none for a parse error, whose
-    /// text is serde's).
-    pub fn field_error(&self) -> Option<&FieldError> {
-        match self {
-            ScenarioError::Invalid(e) | ScenarioError::Sim(SimError::Invalid(e)) => Some(e),
-            _ => None,
-        }
-    }
-}
-
-/// serde_json's message, plus what stands where a syntax error was found
-/// (`NaN` is not JSON, nor a stray byte-order mark), so the user sees it.
-pub fn json_error(text: &str, e: &serde_json::Error) -> String {
-    let msg = e.to_string();
-    if !matches!(
-        e.classify(),
-        serde_json::error::Category::Syntax | serde_json::error::Category::Eof
-    ) || e.line() == 0
-    {
-        return msg;
-    }
-    let Some(line) = text.lines().nth(e.line() - 1) else {
-        return msg;
-    };
-    let at: String = line
-        .chars()
-        .skip(e.column().saturating_sub(1))
-        .take(12)
-        .collect();
-    let at = at.trim_end();
-    if at.is_empty() {
-        return msg;
-    }
-    let hint = if at.starts_with("NaN") || at.starts_with("Infinity") || at.starts_with("-Infinity")
-    {
-        " (not a JSON number: write a finite number)"
-    } else if at.starts_with('\u{feff}') {
-        " (a byte-order mark: save the file as UTF-8 without BOM)"
-    } else {
-        ""
-    };
-    format!("{msg}: found `{at}`{hint}")
-}
-
-/// A time series.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Series {
-    pub t_s: Vec<f64>,
-    pub values: Vec<f64>,
-}
-
-impl Series {
-    pub fn push(&mut self, t: f64, v: f64) {
-        self.t_s.push(t);
-        self.values.push(v);
-    }
-}
-
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Performance {
-    pub steps: u64,
-    pub particles: usize,
-    pub wall_s: f64,
-    pub particle_steps_per_s: f64,
-    pub time_step_s: f64,
-}
-
-/// What produced a result: enough to reproduce it and to know its conventions.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
-    pub engine_version: String,
-    pub seed: u64,
-    pub time_step_s: f64,
-    pub time_step_fraction: f64,
-    pub rayleigh_time_s: f64,
-    pub integrator: String,
-    pub conventions: BTreeMap<String, String>,
-    pub material_set: MaterialSet,
-    /// The contact sub-models in force for each material pair used.
-    pub contact_models: Vec<PairModel>,
-    pub gravity_m_s2: [f64; 3],
-    pub threads: usize,
-    pub neighbor_builds: u64,
-    pub wall_time_s: f64,
-    pub particle_steps_per_s: f64,
-    /// The spec as run (defaults filled in).
-    pub spec: serde_json::Value,
-    /// `completed`, `stopped` (protocol reached its end early) or `cancelled`.
-    pub outcome: String,
-    /// Set when the run continued a saved settled bed instead of settling its
-    /// own: the stage, kind, simulated time and engine of that bed.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub started_from: Option<String>,
-    /// Deprecated keys the spec was read with, and what to write instead.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub deprecations: Vec<String>,
-    /// Scenarios with a hold: whether it could stop early once at rest, and why.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub early_stop: Option<String>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PairModel {
-    pub materials: [String; 2],
-    pub model: ContactModelSpec,
-}
-
-/// A scalar field on a regular grid (cell centres), row-major in x.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Map {
-    pub nx: usize,
-    pub ny: usize,
-    pub x_mm: Vec<f64>,
-    pub y_mm: Vec<f64>,
-    /// `values[j * nx + i]` at (x_mm[i], y_mm[j]).
-    pub values: Vec<f64>,
-}
-
-/// The result of one scenario run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SimResult {
-    pub kind: String,
-    pub scalars: BTreeMap<String, f64>,
-    pub series: BTreeMap<String, Series>,
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub maps: BTreeMap<String, Map>,
-    pub manifest: Manifest,
-    pub performance: Performance,
-    /// The particles and walls at the end of the run, when the runner asked
-    /// for them (the job queue does; `remora simulate` leaves it out).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub final_state: Option<super::frame::Frame>,
-}
-
-/// The conventions every manifest states.
-pub fn conventions() -> BTreeMap<String, String> {
-    let mut c = BTreeMap::new();
-    c.insert(
-        "jkr_surface_energy".into(),
-        "gamma is EDEM's JKR surface energy (seed eq. 6): F = 4E*a^3/(3R*) - 4 sqrt(pi gamma E* a^3), \
-         work of adhesion 2 gamma, pull-off 3 pi gamma R*"
-            .into(),
-    );
-    c.insert(
-        "jkr_contact_radius".into(),
-        "exact root of delta = a^2/R* - 2 sqrt(pi gamma a/E*) (not sJKR)".into(),
-    );
-    c.insert(
-        "effective_modulus".into(),
-        "E* = 1/((1-nu1^2)/E1 + (1-nu2^2)/E2), E = 2G(1+nu); walls mixed the same way".into(),
-    );
-    c.insert(
-        "effective_shear_modulus".into(),
-        "G* = 1/((2-nu1)/G1 + (2-nu2)/G2)".into(),
-    );
-    c.insert(
-        "damping".into(),
-        "EDEM Hertz-Mindlin: beta = ln e/sqrt(ln^2 e + pi^2), c = 2 sqrt(5/6) |beta| sqrt(S m*), S_n = 2E*a, S_t = 8G*a".into(),
-    );
-    c.insert("units".into(), "SI inside the engine".into());
-    c.insert(
-        "time_step".into(),
-        "fraction x Rayleigh time pi R sqrt(rho/G)/(0.1631 nu + 0.8766)".into(),
-    );
-    c
-}
-
-/// Fills the manifest and performance of a finished simulation (and hands
-/// its last state to the run's snapshot hook).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn finish(
-    control: &mut RunControl,
-    kind: &str,
-    spec: &impl Serialize,
-    seed: u64,
-    ts: &super::timestep::TimeStep,
-    sim: &Simulation,
-    outcome: super::world::RunOutcome,
-    scalars: BTreeMap<String, f64>,
-    series: BTreeMap<String, Series>,
-) -> SimResult {
-    control.final_snapshot(sim);
-    let set = &sim.materials;
-    let mut models = Vec::new();
-    let used: Vec<u16> = {
-        let mut u: Vec<u16> = sim.state.particles.material.clone();
-        u.extend(sim.state.walls.iter().map(|w| w.material));
-        u.sort_unstable();
-        u.dedup();
-        u
-    };
-    for (k, &a) in used.iter().enumerate() {
-        for &b in &used[k..] {
-            let (na, nb) = (
-                &set.materials[a as usize].name,
-                &set.materials[b as usize].name,
-            );
-            if let Ok(p) = set.interaction(na, nb) {
-                models.push(PairModel {
-                    materials: [na.clone(), nb.clone()],
-                    model: p.model.unwrap_or(set.default_model),
-                });
-            }
-        }
-    }
-    // the conventions of the contact families in force
-    let mut conventions = conventions();
-    for m in &models {
-        for (family, name, text, _) in m.model.families() {
-            conventions.insert(format!("contact.{family}.{name}"), text.to_string());
-        }
-    }
-    let steps = sim.state.counters.steps;
-    let wall = sim.state.counters.wall_s;
-    let ps = sim.state.particles.len() as f64 * steps as f64 / wall.max(1e-12);
-    let g = sim.config.gravity;
-    SimResult {
-        kind: kind.to_string(),
-        scalars,
-        series,
-        maps: BTreeMap::new(),
-        manifest: Manifest {
-            engine_version: super::ENGINE_VERSION.to_string(),
-            seed,
-            time_step_s: ts.dt_s,
-            time_step_fraction: ts.fraction,
-            rayleigh_time_s: ts.rayleigh_time_s,
-            integrator: "velocity Verlet with rotation (contact forces from half-step velocities)"
-                .into(),
-            conventions,
-            material_set: set.clone(),
-            deprecations: set.deprecations(),
-            contact_models: models,
-            gravity_m_s2: [g.x, g.y, g.z],
-            threads: rayon::current_num_threads(),
-            neighbor_builds: sim.neighbor_builds(),
-            wall_time_s: wall,
-            particle_steps_per_s: ps,
-            spec: serde_json::to_value(spec).unwrap_or(serde_json::Value::Null),
-            outcome: match outcome {
-                super::world::RunOutcome::Completed => "completed",
-                super::world::RunOutcome::Stopped => "stopped",
-                super::world::RunOutcome::Cancelled => "cancelled",
-            }
-            .into(),
-            early_stop: None,
-            started_from: control.from_state.map(|cp| {
-                format!(
-                    "the {} `{}` bed at t = {} s ({})",
-                    cp.stage, cp.kind, cp.state.time, cp.engine_version
-                )
-            }),
-        },
-        performance: Performance {
-            steps,
-            particles: sim.state.particles.len(),
-            wall_s: wall,
-            particle_steps_per_s: ps,
-            time_step_s: ts.dt_s,
-        },
-        final_state: None,
-    }
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_wrong_value_is_named_by_its_path() {
-        for (json, path) in [
-            (r#"{"kind":"pulloff","series_points":2.5}"#, "series_points"),
-            (
-                r#"{"kind":"rib_drop","ribs":{"tape_mm":[1,"x"]}}"#,
-                "ribs.tape_mm[1]",
-            ),
-            (
-                r#"{"kind":"drip_droop","press":{"speed_m_s":"fast"}}"#,
-                "press.speed_m_s",
-            ),
-            (r#"{"kind":"bulk_density","nope":1}"#, "nope"),
-            // a contact family's parameter, named by the family's own path
-            (
-                r#"{"kind":"pulloff","contact_model":{"tangential":{"type":"maxwell_creep","relaxation_time_s":-1}}}"#,
-                "contact_model.tangential.relaxation_time_s",
-            ),
-            (
-                r#"{"kind":"drip_droop","contact_model":{"rolling":{"type":"spring_dashpot","stiffness_n_m":-1}}}"#,
-                "contact_model.rolling.stiffness_n_m",
-            ),
-        ] {
-            let e = ScenarioSpec::from_json(json).unwrap_err();
-            assert_eq!(
-                e.field_error().map(|f| f.path.as_str()),
-                Some(path),
-                "{json}: {e}"
-            );
-        }
-        // an unknown kind and bad JSON are serde's to describe
-        for json in [r#"{"kind":"zz"}"#, r#"{"kind":"pulloff","x":NaN}"#, "[1]"] {
-            assert!(matches!(
-                ScenarioSpec::from_json(json),
-                Err(ScenarioError::Parse(_))
-            ));
-        }
-        // what reads well reads the same as before
-        let ex = ScenarioSpec::example("rib_drop").unwrap();
-        let text = serde_json::to_string(&ex).unwrap();
-        assert_eq!(ScenarioSpec::from_json(&text).unwrap(), ex);
-    }
-}
+mod tests;
