@@ -297,6 +297,8 @@ impl StudySpec {
     /// (`design.seed`, else the template's `seed`, else 1) and `index`, kept
     /// to 32 bits so every JSON reader holds it exactly. `None` when the study
     /// keeps the template's seed, or a factor drives `seed` itself.
+    ///
+    /// [`DesignSpec::replicate_seeds`]: super::DesignSpec::replicate_seeds
     pub fn run_seed(&self, index: u64) -> Option<u64> {
         if !self.design.replicate_seeds || self.factors.iter().any(|f| f.parameter == "seed") {
             return None;
