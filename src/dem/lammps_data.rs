@@ -112,6 +112,6 @@ pub fn parse(text: &str) -> Result<DataFile, String> {
 
 /// The file names, under `benches/data`, of the LAMMPS beds the speed
 /// figures were measured on, by particle count. The library does not embed
-/// them (3.2 MB): `remora bench` reads them (see `cli::sim::bench_bed_text`),
+/// them (3.2 MB): `remora bench` reads them (see `cli::sim::bench::bench_bed_text`),
 /// and the tests and examples include them themselves.
 pub const BEDS: [(usize, &str); 2] = [(556, "bed556.data"), (14000, "bed14000_L60.data")];
