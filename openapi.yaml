@@ -704,6 +704,38 @@ components:
               "solid_fraction"
             ],
             "type": "object"
+          },
+          {
+            "additionalProperties": false,
+            "description": "EDEM's dynamic factory: the paste created over time at `rate_g_s`, at\nrandom free positions in a volume whose floor is `height_mm` above the\ntarget (the substrate's highest point; the beaker's rim), each particle\nmoving down at `speed_m_s`, until the dose is in (see `pour.rs`).",
+            "properties": {
+              "height_mm": {
+                "default": 20.0,
+                "description": "Drop height: the factory's floor over the target (mm).",
+                "format": "double",
+                "type": "number"
+              },
+              "rate_g_s": {
+                "default": 50.0,
+                "description": "Mass rate (g/s).",
+                "format": "double",
+                "type": "number"
+              },
+              "speed_m_s": {
+                "default": 0.0,
+                "description": "Initial downward speed (m/s).",
+                "format": "double",
+                "type": "number"
+              },
+              "type": {
+                "const": "factory",
+                "type": "string"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
           }
         ]
       }

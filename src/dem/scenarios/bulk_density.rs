@@ -128,7 +128,8 @@ impl BulkDensitySpec {
     /// The most work a run is planned to take (the whole settle).
     pub(crate) fn planned_work(&self) -> Result<PlannedWork, ScenarioError> {
         let pst = self.paste()?;
-        let phases = vec![Phase::new("settle_s", self.settle_s)];
+        let mut phases: Vec<Phase> = pst.pour_phase(&self.fill).into_iter().collect();
+        phases.push(Phase::new("settle_s", self.settle_s));
         Ok(PlannedWork::new(pst.count as u64, &pst.ts, phases))
     }
 
@@ -149,6 +150,8 @@ impl BulkDensitySpec {
         // LAMMPS's beaker protocol: a random loose column at rest in the whole
         // beaker section, collapsing under gravity
         let loose = pst.random_column(&self.fill, Region::Disc { radius }, 0.0, self.seed);
+        // EDEM's beaker fill: a factory over the rim, the paste falling in
+        let mut pour = pst.pour(&self.fill, Region::Disc { radius }, height, self.seed);
         let Paste {
             set,
             index: paste_idx,
@@ -160,9 +163,10 @@ impl BulkDensitySpec {
             particle_mass: m_p,
             count,
         } = pst;
-        let (particles, top) = match loose {
-            Some(placed) => placed?,
-            None => {
+        let (particles, top) = match (loose, &pour) {
+            (_, Some(p)) => (Particles::default(), p.top() + r_max),
+            (Some(placed), None) => placed?,
+            (None, None) => {
                 // a lattice column filling the beaker's cross-section (sites
                 // inside the circle), each particle with its own random downward
                 // speed so they arrive one by one and build the packing as they land
@@ -238,11 +242,14 @@ impl BulkDensitySpec {
             config,
             |set, config| Simulation::new(set, particles, &walls, config),
             |sim, control| {
-                settle_at_rest(sim, &rest, control, |s| {
-                    fill.push(s.state.time, surface_height(s, radius, r))
+                super::pour::pour_then_settle(pour.as_mut(), sim, control, |sim, control| {
+                    settle_at_rest(sim, &rest, control, |s| {
+                        fill.push(s.state.time, surface_height(s, radius, r))
+                    })
                 })
             },
         )?;
+        super::pour::check_poured(pour.as_ref())?;
         let h = surface_height(&sim, radius, r);
         let inside = sim
             .state

@@ -77,7 +77,7 @@ pub enum Region {
 }
 
 impl Region {
-    fn area(&self) -> f64 {
+    pub(crate) fn area(&self) -> f64 {
         match *self {
             Region::Rect { hx, hy } => 4.0 * hx * hy,
             Region::Disc { radius } => std::f64::consts::PI * radius * radius,

@@ -9,6 +9,7 @@ mod error;
 pub mod factory;
 pub mod limits;
 mod paste;
+pub mod pour;
 pub mod protocol;
 pub mod pulloff;
 mod result;

@@ -10,6 +10,8 @@ use super::super::timestep::TimeStep;
 use super::super::vec3::Vec3;
 use super::super::world::{DampingIntegration, SimConfig};
 use super::factory::{fill_box, loose_column, Region, Rng};
+use super::limits::Phase;
+use super::pour::Pour;
 use super::{positive, MaterialSetRef, ScenarioError};
 use serde::{Deserialize, Serialize};
 
@@ -148,6 +150,43 @@ pub enum Fill {
     /// collapses under gravity: the protocol of LAMMPS's
     /// `peers/lammps/bulk/gen_column.py` (random sequential addition, 5 % gap).
     LooseColumn { solid_fraction: f64 },
+    /// EDEM's dynamic factory: the paste created over time at `rate_g_s`, at
+    /// random free positions in a volume whose floor is `height_mm` above the
+    /// target (the substrate's highest point; the beaker's rim), each particle
+    /// moving down at `speed_m_s`, until the dose is in (see `pour.rs`).
+    Factory {
+        /// Mass rate (g/s).
+        #[serde(default = "default_rate_g_s")]
+        rate_g_s: f64,
+        /// Drop height: the factory's floor over the target (mm).
+        #[serde(default = "default_height_mm")]
+        height_mm: f64,
+        /// Initial downward speed (m/s).
+        #[serde(default)]
+        speed_m_s: f64,
+    },
+}
+
+fn default_rate_g_s() -> f64 {
+    DEFAULT_RATE_G_S
+}
+
+fn default_height_mm() -> f64 {
+    DEFAULT_HEIGHT_MM
+}
+
+/// A factory's default mass rate (g/s).
+pub const DEFAULT_RATE_G_S: f64 = 50.0;
+/// A factory's default drop height over its target (mm).
+pub const DEFAULT_HEIGHT_MM: f64 = 20.0;
+
+/// What a paste scenario puts down at the start: the particles, the top of
+/// what was put down (m; a factory's volume top), and for a factory the pour
+/// that creates the paste during the run.
+pub(crate) struct PutDown {
+    pub particles: Particles,
+    pub top: f64,
+    pub pour: Option<Pour>,
 }
 
 impl Fill {
@@ -159,6 +198,31 @@ impl Fill {
     pub fn validate(&self) -> Result<(), ScenarioError> {
         match *self {
             Fill::Lattice => Ok(()),
+            Fill::Factory {
+                rate_g_s,
+                height_mm,
+                speed_m_s,
+            } => {
+                if !(rate_g_s.is_finite() && rate_g_s > 0.0 && rate_g_s <= 1e4) {
+                    return Err(ScenarioError::field(
+                        "fill.rate_g_s",
+                        format!("must lie in (0, 10000] g/s (got {rate_g_s})"),
+                    ));
+                }
+                if !(height_mm.is_finite() && (0.0..=1000.0).contains(&height_mm)) {
+                    return Err(ScenarioError::field(
+                        "fill.height_mm",
+                        format!("must lie in [0, 1000] mm (got {height_mm})"),
+                    ));
+                }
+                if !(speed_m_s.is_finite() && (0.0..=10.0).contains(&speed_m_s)) {
+                    return Err(ScenarioError::field(
+                        "fill.speed_m_s",
+                        format!("must lie in [0, 10] m/s (got {speed_m_s})"),
+                    ));
+                }
+                Ok(())
+            }
             Fill::LooseColumn { solid_fraction } => {
                 if solid_fraction > 0.0 && solid_fraction <= 0.3 {
                     Ok(())
@@ -205,11 +269,53 @@ impl Paste {
         }))
     }
 
+    /// The factory of a `fill: factory` over `region`, its floor `height_mm`
+    /// above `target` (m); `None` for the other fills.
+    pub fn pour(&self, fill: &Fill, region: Region, target: f64, seed: u64) -> Option<Pour> {
+        let Fill::Factory {
+            rate_g_s,
+            height_mm,
+            speed_m_s,
+        } = *fill
+        else {
+            return None;
+        };
+        Some(Pour::new(
+            region,
+            target + 1e-3 * height_mm,
+            self.radii.clone(),
+            self.material.density_kg_m3,
+            self.index,
+            1e-3 * rate_g_s,
+            speed_m_s,
+            seed,
+        ))
+    }
+
+    /// The pour's share of the planned work (its dose at its rate, and the
+    /// fall from the factory), for a `fill: factory`.
+    pub fn pour_phase(&self, fill: &Fill) -> Option<Phase> {
+        let Fill::Factory {
+            rate_g_s,
+            height_mm,
+            ..
+        } = *fill
+        else {
+            return None;
+        };
+        let dose_g = 1e3 * self.particle_mass * self.count as f64;
+        let fall = (2.0 * 1e-3 * height_mm / 9.81).sqrt();
+        Some(Phase::new("fill.rate_g_s", dose_g / rate_g_s + fall))
+    }
+
     /// The top (m) of the column [`Paste::column`] would put down over the
     /// rectangle of half extents `half` from `z0`, without placing it: the
     /// lattice's exactly, a loose column's from its solid fraction.
     pub fn column_top(&self, half: [f64; 2], z0: f64, fill: &Fill) -> f64 {
         let [hx, hy] = half;
+        if let Some(p) = self.pour(fill, Region::Rect { hx, hy }, z0, 0) {
+            return p.top() + self.r_max;
+        }
         if let Fill::LooseColumn { solid_fraction } = *fill {
             let volume: f64 = self
                 .radii
@@ -227,17 +333,29 @@ impl Paste {
     /// The paste as particles in a column over the rectangle of half extents
     /// `half` (m), from height `z0` up, tall enough for the count: a seeded
     /// lattice without overlap (spacing from the largest radius), bottom layers
-    /// first. Returns the particles and the column's top (m).
+    /// first, a loose column, or (a factory) nothing yet and the pour that
+    /// creates the paste from `z0` + `height_mm` during the run.
     pub fn column(
         &self,
         half: [f64; 2],
         z0: f64,
         seed: u64,
         fill: &Fill,
-    ) -> Result<(Particles, f64), ScenarioError> {
+    ) -> Result<PutDown, ScenarioError> {
         let [hx, hy] = half;
+        if let Some(pour) = self.pour(fill, Region::Rect { hx, hy }, z0, seed) {
+            return Ok(PutDown {
+                particles: Particles::default(),
+                top: pour.top() + self.r_max,
+                pour: Some(pour),
+            });
+        }
         if let Some(placed) = self.random_column(fill, Region::Rect { hx, hy }, z0, seed) {
-            return placed;
+            return placed.map(|(particles, top)| PutDown {
+                particles,
+                top,
+                pour: None,
+            });
         }
         let lo = Vec3::new(-hx, -hy, z0);
         let hi = Vec3::new(hx, hy, self.column_top(half, z0, fill));
@@ -252,7 +370,11 @@ impl Paste {
                 self.index,
             ));
         }
-        Ok((particles, hi.z))
+        Ok(PutDown {
+            particles,
+            top: hi.z,
+            pour: None,
+        })
     }
 }
 
@@ -299,6 +421,29 @@ mod tests {
             let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
             let e = s.validate().unwrap_err().to_string();
             assert!(e.starts_with("fill.solid_fraction:"), "{kind}: {e}");
+            // the factory: its defaults written out, each field checked by name
+            v["fill"] = serde_json::json!({"type": "factory"});
+            let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
+            s.validate().unwrap();
+            assert_eq!(
+                serde_json::to_value(&s).unwrap()["fill"],
+                serde_json::json!({"type": "factory", "rate_g_s": DEFAULT_RATE_G_S,
+                    "height_mm": DEFAULT_HEIGHT_MM, "speed_m_s": 0.0}),
+                "{kind}"
+            );
+            assert!(s
+                .planned_work()
+                .unwrap()
+                .phases
+                .iter()
+                .any(|p| p.field == "fill.rate_g_s"));
+            for (field, bad) in [("rate_g_s", 0.0), ("height_mm", -1.0), ("speed_m_s", 11.0)] {
+                let mut w = v.clone();
+                w["fill"][field] = bad.into();
+                let s: ScenarioSpec = serde_json::from_value(w).unwrap();
+                let e = s.validate().unwrap_err().to_string();
+                assert!(e.starts_with(&format!("fill.{field}:")), "{kind}: {e}");
+            }
             v["fill"] = serde_json::json!({"type": "poured"});
             assert!(serde_json::from_value::<ScenarioSpec>(v).is_err(), "{kind}");
         }
@@ -310,8 +455,10 @@ mod tests {
         let fill = Fill::LooseColumn {
             solid_fraction: 0.2,
         };
-        let (a, top) = p.column([0.01, 0.01], 0.0, 5, &fill).unwrap();
-        let (b, _) = p.column([0.01, 0.01], 0.0, 6, &fill).unwrap();
+        let PutDown {
+            particles: a, top, ..
+        } = p.column([0.01, 0.01], 0.0, 5, &fill).unwrap();
+        let b = p.column([0.01, 0.01], 0.0, 6, &fill).unwrap().particles;
         assert_eq!(a.len(), p.count);
         assert_ne!(a.pos, b.pos);
         for (k, q) in a.pos.iter().enumerate() {

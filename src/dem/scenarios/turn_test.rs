@@ -254,7 +254,8 @@ impl TurnProtocol<'_> {
     /// The most work a run is planned to take (settle cap, press, turn,
     /// whole hold) for a paste put down over `half` from `column_base`.
     pub fn planned_work(&self, pst: &Paste, half: [f64; 2], column_base: f64) -> PlannedWork {
-        let mut phases = vec![Phase::new("settle_s", self.settle_s)];
+        let mut phases: Vec<Phase> = pst.pour_phase(self.fill).into_iter().collect();
+        phases.push(Phase::new("settle_s", self.settle_s));
         if let Some(p) = self.press {
             let z0 = pst.column_top(half, column_base, self.fill) + 2.0 * pst.r_max;
             phases.extend(p.phases(z0, half, pst.r_max));
@@ -275,7 +276,11 @@ impl TurnProtocol<'_> {
         control: &mut RunControl,
     ) -> Result<TurnRun, ScenarioError> {
         let [hx, hy] = setup.half;
-        let (particles, col_top) = pst.column([hx, hy], setup.column_base, self.seed, self.fill)?;
+        let super::paste::PutDown {
+            particles,
+            top: col_top,
+            mut pour,
+        } = pst.column([hx, hy], setup.column_base, self.seed, self.fill)?;
         let Paste {
             set,
             index: paste_index,
@@ -311,8 +316,13 @@ impl TurnProtocol<'_> {
             set,
             config,
             |set, config| Simulation::new(set, particles, &walls, config),
-            |sim, control| settle(sim, self.settle_s, turn_and_hold_s, self.steady, control),
+            |sim, control| {
+                super::pour::pour_then_settle(pour.as_mut(), sim, control, |sim, control| {
+                    settle(sim, self.settle_s, turn_and_hold_s, self.steady, control)
+                })
+            },
         )?;
+        super::pour::check_poured(pour.as_ref())?;
         let reach = setup.reach;
         let margin = 5.0 * r;
         let below = move |s: &Simulation| lowest_z(s, 0, &reach) - margin;

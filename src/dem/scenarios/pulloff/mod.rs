@@ -222,7 +222,8 @@ impl PulloffSpec {
             let top0 = pst.column_top([0.9 * hx, 0.9 * hy], crest + 0.05 * pst.radius, &self.fill)
                 + 2.0 * pst.radius;
             let layer = self.layer_mm.map_or(0.0, |l| l * 1e-3);
-            let phases = vec![
+            let mut phases: Vec<Phase> = pst.pour_phase(&self.fill).into_iter().collect();
+            phases.extend([
                 Phase::new("settle_s", self.settle_s),
                 Phase::new(
                     "press_speed_m_s",
@@ -230,7 +231,7 @@ impl PulloffSpec {
                 ),
                 Phase::new("", PLATES_RELAX_S),
                 Phase::new("speed_m_s", self.pull_mm * 1e-3 / self.speed_m_s),
-            ];
+            ]);
             return Ok(PlannedWork::new(pst.count as u64, &pst.ts, phases));
         }
         let set = self.material_set.resolve(self.contact_model.as_ref())?;

@@ -54,7 +54,11 @@ impl PulloffSpec {
         let ([hx, hy], crest) = self.plates_substrate()?;
         let stl = self.stl().transpose()?;
         // poured over the middle 90 % of the plate, above its highest point
-        let (particles, col_top) = pst.column(
+        let super::super::paste::PutDown {
+            particles,
+            top: col_top,
+            mut pour,
+        } = pst.column(
             [0.9 * hx, 0.9 * hy],
             crest + 0.05 * pst.radius,
             self.seed,
@@ -110,7 +114,9 @@ impl PulloffSpec {
             window_at_most_half: false,
         };
         let settle = |sim: &mut Simulation, control: &mut RunControl| {
-            settle_at_rest(sim, &rest, control, |_| {})
+            super::super::pour::pour_then_settle(pour.as_mut(), sim, control, |sim, control| {
+                settle_at_rest(sim, &rest, control, |_| {})
+            })
         };
         let settled_spec = PulloffSpec {
             paste_mass_g: Some(self.mass_g()),
@@ -126,6 +132,7 @@ impl PulloffSpec {
             |set, config| Simulation::new(set, particles, &walls, config),
             settle,
         )?;
+        super::super::pour::check_poured(pour.as_ref())?;
         let settle_end = sim.state.time;
         let top = sim
             .state
