@@ -249,7 +249,7 @@ impl BulkDensitySpec {
                 })
             },
         )?;
-        super::pour::check_poured(pour.as_ref())?;
+        super::pour::check_poured(pour.as_ref(), outcome)?;
         let h = surface_height(&sim, radius, r);
         let inside = sim
             .state

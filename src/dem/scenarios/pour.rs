@@ -244,11 +244,15 @@ pub(crate) fn pour_then_settle(
     settle(sim, control)
 }
 
-/// After the settled bed: a pour that started and could not create its whole
-/// dose is an error naming the factory's height.
-pub(crate) fn check_poured(pour: Option<&Pour>) -> Result<(), super::ScenarioError> {
+/// After the settled bed (whose outcome is `outcome`): a pour that started
+/// and could not create its whole dose is an error naming the factory's
+/// height (a cancelled run is only cancelled).
+pub(crate) fn check_poured(
+    pour: Option<&Pour>,
+    outcome: RunOutcome,
+) -> Result<(), super::ScenarioError> {
     match pour {
-        Some(p) if p.started() && p.left() > 0 => Err(super::ScenarioError::field(
+        Some(p) if p.started() && p.left() > 0 && outcome != RunOutcome::Cancelled => Err(super::ScenarioError::field(
             "fill.height_mm",
             format!(
                 "the factory could not create {} of {} particles: the pile reached its volume (raise fill.height_mm or lower fill.rate_g_s)",
@@ -303,6 +307,36 @@ mod tests {
             0.1,
             seed,
         )
+    }
+
+    #[test]
+    fn a_pile_that_reaches_the_factory_stops_the_pour_with_the_field_named() {
+        let set = MaterialSet::builtin("paper-table-1").unwrap();
+        let mut sim = empty_plate(&set);
+        let rho = set.material(PASTE).unwrap().density_kg_m3;
+        let idx = set.material_index(PASTE).unwrap() as u16;
+        // 30 sticky particles on a 6 mm square from 3 mm up, slowly (a thin
+        // volume): the pile grows into it
+        let mut p = Pour::new(
+            Region::Rect { hx: 3e-3, hy: 3e-3 },
+            3e-3,
+            vec![1e-3; 30],
+            rho,
+            idx,
+            0.0005,
+            0.0,
+            5,
+        );
+        run_pour(&mut sim, &mut p, &mut RunControl::default(), |_| {}).unwrap();
+        assert!(p.left() > 0);
+        let e = check_poured(Some(&p), RunOutcome::Completed).unwrap_err();
+        let e = e.to_string();
+        assert!(
+            e.starts_with("fill.height_mm: the factory could not create"),
+            "{e}"
+        );
+        // a cancelled run is only cancelled
+        assert!(check_poured(Some(&p), RunOutcome::Cancelled).is_ok());
     }
 
     #[test]

@@ -322,7 +322,7 @@ impl TurnProtocol<'_> {
                 })
             },
         )?;
-        super::pour::check_poured(pour.as_ref())?;
+        super::pour::check_poured(pour.as_ref(), settled)?;
         let reach = setup.reach;
         let margin = 5.0 * r;
         let below = move |s: &Simulation| lowest_z(s, 0, &reach) - margin;

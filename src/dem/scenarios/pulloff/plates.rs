@@ -132,7 +132,7 @@ impl PulloffSpec {
             |set, config| Simulation::new(set, particles, &walls, config),
             settle,
         )?;
-        super::super::pour::check_poured(pour.as_ref())?;
+        super::super::pour::check_poured(pour.as_ref(), outcome)?;
         let settle_end = sim.state.time;
         let top = sim
             .state
