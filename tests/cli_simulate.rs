@@ -654,19 +654,7 @@ fn a_users_stl_is_a_drip_tests_substrate_and_a_flat_one_drips_as_the_plate_does(
         "drip_stl.json",
         r#"{"kind":"drip_droop","surface":{"type":"stl","path":"plate.stl","units":"mm"}}"#,
     );
-    let run = |spec: &std::path::Path| -> serde_json::Value {
-        let out = remora()
-            .args(["simulate", spec.to_str().unwrap(), "--json"])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
-    };
-    let (a, b) = (run(&plate), run(&stl));
+    let (a, b) = (simulate_json(&plate, &[]), simulate_json(&stl, &[]));
     // the same plate, as triangles: the same test to rounding
     for k in [
         "residual_mass_g",
@@ -732,19 +720,7 @@ fn a_users_stl_is_the_lower_plate_of_the_plates_pulloff() {
         r#"{"kind":"pulloff","geometry":"plates","speed_m_s":0.01,"substrate":"galvanized_steel",
             "surface":{"type":"stl","path":"plate.stl","units":"mm"}}"#,
     );
-    let run = |spec: &std::path::Path| -> serde_json::Value {
-        let out = remora()
-            .args(["simulate", spec.to_str().unwrap(), "--json"])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
-    };
-    let (a, b) = (run(&flat), run(&stl));
+    let (a, b) = (simulate_json(&flat, &[]), simulate_json(&stl, &[]));
     // the 30 mm plate as triangles (its footprint sets the upper plate): the
     // same test to rounding
     for k in [

@@ -42,12 +42,8 @@ impl DripDroopSpec {
 
     /// The user's STL placed, when the substrate is one (`None` otherwise).
     fn stl(&self) -> Option<Result<Arc<PlacedStl>, ScenarioError>> {
-        match &self.surface {
-            PlateSurface::Stl(stl) => {
-                Some(stl.place(1e-3 * self.radius_mm() * (1.0 + self.radius_spread)))
-            }
-            PlateSurface::Plate => None,
-        }
+        self.surface
+            .placed(1e-3 * self.radius_mm() * (1.0 + self.radius_spread))
     }
 
     /// Half extents of the substrate (m): the plate's, or the STL's footprint.

@@ -360,6 +360,15 @@ impl PlateSurface {
     pub fn is_plate(&self) -> bool {
         *self == PlateSurface::Plate
     }
+
+    /// The user's STL placed for paste particles of largest radius `r_max`
+    /// (m); `None` for the flat plate.
+    pub(crate) fn placed(&self, r_max: f64) -> Option<Result<Arc<PlacedStl>, ScenarioError>> {
+        match self {
+            PlateSurface::Stl(stl) => Some(stl.place(r_max)),
+            PlateSurface::Plate => None,
+        }
+    }
 }
 
 impl TryFrom<serde_json::Value> for PlateSurface {

@@ -7,7 +7,7 @@ use super::super::super::walls::{Wall, WallShape};
 use super::super::super::world::{Flow, RunControl, RunOutcome, Simulation};
 use super::super::paste::Paste;
 use super::super::protocol::{settle_at_rest, AtRest};
-use super::super::surface::{PlacedStl, PlateSurface};
+use super::super::surface::PlacedStl;
 use super::super::{finish, ScenarioError, Series, SimResult};
 use super::PulloffSpec;
 use std::collections::BTreeMap;
@@ -26,12 +26,8 @@ const PLATES_SAMPLE_S: f64 = 0.001;
 impl PulloffSpec {
     /// `plates`: the user's STL placed, when the lower plate is one.
     pub(super) fn stl(&self) -> Option<Result<Arc<PlacedStl>, ScenarioError>> {
-        match &self.surface {
-            PlateSurface::Stl(stl) => {
-                Some(stl.place(1e-3 * self.particle_radius_mm * (1.0 + self.radius_spread)))
-            }
-            PlateSurface::Plate => None,
-        }
+        self.surface
+            .placed(1e-3 * self.particle_radius_mm * (1.0 + self.radius_spread))
     }
 
     /// `plates`: the lower plate's half extents (m) and its highest point
