@@ -636,6 +636,21 @@ fn a_sweep_writes_whole_numbers_as_integers_and_refuses_a_non_numeric_key() {
     );
 }
 
+/// The scalars `keys` of the analytic plate's run `a` and the STL's `b` agree
+/// to 1e-6 (relative; absolute below 1e-3).
+fn same_scalars(a: &serde_json::Value, b: &serde_json::Value, keys: &[&str]) {
+    for k in keys {
+        let (x, y) = (
+            a["scalars"][k].as_f64().unwrap(),
+            b["scalars"][k].as_f64().unwrap(),
+        );
+        assert!(
+            (x - y).abs() <= 1e-6 * x.abs().max(1e-3),
+            "{k}: plate {x}, stl {y}"
+        );
+    }
+}
+
 /// A 30 × 30 mm plate as a binary STL in mm, off the origin and raised (the
 /// substrate is placed by its footprint and lowest point).
 fn plate_stl(dir: &std::path::Path) -> std::path::PathBuf {
@@ -656,22 +671,17 @@ fn a_users_stl_is_a_drip_tests_substrate_and_a_flat_one_drips_as_the_plate_does(
     );
     let (a, b) = (simulate_json(&plate, &[]), simulate_json(&stl, &[]));
     // the same plate, as triangles: the same test to rounding
-    for k in [
-        "residual_mass_g",
-        "particles",
-        "droop_length_mm",
-        "settle_end_s",
-        "simulated_s",
-    ] {
-        let (x, y) = (
-            a["scalars"][k].as_f64().unwrap(),
-            b["scalars"][k].as_f64().unwrap(),
-        );
-        assert!(
-            (x - y).abs() <= 1e-6 * x.abs().max(1e-3),
-            "{k}: plate {x}, stl {y}"
-        );
-    }
+    same_scalars(
+        &a,
+        &b,
+        &[
+            "residual_mass_g",
+            "particles",
+            "droop_length_mm",
+            "settle_end_s",
+            "simulated_s",
+        ],
+    );
     // the manifest keeps the file's name beside its bytes
     let surface = &b["manifest"]["spec"]["surface"];
     assert_eq!(surface["type"], "stl");
@@ -723,23 +733,18 @@ fn a_users_stl_is_the_lower_plate_of_the_plates_pulloff() {
     let (a, b) = (simulate_json(&flat, &[]), simulate_json(&stl, &[]));
     // the 30 mm plate as triangles (its footprint sets the upper plate): the
     // same test to rounding
-    for k in [
-        "peak_force_n",
-        "tensile_strength_pa",
-        "layer_m",
-        "particles",
-        "upper_mass_fraction",
-        "settle_end_s",
-    ] {
-        let (x, y) = (
-            a["scalars"][k].as_f64().unwrap(),
-            b["scalars"][k].as_f64().unwrap(),
-        );
-        assert!(
-            (x - y).abs() <= 1e-6 * x.abs().max(1e-3),
-            "{k}: plate {x}, stl {y}"
-        );
-    }
+    same_scalars(
+        &a,
+        &b,
+        &[
+            "peak_force_n",
+            "tensile_strength_pa",
+            "layer_m",
+            "particles",
+            "upper_mass_fraction",
+            "settle_end_s",
+        ],
+    );
     assert_eq!(b["manifest"]["spec"]["surface"]["path"], "plate.stl");
     for (body, needle) in [
         (

@@ -32,6 +32,8 @@ pub struct Pour {
     z_lo: f64,
     z_hi: f64,
     radii: Vec<f64>,
+    /// The largest of `radii` (m).
+    r_max: f64,
     next: usize,
     density: f64,
     material: u16,
@@ -69,6 +71,7 @@ impl Pour {
             region,
             z_lo,
             z_hi: z_lo + depth,
+            r_max,
             radii,
             next: 0,
             density,
@@ -151,7 +154,7 @@ impl Pour {
         let t = sim.state.time;
         let start = *self.start_s.get_or_insert(t);
         let due = self.rate_kg_s * (t - start + BATCH_S);
-        let r_max = self.radii.iter().copied().fold(0.0, f64::max);
+        let r_max = self.r_max;
         let p = &sim.state.particles;
         let mut near: Vec<(Vec3, f64)> = p
             .pos

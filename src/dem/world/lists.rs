@@ -211,9 +211,11 @@ impl Simulation {
             return Ok(0);
         }
         let p = &self.state.particles;
+        // a material in use has its self-pair coefficients in the table
+        let n_mat = self.n_mat;
         let unseen = p.material[before..]
             .iter()
-            .any(|m| !p.material[..before].contains(m));
+            .any(|&m| self.coeffs[m as usize * (n_mat + 1)].is_none());
         if unseen || p.radius[before..].iter().any(|&r| r > rmax) {
             let (coeffs, wall_coeffs, reach) = Self::tables(&self.materials, &self.state)?;
             (self.coeffs, self.wall_coeffs) = (coeffs, wall_coeffs);
