@@ -628,6 +628,11 @@ components:
           "tangential": {
             "$ref": "#/components/schemas/TangentialModel",
             "default": "mindlin"
+          },
+          "twisting": {
+            "$ref": "#/components/schemas/TwistingModel",
+            "default": "marshall",
+            "description": "The torque about the contact normal."
           }
         },
         "type": "object"
@@ -811,7 +816,8 @@ components:
               "jkr_break": "force_minimum",
               "normal": "jkr",
               "rolling": "constant_torque",
-              "tangential": "mindlin"
+              "tangential": "mindlin",
+              "twisting": "marshall"
             },
             "description": "Default contact sub-models for every pair that names none."
           },
@@ -1908,6 +1914,20 @@ components:
               "type"
             ],
             "type": "object"
+          }
+        ]
+      }
+    TwistingModel: {
+        "oneOf": [
+          {
+            "const": "marshall",
+            "description": "Marshall's twisting spring–dashpot–slider (LAMMPS `twisting marshall`),\nits coefficients from the tangential family.",
+            "type": "string"
+          },
+          {
+            "const": "none",
+            "description": "No twisting resistance.",
+            "type": "string"
           }
         ]
       }

@@ -111,7 +111,7 @@ fn live_lammps_beaker_fill_agrees_on_bulk_density() {
         // 1,840 spheres of 1.5 mm at 1677 kg/m³
         "paste_mass_g": 1840.0 * 1677.0 * 4.0 / 3.0 * std::f64::consts::PI * 1.5e-3f64.powi(3) * 1e3,
         "fill": {"type": "loose_column", "solid_fraction": 0.25},
-        "contact_model": {"rolling": "spring_dashpot"}
+        "contact_model": {"rolling": "spring_dashpot", "twisting": "none"}
     }))
     .unwrap();
     let ours = ScenarioSpec::BulkDensity(spec)

@@ -1,6 +1,6 @@
 //! Contact laws as composable sub-models, one family per file, chosen per
 //! material pair by name (LAMMPS GRANULAR's shape): [`normal`], [`damping`],
-//! [`tangential`], [`rolling`]. Coefficients are mixed once per material pair
+//! [`tangential`], [`rolling`], [`twisting`]. Coefficients are mixed once per material pair
 //! ([`PairCoeffs`]); [`interact`] composes the families for one contact. The
 //! families are enums, so the hot loop pays a predictable branch, not a
 //! virtual call.
@@ -9,6 +9,7 @@ pub mod damping;
 pub mod normal;
 pub mod rolling;
 pub mod tangential;
+pub mod twisting;
 
 use super::vec3::Vec3;
 pub use damping::{DampingCoeffs, DampingModel};
@@ -16,6 +17,7 @@ pub use normal::{JkrBreak, NormalCoeffs, NormalForce, NormalModel};
 pub use rolling::{RollingCoeffs, RollingModel};
 use serde::{Deserialize, Serialize};
 pub use tangential::{FrictionLoad, TangentialCoeffs, TangentialModel};
+pub use twisting::TwistingModel;
 
 /// The sub-models of one material pair, by name; a family with parameters
 /// carries them in its variant (`{"type": "spring_dashpot", "stiffness_n_m":
@@ -27,6 +29,8 @@ pub struct ContactModelSpec {
     pub damping: DampingModel,
     pub tangential: TangentialModel,
     pub rolling: RollingModel,
+    /// The torque about the contact normal.
+    pub twisting: TwistingModel,
     /// The normal load that caps friction and rolling resistance.
     pub friction_load: FrictionLoad,
     pub jkr_break: JkrBreak,
@@ -44,6 +48,7 @@ impl Default for ContactModelSpec {
             damping: DampingModel::EdemRestitution,
             tangential: TangentialModel::Mindlin,
             rolling: RollingModel::ConstantTorque,
+            twisting: TwistingModel::Marshall,
             friction_load: FrictionLoad::NormalPlus2Pulloff,
             jkr_break: JkrBreak::ForceMinimum,
             read_flat_rolling_keys: false,
@@ -72,6 +77,10 @@ struct ContactModelSpecRepr {
     #[serde(default)]
     #[schemars(with = "RollingModel", default = "default_rolling")]
     rolling: Option<rolling::RollingRepr>,
+    /// The torque about the contact normal.
+    #[serde(default)]
+    #[schemars(default = "default_twisting")]
+    twisting: TwistingModel,
     /// The normal load that caps friction and rolling resistance.
     #[serde(default)]
     #[schemars(default = "default_friction_load")]
@@ -100,6 +109,9 @@ fn default_tangential() -> TangentialModel {
 }
 fn default_rolling() -> RollingModel {
     ContactModelSpec::default().rolling
+}
+fn default_twisting() -> TwistingModel {
+    ContactModelSpec::default().twisting
 }
 fn default_friction_load() -> FrictionLoad {
     ContactModelSpec::default().friction_load
@@ -157,6 +169,7 @@ impl TryFrom<ContactModelSpecRepr> for ContactModelSpec {
             damping: r.damping,
             tangential: r.tangential,
             rolling,
+            twisting: r.twisting,
             friction_load: r.friction_load,
             jkr_break: r.jkr_break,
             read_flat_rolling_keys: flat,
@@ -186,16 +199,18 @@ impl ContactModelSpec {
     }
 
     /// Each family in use: (family, name, convention, rate-independent).
-    pub fn families(&self) -> [(&'static str, &'static str, &'static str, bool); 4] {
+    pub fn families(&self) -> [(&'static str, &'static str, &'static str, bool); 5] {
         let (nn, nc) = self.normal.convention();
         let (dn, dc) = self.damping.convention();
         let (tn, tc) = self.tangential.convention();
         let (rn, rc) = self.rolling.convention();
+        let (wn, wc) = self.twisting.convention();
         [
             ("normal", nn, nc, self.normal.rate_independent()),
             ("damping", dn, dc, self.damping.rate_independent()),
             ("tangential", tn, tc, self.tangential.rate_independent()),
             ("rolling", rn, rc, self.rolling.rate_independent()),
+            ("twisting", wn, wc, self.twisting.rate_independent()),
         ]
     }
 
@@ -310,6 +325,11 @@ pub struct ContactHistory {
     pub xi_r: Vec3,
     /// √a of the last step (JKR warm start; 0 = none).
     pub sqrt_a: f64,
+    /// The twisting family's history: the twist angle (rad) of `marshall`,
+    /// measured about the normal from `j` to `i` (the same seen from either
+    /// body: both the angle and the normal change sign).
+    #[serde(default)]
+    pub twist: f64,
 }
 
 impl ContactHistory {
@@ -368,6 +388,17 @@ pub fn interact(
     if let Some((ti, tj)) = c.rolling.apply(inp, f_crit, &mut h.xi_r) {
         torque_i += ti;
         torque_j += tj;
+    }
+    if let Some(t) = c.spec.twisting.apply(
+        inp,
+        nf.a,
+        8.0 * c.tangential.g_star * nf.a,
+        dash.c_t,
+        c.tangential.mu * f_crit,
+        &mut h.twist,
+    ) {
+        torque_i += n * t;
+        torque_j -= n * t;
     }
     Some(ContactOutput {
         force,

@@ -6,7 +6,7 @@
 //! engine benchmark and the LAMMPS comparison tests.
 
 use super::super::contact::{
-    ContactModelSpec, DampingModel, NormalModel, RollingModel, TangentialModel,
+    ContactModelSpec, DampingModel, NormalModel, RollingModel, TangentialModel, TwistingModel,
 };
 use super::super::lammps_data::DataFile;
 use super::super::materials::{Material, MaterialSet, PairInteraction, PASTE};
@@ -36,8 +36,10 @@ pub fn peer_material_set() -> MaterialSet {
     };
     set.name = "lammps-peer-bed".into();
     set.materials = vec![paste.clone(), like_paste("plate"), like_paste("side_wall")];
+    // the deck's pair_style: sds rolling, no twisting family
     let spring = ContactModelSpec {
         rolling: RollingModel::spring_dashpot(),
+        twisting: TwistingModel::None,
         ..ContactModelSpec::default()
     };
     set.default_model = spring;
