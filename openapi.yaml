@@ -679,7 +679,7 @@ components:
         "oneOf": [
           {
             "additionalProperties": false,
-            "description": "Sites on a cubic lattice of pitch 2.1 r_max, jittered by 5 %, bottom\nlayers first (today's default: the settled bed keeps much of it).",
+            "description": "Sites on a cubic lattice of pitch 2.1 r_max, jittered by 5 %, bottom\nlayers first (the default before 2026-12-18: a cohesive paste's\nsettled bed keeps much of the lattice).",
             "properties": {
               "type": {
                 "const": "lattice",
@@ -712,13 +712,26 @@ components:
           },
           {
             "additionalProperties": false,
-            "description": "EDEM's dynamic factory: the paste created over time at `rate_g_s`, at\nrandom free positions in a volume whose floor is `height_mm` above the\ntarget (the substrate's highest point; the beaker's rim), each particle\nmoving down at `speed_m_s`, until the dose is in (see `pour.rs`).",
+            "description": "EDEM's dynamic factory: the paste created over time at `rate_g_s`, at\nrandom free positions in a volume whose floor is `height_mm` above the\ntarget (the substrate's highest point; the beaker's rim), each particle\nmoving down at `speed_m_s`, until the dose is in (see `pour.rs`).\nThe default (50 g/s, 20 mm, at rest), as the paper fills its beaker and\ndoses its plates with EDEM's particle factory.",
             "properties": {
               "height_mm": {
                 "default": 20.0,
                 "description": "Drop height: the factory's floor over the target (mm).",
                 "format": "double",
                 "type": "number"
+              },
+              "interval_ms": {
+                "default": 2.0,
+                "description": "Time between two batches (ms), EDEM's generation interval: a\nplacement detail that the result must not depend on.",
+                "format": "double",
+                "type": "number"
+              },
+              "max_attempts": {
+                "default": 40,
+                "description": "Random tries to place one particle before it waits for the next\nbatch (EDEM's \"max attempts to place particle\"): a placement detail.",
+                "format": "uint32",
+                "minimum": 0,
+                "type": "integer"
               },
               "rate_g_s": {
                 "default": 50.0,
@@ -1203,7 +1216,10 @@ components:
               },
               "fill": {
                 "$ref": "#/components/schemas/Fill",
-                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+                "default": {
+                  "type": "lattice"
+                },
+                "description": "How the paste is put down before it settles: `{\"type\": \"lattice\"}` (the\ndefault here, unlike the other paste scenarios: see README), the\nparticle factory `{\"type\": \"factory\", \"rate_g_s\": 50, \"height_mm\": 20,\n\"speed_m_s\": 0}` or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`."
               },
               "geometry": {
                 "$ref": "#/components/schemas/PulloffGeometry",
@@ -1371,7 +1387,15 @@ components:
               },
               "fill": {
                 "$ref": "#/components/schemas/Fill",
-                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+                "default": {
+                  "height_mm": 20.0,
+                  "interval_ms": 2.0,
+                  "max_attempts": 40,
+                  "rate_g_s": 50.0,
+                  "speed_m_s": 0.0,
+                  "type": "factory"
+                },
+                "description": "How the paste is put down before it settles: the particle factory\n(the default: `{\"type\": \"factory\", \"rate_g_s\": 50, \"height_mm\": 20,\n\"speed_m_s\": 0}`), `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`\nor `{\"type\": \"lattice\"}`."
               },
               "hold_s": {
                 "description": "Hold after the turn (s); default by fidelity: quick 5.0, paper 300.0.",
@@ -1522,7 +1546,15 @@ components:
               },
               "fill": {
                 "$ref": "#/components/schemas/Fill",
-                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+                "default": {
+                  "height_mm": 20.0,
+                  "interval_ms": 2.0,
+                  "max_attempts": 40,
+                  "rate_g_s": 50.0,
+                  "speed_m_s": 0.0,
+                  "type": "factory"
+                },
+                "description": "How the paste is put down before it settles: the particle factory\n(the default: `{\"type\": \"factory\", \"rate_g_s\": 50, \"height_mm\": 20,\n\"speed_m_s\": 0}`), `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`\nor `{\"type\": \"lattice\"}`."
               },
               "hold_s": {
                 "description": "Hold after the turn (s); default by fidelity: quick 5.0, paper 180.0.",
@@ -1740,7 +1772,15 @@ components:
               },
               "fill": {
                 "$ref": "#/components/schemas/Fill",
-                "description": "How the paste is put down before it settles (`{\"type\": \"lattice\"}`,\nthe default, or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`)."
+                "default": {
+                  "height_mm": 20.0,
+                  "interval_ms": 2.0,
+                  "max_attempts": 40,
+                  "rate_g_s": 50.0,
+                  "speed_m_s": 0.0,
+                  "type": "factory"
+                },
+                "description": "How the paste is put down before it settles: the particle factory\n(the default: `{\"type\": \"factory\", \"rate_g_s\": 50, \"height_mm\": 20,\n\"speed_m_s\": 0}`), `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`\nor `{\"type\": \"lattice\"}`."
               },
               "kind": {
                 "const": "bulk_density",

@@ -274,6 +274,7 @@ fn simulate_out_writes_paraview_frames_of_particles_and_turning_walls() {
     let pvd = std::fs::read_to_string(dir.join("remora.pvd")).unwrap();
     let mut times = Vec::new();
     let mut wall_files = std::collections::BTreeSet::new();
+    let mut counts = Vec::new();
     for line in pvd.lines().filter(|l| l.starts_with("<DataSet")) {
         let attr = |k: &str| {
             let at = line.find(&format!("{k}=\"")).unwrap() + k.len() + 2;
@@ -284,16 +285,26 @@ fn simulate_out_writes_paraview_frames_of_particles_and_turning_walls() {
         assert!(text.starts_with("<?xml") && text.trim_end().ends_with("</VTKFile>"));
         if attr("part") == "0" {
             times.push(attr("timestep").parse::<f64>().unwrap());
-            assert!(
-                text.contains(&format!("NumberOfPoints=\"{n}\"")),
-                "{file}: every particle"
-            );
+            // the factory pours the paste over time: a frame holds the
+            // particles created by then, never more than the run's
+            let at = text.find("NumberOfPoints=\"").unwrap() + 16;
+            let points: u64 = text[at..at + text[at..].find('"').unwrap()]
+                .parse()
+                .unwrap();
+            assert!(points <= n, "{file}: {points} points of {n}");
+            counts.push(points);
         } else {
             assert!(text.contains("NumberOfPolys=\"2\""), "{file}: the plate");
             wall_files.insert(file);
         }
     }
     assert!(times.len() >= 6, "{times:?}");
+    assert!(counts.windows(2).all(|w| w[1] >= w[0]), "{counts:?}");
+    assert_eq!(
+        counts.last(),
+        Some(&n),
+        "the last frame holds every particle"
+    );
     assert_eq!(times[0], 0.0);
     assert!(times.windows(2).all(|w| w[1] > w[0]), "{times:?}");
     assert!((times.last().unwrap() - end).abs() < 1e-9, "the last state");
@@ -418,7 +429,8 @@ fn simulate_sweep_reports_bulk_density_at_each_radius() {
         assert_eq!(r["manifest"]["spec"]["particle_radius_mm"], radius);
         let rho = r["scalars"]["bulk_density_kg_m3"].as_f64().unwrap();
         let phi = r["scalars"]["solid_fraction"].as_f64().unwrap();
-        assert!(rho > 0.0 && (0.2..0.7).contains(&phi), "{rho} {phi}");
+        // the default factory pour: a loose deposit (0.1–0.25 at 1.2–1.5 mm)
+        assert!(rho > 0.0 && (0.05..0.7).contains(&phi), "{rho} {phi}");
         counts.push(r["scalars"]["particles"].as_f64().unwrap());
     }
     // the same 4 g in bigger particles: fewer of them, as (1.2/1.5)^3
@@ -442,11 +454,16 @@ fn simulate_sweep_reports_bulk_density_at_each_radius() {
 }
 
 /// The paper's radii in one command (about 7 minutes on 2 cores: the 0.6 mm
-/// run holds 13,000 particles); in the `--ignored` set that `.ci/run` runs.
+/// run holds 13,000 particles), from LAMMPS's loose column (the default
+/// factory pour of the same sweep is in README with its cost); in the
+/// `--ignored` set that `.ci/run` runs.
 #[test]
 #[ignore]
 fn bulk_density_at_the_papers_radii_in_one_command() {
-    let spec = write_spec("bd-radii.json", r#"{"kind":"bulk_density"}"#);
+    let spec = write_spec(
+        "bd-radii.json",
+        r#"{"kind":"bulk_density","fill":{"type":"loose_column","solid_fraction":0.25}}"#,
+    );
     let out = remora()
         .args(["simulate", spec.to_str().unwrap(), "--json"])
         .args(["--sweep", "particle_radius_mm=0.6,0.8,1.0,1.2,1.5"])

@@ -2,7 +2,7 @@
 //! measured with LAMMPS (see benches/data and the README's "Physics checks").
 
 use remora::dem::contact::{
-    ContactModelSpec, DampingModel, NormalModel, RollingModel, TangentialModel,
+    ContactModelSpec, DampingModel, NormalModel, RollingModel, TangentialModel, TwistingModel,
 };
 use remora::dem::lammps_data;
 use remora::dem::materials::{MaterialSet, PASTE};
@@ -485,4 +485,54 @@ fn a_moving_wall_carries_a_resting_particle() {
         s.wall_reaction(0).z < 0.0,
         "the particle presses on the plate"
     );
+}
+
+/// A sphere resting on a plate, spinning about the plate's normal at 10 rad/s,
+/// for 0.5 s; returns the largest |ω_z| over the last 0.1 s and how far the
+/// centre moved sideways. Only the twisting family can stop it (the tangential spring sees no slip at
+/// the contact's centre, rolling resistance acts on the rolling part only).
+fn spin_on_plate(twisting: TwistingModel) -> (f64, f64) {
+    let model = ContactModelSpec {
+        normal: NormalModel::Hertz,
+        twisting,
+        ..ContactModelSpec::default()
+    };
+    let p = one(
+        Vec3::new(0.0, 0.0, R),
+        Vec3::ZERO,
+        Vec3::new(0.0, 0.0, 10.0),
+    );
+    let dt = 4e-6;
+    let mut s = sim(
+        plain_set(0.5, 0.5, 0.1, model),
+        p,
+        &floor(),
+        dt,
+        Vec3::new(0.0, 0.0, -9.81),
+    );
+    let mut trace = Vec::new();
+    s.run((0.5 / dt) as u64, 2500, &mut RunControl::default(), |s| {
+        trace.push(s.state.particles.omega[0].z);
+        Flow::Continue
+    });
+    // after the slip, the twist spring rings down (its dashpot has the
+    // contact's damping ratio): no reversal left at the end
+    let tail = &trace[trace.len() - 10..];
+    let x = s.state.particles.pos[0];
+    (
+        tail.iter().fold(0.0f64, |m, w| m.max(w.abs())),
+        (x.x * x.x + x.y * x.y).sqrt(),
+    )
+}
+
+#[test]
+fn twisting_marshall_stops_a_spin_about_the_contact_normal() {
+    let (w_free, _) = spin_on_plate(TwistingModel::None);
+    assert!(
+        (w_free - 10.0).abs() < 0.1,
+        "without twisting the spin is not resisted: {w_free}"
+    );
+    let (w, drift) = spin_on_plate(TwistingModel::Marshall);
+    assert!(w < 0.05, "marshall stops the spin: {w} rad/s left");
+    assert!(drift < 1e-6, "and the sphere stays where it was: {drift} m");
 }

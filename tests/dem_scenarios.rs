@@ -65,11 +65,6 @@ fn table_1_paste_stays_on_a_vertical_plate() {
             r.scalars["wall_pulloff_over_weight"] > 250.0,
             "hundreds of particle weights"
         );
-        assert_eq!(
-            r.scalars["early_stopped"], 1.0,
-            "at rest after the turn: stops early"
-        );
-        assert!(r.scalars["time_saved_s"] > 0.0);
         let series = &r.series["residual_mass_g"];
         assert!(
             series.t_s.len() > 10
@@ -148,11 +143,14 @@ fn full_hold_runs_to_the_end() {
 
 #[test]
 fn a_creeping_paste_is_held_to_the_end_and_the_manifest_says_why() {
+    // the lattice fill: a bed that is at rest soon after the turn (a poured
+    // deposit rings for seconds: the early stop is what this checks)
     let spec = DripDroopSpec {
         paste_mass_g: 1.0,
         tilt_duration_s: 0.1,
         hold_s: Some(0.6),
         settle_s: Some(0.15),
+        fill: remora::dem::scenarios::Fill::Lattice,
         ..DripDroopSpec::default()
     };
     // Table 1 (rate-independent): at rest after the turn, the hold stops early
@@ -225,17 +223,18 @@ fn bulk_density_of_poured_paste_is_a_loose_cohesive_packing() {
     .expect("runs");
     let s = &r.scalars;
     assert!(s.values().all(|v| v.is_finite()), "{s:?}");
-    assert_eq!(s["overflowing_particles"], 0.0);
     assert!(
         (s["beaker_radius_mm"].powi(2) * std::f64::consts::PI * s["beaker_height_mm"] * 1e-3
             - 50.0)
             .abs()
             < 1e-6
     );
-    // sticky particles build a loose packing where they land: below random
-    // close packing (0.64), above ballistic deposition's loosest
+    // sticky particles poured by the factory build a loose deposit where they
+    // land (ballistic deposition: 0.1–0.25 at 1.5 mm, the bed over the rim,
+    // measured struck off): far below random close packing (0.64)
     let phi = s["solid_fraction"];
-    assert!(phi > 0.2 && phi < 0.64, "{s:?}");
+    assert!(phi > 0.08 && phi < 0.4, "{s:?}");
+    assert!(s["overflowing_particles"] > 0.0, "{s:?}");
     assert!((s["bulk_density_kg_m3"] - phi * 1677.0).abs() < 1e-6);
 }
 
@@ -364,5 +363,50 @@ fn scalar_names_are_the_scalars_results_hold() {
                 "{text}: `{n}` is listed but not in the result"
             );
         }
+    }
+}
+
+/// The factory's placement details (how often it creates a batch, how many
+/// tries it gives each particle) are numerical choices: the poured bulk
+/// density must not depend on them beyond its seed-to-seed spread. Quick
+/// beaker (20 g of 1.5 mm), the default pour (50 g/s from 20 mm), seeds 1–3
+/// per variant; about 2 minutes on 2 cores, in the `--ignored` set.
+#[test]
+#[ignore = "about 2 minutes"]
+fn poured_bulk_density_does_not_depend_on_the_factorys_placement_details() {
+    use remora::dem::scenarios::{BulkDensitySpec, Fill};
+    let density = |interval_ms: f64, max_attempts: u32| -> (f64, f64) {
+        let rho: Vec<f64> = (1..=3)
+            .map(|seed| {
+                let r = ScenarioSpec::BulkDensity(BulkDensitySpec {
+                    seed,
+                    fill: Fill::Factory {
+                        rate_g_s: 50.0,
+                        height_mm: 20.0,
+                        speed_m_s: 0.0,
+                        interval_ms,
+                        max_attempts,
+                    },
+                    ..BulkDensitySpec::default()
+                })
+                .run(2, &mut RunControl::default())
+                .expect("runs");
+                r.scalars["bulk_density_kg_m3"]
+            })
+            .collect();
+        let mean = rho.iter().sum::<f64>() / 3.0;
+        let sd = (rho.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+        eprintln!("interval {interval_ms} ms, {max_attempts} tries: {rho:.1?} kg/m³, mean {mean:.1} ± {sd:.1}");
+        (mean, sd)
+    };
+    let (base, sd) = density(2.0, 40);
+    for (interval, tries) in [(1.0, 40), (4.0, 40), (2.0, 5)] {
+        let (m, s) = density(interval, tries);
+        // two standard errors of the difference of two 3-seed means
+        let limit = 2.0 * ((sd * sd + s * s) / 3.0).sqrt();
+        assert!(
+            (m - base).abs() < limit.max(0.02 * base),
+            "interval {interval} ms, {tries} tries: {m:.1} against {base:.1} kg/m³ (limit {limit:.1})"
+        );
     }
 }

@@ -393,7 +393,7 @@ pub fn interact(
         inp,
         nf.a,
         8.0 * c.tangential.g_star * nf.a,
-        dash.c_t,
+        c.damping.eta,
         c.tangential.mu * f_crit,
         &mut h.twist,
     ) {

@@ -1,10 +1,15 @@
 //! Twisting-resistance sub-models: the torque about the contact normal.
 //!
-//! - `marshall` (LAMMPS granular `twisting marshall`, Marshall 2009): the twist
-//!   angle θ_tw (history) grows by ω_tw dt, ω_tw = (ω_i − ω_j)·n; the torque
-//!   τ = −k_tw θ_tw − γ_tw ω_tw with k_tw = ½k_t a², γ_tw = ½c_t a² (k_t = 8G*a,
-//!   c_t the tangential dashpot), capped at μ_tw F_crit with μ_tw = ⅔ a μ (the
+//! - `marshall` (Marshall 2009, LAMMPS granular `twisting marshall`'s spring
+//!   and cap): the twist angle θ_tw (history) grows by ω_tw dt,
+//!   ω_tw = (ω_i − ω_j)·n; the torque τ = −k_tw θ_tw − γ_tw ω_tw with
+//!   k_tw = ½k_t a² (k_t = 8G*a), capped at μ_tw F_crit with μ_tw = ⅔ a μ (the
 //!   sliding friction over a contact disc of radius a); τ_i = τ n, τ_j = −τ n.
+//!   The dashpot is EDEM's form for the other springs, γ_tw = η√(k_tw I_red)
+//!   (η = 2√(5/6)|β| from the restitution), not LAMMPS's ½γ_t a²: that one
+//!   gives the twist a damping ratio of about 0.6 a/R of the tangential one
+//!   (the twist acts on the inertia ~mR², the dashpot on a²), so a sphere
+//!   stopped from spinning rang at ±1.3 rad/s with no visible decay.
 //! - `none`: the spin about the normal is free, as in EDEM's Hertz–Mindlin
 //!   without rolling friction on the body's own spin. A cluster hanging from one
 //!   contact then turns about that contact for ever (nothing damps that motion):
@@ -37,23 +42,23 @@ impl TwistingModel {
         match self {
             TwistingModel::Marshall => (
                 "marshall",
-                "LAMMPS twisting marshall: tau = -k_tw theta_tw - gamma_tw omega_tw, k_tw = k_t a^2/2, gamma_tw = c_t a^2/2, |tau| <= (2/3) a mu F_crit, about n",
+                "Marshall (LAMMPS twisting marshall's spring and cap): tau = -k_tw theta_tw - gamma_tw omega_tw about n, k_tw = k_t a^2/2, |tau| <= (2/3) a mu F_crit; dashpot gamma_tw = eta sqrt(k_tw I_red) as EDEM's other dashpots (LAMMPS: c_t a^2/2, nearly undamped)",
             ),
             TwistingModel::None => ("none", "no twisting resistance"),
         }
     }
 
     /// The twisting torque on `i` (along `inp.n`; `j` takes its negative) of
-    /// a contact of radius `a` with Mindlin stiffness `k_t`, tangential
-    /// dashpot `c_t` and friction cap `mu_f_crit` (μ F_crit), with this
-    /// family's history (the twist angle, rad); `None` for `none`.
+    /// a contact of radius `a` with Mindlin stiffness `k_t`, damping factor
+    /// `eta` (η = 2√(5/6)|β|) and friction cap `mu_f_crit` (μ F_crit), with
+    /// this family's history (the twist angle, rad); `None` for `none`.
     #[inline(always)]
     pub fn apply(
         &self,
         inp: &ContactInput,
         a: f64,
         k_t: f64,
-        c_t: f64,
+        eta: f64,
         mu_f_crit: f64,
         history: &mut f64,
     ) -> Option<f64> {
@@ -61,11 +66,10 @@ impl TwistingModel {
             TwistingModel::None => None,
             TwistingModel::Marshall => {
                 let w = inp.w_rel.dot(inp.n);
-                let a2 = 0.5 * a * a;
-                let k = k_t * a2;
+                let k = 0.5 * k_t * a * a;
                 // the dashpot acts on the twist of reduced inertia I_red:
                 // integrated implicitly, as the other dashpots
-                let c = implicit(c_t * a2, inp.damp_dt / inp.i_red);
+                let c = implicit(eta * (k * inp.i_red).sqrt(), inp.damp_dt / inp.i_red);
                 let cap = (2.0 / 3.0) * a * mu_f_crit;
                 Some(marshall(history, w, k, c, cap, inp.dt))
             }

@@ -54,9 +54,10 @@ pub struct BulkDensitySpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
-    /// How the paste is put down before it settles (`{"type": "lattice"}`,
-    /// the default, or `{"type": "loose_column", "solid_fraction": 0.25}`).
-    #[serde(skip_serializing_if = "Fill::is_lattice")]
+    /// How the paste is put down before it settles: the particle factory
+    /// (the default: `{"type": "factory", "rate_g_s": 50, "height_mm": 20,
+    /// "speed_m_s": 0}`), `{"type": "loose_column", "solid_fraction": 0.25}`
+    /// or `{"type": "lattice"}`.
     pub fill: Fill,
     pub time_step_fraction: f64,
     pub damping_integration: DampingIntegration,
@@ -75,7 +76,7 @@ impl Default for BulkDensitySpec {
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 1,
-            fill: Fill::Lattice,
+            fill: Fill::default(),
             time_step_fraction: DEFAULT_FRACTION,
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
@@ -244,13 +245,16 @@ impl BulkDensitySpec {
             |sim, control| {
                 super::pour::pour_then_settle(pour.as_mut(), sim, control, |sim, control| {
                     settle_at_rest(sim, &rest, control, |s| {
-                        fill.push(s.state.time, surface_height(s, radius, r))
+                        fill.push(
+                            s.state.time,
+                            super::paste::surface_height(s, [radius; 2], 4.0 * r),
+                        )
                     })
                 })
             },
         )?;
         super::pour::check_poured(pour.as_ref(), outcome)?;
-        let h = surface_height(&sim, radius, r);
+        let h = super::paste::surface_height(&sim, [radius; 2], 4.0 * r);
         let inside = sim
             .state
             .particles
@@ -296,29 +300,5 @@ impl BulkDensitySpec {
             scalars,
             series,
         ))
-    }
-}
-
-/// The free surface: the cross-section cut into cells of about two particle
-/// diameters; per occupied cell the highest particle top; their mean.
-fn surface_height(s: &Simulation, radius: f64, r: f64) -> f64 {
-    let n = ((2.0 * radius) / (4.0 * r)).floor().max(1.0) as usize;
-    let mut top = vec![f64::NEG_INFINITY; n * n];
-    for (p, rr) in s.state.particles.pos.iter().zip(&s.state.particles.radius) {
-        let (fx, fy) = (
-            (p.x + radius) / (2.0 * radius),
-            (p.y + radius) / (2.0 * radius),
-        );
-        if !(0.0..1.0).contains(&fx) || !(0.0..1.0).contains(&fy) {
-            continue;
-        }
-        let k = (fy * n as f64) as usize * n + (fx * n as f64) as usize;
-        top[k] = top[k].max(p.z + rr);
-    }
-    let occupied: Vec<f64> = top.into_iter().filter(|t| t.is_finite()).collect();
-    if occupied.is_empty() {
-        0.0
-    } else {
-        occupied.iter().sum::<f64>() / occupied.len() as f64
     }
 }

@@ -8,7 +8,7 @@ use super::super::materials::{Material, MaterialSet, PASTE};
 use super::super::particles::{ParticleInit, Particles};
 use super::super::timestep::TimeStep;
 use super::super::vec3::Vec3;
-use super::super::world::{DampingIntegration, SimConfig};
+use super::super::world::{DampingIntegration, SimConfig, Simulation};
 use super::factory::{fill_box, loose_column, Region, Rng};
 use super::limits::Phase;
 use super::pour::Pour;
@@ -139,12 +139,12 @@ pub(crate) fn settling_config(
 
 /// How a paste scenario puts its paste down before it settles (`fill` in
 /// every paste scenario's spec).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Fill {
     /// Sites on a cubic lattice of pitch 2.1 r_max, jittered by 5 %, bottom
-    /// layers first (today's default: the settled bed keeps much of it).
-    #[default]
+    /// layers first (the default before 2026-12-18: a cohesive paste's
+    /// settled bed keeps much of the lattice).
     Lattice,
     /// A random loose column at rest of the given solid fraction that
     /// collapses under gravity: the protocol of LAMMPS's
@@ -154,6 +154,8 @@ pub enum Fill {
     /// random free positions in a volume whose floor is `height_mm` above the
     /// target (the substrate's highest point; the beaker's rim), each particle
     /// moving down at `speed_m_s`, until the dose is in (see `pour.rs`).
+    /// The default (50 g/s, 20 mm, at rest), as the paper fills its beaker and
+    /// doses its plates with EDEM's particle factory.
     Factory {
         /// Mass rate (g/s).
         #[serde(default = "default_rate_g_s")]
@@ -164,7 +166,27 @@ pub enum Fill {
         /// Initial downward speed (m/s).
         #[serde(default)]
         speed_m_s: f64,
+        /// Time between two batches (ms), EDEM's generation interval: a
+        /// placement detail that the result must not depend on.
+        #[serde(default = "default_interval_ms")]
+        interval_ms: f64,
+        /// Random tries to place one particle before it waits for the next
+        /// batch (EDEM's "max attempts to place particle"): a placement detail.
+        #[serde(default = "default_max_attempts")]
+        max_attempts: u32,
     },
+}
+
+impl Default for Fill {
+    fn default() -> Self {
+        Fill::Factory {
+            rate_g_s: DEFAULT_RATE_G_S,
+            height_mm: DEFAULT_HEIGHT_MM,
+            speed_m_s: 0.0,
+            interval_ms: DEFAULT_INTERVAL_MS,
+            max_attempts: DEFAULT_MAX_ATTEMPTS,
+        }
+    }
 }
 
 fn default_rate_g_s() -> f64 {
@@ -174,6 +196,19 @@ fn default_rate_g_s() -> f64 {
 fn default_height_mm() -> f64 {
     DEFAULT_HEIGHT_MM
 }
+
+fn default_interval_ms() -> f64 {
+    DEFAULT_INTERVAL_MS
+}
+
+fn default_max_attempts() -> u32 {
+    DEFAULT_MAX_ATTEMPTS
+}
+
+/// A factory's default time between batches (ms).
+pub const DEFAULT_INTERVAL_MS: f64 = 2.0;
+/// A factory's default tries to place one particle in a batch.
+pub const DEFAULT_MAX_ATTEMPTS: u32 = 40;
 
 /// A factory's default mass rate (g/s).
 pub const DEFAULT_RATE_G_S: f64 = 50.0;
@@ -190,10 +225,6 @@ pub(crate) struct PutDown {
 }
 
 impl Fill {
-    pub fn is_lattice(&self) -> bool {
-        *self == Fill::Lattice
-    }
-
     /// Checks the fill's fields; the error names `fill.FIELD`.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         match *self {
@@ -202,7 +233,21 @@ impl Fill {
                 rate_g_s,
                 height_mm,
                 speed_m_s,
+                interval_ms,
+                max_attempts,
             } => {
+                if !(interval_ms.is_finite() && interval_ms > 0.0 && interval_ms <= 100.0) {
+                    return Err(ScenarioError::field(
+                        "fill.interval_ms",
+                        format!("must lie in (0, 100] ms (got {interval_ms})"),
+                    ));
+                }
+                if !(1..=10_000).contains(&max_attempts) {
+                    return Err(ScenarioError::field(
+                        "fill.max_attempts",
+                        format!("must lie in 1..=10000 (got {max_attempts})"),
+                    ));
+                }
                 if !(rate_g_s.is_finite() && rate_g_s > 0.0 && rate_g_s <= 1e4) {
                     return Err(ScenarioError::field(
                         "fill.rate_g_s",
@@ -276,20 +321,25 @@ impl Paste {
             rate_g_s,
             height_mm,
             speed_m_s,
+            interval_ms,
+            max_attempts,
         } = *fill
         else {
             return None;
         };
-        Some(Pour::new(
-            region,
-            target + 1e-3 * height_mm,
-            self.radii.clone(),
-            self.material.density_kg_m3,
-            self.index,
-            1e-3 * rate_g_s,
-            speed_m_s,
-            seed,
-        ))
+        Some(
+            Pour::new(
+                region,
+                target + 1e-3 * height_mm,
+                self.radii.clone(),
+                self.material.density_kg_m3,
+                self.index,
+                1e-3 * rate_g_s,
+                speed_m_s,
+                seed,
+            )
+            .with_placement(1e-3 * interval_ms, max_attempts as usize),
+        )
     }
 
     /// The pour's share of the planned work (its dose at its rate, and the
@@ -378,6 +428,32 @@ impl Paste {
     }
 }
 
+/// The free surface of a paste over the rectangle |x| < half[0], |y| < half[1]
+/// cut into cells of about `cell` (at least one per side): per occupied cell
+/// the highest particle top; their mean (m; 0 when no cell is occupied). A
+/// mean over cells, so that one tall strand of a poured deposit does not set it.
+pub(crate) fn surface_height(s: &Simulation, half: [f64; 2], cell: f64) -> f64 {
+    let [nx, ny] = half.map(|h| ((2.0 * h) / cell).floor().max(1.0) as usize);
+    let mut top = vec![f64::NEG_INFINITY; nx * ny];
+    for (p, rr) in s.state.particles.pos.iter().zip(&s.state.particles.radius) {
+        let (fx, fy) = (
+            (p.x + half[0]) / (2.0 * half[0]),
+            (p.y + half[1]) / (2.0 * half[1]),
+        );
+        if !(0.0..1.0).contains(&fx) || !(0.0..1.0).contains(&fy) {
+            continue;
+        }
+        let k = (fy * ny as f64) as usize * nx + (fx * nx as f64) as usize;
+        top[k] = top[k].max(p.z + rr);
+    }
+    let occupied: Vec<f64> = top.into_iter().filter(|t| t.is_finite()).collect();
+    if occupied.is_empty() {
+        0.0
+    } else {
+        occupied.iter().sum::<f64>() / occupied.len() as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -403,10 +479,24 @@ mod tests {
             if kind == "pulloff" {
                 v["geometry"] = "plates".into();
             }
-            // the lattice is the default and is not written out
+            // the factory is the default (the plates still the lattice),
+            // written out with its parameters
             let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
-            assert!(
-                serde_json::to_value(&s).unwrap().get("fill").is_none(),
+            let default = if kind == "pulloff" {
+                serde_json::json!({"type": "lattice"})
+            } else {
+                serde_json::json!({"type": "factory", "rate_g_s": DEFAULT_RATE_G_S,
+                    "height_mm": DEFAULT_HEIGHT_MM, "speed_m_s": 0.0,
+                    "interval_ms": DEFAULT_INTERVAL_MS, "max_attempts": DEFAULT_MAX_ATTEMPTS})
+            };
+            assert_eq!(serde_json::to_value(&s).unwrap()["fill"], default, "{kind}");
+            // the lattice is one explicit option
+            v["fill"] = serde_json::json!({"type": "lattice"});
+            let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
+            s.validate().unwrap();
+            assert_eq!(
+                serde_json::to_value(&s).unwrap()["fill"],
+                v["fill"],
                 "{kind}"
             );
             v["fill"] = serde_json::json!({"type": "loose_column", "solid_fraction": 0.25});
@@ -428,7 +518,8 @@ mod tests {
             assert_eq!(
                 serde_json::to_value(&s).unwrap()["fill"],
                 serde_json::json!({"type": "factory", "rate_g_s": DEFAULT_RATE_G_S,
-                    "height_mm": DEFAULT_HEIGHT_MM, "speed_m_s": 0.0}),
+                    "height_mm": DEFAULT_HEIGHT_MM, "speed_m_s": 0.0,
+                    "interval_ms": DEFAULT_INTERVAL_MS, "max_attempts": DEFAULT_MAX_ATTEMPTS}),
                 "{kind}"
             );
             assert!(s
@@ -437,9 +528,15 @@ mod tests {
                 .phases
                 .iter()
                 .any(|p| p.field == "fill.rate_g_s"));
-            for (field, bad) in [("rate_g_s", 0.0), ("height_mm", -1.0), ("speed_m_s", 11.0)] {
+            for (field, bad) in [
+                ("rate_g_s", serde_json::json!(0.0)),
+                ("height_mm", serde_json::json!(-1.0)),
+                ("speed_m_s", serde_json::json!(11.0)),
+                ("interval_ms", serde_json::json!(0.0)),
+                ("max_attempts", serde_json::json!(0)),
+            ] {
                 let mut w = v.clone();
-                w["fill"][field] = bad.into();
+                w["fill"][field] = bad;
                 let s: ScenarioSpec = serde_json::from_value(w).unwrap();
                 let e = s.validate().unwrap_err().to_string();
                 assert!(e.starts_with(&format!("fill.{field}:")), "{kind}: {e}");

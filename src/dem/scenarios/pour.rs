@@ -13,9 +13,11 @@ use super::super::vec3::Vec3;
 use super::super::world::{Flow, RunControl, RunOutcome, SimError, Simulation};
 use super::factory::{Region, Rng};
 
-/// Time between two batches of a factory (s).
+/// Time between two batches of a factory (s), unless the fill says
+/// (`interval_ms`).
 pub const BATCH_S: f64 = 0.002;
-/// Tries to place one particle in a batch before it waits for the next.
+/// Tries to place one particle in a batch before it waits for the next,
+/// unless the fill says (`max_attempts`).
 const TRIES: usize = 40;
 /// Thinnest factory volume, in largest diameters.
 const MIN_DEPTH_DIAMETERS: f64 = 2.0;
@@ -42,6 +44,10 @@ pub struct Pour {
     rng: Rng,
     created_kg: f64,
     start_s: Option<f64>,
+    /// Time between two batches (s).
+    batch_s: f64,
+    /// Tries to place one particle in a batch.
+    tries: usize,
 }
 
 impl Pour {
@@ -81,7 +87,17 @@ impl Pour {
             rng: Rng::new(seed ^ 0xFAC7_0123_4567_89AB),
             created_kg: 0.0,
             start_s: None,
+            batch_s: BATCH_S,
+            tries: TRIES,
         }
+    }
+
+    /// The same factory with its placement details: a batch every `batch_s`
+    /// (s), `tries` random tries to place each particle.
+    pub fn with_placement(mut self, batch_s: f64, tries: usize) -> Pour {
+        self.batch_s = batch_s;
+        self.tries = tries.max(1);
+        self
     }
 
     /// The top of the factory volume (m).
@@ -153,7 +169,7 @@ impl Pour {
     pub fn feed(&mut self, sim: &mut Simulation) -> Result<usize, SimError> {
         let t = sim.state.time;
         let start = *self.start_s.get_or_insert(t);
-        let due = self.rate_kg_s * (t - start + BATCH_S);
+        let due = self.rate_kg_s * (t - start + self.batch_s);
         let r_max = self.r_max;
         let p = &sim.state.particles;
         let mut near: Vec<(Vec3, f64)> = p
@@ -167,7 +183,7 @@ impl Pour {
         while !self.done() && self.created_kg < due {
             let r = self.radii[self.next];
             let mut placed = None;
-            for _ in 0..TRIES {
+            for _ in 0..self.tries {
                 let Some(c) = self.sample(r) else { break };
                 let free = near.iter().all(|&(q, rq)| {
                     let d = 1.01 * (r + rq);
@@ -204,7 +220,7 @@ fn stream_depth(q: f64, area: f64, speed: f64) -> f64 {
     d.min(MAX_DEPTH_M)
 }
 
-/// Runs the pour: feeds `pour` every [`BATCH_S`] until the dose is created,
+/// Runs the pour: feeds `pour` every batch interval until the dose is created,
 /// calling `on_sample` after each batch. Gives up (leaving `pour.left()`
 /// particles uncreated) when the dose is not in after three times its
 /// duration and half a second: the volume stays full, the pile has reached it.
@@ -215,7 +231,7 @@ pub fn run_pour(
     mut on_sample: impl FnMut(&Simulation),
 ) -> Result<RunOutcome, SimError> {
     let dt = sim.config.dt;
-    let every = ((BATCH_S / dt).round() as u64).max(1);
+    let every = ((pour.batch_s / dt).round() as u64).max(1);
     let deadline = sim.state.time + 3.0 * pour.duration_s() + 0.5;
     while !pour.done() && sim.state.time < deadline {
         pour.feed(sim)?;

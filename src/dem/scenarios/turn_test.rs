@@ -71,9 +71,10 @@ macro_rules! turn_test_spec {
             #[serde(skip_serializing_if = "Option::is_none")]
             pub contact_model: Option<super::super::contact::ContactModelSpec>,
             pub seed: u64,
-            /// How the paste is put down before it settles (`{"type": "lattice"}`,
-            /// the default, or `{"type": "loose_column", "solid_fraction": 0.25}`).
-            #[serde(skip_serializing_if = "super::paste::Fill::is_lattice")]
+            /// How the paste is put down before it settles: the particle factory
+            /// (the default: `{"type": "factory", "rate_g_s": 50, "height_mm": 20,
+            /// "speed_m_s": 0}`), `{"type": "loose_column", "solid_fraction": 0.25}`
+            /// or `{"type": "lattice"}`.
             pub fill: super::paste::Fill,
             pub time_step_fraction: f64,
             pub damping_integration: super::super::world::DampingIntegration,
@@ -96,7 +97,7 @@ macro_rules! turn_test_spec {
                     material_set: super::MaterialSetRef::default(),
                     contact_model: None,
                     seed: 1,
-                    fill: super::paste::Fill::Lattice,
+                    fill: super::paste::Fill::default(),
                     time_step_fraction: super::super::timestep::DEFAULT_FRACTION,
                     damping_integration: super::super::world::DampingIntegration::default(),
                     fidelity: super::Fidelity::Quick,

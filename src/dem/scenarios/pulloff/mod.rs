@@ -60,9 +60,10 @@ pub struct PulloffSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
-    /// How the paste is put down before it settles (`{"type": "lattice"}`,
-    /// the default, or `{"type": "loose_column", "solid_fraction": 0.25}`).
-    #[serde(skip_serializing_if = "Fill::is_lattice")]
+    /// How the paste is put down before it settles: `{"type": "lattice"}` (the
+    /// default here, unlike the other paste scenarios: see README), the
+    /// particle factory `{"type": "factory", "rate_g_s": 50, "height_mm": 20,
+    /// "speed_m_s": 0}` or `{"type": "loose_column", "solid_fraction": 0.25}`.
     pub fill: Fill,
     pub time_step_fraction: f64,
     pub damping_integration: DampingIntegration,
@@ -104,6 +105,10 @@ impl Default for PulloffSpec {
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 0,
+            // the one paste scenario still on the lattice by default: a poured
+            // or collapsed deposit pressed to a layer keeps 4–8 N of force
+            // chains that 1 mm of pull does not release (README, "Scenario
+            // `pulloff`")
             fill: Fill::Lattice,
             time_step_fraction: DEFAULT_FRACTION,
             damping_integration: DampingIntegration::default(),

@@ -130,14 +130,11 @@ impl PulloffSpec {
         )?;
         super::super::pour::check_poured(pour.as_ref(), outcome)?;
         let settle_end = sim.state.time;
-        let top = sim
-            .state
-            .particles
-            .pos
-            .iter()
-            .zip(&sim.state.particles.radius)
-            .map(|(p, rr)| p.z + rr)
-            .fold(0.0, f64::max);
+        // the paste's surface: the mean over cells of two diameters of the
+        // highest top, so that one tall strand of a poured deposit does not
+        // set the press (a numerical choice that decided the result when this
+        // was the highest particle: a factory deposit was pressed at its tips)
+        let top = super::super::paste::surface_height(&sim, [hx, hy], 4.0 * r);
         // by default 85 % of the paste's height over the substrate's highest point
         let layer = self
             .layer_mm
