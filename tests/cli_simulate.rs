@@ -453,19 +453,19 @@ fn simulate_sweep_reports_bulk_density_at_each_radius() {
     assert!(bad.stdout.is_empty(), "nothing ran");
 }
 
-/// The paper's radii in one command (about 7 minutes on 2 cores: the 0.6 mm
-/// run holds 13,000 particles), from LAMMPS's loose column (the default
-/// factory pour of the same sweep is in README with its cost); in the
-/// `--ignored` set that `.ci/run` runs.
+/// The paper's radii in one command, README's (about 7 minutes on 2 cores:
+/// the 0.6 mm run holds 13,000 particles), from LAMMPS's loose column
+/// (`examples/bulk_density_loose_column.json`; the default pour at these radii
+/// is in README); in the `--ignored` set that `.ci/run` runs.
 #[test]
 #[ignore]
 fn bulk_density_at_the_papers_radii_in_one_command() {
-    let spec = write_spec(
-        "bd-radii.json",
-        r#"{"kind":"bulk_density","fill":{"type":"loose_column","solid_fraction":0.25}}"#,
+    let spec = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/bulk_density_loose_column.json"
     );
     let out = remora()
-        .args(["simulate", spec.to_str().unwrap(), "--json"])
+        .args(["simulate", spec, "--json"])
         .args(["--sweep", "particle_radius_mm=0.6,0.8,1.0,1.2,1.5"])
         .output()
         .unwrap();
