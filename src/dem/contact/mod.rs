@@ -392,7 +392,7 @@ pub fn interact(
     if let Some(t) = c.spec.twisting.apply(
         inp,
         nf.a,
-        8.0 * c.tangential.g_star * nf.a,
+        c.tangential.stiffness(nf.a),
         c.damping.eta,
         c.tangential.mu * f_crit,
         &mut h.twist,

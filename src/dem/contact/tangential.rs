@@ -192,6 +192,12 @@ impl TangentialCoeffs {
         }
     }
 
+    /// The Mindlin stiffness k_t = 8G*a of a contact of radius `a` (N/m).
+    #[inline(always)]
+    pub fn stiffness(&self, a: f64) -> f64 {
+        8.0 * self.g_star * a
+    }
+
     /// The tangential force on `i` of a contact of radius `a` whose relative
     /// normal speed is `v_n`, under the dashpot `c_t` and the critical load
     /// `f_crit` (the cap is μ·F_crit), with this family's history (the spring
@@ -210,7 +216,7 @@ impl TangentialCoeffs {
             return None;
         }
         let v_t = inp.v_rel - inp.n * v_n;
-        let k_t = 8.0 * self.g_star * a;
+        let k_t = self.stiffness(a);
         self.model
             .step(history, inp.n, v_t, inp.dt, k_t, c_t, self.mu * f_crit)
     }
