@@ -147,6 +147,9 @@ paths:
             StudyOptimum:
               operationId: studyOptimum
               parameters: {id: "$response.body#/id"}
+            StudyComparison:
+              operationId: studyComparison
+              parameters: {id: "$response.body#/id"}
             CancelStudy:
               operationId: cancelStudy
               parameters: {id: "$response.body#/id"}
@@ -333,6 +336,21 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Optimum"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
+  /api/v1/studies/{id}/comparison:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: "The optimum against the baseline (default: the flat tape) over replicate seeds, as `remora compare` reports two sample sets: per response each arm's summary, the Welch test and interval of the difference, the optimum's improvement in % of the baseline's mean with Fieller's interval (signed by the goal), and the SD reduction. The runs are queued with the confirmation run; the statistics appear once every replicate has run. 409 until the study's design has run."
+      operationId: studyComparison
+      responses:
+        "200":
+          description: The comparison (status not_configured with a reason for a study that runs none).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Comparison"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/Problem"}
         "422": {$ref: "#/components/responses/Problem"}
@@ -537,6 +555,22 @@ components:
           type: array
           items: {$ref: "#/components/schemas/GoalSpec"}
         fidelity: {type: string, enum: [quick, paper], default: quick}
+        comparison: {$ref: "#/components/schemas/ComparisonSpec"}
+    ComparisonSpec:
+      type: object
+      additionalProperties: false
+      description: "The optimum against a baseline over replicate seeds (the paper's bionic-versus-original test). Queued with the confirmation run. Absent: 5 replicates against the scenario's default baseline (rib_drop: the flat tape), when it has one; other scenarios run none unless a baseline is named."
+      properties:
+        replicates: {type: integer, minimum: 0, maximum: 100, default: 5, description: "Runs per arm, each with its own placement seed; 0 turns the comparison off, otherwise at least 2."}
+        level: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.95, description: "Confidence level of the intervals."}
+        baseline:
+          type: object
+          additionalProperties: false
+          required: [set]
+          description: "The baseline arm: the optimum's scenario with these numbers written at their dotted paths (default for rib_drop: {name: 'flat tape (no ribs)', set: {ribs.longitudinal_frequency: 0, ribs.transverse_frequency: 0}})."
+          properties:
+            name: {type: string, default: baseline}
+            set: {type: object, minProperties: 1, additionalProperties: {type: number}}
     StudyFactor:
       type: object
       additionalProperties: false
@@ -2159,6 +2193,49 @@ components:
         predicted: {type: object, additionalProperties: {type: number}}
         desirability: {type: number}
         intervals: {type: array, items: {type: object}}
+    Comparison:
+      type: object
+      required: [status]
+      properties:
+        status: {type: string, description: "not_configured | not_queued | queued | running | succeeded | failed | cancelled"}
+        reason: {type: string, description: "why there is no comparison (not_configured, not_queued)"}
+        replicates: {type: integer}
+        level: {type: number}
+        baseline:
+          type: object
+          properties:
+            name: {type: string}
+            set: {type: object, additionalProperties: {type: number}}
+        optimum_factors: {type: object, additionalProperties: {type: number}, description: "the factor values of the optimum arm (the confirmation run's)"}
+        progress: {type: number, minimum: 0, maximum: 1}
+        runs:
+          type: array
+          items:
+            type: object
+            properties:
+              arm: {type: string, enum: [baseline, optimum]}
+              replicate: {type: integer, minimum: 0}
+              job_id: {type: string}
+              status: {$ref: "#/components/schemas/State"}
+              progress: {type: number}
+              attempts: {type: integer}
+              seed: {type: [integer, "null"]}
+              error: {type: [string, "null"]}
+              results: {type: [object, "null"], additionalProperties: {type: number}}
+        responses:
+          type: object
+          description: "once every replicate succeeded, per response"
+          additionalProperties:
+            type: object
+            properties:
+              goal: {type: [string, "null"]}
+              baseline: {type: object, description: "n, mean, std_dev, variance, cv_percent, median, min, max"}
+              optimum: {type: object}
+              comparison: {type: object, description: "as `remora compare --json` (a = baseline, b = optimum): sd_reduction_percent, cv_reduction_percent, variance_ratio, f_test, levene, brown_forsythe, welch_t, mean_change {level, difference, difference_ci, difference_df, ratio, ratio_ci, change_percent, change_percent_ci}"}
+              improvement_percent: {type: number, description: "the optimum's improvement in % of the baseline's mean: smaller is better for minimize, larger for maximize"}
+              improvement_ci: {type: [array, "null"], items: {type: number}, minItems: 2, maxItems: 2, description: "Fieller's interval of it at `level` (null when the baseline's mean is inside its own noise)"}
+              significant: {type: boolean, description: "the interval of the difference of the means excludes 0"}
+              reason: {type: string, description: "why a statistic is missing (no spread, no goal, a mean of 0)"}
     Optimum:
       type: object
       properties:

@@ -196,8 +196,19 @@ fn study_end_to_end_agrees_with_remora_fit() {
         "{}",
         rep.body
     );
+    // the pull-off has no default baseline: the study runs no comparison and says why
+    assert!(
+        rep.body.contains("== Comparison ==\nnone: "),
+        "{}",
+        rep.body
+    );
+    let c = srv.get(&format!("/api/v1/studies/{id}/comparison"));
+    assert_eq!(c.status, 200, "{}", c.body);
+    assert_eq!(c.json()["status"], "not_configured");
+    assert!(c.json()["reason"].as_str().unwrap().contains("baseline"));
     let missing = srv.get("/api/v1/studies/nope/report");
     assert_eq!(missing.status, 404);
+    assert_eq!(srv.get("/api/v1/studies/nope/comparison").status, 404);
 
     // SSE: a finished study streams its final state and ends
     let ev = srv.get(&format!("/api/v1/studies/{id}/events"));
@@ -220,6 +231,149 @@ fn study_end_to_end_agrees_with_remora_fit() {
     let res = srv.get(&format!("/api/v1/jobs/{jid}/result")).json();
     assert_eq!(res["kind"], "pulloff");
     assert_eq!(srv.get("/openapi.yaml").status, 200);
+}
+
+/// The paper's study shrunk to a 20 × 20 mm window of 25 particles (each run
+/// well under a second): a rib_drop template, so the flat tape is its default baseline.
+fn small_rib_study(comparison: &str) -> String {
+    let mut s: Value = serde_json::from_str(include_str!("../examples/remora-bbd.json")).unwrap();
+    s["design"]["center_points"] = 1.into();
+    for (k, v) in [
+        ("window_mm", serde_json::json!([20, 20])),
+        ("paste_mass_g", 0.6.into()),
+        ("hold_s", 0.3.into()),
+        ("settle_s", 0.1.into()),
+    ] {
+        s["scenario"][k] = v;
+    }
+    if !comparison.is_empty() {
+        s["comparison"] = serde_json::from_str(comparison).unwrap();
+    }
+    s.to_string()
+}
+
+#[test]
+fn a_studys_optimum_is_compared_with_the_flat_tape_over_replicate_seeds() {
+    let dir = TempDir::new("cmp");
+    let srv = Server::start(
+        &dir.path().join("remora.db"),
+        &["--workers", "2", "--threads", "1"],
+        &[],
+    );
+    let r = srv.post(
+        "/api/v1/studies",
+        &small_rib_study(r#"{"replicates": 3}"#),
+        &[],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    // nothing to compare before the design has run
+    let early = srv.get(&format!("/api/v1/studies/{id}/comparison"));
+    assert_eq!(early.status, 409, "{}", early.body);
+    assert_eq!(
+        srv.wait_study(&id, Duration::from_secs(120))["status"],
+        "succeeded"
+    );
+    let t0 = Instant::now();
+    let c = loop {
+        let c = srv.get(&format!("/api/v1/studies/{id}/comparison"));
+        assert_eq!(c.status, 200, "{}", c.body);
+        let c = c.json();
+        if c["status"] == "succeeded" {
+            break c;
+        }
+        assert!(
+            ["queued", "running"].contains(&c["status"].as_str().unwrap()),
+            "{c}"
+        );
+        assert!(t0.elapsed() < Duration::from_secs(60), "{c}");
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert_eq!(c["baseline"]["name"], "flat tape (no ribs)");
+    assert_eq!(c["baseline"]["set"]["ribs.transverse_frequency"], 0.0);
+    let runs = c["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 6, "{c}");
+    // every replicate has its own seed, none of them a design run's
+    let design = srv.get(&format!("/api/v1/studies/{id}")).json();
+    let mut seeds: Vec<u64> = runs.iter().map(|r| r["seed"].as_u64().unwrap()).collect();
+    seeds.extend(
+        design["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["seed"].as_u64().unwrap()),
+    );
+    let n = seeds.len();
+    seeds.sort_unstable();
+    seeds.dedup();
+    assert_eq!(seeds.len(), n, "{c}");
+    // the optimum arm runs at the confirmed optimum, the baseline on the flat tape
+    let opt = srv.get(&format!("/api/v1/studies/{id}/optimum")).json();
+    assert_eq!(c["optimum_factors"], opt["confirmation"]["factors"]);
+    for r in runs {
+        let res = srv
+            .get(&format!(
+                "/api/v1/jobs/{}/result",
+                r["job_id"].as_str().unwrap()
+            ))
+            .json();
+        let ran = &res["manifest"]["spec"];
+        let ribs = &ran["ribs"];
+        let flat = ribs["transverse_frequency"] == 0.0 && ribs["longitudinal_frequency"] == 0.0;
+        assert_eq!(flat, r["arm"] == "baseline", "{ran}");
+        assert_eq!(ran["seed"], r["seed"]);
+        if r["arm"] == "optimum" {
+            let f = &c["optimum_factors"];
+            assert!(rel_close(
+                ribs["strip_depth_mm"].as_f64().unwrap(),
+                f["Strip depth"].as_f64().unwrap(),
+                1e-12
+            ));
+        }
+    }
+    // the statistics are those of the replicates' results, as `remora compare` has them
+    let arm = |a: &str| -> Vec<f64> {
+        runs.iter()
+            .filter(|r| r["arm"] == a)
+            .map(|r| r["results"]["thickness_cv"].as_f64().unwrap())
+            .collect()
+    };
+    let (a, b) = (arm("baseline"), arm("optimum"));
+    let cv = &c["responses"]["thickness_cv"];
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(rel_close(
+        cv["baseline"]["mean"].as_f64().unwrap(),
+        mean(&a),
+        1e-12
+    ));
+    assert!(rel_close(
+        cv["optimum"]["mean"].as_f64().unwrap(),
+        mean(&b),
+        1e-12
+    ));
+    let imp = cv["improvement_percent"].as_f64().unwrap();
+    assert!(
+        rel_close(imp, 100.0 * (1.0 - mean(&b) / mean(&a)), 1e-9),
+        "{cv}"
+    );
+    let ci = cv["improvement_ci"].as_array().unwrap();
+    assert!(
+        ci[0].as_f64().unwrap() < imp && imp < ci[1].as_f64().unwrap(),
+        "{cv}"
+    );
+    assert!(cv["comparison"]["welch_t"]["p_value"].as_f64().is_some());
+    // the text report ends with it
+    let rep = srv.get(&format!("/api/v1/studies/{id}/report")).body;
+    assert!(
+        rep.contains("the optimum against flat tape (no ribs): 3 replicates each, succeeded"),
+        "{rep}"
+    );
+    // the comparison's jobs belong to the study: 13 design runs, 1 confirmation, 6 replicates
+    assert_eq!(
+        srv.get(&format!("/api/v1/jobs?study_id={id}&limit=100"))
+            .json()["total"],
+        20
+    );
 }
 
 #[test]
@@ -330,6 +484,28 @@ fn bad_input_is_a_problem_naming_the_field_and_the_server_stays_up() {
             with(&|v| v["scenario"]["kind"] = "teleport".into()),
             422,
             "scenario",
+        ),
+        (
+            "a comparison without a baseline on a scenario that has no default one",
+            with(&|v| v["comparison"] = serde_json::json!({"replicates": 5})),
+            422,
+            "comparison.baseline",
+        ),
+        (
+            "a comparison of one replicate",
+            with(
+                &|v| v["comparison"] = serde_json::json!({"replicates": 1, "baseline": {"set": {"preload_overlap_um": 5}}}),
+            ),
+            422,
+            "comparison.replicates",
+        ),
+        (
+            "a baseline that is not a valid scenario",
+            with(&|v| {
+                v["comparison"] = serde_json::json!({"baseline": {"set": {"series_points": 1}}})
+            }),
+            422,
+            "comparison.baseline.set.series_points",
         ),
         ("body too large", big, 413, "body"),
     ];

@@ -377,3 +377,66 @@ fn resume_refuses_a_missing_database_with_one_line() {
     assert_eq!(e.lines().count(), 1, "{e}");
     assert!(e.contains("no such database"), "{e}");
 }
+
+/// The paper's study on a 20 × 20 mm window (25 particles, runs well under a
+/// second each), with the `comparison` given.
+fn small_rib_study(comparison: Value) -> Value {
+    let mut s: Value = serde_json::from_str(include_str!("../examples/remora-bbd.json")).unwrap();
+    s["design"]["center_points"] = 1.into();
+    for (k, v) in [
+        ("window_mm", serde_json::json!([20, 20])),
+        ("paste_mass_g", 0.6.into()),
+        ("hold_s", 0.3.into()),
+        ("settle_s", 0.1.into()),
+    ] {
+        s["scenario"][k] = v;
+    }
+    s["comparison"] = comparison;
+    s
+}
+
+#[test]
+fn study_run_ends_with_the_optimum_against_the_flat_tape() {
+    let dir = TempDir::new("study-cmp");
+    let f = write(
+        &dir,
+        "s.json",
+        &small_rib_study(serde_json::json!({"replicates": 2})),
+    );
+    let out = remora().args(["study", "run", &f]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // each replicate's line as it finished, then the table after the confirmation run
+    assert_eq!(text.matches("\ncomparison ").count(), 4, "{text}");
+    assert_eq!(text.matches("(baseline replicate ").count(), 2, "{text}");
+    let conf = text.find("Confirmation run: succeeded").unwrap();
+    let cmp = text.find("== Comparison ==").unwrap();
+    assert!(conf < cmp, "{text}");
+    let table = &text[cmp..];
+    assert!(
+        table.contains("the optimum against flat tape (no ribs): 2 replicates each, succeeded"),
+        "{table}"
+    );
+    for r in ["thickness_cv", "residual_mass_g", "dropped_mass_g"] {
+        assert!(table.contains(&format!("\n{r} ")), "{table}");
+    }
+
+    // turned off: the study says so and ends as before
+    let f = write(
+        &dir,
+        "off.json",
+        &small_rib_study(serde_json::json!({"replicates": 0})),
+    );
+    let out = remora()
+        .args(["study", "run", &f, "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["comparison"]["status"], "not_configured", "{v}");
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("comparison "));
+}

@@ -48,6 +48,64 @@ fn doe_compare_matches_hand_computation() {
 }
 
 #[test]
+fn doe_compare_mean_change_matches_scipy_and_fieller() {
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-7 * (1.0 + b.abs());
+    // Welch's interval: scipy.stats.ttest_ind(b, a, equal_var=False).confidence_interval(0.95)
+    let a = [20.1, 22.3, 19.8, 25.0, 18.7, 23.4, 21.9, 17.5, 24.2, 20.6];
+    let b = [21.0, 21.8, 20.9, 22.4, 21.2, 21.5, 20.7, 22.0, 21.6, 21.1];
+    let m = compare(&a, &b).unwrap().mean_change;
+    assert!(close(m.difference_ci[0], -1.6877631062782776), "{m:?}");
+    assert!(close(m.difference_ci[1], 1.8277631062782782));
+    assert!(close(m.difference_df, 9.875849734212824));
+    // Fieller's interval of the ratio, the quadratic's roots found by
+    // scipy.optimize.brentq with scipy.stats.t.ppf at Satterthwaite's df
+    assert!(close(m.ratio.unwrap(), 1.0032786885245901));
+    let [lo, hi] = m.ratio_ci.unwrap();
+    assert!(
+        close(lo, 0.9266865027507855) && close(hi, 1.0929259631908526),
+        "{lo} {hi}"
+    );
+    let m = compare(
+        &[0.52, 0.47, 0.55, 0.61, 0.49],
+        &[0.36, 0.31, 0.40, 0.35, 0.33],
+    )
+    .unwrap()
+    .mean_change;
+    let [lo, hi] = m.ratio_ci.unwrap();
+    assert!(close(lo, 0.5724515329260389) && close(hi, 0.7687859122625038));
+    let [pl, ph] = m.change_percent_ci.unwrap();
+    assert!(close(pl, 100.0 * (lo - 1.0)) && close(ph, 100.0 * (hi - 1.0)));
+    assert!(pl < m.change_percent.unwrap() && m.change_percent.unwrap() < ph);
+    // a baseline whose mean is inside its own noise has no bounded ratio
+    let m = compare(&[-1.0, 1.0, 0.5, -0.4], &[1.0, 2.0, 1.5])
+        .unwrap()
+        .mean_change;
+    assert!(m.ratio.is_some() && m.ratio_ci.is_none() && m.change_percent_ci.is_none());
+}
+
+#[test]
+fn doe_compare_ratio_interval_covers_the_true_ratio_at_its_level() {
+    // 4000 pairs of normal samples (n = 5 each, true ratio 0.7, CV 10 % and
+    // 15 %): Fieller's 95 % interval covers 0.7 about 95 % of the time
+    let mut rng = Rng::new(7);
+    // Box–Muller
+    let mut normal = move || {
+        let (u, v) = (rng.uniform().max(1e-300), rng.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    let (mut covered, trials) = (0, 4000);
+    for _ in 0..trials {
+        let a: Vec<f64> = (0..5).map(|_| 1.0 + 0.10 * normal()).collect();
+        let b: Vec<f64> = (0..5).map(|_| 0.7 + 0.105 * normal()).collect();
+        let m = compare(&a, &b).unwrap().mean_change;
+        let [lo, hi] = m.ratio_ci.unwrap();
+        covered += usize::from(lo <= 0.7 && 0.7 <= hi);
+    }
+    let rate = covered as f64 / trials as f64;
+    assert!((0.935..=0.965).contains(&rate), "coverage {rate}");
+}
+
+#[test]
 fn doe_desirability_shapes() {
     let g = |goal, target| ResolvedGoal {
         response: "y".into(),

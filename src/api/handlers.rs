@@ -488,6 +488,12 @@ pub async fn optimum(State(st): State<AppState>, Path(id): Path<String>) -> Answ
     ok_json(&st.svc.optimum(&id).await?)
 }
 
+/// The optimum against the baseline over replicate seeds (queued with the
+/// confirmation run; the statistics once every replicate has run).
+pub async fn comparison(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.comparison(&id).await?)
+}
+
 pub async fn list_jobs(
     State(st): State<AppState>,
     Query(q): Query<HashMap<String, String>>,

@@ -111,6 +111,7 @@ fn routes() -> Routes {
         .get("/api/v1/events", events::all)
         .get("/api/v1/studies/{id}/analysis", h::analysis)
         .get("/api/v1/studies/{id}/optimum", h::optimum)
+        .get("/api/v1/studies/{id}/comparison", h::comparison)
         .get("/api/v1/studies/{id}/report", h::report)
         .post("/api/v1/simulations", h::create_simulation)
         .get("/api/v1/jobs", h::list_jobs)

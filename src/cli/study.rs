@@ -12,7 +12,9 @@ use super::serve::{db_url, runtime, QueueArgs};
 use super::Exit;
 use crate::jobs::service::{study_status, RunOut, StudyOut};
 use crate::jobs::{Service, ServiceError};
-use crate::report::study::{render_confirmation, render_optimum, render_response, short};
+use crate::report::study::{
+    render_comparison, render_confirmation, render_optimum, render_response, short,
+};
 use crate::status::Status;
 use crate::store::Store;
 use crate::study::StudySpec;
@@ -36,6 +38,8 @@ pub mod code {
     pub const OPTIMUM: i32 = 5;
     /// The confirmation run failed.
     pub const CONFIRMATION: i32 = 6;
+    /// A run of the comparison (optimum against baseline) failed.
+    pub const COMPARISON: i32 = 7;
     /// Interrupted (Ctrl-C, SIGTERM): the running job was handed back uncounted.
     pub const INTERRUPTED: i32 = 130;
 }
@@ -43,7 +47,7 @@ pub mod code {
 const EXIT_CODES: &str = "Exit codes: 0 done (a constant response or a goal left out of the \
 optimum is a warning, not a failure); 1 bad input or set-up; 3 a run failed or the study was \
 cancelled; 4 the analysis failed; 5 the optimum failed; 6 the confirmation run failed; \
-130 interrupted. On 3 to 6 and 130 the study stays in its database (a temporary one is kept \
+7 a run of the comparison with the baseline failed; 130 interrupted. On 3 to 7 and 130 the study stays in its database (a temporary one is kept \
 and named) and `remora study resume DB ID` continues it without redoing finished runs.";
 
 #[derive(Debug, Args)]
@@ -55,7 +59,8 @@ pub struct StudyArgs {
 #[derive(Debug, Subcommand)]
 pub enum StudyCommand {
     /// Run a study offline (no server): each run as it finishes, the analysis
-    /// of every response, the optimum and the confirmation run.
+    /// of every response, the optimum, the confirmation run and the
+    /// comparison of the optimum with the baseline over replicate seeds.
     #[command(after_help = EXIT_CODES)]
     Run(StudyRunArgs),
     /// Continue an interrupted or failed study from its database, without
@@ -407,7 +412,131 @@ async fn steps(svc: &Arc<Service>, id: &str, db: &str, out: &mut Out) -> Result<
             ),
         ));
     }
-    Ok(())
+
+    // 5. the optimum against the baseline over replicate seeds
+    let (c, interrupted) = follow_comparison(svc, id, out.json)
+        .await
+        .map_err(internal("comparison", code::COMPARISON))?;
+    out.text(&render_comparison(&c));
+    out.set("comparison", c.clone());
+    if interrupted {
+        svc.queue.release().await;
+        return Err(exit(
+            code::INTERRUPTED,
+            "comparison",
+            format!("interrupted during the comparison runs; {hint}"),
+        ));
+    }
+    match c["status"].as_str() {
+        Some("succeeded" | "not_configured") => Ok(()),
+        st => {
+            let errs: Vec<String> = c["runs"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|r| {
+                    r["error"].as_str().map(|e| {
+                        format!(
+                            "{} replicate {}: {e}",
+                            r["arm"].as_str().unwrap_or("?"),
+                            r["replicate"]
+                        )
+                    })
+                })
+                .collect();
+            Err(exit(
+                code::COMPARISON,
+                "comparison",
+                format!(
+                    "the comparison {} ({}); {hint}",
+                    st.unwrap_or("?"),
+                    if errs.is_empty() {
+                        c["reason"]
+                            .as_str()
+                            .unwrap_or("no run error recorded")
+                            .to_string()
+                    } else {
+                        errs.join("; ")
+                    }
+                ),
+            ))
+        }
+    }
+}
+
+/// Prints each comparison run's line as it finishes until all have ended or
+/// the user interrupts; returns the last comparison and whether it was
+/// interrupted.
+async fn follow_comparison(
+    svc: &Arc<Service>,
+    id: &str,
+    json: bool,
+) -> Result<(Value, bool), ServiceError> {
+    let bar = progress_bar();
+    let mut printed: HashSet<String> = HashSet::new();
+    let responses = svc.study_spec(id).await?.responses;
+    let stop = interrupted();
+    tokio::pin!(stop);
+    loop {
+        let c = svc.comparison(id).await?;
+        let runs = c["runs"].as_array().cloned().unwrap_or_default();
+        for r in &runs {
+            let st = r["status"].as_str().unwrap_or("?");
+            let jid = r["job_id"].as_str().unwrap_or_default().to_string();
+            if matches!(st, "succeeded" | "failed") && printed.insert(jid) {
+                let vals = match r["results"].as_object() {
+                    Some(res) if st == "succeeded" => responses
+                        .iter()
+                        .map(|n| {
+                            let v = res
+                                .get(n)
+                                .and_then(Value::as_f64)
+                                .map_or("(missing)".into(), short);
+                            format!("{n} = {v}")
+                        })
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    _ => format!(
+                        "FAILED: {}",
+                        r["error"].as_str().unwrap_or("no error recorded")
+                    ),
+                };
+                let line = format!(
+                    "comparison {:>2}/{} ({} replicate {}, seed {}) -> {vals}",
+                    printed.len(),
+                    runs.len(),
+                    r["arm"].as_str().unwrap_or("?"),
+                    r["replicate"].as_i64().map_or(0, |k| k + 1),
+                    r["seed"]
+                );
+                bar.suspend(|| {
+                    if json {
+                        eprintln!("{line}");
+                    } else {
+                        println!("{line}");
+                    }
+                });
+            }
+        }
+        let status = c["status"].as_str().unwrap_or("?");
+        if !matches!(status, "queued" | "running") {
+            bar.finish_and_clear();
+            return Ok((c, false));
+        }
+        bar.set_position((c["progress"].as_f64().unwrap_or(0.0) * 1000.0) as u64);
+        bar.set_message(format!(
+            "comparison: {} of {} runs done",
+            printed.len(),
+            runs.len()
+        ));
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+            _ = &mut stop => {
+                bar.finish_and_clear();
+                return Ok((c, true));
+            }
+        }
+    }
 }
 
 fn progress_bar() -> indicatif::ProgressBar {

@@ -2,7 +2,7 @@
 //! control and the bionic tape): mean, SD, CV, relative SD reduction, tests for
 //! equal variance (F, Levene, Brown–Forsythe) and Welch's t test for the means.
 
-use crate::doe::dist::{f_cdf, f_sf, t_two_sided};
+use crate::doe::dist::{f_cdf, f_sf, t_quantile, t_two_sided};
 use crate::doe::error::DoeError;
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +47,80 @@ pub struct Comparison {
     pub brown_forsythe: TestResult,
     /// Welch's unequal-variance t test for equal means (statistic is t, df1 the Welch df).
     pub welch_t: TestResult,
+    /// How far b's mean lies from a's, with 95 % confidence intervals.
+    pub mean_change: MeanChange,
+}
+
+/// The change of the mean from sample a (the baseline) to sample b, with
+/// confidence intervals at `level`: the difference by Welch's t interval, and
+/// the ratio b/a (and the change in % of a's mean) by Fieller's theorem, whose
+/// variance of `mean_b − ρ·mean_a` takes Satterthwaite's degrees of freedom.
+/// Fieller's interval is bounded only when a's mean is clearly away from zero
+/// (`mean_a² > t²·SE_a²`); otherwise `ratio_ci` and `change_percent_ci` are
+/// absent: the baseline is too noisy (or too near zero) for a relative change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeanChange {
+    pub level: f64,
+    /// mean_b − mean_a.
+    pub difference: f64,
+    /// Welch's interval of the difference.
+    pub difference_ci: [f64; 2],
+    /// Welch–Satterthwaite degrees of freedom of the difference.
+    pub difference_df: f64,
+    /// mean_b / mean_a (absent when mean_a is 0).
+    pub ratio: Option<f64>,
+    pub ratio_ci: Option<[f64; 2]>,
+    /// 100 · (mean_b − mean_a) / mean_a.
+    pub change_percent: Option<f64>,
+    pub change_percent_ci: Option<[f64; 2]>,
+}
+
+/// Welch–Satterthwaite degrees of freedom of `va + vb` (each a variance of a
+/// mean, with `da`, `db` degrees of freedom).
+fn satterthwaite(va: f64, da: f64, vb: f64, db: f64) -> f64 {
+    let num = (va + vb).powi(2);
+    let den = va * va / da + vb * vb / db;
+    if den > 0.0 {
+        num / den
+    } else {
+        da + db
+    }
+}
+
+/// [`MeanChange`] of b against a at confidence `level` (0 < level < 1).
+pub fn mean_change(a: &SampleSummary, b: &SampleSummary, level: f64) -> MeanChange {
+    let (na, nb) = (a.n as f64, b.n as f64);
+    let (va, vb) = (a.variance / na, b.variance / nb);
+    let q = 0.5 + 0.5 * level;
+    let difference = b.mean - a.mean;
+    let df = satterthwaite(va, na - 1.0, vb, nb - 1.0);
+    let half = t_quantile(q, df) * (va + vb).sqrt();
+    let ratio = (a.mean != 0.0).then(|| b.mean / a.mean);
+    // Fieller: the ρ with (m_b − ρ m_a)² ≤ t² (v_b + ρ² v_a), i.e.
+    // ρ² (m_a² − t² v_a) − 2 ρ m_a m_b + (m_b² − t² v_b) ≤ 0
+    let ratio_ci = ratio.and_then(|r| {
+        let t = t_quantile(q, satterthwaite(r * r * va, na - 1.0, vb, nb - 1.0));
+        let t2 = t * t;
+        let qa = a.mean * a.mean - t2 * va;
+        if qa.is_nan() || qa <= 0.0 {
+            return None;
+        }
+        let qb = a.mean * b.mean;
+        let qc = b.mean * b.mean - t2 * vb;
+        let disc = qb * qb - qa * qc;
+        let root = disc.max(0.0).sqrt();
+        Some([(qb - root) / qa, (qb + root) / qa])
+    });
+    MeanChange {
+        level,
+        difference,
+        difference_ci: [difference - half, difference + half],
+        difference_df: df,
+        ratio,
+        ratio_ci,
+        change_percent: ratio.map(|r| 100.0 * (r - 1.0)),
+        change_percent_ci: ratio_ci.map(|[l, h]| [100.0 * (l - 1.0), 100.0 * (h - 1.0)]),
+    }
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -138,6 +212,7 @@ pub fn compare(a: &[f64], b: &[f64]) -> Result<Comparison, DoeError> {
             df2: f64::NAN,
             p_value: t_two_sided(t, df),
         },
+        mean_change: mean_change(&sa, &sb, 0.95),
         a: sa,
         b: sb,
     })

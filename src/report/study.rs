@@ -105,6 +105,91 @@ pub fn render_confirmation(c: &Value) -> String {
     s
 }
 
+/// The comparison step (`GET /api/v1/studies/{id}/comparison`): per
+/// response, each arm's mean ± SD over its replicates, the optimum's
+/// improvement in % of the baseline's mean with its interval, and the SD
+/// reduction (the paper's "stability improved by …%").
+pub fn render_comparison(c: &Value) -> String {
+    let status = c["status"].as_str().unwrap_or("?");
+    let name = c["baseline"]["name"].as_str().unwrap_or("baseline");
+    let mut s = String::from("== Comparison ==\n");
+    if status == "not_configured" {
+        s += &format!(
+            "none: {}\n",
+            c["reason"].as_str().unwrap_or("not configured")
+        );
+        return s;
+    }
+    let level = c["level"].as_f64().unwrap_or(0.95) * 100.0;
+    s += &format!(
+        "the optimum against {name}: {} replicates each, {status}\n",
+        c["replicates"]
+    );
+    for r in c["runs"].as_array().into_iter().flatten() {
+        if let Some(e) = r["error"].as_str().filter(|_| r["status"] == "failed") {
+            s += &format!(
+                "    {} replicate {} (seed {}) failed: {e}\n",
+                r["arm"].as_str().unwrap_or("?"),
+                r["replicate"],
+                r["seed"]
+            );
+        }
+    }
+    let Some(resp) = c["responses"].as_object() else {
+        return s;
+    };
+    let ms = |a: &Value| {
+        format!(
+            "{} ± {}",
+            a["mean"].as_f64().map_or("-".into(), short),
+            a["std_dev"].as_f64().map_or("-".into(), short)
+        )
+    };
+    s += &format!(
+        "{:<22}{:>10}{:>24}{:>24}{:>34}{:>14}\n",
+        "response",
+        "goal",
+        format!("{name:.20}"),
+        "optimum",
+        format!("improvement ({level:.0}% CI)"),
+        "SD reduction"
+    );
+    for (k, v) in resp {
+        let imp = match (
+            v["improvement_percent"].as_f64(),
+            v["improvement_ci"].as_array(),
+        ) {
+            (Some(p), Some(ci)) if ci.len() == 2 => format!(
+                "{p:+.1} % ({:+.1} .. {:+.1})",
+                ci[0].as_f64().unwrap_or(f64::NAN),
+                ci[1].as_f64().unwrap_or(f64::NAN)
+            ),
+            (Some(p), _) => format!("{p:+.1} % (no CI)"),
+            _ => "-".into(),
+        };
+        let sd = v["comparison"]["sd_reduction_percent"]
+            .as_f64()
+            .map_or("-".into(), |x| format!("{x:.1} %"));
+        s += &format!(
+            "{:<22}{:>10}{:>24}{:>24}{:>34}{:>14}\n",
+            k,
+            v["goal"].as_str().unwrap_or("-"),
+            ms(&v["baseline"]),
+            ms(&v["optimum"]),
+            imp,
+            sd
+        );
+        if let Some(why) = v["reason"].as_str() {
+            s += &format!("    {k}: {why}\n");
+        } else if v["significant"] == false {
+            s += &format!(
+                "    {k}: the difference is inside the replicates' noise ({level:.0}% CI of the difference spans 0)\n"
+            );
+        }
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::short;

@@ -20,7 +20,7 @@ mod studies;
 
 pub use idempotency::IdemBegin;
 pub use jobs::{Claimed, JobRow, NewJob};
-pub use studies::{NewRun, RunView, StudyRow};
+pub use studies::{ComparisonRunView, NewComparisonRun, NewRun, RunView, StudyRow};
 
 pub type Result<T> = std::result::Result<T, sqlx::Error>;
 
@@ -38,6 +38,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         2,
         "interruptions",
         include_str!("../../migrations/0002_interruptions.sql"),
+    ),
+    (
+        3,
+        "comparison",
+        include_str!("../../migrations/0003_comparison.sql"),
     ),
 ];
 

@@ -59,7 +59,111 @@ pub struct RunView {
     pub seed: Option<i64>,
 }
 
+/// A replicate run of the comparison to insert (with its job).
+#[derive(Debug, Clone)]
+pub struct NewComparisonRun {
+    /// `optimum` or `baseline`.
+    pub arm: String,
+    pub replicate: i64,
+    pub job: NewJob,
+}
+
+/// A replicate run of the comparison with its job's state and result.
+#[derive(Debug, Clone)]
+pub struct ComparisonRunView {
+    pub arm: String,
+    pub replicate: i64,
+    pub job_id: String,
+    pub state: Status,
+    pub progress: f64,
+    pub attempts: i64,
+    pub error: Option<String>,
+    pub scalars: Option<String>,
+    pub seed: Option<i64>,
+}
+
 impl Store {
+    /// Records the comparison runs of a study and queues their jobs (once:
+    /// `false` if the study has them already, or they would put more than
+    /// `max_queued` jobs in the queue).
+    pub async fn insert_comparison(
+        &self,
+        study_id: &str,
+        point: &str,
+        runs: &[NewComparisonRun],
+        max_queued: i64,
+    ) -> Result<bool> {
+        let mut tx = self.write.begin().await?;
+        let have: i64 =
+            sqlx::query_scalar("SELECT COUNT(*) FROM comparison_runs WHERE study_id = ?")
+                .bind(study_id)
+                .fetch_one(&mut *tx)
+                .await?;
+        if have > 0 {
+            return Ok(false);
+        }
+        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
+            .fetch_one(&mut *tx)
+            .await?;
+        if queued + runs.len() as i64 > max_queued {
+            return Ok(false);
+        }
+        let now = now_ms();
+        for r in runs {
+            Self::insert_job_tx(&mut tx, &r.job, now).await?;
+            sqlx::query(
+                "INSERT INTO comparison_runs (study_id, arm, replicate, job_id) VALUES (?, ?, ?, ?)",
+            )
+            .bind(study_id)
+            .bind(&r.arm)
+            .bind(r.replicate)
+            .bind(&r.job.id)
+            .execute(&mut *tx)
+            .await?;
+        }
+        sqlx::query("UPDATE studies SET comparison_point = ? WHERE id = ?")
+            .bind(point)
+            .bind(study_id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(true)
+    }
+
+    /// The comparison runs of a study (baseline first, by replicate), and the
+    /// optimum's factor values they ran at.
+    pub async fn comparison_runs(
+        &self,
+        study: &str,
+    ) -> Result<(Vec<ComparisonRunView>, Option<String>)> {
+        let rows = sqlx::query(
+            "SELECT c.arm, c.replicate, c.job_id, j.state, j.progress, j.attempts, j.error,                res.scalars, json_extract(j.payload, '$.scenario.seed') AS seed              FROM comparison_runs c JOIN jobs j ON j.id = c.job_id              LEFT JOIN results res ON res.job_id = c.job_id              WHERE c.study_id = ? ORDER BY c.arm, c.replicate",
+        )
+        .bind(study)
+        .fetch_all(&self.read)
+        .await?;
+        let point: Option<Option<String>> =
+            sqlx::query_scalar("SELECT comparison_point FROM studies WHERE id = ?")
+                .bind(study)
+                .fetch_optional(&self.read)
+                .await?;
+        let runs = rows
+            .iter()
+            .map(|r| ComparisonRunView {
+                arm: r.get("arm"),
+                replicate: r.get("replicate"),
+                job_id: r.get("job_id"),
+                state: Status::stored(r.get("state")),
+                progress: r.get("progress"),
+                attempts: r.get("attempts"),
+                error: r.get("error"),
+                scalars: r.get("scalars"),
+                seed: r.try_get::<Option<i64>, _>("seed").ok().flatten(),
+            })
+            .collect();
+        Ok((runs, point.flatten()))
+    }
+
     /// Inserts a study, its runs and their jobs in one transaction, unless that
     /// would put more than `max_queued` jobs in the queue (then `Ok(false)`).
     pub async fn insert_study(
@@ -208,6 +312,10 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         sqlx::query("DELETE FROM runs WHERE study_id = ?")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM comparison_runs WHERE study_id = ?")
             .bind(id)
             .execute(&mut *tx)
             .await?;

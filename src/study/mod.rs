@@ -7,6 +7,7 @@
 //! (designs); neither of those knows the other.
 
 mod analysis;
+mod comparison;
 mod patch;
 mod plan;
 mod spec;
@@ -14,6 +15,9 @@ mod spec;
 pub use analysis::{
     analysis_options, analyze_response, indistinct_levels, optimum, response_column,
     IndistinctLevels, OptimumOutcome, ResponseAnalysis, SkippedGoal, SolutionView,
+};
+pub use comparison::{
+    compare_arms, Arm, BaselineSpec, ComparisonPlan, ComparisonSpec, COMPARISON_LEVEL,
 };
 pub use patch::{scenario_field_error, scenario_from_value, set_number};
 pub use plan::scenario_at;

@@ -193,6 +193,8 @@ impl StudySpec {
                 scenario,
             });
         }
+        // a comparison the study asks for must be one it can run
+        let _ = self.comparison_plan()?;
         Ok(Plan { design, points })
     }
 
@@ -303,6 +305,12 @@ impl StudySpec {
         if !self.design.replicate_seeds || self.factors.iter().any(|f| f.parameter == "seed") {
             return None;
         }
+        Some(self.replicate_seed(index))
+    }
+
+    /// The seed drawn for index `index` from the study's seed, whatever
+    /// `replicate_seeds` says (the comparison's replicates always draw their own).
+    pub(super) fn replicate_seed(&self, index: u64) -> u64 {
         let base = self
             .design
             .seed
@@ -311,7 +319,7 @@ impl StudySpec {
         let mut rng = crate::dem::scenarios::factory::Rng::new(
             base ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15),
         );
-        Some(rng.next_u64() >> 32)
+        rng.next_u64() >> 32
     }
 
     /// Writes the run's own seed into its scenario (when the study draws one).

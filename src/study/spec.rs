@@ -25,6 +25,11 @@ pub struct StudySpec {
     /// Written into the template's `fidelity` field of every point.
     #[serde(default)]
     pub fidelity: Fidelity,
+    /// The optimum against a baseline over replicate seeds (the paper's
+    /// bionic-versus-original test, §3.3); absent: 5 replicates against the
+    /// scenario's default baseline (rib_drop: the flat tape), when it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub comparison: Option<super::comparison::ComparisonSpec>,
 }
 
 /// A factor and the template parameter it sets.

@@ -280,3 +280,157 @@ fn a_factor_whose_levels_the_runs_cannot_tell_apart_is_named() {
     s.responses.push("bowl".into());
     assert!(indistinct_levels(&s, &plan.design, &res).is_empty());
 }
+
+fn rib_study(comparison: Option<Value>) -> StudySpec {
+    let mut v: Value =
+        serde_json::from_str(include_str!("../../examples/remora-bbd.json")).unwrap();
+    if let Some(c) = comparison {
+        v["comparison"] = c;
+    }
+    serde_json::from_value(v).unwrap()
+}
+
+#[test]
+fn the_comparison_defaults_to_five_replicates_against_the_flat_tape_of_a_rib_drop() {
+    let s = rib_study(None);
+    let plan = s.comparison_plan().unwrap().unwrap();
+    assert_eq!(plan.replicates, 5);
+    assert_eq!(plan.level, COMPARISON_LEVEL);
+    assert_eq!(plan.baseline.name, "flat tape (no ribs)");
+    // the baseline is the optimum's tape with neither pleats nor lamellae
+    let at = [3.0, 10.0, 6.0];
+    let (_, opt) = s.arm_scenario(&plan, &at, Arm::Optimum, 0).unwrap();
+    let (_, base) = s.arm_scenario(&plan, &at, Arm::Baseline, 0).unwrap();
+    let (ScenarioSpec::RibDrop(o), ScenarioSpec::RibDrop(b)) = (&opt, &base) else {
+        panic!()
+    };
+    assert_eq!(
+        (
+            o.ribs.longitudinal_frequency,
+            o.ribs.strip_depth_mm,
+            o.ribs.transverse_frequency
+        ),
+        (3.0, 10.0, 6.0)
+    );
+    assert_eq!(
+        (b.ribs.longitudinal_frequency, b.ribs.transverse_frequency),
+        (0.0, 0.0)
+    );
+    assert_eq!(b.ribs.max_height_mm(), 0.0, "the baseline tape is flat");
+    // every replicate of either arm has a seed of its own, none a design run's,
+    // drawn even when the design runs keep the template's seed
+    let mut seeds: Vec<u64> = s
+        .plan()
+        .unwrap()
+        .points
+        .iter()
+        .map(|p| p.scenario["seed"].as_u64().unwrap())
+        .collect();
+    for arm in [Arm::Optimum, Arm::Baseline] {
+        for k in 0..5 {
+            let (v, _) = s.arm_scenario(&plan, &at, arm, k).unwrap();
+            seeds.push(v["seed"].as_u64().unwrap());
+        }
+    }
+    let n = seeds.len();
+    seeds.sort_unstable();
+    seeds.dedup();
+    assert_eq!(seeds.len(), n);
+    let mut fixed = s.clone();
+    fixed.design.replicate_seeds = false;
+    let (a, _) = fixed.arm_scenario(&plan, &at, Arm::Optimum, 0).unwrap();
+    let (b, _) = fixed.arm_scenario(&plan, &at, Arm::Optimum, 1).unwrap();
+    assert_ne!(a["seed"], b["seed"]);
+}
+
+#[test]
+fn a_comparison_the_study_cannot_run_is_refused_naming_the_field_or_skipped_with_a_reason() {
+    // a pull-off has no default baseline: skipped unless asked for, then refused
+    let why = study().comparison_plan().unwrap().unwrap_err();
+    assert!(why.contains("no default baseline"), "{why}");
+    let mut s = study();
+    s.comparison = Some(serde_json::from_str(r#"{"replicates": 3}"#).unwrap());
+    assert_eq!(s.plan().unwrap_err().path, "comparison.baseline");
+    // a named baseline makes it run
+    s.comparison = Some(
+        serde_json::from_str(
+            r#"{"baseline": {"name": "no preload", "set": {"preload_overlap_um": 5}}}"#,
+        )
+        .unwrap(),
+    );
+    assert_eq!(
+        s.comparison_plan().unwrap().unwrap().baseline.name,
+        "no preload"
+    );
+    for (c, field) in [
+        (r#"{"replicates": 1}"#, "comparison.replicates"),
+        (r#"{"replicates": 101}"#, "comparison.replicates"),
+        (r#"{"level": 1.0}"#, "comparison.level"),
+        (r#"{"baseline": {"set": {}}}"#, "comparison.baseline.set"),
+        (
+            r#"{"baseline": {"set": {"seed": 3}}}"#,
+            "comparison.baseline.set.seed",
+        ),
+        (
+            r#"{"baseline": {"set": {"ribs..x": 3}}}"#,
+            "comparison.baseline.set.ribs..x",
+        ),
+        (
+            r#"{"baseline": {"set": {"speed_m_s": 50}}}"#,
+            "comparison.baseline.set.speed_m_s",
+        ),
+    ] {
+        let mut s = study();
+        s.comparison = Some(serde_json::from_str(c).unwrap());
+        assert_eq!(s.plan().unwrap_err().path, field, "{c}");
+    }
+    // off is off, goals or not
+    let off = rib_study(Some(serde_json::json!({"replicates": 0})));
+    assert!(off.comparison_plan().unwrap().is_err());
+    let mut no_goals = rib_study(None);
+    no_goals.goals.clear();
+    assert!(no_goals
+        .comparison_plan()
+        .unwrap()
+        .unwrap_err()
+        .contains("no goals"));
+}
+
+#[test]
+fn compare_arms_signs_the_improvement_by_the_goal() {
+    let s = rib_study(None);
+    let runs = |cv: &[f64], kept: &[f64]| -> Vec<BTreeMap<String, f64>> {
+        cv.iter()
+            .zip(kept)
+            .map(|(&c, &m)| {
+                BTreeMap::from([
+                    ("thickness_cv".to_string(), c),
+                    ("residual_mass_g".to_string(), m),
+                    ("dropped_mass_g".to_string(), 0.0),
+                ])
+            })
+            .collect()
+    };
+    let base = runs(&[0.50, 0.55, 0.45], &[10.0, 11.0, 9.0]);
+    let opt = runs(&[0.30, 0.33, 0.27], &[12.0, 12.5, 11.5]);
+    let r = compare_arms(&s, 0.95, &base, &opt);
+    // thickness CV is minimised: 0.5 -> 0.3 is a 40 % improvement
+    let cv = &r["thickness_cv"];
+    assert!(
+        (cv["improvement_percent"].as_f64().unwrap() - 40.0).abs() < 1e-9,
+        "{cv}"
+    );
+    let ci = cv["improvement_ci"].as_array().unwrap();
+    assert!(ci[0].as_f64().unwrap() < 40.0 && 40.0 < ci[1].as_f64().unwrap());
+    assert_eq!(cv["significant"], true);
+    // residual mass is maximised: 10 -> 12 is +20 %
+    let m = &r["residual_mass_g"];
+    assert!(
+        (m["improvement_percent"].as_f64().unwrap() - 20.0).abs() < 1e-9,
+        "{m}"
+    );
+    // no spread in either arm: said so, no statistics
+    let d = &r["dropped_mass_g"];
+    assert!(d["reason"].as_str().unwrap().contains("same value"), "{d}");
+    assert!(d.get("comparison").is_none());
+}

@@ -127,6 +127,31 @@ pub(super) fn run_compare(a: CompareArgs) -> Result<()> {
         "",
         pfmt(Some(c.welch_t.p_value))
     );
+    let m = &c.mean_change;
+    let _ = write!(
+        s,
+        "\nMean b - a: {} (95 % CI {} to {}, Welch)",
+        num(Some(m.difference), 0).trim(),
+        num(Some(m.difference_ci[0]), 0).trim(),
+        num(Some(m.difference_ci[1]), 0).trim()
+    );
+    match (m.change_percent, m.change_percent_ci) {
+        (Some(p), Some([l, h])) => {
+            let _ = writeln!(
+                s,
+                "   change: {p:+.2} % (95 % CI {l:+.2} to {h:+.2} %, Fieller)"
+            );
+        }
+        (Some(p), None) => {
+            let _ = writeln!(
+                s,
+                "   change: {p:+.2} % (no bounded CI: a's mean is inside its noise)"
+            );
+        }
+        _ => {
+            let _ = writeln!(s);
+        }
+    }
     print!("{s}");
     Ok(())
 }

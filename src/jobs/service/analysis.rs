@@ -131,6 +131,7 @@ impl Service {
         if o["confirmation"].is_object() {
             s += &render_confirmation(&o["confirmation"]);
         }
+        s += &crate::report::study::render_comparison(&self.comparison(id).await?);
         Ok(s)
     }
 
@@ -305,7 +306,10 @@ impl Service {
     /// confirmation run at the best solution (once).
     pub async fn maybe_confirm(&self, id: &str) -> Result<()> {
         let row = self.study_row(id).await?;
-        if row.confirmation_job_id.is_some() || row.cancelled {
+        if row.confirmation_job_id.is_some() {
+            return self.maybe_compare(id).await;
+        }
+        if row.cancelled {
             return Ok(());
         }
         let (_, spec, design, results) = match self.finished(id).await {
@@ -337,7 +341,7 @@ impl Service {
             self.queue.notify.notify_waiters();
             self.queue.changed(Some(id));
         }
-        Ok(())
+        self.maybe_compare(id).await
     }
 
     /// The runs as CSV: `Std,Run,Block`, the factors, the responses (the input

@@ -13,6 +13,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Weak};
 
 mod analysis;
+mod comparison;
 mod studies;
 
 pub use studies::{study_status, RunOut, StudyOut};

@@ -286,16 +286,18 @@ impl Service {
         self.get_study(id).await
     }
 
-    /// Start-up recovery: queues the confirmation run of every study whose
-    /// last design point ended while no process could queue it (a crash
-    /// between the last result and the confirmation). Returns how many.
+    /// Start-up recovery: queues the confirmation run (and the comparison
+    /// runs) of every study whose last design point ended while no process
+    /// could queue them (a crash between the last result and the
+    /// confirmation). Returns how many confirmation runs it queued.
     pub async fn recover(&self) -> Result<usize> {
         let (rows, _) = self.store.list_studies(i64::MAX, 0).await?;
         let mut n = 0;
-        for r in rows
-            .iter()
-            .filter(|r| r.confirmation_job_id.is_none() && !r.cancelled)
-        {
+        for r in rows.iter().filter(|r| !r.cancelled) {
+            if r.confirmation_job_id.is_some() {
+                self.maybe_compare(&r.id).await?;
+                continue;
+            }
             self.maybe_confirm(&r.id).await?;
             if self.study_row(&r.id).await?.confirmation_job_id.is_some() {
                 n += 1;
