@@ -746,7 +746,7 @@ components:
           },
           {
             "additionalProperties": false,
-            "description": "EDEM's dynamic factory: the paste created over time at `rate_g_s`, at\nrandom free positions in a volume whose floor is `height_mm` above the\ntarget (the substrate's highest point; the beaker's rim), each particle\nmoving down at `speed_m_s`, until the dose is in (see `pour.rs`).\nThe default (50 g/s, 20 mm, at rest), as the paper fills its beaker and\ndoses its plates with EDEM's particle factory.",
+            "description": "EDEM's dynamic factory: the paste created over time at `rate_g_s`, at\nrandom free positions in a volume whose floor is `height_mm` above the\ntarget (the substrate's highest point; the beaker's rim), each particle\nmoving down at `speed_m_s`, until the dose is in (see `pour.rs`); a\nheap that comes within five radii of the factory's floor lifts it\n(a pour held over a growing heap).\nThe default (50 g/s, 20 mm, at rest), as the paper fills its beaker and\ndoses its plates with EDEM's particle factory.",
             "properties": {
               "height_mm": {
                 "default": 20.0,

@@ -366,6 +366,34 @@ fn scalar_names_are_the_scalars_results_hold() {
     }
 }
 
+/// The default pour at 1.0 mm: 20 g at a solid fraction near 0.1 is more
+/// than twice the beaker, so the heap overflows it and comes up to the
+/// factory, which rises with it; the whole dose is poured, the heap spills
+/// over the rim without blowing up (a particle outside a tube's side used to
+/// be pushed in through it), and the mass is all there. Before 2026-12-18
+/// this run was refused naming `fill.height_mm`. About a minute on 2 cores.
+#[test]
+#[ignore = "about a minute"]
+fn a_heap_that_outgrows_the_beaker_lifts_the_factory_and_is_poured_whole() {
+    use remora::dem::scenarios::BulkDensitySpec;
+    let r = ScenarioSpec::BulkDensity(BulkDensitySpec {
+        particle_radius_mm: Some(1.0),
+        seed: 1,
+        ..BulkDensitySpec::default()
+    })
+    .run(2, &mut RunControl::default())
+    .expect("the default pour at 1.0 mm runs");
+    let s = &r.scalars;
+    assert_eq!(s["particles"], 2847.0);
+    assert!(s["factory_rise_mm"] > 5.0, "{s:?}");
+    assert!(s["overflowing_particles"] > 0.0, "{s:?}");
+    // a loose deposit, not an explosion: finite, and the fill line's mass is
+    // between a very loose packing and a dense one
+    let rho = s["bulk_density_kg_m3"];
+    assert!((50.0..700.0).contains(&rho), "{s:?}");
+    assert!(s["fill_height_mm"] < 300.0, "{s:?}");
+}
+
 /// The factory's placement details (how often it creates a batch, how many
 /// tries it gives each particle) are numerical choices: the poured bulk
 /// density must not depend on them beyond its seed-to-seed spread. Quick

@@ -82,19 +82,25 @@ fn live_lammps_pulloff_agrees_with_the_engine() {
     );
 }
 
-/// The beaker-fill protocol (`benches/data/bulk`, from `peers/lammps/bulk`) in
-/// both codes: a random loose column at rest (solid fraction 0.25, 1,840
-/// spheres of 1.5 mm) collapsing into the 50 mL steel beaker, JKR walls,
-/// `sds` rolling with the deck's k_r, γ_r, μ_r; bulk density = mass of the
-/// centres below the 50 mL line over 50 mL.
-#[test]
-#[ignore = "runs LAMMPS"]
-fn live_lammps_beaker_fill_agrees_on_bulk_density() {
+/// One beaker fill of LAMMPS's protocol (`benches/data/bulk`, from
+/// `peers/lammps/bulk`) in both codes: a random loose column at rest (solid
+/// fraction 0.25) of `n` spheres of radius `r_mm` collapsing into the 50 mL
+/// steel beaker, JKR walls, `sds` rolling with the deck's k_r, γ_r, μ_r.
+/// Returns (LAMMPS, Remora) of (bulk density: the mass of the centres below
+/// the 50 mL line over 50 mL; core solid fraction: `analyze_beaker.py`'s).
+fn beaker_fill(r_mm: f64, n: usize, seed: u64, ranks: usize) -> ([f64; 2], [f64; 2]) {
     let here = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/data/bulk");
-    let work = std::env::temp_dir().join(format!("remora-beaker-{}", std::process::id()));
+    let work = std::env::temp_dir().join(format!(
+        "remora-beaker-{}-{r_mm}-{seed}",
+        std::process::id()
+    ));
     let out = Command::new("sh")
         .arg(here.join("run_beaker.sh"))
-        .args(["0.0015", "1840", "1", "0.25", "1"])
+        .arg(format!("{}", r_mm * 1e-3))
+        .arg(n.to_string())
+        .arg(ranks.to_string())
+        .arg("0.25")
+        .arg(seed.to_string())
         .arg(&work)
         .output()
         .expect("sh");
@@ -105,11 +111,14 @@ fn live_lammps_beaker_fill_agrees_on_bulk_density() {
     );
     let res: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(work.join("res.json")).unwrap()).unwrap();
-    let lammps = res["rho_bulk_centres"].as_f64().unwrap();
+    let lammps = [
+        res["rho_bulk_centres"].as_f64().unwrap(),
+        res["phi_core"].as_f64().unwrap(),
+    ];
     let spec: BulkDensitySpec = serde_json::from_value(serde_json::json!({
-        "particle_radius_mm": 1.5,
-        // 1,840 spheres of 1.5 mm at 1677 kg/m³
-        "paste_mass_g": 1840.0 * 1677.0 * 4.0 / 3.0 * std::f64::consts::PI * 1.5e-3f64.powi(3) * 1e3,
+        "particle_radius_mm": r_mm,
+        "paste_mass_g": n as f64 * 1677.0 * 4.0 / 3.0 * std::f64::consts::PI * (r_mm * 1e-3).powi(3) * 1e3,
+        "seed": seed,
         "fill": {"type": "loose_column", "solid_fraction": 0.25},
         "contact_model": {"rolling": "spring_dashpot", "twisting": "none"}
     }))
@@ -117,16 +126,68 @@ fn live_lammps_beaker_fill_agrees_on_bulk_density() {
     let ours = ScenarioSpec::BulkDensity(spec)
         .run(2, &mut RunControl::default())
         .unwrap();
-    assert_eq!(ours.scalars["particles"], 1840.0);
-    let rho = ours.scalars["bulk_density_kg_m3"];
-    let gap = (rho - lammps) / lammps;
-    // measured 2026-12-17: 614.0 against 598.9 kg/m³ (+2.5 %); the lattice
-    // column gives 678 (+13 %), so this separates a physical fill from the lattice
-    assert!(
-        gap.abs() < 0.035,
-        "Remora {rho:.1} kg/m³, LAMMPS {lammps:.1} kg/m³ ({:+.1} %)",
-        100.0 * gap
+    assert_eq!(ours.scalars["particles"], n as f64);
+    let remora = [
+        ours.scalars["bulk_density_kg_m3"],
+        ours.scalars["core_solid_fraction"],
+    ];
+    eprintln!(
+        "r {r_mm} mm, seed {seed}: bulk density LAMMPS {:.1}, Remora {:.1} kg/m³; core solid fraction LAMMPS {:.4}, Remora {:.4}",
+        lammps[0], remora[0], lammps[1], remora[1]
     );
+    (lammps, remora)
+}
+
+/// The target for both figures, at both radii. Measured on
+/// 2026-12-18: at 1.5 mm the 3-seed means differ by +0.3 % (bulk density)
+/// and −0.2 % (core solid fraction), while one seed of each code differs by
+/// up to 2.5 % (LAMMPS's own seeds spread ±1.8 %); at 0.8 mm one seed
+/// differs by −0.4 % and +0.1 %.
+const TOLERANCE_15: f64 = 0.02;
+const TOLERANCE_08: f64 = 0.02;
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// The beaker-fill protocol at 1.5 mm (1,840 spheres, 43.6 g) in both codes
+/// over seeds 1–3 (each code draws its own column from the seed): the mean
+/// bulk density and the mean core solid fraction agree within 2 %.
+#[test]
+#[ignore = "runs LAMMPS"]
+fn live_lammps_beaker_fill_agrees_on_bulk_density() {
+    let runs: Vec<_> = (1..=3)
+        .map(|seed| beaker_fill(1.5, 1840, seed, 1))
+        .collect();
+    for (k, what) in ["bulk density", "core solid fraction"].iter().enumerate() {
+        let l = mean(&runs.iter().map(|r| r.0[k]).collect::<Vec<_>>());
+        let o = mean(&runs.iter().map(|r| r.1[k]).collect::<Vec<_>>());
+        let gap = (o - l) / l;
+        assert!(
+            gap.abs() < TOLERANCE_15,
+            "{what}: Remora {o:.4}, LAMMPS {l:.4} ({:+.2} %)",
+            100.0 * gap
+        );
+    }
+}
+
+/// The same at 0.8 mm, the paper fidelity's radius (12,129 spheres, one seed:
+/// its spread is a third of 1.5 mm's; about 2 minutes of LAMMPS on 2 ranks and
+/// 4 of Remora on 2 threads).
+#[test]
+#[ignore = "runs LAMMPS"]
+fn live_lammps_beaker_fill_agrees_on_bulk_density_at_08_mm() {
+    let (l, o) = beaker_fill(0.8, 12129, 1, 2);
+    for (k, what) in ["bulk density", "core solid fraction"].iter().enumerate() {
+        let gap = (o[k] - l[k]) / l[k];
+        assert!(
+            gap.abs() < TOLERANCE_08,
+            "{what}: Remora {:.4}, LAMMPS {:.4} ({:+.2} %)",
+            o[k],
+            l[k],
+            100.0 * gap
+        );
+    }
 }
 
 #[test]

@@ -213,7 +213,13 @@ async fn pick_study(store: &Store, id: Option<&str>, db: &str) -> Result<String>
                 .is_some_and(|j| j.state == Status::Succeeded),
             None => false,
         };
-        if status != Status::Succeeded || !confirmed {
+        let compared = store
+            .comparison_runs(&r.id)
+            .await?
+            .0
+            .iter()
+            .all(|c| c.state == Status::Succeeded);
+        if status != Status::Succeeded || !confirmed || !compared {
             unfinished.push((r.id.clone(), r.name.clone(), status));
         }
     }

@@ -68,6 +68,11 @@ impl Particles {
         self.pos.is_empty()
     }
 
+    /// The id the next particle pushed gets (ids only grow).
+    pub fn next_id(&self) -> u32 {
+        self.next_id
+    }
+
     pub fn push(&mut self, p: ParticleInit) -> u32 {
         let id = self.next_id;
         self.next_id += 1;

@@ -32,6 +32,44 @@ const BULK_AT_REST_WINDOW_S: f64 = 0.1;
 /// through a slow instant at its first impact.
 const BULK_MIN_SETTLE_S: f64 = 0.1;
 
+/// Volume (m³) of a sphere of radius `r` centred at height `z` below the plane at `h`.
+fn volume_below(z: f64, r: f64, h: f64) -> f64 {
+    let d = h - z;
+    if d <= -r {
+        0.0
+    } else if d >= r {
+        4.0 / 3.0 * PI * r.powi(3)
+    } else {
+        let cap = r + d;
+        PI * cap * cap * (3.0 * r - cap) / 3.0
+    }
+}
+
+/// The solid fraction of the bed's core, as LAMMPS's `analyze_beaker.py`
+/// measures it: inside the radius `beaker_radius − 5 r_max`, between 5 mm
+/// above the floor and 5 mm under `top` (the fill line, or the bed's surface
+/// when lower), the spheres cut at the two planes (not at the cylinder); the
+/// whole height from the floor to `top` when the bed is under 10 mm.
+fn core_solid_fraction(sim: &Simulation, beaker_radius: f64, top: f64, r_max: f64) -> f64 {
+    let rc = beaker_radius - 5.0 * r_max;
+    let (mut za, mut zb) = (5e-3, top - 5e-3);
+    if zb <= za {
+        (za, zb) = (0.0, top);
+    }
+    if rc <= 0.0 || zb <= za {
+        return 0.0;
+    }
+    let p = &sim.state.particles;
+    let solid: f64 = p
+        .pos
+        .iter()
+        .zip(&p.radius)
+        .filter(|(x, _)| x.x * x.x + x.y * x.y < rc * rc)
+        .map(|(x, &r)| volume_below(x.z, r, zb) - volume_below(x.z, r, za))
+        .sum();
+    solid / (PI * rc * rc * (zb - za))
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BulkDensitySpec {
@@ -281,8 +319,16 @@ impl BulkDensitySpec {
                 0.0
             },
         );
+        scalars.insert(
+            "core_solid_fraction".into(),
+            core_solid_fraction(&sim, radius, h.min(height), r_max),
+        );
         scalars.insert("particles".into(), count as f64);
         scalars.insert("overflowing_particles".into(), (count - inside) as f64);
+        scalars.insert(
+            "factory_rise_mm".into(),
+            pour.as_ref().map_or(0.0, |p| 1e3 * p.risen()),
+        );
         scalars.insert("simulated_s".into(), sim.state.time);
         let mut series = BTreeMap::new();
         for v in &mut fill.values {

@@ -83,6 +83,17 @@ impl Region {
             Region::Disc { radius } => std::f64::consts::PI * radius * radius,
         }
     }
+
+    /// Whether (`x`, `y`) lies inside the region shrunk by `inset` (m).
+    pub(crate) fn contains_inset(&self, x: f64, y: f64, inset: f64) -> bool {
+        match *self {
+            Region::Rect { hx, hy } => x.abs() < hx - inset && y.abs() < hy - inset,
+            Region::Disc { radius } => {
+                let rc = radius - inset;
+                rc > 0.0 && x * x + y * y < rc * rc
+            }
+        }
+    }
 }
 
 /// A random loose column at rest, the protocol of LAMMPS's

@@ -208,6 +208,8 @@ impl ScenarioSpec {
                 "beaker_height_mm",
                 "beaker_radius_mm",
                 "bulk_density_kg_m3",
+                "core_solid_fraction",
+                "factory_rise_mm",
                 "fill_height_mm",
                 "fill_volume_ml",
                 "overflowing_particles",

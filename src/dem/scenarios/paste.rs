@@ -153,7 +153,9 @@ pub enum Fill {
     /// EDEM's dynamic factory: the paste created over time at `rate_g_s`, at
     /// random free positions in a volume whose floor is `height_mm` above the
     /// target (the substrate's highest point; the beaker's rim), each particle
-    /// moving down at `speed_m_s`, until the dose is in (see `pour.rs`).
+    /// moving down at `speed_m_s`, until the dose is in (see `pour.rs`); a
+    /// heap that comes within five radii of the factory's floor lifts it
+    /// (a pour held over a growing heap).
     /// The default (50 g/s, 20 mm, at rest), as the paper fills its beaker and
     /// doses its plates with EDEM's particle factory.
     Factory {

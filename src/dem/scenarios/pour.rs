@@ -6,7 +6,9 @@
 //!
 //! A [`Pour`] is fed during the run ([`run_pour`]): every [`BATCH_S`] it
 //! creates the particles due by then (those that find no free place wait for
-//! the next batch), so the rate is kept while the volume clears.
+//! the next batch), so the rate is kept while the volume clears. When the
+//! deposit comes within [`CLEARANCE_RADII`] radii of the factory's floor (a
+//! loose cohesive heap overflowing its beaker), the factory rises with it.
 
 use super::super::particles::ParticleInit;
 use super::super::vec3::Vec3;
@@ -26,6 +28,14 @@ const MIN_DEPTH_DIAMETERS: f64 = 2.0;
 const STREAM_FRACTION: f64 = 0.1;
 /// The deepest factory volume (m).
 const MAX_DEPTH_M: f64 = 0.5;
+/// The factory keeps its floor this many largest radii above the top of the
+/// deposit: once the pile comes nearer, the factory rises with it.
+const CLEARANCE_RADII: f64 = 5.0;
+/// A particle moving slower than this (m/s) that the factory created long
+/// enough ago to have fallen four diameters has landed: it is part of the
+/// deposit, not of the stream (in free fall it would move faster than
+/// 0.5 m/s by then, even at 0.6 mm).
+const LANDED_M_S: f64 = 0.05;
 
 /// A factory's dose and where it creates it.
 #[derive(Debug, Clone)]
@@ -48,6 +58,10 @@ pub struct Pour {
     batch_s: f64,
     /// Tries to place one particle in a batch.
     tries: usize,
+    /// How far the factory has risen with the pile (m).
+    risen: f64,
+    /// The id and creation time (s) of every particle created, by id.
+    born: Vec<(u32, f64)>,
 }
 
 impl Pour {
@@ -89,6 +103,8 @@ impl Pour {
             start_s: None,
             batch_s: BATCH_S,
             tries: TRIES,
+            risen: 0.0,
+            born: Vec::new(),
         }
     }
 
@@ -100,9 +116,50 @@ impl Pour {
         self
     }
 
-    /// The top of the factory volume (m).
+    /// The top of the factory volume (m), where it starts.
     pub fn top(&self) -> f64 {
-        self.z_hi
+        self.z_hi - self.risen
+    }
+
+    /// How far the factory has risen to stay clear of the pile (m).
+    pub fn risen(&self) -> f64 {
+        self.risen
+    }
+
+    /// Keeps the factory's floor [`CLEARANCE_RADII`] largest radii above the
+    /// top of the deposit: the landed particles (slower than [`LANDED_M_S`]
+    /// and created long enough ago to have fallen four diameters) more than
+    /// two radii from the footprint's edge (a particle that stuck to a
+    /// beaker's side in the stream is not the top of the pile). A heap that
+    /// outgrows its target (a loose cohesive deposit overflowing the beaker)
+    /// lifts the factory as a pour from a nozzle held over it would, instead
+    /// of growing into the volume until no particle finds a place.
+    fn rise_over(&mut self, sim: &Simulation) {
+        let g = 9.81;
+        let fall = ((self.speed * self.speed + 8.0 * g * self.r_max).sqrt() - self.speed) / g;
+        let settled_before = sim.state.time - 2.0 * fall;
+        let p = &sim.state.particles;
+        let born = &self.born;
+        let landed = |id: u32| match born.binary_search_by_key(&id, |b| b.0) {
+            Ok(k) => born[k].1 < settled_before,
+            Err(_) => true,
+        };
+        let top = (0..p.len())
+            .filter(|&i| {
+                p.vel[i].norm2() < LANDED_M_S * LANDED_M_S
+                    && self
+                        .region
+                        .contains_inset(p.pos[i].x, p.pos[i].y, 2.0 * self.r_max)
+                    && landed(p.id[i])
+            })
+            .map(|i| p.pos[i].z + p.radius[i])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let lift = top + CLEARANCE_RADII * self.r_max - self.z_lo;
+        if lift > 0.0 {
+            self.z_lo += lift;
+            self.z_hi += lift;
+            self.risen += lift;
+        }
     }
 
     /// Whether the whole dose is created.
@@ -169,6 +226,7 @@ impl Pour {
     pub fn feed(&mut self, sim: &mut Simulation) -> Result<usize, SimError> {
         let t = sim.state.time;
         let start = *self.start_s.get_or_insert(t);
+        self.rise_over(sim);
         let due = self.rate_kg_s * (t - start + self.batch_s);
         let r_max = self.r_max;
         let p = &sim.state.particles;
@@ -203,7 +261,12 @@ impl Pour {
             self.created_kg += self.mass(r);
             self.next += 1;
         }
-        sim.add_particles(batch)
+        // the batch gets the next ids, in order (adding may reorder the slots)
+        let first = sim.state.particles.next_id();
+        let added = sim.add_particles(batch)?;
+        self.born
+            .extend((first..first + added as u32).map(|id| (id, t)));
+        Ok(added)
     }
 }
 
@@ -223,7 +286,7 @@ fn stream_depth(q: f64, area: f64, speed: f64) -> f64 {
 /// Runs the pour: feeds `pour` every batch interval until the dose is created,
 /// calling `on_sample` after each batch. Gives up (leaving `pour.left()`
 /// particles uncreated) when the dose is not in after three times its
-/// duration and half a second: the volume stays full, the pile has reached it.
+/// duration and half a second: the volume stays full.
 pub fn run_pour(
     sim: &mut Simulation,
     pour: &mut Pour,
@@ -265,16 +328,16 @@ pub(crate) fn pour_then_settle(
 
 /// After the settled bed (whose outcome is `outcome`): a pour that started
 /// and could not create its whole dose is an error naming the factory's
-/// height (a cancelled run is only cancelled).
+/// rate (a cancelled run is only cancelled).
 pub(crate) fn check_poured(
     pour: Option<&Pour>,
     outcome: RunOutcome,
 ) -> Result<(), super::ScenarioError> {
     match pour {
         Some(p) if p.started() && p.left() > 0 && outcome != RunOutcome::Cancelled => Err(super::ScenarioError::field(
-            "fill.height_mm",
+            "fill.rate_g_s",
             format!(
-                "the factory could not create {} of {} particles: the pile reached its volume (raise fill.height_mm or lower fill.rate_g_s)",
+                "the factory could not create {} of {} particles in three times the dose's duration: its volume found no free place for them (lower fill.rate_g_s, or pour over a larger target)",
                 p.left(),
                 p.radii.len()
             ),
@@ -329,17 +392,62 @@ mod tests {
     }
 
     #[test]
-    fn a_pile_that_reaches_the_factory_stops_the_pour_with_the_field_named() {
+    fn a_pile_that_nears_the_factory_lifts_it_and_the_whole_dose_is_poured() {
         let set = MaterialSet::builtin("paper-table-1").unwrap();
         let mut sim = empty_plate(&set);
         let rho = set.material(PASTE).unwrap().density_kg_m3;
         let idx = set.material_index(PASTE).unwrap() as u16;
-        // 30 sticky particles on a 6 mm square from 3 mm up, slowly (a thin
-        // volume): the pile grows into it
+        // 60 sticky particles on a 10 mm square from 3 mm up, slowly (a thin
+        // volume): the pile grows towards it (before 2026-12-18 such a pile
+        // grew into it and the pour stopped with particles uncreated)
         let mut p = Pour::new(
-            Region::Rect { hx: 3e-3, hy: 3e-3 },
+            Region::Rect { hx: 5e-3, hy: 5e-3 },
             3e-3,
-            vec![1e-3; 30],
+            vec![1e-3; 60],
+            rho,
+            idx,
+            0.0005,
+            0.0,
+            5,
+        );
+        let start_top = p.top();
+        run_pour(&mut sim, &mut p, &mut RunControl::default(), |_| {}).unwrap();
+        assert!(p.done(), "{} left", p.left());
+        assert!(p.risen() > 2e-3, "risen {}", p.risen());
+        assert!(
+            (p.top() - start_top).abs() < 1e-12,
+            "top() is where the factory started"
+        );
+        assert!(check_poured(Some(&p), RunOutcome::Completed).is_ok());
+        // the pile outgrew where the factory started, and the factory kept
+        // just clear of it (the last particles land after the last batch)
+        let ps = &sim.state.particles;
+        let top = (0..ps.len())
+            .filter(|&i| ps.vel[i].norm() < LANDED_M_S)
+            .map(|i| ps.pos[i].z + ps.radius[i])
+            .fold(0.0, f64::max);
+        assert!(top > 3e-3 + 5e-3, "pile top {top}");
+        assert!(
+            (p.z_lo - top).abs() < 5e-3,
+            "floor {} pile top {top}",
+            p.z_lo
+        );
+    }
+
+    #[test]
+    fn a_factory_that_cannot_place_its_dose_stops_with_the_field_named() {
+        let set = MaterialSet::builtin("paper-table-1").unwrap();
+        let mut sim = empty_plate(&set);
+        let rho = set.material(PASTE).unwrap().density_kg_m3;
+        let idx = set.material_index(PASTE).unwrap() as u16;
+        // a 1 mm square factory cannot hold a 1 mm radius particle
+        let mut p = Pour::new(
+            Region::Rect {
+                hx: 0.5e-3,
+                hy: 0.5e-3,
+            },
+            3e-3,
+            vec![1e-3; 3],
             rho,
             idx,
             0.0005,
@@ -347,11 +455,11 @@ mod tests {
             5,
         );
         run_pour(&mut sim, &mut p, &mut RunControl::default(), |_| {}).unwrap();
-        assert!(p.left() > 0);
+        assert_eq!(p.left(), 3);
         let e = check_poured(Some(&p), RunOutcome::Completed).unwrap_err();
         let e = e.to_string();
         assert!(
-            e.starts_with("fill.height_mm: the factory could not create"),
+            e.starts_with("fill.rate_g_s: the factory could not create"),
             "{e}"
         );
         // a cancelled run is only cancelled
