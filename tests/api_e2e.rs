@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{pulloff_study, with_store, Server, TempDir};
+use common::{pulloff_study, small_rib_study, with_store, Server, TempDir};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::process::Command;
@@ -233,25 +233,6 @@ fn study_end_to_end_agrees_with_remora_fit() {
     assert_eq!(srv.get("/openapi.yaml").status, 200);
 }
 
-/// The paper's study shrunk to a 20 × 20 mm window of 25 particles (each run
-/// well under a second): a rib_drop template, so the flat tape is its default baseline.
-fn small_rib_study(comparison: &str) -> String {
-    let mut s: Value = serde_json::from_str(include_str!("../examples/remora-bbd.json")).unwrap();
-    s["design"]["center_points"] = 1.into();
-    for (k, v) in [
-        ("window_mm", serde_json::json!([20, 20])),
-        ("paste_mass_g", 0.6.into()),
-        ("hold_s", 0.3.into()),
-        ("settle_s", 0.1.into()),
-    ] {
-        s["scenario"][k] = v;
-    }
-    if !comparison.is_empty() {
-        s["comparison"] = serde_json::from_str(comparison).unwrap();
-    }
-    s.to_string()
-}
-
 #[test]
 fn a_studys_optimum_is_compared_with_the_flat_tape_over_replicate_seeds() {
     let dir = TempDir::new("cmp");
@@ -262,7 +243,7 @@ fn a_studys_optimum_is_compared_with_the_flat_tape_over_replicate_seeds() {
     );
     let r = srv.post(
         "/api/v1/studies",
-        &small_rib_study(r#"{"replicates": 3}"#),
+        &small_rib_study(Some(serde_json::json!({"replicates": 3}))).to_string(),
         &[],
     );
     assert_eq!(r.status, 201, "{}", r.body);

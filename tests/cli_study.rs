@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{with_store, TempDir};
+use common::{small_rib_study, with_store, TempDir};
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Read};
 use std::process::{Command, Stdio};
@@ -378,30 +378,13 @@ fn resume_refuses_a_missing_database_with_one_line() {
     assert!(e.contains("no such database"), "{e}");
 }
 
-/// The paper's study on a 20 × 20 mm window (25 particles, runs well under a
-/// second each), with the `comparison` given.
-fn small_rib_study(comparison: Value) -> Value {
-    let mut s: Value = serde_json::from_str(include_str!("../examples/remora-bbd.json")).unwrap();
-    s["design"]["center_points"] = 1.into();
-    for (k, v) in [
-        ("window_mm", serde_json::json!([20, 20])),
-        ("paste_mass_g", 0.6.into()),
-        ("hold_s", 0.3.into()),
-        ("settle_s", 0.1.into()),
-    ] {
-        s["scenario"][k] = v;
-    }
-    s["comparison"] = comparison;
-    s
-}
-
 #[test]
 fn study_run_ends_with_the_optimum_against_the_flat_tape() {
     let dir = TempDir::new("study-cmp");
     let f = write(
         &dir,
         "s.json",
-        &small_rib_study(serde_json::json!({"replicates": 2})),
+        &small_rib_study(Some(serde_json::json!({"replicates": 2}))),
     );
     let out = remora().args(["study", "run", &f]).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
@@ -429,7 +412,7 @@ fn study_run_ends_with_the_optimum_against_the_flat_tape() {
     let f = write(
         &dir,
         "off.json",
-        &small_rib_study(serde_json::json!({"replicates": 0})),
+        &small_rib_study(Some(serde_json::json!({"replicates": 0}))),
     );
     let out = remora()
         .args(["study", "run", &f, "--json"])

@@ -85,10 +85,7 @@ impl Store {
     /// Inserts one job unless the queue is full (then `Ok(false)`).
     pub async fn insert_job(&self, job: &NewJob, max_queued: i64) -> Result<bool> {
         let mut tx = self.write.begin().await?;
-        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
-            .fetch_one(&mut *tx)
-            .await?;
-        if queued + 1 > max_queued {
+        if !Self::queue_has_room(&mut tx, 1, max_queued).await? {
             return Ok(false);
         }
         Self::insert_job_tx(&mut tx, job, now_ms()).await?;

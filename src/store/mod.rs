@@ -134,6 +134,18 @@ impl Store {
             .await
     }
 
+    /// Whether `adding` more jobs fit in the queue under `max_queued`.
+    async fn queue_has_room(
+        tx: &mut sqlx::SqliteConnection,
+        adding: usize,
+        max_queued: i64,
+    ) -> Result<bool> {
+        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
+            .fetch_one(tx)
+            .await?;
+        Ok(queued + adding as i64 <= max_queued)
+    }
+
     async fn insert_job_tx(tx: &mut sqlx::SqliteConnection, j: &NewJob, now: i64) -> Result<()> {
         sqlx::query(
             "INSERT INTO jobs (id, kind, payload, study_id, state, max_attempts, particles, created_ms) \

@@ -102,10 +102,7 @@ impl Store {
         if have > 0 {
             return Ok(false);
         }
-        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
-            .fetch_one(&mut *tx)
-            .await?;
-        if queued + runs.len() as i64 > max_queued {
+        if !Self::queue_has_room(&mut tx, runs.len(), max_queued).await? {
             return Ok(false);
         }
         let now = now_ms();
@@ -173,10 +170,7 @@ impl Store {
         max_queued: i64,
     ) -> Result<bool> {
         let mut tx = self.write.begin().await?;
-        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
-            .fetch_one(&mut *tx)
-            .await?;
-        if queued + runs.len() as i64 > max_queued {
+        if !Self::queue_has_room(&mut tx, runs.len(), max_queued).await? {
             return Ok(false);
         }
         sqlx::query(
@@ -226,10 +220,7 @@ impl Store {
         if !matches!(done, Some(None)) {
             return Ok(false);
         }
-        let queued: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
-            .fetch_one(&mut *tx)
-            .await?;
-        if queued + 1 > max_queued {
+        if !Self::queue_has_room(&mut tx, 1, max_queued).await? {
             return Ok(false);
         }
         Self::insert_job_tx(&mut tx, job, now_ms()).await?;

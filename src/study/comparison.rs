@@ -211,19 +211,26 @@ impl StudySpec {
                 return Err(FieldError::new(at, "must be a finite number"));
             }
         }
-        let plan = ComparisonPlan {
+        Ok(Ok(ComparisonPlan {
             replicates: c.replicates,
             level: c.level,
             baseline,
-        };
-        // the baseline must be a valid scenario: checked at the design's centre
-        let centre: Vec<f64> = self
-            .factors
-            .iter()
-            .map(|f| 0.5 * (f.low + f.high))
-            .collect();
-        self.arm_scenario(&plan, &centre, Arm::Baseline, 0)?;
-        Ok(Ok(plan))
+        }))
+    }
+
+    /// [`StudySpec::comparison_plan`] when the study is posted, with its
+    /// baseline built as a scenario at the design's centre: a baseline that is
+    /// not a valid scenario is refused then, naming the path it sets.
+    pub(super) fn check_comparison(&self) -> Result<(), FieldError> {
+        if let Ok(plan) = self.comparison_plan()? {
+            let centre: Vec<f64> = self
+                .factors
+                .iter()
+                .map(|f| 0.5 * (f.low + f.high))
+                .collect();
+            self.arm_scenario(&plan, &centre, Arm::Baseline, 0)?;
+        }
+        Ok(())
     }
 
     /// Replicate `k`'s scenario of `arm` at the optimum `actual` (factor values

@@ -194,7 +194,7 @@ impl StudySpec {
             });
         }
         // a comparison the study asks for must be one it can run
-        let _ = self.comparison_plan()?;
+        self.check_comparison()?;
         Ok(Plan { design, points })
     }
 

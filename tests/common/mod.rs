@@ -224,6 +224,27 @@ pub fn pulloff_study(speed_low: f64, speed_high: f64) -> serde_json::Value {
     v
 }
 
+/// The paper's study shrunk to a 20 × 20 mm window of 25 particles (each run
+/// well under a second), one centre point, with `comparison` when given: a
+/// rib_drop template, so the flat tape is its default baseline.
+pub fn small_rib_study(comparison: Option<serde_json::Value>) -> serde_json::Value {
+    let mut s: serde_json::Value =
+        serde_json::from_str(include_str!("../../examples/remora-bbd.json")).unwrap();
+    s["design"]["center_points"] = 1.into();
+    for (k, v) in [
+        ("window_mm", serde_json::json!([20, 20])),
+        ("paste_mass_g", 0.6.into()),
+        ("hold_s", 0.3.into()),
+        ("settle_s", 0.1.into()),
+    ] {
+        s["scenario"][k] = v;
+    }
+    if let Some(c) = comparison {
+        s["comparison"] = c;
+    }
+    s
+}
+
 /// Opens the server's database (read-side checks) on a throwaway runtime.
 /// A test's own connection to a database file, beside the store that the
 /// server uses: for reading rows and for breaking the database behind the
