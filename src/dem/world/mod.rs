@@ -31,7 +31,7 @@ pub use forces::ContactStats;
 use forces::{Acc, WallHist};
 
 /// Items per parallel work chunk.
-const CHUNK: usize = 256;
+const CHUNK: usize = 1024;
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SimConfig {
