@@ -304,6 +304,20 @@ impl WallState {
     /// farther than `reach`.
     #[inline(always)]
     pub fn contact(&self, p: Vec3, r: f64, reach: f64) -> Option<WallContactGeom> {
+        self.contact_from(p, r, reach, &mut shapes::tape::Foot::default())
+    }
+
+    /// [`contact`](Self::contact) for a particle whose last search on this
+    /// wall ended at `foot` (updated): the ribbed tape continues its
+    /// closest-point search from there; other walls ignore it.
+    #[inline(always)]
+    pub fn contact_from(
+        &self,
+        p: Vec3,
+        r: f64,
+        reach: f64,
+        foot: &mut shapes::tape::Foot,
+    ) -> Option<WallContactGeom> {
         let moving = !self.pose.is_identity();
         let pb = if moving { self.pose.to_body(p) } else { p };
         let g = match &self.geometry {
@@ -312,7 +326,7 @@ impl WallState {
                 return (self.contacts(p, r, reach, &mut all) > 0).then_some(all[0]);
             }
             Geometry::Tube(t) => t.contact(pb, r, reach)?,
-            Geometry::Ribbed(t) => t.contact(pb, r, reach)?,
+            Geometry::Ribbed(t) => t.contact_from(pb, r, reach, foot)?,
             Geometry::Plane(pl) => pl.contact(pb, r, reach)?,
             Geometry::Sphere(sp) => sp.contact(pb, r, reach)?,
             Geometry::Rectangle(re) => re.contact(pb, r, reach)?,

@@ -318,13 +318,14 @@ fn profile_slope(spec: &RibSpec, s: f64, cell_mm: f64) -> (f64, f64) {
 /// Height of the tape surface (as [`height_mm`]) and its slopes ∂h/∂x, ∂h/∂y
 /// in one evaluation: what the contact search needs at every step, without
 /// the four extra height evaluations of a central difference.
+#[inline]
 pub fn height_slope_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> (f64, f64, f64) {
     let [l, w] = spec.tape_mm;
     let (mut h, mut hx, mut hy) = (0.0, 0.0, 0.0);
     let c = spec.transverse_frequency;
     if c > 0.0 && spec.strip_depth_mm > 0.0 {
         let t = c * (x_mm + 0.5 * l) / l;
-        let (p, dp) = profile_slope(spec, t - t.floor(), l / c);
+        let (p, dp) = profile_slope(spec, t - floor(t), l / c);
         h += spec.strip_depth_mm * p;
         hx = spec.strip_depth_mm * dp * c / l;
     }
@@ -333,7 +334,7 @@ pub fn height_slope_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> (f64, f64, f64) 
         let cell = w / a;
         let pw = spec.pleat_width_mm.min(cell);
         let t = (y_mm + 0.5 * w) / cell;
-        let u = (t - t.floor() - 0.5) * cell;
+        let u = (t - floor(t) - 0.5) * cell;
         if u.abs() < 0.5 * pw {
             let (p, dp) = profile_slope(spec, 0.5 + u / pw, pw);
             h += spec.rib_height_mm * p;
@@ -341,6 +342,23 @@ pub fn height_slope_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> (f64, f64, f64) 
         }
     }
     (h, hx, hy)
+}
+
+/// `t.floor()` without libm: baseline x86-64 has no rounding instruction, so
+/// `f64::floor` is a call, a few percent of a `rib_drop` run. Exact (the same
+/// value as `floor`) for |t| < 2⁵², which a point on the tape always is.
+#[inline(always)]
+fn floor(t: f64) -> f64 {
+    if t.abs() >= 4.5e15 || t.is_nan() {
+        return t.floor();
+    }
+    let i = t as i64 as f64;
+    if i > t {
+        i - 1.0
+    } else {
+        // −0.0 stays −0.0
+        i.copysign(t)
+    }
 }
 
 /// Unit normal of the analytic surface (upwards), from its analytic slopes.
@@ -352,6 +370,28 @@ pub fn normal(spec: &RibSpec, x_mm: f64, y_mm: f64) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_inline_floor_is_f64_floor() {
+        for t in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999,
+            -2.999_999,
+            1e15,
+            -1e15,
+            7e15,
+            -7e15,
+            f64::INFINITY,
+        ] {
+            assert_eq!(floor(t).to_bits(), t.floor().to_bits(), "{t}");
+        }
+        assert!(floor(f64::NAN).is_nan());
+    }
 
     #[test]
     fn profiles_are_zero_at_cell_ends_and_one_in_the_middle() {

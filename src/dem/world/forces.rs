@@ -3,6 +3,7 @@
 //! contact kernels that turn a pair's geometry into a [`ContactInput`].
 
 use super::*;
+use crate::dem::walls::shapes::tape::Foot;
 
 impl Simulation {
     pub(super) fn chunk(&self, n: usize) -> usize {
@@ -228,6 +229,9 @@ impl Simulation {
 pub(super) struct WallHist {
     n: u8,
     slot: [WallSlot; MAX_WALL_CONTACTS],
+    /// Where the ribbed tape's closest-point search ended last step.
+    #[serde(default)]
+    foot: Foot,
 }
 
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
@@ -273,7 +277,7 @@ fn wall_contact(
 ) -> Acc {
     let r = p.radius[i];
     if !wall.multi_contact() {
-        let Some(geo) = wall.contact(p.pos[i], r, reach) else {
+        let Some(geo) = wall.contact_from(p.pos[i], r, reach, &mut wh.foot) else {
             // only slot 0 is used; slots past `n` are never read
             wh.n = 0;
             wh.slot[0].h = ContactHistory::default();
