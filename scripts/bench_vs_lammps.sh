@@ -13,7 +13,7 @@ bin="$here/target/release/remora"
 [ -x "$bin" ] || (cd "$here" && cargo build --release --quiet)
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install -y lammps" >&2; exit 2; }
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
-cp "$here"/benches/data/* "$work/"
+cp -r "$here"/benches/data/. "$work/"
 declare -A file=([556]=bed556.data [14000]=bed14000_L60.data)
 lammps_ps() { # N procs -> particle-steps/s from LAMMPS' loop time
   local n=$1 np=$2 log
