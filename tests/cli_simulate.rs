@@ -218,6 +218,24 @@ fn bench_scenarios_times_each_kind_beside_the_bed() {
         rate > 0.0 && (share - rate / bed).abs() < 1e-9 * share,
         "{v}"
     );
+    // the phases add up to the run, the parts of the step to no more than it
+    let phases = rows[0]["phases"].as_array().unwrap();
+    let names: Vec<&str> = phases
+        .iter()
+        .map(|p| p["phase"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["approach", "pull"], "{v}");
+    let steps: u64 = phases.iter().map(|p| p["steps"].as_u64().unwrap()).sum();
+    assert_eq!(steps, rows[0]["steps"].as_u64().unwrap());
+    let wall: f64 = phases.iter().map(|p| p["wall_s"].as_f64().unwrap()).sum();
+    let run_wall = rows[0]["wall_s"].as_f64().unwrap();
+    assert!((wall - run_wall).abs() <= 1e-9 * run_wall, "{v}");
+    let parts = &rows[0]["step_parts_s"];
+    let sum: f64 = ["neighbor_s", "pairs_s", "walls_s", "sum_s", "integrate_s"]
+        .iter()
+        .map(|k| parts[*k].as_f64().unwrap())
+        .sum();
+    assert!(sum > 0.0 && sum <= run_wall, "{v}");
     let bad = remora()
         .args(["bench", "scenarios", "--kinds", "nope"])
         .output()

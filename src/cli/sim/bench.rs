@@ -153,6 +153,10 @@ struct ScenarioBench {
     particle_steps_per_s: f64,
     /// The scenario's rate over the 14,000 bed's, same threads, same run.
     share_of_bed_rate: f64,
+    /// Per protocol phase: steps, particle-steps, wall time.
+    phases: Vec<crate::dem::world::PhaseTime>,
+    /// Wall time per part of the step (the run is profiled).
+    step_parts_s: Option<crate::dem::world::StepParts>,
 }
 
 fn run_bench_scenarios(b: BenchScenariosArgs) -> Result<()> {
@@ -182,7 +186,11 @@ fn run_bench_scenarios(b: BenchScenariosArgs) -> Result<()> {
         if !b.json {
             eprintln!("{} ({fidelity}) ...", spec.kind());
         }
-        let r = spec.run(b.threads, &mut RunControl::default())?;
+        let mut control = RunControl {
+            profile_steps: true,
+            ..RunControl::default()
+        };
+        let r = spec.run(b.threads, &mut control)?;
         let p = &r.performance;
         rows.push(ScenarioBench {
             kind: spec.kind().to_string(),
@@ -196,6 +204,8 @@ fn run_bench_scenarios(b: BenchScenariosArgs) -> Result<()> {
             wall_s: p.wall_s,
             particle_steps_per_s: p.particle_steps_per_s,
             share_of_bed_rate: p.particle_steps_per_s / bed.particle_steps_per_s,
+            phases: p.phases.clone(),
+            step_parts_s: p.step_parts_s,
         });
     }
     if b.json {
@@ -225,6 +235,45 @@ fn run_bench_scenarios(b: BenchScenariosArgs) -> Result<()> {
             r.wall_s,
             r.particle_steps_per_s,
             100.0 * r.share_of_bed_rate
+        );
+    }
+    println!("\nper phase");
+    println!(
+        "{:<13} {:<9} {:>10} {:>9} {:>16} {:>8}",
+        "scenario", "phase", "steps", "wall s", "particle-steps/s", "of bed"
+    );
+    for r in &rows {
+        for ph in &r.phases {
+            let rate = ph.particle_steps_per_s();
+            println!(
+                "{:<13} {:<9} {:>10} {:>9.2} {:>16.3e} {:>7.0}%",
+                r.kind,
+                ph.phase,
+                ph.steps,
+                ph.wall_s,
+                rate,
+                100.0 * rate / bed.particle_steps_per_s
+            );
+        }
+    }
+    println!("\nper part of the step (share of the run's wall time; other: observers, removals, the factory, snapshots)");
+    println!(
+        "{:<13} {:>10} {:>7} {:>7} {:>7} {:>10} {:>7}",
+        "scenario", "neighbour", "pairs", "walls", "sum", "integrate", "other"
+    );
+    for r in &rows {
+        let Some(s) = r.step_parts_s else { continue };
+        let w = r.wall_s.max(1e-12);
+        let pc = |x: f64| format!("{:.1}%", 100.0 * x / w);
+        println!(
+            "{:<13} {:>10} {:>7} {:>7} {:>7} {:>10} {:>7}",
+            r.kind,
+            pc(s.neighbor_s),
+            pc(s.pairs_s),
+            pc(s.walls_s),
+            pc(s.sum_s),
+            pc(s.integrate_s),
+            pc((r.wall_s - s.total_s()).max(0.0))
         );
     }
     Ok(())

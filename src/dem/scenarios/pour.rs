@@ -296,6 +296,7 @@ pub fn run_pour(
     let dt = sim.config.dt;
     let every = ((pour.batch_s / dt).round() as u64).max(1);
     let deadline = sim.state.time + 3.0 * pour.duration_s() + 0.5;
+    sim.set_phase("pour");
     while !pour.done() && sim.state.time < deadline {
         pour.feed(sim)?;
         let outcome = sim.run(every, u64::MAX, control, |_| Flow::Continue);

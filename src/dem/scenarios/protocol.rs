@@ -174,6 +174,7 @@ pub fn press(
     let dt = sim.config.dt;
     let z_of = |s: &Simulation| s.state.walls[w].pose().to_world(Vec3::new(0.0, 0.0, z0)).z;
     let mut peak = 0.0f64;
+    sim.set_phase("press");
     let mut phase = |sim: &mut Simulation, v: f64, steps: u64, control: &mut RunControl| {
         sim.state.walls[w].set_velocity(Vec3::new(0.0, 0.0, v));
         let r = sim.run(steps, 10, control, |s| {
@@ -256,6 +257,7 @@ pub fn settle_at_rest(
     };
     let t0 = sim.state.time;
     let mut rest_steps = 0u64;
+    sim.set_phase("settle");
     sim.run(settle_steps, every, control, |s| {
         on_sample(s);
         if max_speed(s) < rest.speed_m_s {
@@ -377,6 +379,11 @@ pub fn turn_hold(
     let mut result = RunOutcome::Completed;
     while left > 0 {
         let k = left.min(every);
+        sim.set_phase(if sim.state.time < turn_end {
+            "turn"
+        } else {
+            "hold"
+        });
         let r = sim.run(k, u64::MAX, control, |_| Flow::Continue);
         left -= k;
         let zmin = below_z(sim);

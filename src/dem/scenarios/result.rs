@@ -3,7 +3,7 @@
 
 use super::super::contact::ContactModelSpec;
 use super::super::materials::MaterialSet;
-use super::super::world::{RunControl, Simulation};
+use super::super::world::{PhaseTime, RunControl, Simulation, StepParts};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -28,6 +28,14 @@ pub struct Performance {
     pub wall_s: f64,
     pub particle_steps_per_s: f64,
     pub time_step_s: f64,
+    /// Steps, particle-steps and wall time per protocol phase (`pour`,
+    /// `settle`, `press`, `turn`, `hold`, ...), in the order they began.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub phases: Vec<PhaseTime>,
+    /// Wall time per part of the step, when the run was profiled
+    /// (`remora bench scenarios`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_parts_s: Option<StepParts>,
 }
 
 /// What produced a result: enough to reproduce it and to know its conventions.
@@ -222,6 +230,8 @@ pub(crate) fn finish(
             wall_s: wall,
             particle_steps_per_s: ps,
             time_step_s: ts.dt_s,
+            phases: sim.phase_times().to_vec(),
+            step_parts_s: sim.step_parts(),
         },
         final_state: None,
     }

@@ -30,6 +30,9 @@ pub struct RunControl<'a> {
     pub from_state: Option<&'a Checkpoint>,
     /// Handed the settled bed of a paste scenario, before its protocol goes on.
     pub on_settled: Option<&'a mut (dyn FnMut(&Checkpoint) + Send)>,
+    /// Time each part of every step (`remora bench scenarios`): six clock
+    /// readings a step, nothing else changes.
+    pub profile_steps: bool,
 }
 
 impl<'a> RunControl<'a> {

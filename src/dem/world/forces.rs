@@ -68,6 +68,7 @@ impl Simulation {
             self.state.forces_valid = true;
             return;
         }
+        let mut clock = self.profile.parts.is_some().then(Instant::now);
         // Pass 1, per pair: the pair list is cut into `tasks` contiguous ranges;
         // task t adds its pairs' forces into its own accumulator t (fixed order),
         // so no locks or atomics are needed and a given thread count always
@@ -99,6 +100,7 @@ impl Simulation {
                     }
                 });
         }
+        self.profile.lap(&mut clock, |p| &mut p.pairs_s);
         // Pass 2, per particle–wall candidate: each writes its own output slot.
         {
             let p = &self.state.particles;
@@ -129,6 +131,7 @@ impl Simulation {
                     }
                 });
         }
+        self.profile.lap(&mut clock, |p| &mut p.walls_s);
         // Pass 3, per particle: the task accumulators in order, walls, gravity.
         let c = self.chunk(n);
         let g = self.config.gravity;
@@ -164,6 +167,7 @@ impl Simulation {
                     ts[k] = t;
                 }
             });
+        self.profile.lap(&mut clock, |p| &mut p.sum_s);
         self.state.forces_valid = true;
     }
 

@@ -26,9 +26,11 @@ use std::time::Instant;
 mod control;
 mod forces;
 mod lists;
+mod profile;
 pub use control::RunControl;
 pub use forces::ContactStats;
 use forces::{Acc, WallHist};
+pub use profile::{PhaseTime, StepParts};
 
 /// Items per parallel work chunk.
 const CHUNK: usize = 1024;
@@ -151,6 +153,7 @@ pub struct Simulation {
     acc: Vec<Acc>,
     tasks: usize,
     scratch: Scratch,
+    profile: profile::Profile,
 }
 
 /// Runs `f` on a rayon pool of `threads` workers (0: the global pool, all
@@ -311,6 +314,7 @@ impl Simulation {
             acc: Vec::new(),
             tasks: 1,
             scratch: Scratch::default(),
+            profile: Default::default(),
         };
         b.size_workspace();
         b
@@ -342,6 +346,7 @@ impl Simulation {
             acc: Vec::new(),
             tasks: 1,
             scratch: Scratch::default(),
+            profile: Default::default(),
         })
     }
 
@@ -421,6 +426,7 @@ impl Simulation {
         if !self.state.forces_valid {
             self.compute_forces();
         }
+        let mut t = self.profile.parts.is_some().then(Instant::now);
         let dt = self.config.dt;
         self.kick(0.5 * dt);
         self.drift(dt);
@@ -428,14 +434,18 @@ impl Simulation {
         for w in &mut self.state.walls {
             w.set_time(t_next);
         }
+        self.profile.lap(&mut t, |p| &mut p.integrate_s);
         if self.state.nl.needs_rebuild(&self.state.particles.pos) || self.walls_moved() {
             self.rebuild();
             self.state.counters.neighbor_builds += 1;
         }
+        self.profile.lap(&mut t, |p| &mut p.neighbor_s);
         self.compute_forces();
+        let mut t = self.profile.parts.is_some().then(Instant::now);
         self.kick(0.5 * dt);
         self.state.time += dt;
         self.state.counters.steps += 1;
+        self.profile.lap(&mut t, |p| &mut p.integrate_s);
     }
 
     /// Runs `steps` steps on the rayon pool it is called in. `observe` is called
@@ -448,6 +458,10 @@ impl Simulation {
         mut observe: impl FnMut(&Simulation) -> Flow + Send,
     ) -> RunOutcome {
         let t0 = Instant::now();
+        let steps0 = self.state.counters.steps;
+        if control.profile_steps {
+            self.profile_steps();
+        }
         let planned = self.state.time + steps as f64 * self.config.dt;
         let every = every.max(1);
         let progress_every = if control.progress_every == 0 {
@@ -487,7 +501,11 @@ impl Simulation {
             RunOutcome::Completed
         };
         let out = body(self, control);
-        self.state.counters.wall_s += t0.elapsed().as_secs_f64();
+        let wall = t0.elapsed().as_secs_f64();
+        self.state.counters.wall_s += wall;
+        let n = self.state.particles.len();
+        self.profile
+            .add(self.state.counters.steps - steps0, n, wall);
         out
     }
 }

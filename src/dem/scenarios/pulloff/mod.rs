@@ -405,6 +405,7 @@ impl PulloffSpec {
             }
             Flow::Continue
         };
+        sim.set_phase("approach");
         let mut outcome = sim.run(approach_steps, 1, control, &mut observe);
         if outcome == RunOutcome::Completed {
             // reverse the grips: the probe moves away, its partner (if any) too
@@ -412,6 +413,7 @@ impl PulloffSpec {
             if pair {
                 sim.state.particles.vel[0] = approach_v;
             }
+            sim.set_phase("pull");
             outcome = sim.run(retract_steps, 1, control, &mut observe);
         }
         let mut scalars = BTreeMap::new();

@@ -146,6 +146,7 @@ impl PulloffSpec {
             let v = self.press_speed_m_s;
             sim.state.walls[1].set_velocity(Vec3::new(0.0, 0.0, -v));
             let steps = ((upper_z(&sim) - layer) / v / dt).ceil().max(0.0) as u64;
+            sim.set_phase("press");
             outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
             sim.state.walls[1].set_velocity(Vec3::ZERO);
             lost += fall_out(&mut sim);
@@ -154,6 +155,7 @@ impl PulloffSpec {
         // 3. relax at the pressed gap
         if outcome != RunOutcome::Cancelled {
             let steps = (PLATES_RELAX_S / dt).ceil() as u64;
+            sim.set_phase("relax");
             outcome = sim.run(steps, u64::MAX, control, |_| Flow::Continue);
         }
         let z_pressed = upper_z(&sim);
@@ -182,6 +184,7 @@ impl PulloffSpec {
             let steps = (self.pull_mm * 1e-3 / v / dt).ceil() as u64;
             let keep = (steps / self.series_points as u64).max(1);
             let mut k = 0u64;
+            sim.set_phase("pull");
             outcome = sim.run(steps, 1, control, |s| {
                 k += 1;
                 let f = tension(s);
