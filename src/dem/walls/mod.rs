@@ -364,6 +364,32 @@ impl WallState {
         reach: f64,
         out: &mut [WallContactGeom; MAX_WALL_CONTACTS],
     ) -> usize {
+        self.contacts_among(p, r, reach, None, out)
+    }
+
+    /// The triangles of a mesh wall that a sphere at `p` (world) may touch
+    /// while it stays within `cutoff` less its contact cutoff of `p` relative
+    /// to the wall (see [`mesh::TriMesh::triangles_near`]); nothing for other
+    /// walls.
+    pub fn triangles_near(&self, p: Vec3, cutoff: f64, tris: &mut Vec<u32>) {
+        if let Geometry::Mesh(m) = &self.geometry {
+            let moving = !self.pose.is_identity();
+            let pb = if moving { self.pose.to_body(p) } else { p };
+            m.triangles_near(pb, cutoff, tris);
+        }
+    }
+
+    /// [`contacts`](Self::contacts), a mesh wall looking only at `tris` when
+    /// given (a [`triangles_near`](Self::triangles_near) list that holds
+    /// every triangle within the contact cutoff).
+    pub fn contacts_among(
+        &self,
+        p: Vec3,
+        r: f64,
+        reach: f64,
+        tris: Option<&[u32]>,
+        out: &mut [WallContactGeom; MAX_WALL_CONTACTS],
+    ) -> usize {
         let Geometry::Mesh(m) = &self.geometry else {
             return match self.contact(p, r, reach) {
                 Some(g) => {
@@ -378,7 +404,10 @@ impl WallState {
         MESH_OUT.with(|cell| {
             let mut v = cell.borrow_mut();
             v.clear();
-            m.contacts(pb, r, reach, &mut v);
+            match tris {
+                Some(t) => m.contacts_among(pb, r, reach, t, &mut v),
+                None => m.contacts(pb, r, reach, &mut v),
+            }
             if v.len() > MAX_WALL_CONTACTS {
                 v.sort_by(|a, b| b.delta.total_cmp(&a.delta));
             } else if v.len() > 1 {

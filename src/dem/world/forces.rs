@@ -109,6 +109,8 @@ impl Simulation {
             let reach = self.reach;
             let wc_owner = &self.state.wc_start;
             let wc_wall = &self.state.wc_wall;
+            let (tri_start, tris) = (&self.state.wc_tri_start, &self.state.wc_tris);
+            let listed = tri_start.len() == wc_wall.len() + 1;
             let m = self.state.wc_hist.len();
             let cw = self.chunk(m);
             // owner of candidate k: found by walking wc_start alongside k
@@ -126,8 +128,19 @@ impl Simulation {
                             i += 1;
                         }
                         let w = wc_wall[kk] as usize;
-                        *out =
-                            wall_contact(p, &walls[w], &wall_coeffs[w], i, reach, dt, damp_dt, h);
+                        let near = listed
+                            .then(|| &tris[tri_start[kk] as usize..tri_start[kk + 1] as usize]);
+                        *out = wall_contact(
+                            p,
+                            &walls[w],
+                            &wall_coeffs[w],
+                            i,
+                            reach,
+                            dt,
+                            damp_dt,
+                            h,
+                            near,
+                        );
                     }
                 });
         }
@@ -218,7 +231,9 @@ impl Simulation {
             (8 + std::mem::size_of::<ContactHistory>() + std::mem::size_of::<ContactOutput>() + 4)
                 as f64;
         let per_wall = (2 + std::mem::size_of::<WallHist>() + std::mem::size_of::<Acc>()) as f64;
-        let walls = per_wall * self.state.wc_wall.len() as f64 / n + 4.0;
+        let walls = per_wall * self.state.wc_wall.len() as f64 / n
+            + 4.0
+            + 4.0 * (self.state.wc_tri_start.len() + self.state.wc_tris.len()) as f64 / n;
         let acc = (self.tasks * std::mem::size_of::<Acc>()) as f64;
         Particles::bytes_per_particle() as f64 + 24.0 + acc + walls + per_pair * pairs / n
     }
@@ -278,6 +293,7 @@ fn wall_contact(
     dt: f64,
     damp_dt: f64,
     wh: &mut WallHist,
+    near: Option<&[u32]>,
 ) -> Acc {
     let r = p.radius[i];
     if !wall.multi_contact() {
@@ -292,7 +308,7 @@ fn wall_contact(
         return wall_law(p, wall, coeffs, i, &geo, dt, damp_dt, &mut wh.slot[0].h);
     }
     let mut geo = [WallContactGeom::default(); MAX_WALL_CONTACTS];
-    let m = wall.contacts(p.pos[i], r, reach, &mut geo);
+    let m = wall.contacts_among(p.pos[i], r, reach, near, &mut geo);
     let old = *wh;
     let mut used = [false; MAX_WALL_CONTACTS];
     let mut acc = Acc::default();

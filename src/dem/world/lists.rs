@@ -104,6 +104,8 @@ impl Simulation {
         self.state.wc_start.clear();
         self.state.wc_wall.clear();
         self.state.wc_hist.clear();
+        self.state.wc_tri_start.clear();
+        self.state.wc_tris.clear();
         let reach = self.reach + self.config.skin;
         let p = &self.state.particles;
         for i in 0..n {
@@ -112,6 +114,13 @@ impl Simulation {
                 if wall.contact(p.pos[i], p.radius[i], reach).is_none() {
                     continue;
                 }
+                // a mesh wall's triangles within reach + skin: all the
+                // particle can touch before the next rebuild (the particle
+                // and the wall each move less than half the skin till then)
+                self.state
+                    .wc_tri_start
+                    .push(self.state.wc_tris.len() as u32);
+                wall.triangles_near(p.pos[i], p.radius[i] + reach, &mut self.state.wc_tris);
                 let mut h = WallHist::default();
                 let o = s.perm[i] as usize;
                 if have_old && o + 1 < s.wc_start.len() {
@@ -125,6 +134,9 @@ impl Simulation {
             }
         }
         self.state.wc_start.push(self.state.wc_wall.len() as u32);
+        self.state
+            .wc_tri_start
+            .push(self.state.wc_tris.len() as u32);
         self.state.wc_out.clear();
         self.state
             .wc_out

@@ -124,6 +124,14 @@ pub struct State {
     wc_start: Vec<u32>,
     wc_wall: Vec<u16>,
     wc_hist: Vec<WallHist>,
+    /// Per candidate on a mesh wall, the triangles it may touch before the
+    /// next rebuild: `wc_tris[wc_tri_start[k]..wc_tri_start[k + 1]]` (none
+    /// for other walls). Empty in a state saved before they were kept: mesh
+    /// walls then search their grid at every step.
+    #[serde(default)]
+    wc_tri_start: Vec<u32>,
+    #[serde(default)]
+    wc_tris: Vec<u32>,
     /// Force and torque of each candidate contact on its particle.
     wc_out: Vec<Acc>,
     /// Wall poses at the last rebuild and the particles' bounding-box corners
@@ -222,6 +230,8 @@ impl Simulation {
             wc_start: vec![0; n + 1],
             wc_wall: Vec::new(),
             wc_hist: Vec::new(),
+            wc_tri_start: Vec::new(),
+            wc_tris: Vec::new(),
             wc_out: Vec::new(),
             wall_ref: Vec::new(),
             probe_ref: Vec::new(),
@@ -282,7 +292,11 @@ impl Simulation {
             && state.wc_start.len() == n + 1
             && state.wc_wall.len() == state.wc_hist.len()
             && state.wc_out.len() == state.wc_hist.len()
-            && state.wall_ref.len() == state.walls.len();
+            && state.wall_ref.len() == state.walls.len()
+            && (state.wc_tri_start.is_empty()
+                || (state.wc_tri_start.len() == state.wc_wall.len() + 1
+                    && state.wc_tri_start.last().copied() == Some(state.wc_tris.len() as u32)
+                    && state.wc_tri_start.windows(2).all(|w| w[0] <= w[1])));
         if !consistent {
             return Err(SimError::Invalid(FieldError::new(
                 "state",

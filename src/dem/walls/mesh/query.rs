@@ -195,12 +195,95 @@ impl TriMesh {
                 }
             }
         }
+        self.settle_candidates(out, start, tol);
+        stats
+    }
+
+    /// The candidates of one query, screened: spurious edge and vertex
+    /// minima dropped, coincident ones merged, smooth folds merged.
+    fn settle_candidates(&self, out: &mut Vec<MeshContact>, start: usize, tol: f64) {
         self.prune_spurious(out, start, tol);
         merge_coincident(out, start, tol);
         if self.smooth_cos <= 1.0 && out.len() > start + 1 {
             self.merge_smooth_folds(out, start);
         }
-        stats
+    }
+
+    /// Appends to `tris` the triangles that come within `cutoff` of
+    /// `center`, in the order [`TriMesh::contacts`] visits
+    /// them: what a particle may touch while it stays within `cutoff` less
+    /// its contact cutoff of `center` (the engine lists them at each
+    /// neighbour rebuild with the skin added and queries only those).
+    pub fn triangles_near(&self, center: Vec3, cutoff: f64, tris: &mut Vec<u32>) {
+        if cutoff.is_nan() || cutoff <= 0.0 || !center.is_finite() {
+            return;
+        }
+        let e = Vec3::new(cutoff, cutoff, cutoff);
+        let (qlo, qhi) = (center - e, center + e);
+        if qhi.x < self.lo.x
+            || qhi.y < self.lo.y
+            || qhi.z < self.lo.z
+            || qlo.x > self.hi.x
+            || qlo.y > self.hi.y
+            || qlo.z > self.hi.z
+        {
+            return;
+        }
+        let g = &self.grid;
+        let (c0, c1) = (g.cell_of(qlo), g.cell_of(qhi));
+        for z in c0[2]..=c1[2] {
+            for y in c0[1]..=c1[1] {
+                for x in c0[0]..=c1[0] {
+                    let ci = g.index([x, y, z]);
+                    let (s, e) = (g.cell_start[ci] as usize, g.cell_start[ci + 1] as usize);
+                    for &t in &g.cell_tris[s..e] {
+                        let m = g.tri_min_cell[t as usize];
+                        if m[0].max(c0[0]) != x || m[1].max(c0[1]) != y || m[2].max(c0[2]) != z {
+                            continue;
+                        }
+                        let tri = &self.tris[t as usize];
+                        if (center - tri.a).dot(tri.n).abs() >= cutoff {
+                            continue;
+                        }
+                        let (lo, hi) = tri_aabb(tri);
+                        let gap = |x: f64, l: f64, h: f64| (l - x).max(x - h).max(0.0);
+                        let (gx, gy, gz) = (
+                            gap(center.x, lo.x, hi.x),
+                            gap(center.y, lo.y, hi.y),
+                            gap(center.z, lo.z, hi.z),
+                        );
+                        if gx * gx + gy * gy + gz * gz < cutoff * cutoff
+                            && (center - closest_on_tri(tri, center).p).norm2() < cutoff * cutoff
+                        {
+                            tris.push(t);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`TriMesh::contacts`] among the triangles `tris` only (a list from
+    /// [`TriMesh::triangles_near`] that holds every triangle within the
+    /// contact cutoff): the same contacts, without the grid walk.
+    pub fn contacts_among(
+        &self,
+        center: Vec3,
+        radius: f64,
+        reach: f64,
+        tris: &[u32],
+        out: &mut Vec<MeshContact>,
+    ) {
+        let cutoff = radius + reach;
+        if cutoff.is_nan() || cutoff <= 0.0 || !center.is_finite() {
+            return;
+        }
+        let start = out.len();
+        let tol = 1e-9 * cutoff.max(1e-300);
+        for &t in tris {
+            self.triangle_candidate(t as usize, center, radius, cutoff, out);
+        }
+        self.settle_candidates(out, start, tol);
     }
 
     /// Pushes triangle `t`'s closest point as a candidate if within the cutoff

@@ -183,6 +183,54 @@ fn candidate_screening_equals_the_reference() {
 }
 
 #[test]
+fn contacts_among_the_listed_triangles_are_the_grid_querys_while_within_the_skin() {
+    // the list made at a rebuild (contact cutoff + skin) and a sphere that
+    // has since moved by up to the skin: the same contacts
+    let m = height_field(-1.0, 1.0, -1.0, 1.0, 9, 7, |x, y| {
+        0.3 * (3.0 * x).sin() * (2.0 * y).cos() + 0.2 * (x * y * 5.0).sin()
+    });
+    let mut seed = 7u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (reach, skin) = (0.02, 0.05);
+    let (mut touched, mut listed) = (0, 0);
+    for _ in 0..3000 {
+        let c0 = Vec3::new(2.4 * rnd() - 1.2, 2.4 * rnd() - 1.2, 0.8 * rnd() - 0.4);
+        let r = 0.05 + 0.3 * rnd();
+        let mut tris = Vec::new();
+        m.triangles_near(c0, r + reach + skin, &mut tris);
+        listed += tris.len();
+        let dir = Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+        let c = c0 + dir * (0.999 * skin / dir.norm().max(1e-12) * rnd());
+        let (mut grid, mut among) = (Vec::new(), Vec::new());
+        m.contacts(c, r, reach, &mut grid);
+        m.contacts_among(c, r, reach, &tris, &mut among);
+        touched += usize::from(!grid.is_empty());
+        // the same set (the grid walk's order depends on the query's box; the
+        // engine sorts a particle's contacts by depth, then patch)
+        let key = |a: &MeshContact, b: &MeshContact| {
+            b.delta
+                .total_cmp(&a.delta)
+                .then(format!("{:?}", a.feature).cmp(&format!("{:?}", b.feature)))
+        };
+        grid.sort_by(key);
+        among.sort_by(key);
+        assert_eq!(grid.len(), among.len(), "{c:?}: {grid:?} vs {among:?}");
+        for (a, b) in grid.iter().zip(&among) {
+            assert_eq!(a.feature, b.feature);
+            // merged folds average in visiting order: equal to rounding
+            assert!((a.delta - b.delta).abs() < 1e-14, "{a:?} vs {b:?}");
+            assert!((a.n - b.n).norm() < 1e-14, "{a:?} vs {b:?}");
+        }
+    }
+    assert!(touched > 500, "{touched}");
+    // the list is a few triangles, not the grid cells' contents
+    assert!(listed < 3000 * 12, "{listed}");
+}
+
+#[test]
 fn area_bbox_and_weld() {
     let m = grid_plane(0.0, 2.0, 0.0, 3.0, 1.0, 5, 7);
     assert!((m.area() - 6.0).abs() < 1e-12);
