@@ -1251,9 +1251,14 @@ components:
               "fill": {
                 "$ref": "#/components/schemas/Fill",
                 "default": {
-                  "type": "lattice"
+                  "height_mm": 20.0,
+                  "interval_ms": 2.0,
+                  "max_attempts": 40,
+                  "rate_g_s": 50.0,
+                  "speed_m_s": 0.0,
+                  "type": "factory"
                 },
-                "description": "How the paste is put down before it settles: `{\"type\": \"lattice\"}` (the\ndefault here, unlike the other paste scenarios: see README), the\nparticle factory `{\"type\": \"factory\", \"rate_g_s\": 50, \"height_mm\": 20,\n\"speed_m_s\": 0}` or `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}`."
+                "description": "How the paste is put down before it settles: the particle factory\n`{\"type\": \"factory\", \"rate_g_s\": 50, \"height_mm\": 20, \"speed_m_s\": 0}`\n(the default, as in every paste scenario since 2026-12-21; the lattice\nbefore), `{\"type\": \"loose_column\", \"solid_fraction\": 0.25}` or\n`{\"type\": \"lattice\"}`."
               },
               "geometry": {
                 "$ref": "#/components/schemas/PulloffGeometry",
@@ -1335,8 +1340,8 @@ components:
                 "type": "number"
               },
               "pull_mm": {
-                "default": 1.0,
-                "description": "`plates`: how far the upper plate is pulled up (mm) at `speed_m_s`.",
+                "default": 10.0,
+                "description": "`plates`: the longest pull of the upper plate (mm) at `speed_m_s`; the\npull ends earlier once the plates have parted (the upper plate has\ncarried only its hanging paste over 1 mm). Default 10 (a poured layer\ndraws out in strands over several mm; 1 before 2026-12-21).",
                 "format": "double",
                 "maximum": 1000.0,
                 "minimum": 0.001,

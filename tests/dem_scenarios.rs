@@ -256,9 +256,26 @@ fn plates_bonded_by_paste_pull_apart_by_adhesion_and_split_the_layer() {
     let s = &t1.scalars;
     assert!(s.values().all(|v| v.is_finite()), "{s:?}");
     assert_eq!(s["lost_particles"], 0.0);
-    assert_eq!(s["separated"], 1.0, "1 mm of pull parts the plates: {s:?}");
-    // hundreds of JKR bonds: far above the weight of the paste (6 mN)
-    assert!(s["peak_force_n"] > 0.1, "{s:?}");
+    assert_eq!(s["separated"], 1.0, "the pull parts the plates: {s:?}");
+    // the poured layer parts strand by strand, yet its peak is many times
+    // the paste's weight (6 mN); the pull ended once the plates stayed apart
+    // for 1 mm, not at pull_mm
+    assert!(s["peak_force_n"] > 5.0 * 6e-3, "{s:?}");
+    let pulled = *t1.series["separation_m"].values.last().unwrap();
+    assert!(pulled < 9.9e-3, "stopped once apart, pulled {pulled} m");
+    // the upper plate came down at once to a diameter over the paste (it
+    // starts over the factory, 20 mm and more up) and pressed from there
+    let press = t1
+        .performance
+        .phases
+        .iter()
+        .find(|p| p.phase == "press")
+        .unwrap();
+    let travel = press.steps as f64 * t1.performance.time_step_s * 0.02;
+    assert!(
+        travel < 10e-3 && travel > 0.0,
+        "the press travelled {travel} m"
+    );
     assert!(s["displacement_at_peak_m"] > 0.0 && s["work_of_separation_j"] > 0.0);
     // Table 1: paste–paste 4.57 J/m², paste–steel 3.81 J/m², but a particle–wall
     // bond (R* = r) is twice a particle–particle one (R* = r/2): the layer

@@ -481,16 +481,12 @@ mod tests {
             if kind == "pulloff" {
                 v["geometry"] = "plates".into();
             }
-            // the factory is the default (the plates still the lattice),
-            // written out with its parameters
+            // the factory is the default of every one (the plates' too since
+            // 2026-12-21), written out with its parameters
             let s: ScenarioSpec = serde_json::from_value(v.clone()).unwrap();
-            let default = if kind == "pulloff" {
-                serde_json::json!({"type": "lattice"})
-            } else {
-                serde_json::json!({"type": "factory", "rate_g_s": DEFAULT_RATE_G_S,
-                    "height_mm": DEFAULT_HEIGHT_MM, "speed_m_s": 0.0,
-                    "interval_ms": DEFAULT_INTERVAL_MS, "max_attempts": DEFAULT_MAX_ATTEMPTS})
-            };
+            let default = serde_json::json!({"type": "factory", "rate_g_s": DEFAULT_RATE_G_S,
+                "height_mm": DEFAULT_HEIGHT_MM, "speed_m_s": 0.0,
+                "interval_ms": DEFAULT_INTERVAL_MS, "max_attempts": DEFAULT_MAX_ATTEMPTS});
             assert_eq!(serde_json::to_value(&s).unwrap()["fill"], default, "{kind}");
             // the lattice is one explicit option
             v["fill"] = serde_json::json!({"type": "lattice"});

@@ -491,6 +491,14 @@ impl WallState {
         self.set_time(self.time);
     }
 
+    /// Moves the wall by `d` at once, its prescribed motion going on from
+    /// there (a crosshead's fast approach through empty space; the
+    /// simulation's lists see the moved wall at the next step).
+    pub fn shift(&mut self, d: Vec3) {
+        self.offset += d;
+        self.set_time(self.time);
+    }
+
     /// Advances the prescribed motion by `dt`.
     pub fn advance(&mut self, dt: f64) {
         self.set_time(self.time + dt);

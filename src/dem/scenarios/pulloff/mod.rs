@@ -60,10 +60,11 @@ pub struct PulloffSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
     pub seed: u64,
-    /// How the paste is put down before it settles: `{"type": "lattice"}` (the
-    /// default here, unlike the other paste scenarios: see README), the
-    /// particle factory `{"type": "factory", "rate_g_s": 50, "height_mm": 20,
-    /// "speed_m_s": 0}` or `{"type": "loose_column", "solid_fraction": 0.25}`.
+    /// How the paste is put down before it settles: the particle factory
+    /// `{"type": "factory", "rate_g_s": 50, "height_mm": 20, "speed_m_s": 0}`
+    /// (the default, as in every paste scenario since 2026-12-21; the lattice
+    /// before), `{"type": "loose_column", "solid_fraction": 0.25}` or
+    /// `{"type": "lattice"}`.
     pub fill: Fill,
     pub time_step_fraction: f64,
     pub damping_integration: DampingIntegration,
@@ -86,7 +87,10 @@ pub struct PulloffSpec {
     pub layer_mm: Option<f64>,
     /// `plates`: speed of the upper plate while pressing (m/s).
     pub press_speed_m_s: f64,
-    /// `plates`: how far the upper plate is pulled up (mm) at `speed_m_s`.
+    /// `plates`: the longest pull of the upper plate (mm) at `speed_m_s`; the
+    /// pull ends earlier once the plates have parted (the upper plate has
+    /// carried only its hanging paste over 1 mm). Default 10 (a poured layer
+    /// draws out in strands over several mm; 1 before 2026-12-21).
     pub pull_mm: f64,
     /// `plates`: longest settle of the poured layer before pressing (s).
     pub settle_s: f64,
@@ -105,11 +109,9 @@ impl Default for PulloffSpec {
             material_set: MaterialSetRef::default(),
             contact_model: None,
             seed: 0,
-            // the one paste scenario still on the lattice by default: a poured
-            // or collapsed deposit pressed to a layer keeps 4–8 N of force
-            // chains that 1 mm of pull does not release (README, "Scenario
-            // `pulloff`")
-            fill: Fill::Lattice,
+            // poured by the factory, as every paste scenario (README,
+            // "Scenario `pulloff`")
+            fill: Fill::default(),
             time_step_fraction: DEFAULT_FRACTION,
             damping_integration: DampingIntegration::default(),
             fidelity: Fidelity::Quick,
@@ -119,7 +121,7 @@ impl Default for PulloffSpec {
             paste_mass_g: None,
             layer_mm: None,
             press_speed_m_s: 0.02,
-            pull_mm: 1.0,
+            pull_mm: 10.0,
             settle_s: 0.3,
         }
     }
@@ -219,13 +221,22 @@ impl PulloffSpec {
 
     /// The most work a run is planned to take: for the spheres the approach
     /// and the retraction to past the JKR break; for the plates the settle
-    /// cap, the press from the column's top, the relaxation and the pull.
+    /// cap, the press from over the paste, the relaxation and the longest pull.
     pub(crate) fn planned_work(&self) -> Result<PlannedWork, ScenarioError> {
         if self.geometry == PulloffGeometry::Plates {
             let pst = self.paste()?;
             let ([hx, hy], crest) = self.plates_substrate()?;
             let top0 = pst.column_top([0.9 * hx, 0.9 * hy], crest + 0.05 * pst.radius, &self.fill)
                 + 2.0 * pst.radius;
+            // the press starts a diameter over the settled paste (run_plates):
+            // at most as high as the paste would stand at a solid fraction of
+            // 0.05, looser than any poured deposit measured (0.07)
+            let volume: f64 = pst
+                .radii
+                .iter()
+                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+                .sum();
+            let top0 = top0.min(crest + volume / (4.0 * hx * hy * 0.05) + 2.0 * pst.r_max);
             let layer = self.layer_mm.map_or(0.0, |l| l * 1e-3);
             let mut phases: Vec<Phase> = pst.pour_phase(&self.fill).into_iter().collect();
             phases.extend([

@@ -15,6 +15,9 @@ use std::sync::Arc;
 
 /// `plates`: how long the pressed layer relaxes before the pull (s).
 pub(super) const PLATES_RELAX_S: f64 = 0.05;
+/// `plates`: the pull ends once the upper plate has carried only its hanging
+/// paste over this much of it (m), or after `pull_mm`.
+pub(super) const PLATES_PARTED_M: f64 = 1e-3;
 /// `plates`: the poured paste is settled once no particle moves faster than
 /// this (m/s) ...
 const PLATES_AT_REST_M_S: f64 = 5e-3;
@@ -66,6 +69,7 @@ impl PulloffSpec {
             ts,
             particle_mass: m_p,
             count,
+            r_max,
             ..
         } = pst;
         let plate = |z: f64, nz: f64| {
@@ -141,7 +145,20 @@ impl PulloffSpec {
             .map(|l| l * 1e-3)
             .unwrap_or(crest + 0.85 * (top - crest));
         let mut lost = 0usize;
-        // 2. press: the upper plate comes down to the layer height
+        // 2. press: the upper plate comes down to the layer height, first at
+        // once to a diameter over the highest particle (nothing touches it
+        // above that: a factory's plate starts over the factory, and pressing
+        // from there took tens of millions of particle-steps of empty travel)
+        if outcome != RunOutcome::Cancelled {
+            let p = &sim.state.particles;
+            let highest = (0..p.len())
+                .map(|i| p.pos[i].z + p.radius[i])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let drop = upper_z(&sim) - (highest + 2.0 * r_max).max(layer);
+            if drop > 0.0 {
+                sim.state.walls[1].shift(Vec3::new(0.0, 0.0, -drop));
+            }
+        }
         if outcome != RunOutcome::Cancelled {
             let v = self.press_speed_m_s;
             sim.state.walls[1].set_velocity(Vec3::new(0.0, 0.0, -v));
@@ -179,10 +196,31 @@ impl PulloffSpec {
         for (k, p) in sim.state.particles.id.iter().zip(&sim.state.particles.pos) {
             z_before[*k as usize] = p.z;
         }
+        // the paste that went up with the upper plate (more than half the pull)
+        let upper_count = |s: &Simulation| {
+            let lift = upper_z(s) - z_pressed;
+            s.state
+                .particles
+                .id
+                .iter()
+                .zip(&s.state.particles.pos)
+                .filter(|(k, p)| p.z - z_before[**k as usize] > 0.5 * lift)
+                .count()
+        };
+        // apart: the upper plate carries only the paste hanging from it
+        let parted = |tension: f64, upper: usize, peak: f64| {
+            let hanging = upper as f64 * m_p * 9.81;
+            (tension - hanging).abs() <= 0.1 * hanging + 1e-3 * peak.max(1e-12)
+        };
         if outcome != RunOutcome::Cancelled {
             sim.state.walls[1].set_velocity(Vec3::new(0.0, 0.0, v));
             let steps = (self.pull_mm * 1e-3 / v / dt).ceil() as u64;
             let keep = (steps / self.series_points as u64).max(1);
+            // whether the plates have parted, looked at every 0.02 mm of pull;
+            // the pull ends once they have stayed apart for PLATES_PARTED_M
+            let check = ((0.02e-3 / v / dt).ceil() as u64).max(1);
+            let apart_for = (PLATES_PARTED_M / v / dt).ceil() as u64;
+            let mut apart_since: Option<u64> = None;
             let mut k = 0u64;
             sim.set_phase("pull");
             outcome = sim.run(steps, 1, control, |s| {
@@ -198,25 +236,22 @@ impl PulloffSpec {
                     f_series.push(s.state.time, f);
                     s_series.push(s.state.time, d);
                 }
+                if k.is_multiple_of(check) {
+                    if !parted(f, upper_count(s), peak) {
+                        apart_since = None;
+                    } else if k - *apart_since.get_or_insert(k) >= apart_for {
+                        return Flow::Stop;
+                    }
+                }
                 Flow::Continue
             });
             sim.state.walls[1].set_velocity(Vec3::ZERO);
         }
         lost += fall_out(&mut sim);
-        // paste that went up with the upper plate (more than half the pull)
-        let lift = upper_z(&sim) - z_pressed;
-        let upper = sim
-            .state
-            .particles
-            .id
-            .iter()
-            .zip(&sim.state.particles.pos)
-            .filter(|(k, p)| p.z - z_before[**k as usize] > 0.5 * lift)
-            .count();
+        let upper = upper_count(&sim);
         let final_tension = tension(&sim);
-        // apart: the upper plate carries only the paste hanging from it
         let hanging = upper as f64 * m_p * 9.81;
-        let separated = (final_tension - hanging).abs() <= 0.1 * hanging + 1e-3 * peak.max(1e-12);
+        let separated = parted(final_tension, upper, peak);
         let area = 4.0 * hx * hy;
         let mut scalars = BTreeMap::new();
         scalars.insert("peak_force_n".into(), peak);
