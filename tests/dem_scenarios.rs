@@ -238,6 +238,36 @@ fn bulk_density_of_poured_paste_is_a_loose_cohesive_packing() {
     assert!((s["bulk_density_kg_m3"] - phi * 1677.0).abs() < 1e-6);
 }
 
+/// A poured beaker's side ends at its rim: nothing over the rim holds the
+/// stream. Until 2026-12-21 the side reached up to the factory's top, the
+/// stream's outer particles stuck to it and grew towers up to the factory's
+/// floor, which rose with them: from 60 mm over the rim the deposit stood
+/// 106–117 mm high (seeds 1–3) and the factory rose 38.7 mm for seed 1, as
+/// from 5 and 20 mm. Now the heap stands 54–59 mm high and the factory stays.
+#[test]
+fn a_factory_held_high_over_the_beaker_does_not_draw_the_heap_up_to_it() {
+    use remora::dem::scenarios::{BulkDensitySpec, Fill};
+    let r = ScenarioSpec::BulkDensity(BulkDensitySpec {
+        seed: 1,
+        fill: Fill::Factory {
+            rate_g_s: 50.0,
+            height_mm: 60.0,
+            speed_m_s: 0.0,
+            interval_ms: 2.0,
+            max_attempts: 40,
+        },
+        ..BulkDensitySpec::default()
+    })
+    .run(2, &mut RunControl::default())
+    .expect("runs");
+    let s = &r.scalars;
+    // the beaker is 39.9 mm high; 20 g at a solid fraction of 0.15 heaps
+    // about 20 mm over it
+    assert!(s["fill_height_mm"] < 80.0, "{s:?}");
+    assert!(s["factory_rise_mm"] < 10.0, "{s:?}");
+    assert_eq!(s["particles"], 844.0);
+}
+
 fn plates(set: MaterialSetRef) -> SimResult {
     ScenarioSpec::Pulloff(PulloffSpec {
         geometry: PulloffGeometry::Plates,

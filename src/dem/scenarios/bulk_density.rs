@@ -241,8 +241,20 @@ impl BulkDensitySpec {
                 (particles, top)
             }
         };
-        // the side wall reaches above the pour column so nothing spills while settling
-        let tube_h = (top + 2.0 * r).max(height);
+        // a poured beaker is the beaker: its side ends at the rim, and a heap
+        // that outgrows it builds over the rim and spills down the outside.
+        // A placed column taller than the beaker (the loose column, LAMMPS's
+        // protocol; the lattice) is held by a side wall that reaches above
+        // it, so that nothing spills while it collapses. (Until 2026-12-21
+        // the poured beaker's side, too, reached up to the factory's top: the
+        // stream's outer particles stuck to that wall over the rim and grew
+        // towers up it to the factory, which rose with them, the same height
+        // whatever the drop height.)
+        let tube_h = if pour.is_some() {
+            height
+        } else {
+            (top + 2.0 * r).max(height)
+        };
         let walls = [
             Wall::fixed(
                 WallShape::Plane {
