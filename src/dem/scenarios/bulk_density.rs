@@ -202,9 +202,22 @@ impl BulkDensitySpec {
             particle_mass: m_p,
             count,
         } = pst;
-        let (particles, top) = match (loose, &pour) {
-            (_, Some(p)) => (Particles::default(), p.top() + r_max),
-            (Some(placed), None) => placed?,
+        // the beaker's side: a poured beaker is the beaker, its side ends at
+        // the rim and a heap that outgrows it builds over the rim and spills
+        // down the outside; a placed column taller than the beaker (the loose
+        // column, LAMMPS's protocol; the lattice) is held by a side that
+        // reaches above it, so that nothing spills while it collapses. (Until
+        // 2026-12-21 the poured beaker's side, too, reached up to the
+        // factory's top: the stream's outer particles stuck to it over the
+        // rim and grew towers up it to the factory, which rose with them, the
+        // same height whatever the drop height.)
+        let held = |top: f64| (top + 2.0 * r).max(height);
+        let (particles, tube_h) = match (loose, &pour) {
+            (_, Some(_)) => (Particles::default(), height),
+            (Some(placed), None) => {
+                let (particles, top) = placed?;
+                (particles, held(top))
+            }
             (None, None) => {
                 // a lattice column filling the beaker's cross-section (sites
                 // inside the circle), each particle with its own random downward
@@ -238,22 +251,8 @@ impl BulkDensitySpec {
                         ..ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx)
                     });
                 }
-                (particles, top)
+                (particles, held(top))
             }
-        };
-        // a poured beaker is the beaker: its side ends at the rim, and a heap
-        // that outgrows it builds over the rim and spills down the outside.
-        // A placed column taller than the beaker (the loose column, LAMMPS's
-        // protocol; the lattice) is held by a side wall that reaches above
-        // it, so that nothing spills while it collapses. (Until 2026-12-21
-        // the poured beaker's side, too, reached up to the factory's top: the
-        // stream's outer particles stuck to that wall over the rim and grew
-        // towers up it to the factory, which rose with them, the same height
-        // whatever the drop height.)
-        let tube_h = if pour.is_some() {
-            height
-        } else {
-            (top + 2.0 * r).max(height)
         };
         let walls = [
             Wall::fixed(

@@ -6,6 +6,14 @@ use super::super::vec3::Vec3;
 
 pub use crate::rng::Rng;
 
+/// The solid volume (m³) of spheres of these radii.
+pub fn solid_volume(radii: &[f64]) -> f64 {
+    radii
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum()
+}
+
 /// Places `count` spheres of radius up to `r_max` inside the box [lo, hi]
 /// (centres at least `r_max` from the faces) with no two closer than 2·r_max:
 /// a cubic lattice of pitch 2·r_max·(1 + gap), each site jittered by up to
@@ -120,10 +128,7 @@ pub fn loose_column(
         ));
     }
     let r_max = radii.iter().copied().fold(0.0, f64::max);
-    let volume: f64 = radii
-        .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
-        .sum();
+    let volume = solid_volume(radii);
     let h = 1.05 * r_max + volume / (solid_fraction * region.area());
     let (top, bottom) = (z0 + h, z0);
     let cell = 2.1 * r_max;

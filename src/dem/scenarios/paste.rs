@@ -369,11 +369,7 @@ impl Paste {
             return p.top() + self.r_max;
         }
         if let Fill::LooseColumn { solid_fraction } = *fill {
-            let volume: f64 = self
-                .radii
-                .iter()
-                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
-                .sum();
+            let volume = super::factory::solid_volume(&self.radii);
             return z0 + volume / (4.0 * hx * hy * solid_fraction) + 2.0 * self.r_max;
         }
         let pitch = 2.0 * self.r_max * 1.05;

@@ -231,11 +231,7 @@ impl PulloffSpec {
             // the press starts a diameter over the settled paste (run_plates):
             // at most as high as the paste would stand at a solid fraction of
             // 0.05, looser than any poured deposit measured (0.07)
-            let volume: f64 = pst
-                .radii
-                .iter()
-                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
-                .sum();
+            let volume = super::factory::solid_volume(&pst.radii);
             let top0 = top0.min(crest + volume / (4.0 * hx * hy * 0.05) + 2.0 * pst.r_max);
             let layer = self.layer_mm.map_or(0.0, |l| l * 1e-3);
             let mut phases: Vec<Phase> = pst.pour_phase(&self.fill).into_iter().collect();
