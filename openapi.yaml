@@ -480,6 +480,74 @@ paths:
               schema: {$ref: "#/components/schemas/SimResult"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/recordings:
+    post:
+      summary: "Import lab recordings (remora.recording/1): one recording or an array. Every field is validated first; a refused import (a bad field, an id given twice or stored already) stores nothing."
+      operationId: createRecordings
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              oneOf:
+                - $ref: "#/components/schemas/Recording"
+                - {type: array, minItems: 1, items: {$ref: "#/components/schemas/Recording"}}
+      responses:
+        "201":
+          description: "Stored; `Location` is the recording's URL (one recording) or the listing (an array)."
+          headers:
+            Location: {schema: {type: string}}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [recordings]
+                properties:
+                  recordings: {type: array, items: {$ref: "#/components/schemas/RecordingSummary"}}
+        "400": {$ref: "#/components/responses/Problem"}
+        "401": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
+    get:
+      summary: List the stored recordings' summaries, oldest first.
+      operationId: listRecordings
+      parameters:
+        - $ref: "#/components/parameters/Limit"
+        - $ref: "#/components/parameters/Offset"
+        - name: kind
+          in: query
+          schema: {type: string, enum: [bulk_density, drip_droop, rib_drop, pulloff]}
+      responses:
+        "200":
+          description: A page of recording summaries.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/RecordingPage"}
+        "400": {$ref: "#/components/responses/Problem"}
+  /api/v1/recordings/{id}:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: One recording in its file format.
+      operationId: getRecording
+      responses:
+        "200":
+          description: The recording.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Recording"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      summary: Delete a recording (204).
+      operationId: deleteRecording
+      responses:
+        "204": {description: Deleted.}
+        "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
 components:
   securitySchemes:
     bearer:
@@ -2081,6 +2149,73 @@ components:
         - type: object
           properties:
             items: {type: array, items: {$ref: "#/components/schemas/Job"}}
+    RecordingPage:
+      allOf:
+        - $ref: "#/components/schemas/Page"
+        - type: object
+          properties:
+            items: {type: array, items: {$ref: "#/components/schemas/RecordingSummary"}}
+    Recording:
+      type: object
+      description: "One repetition of one lab test (formats/recordings.md): the scenario it was measured under, conditions, series and end values."
+      required: [format, id, scenario]
+      additionalProperties: false
+      properties:
+        format: {type: string, enum: [remora.recording/1]}
+        id: {type: string, minLength: 1, maxLength: 128, pattern: "^[A-Za-z0-9._:+@-]+$"}
+        scenario:
+          type: object
+          description: "The keys of a simulation scenario of its kind (ScenarioSpec); keys left out take the simulation defaults."
+          required: [kind]
+          properties:
+            kind: {type: string, enum: [bulk_density, drip_droop, rib_drop, pulloff]}
+        conditions:
+          type: object
+          description: "Covariates; unknown keys are kept and reported, not rejected."
+          properties:
+            temperature_c: {type: number, minimum: -60, maximum: 200}
+            relative_humidity: {type: number, minimum: 0, maximum: 1}
+            open_time_min: {type: number, minimum: 0}
+            batch: {type: [string, number]}
+        channels:
+          type: object
+          description: "Series by name: residual_mass_g and fill_height_mm against t_s (t = 0 at the start of the turn), force_n against displacement_mm; at least 2 points, t_s increasing."
+          additionalProperties:
+            type: object
+            required: [values]
+            properties:
+              t_s: {type: array, items: {type: number}}
+              displacement_mm: {type: array, items: {type: number}}
+              values: {type: array, items: {type: number}}
+              sigma:
+                description: "The instrument's stated standard deviation: one number or one per point (> 0)."
+                oneOf:
+                  - {type: number, exclusiveMinimum: 0}
+                  - {type: array, items: {type: number, exclusiveMinimum: 0}}
+        scalars:
+          type: object
+          description: "End values: a scalar the kind's simulation gives (residual_mass_g, dropped_mass_g, bulk_density_kg_m3, peak_force_n, thickness_cv, ...) or peel_strength_mpa (kept, simulated by none)."
+          additionalProperties: {type: number}
+        notes: {type: string}
+    RecordingSummary:
+      type: object
+      properties:
+        id: {type: string}
+        kind: {type: string}
+        channels:
+          type: object
+          additionalProperties:
+            type: object
+            properties:
+              axis: {type: string, enum: [t_s, displacement_mm]}
+              points: {type: integer}
+              from: {type: number}
+              to: {type: number}
+        scalars: {type: object, additionalProperties: {type: number}}
+        conditions: {type: object}
+        unknown_conditions: {type: array, items: {type: string}, description: condition keys the format does not name (kept)}
+        unsimulated: {type: array, items: {type: string}, description: recorded observables no scenario simulates (kept)}
+        created_ms: {type: integer}
     Job:
       type: object
       properties:

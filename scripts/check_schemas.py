@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Validates every example against the request schemas openapi.yaml serves
-(a scenario file against ScenarioSpec, a study against Study), and checks that
+(a scenario file against ScenarioSpec, a study against Study, a recording
+in examples/recordings against Recording), and checks that
 specs the server refuses for their shape are refused by the schema too.
     scripts/check_schemas.py [openapi.yaml] [examples/]"""
 import glob, json, os, sys
@@ -45,6 +46,16 @@ for path in sorted(glob.glob(os.path.join(ex_dir, "*.json"))):
     errs = list(which.iter_errors(v))
     if "kind" not in v:
         errs += list(scenario.iter_errors(v["scenario"]))
+    for e in errs[:3]:
+        print(f"{path}: {'/'.join(map(str, e.absolute_path))}: {e.message[:200]}")
+    bad += bool(errs)
+    print(f"{path}: {'ok' if not errs else 'INVALID'}")
+# recordings (examples/recordings/*.json) against Recording; a CSV's JSON beside it
+# (a recording without the CSV's channel) as well
+recording = validator("Recording")
+for path in sorted(glob.glob(os.path.join(ex_dir, "recordings", "*.json"))):
+    v = json.load(open(path))
+    errs = [e for r in (v if isinstance(v, list) else [v]) for e in recording.iter_errors(r)]
     for e in errs[:3]:
         print(f"{path}: {'/'.join(map(str, e.absolute_path))}: {e.message[:200]}")
     bad += bool(errs)

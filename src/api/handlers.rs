@@ -262,6 +262,94 @@ pub async fn create_simulation(
     .await
 }
 
+/// Imports one recording or an array (`remora.recording/1`): every field is
+/// validated before anything is stored, and a refused import stores nothing.
+pub async fn create_recordings(
+    State(st): State<AppState>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Answer {
+    check_json_content_type(&headers)?;
+    idempotent(&st, &headers, "POST /api/v1/recordings", &body, || async {
+        if body.iter().all(u8::is_ascii_whitespace) {
+            return Err(Problem::new(
+                StatusCode::BAD_REQUEST,
+                "malformed-json",
+                "the body is empty",
+            )
+            .field("body"));
+        }
+        let text = std::str::from_utf8(&body).map_err(|_| {
+            Problem::new(
+                StatusCode::BAD_REQUEST,
+                "malformed-json",
+                "the body is not UTF-8",
+            )
+            .field("body")
+        })?;
+        let recs = crate::calib::recordings::parse_json("body", text).map_err(|e| {
+            let syntax = serde_json::from_str::<serde::de::IgnoredAny>(text).is_err();
+            let (status, slug) = if syntax {
+                (StatusCode::BAD_REQUEST, "malformed-json")
+            } else {
+                (StatusCode::UNPROCESSABLE_ENTITY, "invalid-field")
+            };
+            let field = if e.path.is_empty() {
+                "body".to_string()
+            } else {
+                e.path.clone()
+            };
+            Problem::new(status, slug, e.to_string()).field(field)
+        })?;
+        let stored = st.svc.import_recordings(&recs).await?;
+        let location = match recs.as_slice() {
+            [one] => format!("/api/v1/recordings/{}", one.id),
+            _ => "/api/v1/recordings".to_string(),
+        };
+        Ok((location, json!({ "recordings": stored }).to_string()))
+    })
+    .await
+}
+
+pub async fn list_recordings(
+    State(st): State<AppState>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Answer {
+    let p = page(&q)?;
+    let kind = q.get("kind").map(String::as_str).filter(|k| !k.is_empty());
+    if let Some(k) = kind {
+        if !crate::calib::recordings::KINDS.contains(&k) {
+            return Err(Problem::new(
+                StatusCode::BAD_REQUEST,
+                "invalid-query",
+                format!(
+                    "`kind` must be one of {} (got `{k}`)",
+                    crate::calib::recordings::KINDS.join(", ")
+                ),
+            )
+            .field("kind"));
+        }
+    }
+    let (items, total) = st.svc.list_recordings(kind, p.limit, p.offset).await?;
+    let extra = kind.map(|k| format!("&kind={k}")).unwrap_or_default();
+    ok_json(&paged(
+        "/api/v1/recordings",
+        json!(items),
+        &p,
+        total,
+        &extra,
+    ))
+}
+
+pub async fn get_recording(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.get_recording(&id).await?)
+}
+
+pub async fn delete_recording(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    st.svc.delete_recording(&id).await?;
+    Ok(StatusCode::NO_CONTENT.into_response())
+}
+
 struct Page {
     limit: i64,
     offset: i64,

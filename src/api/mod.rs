@@ -119,6 +119,10 @@ fn routes() -> Routes {
         .delete("/api/v1/jobs/{id}", h::cancel_job)
         .post("/api/v1/jobs/{id}/retry", h::retry_job)
         .get("/api/v1/jobs/{id}/result", h::job_result)
+        .post("/api/v1/recordings", h::create_recordings)
+        .get("/api/v1/recordings", h::list_recordings)
+        .get("/api/v1/recordings/{id}", h::get_recording)
+        .delete("/api/v1/recordings/{id}", h::delete_recording)
 }
 
 /// Every (method, path) the router serves.

@@ -3,6 +3,7 @@
 
 pub mod doe;
 pub mod geometry;
+pub mod recordings;
 pub mod serve;
 pub mod sim;
 pub mod study;
@@ -33,6 +34,9 @@ pub enum Command {
     Serve(serve::ServeArgs),
     /// Studies offline (`remora study run FILE.json`, `remora study resume DB`).
     Study(study::StudyArgs),
+    /// Lab recordings (`remora recordings check FILE...`): read and validate
+    /// `remora.recording/1` JSON and CSV series.
+    Recordings(recordings::RecordingsArgs),
 }
 
 /// Parses the command line, runs the command and returns the process exit code.
@@ -51,6 +55,7 @@ pub fn main_entry() -> i32 {
         Command::Doe(c) => doe::run(c),
         Command::Serve(a) => serve::run_serve(a),
         Command::Study(a) => study::run(a),
+        Command::Recordings(a) => recordings::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -356,7 +356,12 @@ impl CostFunction for Objective<'_> {
 /// steps `step` along each axis (towards the centre), and the search stops
 /// when the spread of the simplex's values falls below 1e-14 or after
 /// `iters` iterations.
-fn nelder_mead(f: &dyn Fn(&[f64]) -> f64, x0: &[f64], step: f64, iters: usize) -> (Vec<f64>, f64) {
+pub(crate) fn nelder_mead(
+    f: &dyn Fn(&[f64]) -> f64,
+    x0: &[f64],
+    step: f64,
+    iters: usize,
+) -> (Vec<f64>, f64) {
     let mut simplex: Vec<Vec<f64>> = vec![x0.to_vec()];
     for i in 0..x0.len() {
         let mut x = x0.to_vec();

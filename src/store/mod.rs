@@ -16,10 +16,12 @@ use std::time::Duration;
 
 mod idempotency;
 mod jobs;
+mod recordings;
 mod studies;
 
 pub use idempotency::IdemBegin;
 pub use jobs::{Claimed, JobRow, NewJob};
+pub use recordings::RecordingRow;
 pub use studies::{ComparisonRunView, NewComparisonRun, NewRun, RunView, StudyRow};
 
 pub type Result<T> = std::result::Result<T, sqlx::Error>;
@@ -43,6 +45,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         3,
         "comparison",
         include_str!("../../migrations/0003_comparison.sql"),
+    ),
+    (
+        4,
+        "recordings",
+        include_str!("../../migrations/0004_recordings.sql"),
     ),
 ];
 

@@ -434,3 +434,46 @@ fn compare_arms_signs_the_improvement_by_the_goal() {
     assert!(d["reason"].as_str().unwrap().contains("same value"), "{d}");
     assert!(d.get("comparison").is_none());
 }
+
+#[test]
+fn a_factor_may_vary_a_material_parameter_by_name() {
+    // the paper's screening designs vary γ and μ: `pair.` and `material.` names
+    let s: StudySpec = parse_json(
+        br#"{"name":"screen","factors":[
+              {"name":"gamma","unit":"J/m2","low":2.0,"high":6.0,"parameter":"pair.polymer/polymer.jkr_surface_energy_j_m2"},
+              {"name":"mu","unit":"-","low":0.5,"high":0.9,"parameter":"pair.galvanized_steel/polymer.static_friction"},
+              {"name":"G","unit":"Pa","low":1.0e6,"high":3.0e6,"parameter":"material.polymer.shear_modulus_pa"}],
+              "design":{"type":"bbd","center_points":1},
+              "scenario":{"kind":"drip_droop"},
+              "responses":["residual_mass_g"]}"#,
+    )
+    .unwrap();
+    let plan = s.plan().unwrap();
+    for p in &plan.points {
+        let ScenarioSpec::DripDroop(d) = &p.spec else {
+            panic!()
+        };
+        let set = d.material_set.resolve(None).unwrap();
+        let pp = set.interaction("polymer", "polymer").unwrap();
+        assert_eq!(pp.jkr_surface_energy_j_m2, p.factors["gamma"]);
+        let ps = set.interaction("polymer", "galvanized_steel").unwrap();
+        assert_eq!(ps.static_friction, p.factors["mu"]);
+        assert_eq!(
+            set.material("polymer").unwrap().shear_modulus_pa,
+            p.factors["G"]
+        );
+    }
+    // a pair the set lacks names the factor and the pairs there are
+    let bad: StudySpec = parse_json(
+        br#"{"name":"screen","factors":[
+              {"name":"gamma","low":2.0,"high":6.0,"parameter":"pair.polymer/glass.jkr_surface_energy_j_m2"},
+              {"name":"b","low":10,"high":20,"parameter":"tilt_deg"}],
+              "design":{"type":"factorial"},
+              "scenario":{"kind":"drip_droop"},
+              "responses":["residual_mass_g"]}"#,
+    )
+    .unwrap();
+    let e = bad.plan().unwrap_err();
+    assert_eq!(e.path, "factors[0].parameter", "{e}");
+    assert!(e.reason.contains("polymer/galvanized_steel"), "{e}");
+}

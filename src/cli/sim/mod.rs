@@ -30,9 +30,11 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 0.05, value_name = "S")]
     pub snapshot_every: f64,
     /// Run the spec once per value of one key (a dotted path into the spec,
-    /// e.g. `particle_radius_mm=0.6,0.8,1.0,1.2,1.5` or `ribs.strip_depth_mm=10,14,18`);
+    /// e.g. `particle_radius_mm=0.6,0.8,1.0,1.2,1.5` or `ribs.strip_depth_mm=10,14,18`,
+    /// or a material parameter: `pair.polymer/galvanized_steel.jkr_surface_energy_j_m2=2,4`,
+    /// `material.polymer.shear_modulus_pa=1e6,2e6`);
     /// prints a table (or, with --json, `{"key", "values", "results"}`); with
-    /// --out each run writes into DIR/KEY=VALUE.
+    /// --out each run writes into DIR/KEY=VALUE (a `/` in KEY written as `-`).
     #[arg(long, value_name = "KEY=V1,V2,...")]
     pub sweep: Option<String>,
     /// Save the settled bed (the paste placed and settled, before the press,

@@ -163,7 +163,9 @@ pub fn run_simulate(a: SimulateArgs) -> Result<()> {
         if !a.json {
             eprintln!("{key} = {x}");
         }
-        let out = a.out.as_ref().map(|d| d.join(format!("{key}={x}")));
+        // a pair name's `/` would make a folder: write it as `-`
+        let folder = format!("{key}={x}").replace('/', "-");
+        let out = a.out.as_ref().map(|d| d.join(&folder));
         results.push(run_one(s, &a, out, from_state)?);
     }
     if a.json {

@@ -14,6 +14,7 @@ use std::sync::{Arc, Weak};
 
 mod analysis;
 mod comparison;
+mod recordings;
 mod studies;
 
 pub use studies::{study_status, RunOut, StudyOut};

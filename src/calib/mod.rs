@@ -1,0 +1,17 @@
+//! Recordings and calibration: a pure library (no I/O, no async), driven by
+//! the CLI and the service.
+//!
+//! - [`recordings`]: lab recordings in the `remora.recording/1` format (JSON,
+//!   or a CSV series with its scenario beside it), validated field by field;
+//! - [`params`]: parameters by name (`pair.A/B.FIELD`, `material.M.FIELD`, a
+//!   dotted scenario key), the one path syntax shared with study factors and
+//!   `simulate --sweep`;
+//! - [`noise`]: a channel's noise (white + AR(1), tare, drift) by maximum
+//!   likelihood, its exact likelihood and whitened residuals;
+//! - [`jsonpos`]: the line each value of a JSON text starts on, so errors
+//!   found on a parsed value name the line of the file.
+
+pub mod jsonpos;
+pub mod noise;
+pub mod params;
+pub mod recordings;

@@ -1,0 +1,501 @@
+//! The noise model of one recorded channel (a load cell, a balance): what a
+//! recording does that is not physics, estimated from the data and reported
+//! as nuisance.
+//!
+//! The residual of a channel (recorded minus simulated, or a stretch where
+//! the physics is flat: the pre-turn baseline, the late plateau) is
+//!
+//! ```text
+//!   r(t) = tare + drift·t + u(t) + w
+//! ```
+//!
+//! with `u` an Ornstein–Uhlenbeck process — the continuous-time AR(1), so
+//! unevenly sampled recordings are handled exactly: corr(u(t), u(t+Δ)) =
+//! exp(−Δ/τ), marginal SD `sigma_ar` — and `w` white noise of SD
+//! `sigma_white`. Its exact Gaussian likelihood comes from a scalar Kalman
+//! filter in O(n); the same filter whitens the residuals (each innovation
+//! over its predicted SD: iid N(0, 1) under the model), and tare and drift,
+//! being linear, are estimated by generalised least squares inside it.
+//! The three variance parameters are found by maximum likelihood
+//! (Nelder–Mead on their logarithms).
+
+use crate::doe::optimize::nelder_mead;
+use serde::Serialize;
+
+/// The fitted noise of one channel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NoiseModel {
+    /// Constant offset (the tare left in the reading), in the channel's unit.
+    pub tare: f64,
+    /// Linear drift, unit per second.
+    pub drift_per_s: f64,
+    /// SD of the white part.
+    pub sigma_white: f64,
+    /// Marginal SD of the correlated (AR(1)) part.
+    pub sigma_ar: f64,
+    /// Correlation time of the AR(1) part, s.
+    pub tau_s: f64,
+}
+
+/// Which mean terms a fit estimates (the others stay 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MeanTerms {
+    pub tare: bool,
+    pub drift: bool,
+}
+
+/// A noise model fitted to one series, with its likelihood.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NoiseFit {
+    pub model: NoiseModel,
+    /// The AR(1) coefficient at the series' median step, exp(−Δt/τ).
+    pub ar1_rho: f64,
+    /// Negative log-likelihood at the estimate.
+    pub nll: f64,
+    pub n: usize,
+    /// The effective sample size of the series' mean under the model.
+    pub n_eff: f64,
+}
+
+/// The Kalman filter's gains for one set of variance parameters on one time
+/// base: the filter is linear in the data, so one pass of gains whitens any
+/// number of series (the data and the mean's regressors).
+struct Gains {
+    phi: Vec<f64>,
+    k: Vec<f64>,
+    /// Innovation variances.
+    f: Vec<f64>,
+}
+
+fn gains(t: &[f64], sigma_white: f64, sigma_ar: f64, tau: f64) -> Gains {
+    let n = t.len();
+    let (sw2, sa2) = (sigma_white * sigma_white, sigma_ar * sigma_ar);
+    let (mut phi, mut k, mut f) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut p = sa2;
+    for i in 0..n {
+        let ph = if i == 0 {
+            0.0
+        } else {
+            (-(t[i] - t[i - 1]) / tau).exp()
+        };
+        // predicted state variance: the stationary variance at the start
+        let pm = if i == 0 {
+            sa2
+        } else {
+            ph * ph * p + sa2 * (1.0 - ph * ph)
+        };
+        let fi = pm + sw2;
+        let ki = if fi > 0.0 { pm / fi } else { 0.0 };
+        p = (1.0 - ki) * pm;
+        phi[i] = ph;
+        k[i] = ki;
+        f[i] = fi;
+    }
+    Gains { phi, k, f }
+}
+
+impl Gains {
+    /// The standardised innovations of `y`.
+    fn whiten(&self, y: &[f64]) -> Vec<f64> {
+        let mut x = 0.0;
+        let mut out = Vec::with_capacity(y.len());
+        for (i, yi) in y.iter().enumerate() {
+            let xm = self.phi[i] * x;
+            let nu = yi - xm;
+            x = xm + self.k[i] * nu;
+            out.push(nu / self.f[i].sqrt());
+        }
+        out
+    }
+
+    fn half_log_det(&self) -> f64 {
+        0.5 * self
+            .f
+            .iter()
+            .map(|f| (2.0 * std::f64::consts::PI * f).ln())
+            .sum::<f64>()
+    }
+}
+
+/// Least squares of `y` on the columns `x` (1 or 2 of them): coefficients.
+fn least_squares(x: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
+    match x.len() {
+        0 => Vec::new(),
+        1 => {
+            let (sxx, sxy) = x[0]
+                .iter()
+                .zip(y)
+                .fold((0.0, 0.0), |(a, b), (xi, yi)| (a + xi * xi, b + xi * yi));
+            vec![if sxx > 0.0 { sxy / sxx } else { 0.0 }]
+        }
+        _ => {
+            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+            let (a, b, d) = (dot(&x[0], &x[0]), dot(&x[0], &x[1]), dot(&x[1], &x[1]));
+            let (u, v) = (dot(&x[0], y), dot(&x[1], y));
+            let det = a * d - b * b;
+            if det.abs() <= 1e-300 {
+                return vec![if a > 0.0 { u / a } else { 0.0 }, 0.0];
+            }
+            vec![(d * u - b * v) / det, (a * v - b * u) / det]
+        }
+    }
+}
+
+impl NoiseModel {
+    fn mean(&self, t: f64) -> f64 {
+        self.tare + self.drift_per_s * t
+    }
+
+    /// The residuals with the mean taken out, whitened: iid N(0, 1) when the
+    /// model holds.
+    pub fn whiten(&self, t: &[f64], r: &[f64]) -> Vec<f64> {
+        let g = gains(t, self.sigma_white, self.sigma_ar, self.tau_s);
+        let y: Vec<f64> = t.iter().zip(r).map(|(t, r)| r - self.mean(*t)).collect();
+        g.whiten(&y)
+    }
+
+    /// The exact negative log-likelihood of the residuals `r` at times `t`.
+    pub fn nll(&self, t: &[f64], r: &[f64]) -> f64 {
+        let g = gains(t, self.sigma_white, self.sigma_ar, self.tau_s);
+        let y: Vec<f64> = t.iter().zip(r).map(|(t, r)| r - self.mean(*t)).collect();
+        let e = g.whiten(&y);
+        0.5 * e.iter().map(|v| v * v).sum::<f64>() + g.half_log_det()
+    }
+
+    /// The covariance of two readings `dt` apart (`dt` = 0: the variance).
+    pub fn covariance(&self, dt: f64) -> f64 {
+        let ar = self.sigma_ar * self.sigma_ar * (-dt.abs() / self.tau_s).exp();
+        if dt == 0.0 {
+            ar + self.sigma_white * self.sigma_white
+        } else {
+            ar
+        }
+    }
+
+    /// The effective sample size of the mean of readings at `t`: n² σ² / 1ᵀΣ1
+    /// (n for white noise, fewer the longer the correlation lasts).
+    pub fn effective_n(&self, t: &[f64]) -> f64 {
+        let n = t.len();
+        if n == 0 {
+            return 0.0;
+        }
+        let var = self.covariance(0.0);
+        let mut total = 0.0;
+        for i in 0..n {
+            total += var;
+            for j in (i + 1)..n {
+                let c = self.covariance(t[j] - t[i]);
+                if c <= var * 1e-12 {
+                    break;
+                }
+                total += 2.0 * c;
+            }
+        }
+        if total <= 0.0 {
+            return n as f64;
+        }
+        (n as f64).powi(2) * var / total
+    }
+}
+
+/// Fits the noise model to the residuals `r` at times `t` (strictly
+/// increasing; at least 8 points): tare and drift as `terms` asks (by GLS),
+/// the variances by maximum likelihood.
+pub fn estimate(t: &[f64], r: &[f64], terms: MeanTerms) -> Result<NoiseFit, String> {
+    let n = t.len();
+    if n != r.len() {
+        return Err(format!("{} times but {} values", n, r.len()));
+    }
+    if n < 8 {
+        return Err(format!(
+            "{n} points are too few to estimate a noise model (8 or more)"
+        ));
+    }
+    if let Some(i) = (1..n).find(|&i| t[i] <= t[i - 1]) {
+        return Err(format!(
+            "time must increase: t[{i}] = {} follows {}",
+            t[i],
+            t[i - 1]
+        ));
+    }
+    if t.iter().chain(r).any(|v| !v.is_finite()) {
+        return Err("a time or value is not finite".into());
+    }
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    if terms.tare {
+        cols.push(vec![1.0; n]);
+    }
+    if terms.drift {
+        cols.push(t.to_vec());
+    }
+    // the start: ordinary least squares, the residuals' variance and lag-1 correlation
+    let beta0 = least_squares(&cols, r);
+    let res0: Vec<f64> = (0..n)
+        .map(|i| r[i] - cols.iter().zip(&beta0).map(|(c, b)| c[i] * b).sum::<f64>())
+        .collect();
+    let mean0 = res0.iter().sum::<f64>() / n as f64;
+    let var0 = res0.iter().map(|v| (v - mean0).powi(2)).sum::<f64>() / n as f64;
+    if var0 <= 0.0 {
+        return Err("the series is exactly a straight line: no noise to model".into());
+    }
+    let lag1 = res0
+        .windows(2)
+        .map(|w| (w[0] - mean0) * (w[1] - mean0))
+        .sum::<f64>()
+        / (n as f64 * var0);
+    let mut dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_by(f64::total_cmp);
+    let dt_med = dts[dts.len() / 2];
+    let span = t[n - 1] - t[0];
+    let rho0 = lag1.clamp(0.05, 0.95);
+    let x0 = [
+        (var0 * (1.0 - rho0)).max(var0 * 1e-4).sqrt().ln(),
+        (var0 * rho0).sqrt().ln(),
+        (-dt_med / rho0.ln()).ln(),
+    ];
+    // the parameters' box: SDs from 1e-6 to 10 of the data's, τ from a tenth
+    // of the smallest step to ten times the span
+    let sd = var0.sqrt();
+    let (lo_s, hi_s) = ((sd * 1e-6).ln(), (sd * 10.0).ln());
+    let (lo_t, hi_t) = ((dts[0] / 10.0).ln(), (span * 10.0).ln());
+    let unpack = |x: &[f64]| {
+        (
+            x[0].clamp(lo_s, hi_s).exp(),
+            x[1].clamp(lo_s, hi_s).exp(),
+            x[2].clamp(lo_t, hi_t).exp(),
+        )
+    };
+    // for given variances: GLS of the mean terms, and the likelihood
+    let profile = |sw: f64, sa: f64, tau: f64| -> (Vec<f64>, f64) {
+        let g = gains(t, sw, sa, tau);
+        let yw = g.whiten(r);
+        let xw: Vec<Vec<f64>> = cols.iter().map(|c| g.whiten(c)).collect();
+        let beta = least_squares(&xw, &yw);
+        let ss: f64 = (0..n)
+            .map(|i| {
+                let fit: f64 = xw.iter().zip(&beta).map(|(c, b)| c[i] * b).sum();
+                (yw[i] - fit).powi(2)
+            })
+            .sum();
+        (beta, 0.5 * ss + g.half_log_det())
+    };
+    let cost = |x: &[f64]| {
+        let (sw, sa, tau) = unpack(x);
+        let (_, nll) = profile(sw, sa, tau);
+        // outside the box the cost grows, so the simplex comes back
+        let out: f64 = [
+            (x[0] - x[0].clamp(lo_s, hi_s)).abs(),
+            (x[1] - x[1].clamp(lo_s, hi_s)).abs(),
+            (x[2] - x[2].clamp(lo_t, hi_t)).abs(),
+        ]
+        .iter()
+        .sum();
+        if nll.is_finite() {
+            nll + out * n as f64
+        } else {
+            f64::MAX
+        }
+    };
+    // two restarts from the best point shake the simplex out of a flat ridge
+    let (mut x, mut best) = nelder_mead(&cost, &x0, 0.7, 400);
+    for _ in 0..2 {
+        let (x2, v2) = nelder_mead(&cost, &x, 0.3, 400);
+        if v2 < best - 1e-9 {
+            x = x2;
+            best = v2;
+        } else {
+            break;
+        }
+    }
+    let (sw, sa, tau) = unpack(&x);
+    let (beta, nll) = profile(sw, sa, tau);
+    let mut it = beta.into_iter();
+    let tare = if terms.tare {
+        it.next().unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let drift = if terms.drift {
+        it.next().unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let model = NoiseModel {
+        tare,
+        drift_per_s: drift,
+        sigma_white: sw,
+        sigma_ar: sa,
+        tau_s: tau,
+    };
+    Ok(NoiseFit {
+        model,
+        ar1_rho: (-dt_med / tau).exp(),
+        nll,
+        n,
+        n_eff: model.effective_n(t),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use nalgebra::{DMatrix, DVector};
+
+    fn normal(rng: &mut Rng) -> f64 {
+        // Box–Muller
+        let (u1, u2) = (rng.uniform().max(1e-300), rng.uniform());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+
+    /// Readings from the model, drawn as an OU process sampled exactly.
+    fn draw(m: &NoiseModel, t: &[f64], seed: u64) -> Vec<f64> {
+        let mut rng = Rng::new(seed);
+        let mut u = m.sigma_ar * normal(&mut rng);
+        let mut out = Vec::new();
+        for (i, &ti) in t.iter().enumerate() {
+            if i > 0 {
+                let phi = (-(ti - t[i - 1]) / m.tau_s).exp();
+                u = phi * u + m.sigma_ar * (1.0 - phi * phi).sqrt() * normal(&mut rng);
+            }
+            out.push(m.tare + m.drift_per_s * ti + u + m.sigma_white * normal(&mut rng));
+        }
+        out
+    }
+
+    #[test]
+    fn the_filters_likelihood_is_the_dense_gaussian_one() {
+        // uneven times; the reference: the multivariate normal density with
+        // the full covariance matrix, by Cholesky (nalgebra)
+        let mut rng = Rng::new(3);
+        let mut t = vec![0.0];
+        for _ in 1..60 {
+            let last = *t.last().unwrap();
+            t.push(last + rng.range(0.01, 0.5));
+        }
+        let m = NoiseModel {
+            tare: 0.3,
+            drift_per_s: -0.02,
+            sigma_white: 0.05,
+            sigma_ar: 0.2,
+            tau_s: 0.8,
+        };
+        let r = draw(&m, &t, 11);
+        let n = t.len();
+        let cov = DMatrix::from_fn(n, n, |i, j| m.covariance(t[i] - t[j]));
+        let y = DVector::from_fn(n, |i, _| r[i] - m.tare - m.drift_per_s * t[i]);
+        let ch = cov.cholesky().expect("positive definite");
+        let z = ch.l().solve_lower_triangular(&y).unwrap();
+        let logdet: f64 = 2.0 * ch.l().diagonal().iter().map(|d| d.ln()).sum::<f64>();
+        let dense = 0.5 * (z.dot(&z) + logdet + n as f64 * (2.0 * std::f64::consts::PI).ln());
+        let kalman = m.nll(&t, &r);
+        assert!(
+            (kalman - dense).abs() < 1e-9 * dense.abs().max(1.0),
+            "{kalman} vs {dense}"
+        );
+        // whitened: the same quadratic form
+        let e = m.whiten(&t, &r);
+        let q: f64 = e.iter().map(|v| v * v).sum();
+        assert!((q - z.dot(&z)).abs() < 1e-9 * q, "{q} vs {}", z.dot(&z));
+    }
+
+    #[test]
+    fn a_load_cell_s_noise_is_recovered_from_its_readings() {
+        let truth = NoiseModel {
+            tare: 0.010,
+            drift_per_s: 2.0e-4,
+            sigma_white: 0.002,
+            sigma_ar: 0.005,
+            tau_s: 1.0,
+        };
+        let t: Vec<f64> = (0..3000).map(|i| i as f64 * 0.1).collect();
+        for seed in [5, 6, 7, 8] {
+            let r = draw(&truth, &t, seed);
+            let fit = estimate(
+                &t,
+                &r,
+                MeanTerms {
+                    tare: true,
+                    drift: true,
+                },
+            )
+            .unwrap();
+            let m = fit.model;
+            let rel = |a: f64, b: f64| (a - b).abs() / b;
+            assert!(rel(m.sigma_white, 0.002) < 0.1, "{m:?}");
+            assert!(rel(m.sigma_ar, 0.005) < 0.25, "{m:?}");
+            assert!(rel(m.tau_s, 1.0) < 0.35, "{m:?}");
+            // the mean terms within a few of their standard errors (the drift's
+            // is about σ_ar·sqrt(2τ/T)/(T/sqrt(12)), 1e-5/s here)
+            assert!((m.tare - 0.010).abs() < 0.004, "{m:?}");
+            assert!((m.drift_per_s - 2.0e-4).abs() < 5e-5, "{m:?}");
+            assert!((fit.ar1_rho - (-0.1f64).exp()).abs() < 0.05, "{fit:?}");
+            // the fit is at least as likely as the truth
+            assert!(fit.nll <= truth.nll(&t, &r) + 1e-6);
+            // correlated readings count for fewer: n_eff well below n
+            assert!(fit.n_eff < 0.2 * 3000.0 && fit.n_eff > 20.0, "{fit:?}");
+        }
+        let r = draw(&truth, &t, 5);
+        // the true model's whitened residuals are iid N(0, 1)
+        let e = truth.whiten(&t, &r);
+        let mean = e.iter().sum::<f64>() / e.len() as f64;
+        let var = e.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / e.len() as f64;
+        let lag1 = e
+            .windows(2)
+            .map(|w| (w[0] - mean) * (w[1] - mean))
+            .sum::<f64>()
+            / (e.len() as f64 * var);
+        assert!(mean.abs() < 0.06 && (var - 1.0).abs() < 0.08 && lag1.abs() < 0.06);
+    }
+
+    #[test]
+    fn white_noise_is_found_white_and_every_reading_counts() {
+        let truth = NoiseModel {
+            tare: 0.0,
+            drift_per_s: 0.0,
+            sigma_white: 0.01,
+            sigma_ar: 0.0,
+            tau_s: 1.0,
+        };
+        let t: Vec<f64> = (0..1000).map(|i| i as f64 * 0.5).collect();
+        let r = draw(&truth, &t, 9);
+        let fit = estimate(
+            &t,
+            &r,
+            MeanTerms {
+                tare: true,
+                drift: false,
+            },
+        )
+        .unwrap();
+        let m = fit.model;
+        // the total SD is the white one; whatever the AR part keeps is small or uncorrelated
+        let total = (m.sigma_white.powi(2) + m.sigma_ar.powi(2)).sqrt();
+        assert!((total - 0.01).abs() < 0.001, "{m:?}");
+        assert!(m.sigma_ar < 0.004 || fit.ar1_rho < 0.1, "{fit:?}");
+        assert!(fit.n_eff > 800.0, "{fit:?}");
+        assert_eq!(m.drift_per_s, 0.0);
+    }
+
+    #[test]
+    fn too_little_or_bad_data_is_refused() {
+        let t: Vec<f64> = (0..5).map(f64::from).collect();
+        let terms = MeanTerms {
+            tare: true,
+            drift: true,
+        };
+        assert!(estimate(&t, &[0.0; 5], terms)
+            .unwrap_err()
+            .contains("too few"));
+        let t: Vec<f64> = (0..10).map(f64::from).collect();
+        let line: Vec<f64> = t.iter().map(|x| 1.0 + 2.0 * x).collect();
+        assert!(estimate(&t, &line, terms)
+            .unwrap_err()
+            .contains("straight line"));
+        let mut back = t.clone();
+        back[4] = 2.0;
+        assert!(estimate(&back, &line, terms)
+            .unwrap_err()
+            .contains("increase"));
+    }
+}

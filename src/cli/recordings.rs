@@ -1,0 +1,124 @@
+//! `remora recordings`: read and check lab recordings (`remora.recording/1`
+//! JSON, or CSV series with their scenario beside them) before they are
+//! stored (`POST /api/v1/recordings`) or calibrated against.
+
+use crate::calib::recordings::{parse_csv, parse_json, Recording};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct RecordingsArgs {
+    #[command(subcommand)]
+    pub command: RecordingsCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum RecordingsCommand {
+    /// Read and validate recordings files; print what each holds (or, with
+    /// --json, the recordings in the JSON format: a CSV converter). A bad
+    /// file exits 1 with its line, path and field.
+    Check(CheckArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Recording files: `.json` (one recording or an array) or `.csv` (one
+    /// series: `t_s,residual_mass_g`, `displacement_mm,force_n` or
+    /// `t_s,fill_height_mm`) with its scenario beside it.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// For CSV files: the JSON beside them, a scenario (`{"kind": ...}`) or a
+    /// recording without the CSV's channel (id, conditions, scalars).
+    /// Default: FILE.json next to FILE.csv (`r1.csv` -> `r1.json`).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Print the recordings as one JSON array in the recording format.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: RecordingsArgs) -> Result<()> {
+    match args.command {
+        RecordingsCommand::Check(a) => check(a),
+    }
+}
+
+/// Reads every file (JSON or CSV with its scenario beside); ids must differ
+/// across the files.
+pub fn read_files(files: &[PathBuf], scenario: Option<&Path>) -> Result<Vec<Recording>> {
+    let mut all: Vec<(Recording, String)> = Vec::new();
+    for f in files {
+        let name = f.display().to_string();
+        let text = std::fs::read_to_string(f).with_context(|| format!("cannot read {name}"))?;
+        let is_csv = f.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        let got = if is_csv {
+            let beside = match scenario {
+                Some(p) => p.to_path_buf(),
+                None => f.with_extension("json"),
+            };
+            let bname = beside.display().to_string();
+            let btext = std::fs::read_to_string(&beside).with_context(|| {
+                format!("{name}: a CSV needs its scenario beside it: cannot read {bname} (give --scenario FILE)")
+            })?;
+            let stem = f
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            vec![parse_csv(&name, &text, &bname, &btext, &stem)?]
+        } else {
+            parse_json(&name, &text)?
+        };
+        for r in got {
+            if let Some((_, other)) = all.iter().find(|(o, _)| o.id == r.id) {
+                bail!("{name}: id `{}` is also a recording of {other}", r.id);
+            }
+            all.push((r, name.clone()));
+        }
+    }
+    Ok(all.into_iter().map(|(r, _)| r).collect())
+}
+
+fn check(a: CheckArgs) -> Result<()> {
+    let recs = read_files(&a.files, a.scenario.as_deref())?;
+    if a.json {
+        let v = Value::Array(recs.iter().map(Recording::to_value).collect());
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("{:<24} {:<13} {:<34} scalars", "id", "kind", "channels");
+    for r in &recs {
+        let ch: Vec<String> = r
+            .channels
+            .iter()
+            .map(|(k, c)| format!("{k} ({} pts)", c.x.len()))
+            .collect();
+        let sc: Vec<String> = r.scalars.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        println!(
+            "{:<24} {:<13} {:<34} {}",
+            r.id,
+            r.kind(),
+            if ch.is_empty() {
+                "-".into()
+            } else {
+                ch.join(", ")
+            },
+            if sc.is_empty() {
+                "-".into()
+            } else {
+                sc.join(", ")
+            }
+        );
+        let unknown = r.unknown_conditions();
+        if !unknown.is_empty() {
+            println!("  kept, not used: conditions {}", unknown.join(", "));
+        }
+        let uns = r.unsimulated();
+        if !uns.is_empty() {
+            println!("  kept, no scenario simulates: {}", uns.join(", "));
+        }
+    }
+    println!("{} recording(s) read", recs.len());
+    Ok(())
+}
