@@ -107,3 +107,77 @@ fn the_example_recordings_read() {
     assert_eq!(rc, 0, "{err}");
     assert!(out.contains("force_n (7 pts)"), "{out}");
 }
+
+/// A recording made from the engine's own run of the drip test (its residual
+/// mass plus a 3 mg tare and 0.5 mg of noise) is simulated back: the same
+/// scalar to the last digit (the same seed and threads), the tare found, the
+/// whitened residuals of unit size.
+#[test]
+fn simulating_a_recording_of_the_engine_itself_gives_back_its_tare_and_noise() {
+    let d = tempdir("rec-sim");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let spec = root.join("examples/drip_droop.json");
+    let (rc, out, err) = remora(
+        &[
+            "simulate",
+            spec.to_str().unwrap(),
+            "--json",
+            "--threads",
+            "1",
+        ],
+        &d,
+    );
+    assert_eq!(rc, 0, "{err}");
+    let res: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let residual = res["scalars"]["residual_mass_g"].as_f64().unwrap();
+    let scenario: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&spec).unwrap()).unwrap();
+    // readings every 20 ms over the first 1.2 s of the turn
+    let mut state = 12345u64;
+    let mut noise = || {
+        // a linear congruential stream, summed to a near-normal value (SD 0.5 mg)
+        let mut s = 0.0;
+        for _ in 0..12 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s += (state >> 11) as f64 / (1u64 << 53) as f64;
+        }
+        (s - 6.0) * 0.0005
+    };
+    let t: Vec<f64> = (0..60).map(|i| i as f64 * 0.02).collect();
+    let v: Vec<f64> = t.iter().map(|_| residual + 0.003 + noise()).collect();
+    let rec = serde_json::json!({
+        "format": "remora.recording/1", "id": "self-1", "scenario": scenario,
+        "channels": {"residual_mass_g": {"t_s": t, "values": v}},
+        "scalars": {"residual_mass_g": residual}
+    });
+    std::fs::write(d.join("self.json"), rec.to_string()).unwrap();
+    let (rc, out, err) = remora(
+        &[
+            "recordings",
+            "simulate",
+            "self.json",
+            "--json",
+            "--threads",
+            "1",
+        ],
+        &d,
+    );
+    assert_eq!(rc, 0, "{err}");
+    let c: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(c["dem_runs"], 1);
+    let r = &c["recordings"][0];
+    assert_eq!(r["scalars"][0]["residual"], 0.0, "{r}");
+    let ch = &r["channels"][0];
+    let tare = ch["noise"]["model"]["tare"].as_f64().unwrap();
+    assert!((tare - 0.003).abs() < 3e-4, "{ch}");
+    let w: Vec<f64> = ch["whitened"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let rms = (w.iter().map(|x| x * x).sum::<f64>() / w.len() as f64).sqrt();
+    assert!((rms - 1.0).abs() < 0.25, "whitened rms {rms}");
+}

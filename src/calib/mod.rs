@@ -6,11 +6,14 @@
 //! - [`params`]: parameters by name (`pair.A/B.FIELD`, `material.M.FIELD`, a
 //!   dotted scenario key), the one path syntax shared with study factors and
 //!   `simulate --sweep`;
+//! - [`compare`]: a recording against a simulation of its scenario, on the
+//!   recorded axis, with the time-origin offset and the residuals' noise;
 //! - [`noise`]: a channel's noise (white + AR(1), tare, drift) by maximum
 //!   likelihood, its exact likelihood and whitened residuals;
 //! - [`jsonpos`]: the line each value of a JSON text starts on, so errors
 //!   found on a parsed value name the line of the file.
 
+pub mod compare;
 pub mod jsonpos;
 pub mod noise;
 pub mod params;

@@ -20,6 +20,32 @@ pub enum RecordingsCommand {
     /// --json, the recordings in the JSON format: a CSV converter). A bad
     /// file exits 1 with its line, path and field.
     Check(CheckArgs),
+    /// Simulate what was recorded: run each recording's scenario, put the
+    /// simulated channels on the recorded axis (the time-origin offset found
+    /// as a nuisance), fit the residuals' noise (white + AR(1), tare, drift)
+    /// and set the recorded scalars beside the simulated ones.
+    Simulate(SimulateArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Recording files, as for `check`.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// For CSV files: the JSON beside them (default FILE.json).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Worker threads per run (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Run physical inputs outside their documented plausible range.
+    #[arg(long)]
+    pub allow_extreme: bool,
+    /// Print one JSON object: `{recordings: [{id, kind, channels: [{channel,
+    /// axis, points, offset_s, rmse, nll, noise, whitened, simulated}],
+    /// scalars: [{name, recorded, simulated, residual}]}], dem_runs, wall_s}`.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -42,6 +68,7 @@ pub struct CheckArgs {
 pub fn run(args: RecordingsArgs) -> Result<()> {
     match args.command {
         RecordingsCommand::Check(a) => check(a),
+        RecordingsCommand::Simulate(a) => simulate(a),
     }
 }
 
@@ -120,5 +147,83 @@ fn check(a: CheckArgs) -> Result<()> {
         }
     }
     println!("{} recording(s) read", recs.len());
+    Ok(())
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    use crate::calib::compare::compare;
+    use crate::dem::world::RunControl;
+    let recs = read_files(&a.files, a.scenario.as_deref())?;
+    // every scenario checked before anything runs
+    let specs: Vec<_> = recs.iter().map(Recording::spec).collect();
+    if !a.allow_extreme {
+        for (r, s) in recs.iter().zip(&specs) {
+            crate::dem::scenarios::limits::check_plausible(s)
+                .map_err(|e| anyhow::anyhow!("{}: scenario.{e}", r.id))?;
+        }
+    }
+    let start = std::time::Instant::now();
+    let mut out = Vec::new();
+    for (k, (r, spec)) in recs.iter().zip(&specs).enumerate() {
+        if !a.json {
+            eprintln!(
+                "[{}/{}] {}: simulating {}",
+                k + 1,
+                recs.len(),
+                r.id,
+                spec.kind()
+            );
+        }
+        let res = spec
+            .run(a.threads, &mut RunControl::default())
+            .with_context(|| format!("{}: the simulation failed", r.id))?;
+        let c = compare(r, &res).map_err(|e| anyhow::anyhow!("{}: {e}", r.id))?;
+        out.push(c);
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    if a.json {
+        let v = serde_json::json!({"recordings": out, "dem_runs": recs.len(), "wall_s": wall_s});
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    for c in &out {
+        println!("{} ({})", c.id, c.kind);
+        for ch in &c.channels {
+            let wrms = (ch.whitened.iter().map(|v| v * v).sum::<f64>()
+                / ch.whitened.len().max(1) as f64)
+                .sqrt();
+            println!(
+                "  {:<16} {:>5} pts  rmse {:.4e}  offset {:+.3} s  whitened rms {:.2}",
+                ch.channel, ch.points, ch.rmse, ch.offset_s, wrms
+            );
+            if let Some(n) = &ch.noise {
+                println!(
+                    "  {:<16} noise: white {:.3e}, AR(1) {:.3e} (rho {:.3}, tau {:.3} s), tare {:+.3e}, drift {:+.3e}/s, n_eff {:.1} of {}",
+                    "",
+                    n.model.sigma_white,
+                    n.model.sigma_ar,
+                    n.ar1_rho,
+                    n.model.tau_s,
+                    n.model.tare,
+                    n.model.drift_per_s,
+                    n.n_eff,
+                    n.n
+                );
+            }
+        }
+        for s in &c.scalars {
+            match (s.simulated, s.residual) {
+                (Some(sim), Some(res)) => println!(
+                    "  {:<24} recorded {:.6}  simulated {:.6}  residual {:+.6}",
+                    s.name, s.recorded, sim, res
+                ),
+                _ => println!(
+                    "  {:<24} recorded {:.6}  (no scenario simulates it)",
+                    s.name, s.recorded
+                ),
+            }
+        }
+    }
+    println!("{} DEM run(s), {:.1} s", recs.len(), wall_s);
     Ok(())
 }

@@ -149,7 +149,7 @@ impl ScenarioSpec {
     /// broke), so a listed name is possible, not promised. Tested against the
     /// results of every scenario and geometry.
     pub fn scalar_names(&self) -> Vec<&'static str> {
-        const PASTE: [&str; 11] = [
+        const PASTE: [&str; 12] = [
             "dropped_mass_g",
             "dropped_particles",
             "early_stopped",
@@ -161,6 +161,7 @@ impl ScenarioSpec {
             "settle_end_s",
             "simulated_s",
             "time_saved_s",
+            "turn_start_s",
         ];
         let mut v: Vec<&'static str> = match self {
             ScenarioSpec::Pulloff(p) => match p.geometry {

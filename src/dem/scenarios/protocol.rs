@@ -205,6 +205,9 @@ pub struct Outcome {
     pub residual_mass: Series,
     pub drop_times_s: Vec<f64>,
     pub settle_end_s: f64,
+    /// When the turn began (after the settle and the press): t = 0 of a
+    /// recording's residual-mass channel.
+    pub turn_start_s: f64,
     pub early_stopped: bool,
     pub simulated_s: f64,
     pub planned_s: f64,
@@ -351,6 +354,7 @@ pub fn turn_hold(
     };
     // the vice starts turning now
     let t0 = sim.state.time;
+    out.turn_start_s = t0;
     for (w, rot) in turns {
         let mut rot = rot.clone();
         rot.start_s += t0;

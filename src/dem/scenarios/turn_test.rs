@@ -371,6 +371,7 @@ impl TurnRun {
         scalars.insert("particles".into(), self.count as f64);
         scalars.insert("dropped_particles".into(), out.dropped_count as f64);
         scalars.insert("settle_end_s".into(), out.settle_end_s);
+        scalars.insert("turn_start_s".into(), out.turn_start_s);
         if pressed {
             scalars.insert("press_force_n".into(), out.press_force_n);
         }
