@@ -482,7 +482,7 @@ paths:
         "409": {$ref: "#/components/responses/Problem"}
   /api/v1/recordings:
     post:
-      summary: "Import lab recordings (remora.recording/1): one recording or an array. Every field is validated first; a refused import (a bad field, an id given twice or stored already) stores nothing."
+      summary: "Import lab recordings (remora.recording/1): one recording, an array, or one CSV series in an envelope. Every field is validated first; a refused import (a bad field, an id given twice or stored already) stores nothing."
       operationId: createRecordings
       parameters:
         - $ref: "#/components/parameters/IdempotencyKey"
@@ -494,6 +494,7 @@ paths:
               oneOf:
                 - $ref: "#/components/schemas/Recording"
                 - {type: array, minItems: 1, items: {$ref: "#/components/schemas/Recording"}}
+                - $ref: "#/components/schemas/RecordingCsv"
       responses:
         "201":
           description: "Stored; `Location` is the recording's URL (one recording) or the listing (an array)."
@@ -2197,6 +2198,16 @@ components:
           description: "End values: a scalar the kind's simulation gives (residual_mass_g, dropped_mass_g, bulk_density_kg_m3, peak_force_n, thickness_cv, ...) or peel_strength_mpa (kept, simulated by none)."
           additionalProperties: {type: number}
         notes: {type: string}
+    RecordingCsv:
+      type: object
+      description: "One CSV series (a header t_s,CHANNEL or displacement_mm,force_n, then two numbers a line) with the JSON beside it: a scenario and an id, or a recording without the CSV's channel."
+      required: [csv]
+      additionalProperties: false
+      properties:
+        csv: {type: string}
+        id: {type: string}
+        scenario: {type: object}
+        recording: {type: object}
     RecordingSummary:
       type: object
       properties:

@@ -134,3 +134,24 @@ fn a_refused_import_names_the_field_and_stores_nothing() {
     // the server is still up
     assert_eq!(srv.get("/healthz").status, 200);
 }
+
+#[test]
+fn a_csv_series_comes_in_an_envelope_with_its_scenario() {
+    let dir = TempDir::new("rec-csv");
+    let srv = Server::start(&dir.path().join("r.db"), &["--workers", "1"], &[]);
+    let csv = "displacement_mm,force_n\n0,0\n0.5,0.05\n1.0,0.08\n2.0,0.01\n";
+    let body = json!({"csv": csv, "id": "plates-1", "scenario": {"kind": "pulloff", "geometry": "plates"}});
+    let r = srv.post("/api/v1/recordings", &body.to_string(), &[]);
+    assert_eq!(r.status, 201, "{}", r.body);
+    let back = srv.get("/api/v1/recordings/plates-1").json();
+    assert_eq!(back["channels"]["force_n"]["displacement_mm"][3], 2.0);
+    assert_eq!(back["channels"]["force_n"]["values"][2], 0.08);
+    // a bad number: field `csv`, the CSV's line in the detail, nothing stored
+    let bad = json!({"csv": "t_s,residual_mass_g\n0,2\n1,heavy\n", "id": "d-1", "scenario": {"kind": "drip_droop"}});
+    let r = srv.post("/api/v1/recordings", &bad.to_string(), &[]);
+    assert_eq!(r.status, 422, "{}", r.body);
+    let p = r.json();
+    assert_eq!(p["field"], "csv");
+    assert!(p["detail"].as_str().unwrap().contains("csv:3"), "{p}");
+    assert_eq!(srv.get("/api/v1/recordings").json()["total"], 1);
+}

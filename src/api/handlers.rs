@@ -262,8 +262,10 @@ pub async fn create_simulation(
     .await
 }
 
-/// Imports one recording or an array (`remora.recording/1`): every field is
-/// validated before anything is stored, and a refused import stores nothing.
+/// Imports one recording or an array (`remora.recording/1`), or one CSV series
+/// in an envelope (`{"csv", "id", "scenario"}` or `{"csv", "recording"}`):
+/// every field is validated before anything is stored, and a refused import
+/// stores nothing.
 pub async fn create_recordings(
     State(st): State<AppState>,
     headers: HeaderMap,
@@ -287,7 +289,7 @@ pub async fn create_recordings(
             )
             .field("body")
         })?;
-        let recs = crate::calib::recordings::parse_json("body", text).map_err(|e| {
+        let recs = crate::calib::recordings::parse_body(text).map_err(|e| {
             let syntax = serde_json::from_str::<serde::de::IgnoredAny>(text).is_err();
             let (status, slug) = if syntax {
                 (StatusCode::BAD_REQUEST, "malformed-json")

@@ -872,6 +872,84 @@ pub fn parse_csv(
     })
 }
 
+/// Reads a request body: recordings as JSON (one object or an array), or one
+/// CSV series in an envelope, `{"csv": "t_s,residual_mass_g\n...", "id": ...,
+/// "scenario": {...}}` or `{"csv": ..., "recording": {...}}` (a recording
+/// without the CSV's channel). Errors name `body` with the line, or for the
+/// CSV `csv` with the CSV's own line and column.
+pub fn parse_body(text: &str) -> Result<Vec<Recording>, RecordingError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let envelope = match serde_json::from_str::<Value>(text) {
+        Ok(Value::Object(m)) if m.contains_key("csv") => m,
+        _ => return parse_json("body", text),
+    };
+    let body_err = |path: &str, reason: String| {
+        let lines = value_lines(text);
+        RecordingError {
+            source: "body".into(),
+            line: line_of(&lines, path),
+            path: path.to_string(),
+            reason,
+        }
+    };
+    for k in envelope.keys() {
+        if !["csv", "id", "scenario", "recording"].contains(&k.as_str()) {
+            return Err(body_err(
+                k,
+                "unknown key; a CSV envelope has csv, id and scenario (or recording)".into(),
+            ));
+        }
+    }
+    let Some(Value::String(csv)) = envelope.get("csv") else {
+        return Err(body_err("csv", "must be the CSV text, a string".into()));
+    };
+    let (key, beside) = match (envelope.get("scenario"), envelope.get("recording")) {
+        (Some(s), None) => ("scenario", s),
+        (None, Some(r)) => ("recording", r),
+        _ => {
+            return Err(body_err(
+                "",
+                "a CSV envelope carries either scenario or recording (the JSON beside the CSV)"
+                    .into(),
+            ))
+        }
+    };
+    let id = match envelope.get("id") {
+        Some(Value::String(s)) => s.clone(),
+        Some(other) => {
+            return Err(body_err(
+                "id",
+                format!("must be a string, not {}", show(other)),
+            ))
+        }
+        None if key == "recording" => String::new(),
+        None => return Err(body_err("id", "missing: the recording's id".into())),
+    };
+    let beside_text = serde_json::to_string_pretty(beside).unwrap_or_default();
+    parse_csv("csv", csv, key, &beside_text, &id)
+        .map(|r| vec![r])
+        .map_err(|mut e| {
+            if e.source == "csv" {
+                let col = if e.path.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (column {})", e.path)
+                };
+                e.reason = format!("{}{col}", e.reason);
+                e.path = "csv".into();
+            } else {
+                e.path = if e.path.is_empty() {
+                    key.to_string()
+                } else {
+                    format!("{key}.{}", e.path)
+                };
+                e.source = "body".into();
+                e.line = None;
+            }
+            e
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
