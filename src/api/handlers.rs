@@ -207,7 +207,8 @@ where
     }
 }
 
-fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, Problem> {
+/// A body of nothing but whitespace is a 400 on `body`.
+fn refuse_empty(body: &[u8]) -> Result<(), Problem> {
     if body.iter().all(u8::is_ascii_whitespace) {
         return Err(Problem::new(
             StatusCode::BAD_REQUEST,
@@ -216,15 +217,23 @@ fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, Problem>
         )
         .field("body"));
     }
-    study::parse_json(body).map_err(|e| {
-        let syntax = serde_json::from_slice::<serde::de::IgnoredAny>(body).is_err();
-        let (status, slug) = if syntax {
-            (StatusCode::BAD_REQUEST, "malformed-json")
-        } else {
-            (StatusCode::UNPROCESSABLE_ENTITY, "invalid-field")
-        };
-        Problem::new(status, slug, e.to_string()).field(e.path)
-    })
+    Ok(())
+}
+
+/// A refused body: 400 when it is not JSON at all, else 422 on the field.
+fn body_problem(body: &[u8], detail: String, field: String) -> Problem {
+    let syntax = serde_json::from_slice::<serde::de::IgnoredAny>(body).is_err();
+    let (status, slug) = if syntax {
+        (StatusCode::BAD_REQUEST, "malformed-json")
+    } else {
+        (StatusCode::UNPROCESSABLE_ENTITY, "invalid-field")
+    };
+    Problem::new(status, slug, detail).field(field)
+}
+
+fn parse_body<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, Problem> {
+    refuse_empty(body)?;
+    study::parse_json(body).map_err(|e| body_problem(body, e.to_string(), e.path))
 }
 
 pub async fn create_study(State(st): State<AppState>, headers: HeaderMap, body: Bytes) -> Answer {
@@ -273,14 +282,7 @@ pub async fn create_recordings(
 ) -> Answer {
     check_json_content_type(&headers)?;
     idempotent(&st, &headers, "POST /api/v1/recordings", &body, || async {
-        if body.iter().all(u8::is_ascii_whitespace) {
-            return Err(Problem::new(
-                StatusCode::BAD_REQUEST,
-                "malformed-json",
-                "the body is empty",
-            )
-            .field("body"));
-        }
+        refuse_empty(&body)?;
         let text = std::str::from_utf8(&body).map_err(|_| {
             Problem::new(
                 StatusCode::BAD_REQUEST,
@@ -290,18 +292,12 @@ pub async fn create_recordings(
             .field("body")
         })?;
         let recs = crate::calib::recordings::parse_body(text).map_err(|e| {
-            let syntax = serde_json::from_str::<serde::de::IgnoredAny>(text).is_err();
-            let (status, slug) = if syntax {
-                (StatusCode::BAD_REQUEST, "malformed-json")
-            } else {
-                (StatusCode::UNPROCESSABLE_ENTITY, "invalid-field")
-            };
             let field = if e.path.is_empty() {
                 "body".to_string()
             } else {
                 e.path.clone()
             };
-            Problem::new(status, slug, e.to_string()).field(field)
+            body_problem(&body, e.to_string(), field)
         })?;
         let stored = st.svc.import_recordings(&recs).await?;
         let location = match recs.as_slice() {
