@@ -274,12 +274,20 @@ fn best_offset(ch: &Channel, sim: &SimChannel) -> f64 {
     let h = 2.0 * w / grid as f64;
     let (mut a, mut b) = (best - h, best + h);
     let g = (5f64.sqrt() - 1.0) / 2.0;
+    // one new cost a step: the interior point kept is the other's next one
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (cost(c), cost(d));
     for _ in 0..40 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if cost(c) < cost(d) {
+        if fc < fd {
             b = d;
+            (d, fd) = (c, fc);
+            c = b - g * (b - a);
+            fc = cost(c);
         } else {
             a = c;
+            (c, fc) = (d, fd);
+            d = a + g * (b - a);
+            fd = cost(d);
         }
     }
     let o = 0.5 * (a + b);
