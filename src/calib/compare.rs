@@ -60,9 +60,19 @@ fn channel_of(
             if d.values.len() != f.values.len() {
                 return Err("force_n and separation_m differ in length".into());
             }
+            // a recording starts at the pull: when the run first presses
+            // (the separation falls, as in a sphere test's approach), keep
+            // the pull from the deepest separation on
+            let x: Vec<f64> = d.values.iter().map(|m| m * 1e3).collect();
+            let start = if x.windows(2).all(|w| w[1] >= w[0]) {
+                0
+            } else {
+                let min = x.iter().copied().fold(f64::INFINITY, f64::min);
+                x.iter().rposition(|v| *v == min).unwrap_or(0)
+            };
             SimChannel {
-                x: d.values.iter().map(|m| m * 1e3).collect(),
-                y: f.values.clone(),
+                x: x[start..].to_vec(),
+                y: f.values[start..].to_vec(),
             }
         }
         other => {

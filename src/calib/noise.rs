@@ -198,10 +198,62 @@ impl NoiseModel {
     }
 }
 
+/// For given variances: the mean terms (columns `cols`) by GLS, and the
+/// negative log-likelihood of `r` with them taken out.
+fn gls_profile(
+    t: &[f64],
+    r: &[f64],
+    cols: &[Vec<f64>],
+    sw: f64,
+    sa: f64,
+    tau: f64,
+) -> (Vec<f64>, f64) {
+    let n = t.len();
+    let g = gains(t, sw, sa, tau);
+    let yw = g.whiten(r);
+    let xw: Vec<Vec<f64>> = cols.iter().map(|c| g.whiten(c)).collect();
+    let beta = least_squares(&xw, &yw);
+    let ss: f64 = (0..n)
+        .map(|i| {
+            let fit: f64 = xw.iter().zip(&beta).map(|(c, b)| c[i] * b).sum();
+            (yw[i] - fit).powi(2)
+        })
+        .sum();
+    (beta, 0.5 * ss + g.half_log_det())
+}
+
+impl NoiseModel {
+    /// The negative log-likelihood of residuals `r` at `t` under this
+    /// model's variances, with tare and drift (as `terms` asks) fitted by
+    /// GLS: the likelihood of a fixed noise that a misfit cannot bend.
+    pub fn profile_nll(&self, t: &[f64], r: &[f64], terms: MeanTerms) -> f64 {
+        let mut cols: Vec<Vec<f64>> = Vec::new();
+        if terms.tare {
+            cols.push(vec![1.0; t.len()]);
+        }
+        if terms.drift {
+            cols.push(t.to_vec());
+        }
+        gls_profile(t, r, &cols, self.sigma_white, self.sigma_ar, self.tau_s).1
+    }
+}
+
 /// Fits the noise model to the residuals `r` at times `t` (strictly
 /// increasing; at least 8 points): tare and drift as `terms` asks (by GLS),
 /// the variances by maximum likelihood.
 pub fn estimate(t: &[f64], r: &[f64], terms: MeanTerms) -> Result<NoiseFit, String> {
+    estimate_with(t, r, terms, None)
+}
+
+/// [`estimate`] with the correlation time at most `max_tau` (an
+/// instrument's noise is short-correlated: capped, a smooth misfit cannot
+/// pass for red noise).
+pub fn estimate_with(
+    t: &[f64],
+    r: &[f64],
+    terms: MeanTerms,
+    max_tau: Option<f64>,
+) -> Result<NoiseFit, String> {
     let n = t.len();
     if n != r.len() {
         return Err(format!("{} times but {} values", n, r.len()));
@@ -247,17 +299,18 @@ pub fn estimate(t: &[f64], r: &[f64], terms: MeanTerms) -> Result<NoiseFit, Stri
     dts.sort_by(f64::total_cmp);
     let dt_med = dts[dts.len() / 2];
     let span = t[n - 1] - t[0];
+    let hi_tau = max_tau.map_or(span * 10.0, |m| m.min(span * 10.0).max(dts[0]));
     let rho0 = lag1.clamp(0.05, 0.95);
     let x0 = [
         (var0 * (1.0 - rho0)).max(var0 * 1e-4).sqrt().ln(),
         (var0 * rho0).sqrt().ln(),
-        (-dt_med / rho0.ln()).ln(),
+        (-dt_med / rho0.ln()).min(hi_tau).ln(),
     ];
     // the parameters' box: SDs from 1e-6 to 10 of the data's, τ from a tenth
     // of the smallest step to ten times the span
     let sd = var0.sqrt();
     let (lo_s, hi_s) = ((sd * 1e-6).ln(), (sd * 10.0).ln());
-    let (lo_t, hi_t) = ((dts[0] / 10.0).ln(), (span * 10.0).ln());
+    let (lo_t, hi_t) = ((dts[0] / 10.0).ln(), hi_tau.ln());
     let unpack = |x: &[f64]| {
         (
             x[0].clamp(lo_s, hi_s).exp(),
@@ -265,20 +318,7 @@ pub fn estimate(t: &[f64], r: &[f64], terms: MeanTerms) -> Result<NoiseFit, Stri
             x[2].clamp(lo_t, hi_t).exp(),
         )
     };
-    // for given variances: GLS of the mean terms, and the likelihood
-    let profile = |sw: f64, sa: f64, tau: f64| -> (Vec<f64>, f64) {
-        let g = gains(t, sw, sa, tau);
-        let yw = g.whiten(r);
-        let xw: Vec<Vec<f64>> = cols.iter().map(|c| g.whiten(c)).collect();
-        let beta = least_squares(&xw, &yw);
-        let ss: f64 = (0..n)
-            .map(|i| {
-                let fit: f64 = xw.iter().zip(&beta).map(|(c, b)| c[i] * b).sum();
-                (yw[i] - fit).powi(2)
-            })
-            .sum();
-        (beta, 0.5 * ss + g.half_log_det())
-    };
+    let profile = |sw: f64, sa: f64, tau: f64| gls_profile(t, r, &cols, sw, sa, tau);
     let cost = |x: &[f64]| {
         let (sw, sa, tau) = unpack(x);
         let (_, nll) = profile(sw, sa, tau);
