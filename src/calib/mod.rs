@@ -13,7 +13,9 @@
 //! - [`jsonpos`]: the line each value of a JSON text starts on, so errors
 //!   found on a parsed value name the line of the file.
 
+pub mod calibrate;
 pub mod compare;
+pub mod gp;
 pub mod jsonpos;
 pub mod noise;
 pub mod params;

@@ -1,6 +1,7 @@
 //! Command-line front end: argument parsing (clap), reading and writing files,
 //! progress display. The pure libraries (`dem`, `doe`) are called from here.
 
+pub mod calibrate;
 pub mod doe;
 pub mod geometry;
 pub mod recordings;
@@ -37,6 +38,10 @@ pub enum Command {
     /// Lab recordings (`remora recordings check FILE...`): read and validate
     /// `remora.recording/1` JSON and CSV series.
     Recordings(recordings::RecordingsArgs),
+    /// Calibrate named parameters against recordings, with 90 % intervals
+    /// (`remora calibrate --recordings FILE... --free NAME=LOW:HIGH`, or a
+    /// flow of the paper: `remora calibrate adhesion --recordings ...`).
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 /// Parses the command line, runs the command and returns the process exit code.
@@ -56,6 +61,7 @@ pub fn main_entry() -> i32 {
         Command::Serve(a) => serve::run_serve(a),
         Command::Study(a) => study::run(a),
         Command::Recordings(a) => recordings::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
     };
     match result {
         Ok(()) => 0,

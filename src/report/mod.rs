@@ -1,5 +1,6 @@
 //! Reports: the text views of fits and studies, shared by the CLI and the
 //! service (and the JSON views are the types' own). Pure: strings out.
 
+pub mod calibration;
 pub mod fit;
 pub mod study;

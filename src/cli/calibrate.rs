@@ -1,0 +1,357 @@
+//! `remora calibrate`: fit named parameters to recordings with 90 %
+//! intervals (the loop is `calib::calibrate`'s ask/tell; the runs it asks for
+//! run here side by side, a wave at a time).
+
+use crate::calib::calibrate::{default_budget, Calibration, FreeParam, Report, RunRequest};
+use crate::calib::compare::{compare, Comparison};
+use crate::calib::recordings::Recording;
+use crate::dem::materials::{MaterialSet, PASTE};
+use crate::dem::scenarios::SimResult;
+use crate::dem::world::RunControl;
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The paper's calibration flows: each sets its free parameters when none is named.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Flow {
+    /// The JKR surface energies, paste–paste and paste–substrate (each
+    /// substrate of the recordings), from pull-off recordings: each from a
+    /// quarter to four times its Table 1 value.
+    Adhesion,
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// A flow of the paper (its free parameters by default).
+    pub flow: Option<Flow>,
+    /// Recording files (`remora.recording/1` JSON, or CSV with its scenario
+    /// beside it, as for `remora recordings check`).
+    #[arg(long, required = true, num_args = 1..)]
+    pub recordings: Vec<PathBuf>,
+    /// For CSV files: the JSON beside them (default FILE.json).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// A free parameter and its range: `NAME=LOW:HIGH` (`pair.A/B.FIELD`,
+    /// `material.M.FIELD` or a dotted scenario key). Repeat for more.
+    #[arg(long = "free")]
+    pub free: Vec<String>,
+    /// A prior: `NAME=lognormal:MEDIAN:CV` or `NAME=uniform` (the default:
+    /// uniform on the range).
+    #[arg(long = "prior")]
+    pub prior: Vec<String>,
+    /// DEM runs at most (default: (6 + 8 per free parameter) per distinct
+    /// scenario; the last one confirms the estimate).
+    #[arg(long)]
+    pub budget_runs: Option<usize>,
+    /// Seed of the space-filling design.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Runs side by side (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// Worker threads per run.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Save the loop's state to FILE after every run, and resume from it
+    /// when it exists (a calibration stopped part way goes on).
+    #[arg(long)]
+    pub state: Option<PathBuf>,
+    /// Run physical inputs outside their documented plausible range.
+    #[arg(long)]
+    pub allow_extreme: bool,
+    /// Print one JSON object: `{parameters: [{name, estimate, interval90,
+    /// prior, informed}], recordings: [{id, rmse, nll, noise: {white, ar1,
+    /// ar1_rho, drift, tare, offset_s}}], observables, points, dem_runs,
+    /// wall_s, converged}`.
+    #[arg(long)]
+    pub json: bool,
+    /// Write `report.md` with SVG plots (recorded against simulated at the
+    /// estimate, the parameters' intervals, the error per recording) into DIR.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// The adhesion flow's free parameters: γ paste–paste and paste–substrate
+/// for each substrate the recordings name, ¼ to 4 × Table 1.
+fn adhesion_free(recs: &[Recording]) -> Vec<String> {
+    let set = MaterialSet::paper_table_1();
+    let mut subs: Vec<String> = vec![PASTE.to_string()];
+    for r in recs {
+        if let Some(s) = r.scenario.get("substrate").and_then(|v| v.as_str()) {
+            if !subs.iter().any(|x| x == s) {
+                subs.push(s.to_string());
+            }
+        } else if r.kind() == "pulloff" && !subs.iter().any(|x| x == "galvanized_steel") {
+            subs.push("galvanized_steel".into());
+        }
+    }
+    subs.iter()
+        .filter_map(|b| {
+            let i = set.interaction(PASTE, b).ok()?;
+            let g = i.jkr_surface_energy_j_m2;
+            Some(format!(
+                "pair.{PASTE}/{b}.jkr_surface_energy_j_m2={}:{}",
+                g / 4.0,
+                g * 4.0
+            ))
+        })
+        .collect()
+}
+
+fn free_params(a: &CalibrateArgs, recs: &[Recording]) -> Result<Vec<FreeParam>> {
+    let names = if a.free.is_empty() {
+        match a.flow {
+            Some(Flow::Adhesion) => adhesion_free(recs),
+            None => bail!("name the free parameters: --free NAME=LOW:HIGH (or a flow: adhesion)"),
+        }
+    } else {
+        a.free.clone()
+    };
+    let mut free: Vec<FreeParam> = names
+        .iter()
+        .map(|s| FreeParam::parse(s).map_err(|e| anyhow!(e)))
+        .collect::<Result<_>>()?;
+    for p in &a.prior {
+        let (name, spec) = p
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--prior `{p}`: write NAME=lognormal:MEDIAN:CV"))?;
+        let f = free
+            .iter_mut()
+            .find(|f| f.name == name.trim())
+            .ok_or_else(|| anyhow!("--prior {name}: not a free parameter (name it with --free)"))?;
+        f.set_prior(spec.trim()).map_err(|e| anyhow!(e))?;
+    }
+    Ok(free)
+}
+
+pub fn run(a: CalibrateArgs) -> Result<()> {
+    let recs = super::recordings::read_files(&a.recordings, a.scenario.as_deref())?;
+    let free = free_params(&a, &recs)?;
+    let start = Instant::now();
+    let mut cal = match a.state.as_deref().filter(|p| p.exists()) {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read --state {}", p.display()))?;
+            let st: Calibration = serde_json::from_str(&text)
+                .with_context(|| format!("--state {}: not a calibration state", p.display()))?;
+            if st.free != free {
+                bail!(
+                    "--state {}: it calibrates other free parameters; remove it or name the same",
+                    p.display()
+                );
+            }
+            let c = Calibration::resume(st, recs.clone());
+            eprintln!(
+                "resuming {}: {} DEM run(s) already told",
+                p.display(),
+                c.dem_runs()
+            );
+            c
+        }
+        None => {
+            let scenarios = distinct_scenarios(&recs);
+            let budget = a
+                .budget_runs
+                .unwrap_or_else(|| default_budget(free.len(), scenarios));
+            Calibration::new(free, recs.clone(), budget, a.seed).map_err(|e| anyhow!(e))?
+        }
+    };
+    let jobs = if a.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        a.jobs
+    };
+    let mut confirm: Vec<(usize, SimResult)> = Vec::new();
+    loop {
+        let asks = cal.ask();
+        if asks.is_empty() {
+            break;
+        }
+        if !a.allow_extreme {
+            for r in &asks {
+                crate::dem::scenarios::limits::check_plausible(&r.spec).map_err(|e| {
+                    anyhow!("{}: scenario.{e} (give --allow-extreme to run it)", r.label)
+                })?;
+            }
+        }
+        let wave = asks[0].wave;
+        let is_confirm = cal.points[asks[0].point].confirm;
+        eprintln!(
+            "wave {wave}{}: {} DEM run(s) ({} told so far)",
+            if is_confirm {
+                " (confirmation at the estimate)"
+            } else {
+                ""
+            },
+            asks.len(),
+            cal.dem_runs()
+        );
+        let results = run_side_by_side(&asks, jobs, a.threads);
+        for (r, res) in asks.iter().zip(results) {
+            let told = match &res {
+                Ok(s) => cal.tell(r.point, r.group, Ok(s)),
+                Err(e) => cal.tell(r.point, r.group, Err(e.to_string())),
+            };
+            told.map_err(|e| anyhow!(e))?;
+            if is_confirm {
+                if let Ok(s) = res {
+                    confirm.push((r.group, s));
+                }
+            }
+            if let Some(p) = &a.state {
+                save_state(p, &cal)?;
+            }
+        }
+    }
+    let report = cal.report().map_err(|e| anyhow!(e))?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let comparisons = confirm_comparisons(&cal, &confirm);
+    if let Some(dir) = &a.report {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create --report {}", dir.display()))?;
+        let recorded: Vec<_> = cal
+            .recordings()
+            .iter()
+            .flat_map(|r| {
+                r.channels
+                    .iter()
+                    .map(|(k, c)| (r.id.clone(), k.clone(), c.x.clone(), c.values.clone()))
+            })
+            .collect();
+        let files = crate::report::calibration::render(&report, &comparisons, &recorded, wall_s);
+        for (name, text) in files {
+            let p = dir.join(name);
+            std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))?;
+        }
+    }
+    if a.json {
+        let mut v = serde_json::to_value(&report)?;
+        v["wall_s"] = wall_s.into();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    print_report(&report, wall_s);
+    Ok(())
+}
+
+/// Runs the asked DEM runs, `jobs` at a time (each on its own pool of
+/// `threads`): plain threads pulling from a shared counter, so a run never
+/// waits behind another on a busy worker and no more than `jobs` run at once.
+fn run_side_by_side(
+    asks: &[RunRequest],
+    jobs: usize,
+    threads: usize,
+) -> Vec<Result<SimResult, crate::dem::scenarios::ScenarioError>> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let next = AtomicUsize::new(0);
+    let out: Mutex<Vec<Option<_>>> = Mutex::new((0..asks.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..jobs.min(asks.len()).max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(r) = asks.get(i) else { break };
+                let t0 = Instant::now();
+                let res = r.spec.run(threads, &mut RunControl::default());
+                eprintln!(
+                    "  run {}.{}: {} ({:.1} s){}",
+                    r.point,
+                    r.group,
+                    r.label,
+                    t0.elapsed().as_secs_f64(),
+                    if res.is_err() { " failed" } else { "" }
+                );
+                out.lock().expect("no worker panics holding it")[i] = Some(res);
+            });
+        }
+    });
+    out.into_inner()
+        .expect("no worker panics holding it")
+        .into_iter()
+        .map(|r| r.expect("every run ran"))
+        .collect()
+}
+
+fn distinct_scenarios(recs: &[Recording]) -> usize {
+    let mut seen: Vec<serde_json::Value> = Vec::new();
+    for r in recs {
+        let v = serde_json::to_value(r.spec()).unwrap_or_default();
+        if !seen.contains(&v) {
+            seen.push(v);
+        }
+    }
+    seen.len().max(1)
+}
+
+fn save_state(p: &Path, cal: &Calibration) -> Result<()> {
+    let tmp = p.with_extension("tmp");
+    std::fs::write(&tmp, serde_json::to_string(cal)?)
+        .with_context(|| format!("cannot write --state {}", tmp.display()))?;
+    std::fs::rename(&tmp, p).with_context(|| format!("cannot write --state {}", p.display()))?;
+    Ok(())
+}
+
+/// Each recording against the confirmation run at the estimate.
+fn confirm_comparisons(cal: &Calibration, runs: &[(usize, SimResult)]) -> Vec<Comparison> {
+    let mut out = Vec::new();
+    for (g, res) in runs {
+        for ri in &cal.groups[*g].recordings {
+            if let Ok(c) = compare(&cal.recordings()[*ri], res) {
+                out.push(c);
+            }
+        }
+    }
+    out
+}
+
+fn print_report(r: &Report, wall_s: f64) {
+    println!(
+        "{:<52} {:>12} {:>27}  prior",
+        "parameter", "estimate", "90 % interval"
+    );
+    for p in &r.parameters {
+        println!(
+            "{:<52} {:>12.5e} [{:>12.5e}, {:>12.5e}]  {}{}",
+            p.name,
+            p.estimate,
+            p.interval90[0],
+            p.interval90[1],
+            p.prior["kind"].as_str().unwrap_or(""),
+            p.note
+                .as_deref()
+                .map(|n| format!("  ({n})"))
+                .unwrap_or_default()
+        );
+    }
+    println!("at the estimate:");
+    for f in &r.recordings {
+        match &f.noise {
+            Some(n) => println!(
+                "  {:<24} rmse {:.4e}  nll {:.2}  noise: white {:.3e}, AR(1) {:.3e} (rho {:.3}), drift {:+.3e}, tare {:+.3e}, offset {:+.3} s",
+                f.id, f.rmse, f.nll, n.white, n.ar1, n.ar1_rho, n.drift, n.tare, n.offset_s
+            ),
+            None => println!("  {:<24} rmse {:.4e}", f.id, f.rmse),
+        }
+    }
+    for o in &r.observables {
+        println!(
+            "  {:<40} run-to-run scatter the emulator cannot follow (SD) {:.3e}, replicates {:.3e}",
+            o.observable, o.simulation_sd, o.replicate_sd
+        );
+    }
+    for n in &r.notes {
+        println!("note: {n}");
+    }
+    println!(
+        "{} DEM run(s), {:.1} s, {}",
+        r.dem_runs,
+        wall_s,
+        if r.converged {
+            "converged (the emulator's uncertainty is under one deviance unit where it matters)"
+        } else {
+            "not converged: the budget ended first (the intervals include the emulator's uncertainty)"
+        }
+    );
+}

@@ -1,0 +1,369 @@
+//! A calibration's report: Markdown with SVG plots (recorded against
+//! simulated at the estimate with the noise band, the parameters' 90 %
+//! intervals against their priors, the error per recording). Pure: file
+//! names and texts out.
+
+use crate::calib::calibrate::Report;
+use crate::calib::compare::Comparison;
+use std::fmt::Write;
+
+const W: f64 = 560.0;
+const H: f64 = 300.0;
+const PAD: f64 = 50.0;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+fn g(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e4).contains(&v.abs()) {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+struct Frame {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Frame {
+    fn new(xs: &[f64], ys: &[f64]) -> Frame {
+        let span = |v: &[f64]| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if !(lo.is_finite() && hi.is_finite()) {
+                (0.0, 1.0)
+            } else if hi > lo {
+                (lo, hi)
+            } else {
+                (
+                    lo - 0.5 * lo.abs().max(1e-12),
+                    hi + 0.5 * hi.abs().max(1e-12),
+                )
+            }
+        };
+        let (x0, x1) = span(xs);
+        let (y0, y1) = span(ys);
+        let m = 0.05 * (y1 - y0);
+        Frame {
+            x0,
+            x1,
+            y0: y0 - m,
+            y1: y1 + m,
+        }
+    }
+    fn px(&self, x: f64) -> f64 {
+        PAD + (x - self.x0) / (self.x1 - self.x0) * (W - 1.5 * PAD)
+    }
+    fn py(&self, y: f64) -> f64 {
+        H - PAD + (self.y0 - y) / (self.y1 - self.y0) * (H - 1.5 * PAD)
+    }
+    fn axes(&self, out: &mut String, xl: &str, yl: &str) {
+        let _ = write!(
+            out,
+            r##"<rect x="{PAD}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
+            PAD * 0.5,
+            W - 1.5 * PAD,
+            H - 1.5 * PAD
+        );
+        for (v, anchor, x, y) in [
+            (self.x0, "start", PAD, H - PAD + 16.0),
+            (self.x1, "end", W - PAD * 0.5, H - PAD + 16.0),
+        ] {
+            let _ = write!(
+                out,
+                r#"<text x="{x}" y="{y}" font-size="11" text-anchor="{anchor}">{}</text>"#,
+                g(v)
+            );
+        }
+        for (v, y) in [(self.y0, H - PAD), (self.y1, PAD * 0.5 + 10.0)] {
+            let _ = write!(
+                out,
+                r#"<text x="{}" y="{y}" font-size="11" text-anchor="end">{}</text>"#,
+                PAD - 4.0,
+                g(v)
+            );
+        }
+        let _ = write!(
+            out,
+            r#"<text x="{}" y="{}" font-size="12" text-anchor="middle">{}</text><text x="12" y="{}" font-size="12" transform="rotate(-90 12 {})" text-anchor="middle">{}</text>"#,
+            W / 2.0,
+            H - 12.0,
+            esc(xl),
+            H / 2.0,
+            H / 2.0,
+            esc(yl)
+        );
+    }
+}
+
+fn svg(body: &str, title: &str) -> String {
+    format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}"><title>{}</title><rect width="100%" height="100%" fill="white"/>{body}</svg>
+"#,
+        esc(title)
+    )
+}
+
+fn polyline(f: &Frame, xs: &[f64], ys: &[f64], style: &str) -> String {
+    let pts: Vec<String> = xs
+        .iter()
+        .zip(ys)
+        .map(|(x, y)| format!("{:.1},{:.1}", f.px(*x), f.py(*y)))
+        .collect();
+    format!(
+        r#"<polyline fill="none" {style} points="{}"/>"#,
+        pts.join(" ")
+    )
+}
+
+/// One channel: the recording (dots), the simulation at the estimate (line)
+/// and its band: the simulation plus the fitted tare and drift, ± 2 SD of the
+/// fitted noise.
+fn channel_svg(
+    id: &str,
+    ch: &crate::calib::compare::ChannelComparison,
+    x: &[f64],
+    rec: &[f64],
+) -> String {
+    let (sd, tare, drift) = ch.noise.map_or((ch.rmse, 0.0, 0.0), |n| {
+        (
+            (n.model.sigma_white.powi(2) + n.model.sigma_ar.powi(2)).sqrt(),
+            n.model.tare,
+            n.model.drift_per_s,
+        )
+    });
+    let centre: Vec<f64> = ch
+        .simulated
+        .iter()
+        .zip(x)
+        .map(|(s, t)| s + tare + drift * t)
+        .collect();
+    let hi: Vec<f64> = centre.iter().map(|c| c + 2.0 * sd).collect();
+    let lo: Vec<f64> = centre.iter().map(|c| c - 2.0 * sd).collect();
+    let mut ys = rec.to_vec();
+    ys.extend(&hi);
+    ys.extend(&lo);
+    let f = Frame::new(x, &ys);
+    let mut b = String::new();
+    f.axes(&mut b, ch.axis, &ch.channel);
+    let band: Vec<String> = x
+        .iter()
+        .zip(&hi)
+        .map(|(a, v)| format!("{:.1},{:.1}", f.px(*a), f.py(*v)))
+        .chain(
+            x.iter()
+                .zip(&lo)
+                .rev()
+                .map(|(a, v)| format!("{:.1},{:.1}", f.px(*a), f.py(*v))),
+        )
+        .collect();
+    let _ = write!(
+        b,
+        r##"<polygon fill="#9ecae1" fill-opacity="0.5" stroke="none" points="{}"/>"##,
+        band.join(" ")
+    );
+    b.push_str(&polyline(
+        &f,
+        x,
+        &centre,
+        r##"stroke="#08519c" stroke-width="1.5""##,
+    ));
+    let step = (x.len() / 400).max(1);
+    for (a, v) in x.iter().zip(rec).step_by(step) {
+        let _ = write!(
+            b,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="1.6" fill="#d95f02"/>"##,
+            f.px(*a),
+            f.py(*v)
+        );
+    }
+    let _ = write!(
+        b,
+        r##"<text x="{}" y="18" font-size="12">{}: recorded (dots), simulated at the estimate + tare/drift (line), ±2 SD noise (band)</text>"##,
+        PAD,
+        esc(id)
+    );
+    svg(&b, &format!("{id} {}", ch.channel))
+}
+
+/// The parameters' intervals (bars) inside their ranges, on each one's scale.
+fn params_svg(r: &Report) -> String {
+    let n = r.parameters.len().max(1);
+    let h = 40.0 + 50.0 * n as f64;
+    let mut b = String::new();
+    for (k, p) in r.parameters.iter().enumerate() {
+        let range = p.prior["range"]
+            .as_array()
+            .map(|a| (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(1.0)))
+            .unwrap_or((0.0, 1.0));
+        let log = range.0 > 0.0 && range.1 / range.0 >= 3.0 || p.prior["kind"] == "lognormal";
+        let u = |v: f64| {
+            if log {
+                (v / range.0).ln() / (range.1 / range.0).ln()
+            } else {
+                (v - range.0) / (range.1 - range.0)
+            }
+        };
+        let px = |v: f64| PAD + u(v).clamp(0.0, 1.0) * (W - 2.0 * PAD);
+        let y = 40.0 + 50.0 * k as f64;
+        let _ = write!(
+            b,
+            r##"<text x="{PAD}" y="{}" font-size="12">{} ({}{})</text><line x1="{PAD}" x2="{}" y1="{y}" y2="{y}" stroke="#bbb" stroke-width="6"/><line x1="{:.1}" x2="{:.1}" y1="{y}" y2="{y}" stroke="#08519c" stroke-width="6"/><circle cx="{:.1}" cy="{y}" r="5" fill="#d95f02"/><text x="{PAD}" y="{}" font-size="10">{}</text><text x="{}" y="{}" font-size="10" text-anchor="end">{}</text>"##,
+            y - 10.0,
+            esc(&p.name),
+            if log { "log scale" } else { "linear" },
+            if p.informed { "" } else { ", not informed" },
+            W - PAD,
+            px(p.interval90[0]),
+            px(p.interval90[1]),
+            px(p.estimate),
+            y + 16.0,
+            g(range.0),
+            W - PAD,
+            y + 16.0,
+            g(range.1)
+        );
+    }
+    format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h}" viewBox="0 0 {W} {h}"><title>parameters</title><rect width="100%" height="100%" fill="white"/>{b}</svg>
+"#
+    )
+}
+
+/// The files of a calibration report: `report.md` and its SVGs.
+pub fn render(
+    r: &Report,
+    comparisons: &[Comparison],
+    recorded: &[(String, String, Vec<f64>, Vec<f64>)],
+    wall_s: f64,
+) -> Vec<(String, String)> {
+    let mut files = Vec::new();
+    let mut md = String::from("# Calibration\n\n");
+    let _ = writeln!(
+        md,
+        "{} DEM run(s), {:.1} s wall; {}.\n",
+        r.dem_runs,
+        wall_s,
+        if r.converged {
+            "converged (the emulator's uncertainty is under one deviance unit inside the plausible region)"
+        } else {
+            "**not converged**: the budget ended first; the intervals include the emulator's uncertainty"
+        }
+    );
+    for n in &r.notes {
+        let _ = writeln!(md, "- note: {n}");
+    }
+    if !r.notes.is_empty() {
+        md.push('\n');
+    }
+    md.push_str("## Parameters\n\n| parameter | estimate | 90 % interval | prior | informed |\n|---|---|---|---|---|\n");
+    for p in &r.parameters {
+        let _ = writeln!(
+            md,
+            "| `{}` | {} | [{}, {}] | {} | {} |",
+            p.name,
+            g(p.estimate),
+            g(p.interval90[0]),
+            g(p.interval90[1]),
+            p.prior,
+            if p.informed {
+                "yes"
+            } else {
+                "no: keeps the prior's width"
+            }
+        );
+    }
+    md.push_str("\n![parameters](parameters.svg)\n\n");
+    files.push(("parameters.svg".to_string(), params_svg(r)));
+    md.push_str("## Recordings at the estimate\n\n| recording | rmse | nll | white | AR(1) | ρ | drift /s | tare | offset s |\n|---|---|---|---|---|---|---|---|---|\n");
+    for f in &r.recordings {
+        match &f.noise {
+            Some(n) => {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.2} | {} | {} | {:.3} | {} | {} | {:.3} |",
+                    f.id,
+                    g(f.rmse),
+                    f.nll,
+                    g(n.white),
+                    g(n.ar1),
+                    n.ar1_rho,
+                    g(n.drift),
+                    g(n.tare),
+                    n.offset_s
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.2} | | | | | | |",
+                    f.id,
+                    g(f.rmse),
+                    f.nll
+                );
+            }
+        }
+    }
+    md.push_str("\n| observable | DEM run-to-run SD | replicate SD |\n|---|---|---|\n");
+    for o in &r.observables {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            o.observable,
+            g(o.simulation_sd),
+            g(o.replicate_sd)
+        );
+    }
+    md.push('\n');
+    for (k, c) in comparisons.iter().enumerate() {
+        for ch in &c.channels {
+            let Some((_, _, x, y)) = recorded
+                .iter()
+                .find(|(id, name, _, _)| *id == c.id && *name == ch.channel)
+            else {
+                continue;
+            };
+            let name = format!("series-{k}-{}.svg", ch.channel);
+            files.push((name.clone(), channel_svg(&c.id, ch, x, y)));
+            let _ = writeln!(md, "![{} {}]({name})\n", c.id, ch.channel);
+        }
+        for s in &c.scalars {
+            if let (Some(sim), Some(res)) = (s.simulated, s.residual) {
+                let _ = writeln!(
+                    md,
+                    "- {} `{}`: recorded {}, simulated {}, residual {}",
+                    c.id,
+                    s.name,
+                    g(s.recorded),
+                    g(sim),
+                    g(res)
+                );
+            }
+        }
+    }
+    md.push_str("\n## Runs\n\n| wave | values | deviance |\n|---|---|---|\n");
+    for p in &r.points {
+        let v: Vec<String> = p.values.iter().map(|v| g(*v)).collect();
+        let _ = writeln!(
+            md,
+            "| {}{} | {} | {} |",
+            p.wave,
+            if p.confirm { " (confirmation)" } else { "" },
+            v.join(", "),
+            match (&p.deviance, &p.failed) {
+                (_, Some(f)) => format!("failed: {f}"),
+                (Some(d), None) => format!("{d:.3}"),
+                _ => String::new(),
+            }
+        );
+    }
+    files.insert(0, ("report.md".to_string(), md));
+    files
+}
