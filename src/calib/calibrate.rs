@@ -582,20 +582,25 @@ impl Calibration {
         let left = max.saturating_sub(self.points.len() + 1);
         let region = em.as_ref().map(|e| e.plausible_sd(self, wave));
         self.converged = region.is_some_and(|sd| sd < CONVERGED_SD);
-        match em {
-            Some(e) if left > 0 && !self.converged => {
-                let n = left.min(d + 1);
-                for u in e.refine(self, n, wave) {
-                    self.add_point(u, wave, false);
+        let picked = match &em {
+            Some(e) if left > 0 && !self.converged => e.refine(self, left.min(d + 1), wave),
+            _ => Vec::new(),
+        };
+        if picked.is_empty() {
+            // the budget is spent, the emulator trusted, or nothing is left
+            // to refine: one run at the estimate
+            let u = match &em {
+                Some(e) => {
+                    let (b, _) = e.best(self);
+                    e.polish(self, &b).0
                 }
-            }
-            _ => {
-                let u = match self.emulator() {
-                    Some(e) => e.best(self).0,
-                    None => vec![0.5; d],
-                };
-                self.add_point(u, wave, true);
-                self.stage = Stage::Confirming;
+                None => vec![0.5; d],
+            };
+            self.add_point(u, wave, true);
+            self.stage = Stage::Confirming;
+        } else {
+            for u in picked {
+                self.add_point(u, wave, false);
             }
         }
     }

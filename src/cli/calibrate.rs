@@ -129,6 +129,9 @@ fn free_params(a: &CalibrateArgs, recs: &[Recording]) -> Result<Vec<FreeParam>> 
 pub fn run(a: CalibrateArgs) -> Result<()> {
     let recs = super::recordings::read_files(&a.recordings, a.scenario.as_deref())?;
     let free = free_params(&a, &recs)?;
+    if !a.allow_extreme {
+        plausible_ranges(&free, &recs)?;
+    }
     let start = Instant::now();
     let mut cal = match a.state.as_deref().filter(|p| p.exists()) {
         Some(p) => {
@@ -272,6 +275,32 @@ fn run_side_by_side(
         .into_iter()
         .map(|r| r.expect("every run ran"))
         .collect()
+}
+
+/// Both ends of every free range inside the scenarios' plausible ranges,
+/// checked before anything runs.
+fn plausible_ranges(free: &[FreeParam], recs: &[Recording]) -> Result<()> {
+    for r in recs {
+        for f in free {
+            for v in [f.low, f.high] {
+                let mut s = r.scenario.clone();
+                if crate::calib::params::set_number(&mut s, &f.name, v).is_err() {
+                    continue; // refused with its reason when the loop is set up
+                }
+                let Ok(spec) = crate::dem::scenarios::ScenarioSpec::from_value(s) else {
+                    continue;
+                };
+                crate::dem::scenarios::limits::check_plausible(&spec).map_err(|e| {
+                    anyhow!(
+                        "--free {}={v}: {}: scenario.{e} (narrow the range or give --allow-extreme)",
+                        f.name,
+                        r.id
+                    )
+                })?;
+            }
+        }
+    }
+    Ok(())
 }
 
 fn distinct_scenarios(recs: &[Recording]) -> usize {
