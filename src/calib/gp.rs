@@ -158,19 +158,7 @@ impl Gp {
             }
         }
         let (z, _) = best?;
-        let hyper = hyper_of(&z, d);
-        let s = solve(x, &ys, &hyper)?;
-        Some(Gp {
-            x: x.to_vec(),
-            hyper,
-            y_mean,
-            y_scale,
-            chol: s.chol,
-            alpha: s.alpha,
-            beta: s.beta,
-            kinv_h: s.kinv_h,
-            hkh_inv: s.hkh_inv,
-        })
+        Self::with_hyper(x, y, hyper_of(&z, d), true)
     }
 
     /// Fits with fixed hyper-parameters (standardised units): for tests and
