@@ -837,15 +837,13 @@ impl Calibration {
             .emulator()
             .ok_or("fewer than 3 parameter points ran without failing: no emulator")?;
         let d = self.free.len();
-        let samples = em.samples(self, 0xC0FFEE);
-        let dev: Vec<(f64, f64)> = samples.iter().map(|u| em.deviance(self, u)).collect();
-        let bi = dev
-            .iter()
-            .enumerate()
+        let start = em
+            .samples(self, 0xC0FFEE)
+            .into_iter()
             .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
-            .map(|(i, _)| i)
+            .map(|x| x.0)
             .expect("samples are never empty");
-        let (u_best, best) = em.polish(self, &samples[bi]);
+        let (u_best, best) = em.polish(self, &start);
         let mut lo = vec![0.0; d];
         let mut hi = vec![1.0; d];
         for j in 0..d {
@@ -1261,11 +1259,12 @@ impl Emulator {
         (lo, hi)
     }
 
-    /// Points to evaluate the emulators at: a fine grid in one dimension,
-    /// random points and the runs' points in more.
-    fn samples(&self, c: &Calibration, seed: u64) -> Vec<Vec<f64>> {
+    /// Points to evaluate the emulators at, each with its deviance (mean,
+    /// SD), evaluated once: a fine grid in one dimension, random points and
+    /// the runs' points in more.
+    fn samples(&self, c: &Calibration, seed: u64) -> Vec<(Vec<f64>, (f64, f64))> {
         let d = c.free.len();
-        let mut out: Vec<Vec<f64>> = if d == 1 {
+        let base: Vec<Vec<f64>> = if d == 1 {
             (0..=800).map(|i| vec![i as f64 / 800.0]).collect()
         } else {
             let mut rng = Rng::new(seed);
@@ -1273,55 +1272,59 @@ impl Emulator {
                 .map(|_| (0..d).map(|_| rng.uniform()).collect())
                 .collect()
         };
-        out.extend(c.points.iter().map(|p| p.u.clone()));
+        let eval = |u: Vec<f64>| {
+            let dv = self.deviance(c, &u);
+            (u, dv)
+        };
+        let mut out: Vec<(Vec<f64>, (f64, f64))> = base
+            .into_iter()
+            .chain(c.points.iter().map(|p| p.u.clone()))
+            .map(eval)
+            .collect();
         if d > 1 {
             // around the best of those: a cloud, and a sweep along each axis,
             // so a thin region and the ends of a flat direction are seen
             let best = out
                 .iter()
-                .min_by(|a, b| self.deviance(c, a).0.total_cmp(&self.deviance(c, b).0))
-                .cloned()
+                .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+                .map(|x| x.0.clone())
                 .expect("samples are never empty");
             let mut rng = Rng::new(seed ^ 0xB357);
-            for _ in 0..1000 * d {
-                out.push(
+            let mut more: Vec<Vec<f64>> = (0..1000 * d)
+                .map(|_| {
                     best.iter()
                         .map(|b| (b + 0.03 * (rng.uniform() - 0.5)).clamp(0.0, 1.0))
-                        .collect(),
-                );
-            }
+                        .collect()
+                })
+                .collect();
             for j in 0..d {
                 for i in 0..=200 {
                     let mut u = best.clone();
                     u[j] = i as f64 / 200.0;
-                    out.push(u);
+                    more.push(u);
                 }
             }
+            out.extend(more.into_iter().map(eval));
         }
         out
     }
 
     /// The best point under the emulators' mean.
     fn best(&self, c: &Calibration) -> (Vec<f64>, f64) {
-        let mut best: Option<(Vec<f64>, f64)> = None;
-        for u in self.samples(c, c.seed ^ 0x5EED) {
-            let (m, _) = self.deviance(c, &u);
-            if best.as_ref().is_none_or(|b| m < b.1) {
-                best = Some((u, m));
-            }
-        }
-        best.expect("samples are never empty")
+        self.samples(c, c.seed ^ 0x5EED)
+            .into_iter()
+            .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+            .map(|(u, (m, _))| (u, m))
+            .expect("samples are never empty")
     }
 
     /// The points that may still be within reach of the best, with their SD.
     fn plausible(&self, c: &Calibration, seed: u64) -> Vec<(Vec<f64>, f64)> {
         let samples = self.samples(c, seed);
-        let dev: Vec<(f64, f64)> = samples.iter().map(|u| self.deviance(c, u)).collect();
-        let best = dev.iter().map(|d| d.0).fold(f64::INFINITY, f64::min);
+        let best = samples.iter().map(|x| x.1 .0).fold(f64::INFINITY, f64::min);
         let t = chi2_99(c.free.len());
         samples
             .into_iter()
-            .zip(dev)
             .filter(|(_, (m, s))| m - Z_95 * s <= best + t)
             .map(|(u, (_, s))| (u, s))
             .collect()
