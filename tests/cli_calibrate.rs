@@ -221,6 +221,30 @@ fn bad_arguments_exit_1_with_one_line() {
             vec!["--recordings", "missing.json", "--free", &free],
             "missing.json",
         ),
+        (
+            vec!["radius", "--recordings", "pair.json"],
+            "pair-1: a pulloff recording; the radius flow reads bulk-density recordings",
+        ),
+        (
+            vec!["contacts", "--recordings", "pair.json"],
+            "the contacts flow reads drip-test recordings",
+        ),
+        (
+            vec!["radius", "--recordings", "pair.json", "--free", &free],
+            "--free does not apply to the radius flow",
+        ),
+        (
+            vec!["contacts", "--recordings", "pair.json", "--radii", "1.0"],
+            "--radii does not apply to the contacts flow",
+        ),
+        (
+            vec!["contacts", "--recordings", "pair.json", "--set", "gamma"],
+            "--set `gamma`: write NAME=VALUE",
+        ),
+        (
+            vec!["--recordings", "pair.json", "--free", &free, "--set", "a=1"],
+            "--set belongs to the radius and contacts flows",
+        ),
     ] {
         let mut a = vec!["calibrate"];
         a.extend(args.iter().copied());
@@ -229,4 +253,101 @@ fn bad_arguments_exit_1_with_one_line() {
         assert!(err.contains(says), "{a:?}: {err}");
         assert_eq!(err.trim_end().lines().count(), 1, "{a:?}: {err}");
     }
+}
+
+/// Two drip tests on steel made by the engine (seeds 901, 902) and read by
+/// a balance with 2 mg of noise; the scalar is the balance's last reading.
+fn write_drip_recordings(dir: &Path) {
+    let mut state = 99u64;
+    let mut noise = move || {
+        (0..12)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .sum::<f64>()
+            - 6.0
+    };
+    for k in 1..=2 {
+        let s = json!({"kind": "drip_droop", "substrate": "galvanized_steel", "seed": 900 + k});
+        let res = ScenarioSpec::from_value(s)
+            .unwrap()
+            .run(1, &mut RunControl::default())
+            .unwrap();
+        let m = &res.series["residual_mass_g"];
+        let v: Vec<f64> = m
+            .values
+            .iter()
+            .map(|x| (x + 0.002 * noise()).max(0.0))
+            .collect();
+        let rec = json!({
+            "format": "remora.recording/1", "id": format!("droop-{k}"),
+            "scenario": {"kind": "drip_droop", "substrate": "galvanized_steel"},
+            "channels": {"residual_mass_g": {"t_s": m.t_s, "values": v}},
+            "scalars": {"residual_mass_g": v.last().unwrap()}
+        });
+        std::fs::write(dir.join(format!("droop-{k}.json")), rec.to_string()).unwrap();
+    }
+}
+
+#[test]
+fn the_contacts_flow_gives_a_verdict_per_substrate_a_report_and_resumes() {
+    let d = tempdir("calib-cli-contacts");
+    write_drip_recordings(&d);
+    let args = [
+        "calibrate",
+        "contacts",
+        "--recordings",
+        "droop-1.json",
+        "droop-2.json",
+        "--replicates",
+        "1",
+        "--json",
+        "--report",
+        "rep",
+        "--state",
+        "state.json",
+    ];
+    let (code, out, err) = remora(&args, &d);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["flow"], "contacts");
+    assert_eq!(v["observable"], "residual_mass_g");
+    assert_eq!(v["dem_runs"], 1);
+    assert!(v["wall_s"].is_number());
+    let row = &v["substrates"][0];
+    assert_eq!(row["substrate"], "galvanized_steel");
+    // (whether it is within noise is tests/calib_flows.rs's matter; here
+    // the verdict follows the interval it prints)
+    let di = &row["difference"]["interval90"];
+    let holds0 = di[0].as_f64().unwrap() <= 0.0 && 0.0 <= di[1].as_f64().unwrap();
+    let want = if holds0 { "within_noise" } else { "outside" };
+    assert_eq!(row["verdict"], want, "{row}");
+    assert_eq!(row["measured"]["n"], 2);
+    for k in ["measured", "simulated"] {
+        assert!(row[k]["interval90"][1].as_f64() >= row[k]["interval90"][0].as_f64());
+    }
+    // one replicate: said
+    let notes = v["notes"].as_array().unwrap();
+    assert!(notes
+        .iter()
+        .any(|n| n.as_str().unwrap().contains("one replicate")));
+    let md = std::fs::read_to_string(d.join("rep/report.md")).unwrap();
+    assert!(
+        md.contains("galvanized_steel") && md.contains("| verdict |"),
+        "{md}"
+    );
+    let svg = std::fs::read_to_string(d.join("rep/contacts.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    // resumed: nothing runs again, the same verdict
+    let (code, out2, err2) = remora(&args, &d);
+    assert_eq!(code, 0, "{err2}");
+    assert!(
+        err2.contains("resuming") && err2.contains("0 DEM run(s) to do"),
+        "{err2}"
+    );
+    let v2: Value = serde_json::from_str(&out2).unwrap();
+    assert_eq!(v2["substrates"][0]["verdict"], row["verdict"]);
 }

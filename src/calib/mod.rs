@@ -6,6 +6,8 @@
 //! - [`params`]: parameters by name (`pair.A/B.FIELD`, `material.M.FIELD`, a
 //!   dotted scenario key), the one path syntax shared with study factors and
 //!   `simulate --sweep`;
+//! - [`flows`]: the radius and contacts flows (replicates compared with
+//!   Welch intervals, the radius chosen, a verdict per substrate);
 //! - [`compare`]: a recording against a simulation of its scenario, on the
 //!   recorded axis, with the time-origin offset and the residuals' noise;
 //! - [`noise`]: a channel's noise (white + AR(1), tare, drift) by maximum
@@ -15,6 +17,7 @@
 
 pub mod calibrate;
 pub mod compare;
+pub mod flows;
 pub mod gp;
 pub mod jsonpos;
 pub mod noise;

@@ -2,11 +2,11 @@
 //! intervals (the loop is `calib::calibrate`'s ask/tell; the runs it asks for
 //! run here side by side, a wave at a time).
 
-use crate::calib::calibrate::{default_budget, Calibration, FreeParam, Report, RunRequest};
+use crate::calib::calibrate::{default_budget, Calibration, FreeParam, Report};
 use crate::calib::compare::{compare, Comparison};
 use crate::calib::recordings::Recording;
 use crate::dem::materials::{MaterialSet, PASTE};
-use crate::dem::scenarios::SimResult;
+use crate::dem::scenarios::{ScenarioSpec, SimResult};
 use crate::dem::world::RunControl;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, ValueEnum};
@@ -20,6 +20,17 @@ pub enum Flow {
     /// substrate of the recordings), from pull-off recordings: each from a
     /// quarter to four times its Table 1 value.
     Adhesion,
+    /// The particle radius from bulk-density recordings: the bulk density at
+    /// each candidate radius (`--radii`, the paper's 0.6–1.5 mm by default),
+    /// `--replicates` seeds each, its error against the measured with a 90 %
+    /// interval; the largest radius within `--tolerance-pct` is chosen (the
+    /// cheapest), or the smallest error when none is.
+    Radius,
+    /// The contact parameters checked by drip tests: the residual mass per
+    /// substrate, measured against simulated (`--replicates` seeds, with
+    /// `--set` values such as a calibrated γ), the difference with its 90 %
+    /// interval and a verdict (`within_noise`, `outside`, `unknown`).
+    Contacts,
 }
 
 #[derive(Debug, Args)]
@@ -58,6 +69,20 @@ pub struct CalibrateArgs {
     /// when it exists (a calibration stopped part way goes on).
     #[arg(long)]
     pub state: Option<PathBuf>,
+    /// radius: the candidate radii (mm), comma-separated (default
+    /// 0.6,0.8,1.0,1.2,1.5, the paper's).
+    #[arg(long, value_delimiter = ',')]
+    pub radii: Vec<f64>,
+    /// radius, contacts: runs per scenario (and radius), each its own seed.
+    #[arg(long, default_value_t = 3)]
+    pub replicates: usize,
+    /// radius: the largest acceptable |error| of the bulk density (%).
+    #[arg(long, default_value_t = 5.0)]
+    pub tolerance_pct: f64,
+    /// contacts: a parameter set on every run, `NAME=VALUE` (a calibrated
+    /// `pair.polymer/galvanized_steel.jkr_surface_energy_j_m2=3.2`, say).
+    #[arg(long = "set")]
+    pub set: Vec<String>,
     /// Run physical inputs outside their documented plausible range.
     #[arg(long)]
     pub allow_extreme: bool,
@@ -104,7 +129,8 @@ fn free_params(a: &CalibrateArgs, recs: &[Recording]) -> Result<Vec<FreeParam>> 
     let names = if a.free.is_empty() {
         match a.flow {
             Some(Flow::Adhesion) => adhesion_free(recs),
-            None => bail!("name the free parameters: --free NAME=LOW:HIGH (or a flow: adhesion)"),
+            Some(Flow::Radius | Flow::Contacts) => unreachable!("run by cli::flows"),
+            None => bail!("name the free parameters: --free NAME=LOW:HIGH (or a flow: adhesion, radius, contacts)"),
         }
     } else {
         a.free.clone()
@@ -128,6 +154,17 @@ fn free_params(a: &CalibrateArgs, recs: &[Recording]) -> Result<Vec<FreeParam>> 
 
 pub fn run(a: CalibrateArgs) -> Result<()> {
     let recs = super::recordings::read_files(&a.recordings, a.scenario.as_deref())?;
+    if matches!(a.flow, Some(Flow::Radius | Flow::Contacts)) {
+        return super::flows::run(&a, &recs);
+    }
+    for (given, flag) in [
+        (!a.radii.is_empty(), "--radii"),
+        (!a.set.is_empty(), "--set"),
+    ] {
+        if given {
+            bail!("{flag} belongs to the radius and contacts flows (remora calibrate radius|contacts)");
+        }
+    }
     let free = free_params(&a, &recs)?;
     if !a.allow_extreme {
         plausible_ranges(&free, &recs)?;
@@ -161,11 +198,7 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
             Calibration::new(free, recs.clone(), budget, a.seed).map_err(|e| anyhow!(e))?
         }
     };
-    let jobs = if a.jobs == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        a.jobs
-    };
+    let jobs = jobs(a.jobs);
     let mut confirm: Vec<(usize, SimResult)> = Vec::new();
     loop {
         let asks = cal.ask();
@@ -191,7 +224,11 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
             asks.len(),
             cal.dem_runs()
         );
-        let results = run_side_by_side(&asks, jobs, a.threads);
+        let runs: Vec<_> = asks
+            .iter()
+            .map(|r| (&r.spec, format!("run {}.{}: {}", r.point, r.group, r.label)))
+            .collect();
+        let results = run_side_by_side(&runs, jobs, a.threads);
         for (r, res) in asks.iter().zip(results) {
             let told = match &res {
                 Ok(s) => cal.tell(r.point, r.group, Ok(s)),
@@ -239,11 +276,20 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     Ok(())
 }
 
+/// `--jobs`: 0 is one per core.
+pub(super) fn jobs(j: usize) -> usize {
+    if j == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        j
+    }
+}
+
 /// Runs the asked DEM runs, `jobs` at a time (each on its own pool of
 /// `threads`): plain threads pulling from a shared counter, so a run never
 /// waits behind another on a busy worker and no more than `jobs` run at once.
-fn run_side_by_side(
-    asks: &[RunRequest],
+pub(super) fn run_side_by_side(
+    asks: &[(&ScenarioSpec, String)],
     jobs: usize,
     threads: usize,
 ) -> Vec<Result<SimResult, crate::dem::scenarios::ScenarioError>> {
@@ -257,12 +303,10 @@ fn run_side_by_side(
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(r) = asks.get(i) else { break };
                 let t0 = Instant::now();
-                let res = r.spec.run(threads, &mut RunControl::default());
+                let res = r.0.run(threads, &mut RunControl::default());
                 eprintln!(
-                    "  run {}.{}: {} ({:.1} s){}",
-                    r.point,
-                    r.group,
-                    r.label,
+                    "  {} ({:.1} s){}",
+                    r.1,
                     t0.elapsed().as_secs_f64(),
                     if res.is_err() { " failed" } else { "" }
                 );
@@ -314,9 +358,9 @@ fn distinct_scenarios(recs: &[Recording]) -> usize {
     seen.len().max(1)
 }
 
-fn save_state(p: &Path, cal: &Calibration) -> Result<()> {
+pub(super) fn save_state<T: serde::Serialize>(p: &Path, state: &T) -> Result<()> {
     let tmp = p.with_extension("tmp");
-    std::fs::write(&tmp, serde_json::to_string(cal)?)
+    std::fs::write(&tmp, serde_json::to_string(state)?)
         .with_context(|| format!("cannot write --state {}", tmp.display()))?;
     std::fs::rename(&tmp, p).with_context(|| format!("cannot write --state {}", p.display()))?;
     Ok(())

@@ -3,6 +3,7 @@
 
 pub mod calibrate;
 pub mod doe;
+pub mod flows;
 pub mod geometry;
 pub mod recordings;
 pub mod serve;

@@ -5,6 +5,7 @@
 
 use crate::calib::calibrate::Report;
 use crate::calib::compare::Comparison;
+use crate::calib::flows::{ContactsReport, RadiusReport, Verdict};
 use std::fmt::Write;
 
 const W: f64 = 560.0;
@@ -366,4 +367,237 @@ pub fn render(
     }
     files.insert(0, ("report.md".to_string(), md));
     files
+}
+
+/// Rows of intervals on one horizontal scale: `(label, estimate, low,
+/// high, colour)`, with vertical reference lines at `refs` (dashed).
+fn intervals_svg(
+    title: &str,
+    xlabel: &str,
+    rows: &[(String, f64, f64, f64, &str)],
+    refs: &[f64],
+) -> String {
+    let n = rows.len().max(1);
+    let h = 60.0 + 34.0 * n as f64;
+    let mut xs: Vec<f64> = rows.iter().flat_map(|r| [r.1, r.2, r.3]).collect();
+    xs.extend_from_slice(refs);
+    xs.retain(|v| v.is_finite());
+    // A margin of 5 % each side, so no bar ends on the frame.
+    let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if hi > lo {
+        xs.extend([lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)]);
+    }
+    let f = Frame::new(&xs, &[0.0, 1.0]);
+    let left = 190.0;
+    let px = |v: f64| left + (v - f.x0) / (f.x1 - f.x0) * (W - left - 20.0);
+    let mut b = String::new();
+    for r in refs {
+        let _ = write!(
+            b,
+            r##"<line x1="{x:.1}" x2="{x:.1}" y1="20" y2="{}" stroke="#999" stroke-dasharray="4 3"/>"##,
+            h - 30.0,
+            x = px(*r)
+        );
+    }
+    for (k, (label, est, lo, hi, colour)) in rows.iter().enumerate() {
+        let y = 36.0 + 34.0 * k as f64;
+        let _ = write!(
+            b,
+            r##"<text x="{}" y="{}" font-size="11" text-anchor="end">{}</text><line x1="{:.1}" x2="{:.1}" y1="{y}" y2="{y}" stroke="{colour}" stroke-width="4"/><circle cx="{:.1}" cy="{y}" r="4.5" fill="{colour}"/>"##,
+            left - 8.0,
+            y + 4.0,
+            esc(label),
+            px(*lo),
+            px(*hi),
+            px(*est)
+        );
+    }
+    let _ = write!(
+        b,
+        r#"<text x="{left}" y="{y}" font-size="11">{}</text><text x="{}" y="{y}" font-size="11" text-anchor="end">{}</text><text x="{}" y="{}" font-size="12" text-anchor="middle">{}</text>"#,
+        g(f.x0),
+        W - 20.0,
+        g(f.x1),
+        (left + W - 20.0) / 2.0,
+        h - 6.0,
+        esc(xlabel),
+        y = h - 20.0
+    );
+    format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h}" viewBox="0 0 {W} {h}"><title>{}</title><rect width="100%" height="100%" fill="white"/>{b}</svg>
+"#,
+        esc(title)
+    )
+}
+
+/// The radius flow's report: `report.md` and `radius.svg` (the error per
+/// radius with its 90 % interval, the tolerance dashed).
+pub fn render_radius(r: &RadiusReport, wall_s: f64) -> Vec<(String, String)> {
+    let mut md = String::from("# Particle radius from bulk density\n\n");
+    let _ = writeln!(
+        md,
+        "{} DEM run(s), {wall_s:.1} s wall. **Chosen radius: {}** — {}.\n",
+        r.dem_runs,
+        r.chosen_mm
+            .map_or_else(|| "none".to_string(), |c| format!("{c} mm")),
+        r.reason
+    );
+    md.push_str("| scenario | recordings | measured bulk density (kg/m³) | 90 % interval |\n|---|---|---|---|\n");
+    for m in &r.measured {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | [{}, {}] |",
+            m.group,
+            m.recordings.join(", "),
+            g(m.measured.mean),
+            g(m.measured.interval90[0]),
+            g(m.measured.interval90[1])
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n| radius (mm) | simulated (kg/m³) | error % | 90 % interval % | within {} % | particles | s a run |\n|---|---|---|---|---|---|---|",
+        r.tolerance_pct
+    );
+    let mut rows = Vec::new();
+    for row in &r.radii {
+        let sim = row
+            .groups
+            .iter()
+            .map(|x| g(x.simulated.mean))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let (e, i) = (
+            row.error_pct.unwrap_or(f64::NAN),
+            row.interval90_pct.unwrap_or([f64::NAN; 2]),
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {sim} | {e:+.2} | [{:+.2}, {:+.2}] | {} | {} | {:.1} |",
+            row.radius_mm,
+            i[0],
+            i[1],
+            if row.acceptable { "yes" } else { "no" },
+            row.particles,
+            row.wall_s_per_run
+        );
+        if row.error_pct.is_some() {
+            rows.push((
+                format!("{} mm", row.radius_mm),
+                e,
+                i[0],
+                i[1],
+                if Some(row.radius_mm) == r.chosen_mm {
+                    "#d95f02"
+                } else {
+                    "#08519c"
+                },
+            ));
+        }
+    }
+    md.push_str("\n![error per radius](radius.svg)\n");
+    for n in &r.notes {
+        let _ = writeln!(md, "\n- note: {n}");
+    }
+    vec![
+        ("report.md".to_string(), md),
+        (
+            "radius.svg".to_string(),
+            intervals_svg(
+                "bulk-density error per radius",
+                "error of the simulated bulk density (%), 90 % intervals; dashed: the tolerance",
+                &rows,
+                &[-r.tolerance_pct, 0.0, r.tolerance_pct],
+            ),
+        ),
+    ]
+}
+
+/// The contacts flow's report: `report.md` and `contacts.svg` (measured and
+/// simulated residual mass per substrate with 90 % intervals, as the
+/// paper's Figure 10).
+pub fn render_contacts(r: &ContactsReport, wall_s: f64) -> Vec<(String, String)> {
+    let mut md = String::from("# Contact parameters checked by drip tests\n\n");
+    let _ = writeln!(md, "{} DEM run(s), {wall_s:.1} s wall.", r.dem_runs);
+    if !r.overrides.is_empty() {
+        md.push_str("\nSet on every run:\n\n");
+        for (k, v) in &r.overrides {
+            let _ = writeln!(md, "- `{k}` = {}", g(*v));
+        }
+    }
+    md.push_str("\n| substrate | recordings | measured (g) | simulated (g) | measured − simulated [90 %] | noise units | verdict |\n|---|---|---|---|---|---|---|\n");
+    let mut rows = Vec::new();
+    for row in &r.substrates {
+        let sim = row.simulated.as_ref().map_or_else(
+            || "no run".to_string(),
+            |s| {
+                format!(
+                    "{} [{}, {}] (n {})",
+                    g(s.mean),
+                    g(s.interval90[0]),
+                    g(s.interval90[1]),
+                    s.n
+                )
+            },
+        );
+        let d = row.difference.as_ref().map_or_else(String::new, |d| {
+            format!(
+                "{} [{}, {}]",
+                g(d.estimate),
+                g(d.interval90[0]),
+                g(d.interval90[1])
+            )
+        });
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} [{}, {}] (n {}) | {sim} | {d} | {} | {} |",
+            row.substrate,
+            row.recordings.join(", "),
+            g(row.measured.mean),
+            g(row.measured.interval90[0]),
+            g(row.measured.interval90[1]),
+            row.measured.n,
+            row.noise_units
+                .map_or_else(String::new, |z| format!("{z:+.2}")),
+            match row.verdict {
+                Verdict::WithinNoise => "within noise",
+                Verdict::Outside => "**outside**",
+                Verdict::Unknown => "unknown",
+            }
+        );
+        let m = &row.measured;
+        rows.push((
+            format!("{} measured", row.substrate),
+            m.mean,
+            m.interval90[0],
+            m.interval90[1],
+            "#d95f02",
+        ));
+        if let Some(s) = &row.simulated {
+            rows.push((
+                format!("{} simulated", row.substrate),
+                s.mean,
+                s.interval90[0],
+                s.interval90[1],
+                "#08519c",
+            ));
+        }
+    }
+    md.push_str("\n![residual mass per substrate](contacts.svg)\n");
+    for n in &r.notes {
+        let _ = writeln!(md, "\n- note: {n}");
+    }
+    vec![
+        ("report.md".to_string(), md),
+        (
+            "contacts.svg".to_string(),
+            intervals_svg(
+                "residual mass per substrate",
+                "residual mass (g), means with 90 % intervals",
+                &rows,
+                &[],
+            ),
+        ),
+    ]
 }
