@@ -549,6 +549,66 @@ paths:
         "204": {description: Deleted.}
         "401": {$ref: "#/components/responses/Problem"}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/calibrations:
+    post:
+      summary: "Start a calibration against recordings (a job with progress, like a study): the general form (free parameters named), or one of the paper's flows: adhesion (the JKR energies), radius (the bulk-density error per radius and the radius chosen), contacts (the drip-test verdict per substrate). The request is checked whole first; a refused one stores nothing. Its DEM runs are queued as ordinary jobs; a restarted server resumes it."
+      operationId: createCalibration
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/CalibrationRequest"}
+      responses:
+        "201":
+          description: "Started; `Location` is its URL."
+          headers:
+            Location: {schema: {type: string}}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id]
+                properties:
+                  id: {type: string}
+          links:
+            GetCalibration:
+              operationId: getCalibration
+              parameters: {id: "$response.body#/id"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "401": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
+        "429": {$ref: "#/components/responses/Problem"}
+    get:
+      summary: List calibrations, newest first (without their runs).
+      operationId: listCalibrations
+      parameters:
+        - $ref: "#/components/parameters/Limit"
+        - $ref: "#/components/parameters/Offset"
+      responses:
+        "200":
+          description: A page of calibrations.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/CalibrationPage"}
+        "400": {$ref: "#/components/responses/Problem"}
+  /api/v1/calibrations/{id}:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: "A calibration: its status, progress (DEM runs told of those planned), its runs and their jobs, and once it has succeeded its report (the CLI's `remora calibrate ... --json` object)."
+      operationId: getCalibration
+      responses:
+        "200":
+          description: The calibration.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Calibration"}
+        "404": {$ref: "#/components/responses/Problem"}
 components:
   securitySchemes:
     bearer:
@@ -2150,6 +2210,63 @@ components:
         - type: object
           properties:
             items: {type: array, items: {$ref: "#/components/schemas/Job"}}
+    CalibrationRequest:
+      type: object
+      required: [recordings]
+      additionalProperties: false
+      properties:
+        flow: {type: string, enum: [general, adhesion, radius, contacts], default: general}
+        recordings:
+          type: array
+          minItems: 1
+          description: "Stored recordings by id, or recordings in their format."
+          items:
+            oneOf:
+              - {type: string}
+              - $ref: "#/components/schemas/Recording"
+        free: {type: array, items: {type: string}, description: "general, adhesion: NAME=LOW:HIGH (adhesion: default the paste-paste and paste-substrate JKR energies, 1/4 to 4x Table 1)."}
+        priors: {type: array, items: {type: string}, description: "NAME=lognormal:MEDIAN:CV or NAME=uniform."}
+        budget_runs: {type: [integer, "null"], minimum: 1, maximum: 2000}
+        seed: {type: integer, minimum: 0, default: 1}
+        radii_mm: {type: array, maxItems: 50, items: {type: number, exclusiveMinimum: 0}, description: "radius: the candidate radii (default 0.6, 0.8, 1.0, 1.2, 1.5)."}
+        replicates: {type: integer, minimum: 1, maximum: 100, default: 3}
+        tolerance_pct: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 100, default: 5}
+        set: {type: object, additionalProperties: {type: number}, description: "contacts: parameters set on every run (NAME: value)."}
+    Calibration:
+      type: object
+      required: [id, flow, status, progress, request, created_ms, updated_ms]
+      properties:
+        id: {type: string}
+        flow: {type: string, enum: [general, adhesion, radius, contacts]}
+        status: {type: string, enum: [running, succeeded, failed]}
+        progress:
+          type: object
+          properties:
+            dem_runs: {type: integer}
+            planned_runs: {type: integer}
+            fraction: {type: number}
+        request: {type: object}
+        report: {type: [object, "null"], description: "Once succeeded: the CLI's --json object (without wall_s)."}
+        error: {type: [string, "null"]}
+        runs:
+          type: array
+          items:
+            type: object
+            properties:
+              key: {type: string}
+              label: {type: string}
+              job_id: {type: string}
+              status: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+              progress: {type: number}
+              error: {type: [string, "null"]}
+        created_ms: {type: integer}
+        updated_ms: {type: integer}
+    CalibrationPage:
+      allOf:
+        - $ref: "#/components/schemas/Page"
+        - type: object
+          properties:
+            items: {type: array, items: {$ref: "#/components/schemas/Calibration"}}
     RecordingPage:
       allOf:
         - $ref: "#/components/schemas/Page"

@@ -642,6 +642,46 @@ impl From<FieldError> for Problem {
     }
 }
 
+/// Starts a calibration (a job with progress, like a study): the request is
+/// checked whole first (the recordings, the free parameters, the flow's
+/// options, the first wave against the job limits); a refused one stores
+/// nothing.
+pub async fn create_calibration(
+    State(st): State<AppState>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Answer {
+    check_json_content_type(&headers)?;
+    idempotent(
+        &st,
+        &headers,
+        "POST /api/v1/calibrations",
+        &body,
+        || async {
+            let req: crate::jobs::service::CalibrationRequest = parse_body(&body)?;
+            let id = st.svc.create_calibration(req).await?;
+            Ok((
+                format!("/api/v1/calibrations/{id}"),
+                json!({ "id": id }).to_string(),
+            ))
+        },
+    )
+    .await
+}
+
+pub async fn list_calibrations(
+    State(st): State<AppState>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Answer {
+    let p = page(&q)?;
+    let (items, total) = st.svc.list_calibrations(p.limit, p.offset).await?;
+    ok_json(&paged("/api/v1/calibrations", json!(items), &p, total, ""))
+}
+
+pub async fn get_calibration(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.get_calibration(&id).await?)
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -123,6 +123,9 @@ fn routes() -> Routes {
         .get("/api/v1/recordings", h::list_recordings)
         .get("/api/v1/recordings/{id}", h::get_recording)
         .delete("/api/v1/recordings/{id}", h::delete_recording)
+        .post("/api/v1/calibrations", h::create_calibration)
+        .get("/api/v1/calibrations", h::list_calibrations)
+        .get("/api/v1/calibrations/{id}", h::get_calibration)
 }
 
 /// Every (method, path) the router serves.

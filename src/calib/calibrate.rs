@@ -326,6 +326,68 @@ pub struct Calibration {
     recordings: Vec<Recording>,
 }
 
+/// The adhesion flow's free parameters: γ paste–paste and paste–substrate
+/// for each substrate the recordings name (a pull-off without one: steel),
+/// each from a quarter to four times its Table 1 value.
+pub fn adhesion_free(recs: &[Recording]) -> Vec<String> {
+    use crate::dem::materials::{MaterialSet, PASTE};
+    let set = MaterialSet::paper_table_1();
+    let mut subs: Vec<String> = vec![PASTE.to_string()];
+    for r in recs {
+        if let Some(s) = r.scenario.get("substrate").and_then(|v| v.as_str()) {
+            if !subs.iter().any(|x| x == s) {
+                subs.push(s.to_string());
+            }
+        } else if r.kind() == "pulloff" && !subs.iter().any(|x| x == "galvanized_steel") {
+            subs.push("galvanized_steel".into());
+        }
+    }
+    subs.iter()
+        .filter_map(|b| {
+            let i = set.interaction(PASTE, b).ok()?;
+            let g = i.jkr_surface_energy_j_m2;
+            Some(format!(
+                "pair.{PASTE}/{b}.jkr_surface_energy_j_m2={}:{}",
+                g / 4.0,
+                g * 4.0
+            ))
+        })
+        .collect()
+}
+
+/// Free parameters from `NAME=LOW:HIGH` texts and their priors from
+/// `NAME=lognormal:MEDIAN:CV` (or `NAME=uniform`) texts.
+pub fn free_params_from(names: &[String], priors: &[String]) -> Result<Vec<FreeParam>, String> {
+    let mut free: Vec<FreeParam> = names
+        .iter()
+        .map(|s| FreeParam::parse(s))
+        .collect::<Result<_, _>>()?;
+    for p in priors {
+        let (name, spec) = p
+            .split_once('=')
+            .ok_or_else(|| format!("--prior `{p}`: write NAME=lognormal:MEDIAN:CV"))?;
+        let f = free
+            .iter_mut()
+            .find(|f| f.name == name.trim())
+            .ok_or_else(|| format!("--prior {name}: not a free parameter (name it with --free)"))?;
+        f.set_prior(spec.trim())?;
+    }
+    Ok(free)
+}
+
+/// How many distinct scenarios the recordings were measured under (what
+/// the default budget counts).
+pub fn distinct_scenarios(recs: &[Recording]) -> usize {
+    let mut seen: Vec<Value> = Vec::new();
+    for r in recs {
+        let v = serde_json::to_value(r.spec()).unwrap_or_default();
+        if !seen.contains(&v) {
+            seen.push(v);
+        }
+    }
+    seen.len().max(1)
+}
+
 /// The default budget: 6 + 8 points per free parameter, each running every scenario.
 pub fn default_budget(free: usize, scenarios: usize) -> usize {
     (6 + 8 * free) * scenarios

@@ -12,6 +12,8 @@
 //!   recorded axis, with the time-origin offset and the residuals' noise;
 //! - [`noise`]: a channel's noise (white + AR(1), tare, drift) by maximum
 //!   likelihood, its exact likelihood and whitened residuals;
+//! - [`session`]: one ask/tell loop over every flow, its runs keyed (the
+//!   service links each to a job);
 //! - [`jsonpos`]: the line each value of a JSON text starts on, so errors
 //!   found on a parsed value name the line of the file.
 
@@ -23,3 +25,4 @@ pub mod jsonpos;
 pub mod noise;
 pub mod params;
 pub mod recordings;
+pub mod session;

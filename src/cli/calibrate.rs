@@ -2,10 +2,12 @@
 //! intervals (the loop is `calib::calibrate`'s ask/tell; the runs it asks for
 //! run here side by side, a wave at a time).
 
-use crate::calib::calibrate::{default_budget, Calibration, FreeParam, Report};
+use crate::calib::calibrate::{
+    adhesion_free, default_budget, distinct_scenarios, free_params_from, Calibration, FreeParam,
+    Report,
+};
 use crate::calib::compare::{compare, Comparison};
 use crate::calib::recordings::Recording;
-use crate::dem::materials::{MaterialSet, PASTE};
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
 use crate::dem::world::RunControl;
 use anyhow::{anyhow, bail, Context, Result};
@@ -98,33 +100,6 @@ pub struct CalibrateArgs {
     pub report: Option<PathBuf>,
 }
 
-/// The adhesion flow's free parameters: γ paste–paste and paste–substrate
-/// for each substrate the recordings name, ¼ to 4 × Table 1.
-fn adhesion_free(recs: &[Recording]) -> Vec<String> {
-    let set = MaterialSet::paper_table_1();
-    let mut subs: Vec<String> = vec![PASTE.to_string()];
-    for r in recs {
-        if let Some(s) = r.scenario.get("substrate").and_then(|v| v.as_str()) {
-            if !subs.iter().any(|x| x == s) {
-                subs.push(s.to_string());
-            }
-        } else if r.kind() == "pulloff" && !subs.iter().any(|x| x == "galvanized_steel") {
-            subs.push("galvanized_steel".into());
-        }
-    }
-    subs.iter()
-        .filter_map(|b| {
-            let i = set.interaction(PASTE, b).ok()?;
-            let g = i.jkr_surface_energy_j_m2;
-            Some(format!(
-                "pair.{PASTE}/{b}.jkr_surface_energy_j_m2={}:{}",
-                g / 4.0,
-                g * 4.0
-            ))
-        })
-        .collect()
-}
-
 fn free_params(a: &CalibrateArgs, recs: &[Recording]) -> Result<Vec<FreeParam>> {
     let names = if a.free.is_empty() {
         match a.flow {
@@ -135,21 +110,7 @@ fn free_params(a: &CalibrateArgs, recs: &[Recording]) -> Result<Vec<FreeParam>> 
     } else {
         a.free.clone()
     };
-    let mut free: Vec<FreeParam> = names
-        .iter()
-        .map(|s| FreeParam::parse(s).map_err(|e| anyhow!(e)))
-        .collect::<Result<_>>()?;
-    for p in &a.prior {
-        let (name, spec) = p
-            .split_once('=')
-            .ok_or_else(|| anyhow!("--prior `{p}`: write NAME=lognormal:MEDIAN:CV"))?;
-        let f = free
-            .iter_mut()
-            .find(|f| f.name == name.trim())
-            .ok_or_else(|| anyhow!("--prior {name}: not a free parameter (name it with --free)"))?;
-        f.set_prior(spec.trim()).map_err(|e| anyhow!(e))?;
-    }
-    Ok(free)
+    free_params_from(&names, &a.prior).map_err(|e| anyhow!(e))
 }
 
 pub fn run(a: CalibrateArgs) -> Result<()> {
@@ -345,17 +306,6 @@ fn plausible_ranges(free: &[FreeParam], recs: &[Recording]) -> Result<()> {
         }
     }
     Ok(())
-}
-
-fn distinct_scenarios(recs: &[Recording]) -> usize {
-    let mut seen: Vec<serde_json::Value> = Vec::new();
-    for r in recs {
-        let v = serde_json::to_value(r.spec()).unwrap_or_default();
-        if !seen.contains(&v) {
-            seen.push(v);
-        }
-    }
-    seen.len().max(1)
 }
 
 pub(super) fn save_state<T: serde::Serialize>(p: &Path, state: &T) -> Result<()> {

@@ -177,6 +177,11 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
             Ok(n) => tracing::info!(n, "queued confirmation runs a stopped process had not"),
             Err(e) => tracing::warn!("recovering confirmation runs: {e}"),
         }
+        match svc.resume_calibrations().await {
+            Ok(0) => {}
+            Ok(n) => tracing::info!(n, "resumed running calibrations"),
+            Err(e) => tracing::warn!("resuming calibrations: {e}"),
+        }
         svc.queue.start();
         let state = AppState {
             svc: svc.clone(),

@@ -14,11 +14,13 @@ use std::borrow::Cow;
 use std::str::FromStr;
 use std::time::Duration;
 
+mod calibrations;
 mod idempotency;
 mod jobs;
 mod recordings;
 mod studies;
 
+pub use calibrations::{CalibrationRow, CalibrationRun};
 pub use idempotency::IdemBegin;
 pub use jobs::{Claimed, JobRow, NewJob};
 pub use recordings::RecordingRow;
@@ -50,6 +52,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         4,
         "recordings",
         include_str!("../../migrations/0004_recordings.sql"),
+    ),
+    (
+        5,
+        "calibrations",
+        include_str!("../../migrations/0005_calibrations.sql"),
     ),
 ];
 

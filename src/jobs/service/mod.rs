@@ -13,10 +13,12 @@ use std::collections::HashMap;
 use std::sync::{Arc, Weak};
 
 mod analysis;
+mod calibrations;
 mod comparison;
 mod recordings;
 mod studies;
 
+pub use calibrations::{CalibrationFlow, CalibrationRequest};
 pub use studies::{study_status, RunOut, StudyOut};
 
 #[derive(Debug, thiserror::Error)]

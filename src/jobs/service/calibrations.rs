@@ -1,0 +1,486 @@
+//! Calibrations as service jobs (`POST /api/v1/calibrations`): the request
+//! is checked whole before anything is stored; then a driver task steps the
+//! `calib::session` loop, each wave's DEM runs queued as ordinary
+//! `simulate` jobs on the worker pool (durable, retried, cancellable like a
+//! study's), told back when the wave has ended. Every step is stored in one
+//! transaction, so a restarted server resumes each running calibration
+//! from the database: the runs it had asked for are the same jobs.
+
+use super::{Result, Service, ServiceError};
+use crate::calib::calibrate::{
+    adhesion_free, default_budget, distinct_scenarios, free_params_from, Calibration,
+};
+use crate::calib::flows::Flow;
+use crate::calib::recordings::Recording;
+use crate::calib::session::Session;
+use crate::dem::scenarios::SimResult;
+use crate::error::FieldError;
+use crate::status::Status;
+use crate::store::{self, CalibrationRow};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Which loop a calibration runs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrationFlow {
+    /// The free parameters the request names.
+    #[default]
+    General,
+    /// The JKR energies paste–paste and paste–substrate, ¼–4× Table 1.
+    Adhesion,
+    /// The particle radius from bulk-density recordings.
+    Radius,
+    /// The drip-test verdict per substrate.
+    Contacts,
+}
+
+impl CalibrationFlow {
+    fn as_str(self) -> &'static str {
+        match self {
+            CalibrationFlow::General => "general",
+            CalibrationFlow::Adhesion => "adhesion",
+            CalibrationFlow::Radius => "radius",
+            CalibrationFlow::Contacts => "contacts",
+        }
+    }
+}
+
+/// The body of `POST /api/v1/calibrations`: the CLI's options as JSON.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationRequest {
+    #[serde(default)]
+    pub flow: CalibrationFlow,
+    /// Stored recordings by id, or recordings in their format, or both.
+    pub recordings: Vec<Value>,
+    /// `NAME=LOW:HIGH` (general, adhesion: default the flow's).
+    #[serde(default)]
+    pub free: Vec<String>,
+    /// `NAME=lognormal:MEDIAN:CV` or `NAME=uniform`.
+    #[serde(default)]
+    pub priors: Vec<String>,
+    #[serde(default)]
+    pub budget_runs: Option<usize>,
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// radius: the candidate radii (mm; default the paper's).
+    #[serde(default)]
+    pub radii_mm: Vec<f64>,
+    /// radius, contacts: runs per scenario (and radius).
+    #[serde(default = "three")]
+    pub replicates: usize,
+    /// radius: the tolerance on |error| (%).
+    #[serde(default = "five")]
+    pub tolerance_pct: f64,
+    /// contacts: parameters set on every run (`NAME`: value).
+    #[serde(default)]
+    pub set: std::collections::BTreeMap<String, f64>,
+}
+
+/// The most DEM runs one calibration may plan, replicates per run and
+/// candidate radii (a request over them is refused, not queued).
+const MAX_BUDGET_RUNS: usize = 2000;
+const MAX_REPLICATES: usize = 100;
+const MAX_RADII: usize = 50;
+
+fn one() -> u64 {
+    1
+}
+fn three() -> usize {
+    3
+}
+fn five() -> f64 {
+    5.0
+}
+
+fn invalid(path: impl Into<String>, reason: impl Into<String>) -> ServiceError {
+    ServiceError::Invalid(FieldError::new(path, reason))
+}
+
+/// A loop's error text as a field error: the CLI's flag names become the
+/// request's keys.
+fn loop_error(e: String) -> ServiceError {
+    for (flag, key) in [
+        ("--radii", "radii_mm"),
+        ("--replicates", "replicates"),
+        ("--tolerance-pct", "tolerance_pct"),
+        ("--budget-runs", "budget_runs"),
+        ("--prior", "priors"),
+        ("--set", "set"),
+    ] {
+        if e.starts_with(flag) {
+            return invalid(key, e);
+        }
+    }
+    if e.contains("=") && !e.starts_with("no ") {
+        return invalid("free", e);
+    }
+    invalid("recordings", e)
+}
+
+impl Service {
+    /// Reads the request's recordings: ids from the store, objects read and
+    /// validated as an import would.
+    async fn request_recordings(&self, items: &[Value]) -> Result<Vec<Recording>> {
+        if items.is_empty() {
+            return Err(invalid(
+                "recordings",
+                "give at least one recording (an id of a stored recording, or a recording)",
+            ));
+        }
+        let mut out = Vec::with_capacity(items.len());
+        for (i, v) in items.iter().enumerate() {
+            let path = format!("recordings[{i}]");
+            let rec = match v {
+                Value::String(id) => {
+                    let row = self.store.get_recording(id).await?.ok_or_else(|| {
+                        invalid(
+                            &path,
+                            format!("no stored recording `{id}` (POST /api/v1/recordings first)"),
+                        )
+                    })?;
+                    let body: Value = serde_json::from_str(&row.body)
+                        .map_err(|e| ServiceError::Internal(format!("stored recording: {e}")))?;
+                    Recording::from_value(&body)
+                        .map_err(|e| ServiceError::Internal(format!("stored recording: {e}")))?
+                }
+                Value::Object(_) => {
+                    Recording::from_value(v).map_err(|e| ServiceError::Invalid(e.under(&path)))?
+                }
+                _ => {
+                    return Err(invalid(
+                        path,
+                        "a recording's id (a string) or a recording (an object)",
+                    ))
+                }
+            };
+            if out.iter().any(|r: &Recording| r.id == rec.id) {
+                return Err(invalid(
+                    path,
+                    format!("recording `{}` is given twice", rec.id),
+                ));
+            }
+            out.push(rec);
+        }
+        Ok(out)
+    }
+
+    /// Checks a calibration request whole, stores it and starts its driver.
+    /// Returns its id.
+    pub async fn create_calibration(self: &Arc<Self>, req: CalibrationRequest) -> Result<String> {
+        // Bounds that keep a request from planning more than a queue holds.
+        if let Some(b) = req.budget_runs.filter(|b| *b > MAX_BUDGET_RUNS) {
+            return Err(invalid(
+                "budget_runs",
+                format!("{b} runs: at most {MAX_BUDGET_RUNS} in one calibration"),
+            ));
+        }
+        if req.replicates > MAX_REPLICATES {
+            return Err(invalid(
+                "replicates",
+                format!("{}: at most {MAX_REPLICATES}", req.replicates),
+            ));
+        }
+        if req.radii_mm.len() > MAX_RADII {
+            return Err(invalid(
+                "radii_mm",
+                format!("{} radii: at most {MAX_RADII}", req.radii_mm.len()),
+            ));
+        }
+        let recs = self.request_recordings(&req.recordings).await?;
+        let flow = req.flow;
+        let inapplicable: &[(&str, bool)] = match flow {
+            CalibrationFlow::General | CalibrationFlow::Adhesion => &[
+                ("radii_mm", !req.radii_mm.is_empty()),
+                ("set", !req.set.is_empty()),
+            ],
+            CalibrationFlow::Radius => &[
+                ("free", !req.free.is_empty()),
+                ("priors", !req.priors.is_empty()),
+                ("budget_runs", req.budget_runs.is_some()),
+                ("set", !req.set.is_empty()),
+            ],
+            CalibrationFlow::Contacts => &[
+                ("free", !req.free.is_empty()),
+                ("priors", !req.priors.is_empty()),
+                ("budget_runs", req.budget_runs.is_some()),
+                ("radii_mm", !req.radii_mm.is_empty()),
+            ],
+        };
+        if let Some((k, _)) = inapplicable.iter().find(|(_, given)| *given) {
+            return Err(invalid(
+                *k,
+                format!("does not apply to the {} flow", flow.as_str()),
+            ));
+        }
+        let mut session = match flow {
+            CalibrationFlow::General | CalibrationFlow::Adhesion => {
+                let names = if req.free.is_empty() && flow == CalibrationFlow::Adhesion {
+                    adhesion_free(&recs)
+                } else {
+                    req.free.clone()
+                };
+                if names.is_empty() {
+                    return Err(invalid(
+                        "free",
+                        "name the free parameters (NAME=LOW:HIGH), or a flow: adhesion, radius, contacts",
+                    ));
+                }
+                free_params_from(&names, &[]).map_err(|e| invalid("free", e))?;
+                let free =
+                    free_params_from(&names, &req.priors).map_err(|e| invalid("priors", e))?;
+                let scenarios = distinct_scenarios(&recs);
+                let budget = req
+                    .budget_runs
+                    .unwrap_or_else(|| default_budget(free.len(), scenarios));
+                let c =
+                    Calibration::new(free, recs.clone(), budget, req.seed).map_err(loop_error)?;
+                Session::Calibrate(Box::new(c))
+            }
+            CalibrationFlow::Radius => Session::Flow(Box::new(
+                Flow::radius(
+                    &recs,
+                    &req.radii_mm,
+                    req.replicates,
+                    req.seed,
+                    req.tolerance_pct / 100.0,
+                )
+                .map_err(loop_error)?,
+            )),
+            CalibrationFlow::Contacts => Session::Flow(Box::new(
+                Flow::contacts(
+                    &recs,
+                    req.replicates,
+                    req.seed,
+                    req.set.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+                )
+                .map_err(loop_error)?,
+            )),
+        };
+        // The first wave's runs within the job limits, before anything is stored.
+        for r in session.ask() {
+            self.check_limits("recordings", &r.spec)
+                .map_err(|e| match e {
+                    ServiceError::Invalid(f) => invalid(
+                        "recordings",
+                        format!(
+                            "{}: the run {} would be refused: {}",
+                            f.path, r.label, f.reason
+                        ),
+                    ),
+                    e => e,
+                })?;
+        }
+        let now = store::now_ms();
+        let id = uuid::Uuid::new_v4().to_string();
+        let row = CalibrationRow {
+            id: id.clone(),
+            flow: flow.as_str().into(),
+            request: serde_json::to_string(&req)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?,
+            recordings: Value::Array(recs.iter().map(Recording::to_value).collect()).to_string(),
+            state: serde_json::to_string(&session)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?,
+            status: "running".into(),
+            report: None,
+            error: None,
+            dem_runs: 0,
+            planned_runs: session.planned_runs() as i64,
+            created_ms: now,
+            updated_ms: now,
+        };
+        self.store.insert_calibration(&row).await?;
+        self.spawn_calibration(id.clone());
+        Ok(id)
+    }
+
+    /// Starts the driver of every calibration still running (at start-up).
+    pub async fn resume_calibrations(self: &Arc<Self>) -> Result<usize> {
+        let ids = self.store.running_calibrations().await?;
+        for id in &ids {
+            self.spawn_calibration(id.clone());
+        }
+        Ok(ids.len())
+    }
+
+    fn spawn_calibration(self: &Arc<Self>, id: String) {
+        let svc = Arc::clone(self);
+        tokio::spawn(async move {
+            if let Err(e) = svc.drive_calibration(&id).await {
+                tracing::warn!(calibration = id, "calibration stopped: {e}");
+                let _ = svc.store.save_calibration_error(&id, &e.to_string()).await;
+            }
+        });
+    }
+
+    async fn load_session(&self, row: &CalibrationRow) -> Result<Session> {
+        let recs: Vec<Value> = serde_json::from_str(&row.recordings)
+            .map_err(|e| ServiceError::Internal(format!("stored recordings: {e}")))?;
+        let recs = recs
+            .iter()
+            .map(Recording::from_value)
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map_err(|e| ServiceError::Internal(format!("stored recording: {e}")))?;
+        let s: Session = serde_json::from_str(&row.state)
+            .map_err(|e| ServiceError::Internal(format!("stored calibration state: {e}")))?;
+        Ok(s.resume(recs))
+    }
+
+    /// Steps a calibration until it ends: ask, queue what is not queued yet
+    /// (with the state that asked it), wait for the wave, tell, store.
+    async fn drive_calibration(&self, id: &str) -> Result<()> {
+        loop {
+            let row = self
+                .store
+                .get_calibration(id)
+                .await?
+                .ok_or_else(|| ServiceError::NotFound(format!("calibration {id}")))?;
+            if row.status != "running" {
+                return Ok(());
+            }
+            let mut session = self.load_session(&row).await?;
+            let asks = session.ask();
+            let state = serde_json::to_string(&session)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?;
+            if asks.is_empty() {
+                let report = session.report().map_err(ServiceError::Internal)?;
+                self.store
+                    .save_calibration(
+                        id,
+                        &state,
+                        "succeeded",
+                        session.dem_runs() as i64,
+                        Some(&report.to_string()),
+                        None,
+                    )
+                    .await?;
+                self.queue.changed(None);
+                return Ok(());
+            }
+            let linked = self.store.calibration_runs(id).await?;
+            let mut new = Vec::new();
+            for a in &asks {
+                if linked.iter().any(|l| l.key == a.key) {
+                    continue;
+                }
+                let particles = self
+                    .check_limits("scenario", &a.spec)
+                    .map_err(|e| ServiceError::Internal(format!("run {} refused: {e}", a.label)))?;
+                let scenario = serde_json::to_value(&a.spec)
+                    .map_err(|e| ServiceError::Internal(e.to_string()))?;
+                new.push((
+                    a.key.clone(),
+                    a.label.clone(),
+                    self.new_job(scenario, None, particles),
+                ));
+            }
+            if !new.is_empty() {
+                // The queue full: wait for room rather than fail.
+                while !self
+                    .store
+                    .add_calibration_runs(id, &state, &new, self.queue.cfg.max_queued)
+                    .await?
+                {
+                    tokio::time::sleep(Duration::from_millis(500)).await;
+                }
+                self.queue.notify.notify_waiters();
+                self.queue.changed(None);
+            }
+            // Wait for every run of the wave to end.
+            let runs = loop {
+                let runs = self.store.calibration_runs(id).await?;
+                let wave: Vec<_> = runs
+                    .into_iter()
+                    .filter(|r| asks.iter().any(|a| a.key == r.key))
+                    .collect();
+                if wave.len() == asks.len()
+                    && wave.iter().all(|r| Status::stored(&r.state).is_terminal())
+                {
+                    break wave;
+                }
+                tokio::time::sleep(Duration::from_millis(250)).await;
+            };
+            for r in &runs {
+                let told = match Status::stored(&r.state) {
+                    Status::Succeeded => {
+                        let text = self.store.job_result(&r.job_id).await?.ok_or_else(|| {
+                            ServiceError::Internal(format!("job {} has no result", r.job_id))
+                        })?;
+                        let res: SimResult = serde_json::from_str(&text)
+                            .map_err(|e| ServiceError::Internal(format!("stored result: {e}")))?;
+                        session.tell(&r.key, Ok(&res))
+                    }
+                    s => session.tell(
+                        &r.key,
+                        Err(r.error.clone().unwrap_or_else(|| format!("the run {s}"))),
+                    ),
+                };
+                told.map_err(ServiceError::Internal)?;
+            }
+            let state = serde_json::to_string(&session)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?;
+            self.store
+                .save_calibration(id, &state, "running", session.dem_runs() as i64, None, None)
+                .await?;
+            self.queue.changed(None);
+        }
+    }
+
+    /// A calibration's status, progress, runs and (when it has ended) report.
+    pub async fn get_calibration(&self, id: &str) -> Result<Value> {
+        let row = self
+            .store
+            .get_calibration(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("calibration {id}")))?;
+        let runs = self.store.calibration_runs(id).await?;
+        Ok(calibration_json(&row, Some(&runs)))
+    }
+
+    pub async fn list_calibrations(&self, limit: i64, offset: i64) -> Result<(Vec<Value>, i64)> {
+        let (rows, total) = self.store.list_calibrations(limit, offset).await?;
+        Ok((
+            rows.iter().map(|r| calibration_json(r, None)).collect(),
+            total,
+        ))
+    }
+}
+
+fn calibration_json(row: &CalibrationRow, runs: Option<&[store::CalibrationRun]>) -> Value {
+    let request: Value = serde_json::from_str(&row.request).unwrap_or(Value::Null);
+    let report: Value = row
+        .report
+        .as_deref()
+        .and_then(|r| serde_json::from_str(r).ok())
+        .unwrap_or(Value::Null);
+    let mut v = json!({
+        "id": row.id,
+        "flow": row.flow,
+        "status": row.status,
+        "progress": {
+            "dem_runs": row.dem_runs,
+            "planned_runs": row.planned_runs,
+            "fraction": if row.planned_runs > 0 {
+                (row.dem_runs as f64 / row.planned_runs as f64).min(1.0)
+            } else { 0.0 },
+        },
+        "request": request,
+        "report": report,
+        "error": row.error,
+        "created_ms": row.created_ms,
+        "updated_ms": row.updated_ms,
+    });
+    if let Some(runs) = runs {
+        v["runs"] = runs
+            .iter()
+            .map(|r| {
+                json!({"key": r.key, "label": r.label, "job_id": r.job_id,
+                       "status": r.state, "progress": r.progress, "error": r.error})
+            })
+            .collect();
+    }
+    v
+}
