@@ -25,8 +25,9 @@ pub enum Flow {
     /// The particle radius from bulk-density recordings: the bulk density at
     /// each candidate radius (`--radii`, the paper's 0.6–1.5 mm by default),
     /// `--replicates` seeds each, its error against the measured with a 90 %
-    /// interval; the largest radius within `--tolerance-pct` is chosen (the
-    /// cheapest), or the smallest error when none is.
+    /// interval; the largest radius shown within `--tolerance-pct` (its whole
+    /// interval inside it) is chosen, the cheapest, or the smallest error
+    /// when none is.
     Radius,
     /// The contact parameters checked by drip tests: the residual mass per
     /// substrate, measured against simulated (`--replicates` seeds, with
