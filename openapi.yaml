@@ -2227,6 +2227,7 @@ components:
         free: {type: array, items: {type: string}, description: "general, adhesion: NAME=LOW:HIGH (adhesion: default the paste-paste and paste-substrate JKR energies, 1/4 to 4x Table 1)."}
         priors: {type: array, items: {type: string}, description: "NAME=lognormal:MEDIAN:CV or NAME=uniform."}
         budget_runs: {type: [integer, "null"], minimum: 1, maximum: 2000}
+        beds: {type: [integer, "null"], minimum: 0, maximum: 50, description: "general, adhesion: shared settled beds per scenario the exploring runs branch from, each settled once (a settle_only job, listed in runs under the key bed.SCENARIO.K) with every free parameter at its prior's median; default 0, every run settles its own. Refused (422, field beds) where a free parameter is set before the bed settles (the particle radius) or a scenario has no settled bed (a sphere pull-off)."}
         seed: {type: integer, minimum: 0, default: 1}
         radii_mm: {type: array, maxItems: 50, items: {type: number, exclusiveMinimum: 0}, description: "radius: the candidate radii (default 0.6, 0.8, 1.0, 1.2, 1.5)."}
         replicates: {type: integer, minimum: 1, maximum: 100, default: 3}

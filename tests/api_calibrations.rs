@@ -219,6 +219,16 @@ fn a_bad_calibration_request_names_its_field_and_stores_nothing() {
             "recordings[1]",
             "given twice",
         ),
+        (
+            json!({"recordings": ["pair-1"], "free": [free], "beds": 2}),
+            "beds",
+            "no settled bed",
+        ),
+        (
+            json!({"recordings": ["pair-1"], "flow": "radius", "beds": 2}),
+            "beds",
+            "does not apply to the radius flow",
+        ),
     ] {
         let r = srv.post("/api/v1/calibrations", &body.to_string(), &[]);
         assert_eq!(r.status, 422, "{body}: {}", r.body);
@@ -300,4 +310,103 @@ fn a_calibration_killed_mid_way_resumes_on_restart_each_run_once() {
         "{row}"
     );
     assert_eq!(row["simulated"]["n"], 3);
+}
+
+const STEEL_GAMMA: &str = "pair.polymer/galvanized_steel.jkr_surface_energy_j_m2";
+
+#[test]
+fn a_calibration_on_shared_beds_settles_each_once_and_branches_its_runs() {
+    let dir = TempDir::new("cal-beds");
+    let srv = Server::start(&dir.path().join("c.db"), &["--workers", "2"], &[]);
+    let recs = drip_recordings();
+    let free = format!("{STEEL_GAMMA}=1:8");
+    let body = json!({"recordings": recs, "free": [free], "budget_runs": 6, "beds": 2});
+    let r = srv.post("/api/v1/calibrations", &body.to_string(), &[]);
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    let v = wait_calibration(&srv, &id, Duration::from_secs(300));
+    assert_eq!(v["status"], "succeeded", "{v}");
+    let rep = &v["report"];
+    assert_eq!(
+        (rep["beds"].as_u64(), rep["bed_settles"].as_u64()),
+        (Some(2), Some(2))
+    );
+    let runs = v["runs"].as_array().unwrap();
+    let (beds, dem): (Vec<&Value>, Vec<&Value>) = runs
+        .iter()
+        .partition(|r| r["key"].as_str().unwrap().starts_with("bed."));
+    let mut keys: Vec<&str> = beds.iter().map(|r| r["key"].as_str().unwrap()).collect();
+    keys.sort();
+    assert_eq!(keys, ["bed.0.0", "bed.0.1"], "each bed settled once");
+    for b in &beds {
+        assert_eq!(b["status"], "succeeded", "{b}");
+        let res = srv.get(&format!(
+            "/api/v1/jobs/{}/result",
+            b["job_id"].as_str().unwrap()
+        ));
+        assert_eq!(res.status, 200, "{}", res.body);
+        assert!(res.json()["settled_bed"]["particles"].as_u64().unwrap() > 100);
+    }
+    assert_eq!(dem.len() as u64, rep["dem_runs"].as_u64().unwrap());
+    let points = rep["points"].as_array().unwrap();
+    for r in &dem {
+        let key = r["key"].as_str().unwrap();
+        let point: usize = key.split('.').next().unwrap().parse().unwrap();
+        let res = srv
+            .get(&format!(
+                "/api/v1/jobs/{}/result",
+                r["job_id"].as_str().unwrap()
+            ))
+            .json();
+        let from = &res["manifest"]["started_from"];
+        if points[point]["confirm"] == true {
+            assert!(from.is_null(), "the confirmation settles its own: {from}");
+        } else {
+            assert!(
+                from.as_str().unwrap().contains("settled `drip_droop` bed"),
+                "run {key} branched: {from}"
+            );
+        }
+    }
+    // the CLI branches the same runs from the same beds: the same answer
+    let mut files = Vec::new();
+    for (k, rec) in recs.as_array().unwrap().iter().enumerate() {
+        let f = dir.path().join(format!("droop-{k}.json"));
+        std::fs::write(&f, rec.to_string()).unwrap();
+        files.push(f);
+    }
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(["calibrate", "--recordings"])
+        .args(&files)
+        .args([
+            "--free",
+            &free,
+            "--budget-runs",
+            "6",
+            "--beds",
+            "2",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cli: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(cli["beds"], 2);
+    let cp = cli["points"].as_array().unwrap();
+    assert_eq!(cp.len(), points.len());
+    for (a, b) in points.iter().zip(cp) {
+        assert_eq!(a["values"], b["values"]);
+        let (x, y) = (
+            a["deviance"].as_f64().unwrap(),
+            b["deviance"].as_f64().unwrap(),
+        );
+        assert!(
+            (x - y).abs() <= 1e-6 * y.abs().max(1.0),
+            "service {a} vs CLI {b}"
+        );
+    }
 }

@@ -53,17 +53,17 @@ fn a_worker_that_lost_its_lease_writes_nothing_and_each_job_has_one_result() {
         // the stale worker can neither renew nor complete
         assert!(!s.heartbeat("j1", "w1", 0.5, 10_000).await.unwrap());
         assert!(!s
-            .complete("j1", "w1", "{}", "{\"w\":1}", 1.0, 0.1)
+            .complete("j1", "w1", "{}", "{\"w\":1}", 1.0, 0.1, None)
             .await
             .unwrap());
         assert!(s.heartbeat("j1", "w2", 0.5, 10_000).await.unwrap());
         assert!(s
-            .complete("j1", "w2", "{}", "{\"w\":2}", 1.0, 0.1)
+            .complete("j1", "w2", "{}", "{\"w\":2}", 1.0, 0.1, None)
             .await
             .unwrap());
         // once succeeded, nobody completes it again
         assert!(!s
-            .complete("j1", "w2", "{}", "{\"w\":3}", 1.0, 0.1)
+            .complete("j1", "w2", "{}", "{\"w\":3}", 1.0, 0.1, None)
             .await
             .unwrap());
         assert_eq!(s.results_count().await.unwrap(), 1);
@@ -107,7 +107,9 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
             ("queued", 0, 0, None)
         );
         assert_eq!(s.claim("w", 10_000).await.unwrap().unwrap().id, "a");
-        s.complete("a", "w", "{}", "{}", 1.0, 0.1).await.unwrap();
+        s.complete("a", "w", "{}", "{}", 1.0, 0.1, None)
+            .await
+            .unwrap();
         // a succeeded job is not retried, and is left as it is
         assert!(s.retry_job("a").await.unwrap().is_none());
         assert_eq!(
@@ -129,7 +131,10 @@ fn retries_stop_at_the_limit_and_cancel_is_final() {
             s.cancel_job("c").await.unwrap().as_deref(),
             Some("cancelled")
         );
-        assert!(!s.complete("c", "w", "{}", "{}", 1.0, 0.1).await.unwrap());
+        assert!(!s
+            .complete("c", "w", "{}", "{}", 1.0, 0.1, None)
+            .await
+            .unwrap());
         assert_eq!(
             s.get_job("c").await.unwrap().unwrap().state,
             Status::Cancelled

@@ -245,6 +245,14 @@ fn bad_arguments_exit_1_with_one_line() {
             vec!["--recordings", "pair.json", "--free", &free, "--set", "a=1"],
             "--set belongs to the radius and contacts flows",
         ),
+        (
+            vec!["--recordings", "pair.json", "--free", &free, "--beds", "2"],
+            "--beds: cannot share settled beds: pair-1: a `pulloff` run has no settled bed",
+        ),
+        (
+            vec!["radius", "--recordings", "pair.json", "--beds", "2"],
+            "--beds does not apply to the radius flow",
+        ),
     ] {
         let mut a = vec!["calibrate"];
         a.extend(args.iter().copied());

@@ -297,6 +297,20 @@ pub struct RunRequest {
     pub spec: ScenarioSpec,
     /// `name=value` of each free parameter.
     pub label: String,
+    /// The shared settled bed this run continues (`spec` differs from the
+    /// bed's spec only where a branch may); `None`: it settles its own.
+    pub bed: Option<BedRequest>,
+}
+
+/// A settled bed several runs branch from: settle `spec` once (with
+/// [`ScenarioSpec::settle`]) and hand the bed to every run naming `key`.
+#[derive(Debug, Clone)]
+pub struct BedRequest {
+    /// `bed.GROUP.K`, the same for every run on this bed.
+    pub key: String,
+    /// The group's scenario at the reference point (every free parameter
+    /// at its prior's median) with the bed's seed.
+    pub spec: ScenarioSpec,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -322,9 +336,16 @@ pub struct Calibration {
     pub converged: bool,
     /// What the set-up decided that a user should know.
     pub notes: Vec<String>,
+    /// Settled beds per scenario the exploring runs branch from (0, the
+    /// default: every run settles its own bed).
+    #[serde(default)]
+    pub beds: usize,
     #[serde(skip)]
     recordings: Vec<Recording>,
 }
+
+/// The most shared settled beds per scenario.
+pub const MAX_BEDS: usize = 50;
 
 /// The adhesion flow's free parameters: γ paste–paste and paste–substrate
 /// for each substrate the recordings name (a pull-off without one: steel),
@@ -523,8 +544,85 @@ impl Calibration {
             stage: Stage::Exploring,
             converged: false,
             notes,
+            beds: 0,
             recordings,
         })
+    }
+
+    /// Why the runs cannot branch from shared settled beds (`None`: they can):
+    /// a scenario without a settled bed, or a free parameter that changes
+    /// the bed itself (the particle radius, the fill, the seed).
+    pub fn branch_refusal(&self) -> Option<String> {
+        for g in &self.groups {
+            let id = &self.recordings[g.recordings[0]].id;
+            let spec = ScenarioSpec::from_value(g.scenario.clone()).expect("checked when set up");
+            let free = spec.branch_paths();
+            if free.is_empty() {
+                return Some(format!(
+                    "{id}: a `{}` run has no settled bed to share",
+                    spec.kind()
+                ));
+            }
+            let reference = self.reference_scenario(g, 0);
+            for f in &self.free {
+                for v in [f.low, f.high] {
+                    let mut s = g.scenario.clone();
+                    params::set_number(&mut s, &f.name, v).expect("checked when set up");
+                    if s.get("seed").is_some() && f.name != "seed" {
+                        s["seed"] = reference["seed"].clone();
+                    }
+                    let s = canonical(s);
+                    if let Some(path) =
+                        crate::dem::checkpoint::first_difference(&reference, &s, free)
+                    {
+                        return Some(format!(
+                            "{id}: {} changes `{path}`, which is set before the bed settles",
+                            f.name
+                        ));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Branch the exploring runs from `n` settled beds per scenario (0: each
+    /// run settles its own). Refused, saying why, when a scenario cannot
+    /// branch (see [`branch_refusal`](Self::branch_refusal)) or runs were
+    /// already asked for.
+    pub fn set_beds(&mut self, n: usize) -> Result<(), String> {
+        if !self.points.is_empty() && n != self.beds {
+            return Err("beds: the calibration has already asked for runs".into());
+        }
+        if n > MAX_BEDS {
+            return Err(format!("beds {n}: at most {MAX_BEDS}"));
+        }
+        if n > 0 {
+            if let Some(why) = self.branch_refusal() {
+                return Err(format!("beds: cannot share settled beds: {why}"));
+            }
+        }
+        self.beds = n;
+        self.notes.retain(|n| !n.starts_with(BEDS_NOTE));
+        if n > 0 {
+            self.notes.push(format!(
+                "{BEDS_NOTE}{n} settled bed(s) per scenario, each settled once with every free parameter at its prior's median and its own seed; each exploring point branches from one of them (point i from bed i mod {n}), so it skips the settle, and the run-to-run scatter is the packing's over {n} beds; the confirmation run settles a bed of its own under the estimate, so its fit checks the branching"
+            ));
+        }
+        Ok(())
+    }
+
+    /// The group's scenario at the reference point (every free parameter at
+    /// its prior's median) with bed `k`'s seed, defaults filled in.
+    fn reference_scenario(&self, g: &Group, k: usize) -> Value {
+        let mut s = g.scenario.clone();
+        for f in &self.free {
+            params::set_number(&mut s, &f.name, f.value(0.5)).expect("checked when set up");
+        }
+        if s.get("seed").is_some() {
+            s["seed"] = Value::from(bed_seed(self.seed, k));
+        }
+        canonical(s)
     }
 
     /// A calibration resumed from its saved state and its recordings.
@@ -582,10 +680,19 @@ impl Calibration {
                 for (f, v) in self.free.iter().zip(&p.values_at) {
                     params::set_number(&mut s, &f.name, *v).expect("checked when set up");
                 }
+                let bed = (self.beds > 0 && !p.confirm).then(|| pi % self.beds);
                 if s.get("seed").is_some() && !self.free.iter().any(|f| f.name == "seed") {
-                    s["seed"] = Value::from(point_seed(self.seed, pi));
+                    s["seed"] = Value::from(match bed {
+                        Some(k) => bed_seed(self.seed, k),
+                        None => point_seed(self.seed, pi),
+                    });
                 }
                 let spec = ScenarioSpec::from_value(s).expect("checked when set up");
+                let bed = bed.map(|k| BedRequest {
+                    key: format!("bed.{gi}.{k}"),
+                    spec: ScenarioSpec::from_value(self.reference_scenario(g, k))
+                        .expect("checked when set up"),
+                });
                 let label = self
                     .free
                     .iter()
@@ -599,6 +706,7 @@ impl Calibration {
                     wave: p.wave,
                     spec,
                     label,
+                    bed,
                 });
             }
         }
@@ -977,6 +1085,12 @@ impl Calibration {
             observables: simulation_noise,
             points,
             dem_runs: self.dem_runs(),
+            beds: self.beds,
+            bed_settles: if self.beds > 0 {
+                self.beds * self.groups.len()
+            } else {
+                0
+            },
             converged: self.converged,
             best_deviance: best,
             notes: self.notes.clone(),
@@ -1038,6 +1152,22 @@ fn white_nll(x: &[f64], r: &[f64], sig: &[f64], terms: MeanTerms) -> f64 {
 pub fn point_seed(seed: u64, point: usize) -> u64 {
     seed.wrapping_mul(1_000_003).wrapping_add(point as u64 + 1) % (1 << 52)
 }
+
+/// The DEM seed of shared settled bed `k` (apart from every point's).
+pub fn bed_seed(seed: u64, k: usize) -> u64 {
+    point_seed(seed ^ 0xBED5_0F5E_77ED, k)
+}
+
+/// A scenario as it runs (defaults filled in), so two specs compare field
+/// by field.
+fn canonical(s: Value) -> Value {
+    ScenarioSpec::from_value(s)
+        .ok()
+        .and_then(|s| serde_json::to_value(s).ok())
+        .unwrap_or(Value::Null)
+}
+
+const BEDS_NOTE: &str = "shared beds: ";
 
 /// The channel a scalar is read off (the peak of the force, the last of
 /// the residual mass), when a recording holds both.
@@ -1495,6 +1625,11 @@ pub struct Report {
     pub observables: Vec<ObservableReport>,
     pub points: Vec<PointReport>,
     pub dem_runs: usize,
+    /// Settled beds per scenario the exploring runs branched from (0: none).
+    pub beds: usize,
+    /// Settles run for those beds (each a run's placement and settle only,
+    /// not counted in `dem_runs`).
+    pub bed_settles: usize,
     pub converged: bool,
     pub best_deviance: f64,
     pub notes: Vec<String>,
@@ -1729,5 +1864,81 @@ mod tests {
             .tell_parts(asks[0].point, asks[0].group, Ok(("pulloff", &s, &none)))
             .unwrap_err();
         assert!(e.contains("not asked"), "{e}");
+    }
+
+    #[test]
+    fn shared_beds_branch_each_exploring_point_and_not_the_confirmation() {
+        let free = vec![FreeParam::parse(&format!("{GAMMA}=1:12")).unwrap()];
+        let recs = vec![recording("r", 0.05)];
+        let mut c = Calibration::new(free, recs, 12, 5).unwrap();
+        assert_eq!(c.beds, 0, "off unless asked");
+        c.set_beds(2).unwrap();
+        assert!(c.notes.iter().any(|n| n.starts_with(BEDS_NOTE)));
+        let asks = c.ask();
+        assert!(asks.len() >= 4);
+        let mut stand_in = Rng::new(1);
+        for r in &asks {
+            let bed = r.bed.as_ref().expect("an exploring run branches");
+            assert_eq!(bed.key, format!("bed.0.{}", r.point % 2));
+            // the run may start from that bed: only branchable paths differ
+            let (a, b) = (
+                serde_json::to_value(&bed.spec).unwrap(),
+                serde_json::to_value(&r.spec).unwrap(),
+            );
+            assert_eq!(a["seed"], b["seed"]);
+            assert_eq!(
+                crate::dem::checkpoint::first_difference(&a, &b, r.spec.branch_paths()),
+                None
+            );
+            // the bed is settled at the prior's median, not at the point
+            assert_ne!(a["material_set"], b["material_set"]);
+        }
+        // both beds' seeds differ from each other and from every point's own
+        assert_ne!(bed_seed(5, 0), bed_seed(5, 1));
+        assert_ne!(bed_seed(5, 0), point_seed(5, 0));
+        let none = BTreeMap::new();
+        let mut guard = 0;
+        while !c.is_done() && guard < 20 {
+            guard += 1;
+            for r in c.ask() {
+                let g = c.points[r.point].values_at[0];
+                let mut s = BTreeMap::new();
+                s.insert("peak_force_n".to_string(), toy_peak(g, 0.05, &mut stand_in));
+                if c.points[r.point].confirm {
+                    assert!(r.bed.is_none(), "the confirmation settles its own bed");
+                }
+                c.tell_parts(r.point, r.group, Ok(("pulloff", &s, &none)))
+                    .unwrap();
+            }
+        }
+        let rep = c.report().unwrap();
+        assert_eq!((rep.beds, rep.bed_settles), (2, 2));
+        // the state keeps the beds (a resumed calibration branches the same)
+        let back: Calibration = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back.beds, 2);
+        assert!(c.set_beds(3).unwrap_err().contains("already asked"));
+    }
+
+    #[test]
+    fn shared_beds_are_refused_where_a_parameter_changes_the_bed() {
+        let radius = vec![FreeParam::parse("particle_radius_mm=0.8:1.5").unwrap()];
+        let mut c = Calibration::new(radius, vec![recording("r", 0.05)], 12, 5).unwrap();
+        let e = c.set_beds(2).unwrap_err();
+        assert!(e.contains("particle_radius_mm"), "{e}");
+        assert_eq!(c.beds, 0);
+        c.set_beds(0).unwrap();
+        // a pull-off between two particles has no settled bed at all
+        let pair = Recording::from_value(&json!({
+            "format": "remora.recording/1", "id": "pair",
+            "scenario": {"kind": "pulloff", "geometry": "sphere_pair"},
+            "scalars": {"peak_force_n": 0.01}
+        }))
+        .unwrap();
+        let free = vec![FreeParam::parse(&format!("{GAMMA}=1:12")).unwrap()];
+        let mut c = Calibration::new(free.clone(), vec![pair], 12, 5).unwrap();
+        let e = c.set_beds(2).unwrap_err();
+        assert!(e.contains("no settled bed"), "{e}");
+        let mut c = Calibration::new(free, vec![recording("r", 0.05)], 12, 5).unwrap();
+        assert!(c.set_beds(MAX_BEDS + 1).unwrap_err().contains("at most"));
     }
 }

@@ -3,7 +3,7 @@
 //! `contacts`), with string keys for its runs so a job queue can link each
 //! run to a job and resume after a restart. Pure, like the rest of `calib`.
 
-use super::calibrate::Calibration;
+use super::calibrate::{BedRequest, Calibration};
 use super::flows::{Flow, FlowKind};
 use super::recordings::Recording;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
@@ -25,6 +25,9 @@ pub struct SessionRun {
     pub key: String,
     pub spec: ScenarioSpec,
     pub label: String,
+    /// The shared settled bed it branches from (its key starts `bed.`, never
+    /// a run's key); `None`: it settles its own.
+    pub bed: Option<BedRequest>,
 }
 
 impl Session {
@@ -48,6 +51,7 @@ impl Session {
                     key: format!("{}.{}", r.point, r.group),
                     spec: r.spec,
                     label: r.label,
+                    bed: r.bed,
                 })
                 .collect(),
             Session::Flow(f) => f
@@ -57,6 +61,7 @@ impl Session {
                     key: r.index.to_string(),
                     spec: r.spec,
                     label: r.label,
+                    bed: None,
                 })
                 .collect(),
         }

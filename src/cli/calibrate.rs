@@ -3,16 +3,19 @@
 //! run here side by side, a wave at a time).
 
 use crate::calib::calibrate::{
-    adhesion_free, default_budget, distinct_scenarios, free_params_from, Calibration, FreeParam,
-    Report,
+    adhesion_free, default_budget, distinct_scenarios, free_params_from, BedRequest, Calibration,
+    FreeParam, Report, RunRequest,
 };
 use crate::calib::compare::{compare, Comparison};
 use crate::calib::recordings::Recording;
+use crate::dem::checkpoint::Checkpoint;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
 use crate::dem::world::RunControl;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, ValueEnum};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// The paper's calibration flows: each sets its free parameters when none is named.
@@ -59,6 +62,12 @@ pub struct CalibrateArgs {
     /// scenario; the last one confirms the estimate).
     #[arg(long)]
     pub budget_runs: Option<usize>,
+    /// Settled beds per scenario the exploring runs branch from, each
+    /// settled once with the priors' medians, so a run skips placing and
+    /// settling the paste (default 0: every run settles its own). Only where
+    /// the free parameters act after the settle (materials, not the radius).
+    #[arg(long)]
+    pub beds: Option<usize>,
     /// Seed of the space-filling design.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -91,7 +100,7 @@ pub struct CalibrateArgs {
     pub allow_extreme: bool,
     /// Print one JSON object: `{parameters: [{name, estimate, interval90,
     /// prior, informed}], recordings: [{id, rmse, nll, noise: {white, ar1,
-    /// ar1_rho, drift, tare, offset_s}}], observables, points, dem_runs,
+    /// ar1_rho, drift, tare, offset_s}}], observables, points, dem_runs, beds, bed_settles,
     /// wall_s, converged}`.
     #[arg(long)]
     pub json: bool,
@@ -157,9 +166,23 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
             let budget = a
                 .budget_runs
                 .unwrap_or_else(|| default_budget(free.len(), scenarios));
-            Calibration::new(free, recs.clone(), budget, a.seed).map_err(|e| anyhow!(e))?
+            let mut c =
+                Calibration::new(free, recs.clone(), budget, a.seed).map_err(|e| anyhow!(e))?;
+            if let Some(n) = a.beds {
+                c.set_beds(n).map_err(|e| anyhow!("--{e}"))?;
+            }
+            c
         }
     };
+    if a.beds.is_some_and(|n| n != cal.beds) {
+        bail!(
+            "--beds {}: --state {} was set up with {}; remove it or give the same",
+            a.beds.unwrap_or(0),
+            a.state.as_deref().unwrap_or(Path::new("")).display(),
+            cal.beds
+        );
+    }
+    let mut beds: HashMap<String, Checkpoint> = HashMap::new();
     let jobs = jobs(a.jobs);
     let mut confirm: Vec<(usize, SimResult)> = Vec::new();
     loop {
@@ -186,9 +209,16 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
             asks.len(),
             cal.dem_runs()
         );
+        settle_beds(&asks, &mut beds, jobs, a.threads)?;
         let runs: Vec<_> = asks
             .iter()
-            .map(|r| (&r.spec, format!("run {}.{}: {}", r.point, r.group, r.label)))
+            .map(|r| {
+                (
+                    &r.spec,
+                    format!("run {}.{}: {}", r.point, r.group, r.label),
+                    r.bed.as_ref().and_then(|b| beds.get(&b.key)),
+                )
+            })
             .collect();
         let results = run_side_by_side(&runs, jobs, a.threads);
         for (r, res) in asks.iter().zip(results) {
@@ -247,40 +277,88 @@ pub(super) fn jobs(j: usize) -> usize {
     }
 }
 
-/// Runs the asked DEM runs, `jobs` at a time (each on its own pool of
-/// `threads`): plain threads pulling from a shared counter, so a run never
-/// waits behind another on a busy worker and no more than `jobs` run at once.
-pub(super) fn run_side_by_side(
-    asks: &[(&ScenarioSpec, String)],
+/// Settles, side by side, the shared beds the asked runs branch from that
+/// are not settled yet.
+fn settle_beds(
+    asks: &[RunRequest],
+    beds: &mut HashMap<String, Checkpoint>,
     jobs: usize,
     threads: usize,
-) -> Vec<Result<SimResult, crate::dem::scenarios::ScenarioError>> {
+) -> Result<()> {
+    let mut todo: Vec<&BedRequest> = Vec::new();
+    for b in asks.iter().filter_map(|r| r.bed.as_ref()) {
+        if !beds.contains_key(&b.key) && !todo.iter().any(|t| t.key == b.key) {
+            todo.push(b);
+        }
+    }
+    if todo.is_empty() {
+        return Ok(());
+    }
+    eprintln!("settling {} shared bed(s)", todo.len());
+    let settled = side_by_side(&todo, jobs, |b| {
+        let t0 = Instant::now();
+        let bed = b.spec.settle(threads, &AtomicBool::new(false), None, 0);
+        eprintln!("  {} settled ({:.1} s)", b.key, t0.elapsed().as_secs_f64());
+        bed
+    });
+    for (b, bed) in todo.iter().zip(settled) {
+        let bed = bed
+            .map_err(|e| anyhow!("{}: the shared bed did not settle: {e}", b.key))?
+            .ok_or_else(|| anyhow!("{}: the shared bed's settle was stopped", b.key))?;
+        beds.insert(b.key.clone(), bed);
+    }
+    Ok(())
+}
+
+/// `f` over `items`, `jobs` at a time: plain threads pulling from a shared
+/// counter, so an item never waits behind another on a busy worker and no
+/// more than `jobs` run at once.
+fn side_by_side<T: Sync, R: Send>(items: &[T], jobs: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
     let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<_>>> = Mutex::new((0..asks.len()).map(|_| None).collect());
+    let out: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
     std::thread::scope(|s| {
-        for _ in 0..jobs.min(asks.len()).max(1) {
+        for _ in 0..jobs.min(items.len()).max(1) {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(r) = asks.get(i) else { break };
-                let t0 = Instant::now();
-                let res = r.0.run(threads, &mut RunControl::default());
-                eprintln!(
-                    "  {} ({:.1} s){}",
-                    r.1,
-                    t0.elapsed().as_secs_f64(),
-                    if res.is_err() { " failed" } else { "" }
-                );
-                out.lock().expect("no worker panics holding it")[i] = Some(res);
+                let Some(item) = items.get(i) else { break };
+                let r = f(item);
+                out.lock().expect("no worker panics holding it")[i] = Some(r);
             });
         }
     });
     out.into_inner()
         .expect("no worker panics holding it")
         .into_iter()
-        .map(|r| r.expect("every run ran"))
+        .map(|r| r.expect("every item ran"))
         .collect()
+}
+
+/// Runs the asked DEM runs, `jobs` at a time, each on its own pool of
+/// `threads` (and from its shared settled bed where it names one).
+pub(super) fn run_side_by_side(
+    asks: &[(&ScenarioSpec, String, Option<&Checkpoint>)],
+    jobs: usize,
+    threads: usize,
+) -> Vec<Result<SimResult, crate::dem::scenarios::ScenarioError>> {
+    side_by_side(asks, jobs, |r| {
+        let t0 = Instant::now();
+        let res = r.0.run(
+            threads,
+            &mut RunControl {
+                from_state: r.2,
+                ..Default::default()
+            },
+        );
+        eprintln!(
+            "  {} ({:.1} s){}",
+            r.1,
+            t0.elapsed().as_secs_f64(),
+            if res.is_err() { " failed" } else { "" }
+        );
+        res
+    })
 }
 
 /// Both ends of every free range inside the scenarios' plausible ranges,

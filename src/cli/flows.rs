@@ -39,6 +39,7 @@ pub fn run(a: &CalibrateArgs, recs: &[Recording]) -> Result<()> {
         (!a.free.is_empty(), "--free"),
         (!a.prior.is_empty(), "--prior"),
         (a.budget_runs.is_some(), "--budget-runs"),
+        (a.beds.is_some(), "--beds"),
         (kind == FlowKind::Contacts && !a.radii.is_empty(), "--radii"),
         (kind == FlowKind::Radius && !a.set.is_empty(), "--set"),
     ] {
@@ -108,7 +109,10 @@ pub fn run(a: &CalibrateArgs, recs: &[Recording]) -> Result<()> {
     // Side by side in chunks of `jobs`, so `--state` is saved as they end.
     let jobs = jobs(a.jobs);
     for chunk in asks.chunks(jobs) {
-        let runs: Vec<_> = chunk.iter().map(|r| (&r.spec, r.label.clone())).collect();
+        let runs: Vec<_> = chunk
+            .iter()
+            .map(|r| (&r.spec, r.label.clone(), None))
+            .collect();
         let results = run_side_by_side(&runs, jobs, a.threads);
         for (r, res) in chunk.iter().zip(results) {
             flow.tell(r.index, res.as_ref().map_err(|e| e.to_string()))

@@ -52,6 +52,13 @@ impl JobKind {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SimulatePayload {
     pub scenario: serde_json::Value,
+    /// Place and settle the paste only, and leave the settled bed (in
+    /// `settled_beds`) for jobs that branch from it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub settle_only: bool,
+    /// The `settle_only` job whose bed this run continues.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_bed: Option<String>,
 }
 
 /// Queue and worker settings.
@@ -117,6 +124,8 @@ pub struct JobOutput {
     pub steps: u64,
     pub particle_steps_per_s: f64,
     pub wall_s: f64,
+    /// The settled bed a `settle_only` job leaves.
+    pub bed: Option<Vec<u8>>,
 }
 
 /// Why a job did not finish.
@@ -125,7 +134,8 @@ pub enum JobFailure {
     Error { message: String, retry: bool },
 }
 
-/// Runs a job's payload on the current (blocking) thread.
+/// Runs a job's payload on the current (blocking) thread; `bed` is the
+/// stored bed its `from_bed` names.
 pub fn execute(
     kind: &str,
     payload: &str,
@@ -133,6 +143,7 @@ pub fn execute(
     cancel: &AtomicBool,
     progress: &AtomicU64,
     particles_hint: Option<i64>,
+    bed: Option<&[u8]>,
 ) -> Result<JobOutput, JobFailure> {
     let bad = |m: String| JobFailure::Error {
         message: m,
@@ -150,6 +161,41 @@ pub fn execute(
             };
             // poll the cancel flag often enough to stop within a second on big systems
             let every = (200_000 / particles_hint.unwrap_or(2).max(1) as u64).clamp(1, 2000);
+            if p.settle_only {
+                let t0 = std::time::Instant::now();
+                let settled = spec
+                    .settle(threads, cancel, Some(&mut report), every)
+                    .map_err(|e| bad(e.to_string()))?
+                    .ok_or(JobFailure::Cancelled)?;
+                let bytes = settled.to_bytes().map_err(|e| bad(e.to_string()))?;
+                let result = serde_json::json!({
+                    "kind": spec.kind(),
+                    "settled_bed": {
+                        "particles": settled.state.particles.len(),
+                        "time_s": settled.state.time,
+                        "bytes": bytes.len(),
+                    },
+                });
+                return Ok(JobOutput {
+                    scalars: "{}".into(),
+                    result: result.to_string(),
+                    particles: settled.state.particles.len() as u64,
+                    steps: 0,
+                    particle_steps_per_s: 0.0,
+                    wall_s: t0.elapsed().as_secs_f64(),
+                    bed: Some(bytes),
+                });
+            }
+            let from = match (&p.from_bed, bed) {
+                (None, _) => None,
+                (Some(_), Some(b)) => Some(
+                    crate::dem::checkpoint::Checkpoint::from_bytes(b)
+                        .map_err(|e| bad(format!("the settled bed: {e}")))?,
+                ),
+                (Some(j), None) => {
+                    return Err(bad(format!("the settled bed of job {j} is not stored")))
+                }
+            };
             // the last state the scenario hands over is kept for viewers
             let mut last: Option<Frame> = None;
             let mut r = {
@@ -158,6 +204,7 @@ pub fn execute(
                     cancel: Some(cancel),
                     progress: Some(&mut report),
                     progress_every: every,
+                    from_state: from.as_ref(),
                     ..RunControl::final_state_only(&mut keep)
                 };
                 spec.run(threads, &mut control)
@@ -174,6 +221,7 @@ pub fn execute(
                 steps: r.performance.steps,
                 particle_steps_per_s: r.performance.particle_steps_per_s,
                 wall_s: r.performance.wall_s,
+                bed: None,
             })
         }
         None => Err(bad(format!("unknown job kind `{kind}`"))),
@@ -345,8 +393,23 @@ impl Queue {
             job.particles,
         );
         let t0 = Instant::now();
-        let mut handle =
-            tokio::task::spawn_blocking(move || execute(&kind, &payload, threads, &c, &p, hint));
+        // a run that branches from a settled bed reads it first
+        let bed = match serde_json::from_str::<SimulatePayload>(&job.payload)
+            .ok()
+            .and_then(|p| p.from_bed)
+        {
+            Some(j) => match self.store.settled_bed(&j).await {
+                Ok(b) => b,
+                Err(e) => {
+                    tracing::warn!("reading the settled bed: {e}");
+                    None
+                }
+            },
+            None => None,
+        };
+        let mut handle = tokio::task::spawn_blocking(move || {
+            execute(&kind, &payload, threads, &c, &p, hint, bed.as_deref())
+        });
         let lease_ms = self.cfg.lease.as_millis() as i64;
         let beat = Duration::from_millis((lease_ms as u64 / 4).clamp(100, 1000));
         let mut tick = tokio::time::interval(beat);
@@ -395,6 +458,7 @@ impl Queue {
                         &out.result,
                         out.particle_steps_per_s,
                         out.wall_s,
+                        out.bed.as_deref(),
                     )
                     .await
                 {

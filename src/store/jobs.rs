@@ -145,6 +145,8 @@ impl Store {
 
     /// Writes the result and marks the job succeeded, if this worker still holds
     /// it. `false`: it did not (nothing written).
+    /// A settled bed it leaves (a `settle_only` job's) is stored with it.
+    #[allow(clippy::too_many_arguments)]
     pub async fn complete(
         &self,
         job: &str,
@@ -153,6 +155,7 @@ impl Store {
         result: &str,
         particle_steps_per_s: f64,
         wall_s: f64,
+        bed: Option<&[u8]>,
     ) -> Result<bool> {
         let now = now_ms();
         let mut tx = self.write.begin().await?;
@@ -183,6 +186,17 @@ impl Store {
         .await?;
         if ins.rows_affected() != 1 {
             tracing::warn!(job, "a result was already stored; the new one is dropped");
+        }
+        if let Some(bed) = bed {
+            sqlx::query(
+                "INSERT INTO settled_beds (job_id, state, written_ms) VALUES (?, ?, ?) \
+                 ON CONFLICT(job_id) DO NOTHING",
+            )
+            .bind(job)
+            .bind(bed)
+            .bind(now)
+            .execute(&mut *tx)
+            .await?;
         }
         tx.commit().await?;
         Ok(true)
@@ -321,6 +335,14 @@ impl Store {
     }
 
     /// The stored result of a job (the SimResult JSON).
+    /// The settled bed a `settle_only` job left (`None`: it left none).
+    pub async fn settled_bed(&self, job_id: &str) -> Result<Option<Vec<u8>>> {
+        sqlx::query_scalar("SELECT state FROM settled_beds WHERE job_id = ?")
+            .bind(job_id)
+            .fetch_optional(&self.read)
+            .await
+    }
+
     pub async fn job_result(&self, id: &str) -> Result<Option<String>> {
         sqlx::query_scalar("SELECT result FROM results WHERE job_id = ?")
             .bind(id)

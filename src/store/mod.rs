@@ -58,6 +58,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         "calibrations",
         include_str!("../../migrations/0005_calibrations.sql"),
     ),
+    (
+        6,
+        "settled beds",
+        include_str!("../../migrations/0006_settled_beds.sql"),
+    ),
 ];
 
 fn migrator() -> sqlx::migrate::Migrator {

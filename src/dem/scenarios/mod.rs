@@ -307,6 +307,57 @@ impl ScenarioSpec {
         })?
     }
 
+    /// Places and settles the paste and hands back the settled bed, without
+    /// running the protocol after it (a bed many branches share). `stop` is
+    /// the run's cancel flag: set by the caller, the settle stops and this
+    /// gives `None`; this sets it itself once the bed has settled.
+    /// `progress` is handed (simulated time, the whole protocol's planned time).
+    pub fn settle(
+        &self,
+        threads: usize,
+        stop: &std::sync::atomic::AtomicBool,
+        mut progress: Option<&mut (dyn FnMut(f64, f64) + Send)>,
+        progress_every: u64,
+    ) -> Result<Option<super::checkpoint::Checkpoint>, ScenarioError> {
+        use std::sync::atomic::Ordering;
+        if self.branch_paths().is_empty() {
+            return Err(ScenarioError::field(
+                "kind",
+                format!(
+                    "a `{}` run has no settled bed to share (only paste scenarios do)",
+                    self.kind()
+                ),
+            ));
+        }
+        let mut bed = None;
+        let run = {
+            let mut keep = |cp: &super::checkpoint::Checkpoint| {
+                bed = Some(cp.clone());
+                stop.store(true, Ordering::Relaxed);
+            };
+            // forwarded through a local closure: RunControl holds one lifetime
+            let mut report = |t: f64, plan: f64| {
+                if let Some(f) = progress.as_mut() {
+                    f(t, plan)
+                }
+            };
+            let mut control = RunControl {
+                cancel: Some(stop),
+                on_settled: Some(&mut keep),
+                progress: Some(&mut report),
+                progress_every,
+                ..Default::default()
+            };
+            self.run(threads, &mut control)
+        };
+        match (bed, run) {
+            // the protocol after the settle was stopped on purpose
+            (Some(bed), _) => Ok(Some(bed)),
+            (None, Err(e)) => Err(e),
+            (None, Ok(_)) => Ok(None),
+        }
+    }
+
     /// The spec paths a run continued from a saved settled bed may change
     /// (everything that acts only after the settle, and the materials: a
     /// calibration candidate's physics); every other path must be as it was

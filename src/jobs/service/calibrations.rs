@@ -8,17 +8,19 @@
 
 use super::{Result, Service, ServiceError};
 use crate::calib::calibrate::{
-    adhesion_free, default_budget, distinct_scenarios, free_params_from, Calibration,
+    adhesion_free, default_budget, distinct_scenarios, free_params_from, BedRequest, Calibration,
 };
 use crate::calib::flows::Flow;
 use crate::calib::recordings::Recording;
-use crate::calib::session::Session;
+use crate::calib::session::{Session, SessionRun};
 use crate::dem::scenarios::SimResult;
 use crate::error::FieldError;
+use crate::jobs::SimulatePayload;
 use crate::status::Status;
 use crate::store::{self, CalibrationRow};
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -64,6 +66,10 @@ pub struct CalibrationRequest {
     pub priors: Vec<String>,
     #[serde(default)]
     pub budget_runs: Option<usize>,
+    /// general, adhesion: shared settled beds per scenario the exploring
+    /// runs branch from (default 0: every run settles its own).
+    #[serde(default)]
+    pub beds: Option<usize>,
     #[serde(default = "one")]
     pub seed: u64,
     /// radius: the candidate radii (mm; default the paper's).
@@ -201,12 +207,14 @@ impl Service {
                 ("free", !req.free.is_empty()),
                 ("priors", !req.priors.is_empty()),
                 ("budget_runs", req.budget_runs.is_some()),
+                ("beds", req.beds.is_some()),
                 ("set", !req.set.is_empty()),
             ],
             CalibrationFlow::Contacts => &[
                 ("free", !req.free.is_empty()),
                 ("priors", !req.priors.is_empty()),
                 ("budget_runs", req.budget_runs.is_some()),
+                ("beds", req.beds.is_some()),
                 ("radii_mm", !req.radii_mm.is_empty()),
             ],
         };
@@ -236,8 +244,11 @@ impl Service {
                 let budget = req
                     .budget_runs
                     .unwrap_or_else(|| default_budget(free.len(), scenarios));
-                let c =
+                let mut c =
                     Calibration::new(free, recs.clone(), budget, req.seed).map_err(loop_error)?;
+                if let Some(n) = req.beds {
+                    c.set_beds(n).map_err(|e| invalid("beds", e))?;
+                }
                 Session::Calibrate(Box::new(c))
             }
             CalibrationFlow::Radius => Session::Flow(Box::new(
@@ -360,21 +371,40 @@ impl Service {
                 self.queue.changed(None);
                 return Ok(());
             }
+            // The shared settled beds the runs branch from, settled first.
+            let beds = self.settle_beds(id, &state, &asks).await?;
             let linked = self.store.calibration_runs(id).await?;
             let mut new = Vec::new();
+            let mut unsettled = Vec::new();
             for a in &asks {
                 if linked.iter().any(|l| l.key == a.key) {
                     continue;
                 }
+                let from_bed = match &a.bed {
+                    None => None,
+                    Some(b) => match beds.get(&b.key) {
+                        Some(Ok(job)) => Some(job.clone()),
+                        Some(Err(e)) => {
+                            unsettled.push((a.key.clone(), e.clone()));
+                            continue;
+                        }
+                        None => return Err(ServiceError::Internal(format!("bed {} lost", b.key))),
+                    },
+                };
                 let particles = self
                     .check_limits("scenario", &a.spec)
                     .map_err(|e| ServiceError::Internal(format!("run {} refused: {e}", a.label)))?;
                 let scenario = serde_json::to_value(&a.spec)
                     .map_err(|e| ServiceError::Internal(e.to_string()))?;
+                let payload = SimulatePayload {
+                    scenario,
+                    settle_only: false,
+                    from_bed,
+                };
                 new.push((
                     a.key.clone(),
                     a.label.clone(),
-                    self.new_job(scenario, None, particles),
+                    self.new_job_for(&payload, None, particles),
                 ));
             }
             if !new.is_empty() {
@@ -396,7 +426,7 @@ impl Service {
                     .into_iter()
                     .filter(|r| asks.iter().any(|a| a.key == r.key))
                     .collect();
-                if wave.len() == asks.len()
+                if wave.len() + unsettled.len() == asks.len()
                     && wave.iter().all(|r| Status::stored(&r.state).is_terminal())
                 {
                     break wave;
@@ -420,12 +450,96 @@ impl Service {
                 };
                 told.map_err(ServiceError::Internal)?;
             }
+            for (key, e) in unsettled {
+                session.tell(&key, Err(e)).map_err(ServiceError::Internal)?;
+            }
             let state = serde_json::to_string(&session)
                 .map_err(|e| ServiceError::Internal(e.to_string()))?;
             self.store
                 .save_calibration(id, &state, "running", session.dem_runs() as i64, None, None)
                 .await?;
             self.queue.changed(None);
+        }
+    }
+
+    /// Queues a `settle_only` job for each shared bed the runs branch from
+    /// that has none yet (linked to the calibration under the bed's key),
+    /// waits for them all, and gives each bed's job id, or why it has no bed.
+    async fn settle_beds(
+        &self,
+        id: &str,
+        state: &str,
+        asks: &[SessionRun],
+    ) -> Result<HashMap<String, std::result::Result<String, String>>> {
+        let mut wanted: Vec<&BedRequest> = Vec::new();
+        for b in asks.iter().filter_map(|a| a.bed.as_ref()) {
+            if !wanted.iter().any(|w| w.key == b.key) {
+                wanted.push(b);
+            }
+        }
+        if wanted.is_empty() {
+            return Ok(HashMap::new());
+        }
+        let linked = self.store.calibration_runs(id).await?;
+        let mut new = Vec::new();
+        for b in &wanted {
+            if linked.iter().any(|l| l.key == b.key) {
+                continue;
+            }
+            let particles = self
+                .check_limits("scenario", &b.spec)
+                .map_err(|e| ServiceError::Internal(format!("bed {} refused: {e}", b.key)))?;
+            let payload = SimulatePayload {
+                scenario: serde_json::to_value(&b.spec)
+                    .map_err(|e| ServiceError::Internal(e.to_string()))?,
+                settle_only: true,
+                from_bed: None,
+            };
+            new.push((
+                b.key.clone(),
+                format!(
+                    "settled bed {} (every free parameter at its prior's median)",
+                    b.key
+                ),
+                self.new_job_for(&payload, None, particles),
+            ));
+        }
+        if !new.is_empty() {
+            while !self
+                .store
+                .add_calibration_runs(id, state, &new, self.queue.cfg.max_queued)
+                .await?
+            {
+                tokio::time::sleep(Duration::from_millis(500)).await;
+            }
+            self.queue.notify.notify_waiters();
+            self.queue.changed(None);
+        }
+        loop {
+            let runs = self.store.calibration_runs(id).await?;
+            let rows: Vec<_> = runs
+                .into_iter()
+                .filter(|r| wanted.iter().any(|b| b.key == r.key))
+                .collect();
+            if rows.len() == wanted.len()
+                && rows.iter().all(|r| Status::stored(&r.state).is_terminal())
+            {
+                return Ok(rows
+                    .into_iter()
+                    .map(|r| {
+                        let v = match Status::stored(&r.state) {
+                            Status::Succeeded => Ok(r.job_id),
+                            s => Err(format!(
+                                "its shared bed {} did not settle: {}",
+                                r.key,
+                                r.error.unwrap_or_else(|| format!("the settle {s}"))
+                            )),
+                        };
+                        (r.key, v)
+                    })
+                    .collect());
+            }
+            tokio::time::sleep(Duration::from_millis(250)).await;
         }
     }
 

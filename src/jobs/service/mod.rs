@@ -88,10 +88,24 @@ impl Service {
     }
 
     fn new_job(&self, scenario: Value, study_id: Option<&str>, particles: Option<i64>) -> NewJob {
+        let payload = SimulatePayload {
+            scenario,
+            settle_only: false,
+            from_bed: None,
+        };
+        self.new_job_for(&payload, study_id, particles)
+    }
+
+    fn new_job_for(
+        &self,
+        payload: &SimulatePayload,
+        study_id: Option<&str>,
+        particles: Option<i64>,
+    ) -> NewJob {
         NewJob {
             id: uuid::Uuid::new_v4().to_string(),
             kind: JobKind::Simulate.as_str().into(),
-            payload: serde_json::to_string(&SimulatePayload { scenario }).unwrap_or_default(),
+            payload: serde_json::to_string(payload).unwrap_or_default(),
             study_id: study_id.map(str::to_string),
             max_attempts: self.queue.cfg.max_attempts,
             particles,
