@@ -609,6 +609,44 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Calibration"}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/calibrations/{id}/report:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: "The files of a succeeded calibration's report, as `remora calibrate ... --report DIR` writes them: `report.md` and its SVG plots (recorded against simulated at the estimate, the parameters' intervals; the radius flow's errors per radius; the contacts flow's differences per substrate)."
+      operationId: calibrationReport
+      responses:
+        "200":
+          description: The report's file names.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [files]
+                properties:
+                  files: {type: array, items: {type: string}}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/calibrations/{id}/report/{file}:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+      - name: file
+        in: path
+        required: true
+        schema: {type: string}
+    get:
+      summary: "One file of a succeeded calibration's report: `report.md` (Markdown, its plots linked by name) or an SVG plot."
+      operationId: calibrationReportFile
+      responses:
+        "200":
+          description: The file.
+          content:
+            text/markdown:
+              schema: {type: string}
+            image/svg+xml:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
 components:
   securitySchemes:
     bearer:

@@ -115,7 +115,9 @@ fn a_calibration_runs_as_jobs_with_progress_and_ends_with_its_report() {
             "--budget-runs",
             "10",
             "--json",
+            "--report",
         ])
+        .arg(dir.path().join("cli-report"))
         .output()
         .unwrap();
     assert!(
@@ -133,6 +135,35 @@ fn a_calibration_runs_as_jobs_with_progress_and_ends_with_its_report() {
         assert!((a - b).abs() < 1e-6 * b, "service {p} vs CLI {c}");
     }
     assert_eq!(cli["dem_runs"], rep["dem_runs"]);
+    // the service draws the CLI's report: the same files, the plots as SVG
+    let files = srv.get(&format!("/api/v1/calibrations/{id}/report")).json();
+    let mut names: Vec<String> = files["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap().to_string())
+        .collect();
+    names.sort();
+    let mut cli_names: Vec<String> = std::fs::read_dir(dir.path().join("cli-report"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    cli_names.sort();
+    assert_eq!(names, cli_names);
+    assert!(names.iter().any(|n| n.contains("force_n")), "{names:?}");
+    for n in &names {
+        let r = srv.get(&format!("/api/v1/calibrations/{id}/report/{n}"));
+        assert_eq!(r.status, 200, "{n}: {}", r.body);
+        if n.ends_with(".svg") {
+            assert_eq!(r.header("content-type"), Some("image/svg+xml"));
+            assert!(r.body.starts_with("<svg"), "{n}");
+        } else {
+            assert!(r.body.contains(GAMMA), "{n}: {}", r.body);
+        }
+    }
+    let r = srv.get(&format!("/api/v1/calibrations/{id}/report/nope.svg"));
+    assert_eq!(r.status, 404);
+    assert_eq!(r.header("content-type"), Some("application/problem+json"));
     assert_eq!(v["progress"]["dem_runs"], rep["dem_runs"]);
     assert_eq!(v["progress"]["planned_runs"], 10);
     // every run was an ordinary job, succeeded, once per key
@@ -324,6 +355,9 @@ fn a_calibration_on_shared_beds_settles_each_once_and_branches_its_runs() {
     let r = srv.post("/api/v1/calibrations", &body.to_string(), &[]);
     assert_eq!(r.status, 201, "{}", r.body);
     let id = r.json()["id"].as_str().unwrap().to_string();
+    // no report before it has succeeded
+    let early = srv.get(&format!("/api/v1/calibrations/{id}/report"));
+    assert_eq!(early.status, 409, "{}", early.body);
     let v = wait_calibration(&srv, &id, Duration::from_secs(300));
     assert_eq!(v["status"], "succeeded", "{v}");
     let rep = &v["report"];

@@ -682,6 +682,36 @@ pub async fn get_calibration(State(st): State<AppState>, Path(id): Path<String>)
     ok_json(&st.svc.get_calibration(&id).await?)
 }
 
+/// The names of a finished calibration's report files.
+pub async fn calibration_report(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    let files = st.svc.calibration_report_files(&id).await?;
+    let names: Vec<String> = files.into_iter().map(|(n, _)| n).collect();
+    ok_json(&serde_json::json!({ "files": names }))
+}
+
+/// One file of a finished calibration's report: `report.md` (Markdown) or
+/// one of its SVG plots.
+pub async fn calibration_report_file(
+    State(st): State<AppState>,
+    Path((id, file)): Path<(String, String)>,
+) -> Answer {
+    let files = st.svc.calibration_report_files(&id).await?;
+    let Some((name, text)) = files.into_iter().find(|(n, _)| *n == file) else {
+        return Err(
+            ServiceError::NotFound(format!("report file `{file}` of calibration {id}")).into(),
+        );
+    };
+    let kind = if name.ends_with(".svg") {
+        "image/svg+xml"
+    } else {
+        "text/markdown; charset=utf-8"
+    };
+    let mut r = (StatusCode::OK, text).into_response();
+    r.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(kind));
+    Ok(r)
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -126,6 +126,11 @@ fn routes() -> Routes {
         .post("/api/v1/calibrations", h::create_calibration)
         .get("/api/v1/calibrations", h::list_calibrations)
         .get("/api/v1/calibrations/{id}", h::get_calibration)
+        .get("/api/v1/calibrations/{id}/report", h::calibration_report)
+        .get(
+            "/api/v1/calibrations/{id}/report/{file}",
+            h::calibration_report_file,
+        )
 }
 
 /// Every (method, path) the router serves.

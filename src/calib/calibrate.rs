@@ -1097,6 +1097,37 @@ impl Calibration {
         })
     }
 
+    /// The confirmation point (the last one asked), if there is one.
+    pub fn confirm_point(&self) -> Option<usize> {
+        self.points.iter().rposition(|p| p.confirm)
+    }
+
+    /// Each recording against the run of its scenario (`(group, result)`
+    /// pairs, the confirmation's), as the report draws them.
+    pub fn comparisons(&self, runs: &[(usize, SimResult)]) -> Vec<super::compare::Comparison> {
+        let mut out = Vec::new();
+        for (g, res) in runs {
+            for ri in self.groups.get(*g).map_or(&[][..], |g| &g.recordings[..]) {
+                if let Ok(c) = super::compare::compare(&self.recordings[*ri], res) {
+                    out.push(c);
+                }
+            }
+        }
+        out
+    }
+
+    /// Every recorded channel as (recording id, channel, axis, values).
+    pub fn recorded_channels(&self) -> Vec<(String, String, Vec<f64>, Vec<f64>)> {
+        self.recordings
+            .iter()
+            .flat_map(|r| {
+                r.channels
+                    .iter()
+                    .map(|(k, c)| (r.id.clone(), k.clone(), c.x.clone(), c.values.clone()))
+            })
+            .collect()
+    }
+
     fn observable_label(&self, o: &Observable) -> String {
         match o {
             Observable::Channel { recording, channel } => {

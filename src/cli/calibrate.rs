@@ -6,7 +6,6 @@ use crate::calib::calibrate::{
     adhesion_free, default_budget, distinct_scenarios, free_params_from, BedRequest, Calibration,
     FreeParam, Report, RunRequest,
 };
-use crate::calib::compare::{compare, Comparison};
 use crate::calib::recordings::Recording;
 use crate::dem::checkpoint::Checkpoint;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
@@ -239,19 +238,11 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     }
     let report = cal.report().map_err(|e| anyhow!(e))?;
     let wall_s = start.elapsed().as_secs_f64();
-    let comparisons = confirm_comparisons(&cal, &confirm);
+    let comparisons = cal.comparisons(&confirm);
     if let Some(dir) = &a.report {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create --report {}", dir.display()))?;
-        let recorded: Vec<_> = cal
-            .recordings()
-            .iter()
-            .flat_map(|r| {
-                r.channels
-                    .iter()
-                    .map(|(k, c)| (r.id.clone(), k.clone(), c.x.clone(), c.values.clone()))
-            })
-            .collect();
+        let recorded = cal.recorded_channels();
         let files = crate::report::calibration::render(&report, &comparisons, &recorded, wall_s);
         for (name, text) in files {
             let p = dir.join(name);
@@ -393,19 +384,6 @@ pub(super) fn save_state<T: serde::Serialize>(p: &Path, state: &T) -> Result<()>
         .with_context(|| format!("cannot write --state {}", tmp.display()))?;
     std::fs::rename(&tmp, p).with_context(|| format!("cannot write --state {}", p.display()))?;
     Ok(())
-}
-
-/// Each recording against the confirmation run at the estimate.
-fn confirm_comparisons(cal: &Calibration, runs: &[(usize, SimResult)]) -> Vec<Comparison> {
-    let mut out = Vec::new();
-    for (g, res) in runs {
-        for ri in &cal.groups[*g].recordings {
-            if let Ok(c) = compare(&cal.recordings()[*ri], res) {
-                out.push(c);
-            }
-        }
-    }
-    out
 }
 
 fn print_report(r: &Report, wall_s: f64) {

@@ -543,6 +543,68 @@ impl Service {
         }
     }
 
+    /// The files of a finished calibration's report, as `remora calibrate
+    /// --report DIR` writes them: `report.md` and its SVG plots, by name.
+    pub async fn calibration_report_files(&self, id: &str) -> Result<Vec<(String, String)>> {
+        use crate::calib::flows::FlowKind;
+        use crate::report::calibration as view;
+        let row = self
+            .store
+            .get_calibration(id)
+            .await?
+            .ok_or_else(|| ServiceError::NotFound(format!("calibration {id}")))?;
+        if row.status != "succeeded" {
+            return Err(ServiceError::Conflict(format!(
+                "calibration {id} is {}: its report is drawn once it has succeeded",
+                row.status
+            )));
+        }
+        let session = self.load_session(&row).await?;
+        let wall_s = (row.updated_ms - row.created_ms).max(0) as f64 / 1e3;
+        let files = match &session {
+            Session::Calibrate(c) => {
+                let report = c.report().map_err(ServiceError::Internal)?;
+                // the confirmation's runs, one per scenario, from their jobs
+                let mut confirm = Vec::new();
+                if let Some(p) = c.confirm_point() {
+                    for r in self.store.calibration_runs(id).await? {
+                        let Some((rp, g)) = r.key.split_once('.') else {
+                            continue;
+                        };
+                        let (Ok(rp), Ok(g)) = (rp.parse::<usize>(), g.parse::<usize>()) else {
+                            continue;
+                        };
+                        if rp != p {
+                            continue;
+                        }
+                        if let Some(text) = self.store.job_result(&r.job_id).await? {
+                            let res: SimResult = serde_json::from_str(&text).map_err(|e| {
+                                ServiceError::Internal(format!("stored result: {e}"))
+                            })?;
+                            confirm.push((g, res));
+                        }
+                    }
+                }
+                view::render(
+                    &report,
+                    &c.comparisons(&confirm),
+                    &c.recorded_channels(),
+                    wall_s,
+                )
+            }
+            Session::Flow(f) => match f.kind {
+                FlowKind::Radius => {
+                    view::render_radius(&f.radius_report().map_err(ServiceError::Internal)?, wall_s)
+                }
+                FlowKind::Contacts => view::render_contacts(
+                    &f.contacts_report().map_err(ServiceError::Internal)?,
+                    wall_s,
+                ),
+            },
+        };
+        Ok(files)
+    }
+
     /// A calibration's status, progress, runs and (when it has ended) report.
     pub async fn get_calibration(&self, id: &str) -> Result<Value> {
         let row = self
