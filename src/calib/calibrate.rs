@@ -36,6 +36,7 @@ use crate::calib::gp::Gp;
 use crate::calib::noise::{estimate_with, MeanTerms, NoiseModel};
 use crate::calib::params;
 use crate::calib::recordings::{Axis, Recording, Sigma};
+use crate::calib::SetupError;
 use crate::dem::scenarios::{ScenarioSpec, Series, SimResult};
 use crate::doe::optimize::nelder_mead;
 use crate::rng::Rng;
@@ -423,27 +424,34 @@ impl Calibration {
         recordings: Vec<Recording>,
         budget_runs: usize,
         seed: u64,
-    ) -> Result<Calibration, String> {
+    ) -> Result<Calibration, SetupError> {
+        let free_err = |m: String| SetupError::new("free", m);
         if free.is_empty() {
-            return Err("no free parameter: name one with --free NAME=LOW:HIGH".into());
-        }
-        if free.len() > 8 {
-            return Err(format!(
-                "{} free parameters: at most 8 (a DEM budget does not fill more)",
-                free.len()
+            return Err(free_err(
+                "no free parameter: name one with --free NAME=LOW:HIGH".into(),
             ));
         }
+        if free.len() > 8 {
+            return Err(free_err(format!(
+                "{} free parameters: at most 8 (a DEM budget does not fill more)",
+                free.len()
+            )));
+        }
         if recordings.is_empty() {
-            return Err("no recordings to calibrate against".into());
+            return Err(SetupError::new(
+                "recordings",
+                "no recordings to calibrate against",
+            ));
         }
         for (i, f) in free.iter().enumerate() {
             if free[..i].iter().any(|g| g.name == f.name) {
-                return Err(format!("--free {}: named twice", f.name));
+                return Err(free_err(format!("--free {}: named twice", f.name)));
             }
         }
         let mut groups: Vec<Group> = Vec::new();
         for (i, r) in recordings.iter().enumerate() {
-            let canon = serde_json::to_value(r.spec()).map_err(|e| e.to_string())?;
+            let canon = serde_json::to_value(r.spec())
+                .map_err(|e| SetupError::new("recordings", e.to_string()))?;
             match groups.iter_mut().find(|g| g.scenario == canon) {
                 Some(g) => g.recordings.push(i),
                 None => groups.push(Group {
@@ -455,13 +463,17 @@ impl Calibration {
         for g in &groups {
             let id = &recordings[g.recordings[0]].id;
             for f in &free {
-                params::check_name(&g.scenario, &f.name).map_err(|e| format!("{id}: {e}"))?;
+                params::check_name(&g.scenario, &f.name)
+                    .map_err(|e| free_err(format!("{id}: {e}")))?;
                 for v in [f.low, f.high] {
                     let mut s = g.scenario.clone();
                     params::set_number(&mut s, &f.name, v)
                         .and_then(|_| ScenarioSpec::from_value(s).map_err(|e| e.to_string()))
                         .map_err(|e| {
-                            format!("--free {}={v}: {id}'s scenario refuses it: {e}", f.name)
+                            free_err(format!(
+                                "--free {}={v}: {id}'s scenario refuses it: {e}",
+                                f.name
+                            ))
                         })?;
                 }
             }
@@ -502,9 +514,10 @@ impl Calibration {
             );
         }
         if observables.is_empty() {
-            return Err(
-                "the recordings have no channel and no scalar their scenarios simulate".into(),
-            );
+            return Err(SetupError::new(
+                "recordings",
+                "the recordings have no channel and no scalar their scenarios simulate",
+            ));
         }
         let replicate_var: Vec<f64> = observables
             .iter()
@@ -526,11 +539,14 @@ impl Calibration {
         let points_max = budget_runs / groups.len();
         let need = free.len() + 4;
         if points_max < need {
-            return Err(format!(
-                "--budget-runs {budget_runs}: too small for {} free parameter(s) over {} scenario(s): at least {}",
-                free.len(),
-                groups.len(),
-                need * groups.len()
+            return Err(SetupError::new(
+                "budget_runs",
+                format!(
+                    "--budget-runs {budget_runs}: too small for {} free parameter(s) over {} scenario(s): at least {}",
+                    free.len(),
+                    groups.len(),
+                    need * groups.len()
+                ),
             ));
         }
         Ok(Calibration {
@@ -590,16 +606,19 @@ impl Calibration {
     /// run settles its own). Refused, saying why, when a scenario cannot
     /// branch (see [`branch_refusal`](Self::branch_refusal)) or runs were
     /// already asked for.
-    pub fn set_beds(&mut self, n: usize) -> Result<(), String> {
+    pub fn set_beds(&mut self, n: usize) -> Result<(), SetupError> {
+        let err = |m: String| SetupError::new("beds", m);
         if !self.points.is_empty() && n != self.beds {
-            return Err("beds: the calibration has already asked for runs".into());
+            return Err(err(
+                "beds: the calibration has already asked for runs".into()
+            ));
         }
         if n > MAX_BEDS {
-            return Err(format!("beds {n}: at most {MAX_BEDS}"));
+            return Err(err(format!("beds {n}: at most {MAX_BEDS}")));
         }
         if n > 0 {
             if let Some(why) = self.branch_refusal() {
-                return Err(format!("beds: cannot share settled beds: {why}"));
+                return Err(err(format!("beds: cannot share settled beds: {why}")));
             }
         }
         self.beds = n;
@@ -1796,10 +1815,14 @@ mod tests {
         let free =
             vec![FreeParam::parse("pair.polymer/unobtainium.static_friction=0.1:1").unwrap()];
         let e = Calibration::new(free, vec![recording("r", 0.1)], 20, 1).unwrap_err();
-        assert!(e.contains("unobtainium"), "{e}");
+        assert!(
+            e.message.contains("unobtainium") && e.field == "free",
+            "{e}"
+        );
         let free = vec![FreeParam::parse(&format!("{GAMMA}=1:12")).unwrap()];
         let e = Calibration::new(free, vec![recording("r", 0.1)], 3, 1).unwrap_err();
-        assert!(e.contains("--budget-runs 3"), "{e}");
+        assert!(e.message.contains("--budget-runs 3"), "{e}");
+        assert_eq!(e.field, "budget_runs");
     }
 
     #[test]
@@ -1947,7 +1970,7 @@ mod tests {
         // the state keeps the beds (a resumed calibration branches the same)
         let back: Calibration = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
         assert_eq!(back.beds, 2);
-        assert!(c.set_beds(3).unwrap_err().contains("already asked"));
+        assert!(c.set_beds(3).unwrap_err().message.contains("already asked"));
     }
 
     #[test]
@@ -1955,7 +1978,8 @@ mod tests {
         let radius = vec![FreeParam::parse("particle_radius_mm=0.8:1.5").unwrap()];
         let mut c = Calibration::new(radius, vec![recording("r", 0.05)], 12, 5).unwrap();
         let e = c.set_beds(2).unwrap_err();
-        assert!(e.contains("particle_radius_mm"), "{e}");
+        assert!(e.message.contains("particle_radius_mm"), "{e}");
+        assert_eq!(e.field, "beds");
         assert_eq!(c.beds, 0);
         c.set_beds(0).unwrap();
         // a pull-off between two particles has no settled bed at all
@@ -1968,8 +1992,12 @@ mod tests {
         let free = vec![FreeParam::parse(&format!("{GAMMA}=1:12")).unwrap()];
         let mut c = Calibration::new(free.clone(), vec![pair], 12, 5).unwrap();
         let e = c.set_beds(2).unwrap_err();
-        assert!(e.contains("no settled bed"), "{e}");
+        assert!(e.message.contains("no settled bed"), "{e}");
         let mut c = Calibration::new(free, vec![recording("r", 0.05)], 12, 5).unwrap();
-        assert!(c.set_beds(MAX_BEDS + 1).unwrap_err().contains("at most"));
+        assert!(c
+            .set_beds(MAX_BEDS + 1)
+            .unwrap_err()
+            .message
+            .contains("at most"));
     }
 }

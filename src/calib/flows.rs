@@ -24,6 +24,7 @@
 use super::calibrate::point_seed;
 use super::params::set_number;
 use super::recordings::{Recording, Sigma};
+use super::SetupError;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
 use crate::doe::dist::t_quantile;
 use serde::{Deserialize, Serialize};
@@ -227,7 +228,7 @@ fn group_scenario(
     r: &Recording,
     kind: FlowKind,
     overrides: &[(String, f64)],
-) -> Result<Value, String> {
+) -> Result<Value, SetupError> {
     let mut s = r.scenario.clone();
     if let Some(m) = s.as_object_mut() {
         m.remove("seed");
@@ -236,10 +237,19 @@ fn group_scenario(
         }
     }
     for (name, v) in overrides {
-        set_number(&mut s, name, *v).map_err(|e| format!("--set {name}: {}: {e}", r.id))?;
+        set_number(&mut s, name, *v)
+            .map_err(|e| SetupError::new("set", format!("--set {name}: {}: {e}", r.id)))?;
     }
-    let spec = ScenarioSpec::from_value(s.clone()).map_err(|e| format!("{}: {e}", r.id))?;
-    let mut canon = serde_json::to_value(&spec).map_err(|e| e.to_string())?;
+    // a scenario refused with values set is the values' fault
+    let at = if overrides.is_empty() {
+        "recordings"
+    } else {
+        "set"
+    };
+    let spec = ScenarioSpec::from_value(s.clone())
+        .map_err(|e| SetupError::new(at, format!("{}: {e}", r.id)))?;
+    let mut canon =
+        serde_json::to_value(&spec).map_err(|e| SetupError::new("recordings", e.to_string()))?;
     if let Some(m) = canon.as_object_mut() {
         m.remove("seed");
         if kind == FlowKind::Radius {
@@ -258,29 +268,38 @@ impl Flow {
         replicates: usize,
         seed: u64,
         tolerance: f64,
-    ) -> Result<Flow, String> {
+    ) -> Result<Flow, SetupError> {
         let mut radii: Vec<f64> = if radii_mm.is_empty() {
             PAPER_RADII_MM.to_vec()
         } else {
             radii_mm.to_vec()
         };
         if let Some(r) = radii.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
-            return Err(format!("--radii: {r} is not a positive radius (mm)"));
+            return Err(SetupError::new(
+                "radii_mm",
+                format!("--radii: {r} is not a positive radius (mm)"),
+            ));
         }
         radii.sort_by(f64::total_cmp);
         radii.dedup();
         if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
-            return Err(format!(
-                "--tolerance-pct: {} is not between 0 and 100",
-                100.0 * tolerance
+            return Err(SetupError::new(
+                "tolerance_pct",
+                format!(
+                    "--tolerance-pct: {} is not between 0 and 100",
+                    100.0 * tolerance
+                ),
             ));
         }
         for r in recordings {
             if r.kind() != "bulk_density" {
-                return Err(format!(
-                    "{}: a {} recording; the radius flow reads bulk-density recordings (scenario.kind \"bulk_density\")",
-                    r.id,
-                    r.kind()
+                return Err(SetupError::new(
+                    "recordings",
+                    format!(
+                        "{}: a {} recording; the radius flow reads bulk-density recordings (scenario.kind \"bulk_density\")",
+                        r.id,
+                        r.kind()
+                    ),
                 ));
             }
         }
@@ -303,16 +322,19 @@ impl Flow {
         replicates: usize,
         seed: u64,
         overrides: Vec<(String, f64)>,
-    ) -> Result<Flow, String> {
+    ) -> Result<Flow, SetupError> {
         for r in recordings {
             if !ScenarioSpec::from_value(r.scenario.clone())
                 .map(|s| s.scalar_names().contains(&"residual_mass_g"))
                 .unwrap_or(false)
             {
-                return Err(format!(
-                    "{}: a {} recording; the contacts flow reads drip-test recordings (scenario.kind \"drip_droop\" or \"rib_drop\")",
-                    r.id,
-                    r.kind()
+                return Err(SetupError::new(
+                    "recordings",
+                    format!(
+                        "{}: a {} recording; the contacts flow reads drip-test recordings (scenario.kind \"drip_droop\" or \"rib_drop\")",
+                        r.id,
+                        r.kind()
+                    ),
                 ));
             }
         }
@@ -335,21 +357,24 @@ impl Flow {
         seed: u64,
         tolerance: f64,
         overrides: Vec<(String, f64)>,
-    ) -> Result<Flow, String> {
+    ) -> Result<Flow, SetupError> {
         if recordings.is_empty() {
-            return Err("no recordings".into());
+            return Err(SetupError::new("recordings", "no recordings"));
         }
         if replicates == 0 {
-            return Err("--replicates: at least 1".into());
+            return Err(SetupError::new("replicates", "--replicates: at least 1"));
         }
         let obs = kind.observable();
         let mut groups: Vec<FlowGroup> = Vec::new();
         let mut values: Vec<Vec<(f64, f64)>> = Vec::new();
         for r in recordings {
             let v = recorded_value(r, obs).ok_or_else(|| {
-                format!(
-                    "{}: no {obs} (scalars.{obs}, or a channel of that name) to compare",
-                    r.id
+                SetupError::new(
+                    "recordings",
+                    format!(
+                        "{}: no {obs} (scalars.{obs}, or a channel of that name) to compare",
+                        r.id
+                    ),
                 )
             })?;
             let scen = group_scenario(r, kind, &overrides)?;
@@ -427,8 +452,13 @@ impl Flow {
             runs,
             notes,
         };
+        // a run the scenario refuses: a radius out of its range, or a value set
+        let at = match kind {
+            FlowKind::Radius => "radii_mm",
+            FlowKind::Contacts => "set",
+        };
         for i in 0..flow.runs.len() {
-            flow.spec(i)?;
+            flow.spec(i).map_err(|e| SetupError::new(at, e))?;
         }
         Ok(flow)
     }
@@ -929,15 +959,18 @@ mod tests {
     fn radius_flow_refuses_other_kinds_and_bad_radii() {
         let d = rec("d", "drip_droop", "residual_mass_g", 2.0, "");
         let e = Flow::radius(&[d], &[], 2, 1, 0.05).unwrap_err();
-        assert!(e.contains("d: a drip_droop recording"), "{e}");
+        assert!(e.message.contains("d: a drip_droop recording"), "{e}");
+        assert_eq!(e.field, "recordings");
         let b = rec("b", "bulk_density", "bulk_density_kg_m3", 250.0, "");
         let e = Flow::radius(std::slice::from_ref(&b), &[0.8, -1.0], 2, 1, 0.05).unwrap_err();
-        assert!(e.contains("--radii"), "{e}");
+        assert!(e.message.contains("--radii"), "{e}");
+        assert_eq!(e.field, "radii_mm");
         let e = Flow::radius(&[b], &[], 0, 1, 0.05).unwrap_err();
-        assert!(e.contains("--replicates"), "{e}");
+        assert!(e.message.contains("--replicates"), "{e}");
+        assert_eq!(e.field, "replicates");
         let nob = rec("nob", "bulk_density", "particles", 1.0, "");
         let e = Flow::radius(&[nob], &[], 2, 1, 0.05).unwrap_err();
-        assert!(e.contains("no bulk_density_kg_m3"), "{e}");
+        assert!(e.message.contains("no bulk_density_kg_m3"), "{e}");
     }
 
     #[test]
@@ -980,10 +1013,12 @@ mod tests {
         assert_eq!(super::super::params::get_number(&v, name), Some(1.5));
         let e = Flow::contacts(&recs[..1], 1, 3, vec![("pair.polymer/nope.x".into(), 1.0)])
             .unwrap_err();
-        assert!(e.contains("--set"), "{e}");
+        assert!(e.message.contains("--set"), "{e}");
+        assert_eq!(e.field, "set");
         let b = rec("b", "bulk_density", "bulk_density_kg_m3", 250.0, "");
         assert!(Flow::contacts(&[b], 1, 3, Vec::new())
             .unwrap_err()
+            .message
             .contains("drip-test"));
     }
 

@@ -26,3 +26,23 @@ pub mod noise;
 pub mod params;
 pub mod recordings;
 pub mod session;
+
+/// Why a calibration or a flow cannot be set up: the request key at fault
+/// (`recordings`, `free`, `priors`, `budget_runs`, `beds`, `radii_mm`,
+/// `replicates`, `tolerance_pct`, `set`: the service's problem names it) and
+/// the reason, written for the CLI (its flag in it, where one is at fault).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct SetupError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl SetupError {
+    pub fn new(field: &'static str, message: impl Into<String>) -> SetupError {
+        SetupError {
+            field,
+            message: message.into(),
+        }
+    }
+}

@@ -13,6 +13,7 @@ use crate::calib::calibrate::{
 use crate::calib::flows::Flow;
 use crate::calib::recordings::Recording;
 use crate::calib::session::{Session, SessionRun};
+use crate::calib::SetupError;
 use crate::dem::scenarios::SimResult;
 use crate::error::FieldError;
 use crate::jobs::SimulatePayload;
@@ -106,25 +107,9 @@ fn invalid(path: impl Into<String>, reason: impl Into<String>) -> ServiceError {
     ServiceError::Invalid(FieldError::new(path, reason))
 }
 
-/// A loop's error text as a field error: the CLI's flag names become the
-/// request's keys.
-fn loop_error(e: String) -> ServiceError {
-    for (flag, key) in [
-        ("--radii", "radii_mm"),
-        ("--replicates", "replicates"),
-        ("--tolerance-pct", "tolerance_pct"),
-        ("--budget-runs", "budget_runs"),
-        ("--prior", "priors"),
-        ("--set", "set"),
-    ] {
-        if e.starts_with(flag) {
-            return invalid(key, e);
-        }
-    }
-    if e.contains("=") && !e.starts_with("no ") {
-        return invalid("free", e);
-    }
-    invalid("recordings", e)
+/// A loop's set-up error as a field error: it names the request key.
+fn loop_error(e: SetupError) -> ServiceError {
+    invalid(e.field, e.message)
 }
 
 impl Service {
@@ -247,7 +232,7 @@ impl Service {
                 let mut c =
                     Calibration::new(free, recs.clone(), budget, req.seed).map_err(loop_error)?;
                 if let Some(n) = req.beds {
-                    c.set_beds(n).map_err(|e| invalid("beds", e))?;
+                    c.set_beds(n).map_err(loop_error)?;
                 }
                 Session::Calibrate(Box::new(c))
             }
