@@ -58,6 +58,22 @@ fn pair_recording(id: &str) -> Value {
     })
 }
 
+/// `remora calibrate ARGS --json`, which must succeed: its JSON.
+fn calibrate_json(args: &[&std::ffi::OsStr]) -> Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_remora"))
+        .arg("calibrate")
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn wait_calibration(srv: &Server, id: &str, timeout: Duration) -> Value {
     let t0 = Instant::now();
     loop {
@@ -106,26 +122,18 @@ fn a_calibration_runs_as_jobs_with_progress_and_ends_with_its_report() {
     // the same loop as the CLI's: the same answer from the same recording
     let file = dir.path().join("pair-1.json");
     std::fs::write(&file, pair_recording("pair-1").to_string()).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_remora"))
-        .args(["calibrate", "--recordings"])
-        .arg(&file)
-        .args([
-            "--free",
-            &format!("{GAMMA}=1:12"),
-            "--budget-runs",
-            "10",
-            "--json",
-            "--report",
-        ])
-        .arg(dir.path().join("cli-report"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let cli: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report_dir = dir.path().join("cli-report");
+    let free = format!("{GAMMA}=1:12");
+    let cli = calibrate_json(&[
+        "--recordings".as_ref(),
+        file.as_os_str(),
+        "--free".as_ref(),
+        free.as_ref(),
+        "--budget-runs".as_ref(),
+        "10".as_ref(),
+        "--report".as_ref(),
+        report_dir.as_os_str(),
+    ]);
     let c = &cli["parameters"][0];
     for k in 0..2 {
         let (a, b) = (
@@ -409,26 +417,12 @@ fn a_calibration_on_shared_beds_settles_each_once_and_branches_its_runs() {
         std::fs::write(&f, rec.to_string()).unwrap();
         files.push(f);
     }
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_remora"))
-        .args(["calibrate", "--recordings"])
-        .args(&files)
-        .args([
-            "--free",
-            &free,
-            "--budget-runs",
-            "6",
-            "--beds",
-            "2",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let cli: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut args: Vec<&std::ffi::OsStr> = vec!["--recordings".as_ref()];
+    args.extend(files.iter().map(|f| f.as_os_str()));
+    for a in ["--free", &free, "--budget-runs", "6", "--beds", "2"] {
+        args.push(a.as_ref());
+    }
+    let cli = calibrate_json(&args);
     assert_eq!(cli["beds"], 2);
     let cp = cli["points"].as_array().unwrap();
     assert_eq!(cp.len(), points.len());

@@ -392,42 +392,17 @@ impl Service {
                     self.new_job_for(&payload, None, particles),
                 ));
             }
-            if !new.is_empty() {
-                // The queue full: wait for room rather than fail.
-                while !self
-                    .store
-                    .add_calibration_runs(id, &state, &new, self.queue.cfg.max_queued)
-                    .await?
-                {
-                    tokio::time::sleep(Duration::from_millis(500)).await;
-                }
-                self.queue.notify.notify_waiters();
-                self.queue.changed(None);
-            }
-            // Wait for every run of the wave to end.
-            let runs = loop {
-                let runs = self.store.calibration_runs(id).await?;
-                let wave: Vec<_> = runs
-                    .into_iter()
-                    .filter(|r| asks.iter().any(|a| a.key == r.key))
-                    .collect();
-                if wave.len() + unsettled.len() == asks.len()
-                    && wave.iter().all(|r| Status::stored(&r.state).is_terminal())
-                {
-                    break wave;
-                }
-                tokio::time::sleep(Duration::from_millis(250)).await;
-            };
+            self.link_runs(id, &state, &new).await?;
+            // Wait for every run of the wave (all but those without a bed) to end.
+            let keys: Vec<&str> = asks
+                .iter()
+                .map(|a| a.key.as_str())
+                .filter(|k| !unsettled.iter().any(|(u, _)| u == k))
+                .collect();
+            let runs = self.wait_ended(id, &keys).await?;
             for r in &runs {
                 let told = match Status::stored(&r.state) {
-                    Status::Succeeded => {
-                        let text = self.store.job_result(&r.job_id).await?.ok_or_else(|| {
-                            ServiceError::Internal(format!("job {} has no result", r.job_id))
-                        })?;
-                        let res: SimResult = serde_json::from_str(&text)
-                            .map_err(|e| ServiceError::Internal(format!("stored result: {e}")))?;
-                        session.tell(&r.key, Ok(&res))
-                    }
+                    Status::Succeeded => session.tell(&r.key, Ok(&self.stored_result(r).await?)),
                     s => session.tell(
                         &r.key,
                         Err(r.error.clone().unwrap_or_else(|| format!("the run {s}"))),
@@ -489,43 +464,77 @@ impl Service {
                 self.new_job_for(&payload, None, particles),
             ));
         }
-        if !new.is_empty() {
-            while !self
-                .store
-                .add_calibration_runs(id, state, &new, self.queue.cfg.max_queued)
-                .await?
-            {
-                tokio::time::sleep(Duration::from_millis(500)).await;
-            }
-            self.queue.notify.notify_waiters();
-            self.queue.changed(None);
+        self.link_runs(id, state, &new).await?;
+        let keys: Vec<&str> = wanted.iter().map(|b| b.key.as_str()).collect();
+        Ok(self
+            .wait_ended(id, &keys)
+            .await?
+            .into_iter()
+            .map(|r| {
+                let v = match Status::stored(&r.state) {
+                    Status::Succeeded => Ok(r.job_id),
+                    s => Err(format!(
+                        "its shared bed {} did not settle: {}",
+                        r.key,
+                        r.error.unwrap_or_else(|| format!("the settle {s}"))
+                    )),
+                };
+                (r.key, v)
+            })
+            .collect())
+    }
+
+    /// Links new runs (with their jobs) to the calibration in one
+    /// transaction with its state; a full queue is waited out, not failed.
+    async fn link_runs(
+        &self,
+        id: &str,
+        state: &str,
+        new: &[(String, String, store::NewJob)],
+    ) -> Result<()> {
+        if new.is_empty() {
+            return Ok(());
         }
+        while !self
+            .store
+            .add_calibration_runs(id, state, new, self.queue.cfg.max_queued)
+            .await?
+        {
+            tokio::time::sleep(Duration::from_millis(500)).await;
+        }
+        self.queue.notify.notify_waiters();
+        self.queue.changed(None);
+        Ok(())
+    }
+
+    /// Waits until the calibration's runs under `keys` have all been linked
+    /// and have ended, and gives them.
+    async fn wait_ended(&self, id: &str, keys: &[&str]) -> Result<Vec<store::CalibrationRun>> {
         loop {
-            let runs = self.store.calibration_runs(id).await?;
-            let rows: Vec<_> = runs
+            let rows: Vec<_> = self
+                .store
+                .calibration_runs(id)
+                .await?
                 .into_iter()
-                .filter(|r| wanted.iter().any(|b| b.key == r.key))
+                .filter(|r| keys.contains(&r.key.as_str()))
                 .collect();
-            if rows.len() == wanted.len()
+            if rows.len() == keys.len()
                 && rows.iter().all(|r| Status::stored(&r.state).is_terminal())
             {
-                return Ok(rows
-                    .into_iter()
-                    .map(|r| {
-                        let v = match Status::stored(&r.state) {
-                            Status::Succeeded => Ok(r.job_id),
-                            s => Err(format!(
-                                "its shared bed {} did not settle: {}",
-                                r.key,
-                                r.error.unwrap_or_else(|| format!("the settle {s}"))
-                            )),
-                        };
-                        (r.key, v)
-                    })
-                    .collect());
+                return Ok(rows);
             }
             tokio::time::sleep(Duration::from_millis(250)).await;
         }
+    }
+
+    /// The stored result of a run that succeeded.
+    async fn stored_result(&self, run: &store::CalibrationRun) -> Result<SimResult> {
+        let text =
+            self.store.job_result(&run.job_id).await?.ok_or_else(|| {
+                ServiceError::Internal(format!("job {} has no result", run.job_id))
+            })?;
+        serde_json::from_str(&text)
+            .map_err(|e| ServiceError::Internal(format!("stored result: {e}")))
     }
 
     /// The files of a finished calibration's report, as `remora calibrate
@@ -552,21 +561,14 @@ impl Service {
                 // the confirmation's runs, one per scenario, from their jobs
                 let mut confirm = Vec::new();
                 if let Some(p) = c.confirm_point() {
-                    for r in self.store.calibration_runs(id).await? {
-                        let Some((rp, g)) = r.key.split_once('.') else {
-                            continue;
-                        };
-                        let (Ok(rp), Ok(g)) = (rp.parse::<usize>(), g.parse::<usize>()) else {
-                            continue;
-                        };
-                        if rp != p {
-                            continue;
-                        }
-                        if let Some(text) = self.store.job_result(&r.job_id).await? {
-                            let res: SimResult = serde_json::from_str(&text).map_err(|e| {
-                                ServiceError::Internal(format!("stored result: {e}"))
-                            })?;
-                            confirm.push((g, res));
+                    let runs = self.store.calibration_runs(id).await?;
+                    for g in 0..c.groups.len() {
+                        let key = format!("{p}.{g}");
+                        if let Some(r) = runs
+                            .iter()
+                            .find(|r| r.key == key && Status::stored(&r.state) == Status::Succeeded)
+                        {
+                            confirm.push((g, self.stored_result(r).await?));
                         }
                     }
                 }
