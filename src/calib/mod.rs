@@ -12,6 +12,8 @@
 //!   recorded axis, with the time-origin offset and the residuals' noise;
 //! - [`noise`]: a channel's noise (white + AR(1), tare, drift) by maximum
 //!   likelihood, its exact likelihood and whitened residuals;
+//! - [`diagnose`]: the discrepancy engine: where recordings depart from the
+//!   base model, which left-out physics explains it, the fit with it;
 //! - [`session`]: one ask/tell loop over every flow, its runs keyed (the
 //!   service links each to a job);
 //! - [`jsonpos`]: the line each value of a JSON text starts on, so errors
@@ -19,6 +21,7 @@
 
 pub mod calibrate;
 pub mod compare;
+pub mod diagnose;
 pub mod flows;
 pub mod gp;
 pub mod jsonpos;

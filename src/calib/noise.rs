@@ -117,28 +117,71 @@ impl Gains {
     }
 }
 
-/// Least squares of `y` on the columns `x` (1 or 2 of them): coefficients.
-fn least_squares(x: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
-    match x.len() {
-        0 => Vec::new(),
-        1 => {
-            let (sxx, sxy) = x[0]
-                .iter()
-                .zip(y)
-                .fold((0.0, 0.0), |(a, b), (xi, yi)| (a + xi * xi, b + xi * yi));
-            vec![if sxx > 0.0 { sxy / sxx } else { 0.0 }]
-        }
-        _ => {
-            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
-            let (a, b, d) = (dot(&x[0], &x[0]), dot(&x[0], &x[1]), dot(&x[1], &x[1]));
-            let (u, v) = (dot(&x[0], y), dot(&x[1], y));
-            let det = a * d - b * b;
-            if det.abs() <= 1e-300 {
-                return vec![if a > 0.0 { u / a } else { 0.0 }, 0.0];
+/// Least squares of `y` on the columns `x`: coefficients (a column that
+/// adds nothing, all zeros or a copy of others, gets 0).
+pub fn least_squares(x: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
+    let k = x.len();
+    if k == 0 {
+        return Vec::new();
+    }
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    if k > 2 {
+        // the common, well-posed case: Cholesky of the normal equations;
+        // a near-singular one falls through to the eigen-decomposition
+        let mut a = nalgebra::DMatrix::<f64>::zeros(k, k);
+        let mut b = nalgebra::DVector::<f64>::zeros(k);
+        for i in 0..k {
+            b[i] = dot(&x[i], y);
+            for j in 0..=i {
+                let v = dot(&x[i], &x[j]);
+                a[(i, j)] = v;
+                a[(j, i)] = v;
             }
-            vec![(d * u - b * v) / det, (a * v - b * u) / det]
+        }
+        let diag_ok = (0..k).all(|i| a[(i, i)] > 0.0);
+        if diag_ok {
+            if let Some(c) = a.clone().cholesky() {
+                let l = c.l();
+                let min_l = (0..k)
+                    .map(|i| l[(i, i)] / a[(i, i)].sqrt())
+                    .fold(1.0, f64::min);
+                if min_l > 1e-5 {
+                    return c.solve(&b).iter().copied().collect();
+                }
+            }
         }
     }
+    // normal equations, scaled to unit diagonal; an eigen-decomposition
+    // drops the directions the data cannot resolve
+    let d: Vec<f64> = x.iter().map(|c| dot(c, c).sqrt()).collect();
+    let mut a = nalgebra::DMatrix::<f64>::zeros(k, k);
+    let mut b = nalgebra::DVector::<f64>::zeros(k);
+    for i in 0..k {
+        if d[i] <= 0.0 {
+            continue;
+        }
+        b[i] = dot(&x[i], y) / d[i];
+        for j in 0..=i {
+            if d[j] <= 0.0 {
+                continue;
+            }
+            let v = dot(&x[i], &x[j]) / (d[i] * d[j]);
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+    }
+    let eig = nalgebra::SymmetricEigen::new(a);
+    let top = eig.eigenvalues.iter().copied().fold(0.0_f64, f64::max);
+    let mut z = nalgebra::DVector::<f64>::zeros(k);
+    for (m, &l) in eig.eigenvalues.iter().enumerate() {
+        if l > top * 1e-10 && l > 0.0 {
+            let v = eig.eigenvectors.column(m);
+            z += v * (v.dot(&b) / l);
+        }
+    }
+    (0..k)
+        .map(|i| if d[i] > 0.0 { z[i] / d[i] } else { 0.0 })
+        .collect()
 }
 
 impl NoiseModel {
@@ -236,6 +279,34 @@ impl NoiseModel {
         }
         gls_profile(t, r, &cols, self.sigma_white, self.sigma_ar, self.tau_s).1
     }
+
+    /// Under this model's variances (its tare and drift ignored): the
+    /// coefficients of the mean columns `cols` by GLS and the negative
+    /// log-likelihood of `r` with them taken out.
+    pub fn gls(&self, t: &[f64], r: &[f64], cols: &[Vec<f64>]) -> (Vec<f64>, f64) {
+        gls_profile(t, r, cols, self.sigma_white, self.sigma_ar, self.tau_s)
+    }
+
+    /// The whitening filter of this model's variances on the time base `t`:
+    /// [`Whitener::apply`] turns a series into its standardised innovations.
+    pub fn whitener(&self, t: &[f64]) -> Whitener {
+        Whitener(gains(t, self.sigma_white, self.sigma_ar, self.tau_s))
+    }
+}
+
+/// A whitening filter for one time base (linear: whitening a sum is the sum
+/// of the whitened parts).
+pub struct Whitener(Gains);
+
+impl Whitener {
+    pub fn apply(&self, y: &[f64]) -> Vec<f64> {
+        self.0.whiten(y)
+    }
+
+    /// The log-determinant part of the Gaussian negative log-likelihood.
+    pub fn half_log_det(&self) -> f64 {
+        self.0.half_log_det()
+    }
 }
 
 /// Fits the noise model to the residuals `r` at times `t` (strictly
@@ -254,6 +325,73 @@ pub fn estimate_with(
     terms: MeanTerms,
     max_tau: Option<f64>,
 ) -> Result<NoiseFit, String> {
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    if terms.tare {
+        cols.push(vec![1.0; t.len()]);
+    }
+    if terms.drift {
+        cols.push(t.to_vec());
+    }
+    let fit = estimate_columns(t, r, &cols, max_tau)?;
+    let mut it = fit.beta.iter().copied();
+    let tare = if terms.tare {
+        it.next().unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let drift = if terms.drift {
+        it.next().unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let model = NoiseModel {
+        tare,
+        drift_per_s: drift,
+        ..fit.model
+    };
+    Ok(NoiseFit {
+        model,
+        ar1_rho: fit.ar1_rho,
+        nll: fit.nll,
+        n: fit.n,
+        n_eff: model.effective_n(t),
+    })
+}
+
+/// A noise fit with any mean columns: the variances by maximum likelihood,
+/// the columns' coefficients by GLS inside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColumnsFit {
+    /// The variances (tare and drift 0: the columns carry the mean).
+    pub model: NoiseModel,
+    /// One coefficient per column.
+    pub beta: Vec<f64>,
+    pub ar1_rho: f64,
+    pub nll: f64,
+    pub n: usize,
+}
+
+/// Fits the noise model to `r` at `t` with the mean `cols · beta` (any
+/// number of columns, each as long as `t`), the correlation time at most
+/// `max_tau`.
+pub fn estimate_columns(
+    t: &[f64],
+    r: &[f64],
+    cols: &[Vec<f64>],
+    max_tau: Option<f64>,
+) -> Result<ColumnsFit, String> {
+    estimate_columns_from(t, r, cols, max_tau, None)
+}
+
+/// [`estimate_columns`] started from `start`'s variances (a bootstrap draw
+/// of a fitted model): one shorter simplex search instead of three.
+pub fn estimate_columns_from(
+    t: &[f64],
+    r: &[f64],
+    cols: &[Vec<f64>],
+    max_tau: Option<f64>,
+    start: Option<&NoiseModel>,
+) -> Result<ColumnsFit, String> {
     let n = t.len();
     if n != r.len() {
         return Err(format!("{} times but {} values", n, r.len()));
@@ -273,15 +411,11 @@ pub fn estimate_with(
     if t.iter().chain(r).any(|v| !v.is_finite()) {
         return Err("a time or value is not finite".into());
     }
-    let mut cols: Vec<Vec<f64>> = Vec::new();
-    if terms.tare {
-        cols.push(vec![1.0; n]);
-    }
-    if terms.drift {
-        cols.push(t.to_vec());
+    if cols.iter().any(|c| c.len() != n) {
+        return Err("a mean column differs in length from the series".into());
     }
     // the start: ordinary least squares, the residuals' variance and lag-1 correlation
-    let beta0 = least_squares(&cols, r);
+    let beta0 = least_squares(cols, r);
     let res0: Vec<f64> = (0..n)
         .map(|i| r[i] - cols.iter().zip(&beta0).map(|(c, b)| c[i] * b).sum::<f64>())
         .collect();
@@ -318,7 +452,7 @@ pub fn estimate_with(
             x[2].clamp(lo_t, hi_t).exp(),
         )
     };
-    let profile = |sw: f64, sa: f64, tau: f64| gls_profile(t, r, &cols, sw, sa, tau);
+    let profile = |sw: f64, sa: f64, tau: f64| gls_profile(t, r, cols, sw, sa, tau);
     let cost = |x: &[f64]| {
         let (sw, sa, tau) = unpack(x);
         let (_, nll) = profile(sw, sa, tau);
@@ -336,6 +470,29 @@ pub fn estimate_with(
             f64::MAX
         }
     };
+    if let Some(m) = start {
+        let xs = [
+            m.sigma_white.max(sd * 1e-6).ln(),
+            m.sigma_ar.max(sd * 1e-6).ln(),
+            m.tau_s.min(hi_tau).ln(),
+        ];
+        let (x, _) = nelder_mead(&cost, &xs, 0.3, 150);
+        let (sw, sa, tau) = unpack(&x);
+        let (beta, nll) = profile(sw, sa, tau);
+        return Ok(ColumnsFit {
+            model: NoiseModel {
+                tare: 0.0,
+                drift_per_s: 0.0,
+                sigma_white: sw,
+                sigma_ar: sa,
+                tau_s: tau,
+            },
+            beta,
+            ar1_rho: (-dt_med / tau).exp(),
+            nll,
+            n,
+        });
+    }
     // two restarts from the best point shake the simplex out of a flat ridge
     let (mut x, mut best) = nelder_mead(&cost, &x0, 0.7, 400);
     for _ in 0..2 {
@@ -349,30 +506,18 @@ pub fn estimate_with(
     }
     let (sw, sa, tau) = unpack(&x);
     let (beta, nll) = profile(sw, sa, tau);
-    let mut it = beta.into_iter();
-    let tare = if terms.tare {
-        it.next().unwrap_or(0.0)
-    } else {
-        0.0
-    };
-    let drift = if terms.drift {
-        it.next().unwrap_or(0.0)
-    } else {
-        0.0
-    };
-    let model = NoiseModel {
-        tare,
-        drift_per_s: drift,
-        sigma_white: sw,
-        sigma_ar: sa,
-        tau_s: tau,
-    };
-    Ok(NoiseFit {
-        model,
+    Ok(ColumnsFit {
+        model: NoiseModel {
+            tare: 0.0,
+            drift_per_s: 0.0,
+            sigma_white: sw,
+            sigma_ar: sa,
+            tau_s: tau,
+        },
+        beta,
         ar1_rho: (-dt_med / tau).exp(),
         nll,
         n,
-        n_eff: model.effective_n(t),
     })
 }
 

@@ -1,0 +1,487 @@
+//! The library of left-out physics the diagnosis can name: each candidate's
+//! signature on the recorded mass of a turn test (plate or tape), in the
+//! reduced-order form the screening fits, with the amplitudes it shares
+//! across recordings and the parameters it reports.
+//!
+//! The signatures (u = time since the turn ended, s):
+//!
+//! | name | loss of mass | shared across |
+//! |---|---|---|
+//! | `viscous_creep` | A·(1 − (1 + u/τ)^(−1/2)): Jeffreys drainage of a Newtonian film | every substrate of a test geometry (cohesive failure) |
+//! | `adhesion_aging` | A·(1 − (1 + (τ_c/τ)(1 − e^(−u/τ_c)))^(−1/2)): the same film stiffening as it cures (η ∝ e^(u/τ_c)) | every substrate |
+//! | `wall_adhesion` | A_s·(1 − e^(−u/τ_w)): the paste letting go of one substrate | one amplitude per substrate |
+//! | `bond_rupture` | Σ_j δ_j·H(t − t_j): discrete drips, Bell-activated ruptures | each recording its own events; the rate is shared |
+//! | `liquid_bridge`, `rolling_resistance` | A·(1 − e^(−u/δ)), δ ≤ 3 s: extra loss in the turn transient | every substrate |
+//! | `moisture` | k·(RH − mean RH)·(1 − e^(−u/δ)): a loss that follows the recorded humidity | one slope |
+//!
+//! `air_drag` leaves no trace in the plate's mass (it acts on paste already
+//! falling) and `filler_segregation` and `rib_trapping` need observables a
+//! plate's mass does not carry; they are listed as not screened, with why.
+
+use super::scan::{joint_fit, Prepared};
+
+/// What the diagnosis knows of one recording besides its readings.
+#[derive(Debug, Clone)]
+pub struct Meta {
+    pub id: String,
+    /// The test geometry (kind, mass, plate, tilt) without the substrate.
+    pub group: String,
+    pub substrate: String,
+    pub relative_humidity: Option<f64>,
+    pub open_time_min: Option<f64>,
+    /// End of the turn, s after it began.
+    pub turn_s: f64,
+    pub dosed_g: f64,
+}
+
+/// The screened candidates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cand {
+    ViscousCreep,
+    AdhesionAging,
+    WallAdhesion,
+    BondRupture,
+    LiquidBridge,
+    RollingResistance,
+    Moisture,
+}
+
+pub const ALL: [Cand; 7] = [
+    Cand::ViscousCreep,
+    Cand::AdhesionAging,
+    Cand::WallAdhesion,
+    Cand::BondRupture,
+    Cand::LiquidBridge,
+    Cand::RollingResistance,
+    Cand::Moisture,
+];
+
+/// Candidates of the vocabulary that the mass of a turn test cannot show,
+/// with the reason.
+pub const NOT_SCREENED: [(&str, &str); 3] = [
+    (
+        "air_drag",
+        "drag acts only on paste already falling: it leaves no trace in the mass on the plate, so data with drag alone are a null",
+    ),
+    (
+        "filler_segregation",
+        "needs the bulk density of top and bottom samples or a storage-time covariate, which these recordings do not carry",
+    ),
+    (
+        "rib_trapping",
+        "a plateau offset on a ribbed tape: screened only for rib_drop recordings, and a plate has no ribs",
+    ),
+];
+
+/// A minimum-step threshold for the drip detector: a step enters when it
+/// lowers the whitened sum of squares by more than this.
+pub const JUMP_GAIN: f64 = 16.0;
+const MAX_JUMPS: usize = 15;
+
+fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| (a.ln() + (b.ln() - a.ln()) * i as f64 / (n - 1) as f64).exp())
+        .collect()
+}
+
+/// Per recording, per amplitude slot: the projected column (or none).
+type Columns = Vec<Vec<Option<Vec<f64>>>>;
+
+/// One candidate fitted to a set of recordings.
+#[derive(Debug, Clone)]
+pub struct Fit {
+    pub cand: Cand,
+    /// The shape parameters (empty for `bond_rupture`).
+    pub shape: Vec<f64>,
+    /// One amplitude per slot.
+    pub amps: Vec<f64>,
+    /// Their standard errors (conditional on the shape).
+    pub amp_se: Vec<f64>,
+    pub slots: Vec<String>,
+    /// Whether each slot had a recording in the fit.
+    pub used: Vec<bool>,
+    /// The drop of the whitened sum of squares (the LRT under fixed noise).
+    pub lrt: f64,
+    /// Free parameters: amplitudes that came out non-zero plus the shape's.
+    pub dof: usize,
+    /// Each shape parameter's profile 90 % interval over the grid.
+    pub shape_interval90: Vec<[f64; 2]>,
+    /// `bond_rupture`: each fitted recording's steps (time, size g).
+    pub jumps: Vec<(usize, Vec<(f64, f64)>)>,
+}
+
+impl Cand {
+    pub fn name(self) -> &'static str {
+        match self {
+            Cand::ViscousCreep => "viscous_creep",
+            Cand::AdhesionAging => "adhesion_aging",
+            Cand::WallAdhesion => "wall_adhesion",
+            Cand::BondRupture => "bond_rupture",
+            Cand::LiquidBridge => "liquid_bridge",
+            Cand::RollingResistance => "rolling_resistance",
+            Cand::Moisture => "moisture",
+        }
+    }
+
+    /// The names of the shape parameters (with units).
+    pub fn shape_names(self) -> &'static [&'static str] {
+        match self {
+            Cand::ViscousCreep => &["drainage_time_s"],
+            Cand::AdhesionAging => &["drainage_time_s", "cure_time_s"],
+            Cand::WallAdhesion => &["release_time_s"],
+            Cand::BondRupture => &[],
+            Cand::LiquidBridge | Cand::RollingResistance | Cand::Moisture => &["delay_s"],
+        }
+    }
+
+    /// Why the candidate does not apply to these recordings, if it does not.
+    pub fn refusal(self, meta: &[Meta]) -> Option<String> {
+        match self {
+            Cand::Moisture => {
+                let rh: Vec<f64> = meta.iter().filter_map(|m| m.relative_humidity).collect();
+                if rh.len() < meta.len() {
+                    return Some("needs conditions.relative_humidity on every recording".into());
+                }
+                let (lo, hi) = rh
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                        (a.min(v), b.max(v))
+                    });
+                (hi - lo < 0.05).then(|| {
+                    "the recordings' relative humidity does not vary (≥ 0.05 needed)".into()
+                })
+            }
+            _ => None,
+        }
+    }
+
+    /// The grid of shape parameters the screening searches.
+    fn grid(self) -> Vec<Vec<f64>> {
+        match self {
+            Cand::ViscousCreep => logspace(0.3, 3000.0, 25)
+                .into_iter()
+                .map(|v| vec![v])
+                .collect(),
+            Cand::AdhesionAging => {
+                let mut g = Vec::new();
+                for t0 in logspace(0.3, 3000.0, 13) {
+                    for tc in logspace(3.0, 3000.0, 10) {
+                        g.push(vec![t0, tc]);
+                    }
+                }
+                g
+            }
+            Cand::WallAdhesion => logspace(3.0, 3000.0, 21)
+                .into_iter()
+                .map(|v| vec![v])
+                .collect(),
+            Cand::LiquidBridge | Cand::RollingResistance => {
+                [0.2, 0.5, 1.0, 2.0, 3.0].iter().map(|v| vec![*v]).collect()
+            }
+            Cand::Moisture => [0.5, 1.0, 2.0, 5.0, 10.0]
+                .iter()
+                .map(|v| vec![*v])
+                .collect(),
+            Cand::BondRupture => Vec::new(),
+        }
+    }
+
+    /// The amplitude slots: their labels, each recording's slot, whether
+    /// the amplitude is held ≥ 0 (a loss).
+    fn slots(self, meta: &[Meta]) -> (Vec<String>, Vec<usize>, bool) {
+        let mut labels: Vec<String> = Vec::new();
+        let mut of = Vec::new();
+        for m in meta {
+            let label = match self {
+                Cand::WallAdhesion => format!("{} on {}", m.group, m.substrate),
+                Cand::Moisture => "per unit relative humidity".to_string(),
+                _ => m.group.clone(),
+            };
+            let k = labels.iter().position(|l| *l == label).unwrap_or_else(|| {
+                labels.push(label);
+                labels.len() - 1
+            });
+            of.push(k);
+        }
+        (labels, of, self != Cand::Moisture)
+    }
+
+    /// The mass change (g, negative for a loss) of unit amplitude on
+    /// recording `m` at times `t`.
+    pub fn curve(self, shape: &[f64], m: &Meta, mean_rh: f64, t: &[f64]) -> Vec<f64> {
+        let u = |t: f64| (t - m.turn_s).max(0.0);
+        let f = |t: f64| -> f64 {
+            let u = u(t);
+            match self {
+                Cand::ViscousCreep => 1.0 - (1.0 + u / shape[0]).powf(-0.5),
+                Cand::AdhesionAging => {
+                    let (t0, tc) = (shape[0], shape[1]);
+                    1.0 - (1.0 + (tc / t0) * (1.0 - (-u / tc).exp())).powf(-0.5)
+                }
+                Cand::WallAdhesion | Cand::LiquidBridge | Cand::RollingResistance => {
+                    1.0 - (-u / shape[0]).exp()
+                }
+                Cand::Moisture => {
+                    (m.relative_humidity.unwrap_or(mean_rh) - mean_rh)
+                        * (1.0 - (-u / shape[0]).exp())
+                }
+                Cand::BondRupture => 0.0,
+            }
+        };
+        t.iter().map(|&t| -f(t)).collect()
+    }
+
+    /// Fits the candidate to the recordings `subset` (indices into `meta` and
+    /// `prep`); `None` when it does not apply or has nothing to fit.
+    pub fn fit(self, meta: &[Meta], prep: &[Prepared], subset: &[usize]) -> Option<Fit> {
+        if subset.is_empty() {
+            return None;
+        }
+        let sub_meta: Vec<Meta> = subset.iter().map(|&i| meta[i].clone()).collect();
+        if self.refusal(&sub_meta).is_some() {
+            return None;
+        }
+        if self == Cand::BondRupture {
+            return Some(fit_jumps(meta, prep, subset));
+        }
+        let mean_rh = mean_rh(meta);
+        let (labels, of, nonneg) = self.slots(meta);
+        let k = labels.len();
+        let e: Vec<&[f64]> = subset.iter().map(|&i| prep[i].e.as_slice()).collect();
+        let mut best: Option<(f64, Vec<f64>, Vec<f64>, Columns)> = None;
+        let mut profile: Vec<(Vec<f64>, f64)> = Vec::new();
+        for shape in self.grid() {
+            let cols: Vec<Vec<Option<Vec<f64>>>> = subset
+                .iter()
+                .map(|&i| {
+                    let mut row = vec![None; k];
+                    let c = self.curve(&shape, &meta[i], mean_rh, &prep[i].t);
+                    row[of[i]] = Some(prep[i].project(&c));
+                    row
+                })
+                .collect();
+            let (a, lrt) = joint_fit(&e, &cols, &vec![nonneg; k]);
+            profile.push((shape.clone(), lrt));
+            if best.as_ref().is_none_or(|b| lrt > b.0) {
+                best = Some((lrt, shape, a, cols));
+            }
+        }
+        let (lrt, shape, amps, cols) = best?;
+        // the amplitudes' standard errors from the information matrix
+        let mut g = nalgebra::DMatrix::<f64>::zeros(k, k);
+        for row in &cols {
+            for j in 0..k {
+                for l in 0..k {
+                    if let (Some(x), Some(y)) = (&row[j], &row[l]) {
+                        g[(j, l)] += x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+                    }
+                }
+            }
+        }
+        let gi = g
+            .pseudo_inverse(1e-12)
+            .unwrap_or_else(|_| nalgebra::DMatrix::zeros(k, k));
+        let amp_se: Vec<f64> = (0..k).map(|j| gi[(j, j)].max(0.0).sqrt()).collect();
+        let used: Vec<bool> = (0..k).map(|j| subset.iter().any(|&i| of[i] == j)).collect();
+        let dof = amps
+            .iter()
+            .zip(&used)
+            .filter(|(a, u)| **u && **a != 0.0)
+            .count()
+            + shape.len();
+        let shape_interval90 = (0..shape.len())
+            .map(|d| {
+                let inside: Vec<f64> = profile
+                    .iter()
+                    .filter(|(_, l)| *l >= lrt - 2.706)
+                    .map(|(s, _)| s[d])
+                    .collect();
+                [
+                    inside.iter().copied().fold(f64::INFINITY, f64::min),
+                    inside.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                ]
+            })
+            .collect();
+        Some(Fit {
+            cand: self,
+            shape,
+            amps,
+            amp_se,
+            slots: labels,
+            used,
+            lrt,
+            dof,
+            shape_interval90,
+            jumps: Vec::new(),
+        })
+    }
+
+    /// The fitted mass change (g) on recording `i` at its readings' times;
+    /// `None` when the fit has no amplitude for it (its slot was not among
+    /// the recordings fitted) or, for `bond_rupture`, no events of it.
+    pub fn mean(self, fit: &Fit, meta: &[Meta], prep: &[Prepared], i: usize) -> Option<Vec<f64>> {
+        let t = &prep[i].t;
+        if self == Cand::BondRupture {
+            let (_, jumps) = fit.jumps.iter().find(|(k, _)| *k == i)?;
+            return Some(
+                t.iter()
+                    .map(|&x| {
+                        -jumps
+                            .iter()
+                            .filter(|(s, _)| x >= *s)
+                            .map(|(_, d)| d)
+                            .sum::<f64>()
+                    })
+                    .collect(),
+            );
+        }
+        let (_, of, _) = self.slots(meta);
+        let slot = of[i];
+        if !fit.used.get(slot).copied().unwrap_or(false) {
+            return None;
+        }
+        let a = fit.amps[slot];
+        let c = self.curve(&fit.shape, &meta[i], mean_rh(meta), t);
+        Some(c.into_iter().map(|v| v * a).collect())
+    }
+}
+
+fn mean_rh(meta: &[Meta]) -> f64 {
+    let v: Vec<f64> = meta.iter().filter_map(|m| m.relative_humidity).collect();
+    if v.is_empty() {
+        0.0
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+/// Steps of the mean on one recording, chosen greedily: each step (a loss
+/// at a reading's time after the turn) enters while it lowers the whitened
+/// sum of squares by more than [`JUMP_GAIN`]; all sizes are refitted (≥ 0)
+/// after each.
+pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
+    let starts: Vec<usize> = (1..p.t.len()).filter(|&k| p.t[k] > turn_s).collect();
+    let cols: Vec<Vec<f64>> = starts
+        .iter()
+        .map(|&k| {
+            let c: Vec<f64> =
+                p.t.iter()
+                    .map(|&x| if x >= p.t[k] { -1.0 } else { 0.0 })
+                    .collect();
+            p.project(&c)
+        })
+        .collect();
+    let norms: Vec<f64> = cols.iter().map(|c| c.iter().map(|v| v * v).sum()).collect();
+    let mut chosen: Vec<usize> = Vec::new();
+    let mut sizes: Vec<f64> = Vec::new();
+    let mut total = 0.0;
+    while chosen.len() < MAX_JUMPS {
+        // the residual after the chosen steps
+        let mut res = p.e.clone();
+        for (j, &c) in chosen.iter().enumerate() {
+            res.iter_mut()
+                .zip(&cols[c])
+                .for_each(|(r, x)| *r -= sizes[j] * x);
+        }
+        let mut pick: Option<(usize, f64)> = None;
+        for (c, col) in cols.iter().enumerate() {
+            if chosen.contains(&c) || norms[c] <= 0.0 {
+                continue;
+            }
+            let b: f64 = col.iter().zip(&res).map(|(x, r)| x * r).sum();
+            if b <= 0.0 {
+                continue; // a gain of mass is not a drip
+            }
+            let gain = b * b / norms[c];
+            if pick.is_none_or(|(_, g)| gain > g) {
+                pick = Some((c, gain));
+            }
+        }
+        let Some((c, gain)) = pick else { break };
+        if gain < JUMP_GAIN {
+            break;
+        }
+        let mut trial = chosen.clone();
+        trial.push(c);
+        let rows: Vec<Vec<Option<Vec<f64>>>> =
+            vec![trial.iter().map(|&j| Some(cols[j].clone())).collect()];
+        let (a, drop) = joint_fit(&[p.e.as_slice()], &rows, &vec![true; trial.len()]);
+        if drop - total < JUMP_GAIN * 0.5 {
+            break;
+        }
+        // keep only steps with a size
+        let kept: Vec<(usize, f64)> = trial
+            .iter()
+            .copied()
+            .zip(a)
+            .filter(|(_, s)| *s > 0.0)
+            .collect();
+        chosen = kept.iter().map(|(c, _)| *c).collect();
+        sizes = kept.iter().map(|(_, s)| *s).collect();
+        total = drop;
+    }
+    let jumps = chosen
+        .iter()
+        .zip(&sizes)
+        .map(|(&c, &s)| (p.t[starts[c]], s))
+        .collect();
+    (jumps, total)
+}
+
+fn fit_jumps(meta: &[Meta], prep: &[Prepared], subset: &[usize]) -> Fit {
+    let mut jumps = Vec::new();
+    let mut lrt = 0.0;
+    let mut count = 0usize;
+    let mut size = 0.0;
+    let mut span = 0.0;
+    for &i in subset {
+        let p = &prep[i];
+        // steps after the turn: the turn's own loss is a transient
+        let (j, drop) = detect_jumps(p, meta[i].turn_s);
+        lrt += drop;
+        count += j.len();
+        size += j.iter().map(|(_, s)| s).sum::<f64>();
+        span += p.t.last().copied().unwrap_or(0.0).max(0.0);
+        jumps.push((i, j));
+    }
+    let rate = if span > 0.0 { count as f64 / span } else { 0.0 };
+    let mean_size = if count > 0 { size / count as f64 } else { 0.0 };
+    Fit {
+        cand: Cand::BondRupture,
+        shape: Vec::new(),
+        amps: vec![rate, mean_size],
+        amp_se: vec![
+            if span > 0.0 {
+                (count as f64).sqrt() / span
+            } else {
+                0.0
+            },
+            0.0,
+        ],
+        slots: vec!["events per s".into(), "mean drop g".into()],
+        used: vec![true, true],
+        lrt,
+        dof: 2 * count,
+        shape_interval90: Vec::new(),
+        jumps,
+    }
+}
+
+/// The experiment that would tell two confounded candidates apart.
+pub fn separating_experiment(a: Cand, b: Cand) -> &'static str {
+    use Cand::*;
+    let pair = |x, y| (a == x && b == y) || (a == y && b == x);
+    if pair(ViscousCreep, AdhesionAging) {
+        "open time: repeat the test after a longer open time (curing lowers the loss, creep does not care)"
+    } else if pair(LiquidBridge, RollingResistance) {
+        "bulk density and turn rate: a liquid bridge loosens the packing; rolling resistance changes with the turn rate"
+    } else if a == WallAdhesion || b == WallAdhesion {
+        "substrate: repeat on the other substrate (a wall effect is confined to one, flow of the paste is not)"
+    } else if a == BondRupture || b == BondRupture {
+        "sampling rate and peel rate: drips are steps, creep is smooth; peel force rises with rate only for creep"
+    } else if a == Moisture || b == Moisture {
+        "humidity: condition the substrate at two humidities"
+    } else {
+        "turn angle: a larger turn loads the film more"
+    }
+}

@@ -1,0 +1,1323 @@
+//! The discrepancy engine (`remora diagnose`): where recordings of a turn
+//! test (the drip test's plate, the rib test's tape) depart from the base
+//! model, which left-out physics explains it, and how much better the fit
+//! gets with it — with one family-wise false-alarm rate, calibrated by a
+//! parametric bootstrap of the whole pipeline (noise refitted in every
+//! draw).
+//!
+//! 1. **Locate.** Each recording's residual (recorded − base model) is
+//!    whitened by its noise model (white + AR(1), fitted with level, drift
+//!    and the base parameters' sensitivities as nuisance, handling spikes
+//!    dropped). Window contrasts in log time after the turn (the transient,
+//!    then 4–15, 15–45, 45–135, 135 s on), per recording, pooled per test
+//!    geometry and over all, and against the recorded humidity, give z
+//!    scores; the largest |z| is the statistic and its bootstrap law the
+//!    p-value. Cells above the family-wise critical value are the mismatch.
+//! 2. **Name.** Every candidate of [`library`] is fitted (shape by grid,
+//!    amplitudes by GLS, shared across recordings as its physics says). A
+//!    candidate is claimed only if it passes every gate: its LRT, adjusted
+//!    over the candidates by the bootstrap's min-P (Westfall–Young, the
+//!    same draws); ΔBIC ≤ −6 on the effective sample size; held-out error
+//!    (leave one recording out, or the later half of a lone recording)
+//!    closing ≥ 10 % of the gap to the noise floor, significant by a block
+//!    bootstrap over time; plausible parameters; and residuals that no
+//!    longer reject. Candidates within 2 of the best BIC that pass too are
+//!    confounded with it (verdict `not_identifiable`, with the experiment
+//!    that would separate them).
+//! 3. Then a second effect is looked for in what is left.
+//!
+//! Pure: the base model's curves come in (the CLI runs the DEM for them).
+
+pub mod library;
+pub mod scan;
+
+use library::{Cand, Fit, Meta};
+use rayon::prelude::*;
+use scan::Prepared;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// The noise's correlation time is capped at this share of a recording's
+/// span: a slow misfit must not pass for red noise.
+const MAX_TAU_FRACTION: f64 = 0.05;
+/// Gates of a claim.
+const BIC_GATE: f64 = -6.0;
+const HELDOUT_GATE: f64 = 0.10;
+/// Candidates this close to the best BIC are not told apart from it.
+const CONFOUND_BIC: f64 = 2.0;
+/// A nested, richer candidate must beat the simpler one by the 5 % point of
+/// ½χ²₀ + ½χ²₁ (its extra parameter on a boundary).
+const NESTED_LRT: f64 = 2.706;
+
+/// One recording with the base model's prediction on its times.
+#[derive(Debug, Clone)]
+pub struct TraceInput {
+    pub meta: Meta,
+    pub t: Vec<f64>,
+    /// Recorded mass, g.
+    pub y: Vec<f64>,
+    /// The base model's mass at `t`, g.
+    pub base: Vec<f64>,
+    /// Per base parameter (same order as [`Options::theta`]): the change of
+    /// the prediction at `t` when the parameter takes its step.
+    pub sensitivity: Vec<Vec<f64>>,
+}
+
+/// A base parameter whose sensitivity enters as nuisance (the
+/// recalibration the mismatch must survive).
+#[derive(Debug, Clone, Serialize)]
+pub struct Theta {
+    pub name: String,
+    pub value: f64,
+    /// The value the sensitivity was computed at.
+    pub stepped_to: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub bootstrap: usize,
+    pub alpha: f64,
+    pub seed: u64,
+    pub max_effects: usize,
+    pub theta: Vec<Theta>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            bootstrap: 199,
+            alpha: 0.05,
+            seed: 1,
+            max_effects: 2,
+            theta: Vec::new(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Where {
+    pub observable: String,
+    pub scenario_ids: Vec<String>,
+    pub window_s: [f64; 2],
+    pub factor: Option<String>,
+    pub effect_sigma: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Mismatch {
+    pub located: bool,
+    pub p_value: f64,
+    /// The largest |z| of the scan and its family-wise critical value.
+    pub statistic: f64,
+    pub critical_value: f64,
+    /// The earliest located window's start (s after the turn began).
+    pub onset_s: Option<f64>,
+    #[serde(rename = "where")]
+    pub where_: Vec<Where>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Evidence {
+    pub lrt: f64,
+    pub dof: usize,
+    pub p_adjusted: f64,
+    pub delta_bic: f64,
+    pub heldout_gap_closed: Option<f64>,
+    pub heldout_p: Option<f64>,
+    pub heldout_method: String,
+    pub plausible: bool,
+    pub clean_after: bool,
+    pub passed: Vec<String>,
+    pub failed: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Physics {
+    pub name: String,
+    pub parameters: BTreeMap<String, f64>,
+    pub interval90: BTreeMap<String, [f64; 2]>,
+    pub evidence: Evidence,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct FitSummary {
+    /// RMS of recorded − model after the nuisance, g.
+    pub rmse: f64,
+    /// The same on held-out predictions, g.
+    pub heldout_rmse: f64,
+    pub nll: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CalibratedParameter {
+    pub value: f64,
+    pub base: f64,
+    /// Whether the recorded channel moves with it at all.
+    pub sensitive: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct NoiseReport {
+    pub id: String,
+    pub sigma_white_g: f64,
+    pub sigma_ar_g: f64,
+    pub tau_s: f64,
+    pub spikes_dropped: usize,
+    pub n_eff: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct NotScreened {
+    pub name: String,
+    pub reason: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Baselines {
+    /// What AIC with i.i.d. noise would claim (no gates).
+    pub aic_iid: Option<String>,
+    /// What BIC with i.i.d. noise and n readings would claim.
+    pub bic_iid: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnosis {
+    pub verdict: &'static str,
+    pub mismatch: Mismatch,
+    pub missing_physics: Vec<Physics>,
+    pub confounded_with: Vec<String>,
+    pub separating_experiment: Option<String>,
+    pub calibrated_parameters: BTreeMap<String, CalibratedParameter>,
+    pub fit_before: FitSummary,
+    pub fit_after: FitSummary,
+    /// Every screened candidate with its evidence, best first.
+    pub candidates: Vec<Physics>,
+    pub not_screened: Vec<NotScreened>,
+    /// With `unexplained`: a mean shift per located window fitted as a
+    /// hypothesis (not physics).
+    pub generic_correction: Option<BTreeMap<String, f64>>,
+    pub baselines: Baselines,
+    pub noise: Vec<NoiseReport>,
+    pub bootstrap: usize,
+    /// Filled by the caller (the DEM runs are outside this library).
+    pub dem_runs: usize,
+    pub wall_s: f64,
+}
+
+/// The windows of the scan, s after the turn ended.
+const WINDOWS: [(f64, f64); 5] = [
+    (f64::NEG_INFINITY, 4.0),
+    (4.0, 15.0),
+    (15.0, 45.0),
+    (45.0, 135.0),
+    (135.0, f64::INFINITY),
+];
+
+struct Cell {
+    window: usize,
+    /// Recordings in it; with `rh`, weighted by humidity.
+    members: Vec<usize>,
+    label: Option<String>,
+    rh: bool,
+}
+
+fn cells(meta: &[Meta]) -> Vec<Cell> {
+    let mut out = Vec::new();
+    let mut groups: Vec<&str> = meta.iter().map(|m| m.group.as_str()).collect();
+    groups.sort_unstable();
+    groups.dedup();
+    let rh_varies = Cand::Moisture.refusal(meta).is_none();
+    for w in 0..WINDOWS.len() {
+        for i in 0..meta.len() {
+            out.push(Cell {
+                window: w,
+                members: vec![i],
+                label: None,
+                rh: false,
+            });
+        }
+        for g in &groups {
+            let m: Vec<usize> = (0..meta.len()).filter(|&i| meta[i].group == *g).collect();
+            if m.len() > 1 && m.len() < meta.len() {
+                out.push(Cell {
+                    window: w,
+                    members: m,
+                    label: Some(format!("geometry={g}")),
+                    rh: false,
+                });
+            }
+        }
+        let mut subs: Vec<&str> = meta.iter().map(|m| m.substrate.as_str()).collect();
+        subs.sort_unstable();
+        subs.dedup();
+        if subs.len() > 1 {
+            for s in &subs {
+                let m: Vec<usize> = (0..meta.len())
+                    .filter(|&i| meta[i].substrate == *s)
+                    .collect();
+                if m.len() > 1 {
+                    out.push(Cell {
+                        window: w,
+                        members: m,
+                        label: Some(format!("substrate={s}")),
+                        rh: false,
+                    });
+                }
+            }
+        }
+        if meta.len() > 1 {
+            out.push(Cell {
+                window: w,
+                members: (0..meta.len()).collect(),
+                label: None,
+                rh: false,
+            });
+        }
+        if rh_varies {
+            out.push(Cell {
+                window: w,
+                members: (0..meta.len()).collect(),
+                label: Some("relative_humidity".into()),
+                rh: true,
+            });
+        }
+    }
+    out
+}
+
+fn window_column(m: &Meta, w: usize, t: &[f64]) -> Vec<f64> {
+    let (a, b) = WINDOWS[w];
+    t.iter()
+        .map(|&x| {
+            let u = x - m.turn_s;
+            let inside = if w == 0 {
+                x >= 0.0 && u < b
+            } else {
+                u >= a && u < b
+            };
+            if inside {
+                1.0
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// Per recording and window: the projected window column (shared by every
+/// residual of the recording under the same noise).
+fn window_columns(meta: &[Meta], prep: &[Prepared]) -> Vec<Vec<Vec<f64>>> {
+    prep.iter()
+        .zip(meta)
+        .map(|(p, m)| {
+            (0..WINDOWS.len())
+                .map(|w| p.project(&window_column(m, w, &p.t)))
+                .collect()
+        })
+        .collect()
+}
+
+/// The z score of every cell.
+fn scan_z(meta: &[Meta], prep: &[Prepared], cols: &[Vec<Vec<f64>>], cells: &[Cell]) -> Vec<f64> {
+    // per recording and window: z = x'e / |x|
+    let z: Vec<Vec<f64>> = prep
+        .iter()
+        .zip(cols)
+        .map(|(p, cw)| {
+            cw.iter()
+                .map(|x| {
+                    let n2: f64 = x.iter().map(|v| v * v).sum();
+                    if n2 <= 1e-12 {
+                        0.0
+                    } else {
+                        x.iter().zip(&p.e).map(|(a, b)| a * b).sum::<f64>() / n2.sqrt()
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let mean_rh = {
+        let v: Vec<f64> = meta.iter().filter_map(|m| m.relative_humidity).collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    cells
+        .iter()
+        .map(|c| {
+            let wts: Vec<f64> = c
+                .members
+                .iter()
+                .map(|&i| {
+                    if c.rh {
+                        meta[i].relative_humidity.unwrap_or(mean_rh) - mean_rh
+                    } else {
+                        1.0
+                    }
+                })
+                .collect();
+            let norm = wts.iter().map(|w| w * w).sum::<f64>().sqrt();
+            if norm <= 0.0 {
+                return 0.0;
+            }
+            c.members
+                .iter()
+                .zip(&wts)
+                .map(|(&i, w)| w * z[i][c.window])
+                .sum::<f64>()
+                / norm
+        })
+        .collect()
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0_f64, |a, b| a.max(b.abs()))
+}
+
+fn normal(rng: &mut crate::rng::Rng) -> f64 {
+    let (u1, u2) = (rng.uniform().max(1e-300), rng.uniform());
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// A draw of the fitted noise (white + OU) at the recording's times.
+fn draw_noise(p: &Prepared, rng: &mut crate::rng::Rng) -> Vec<f64> {
+    let m = &p.noise;
+    let mut u = m.sigma_ar * normal(rng);
+    let mut out = Vec::with_capacity(p.t.len());
+    for (i, &ti) in p.t.iter().enumerate() {
+        if i > 0 {
+            let phi = (-(ti - p.t[i - 1]) / m.tau_s).exp();
+            u = phi * u + m.sigma_ar * (1.0 - phi * phi).max(0.0).sqrt() * normal(rng);
+        }
+        out.push(u + m.sigma_white * normal(rng));
+    }
+    out
+}
+
+/// The nuisance columns of a recording on a subset of its times: level,
+/// drift, and each base parameter's sensitivity.
+fn nuisance_fn(input: &TraceInput) -> impl Fn(&[f64]) -> Vec<Vec<f64>> + '_ {
+    move |t: &[f64]| {
+        let idx: Vec<usize> = t
+            .iter()
+            .map(|x| input.t.partition_point(|v| v < x).min(input.t.len() - 1))
+            .collect();
+        let mut cols = vec![vec![1.0; t.len()], t.to_vec()];
+        for s in &input.sensitivity {
+            if s.iter().any(|v| v.abs() > SENSITIVITY_FLOOR_G) {
+                cols.push(idx.iter().map(|&k| s[k]).collect());
+            }
+        }
+        cols
+    }
+}
+
+/// A sensitivity column below this everywhere (g) is no sensitivity.
+const SENSITIVITY_FLOOR_G: f64 = 1e-4;
+
+/// The flexible mean the noise's variances are fitted under: a level per
+/// window of the hold (finer than the scan's) and the steps the drip
+/// detector finds under a first noise estimate.
+fn flex_fn(
+    m: &Meta,
+) -> impl Fn(&[f64], &[f64], &crate::calib::noise::NoiseModel) -> Vec<Vec<f64>> + '_ {
+    const EDGES: [f64; 11] = [
+        0.0,
+        2.0,
+        4.0,
+        8.0,
+        15.0,
+        25.0,
+        45.0,
+        80.0,
+        135.0,
+        220.0,
+        f64::INFINITY,
+    ];
+    move |t: &[f64], r: &[f64], noise: &crate::calib::noise::NoiseModel| {
+        let mut cols: Vec<Vec<f64>> = Vec::new();
+        // the turn itself, then windows after it
+        cols.push(
+            t.iter()
+                .map(|&x| if x >= 0.0 && x < m.turn_s { 1.0 } else { 0.0 })
+                .collect(),
+        );
+        for w in EDGES.windows(2) {
+            let c: Vec<f64> = t
+                .iter()
+                .map(|&x| {
+                    let u = x - m.turn_s;
+                    if u >= w[0] && u < w[1] {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            if c.iter().any(|v| *v != 0.0) {
+                cols.push(c);
+            }
+        }
+        // steps: found once a first noise estimate exists (sigma_white is
+        // 1 g only in the first, probing call)
+        if noise.sigma_white < 0.5 {
+            let p = Prepared::with_noise(t, r, cols_with_level(t), *noise, Vec::new(), 0);
+            let p = p.with_residual(r.to_vec());
+            let (jumps, _) = library::detect_jumps(&p, m.turn_s);
+            for (s, _) in jumps {
+                cols.push(t.iter().map(|&x| if x >= s { 1.0 } else { 0.0 }).collect());
+            }
+        }
+        cols
+    }
+}
+
+fn cols_with_level(t: &[f64]) -> Vec<Vec<f64>> {
+    vec![vec![1.0; t.len()], t.to_vec()]
+}
+
+fn prepare_one(
+    inp: &TraceInput,
+    t: &[f64],
+    r: &[f64],
+    start: Option<&crate::calib::noise::NoiseModel>,
+) -> Result<Prepared, String> {
+    let span = t[t.len() - 1] - t[0];
+    let f = nuisance_fn(inp);
+    let g = flex_fn(&inp.meta);
+    Prepared::new(t, r, &f, &g, MAX_TAU_FRACTION * span, start)
+}
+
+fn prepare(inputs: &[TraceInput]) -> Result<Vec<Prepared>, String> {
+    inputs
+        .iter()
+        .map(|inp| {
+            let r: Vec<f64> = inp.y.iter().zip(&inp.base).map(|(a, b)| a - b).collect();
+            prepare_one(inp, &inp.t, &r, None)
+                .map_err(|e| format!("recording {}: {e}", inp.meta.id))
+        })
+        .collect()
+}
+
+struct NullLaw {
+    t_max: Vec<f64>,
+    lrt: Vec<Vec<f64>>, // per candidate, per draw
+}
+
+fn candidate_lrts(meta: &[Meta], prep: &[Prepared], cands: &[Cand]) -> Vec<f64> {
+    let all: Vec<usize> = (0..meta.len()).collect();
+    cands
+        .iter()
+        .map(|c| c.fit(meta, prep, &all).map_or(0.0, |f| f.lrt))
+        .collect()
+}
+
+fn null_law(
+    inputs: &[TraceInput],
+    meta: &[Meta],
+    prep: &[Prepared],
+    cells: &[Cell],
+    cands: &[Cand],
+    opts: &Options,
+) -> NullLaw {
+    let draws: Vec<(f64, Vec<f64>)> = (0..opts.bootstrap)
+        .into_par_iter()
+        .map(|b| {
+            let mut rng = crate::rng::Rng::new(opts.seed.wrapping_mul(1_000_003) + b as u64);
+            let boot: Vec<Prepared> = prep
+                .iter()
+                .zip(inputs)
+                .map(|(p, inp)| {
+                    let r = draw_noise(p, &mut rng);
+                    prepare_one(inp, &p.t, &r, Some(&p.noise))
+                        .unwrap_or_else(|_| p.with_residual(r))
+                })
+                .collect();
+            let cols = window_columns(meta, &boot);
+            let t = max_abs(&scan_z(meta, &boot, &cols, cells));
+            (t, candidate_lrts(meta, &boot, cands))
+        })
+        .collect();
+    let mut lrt = vec![Vec::with_capacity(draws.len()); cands.len()];
+    let mut t_max = Vec::with_capacity(draws.len());
+    for (t, l) in draws {
+        t_max.push(t);
+        for (k, v) in l.into_iter().enumerate() {
+            lrt[k].push(v);
+        }
+    }
+    NullLaw { t_max, lrt }
+}
+
+fn upper_p(sample: &[f64], x: f64) -> f64 {
+    (1 + sample.iter().filter(|v| **v >= x).count()) as f64 / (sample.len() + 1) as f64
+}
+
+fn quantile(sample: &[f64], q: f64) -> f64 {
+    let mut s = sample.to_vec();
+    s.sort_by(f64::total_cmp);
+    if s.is_empty() {
+        return f64::INFINITY;
+    }
+    let k = ((q * (s.len() + 1) as f64).ceil() as usize).clamp(1, s.len()) - 1;
+    s[k]
+}
+
+/// Westfall–Young min-P: each candidate's p-value adjusted for having
+/// screened them all, from the same bootstrap draws.
+fn min_p_adjusted(null: &NullLaw, observed: &[f64]) -> Vec<f64> {
+    let b = null.t_max.len();
+    let k = observed.len();
+    if b == 0 {
+        return vec![1.0; k];
+    }
+    let min_p: Vec<f64> = (0..b)
+        .map(|d| {
+            (0..k)
+                .map(|c| {
+                    null.lrt[c].iter().filter(|v| **v >= null.lrt[c][d]).count() as f64 / b as f64
+                })
+                .fold(1.0, f64::min)
+        })
+        .collect();
+    (0..k)
+        .map(|c| {
+            let p = upper_p(&null.lrt[c], observed[c]);
+            (1 + min_p.iter().filter(|m| **m <= p).count()) as f64 / (b + 1) as f64
+        })
+        .collect()
+}
+
+/// A held-out check of a candidate.
+struct Heldout {
+    gap_closed: Option<f64>,
+    p: Option<f64>,
+    method: String,
+    /// Held-out raw RMSE (g) of the base and with the candidate.
+    rmse_base: f64,
+    rmse_aug: f64,
+}
+
+fn block_bootstrap_p(d: &[f64], seed: u64) -> f64 {
+    let n = d.len();
+    if n == 0 {
+        return 1.0;
+    }
+    let mean = d.iter().sum::<f64>() / n as f64;
+    let l = 20.min(n);
+    let blocks = n.div_ceil(l);
+    let mut rng = crate::rng::Rng::new(seed);
+    let b = 999;
+    let mut exceed = 0;
+    for _ in 0..b {
+        let mut s = 0.0;
+        let mut c = 0usize;
+        for _ in 0..blocks {
+            let start = (rng.uniform() * (n - l + 1) as f64) as usize;
+            for v in &d[start..start + l] {
+                s += v;
+                c += 1;
+            }
+        }
+        // centred: how often the resampled mean moves as far below its
+        // centre as the observed mean is above 0
+        if s / c as f64 - mean >= mean {
+            exceed += 1;
+        }
+    }
+    if mean <= 0.0 {
+        return 1.0;
+    }
+    (1 + exceed) as f64 / (b + 1) as f64
+}
+
+fn heldout(cand: Cand, fit: &Fit, meta: &[Meta], prep: &[Prepared], seed: u64) -> Heldout {
+    let n = meta.len();
+    let mut d: Vec<f64> = Vec::new();
+    let (mut gap, mut closed) = (0.0, 0.0);
+    let (mut sb, mut sa, mut cnt) = (0.0, 0.0, 0usize);
+    // `penalty`: a charge on the improvement (the steps' detection threshold)
+    let mut add = |p: &Prepared, mu: &[f64], mask: Option<&[bool]>, penalty: f64| {
+        let b = p.sq_after(None);
+        let a = p.sq_after(Some(mu));
+        let m = |i: usize| mask.is_none_or(|m| m[i]);
+        let k = (0..b.len()).filter(|&i| m(i)).count() as f64;
+        let floor = k * p.dof() / b.len() as f64;
+        let ssb: f64 = (0..b.len()).filter(|&i| m(i)).map(|i| b[i]).sum();
+        let ssa: f64 = (0..b.len()).filter(|&i| m(i)).map(|i| a[i]).sum();
+        gap += ssb - floor;
+        closed += ssb - ssa - penalty;
+        let per = penalty / k.max(1.0);
+        for i in (0..b.len()).filter(|&i| m(i)) {
+            d.push(b[i] - a[i] - per);
+        }
+        let rb = p.raw_rmse_after(None, mask);
+        let ra = p.raw_rmse_after(Some(mu), mask);
+        sb += rb * rb * k;
+        sa += ra * ra * k;
+        cnt += k as usize;
+    };
+    let method;
+    if cand == Cand::BondRupture {
+        // each recording's own steps, each charged the detection threshold
+        method = "steps found in each recording, each charged the detection threshold".into();
+        for (i, jumps) in &fit.jumps {
+            if let Some(mu) = cand.mean(fit, meta, prep, *i) {
+                add(
+                    &prep[*i],
+                    &mu,
+                    None,
+                    jumps.len() as f64 * library::JUMP_GAIN,
+                );
+            }
+        }
+    } else {
+        let loro: Vec<usize> = (0..n)
+            .filter(|&i| {
+                let others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+                cand.fit(meta, prep, &others)
+                    .and_then(|f| cand.mean(&f, meta, prep, i))
+                    .is_some()
+            })
+            .collect();
+        if !loro.is_empty() {
+            method = format!("leave one recording out ({} of {n})", loro.len());
+            for &i in &loro {
+                let others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+                let f = cand.fit(meta, prep, &others).expect("checked");
+                let mu = cand.mean(&f, meta, prep, i).expect("checked");
+                add(&prep[i], &mu, None, 0.0);
+            }
+        } else {
+            method = "the later half of each recording's hold, fitted on the earlier".into();
+            // fit on each recording's earlier part, predict the later
+            let mut train = Vec::new();
+            let mut masks = Vec::new();
+            for (p, m) in prep.iter().zip(meta) {
+                let end = p.t[p.t.len() - 1];
+                let split = m.turn_s + 0.5 * (end - m.turn_s);
+                let keep: Vec<usize> = (0..p.t.len()).filter(|&k| p.t[k] <= split).collect();
+                let t: Vec<f64> = keep.iter().map(|&k| p.t[k]).collect();
+                let r: Vec<f64> = keep.iter().map(|&k| p.r[k]).collect();
+                let cols: Vec<Vec<f64>> = p
+                    .nuisance
+                    .iter()
+                    .map(|c| keep.iter().map(|&k| c[k]).collect())
+                    .collect();
+                train.push(Prepared::with_noise(&t, &r, cols, p.noise, Vec::new(), 0));
+                masks.push(p.t.iter().map(|&x| x > split).collect::<Vec<bool>>());
+            }
+            let all: Vec<usize> = (0..n).collect();
+            if let Some(f) = cand.fit(meta, &train, &all) {
+                for i in 0..n {
+                    if let Some(mu) = cand.mean(&f, meta, prep, i) {
+                        add(&prep[i], &mu, Some(&masks[i]), 0.0);
+                    }
+                }
+            }
+        }
+    }
+    let (gap_closed, p) = if d.is_empty() {
+        (None, None)
+    } else {
+        let frac = if gap > 0.0 { closed / gap } else { 0.0 };
+        (Some(frac), Some(block_bootstrap_p(&d, seed)))
+    };
+    let rm = |s: f64| {
+        if cnt > 0 {
+            (s / cnt as f64).sqrt()
+        } else {
+            0.0
+        }
+    };
+    Heldout {
+        gap_closed,
+        p,
+        method,
+        rmse_base: rm(sb),
+        rmse_aug: rm(sa),
+    }
+}
+
+/// The candidate's parameters in physical terms.
+fn parameters(
+    cand: Cand,
+    fit: &Fit,
+    meta: &[Meta],
+    prep: &[Prepared],
+) -> (BTreeMap<String, f64>, BTreeMap<String, [f64; 2]>) {
+    let mut p = BTreeMap::new();
+    let mut iv = BTreeMap::new();
+    for (k, name) in cand.shape_names().iter().enumerate() {
+        p.insert(name.to_string(), fit.shape[k]);
+        if let Some(i) = fit.shape_interval90.get(k) {
+            iv.insert(name.to_string(), *i);
+        }
+    }
+    match cand {
+        Cand::BondRupture => {
+            p.insert("events_per_s".into(), fit.amps[0]);
+            p.insert("mean_drop_g".into(), fit.amps[1]);
+            let r = fit.amps[0];
+            let se = fit.amp_se[0];
+            iv.insert(
+                "events_per_s".into(),
+                [(r - 1.645 * se).max(0.0), r + 1.645 * se],
+            );
+        }
+        Cand::Moisture => {
+            p.insert("loss_g_per_unit_rh".into(), fit.amps[0]);
+            iv.insert(
+                "loss_g_per_unit_rh".into(),
+                [
+                    fit.amps[0] - 1.645 * fit.amp_se[0],
+                    fit.amps[0] + 1.645 * fit.amp_se[0],
+                ],
+            );
+        }
+        _ => {
+            let key = match cand {
+                Cand::ViscousCreep | Cand::AdhesionAging => "drained_mass_g",
+                Cand::WallAdhesion => "released_mass_g",
+                _ => "transient_loss_g",
+            };
+            for (j, label) in fit.slots.iter().enumerate() {
+                if !fit.used[j] {
+                    continue;
+                }
+                let name = if fit.slots.len() == 1 {
+                    key.to_string()
+                } else {
+                    format!("{key}[{label}]")
+                };
+                let (a, se) = (fit.amps[j], fit.amp_se[j]);
+                p.insert(name.clone(), a);
+                iv.insert(name, [(a - 1.645 * se).max(0.0), a + 1.645 * se]);
+            }
+        }
+    }
+    // the loss the fit predicts at the end of the hold, averaged over recordings
+    let ends: Vec<f64> = (0..meta.len())
+        .filter_map(|i| {
+            cand.mean(fit, meta, prep, i)
+                .and_then(|m| m.last().copied())
+        })
+        .collect();
+    if !ends.is_empty() {
+        p.insert(
+            "loss_at_end_g".into(),
+            -ends.iter().sum::<f64>() / ends.len() as f64,
+        );
+    }
+    (p, iv)
+}
+
+fn plausible(cand: Cand, fit: &Fit, meta: &[Meta], params: &BTreeMap<String, f64>) -> bool {
+    let dosed = meta.iter().map(|m| m.dosed_g).fold(0.0, f64::max);
+    let loss_ok = params
+        .get("loss_at_end_g")
+        .is_none_or(|l| l.is_finite() && *l <= dosed);
+    let shape_ok = match cand {
+        // a time scale at the edge of the search: the data do not bound it
+        Cand::ViscousCreep => fit.shape[0] < 2999.0,
+        Cand::WallAdhesion => fit.shape[0] > 3.01 && fit.shape[0] < 2999.0,
+        Cand::AdhesionAging => fit.shape[1] < 2999.0,
+        Cand::BondRupture => fit.amps[1] <= 0.5 * dosed && fit.amps[0] > 0.0,
+        Cand::Moisture => fit.amps[0].abs() <= 2.0 * dosed,
+        Cand::LiquidBridge | Cand::RollingResistance => true,
+    };
+    loss_ok && shape_ok
+}
+
+struct Judged {
+    cand: Cand,
+    fit: Fit,
+    physics: Physics,
+    passed_all: bool,
+    bic: f64,
+    heldout: Heldout,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn judge(
+    cands: &[Cand],
+    meta: &[Meta],
+    prep: &[Prepared],
+    cells: &[Cell],
+    null: &NullLaw,
+    crit: f64,
+    n_eff: f64,
+    opts: &Options,
+) -> Vec<Judged> {
+    let all: Vec<usize> = (0..meta.len()).collect();
+    let fits: Vec<Option<Fit>> = cands.iter().map(|c| c.fit(meta, prep, &all)).collect();
+    let observed: Vec<f64> = fits
+        .iter()
+        .map(|f| f.as_ref().map_or(0.0, |f| f.lrt))
+        .collect();
+    let p_adj = min_p_adjusted(null, &observed);
+    let mut out = Vec::new();
+    for (k, (c, f)) in cands.iter().zip(fits).enumerate() {
+        let Some(fit) = f else { continue };
+        if fit.lrt <= 0.0 {
+            continue;
+        }
+        let delta_bic = fit.dof as f64 * n_eff.max(2.0).ln() - fit.lrt;
+        let ho = heldout(*c, &fit, meta, prep, opts.seed + k as u64);
+        let (params, iv) = parameters(*c, &fit, meta, prep);
+        let ok_plausible = plausible(*c, &fit, meta, &params);
+        // the residuals after it
+        let after: Vec<Prepared> = (0..meta.len())
+            .map(|i| match c.mean(&fit, meta, prep, i) {
+                Some(mu) => {
+                    prep[i].with_residual(prep[i].r.iter().zip(&mu).map(|(a, b)| a - b).collect())
+                }
+                None => prep[i].clone(),
+            })
+            .collect();
+        let wc = window_columns(meta, &after);
+        let t_after = max_abs(&scan_z(meta, &after, &wc, cells));
+        let clean = t_after < crit;
+        let mut passed = Vec::new();
+        let mut failed = Vec::new();
+        let mut gate = |ok: bool, what: String| {
+            if ok {
+                passed.push(what)
+            } else {
+                failed.push(what)
+            }
+        };
+        gate(
+            p_adj[k] < opts.alpha,
+            format!(
+                "likelihood ratio {:.1}, p = {:.3} adjusted over the candidates (< {})",
+                fit.lrt, p_adj[k], opts.alpha
+            ),
+        );
+        gate(
+            delta_bic <= BIC_GATE,
+            format!("ΔBIC = {delta_bic:.1} on n_eff = {n_eff:.0} (≤ {BIC_GATE})"),
+        );
+        let ho_ok = ho.gap_closed.is_some_and(|g| g >= HELDOUT_GATE)
+            && ho.p.is_some_and(|p| p < opts.alpha);
+        gate(
+            ho_ok,
+            match (ho.gap_closed, ho.p) {
+                (Some(g), Some(p)) => format!(
+                    "held out ({}): {:.0} % of the gap to the noise floor closed, p = {p:.3} (≥ {:.0} %, < {})",
+                    ho.method,
+                    100.0 * g,
+                    100.0 * HELDOUT_GATE,
+                    opts.alpha
+                ),
+                _ => format!("held out ({}): nothing to predict", ho.method),
+            },
+        );
+        gate(ok_plausible, "parameters physically plausible".into());
+        gate(
+            clean,
+            format!("residuals after it: max |z| = {t_after:.2} (< {crit:.2})"),
+        );
+        let passed_all = failed.is_empty();
+        out.push(Judged {
+            cand: *c,
+            physics: Physics {
+                name: c.name().to_string(),
+                parameters: params,
+                interval90: iv,
+                evidence: Evidence {
+                    lrt: fit.lrt,
+                    dof: fit.dof,
+                    p_adjusted: p_adj[k],
+                    delta_bic,
+                    heldout_gap_closed: ho.gap_closed,
+                    heldout_p: ho.p,
+                    heldout_method: ho.method.clone(),
+                    plausible: ok_plausible,
+                    clean_after: clean,
+                    passed,
+                    failed,
+                },
+            },
+            fit,
+            passed_all,
+            bic: delta_bic,
+            heldout: ho,
+        });
+    }
+    out.sort_by(|a, b| {
+        b.passed_all
+            .cmp(&a.passed_all)
+            .then(a.bic.total_cmp(&b.bic))
+    });
+    out
+}
+
+/// Whether `rich` nests `simple` (its extra parameter at a boundary gives it).
+fn nests(rich: Cand, simple: Cand) -> bool {
+    rich == Cand::AdhesionAging && simple == Cand::ViscousCreep
+}
+
+/// Runs the diagnosis.
+pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, String> {
+    if inputs.is_empty() {
+        return Err("no recordings to diagnose".into());
+    }
+    let meta: Vec<Meta> = inputs.iter().map(|i| i.meta.clone()).collect();
+    let prep = prepare(inputs)?;
+    let cells = cells(&meta);
+    let cands: Vec<Cand> = library::ALL
+        .iter()
+        .copied()
+        .filter(|c| c.refusal(&meta).is_none())
+        .collect();
+    let mut not_screened: Vec<NotScreened> = library::NOT_SCREENED
+        .iter()
+        .map(|(n, r)| NotScreened {
+            name: n.to_string(),
+            reason: r.to_string(),
+        })
+        .collect();
+    for c in library::ALL {
+        if let Some(r) = c.refusal(&meta) {
+            not_screened.push(NotScreened {
+                name: c.name().into(),
+                reason: r,
+            });
+        }
+    }
+
+    // locate
+    let wc = window_columns(&meta, &prep);
+    let z = scan_z(&meta, &prep, &wc, &cells);
+    let stat = max_abs(&z);
+    let null = null_law(inputs, &meta, &prep, &cells, &cands, opts);
+    let p_value = upper_p(&null.t_max, stat);
+    let crit = quantile(&null.t_max, 1.0 - opts.alpha);
+    let located = p_value < opts.alpha;
+    let mut where_: Vec<(f64, Where)> = cells
+        .iter()
+        .zip(&z)
+        .filter(|(_, z)| z.abs() >= crit)
+        .map(|(c, z)| {
+            let (a, b) = WINDOWS[c.window];
+            let turn = c
+                .members
+                .iter()
+                .map(|&i| meta[i].turn_s)
+                .fold(0.0, f64::max);
+            let end = c
+                .members
+                .iter()
+                .map(|&i| prep[i].t[prep[i].t.len() - 1])
+                .fold(0.0, f64::max);
+            let lo = if c.window == 0 { 0.0 } else { turn + a };
+            let hi = if b.is_finite() {
+                (turn + b).min(end)
+            } else {
+                end
+            };
+            (
+                z.abs(),
+                Where {
+                    observable: "residual_mass_g".into(),
+                    scenario_ids: c.members.iter().map(|&i| meta[i].id.clone()).collect(),
+                    window_s: [lo, hi],
+                    factor: c.label.clone(),
+                    effect_sigma: *z,
+                },
+            )
+        })
+        .collect();
+    where_.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let where_: Vec<Where> = where_.into_iter().map(|(_, w)| w).take(12).collect();
+    let onset_s = where_
+        .iter()
+        .map(|w| w.window_s[0])
+        .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.min(b))));
+
+    let n_eff: f64 = prep.iter().map(|p| p.n_eff).sum();
+    let nll0: f64 = prep.iter().map(|p| p.nll_after(None)).sum();
+    let rmse = |mus: &[Option<Vec<f64>>]| {
+        let (mut s, mut n) = (0.0, 0usize);
+        for (p, mu) in prep.iter().zip(mus) {
+            let r = p.raw_rmse_after(mu.as_deref(), None);
+            s += r * r * p.t.len() as f64;
+            n += p.t.len();
+        }
+        (s / n.max(1) as f64).sqrt()
+    };
+    let none: Vec<Option<Vec<f64>>> = vec![None; prep.len()];
+    let fit_before = FitSummary {
+        rmse: rmse(&none),
+        heldout_rmse: rmse(&none),
+        nll: nll0,
+    };
+
+    // calibrated parameters: the sensitivities' coefficients
+    let mut calibrated = BTreeMap::new();
+    for (k, th) in opts.theta.iter().enumerate() {
+        let sensitive: Vec<usize> = (0..inputs.len())
+            .filter(|&i| {
+                inputs[i]
+                    .sensitivity
+                    .get(k)
+                    .is_some_and(|s| s.iter().any(|v| v.abs() > SENSITIVITY_FLOOR_G))
+            })
+            .collect();
+        let value = if sensitive.is_empty() {
+            th.value
+        } else {
+            // the column index of this parameter among the recording's nuisance
+            let coef: Vec<f64> = sensitive
+                .iter()
+                .filter_map(|&i| {
+                    let pos = 2
+                        + (0..k)
+                            .filter(|&j| {
+                                inputs[i].sensitivity[j]
+                                    .iter()
+                                    .any(|v| v.abs() > SENSITIVITY_FLOOR_G)
+                            })
+                            .count();
+                    prep[i].beta.get(pos).copied()
+                })
+                .collect();
+            let b = coef.iter().sum::<f64>() / coef.len().max(1) as f64;
+            th.value + b * (th.stepped_to - th.value)
+        };
+        calibrated.insert(
+            th.name.clone(),
+            CalibratedParameter {
+                value,
+                base: th.value,
+                sensitive: !sensitive.is_empty(),
+            },
+        );
+    }
+
+    // baselines: AIC and BIC with i.i.d. noise
+    let iid: Vec<Prepared> = prep
+        .iter()
+        .map(|p| {
+            let (beta, _) = p.noise.gls(&p.t, &p.r, &p.nuisance);
+            let res: Vec<f64> = (0..p.t.len())
+                .map(|i| {
+                    p.r[i]
+                        - p.nuisance
+                            .iter()
+                            .zip(&beta)
+                            .map(|(c, b)| c[i] * b)
+                            .sum::<f64>()
+                })
+                .collect();
+            let sd = (res.iter().map(|v| v * v).sum::<f64>() / res.len() as f64)
+                .sqrt()
+                .max(1e-12);
+            let m = crate::calib::noise::NoiseModel {
+                tare: 0.0,
+                drift_per_s: 0.0,
+                sigma_white: sd,
+                sigma_ar: sd * 1e-6,
+                tau_s: 1e-3,
+            };
+            Prepared::with_noise(&p.t, &p.r, p.nuisance.clone(), m, beta, 0)
+        })
+        .collect();
+    let n_all: usize = prep.iter().map(|p| p.t.len()).sum();
+    let all: Vec<usize> = (0..meta.len()).collect();
+    let mut aic_best: Option<(f64, &str)> = None;
+    let mut bic_best: Option<(f64, &str)> = None;
+    for c in &cands {
+        if let Some(f) = c.fit(&meta, &iid, &all) {
+            let aic = f.lrt - 2.0 * f.dof as f64;
+            let bic = f.lrt - f.dof as f64 * (n_all as f64).ln();
+            if aic > 0.0 && aic_best.is_none_or(|(v, _)| aic > v) {
+                aic_best = Some((aic, c.name()));
+            }
+            if bic > 0.0 && bic_best.is_none_or(|(v, _)| bic > v) {
+                bic_best = Some((bic, c.name()));
+            }
+        }
+    }
+    let baselines = Baselines {
+        aic_iid: aic_best.map(|(_, n)| n.to_string()),
+        bic_iid: bic_best.map(|(_, n)| n.to_string()),
+    };
+
+    let noise: Vec<NoiseReport> = prep
+        .iter()
+        .zip(&meta)
+        .map(|(p, m)| NoiseReport {
+            id: m.id.clone(),
+            sigma_white_g: p.noise.sigma_white,
+            sigma_ar_g: p.noise.sigma_ar,
+            tau_s: p.noise.tau_s,
+            spikes_dropped: p.spikes,
+            n_eff: p.n_eff,
+        })
+        .collect();
+
+    let mut out = Diagnosis {
+        verdict: "no_mismatch",
+        mismatch: Mismatch {
+            located,
+            p_value,
+            statistic: stat,
+            critical_value: crit,
+            onset_s: if located { onset_s } else { None },
+            where_: if located { where_ } else { Vec::new() },
+        },
+        missing_physics: Vec::new(),
+        confounded_with: Vec::new(),
+        separating_experiment: None,
+        calibrated_parameters: calibrated,
+        fit_before,
+        fit_after: fit_before,
+        candidates: Vec::new(),
+        not_screened,
+        generic_correction: None,
+        baselines,
+        noise,
+        bootstrap: opts.bootstrap,
+        dem_runs: 0,
+        wall_s: 0.0,
+    };
+    if !located {
+        return Ok(out);
+    }
+
+    // name
+    let mut current = prep.clone();
+    let mut total_mu: Vec<Vec<f64>> = prep.iter().map(|p| vec![0.0; p.t.len()]).collect();
+    let mut heldout_rmse = None;
+    let mut remaining: Vec<Cand> = cands.clone();
+    for round in 0..opts.max_effects.max(1) {
+        let judged = judge(
+            &remaining, &meta, &current, &cells, &null, crit, n_eff, opts,
+        );
+        if round == 0 {
+            out.candidates = judged.iter().map(|j| j.physics.clone()).collect();
+        }
+        let Some(best) = judged.iter().find(|j| j.passed_all) else {
+            if round == 0 {
+                out.verdict = "unexplained";
+            }
+            break;
+        };
+        // candidates that pass too and fit about as well
+        let mut confounded: Vec<&Judged> = judged
+            .iter()
+            .filter(|j| j.passed_all && j.cand != best.cand)
+            .filter(|j| j.bic - best.bic < CONFOUND_BIC)
+            .filter(|j| {
+                // a richer nested candidate only counts if it beats the simpler
+                if nests(j.cand, best.cand) {
+                    j.fit.lrt - best.fit.lrt >= NESTED_LRT
+                } else if nests(best.cand, j.cand) {
+                    best.fit.lrt - j.fit.lrt < NESTED_LRT
+                } else {
+                    true
+                }
+            })
+            .collect();
+        let mut chosen = best;
+        // a richer nested winner that does not beat the simpler gives way
+        if let Some(simple) = judged.iter().find(|j| {
+            j.passed_all && nests(best.cand, j.cand) && best.fit.lrt - j.fit.lrt < NESTED_LRT
+        }) {
+            chosen = simple;
+            confounded.retain(|j| j.cand != simple.cand && j.cand != best.cand);
+        }
+        if !confounded.is_empty() {
+            if round == 0 {
+                out.verdict = "not_identifiable";
+                out.confounded_with = std::iter::once(chosen.cand.name().to_string())
+                    .chain(confounded.iter().map(|j| j.cand.name().to_string()))
+                    .collect();
+                out.separating_experiment = Some(
+                    library::separating_experiment(chosen.cand, confounded[0].cand).to_string(),
+                );
+            }
+            break;
+        }
+        out.verdict = "identified";
+        out.missing_physics.push(chosen.physics.clone());
+        if heldout_rmse.is_none() {
+            heldout_rmse = Some(chosen.heldout.rmse_aug);
+            // the base on the same held-out readings
+            out.fit_before.heldout_rmse = chosen.heldout.rmse_base;
+        }
+        for (i, tm) in total_mu.iter_mut().enumerate() {
+            if let Some(mu) = chosen.cand.mean(&chosen.fit, &meta, &current, i) {
+                tm.iter_mut().zip(&mu).for_each(|(a, b)| *a += b);
+            }
+        }
+        current = prep
+            .iter()
+            .zip(&total_mu)
+            .map(|(p, mu)| p.with_residual(p.r.iter().zip(mu).map(|(a, b)| a - b).collect()))
+            .collect();
+        let wc = window_columns(&meta, &current);
+        if max_abs(&scan_z(&meta, &current, &wc, &cells)) < crit {
+            break;
+        }
+        remaining.retain(|c| *c != chosen.cand);
+    }
+
+    if out.verdict == "identified" {
+        let mus: Vec<Option<Vec<f64>>> = total_mu.iter().cloned().map(Some).collect();
+        out.fit_after = FitSummary {
+            rmse: rmse(&mus),
+            heldout_rmse: heldout_rmse.unwrap_or(f64::NAN),
+            nll: prep
+                .iter()
+                .zip(&total_mu)
+                .map(|(p, mu)| p.nll_after(Some(mu)))
+                .sum(),
+        };
+    } else if out.verdict == "unexplained" {
+        // a generic correction: a mean shift per located window and recording
+        let windows: Vec<usize> = {
+            let mut w: Vec<usize> = cells
+                .iter()
+                .zip(&z)
+                .filter(|(_, z)| z.abs() >= crit)
+                .map(|(c, _)| c.window)
+                .collect();
+            w.sort_unstable();
+            w.dedup();
+            w
+        };
+        let mut shifts = BTreeMap::new();
+        let mut mus = Vec::new();
+        for (i, p) in prep.iter().enumerate() {
+            let cols: Vec<Vec<f64>> = windows
+                .iter()
+                .map(|&w| window_column(&meta[i], w, &p.t))
+                .collect();
+            let rows = vec![cols.iter().map(|c| Some(p.project(c))).collect::<Vec<_>>()];
+            let (a, _) = scan::joint_fit(&[p.e.as_slice()], &rows, &vec![false; cols.len()]);
+            let mu: Vec<f64> = (0..p.t.len())
+                .map(|k| cols.iter().zip(&a).map(|(c, b)| c[k] * b).sum())
+                .collect();
+            for (w, v) in windows.iter().zip(&a) {
+                let (lo, hi) = WINDOWS[*w];
+                shifts.insert(format!("{}: {lo}..{hi} s after the turn", meta[i].id), *v);
+            }
+            mus.push(Some(mu));
+        }
+        out.fit_after = FitSummary {
+            rmse: rmse(&mus),
+            heldout_rmse: fit_before.heldout_rmse,
+            nll: prep
+                .iter()
+                .zip(&mus)
+                .map(|(p, mu)| p.nll_after(mu.as_deref()))
+                .sum(),
+        };
+        out.generic_correction = Some(shifts);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests;

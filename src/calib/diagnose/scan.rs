@@ -1,0 +1,367 @@
+//! The whitened residuals of one recording against the base model, and the
+//! linear algebra every test of the diagnosis shares: a column whitened by
+//! the recording's noise model and made orthogonal to its nuisance (level,
+//! drift, the base parameters' sensitivities), and a joint least-squares fit
+//! of amplitudes shared across recordings, with sign constraints.
+
+use crate::calib::noise::{estimate_columns_from, NoiseModel, Whitener};
+
+/// A reading is a handling spike when it stands this many SDs off the mean
+/// of its two neighbours while they agree with each other.
+const SPIKE_SD: f64 = 6.0;
+
+/// The flexible mean's columns on `(t, r)` under a first noise estimate.
+pub type FlexFn<'a> = dyn Fn(&[f64], &[f64], &NoiseModel) -> Vec<Vec<f64>> + 'a;
+
+/// One recording prepared for the tests: its readings (spikes dropped), the
+/// residual against the base model, the fitted noise and the orthonormal
+/// basis of its whitened nuisance.
+#[derive(Clone)]
+pub struct Prepared {
+    pub t: Vec<f64>,
+    /// Recorded minus base model, g.
+    pub r: Vec<f64>,
+    /// The nuisance columns on `t`.
+    pub nuisance: Vec<Vec<f64>>,
+    pub noise: NoiseModel,
+    /// The nuisance coefficients of the null fit.
+    pub beta: Vec<f64>,
+    w: std::sync::Arc<Whitener>,
+    /// Orthonormal basis of the whitened nuisance columns.
+    q: Vec<Vec<f64>>,
+    /// The whitened residual, orthogonal to the nuisance: iid N(0, 1) under
+    /// the null (up to the nuisance's degrees of freedom).
+    pub e: Vec<f64>,
+    /// Readings dropped as handling spikes.
+    pub spikes: usize,
+    pub n_eff: f64,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Gram–Schmidt (twice, for stability): an orthonormal basis of `cols`,
+/// dropping columns that add nothing.
+fn orthonormal(cols: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let mut q: Vec<Vec<f64>> = Vec::new();
+    for c in cols {
+        let norm0 = dot(c, c).sqrt();
+        if norm0 <= 0.0 {
+            continue;
+        }
+        let mut v = c.clone();
+        for _ in 0..2 {
+            for b in &q {
+                let p = dot(&v, b);
+                v.iter_mut().zip(b).for_each(|(x, y)| *x -= p * y);
+            }
+        }
+        let norm = dot(&v, &v).sqrt();
+        if norm > norm0 * 1e-9 {
+            v.iter_mut().for_each(|x| *x /= norm);
+            q.push(v);
+        }
+    }
+    q
+}
+
+/// The spikes of `r`: readings far off both neighbours while the neighbours
+/// agree (a step moves the neighbours apart and is kept).
+fn spikes(t: &[f64], r: &[f64], m: &NoiseModel) -> Vec<usize> {
+    let n = r.len();
+    let mut out = Vec::new();
+    for k in 1..n.saturating_sub(1) {
+        let (c0, c1a, c1b) = (
+            m.covariance(0.0),
+            m.covariance(t[k] - t[k - 1]),
+            m.covariance(t[k + 1] - t[k]),
+        );
+        let c2 = m.covariance(t[k + 1] - t[k - 1]);
+        // Var(r_k − (r_{k−1} + r_{k+1})/2) and Var(r_{k+1} − r_{k−1})
+        let var_d = c0 + 0.5 * (c0 + c2) - (c1a + c1b);
+        let var_s = 2.0 * (c0 - c2);
+        let d = r[k] - 0.5 * (r[k - 1] + r[k + 1]);
+        let s = r[k + 1] - r[k - 1];
+        if var_d > 0.0
+            && d.abs() > SPIKE_SD * var_d.sqrt()
+            && s.abs() < 3.0 * var_s.max(var_d).sqrt()
+        {
+            out.push(k);
+        }
+    }
+    out
+}
+
+impl Prepared {
+    /// Fits the noise and whitens under the null (the residual is nuisance
+    /// plus noise). The noise's variances are fitted under a flexible mean
+    /// (the nuisance plus `flex(t, r)`'s columns: the mean may move between
+    /// windows of the hold and step at drips), so a departure from the base
+    /// model is not taken for noise; readings found to be handling spikes
+    /// are dropped first.
+    pub fn new(
+        t: &[f64],
+        r: &[f64],
+        nuisance: &dyn Fn(&[f64]) -> Vec<Vec<f64>>,
+        flex: &FlexFn,
+        max_tau: f64,
+        start: Option<&NoiseModel>,
+    ) -> Result<Prepared, String> {
+        let fit_var = |t: &[f64], r: &[f64], extra: Vec<Vec<f64>>| {
+            let mut cols = nuisance(t);
+            cols.extend(extra);
+            let fit = estimate_columns_from(t, r, &cols, Some(max_tau), start)?;
+            let mean: Vec<f64> = (0..t.len())
+                .map(|i| cols.iter().zip(&fit.beta).map(|(c, b)| c[i] * b).sum())
+                .collect();
+            Ok::<_, String>((fit.model, mean))
+        };
+        // the windows first (no steps yet), then the spikes
+        let probe = NoiseModel {
+            tare: 0.0,
+            drift_per_s: 0.0,
+            sigma_white: 1.0,
+            sigma_ar: 1.0,
+            tau_s: 1.0,
+        };
+        let (m1, mean1) = fit_var(t, r, flex(t, r, &probe)[..].to_vec())?;
+        let dev: Vec<f64> = r.iter().zip(&mean1).map(|(a, b)| a - b).collect();
+        let drop = spikes(t, &dev, &m1);
+        let keep: Vec<usize> = (0..t.len()).filter(|i| !drop.contains(i)).collect();
+        let t2: Vec<f64> = keep.iter().map(|&i| t[i]).collect();
+        let r2: Vec<f64> = keep.iter().map(|&i| r[i]).collect();
+        // then with the steps `flex` finds under that noise
+        let (m2, _) = fit_var(&t2, &r2, flex(&t2, &r2, &m1))?;
+        let cols = nuisance(&t2);
+        let (beta, _) = m2.gls(&t2, &r2, &cols);
+        Ok(Self::with_noise(&t2, &r2, cols, m2, beta, drop.len()))
+    }
+
+    /// Prepared under a given noise model (no fitting).
+    pub fn with_noise(
+        t: &[f64],
+        r: &[f64],
+        nuisance: Vec<Vec<f64>>,
+        noise: NoiseModel,
+        beta: Vec<f64>,
+        spikes: usize,
+    ) -> Prepared {
+        let w = noise.whitener(t);
+        let wn: Vec<Vec<f64>> = nuisance.iter().map(|c| w.apply(c)).collect();
+        let q = orthonormal(&wn);
+        let mut e = w.apply(r);
+        for b in &q {
+            let p = dot(&e, b);
+            e.iter_mut().zip(b).for_each(|(x, y)| *x -= p * y);
+        }
+        let n_eff = noise.effective_n(t);
+        Prepared {
+            t: t.to_vec(),
+            r: r.to_vec(),
+            nuisance,
+            noise,
+            beta,
+            w: std::sync::Arc::new(w),
+            q,
+            e,
+            spikes,
+            n_eff,
+        }
+    }
+
+    /// The same recording with a different residual (a bootstrap draw, or
+    /// the residual after a fitted effect), keeping the noise model.
+    pub fn with_residual(&self, r: Vec<f64>) -> Prepared {
+        let mut e = self.w.apply(&r);
+        for b in &self.q {
+            let p = dot(&e, b);
+            e.iter_mut().zip(b).for_each(|(x, y)| *x -= p * y);
+        }
+        Prepared {
+            r,
+            e,
+            ..self.clone()
+        }
+    }
+
+    /// A column (on `t`) whitened and made orthogonal to the nuisance.
+    pub fn project(&self, c: &[f64]) -> Vec<f64> {
+        let mut v = self.w.apply(c);
+        for b in &self.q {
+            let p = dot(&v, b);
+            v.iter_mut().zip(b).for_each(|(x, y)| *x -= p * y);
+        }
+        v
+    }
+
+    /// The whitened residual's sum of squares, restricted to `mask` (all
+    /// readings when `None`), after taking out a mean `mu` (g, on `t`).
+    pub fn ss_after(&self, mu: Option<&[f64]>, mask: Option<&[bool]>) -> f64 {
+        let e = match mu {
+            None => self.e.clone(),
+            Some(mu) => {
+                let r: Vec<f64> = self.r.iter().zip(mu).map(|(a, b)| a - b).collect();
+                self.with_residual(r).e
+            }
+        };
+        e.iter()
+            .enumerate()
+            .filter(|(i, _)| mask.is_none_or(|m| m[*i]))
+            .map(|(_, v)| v * v)
+            .sum()
+    }
+
+    /// Per-reading squared whitened residuals after a mean `mu`.
+    pub fn sq_after(&self, mu: Option<&[f64]>) -> Vec<f64> {
+        let e = match mu {
+            None => self.e.clone(),
+            Some(mu) => {
+                let r: Vec<f64> = self.r.iter().zip(mu).map(|(a, b)| a - b).collect();
+                self.with_residual(r).e
+            }
+        };
+        e.into_iter().map(|v| v * v).collect()
+    }
+
+    /// Negative log-likelihood of the residual after a mean `mu`, the
+    /// nuisance refitted by GLS under this noise model.
+    pub fn nll_after(&self, mu: Option<&[f64]>) -> f64 {
+        0.5 * self.ss_after(mu, None) + self.w.half_log_det()
+    }
+
+    /// The raw residual (g) after the nuisance and a mean `mu`: its RMS is
+    /// the fit's error in the channel's unit.
+    pub fn raw_rmse_after(&self, mu: Option<&[f64]>, mask: Option<&[bool]>) -> f64 {
+        let r: Vec<f64> = match mu {
+            None => self.r.clone(),
+            Some(mu) => self.r.iter().zip(mu).map(|(a, b)| a - b).collect(),
+        };
+        let (beta, _) = self.noise.gls(&self.t, &r, &self.nuisance);
+        let (mut ss, mut n) = (0.0, 0usize);
+        for i in 0..r.len() {
+            if mask.is_some_and(|m| !m[i]) {
+                continue;
+            }
+            let fit: f64 = self.nuisance.iter().zip(&beta).map(|(c, b)| c[i] * b).sum();
+            ss += (r[i] - fit).powi(2);
+            n += 1;
+        }
+        if n == 0 {
+            0.0
+        } else {
+            (ss / n as f64).sqrt()
+        }
+    }
+
+    /// Readings in the fit less nuisance columns: the whitened sum of
+    /// squares' expectation under the null.
+    pub fn dof(&self) -> f64 {
+        (self.t.len() - self.q.len()) as f64
+    }
+}
+
+/// A joint fit of amplitudes shared across recordings: column `j` of
+/// recording `i` is `cols[i][j]` (already projected; `None` where amplitude
+/// `j` does not act on recording `i`); amplitude `j` is held ≥ 0 where
+/// `nonneg[j]`. Gives the amplitudes and the drop in the whitened sum of
+/// squares (the likelihood-ratio statistic under the fixed noise).
+pub fn joint_fit(e: &[&[f64]], cols: &[Vec<Option<Vec<f64>>>], nonneg: &[bool]) -> (Vec<f64>, f64) {
+    let k = nonneg.len();
+    let mut g = vec![vec![0.0; k]; k];
+    let mut b = vec![0.0; k];
+    for (i, ci) in cols.iter().enumerate() {
+        for j in 0..k {
+            let Some(x) = &ci[j] else { continue };
+            b[j] += dot(x, e[i]);
+            for l in 0..=j {
+                if let Some(y) = &ci[l] {
+                    let v = dot(x, y);
+                    g[j][l] += v;
+                    if l != j {
+                        g[l][j] += v;
+                    }
+                }
+            }
+        }
+    }
+    // active set: amplitudes that come out on the wrong side are held at 0
+    let mut active: Vec<bool> = (0..k).map(|j| g[j][j] > 0.0).collect();
+    loop {
+        let idx: Vec<usize> = (0..k).filter(|&j| active[j]).collect();
+        let m = idx.len();
+        let mut a = vec![0.0; k];
+        if m > 0 {
+            let gm = nalgebra::DMatrix::from_fn(m, m, |p, q| g[idx[p]][idx[q]]);
+            let bm = nalgebra::DVector::from_fn(m, |p, _| b[idx[p]]);
+            let sol = match gm.clone().cholesky() {
+                Some(c) => c.solve(&bm),
+                None => gm
+                    .pseudo_inverse(1e-12)
+                    .map(|p| p * &bm)
+                    .unwrap_or_else(|_| nalgebra::DVector::zeros(m)),
+            };
+            for (p, &j) in idx.iter().enumerate() {
+                a[j] = sol[p];
+            }
+        }
+        let wrong: Vec<usize> = idx
+            .iter()
+            .copied()
+            .filter(|&j| nonneg[j] && a[j] < 0.0)
+            .collect();
+        if wrong.is_empty() {
+            let drop = dot(&a, &b);
+            return (a, drop.max(0.0));
+        }
+        // drop the most negative one and refit
+        let worst = wrong
+            .iter()
+            .copied()
+            .min_by(|&x, &y| a[x].total_cmp(&a[y]))
+            .unwrap();
+        active[worst] = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_joint_fit_recovers_shared_amplitudes_and_respects_signs() {
+        let x1: Vec<f64> = (0..50).map(|i| i as f64 / 50.0).collect();
+        let x2: Vec<f64> = (0..50).map(|i| ((i as f64) * 0.3).sin()).collect();
+        let e: Vec<f64> = x1.iter().zip(&x2).map(|(a, b)| 2.0 * a - 0.5 * b).collect();
+        let cols = vec![vec![Some(x1.clone()), Some(x2.clone())]];
+        let (a, drop) = joint_fit(&[&e], &cols, &[false, false]);
+        assert!((a[0] - 2.0).abs() < 1e-9 && (a[1] + 0.5).abs() < 1e-9);
+        assert!((drop - dot(&e, &e)).abs() < 1e-9);
+        // the second held ≥ 0: it goes to the boundary, the first refits
+        let (a, _) = joint_fit(&[&e], &cols, &[false, true]);
+        assert_eq!(a[1], 0.0);
+        assert!((a[0] - dot(&x1, &e) / dot(&x1, &x1)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_spike_is_dropped_and_a_step_is_kept() {
+        let t: Vec<f64> = (0..120).map(|i| i as f64).collect();
+        let mut rng = crate::rng::Rng::new(5);
+        let mut r: Vec<f64> = (0..120).map(|_| 0.005 * (rng.uniform() - 0.5)).collect();
+        r[40] += 0.2; // a spike
+        for v in r.iter_mut().skip(80) {
+            *v -= 0.2; // a step
+        }
+        let nuis = |t: &[f64]| vec![vec![1.0; t.len()]];
+        let flex = |t: &[f64], _: &[f64], _: &NoiseModel| {
+            vec![t
+                .iter()
+                .map(|&x| if x >= 80.0 { 1.0 } else { 0.0 })
+                .collect()]
+        };
+        let p = Prepared::new(&t, &r, &nuis, &flex, 10.0, None).unwrap();
+        assert_eq!(p.spikes, 1);
+        assert_eq!(p.t.len(), 119);
+        assert!(!p.t.contains(&40.0) && p.t.contains(&80.0));
+    }
+}

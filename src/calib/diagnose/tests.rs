@@ -1,0 +1,256 @@
+//! Small cases of each verdict, on recordings made here with forms unlike
+//! the library's (a shear-thinning film, Poisson drips, a mass gain), with a
+//! load cell's noise: AR(1) + white, drift, tare, dosing error, spikes,
+//! 1 mg rounding.
+
+use super::library::Meta;
+use super::*;
+use crate::rng::Rng;
+
+fn normal(rng: &mut Rng) -> f64 {
+    let (u1, u2) = (rng.uniform().max(1e-300), rng.uniform());
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+#[derive(Clone, Copy)]
+enum Effect {
+    None,
+    /// A shear-thinning film draining: dm/dt = −c·m^(1 + 1/n), n = 0.6.
+    Film(f64),
+    /// Poisson drips of 30–60 mg at this rate per s.
+    Drips(f64),
+    /// Extra loss during the turn (g).
+    Turn(f64),
+    /// Mass taken up (g), not in the library.
+    Gain(f64),
+}
+
+fn physical(effect: Effect, t: &[f64], rng: &mut Rng) -> Vec<f64> {
+    let m0 = 2.0;
+    match effect {
+        Effect::None => vec![m0; t.len()],
+        Effect::Film(loss) => {
+            // a mobile layer X = loss/0.8 drains, dx/dt = −c·x^(1 + 1/n)
+            // (n = 0.6); c is set so the loss at 300 s is `loss`
+            let n = 0.6;
+            let x0 = loss / 0.8;
+            let run = |c: f64| -> Vec<f64> {
+                let mut x = x0;
+                let mut out = Vec::new();
+                let mut tp = 1.0;
+                for &s in t {
+                    if s > tp {
+                        let steps = ((s - tp) / 0.05).ceil() as usize;
+                        let h = (s - tp) / steps as f64;
+                        for _ in 0..steps {
+                            x -= h * c * x.max(0.0).powf(1.0 + 1.0 / n);
+                        }
+                        tp = s;
+                    }
+                    out.push(m0 - x0 + x);
+                }
+                out
+            };
+            let (mut lo, mut hi) = (0.0, 1e6);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if m0 - run(mid).last().unwrap() < loss {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            run(0.5 * (lo + hi))
+        }
+        Effect::Drips(rate) => {
+            let mut events = Vec::new();
+            let mut s = 1.0;
+            loop {
+                s += -rng.uniform().max(1e-12).ln() / rate;
+                if s > 300.0 {
+                    break;
+                }
+                events.push((s, 0.03 + 0.03 * rng.uniform()));
+            }
+            t.iter()
+                .map(|&x| {
+                    m0 - events
+                        .iter()
+                        .filter(|(e, _)| x >= *e)
+                        .map(|(_, d)| d)
+                        .sum::<f64>()
+                })
+                .collect()
+        }
+        Effect::Turn(loss) => t
+            .iter()
+            .map(|&x| m0 - loss / (1.0 + (-(x - 1.8) / 0.25).exp()))
+            .collect(),
+        Effect::Gain(g) => t
+            .iter()
+            .map(|&x| {
+                m0 + if x > 0.0 {
+                    g * (1.0 - (-x / 120.0).exp())
+                } else {
+                    0.0
+                }
+            })
+            .collect(),
+    }
+}
+
+fn recording(effect: Effect, seed: u64, id: &str, substrate: &str) -> TraceInput {
+    let mut rng = Rng::new(seed);
+    let t: Vec<f64> = (-30..=300).map(|k| k as f64).collect();
+    let m = physical(effect, &t, &mut rng);
+    let tare = 0.01 * (2.0 * rng.uniform() - 1.0);
+    let dose = 1.0 + 0.03 * normal(&mut rng);
+    let drift = (2.0 * rng.uniform() - 1.0) * 0.002 / 60.0;
+    let mut ar = 0.0069 * normal(&mut rng);
+    let y: Vec<f64> = t
+        .iter()
+        .zip(&m)
+        .map(|(&x, &v)| {
+            ar = 0.9 * ar + 0.003 * normal(&mut rng);
+            let mut r = v * dose + tare + drift * x + ar + 0.005 * normal(&mut rng);
+            if rng.uniform() < 0.01 {
+                r += 0.05 * (2.0 * rng.uniform() - 1.0).signum();
+            }
+            (r * 1000.0).round() / 1000.0
+        })
+        .collect();
+    TraceInput {
+        meta: Meta {
+            id: id.into(),
+            group: "drip_droop 2 g 90°".into(),
+            substrate: substrate.into(),
+            relative_humidity: Some(0.45),
+            open_time_min: Some(10.0),
+            turn_s: 1.0,
+            dosed_g: 2.0,
+        },
+        base: vec![2.0; t.len()],
+        sensitivity: Vec::new(),
+        t,
+        y,
+    }
+}
+
+/// `n` recordings on steel, then `m` on fibre-board.
+fn case(effect: Effect, seed: u64, n: usize, m: usize) -> Vec<TraceInput> {
+    (0..n + m)
+        .map(|k| {
+            let s = if k < n {
+                "galvanized_steel"
+            } else {
+                "fiberboard_tape"
+            };
+            recording(effect, seed * 100 + k as u64, &format!("r{k}"), s)
+        })
+        .collect()
+}
+
+fn opts() -> Options {
+    Options {
+        bootstrap: 99,
+        ..Options::default()
+    }
+}
+
+#[test]
+fn a_null_raises_no_alarm() {
+    let d = diagnose(&case(Effect::None, 1, 3, 0), &opts()).unwrap();
+    assert_eq!(d.verdict, "no_mismatch", "{:#?}", d.mismatch);
+    assert!(d.mismatch.p_value >= 0.05);
+    assert!(d.missing_physics.is_empty() && d.mismatch.where_.is_empty());
+    assert_eq!(d.fit_after.rmse, d.fit_before.rmse);
+}
+
+#[test]
+fn a_draining_film_is_named_viscous_creep_and_the_held_out_fit_improves() {
+    // on both substrates: a loss that does not care about the wall is flow
+    let d = diagnose(&case(Effect::Film(0.12), 2, 2, 2), &opts()).unwrap();
+    assert_eq!(d.verdict, "identified", "{:#?}", d.candidates);
+    assert_eq!(d.missing_physics[0].name, "viscous_creep");
+    let loss = d.missing_physics[0].parameters["loss_at_end_g"];
+    assert!((loss - 0.12).abs() < 0.04, "loss at the end {loss}");
+    assert!(d.fit_after.rmse < d.fit_before.rmse);
+    assert!(d.fit_after.heldout_rmse < d.fit_before.heldout_rmse);
+    assert!(d.mismatch.p_value < 0.05 && !d.mismatch.where_.is_empty());
+}
+
+#[test]
+fn on_one_substrate_creep_and_a_wall_effect_are_not_told_apart() {
+    let d = diagnose(&case(Effect::Film(0.12), 2, 3, 0), &opts()).unwrap();
+    assert_eq!(d.verdict, "not_identifiable", "{:#?}", d.candidates);
+    assert!(d.confounded_with.iter().any(|c| c == "viscous_creep"));
+    assert!(d.confounded_with.iter().any(|c| c == "wall_adhesion"));
+    assert!(d
+        .separating_experiment
+        .as_deref()
+        .unwrap()
+        .starts_with("substrate"));
+}
+
+#[test]
+fn drips_are_named_bond_rupture() {
+    let d = diagnose(&case(Effect::Drips(0.02), 3, 3, 0), &opts()).unwrap();
+    assert_eq!(d.verdict, "identified", "{:#?}", d.candidates);
+    assert_eq!(d.missing_physics[0].name, "bond_rupture");
+}
+
+#[test]
+fn a_loss_in_the_turn_is_located_but_its_two_causes_are_confounded() {
+    let d = diagnose(&case(Effect::Turn(0.08), 4, 3, 0), &opts()).unwrap();
+    assert_eq!(d.verdict, "not_identifiable", "{:#?}", d.candidates);
+    let mut c = d.confounded_with.clone();
+    c.sort();
+    assert_eq!(c, ["liquid_bridge", "rolling_resistance"]);
+    assert!(d.separating_experiment.is_some());
+}
+
+#[test]
+fn a_mass_gain_is_unexplained() {
+    let d = diagnose(&case(Effect::Gain(0.08), 5, 3, 0), &opts()).unwrap();
+    assert_eq!(d.verdict, "unexplained", "{:#?}", d.candidates);
+    assert!(d.missing_physics.is_empty());
+    assert!(d.generic_correction.is_some());
+    assert!(d.fit_after.rmse < d.fit_before.rmse);
+}
+
+#[test]
+#[ignore]
+fn debug_print() {
+    for (name, e) in [
+        ("film", Effect::Film(0.12)),
+        ("turn", Effect::Turn(0.08)),
+        ("drips", Effect::Drips(0.02)),
+    ] {
+        let c = case(e, 2, 2, 2);
+        let t0 = std::time::Instant::now();
+        let d = diagnose(&c, &opts()).unwrap();
+        eprintln!(
+            "{name}: {} in {:.1} s; stat {:.2} crit {:.2} p {:.3} conf {:?}",
+            d.verdict,
+            t0.elapsed().as_secs_f64(),
+            d.mismatch.statistic,
+            d.mismatch.critical_value,
+            d.mismatch.p_value,
+            d.confounded_with
+        );
+        for k in &d.candidates {
+            eprintln!(
+                "   {} lrt {:.1} dof {} padj {:.3} dbic {:.1} ho {:?} {:?} failed {:?} params {:?}",
+                k.name,
+                k.evidence.lrt,
+                k.evidence.dof,
+                k.evidence.p_adjusted,
+                k.evidence.delta_bic,
+                k.evidence.heldout_gap_closed,
+                k.evidence.heldout_p,
+                k.evidence.failed,
+                k.parameters
+            );
+        }
+    }
+}
