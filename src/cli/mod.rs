@@ -2,6 +2,7 @@
 //! progress display. The pure libraries (`dem`, `doe`) are called from here.
 
 pub mod calibrate;
+pub mod diagnose;
 pub mod doe;
 pub mod flows;
 pub mod geometry;
@@ -43,6 +44,10 @@ pub enum Command {
     /// (`remora calibrate --recordings FILE... --free NAME=LOW:HIGH`, or a
     /// flow of the paper: `remora calibrate adhesion --recordings ...`).
     Calibrate(calibrate::CalibrateArgs),
+    /// The discrepancy engine: where drip or rib recordings depart from the
+    /// base model, which left-out physics explains it (or that none does),
+    /// and the fit with it (`remora diagnose --recordings FILE... --json`).
+    Diagnose(diagnose::DiagnoseArgs),
 }
 
 /// Parses the command line, runs the command and returns the process exit code.
@@ -63,6 +68,7 @@ pub fn main_entry() -> i32 {
         Command::Study(a) => study::run(a),
         Command::Recordings(a) => recordings::run(a),
         Command::Calibrate(a) => calibrate::run(a),
+        Command::Diagnose(a) => diagnose::run(a),
     };
     match result {
         Ok(()) => 0,

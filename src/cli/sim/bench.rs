@@ -28,6 +28,7 @@ pub fn run_bench(a: BenchArgs) -> Result<()> {
     let b = match a.command {
         BenchCommand::Dem(b) => b,
         BenchCommand::Scenarios(b) => return run_bench_scenarios(b),
+        BenchCommand::Diagnose(b) => return crate::cli::diagnose::run_bench(b),
     };
     if b.threads == 0 {
         bail!("--threads: must be at least 1");

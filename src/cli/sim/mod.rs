@@ -108,6 +108,10 @@ pub enum BenchCommand {
     /// the same run: particle-steps/s inside each scenario and as a share of
     /// the bed's rate (small systems pay per-step overhead).
     Scenarios(BenchScenariosArgs),
+    /// Run `remora diagnose` on every case of a concealed-effect suite
+    /// (`remora-synth suite --out SUITE` makes one; `remora-synth score`
+    /// scores the results against its answer key, which this never reads).
+    Diagnose(crate::cli::diagnose::BenchDiagnoseArgs),
 }
 
 #[derive(Debug, Args)]

@@ -1,0 +1,201 @@
+//! `remora diagnose` end to end: recordings written as files, the base
+//! model from a DEM run of their scenario, the JSON contract, and bad input
+//! refused with one line naming the file and field.
+
+use serde_json::{json, Value};
+use std::process::Command;
+
+fn tempdir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("remora-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// SplitMix64 and Box–Muller, so the test's recordings need nothing of the tool.
+struct Rand(u64);
+impl Rand {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn gauss(&mut self) -> f64 {
+        let (a, b) = (self.unit().max(1e-300), self.unit());
+        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+    }
+}
+
+/// A drip test on steel, 30 s of baseline, 300 s of hold at 1 Hz, AR(1) +
+/// white noise, 1 mg rounding; `loss(t)` g taken off after the turn.
+fn write_recording(
+    dir: &std::path::Path,
+    id: &str,
+    seed: u64,
+    loss: &dyn Fn(f64) -> f64,
+) -> std::path::PathBuf {
+    let mut r = Rand(seed);
+    let t: Vec<f64> = (-30..=300).map(|k| k as f64).collect();
+    let mut ar = 0.007 * r.gauss();
+    let tare = 0.01 * (2.0 * r.unit() - 1.0);
+    let y: Vec<f64> = t
+        .iter()
+        .map(|&s| {
+            ar = 0.9 * ar + 0.003 * r.gauss();
+            let v = 2.0 - loss(s) + tare + ar + 0.005 * r.gauss();
+            (v * 1000.0).round() / 1000.0
+        })
+        .collect();
+    let rec = json!({
+        "format": "remora.recording/1",
+        "id": id,
+        "scenario": {"kind": "drip_droop", "substrate": "galvanized_steel", "paste_mass_g": 2.0,
+                     "plate_mm": [30, 30], "tilt_deg": 90, "tilt_duration_s": 1.0, "hold_s": 300},
+        "conditions": {"relative_humidity": 0.45, "open_time_min": 10},
+        "channels": {"residual_mass_g": {"t_s": t, "values": y}}
+    });
+    let p = dir.join(format!("{id}.json"));
+    std::fs::write(&p, rec.to_string()).unwrap();
+    p
+}
+
+fn remora(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn diagnose_json(files: &[std::path::PathBuf]) -> Value {
+    let mut args = vec![
+        "diagnose",
+        "--json",
+        "--bootstrap",
+        "49",
+        "--budget-runs",
+        "1",
+        "--recordings",
+    ];
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    args.extend(names.iter().map(String::as_str));
+    let out = remora(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn a_hidden_drip_is_located_and_named_and_a_null_is_left_alone() {
+    let d = tempdir("diagnose-cli");
+    // three drips of 40-70 mg in each recording, at different times
+    let mut files = Vec::new();
+    for k in 0..3u64 {
+        let times = [
+            40.0 + 30.0 * k as f64,
+            120.0 + 10.0 * k as f64,
+            230.0 - 20.0 * k as f64,
+        ];
+        let sizes = [0.04, 0.07, 0.05];
+        let loss = move |s: f64| {
+            times
+                .iter()
+                .zip(sizes)
+                .filter(|(t, _)| s >= **t)
+                .map(|(_, m)| m)
+                .sum::<f64>()
+        };
+        files.push(write_recording(&d, &format!("drips-{k}"), 10 + k, &loss));
+    }
+    let v = diagnose_json(&files);
+    for key in [
+        "verdict",
+        "mismatch",
+        "missing_physics",
+        "confounded_with",
+        "calibrated_parameters",
+        "fit_before",
+        "fit_after",
+        "dem_runs",
+        "wall_s",
+    ] {
+        assert!(v.get(key).is_some(), "no `{key}` in {v}");
+    }
+    for key in ["located", "p_value", "where"] {
+        assert!(v["mismatch"].get(key).is_some(), "no mismatch.{key}");
+    }
+    for key in ["rmse", "heldout_rmse", "nll"] {
+        assert!(
+            v["fit_before"][key].is_number() && v["fit_after"][key].is_number(),
+            "fit.{key}"
+        );
+    }
+    assert_eq!(v["verdict"], "identified", "{v:#}");
+    assert_eq!(v["missing_physics"][0]["name"], "bond_rupture");
+    let w = &v["mismatch"]["where"][0];
+    assert_eq!(w["observable"], "residual_mass_g");
+    assert!(
+        w["effect_sigma"].as_f64().unwrap() < 0.0,
+        "a loss is negative: {w}"
+    );
+    assert!(v["fit_after"]["rmse"].as_f64() < v["fit_before"]["rmse"].as_f64());
+    assert_eq!(v["dem_runs"], 1);
+
+    let nulls: Vec<_> = (0..3u64)
+        .map(|k| write_recording(&d, &format!("null-{k}"), 50 + k, &|_| 0.0))
+        .collect();
+    let v = diagnose_json(&nulls);
+    assert_eq!(v["verdict"], "no_mismatch", "{v:#}");
+    assert_eq!(v["mismatch"]["located"], false);
+    assert_eq!(v["missing_physics"], json!([]));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_input_is_refused_with_one_line_naming_the_file_and_field() {
+    let d = tempdir("diagnose-cli-bad");
+    // a pull-off recording has no mass series
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = remora(&[
+        "diagnose",
+        "--recordings",
+        &format!("{root}/examples/recordings/plates-r1.json"),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("scenario.kind"), "{err}");
+
+    let rec = write_recording(&d, "r", 1, &|_| 0.0);
+    let model = d.join("model.json");
+    std::fs::write(&model, r#"{"tilt_deg": "ninety"}"#).unwrap();
+    let out = remora(&[
+        "diagnose",
+        "--model",
+        model.to_str().unwrap(),
+        "--recordings",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("model.json") && err.contains("tilt_deg"),
+        "{err}"
+    );
+
+    let out = remora(&[
+        "diagnose",
+        "--bootstrap",
+        "5",
+        "--recordings",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--bootstrap"));
+    let _ = std::fs::remove_dir_all(&d);
+}
