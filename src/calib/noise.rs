@@ -95,6 +95,20 @@ fn gains(t: &[f64], sigma_white: f64, sigma_ar: f64, tau: f64) -> Gains {
 }
 
 impl Gains {
+    /// The series whose standardised innovations are `e` (the inverse of
+    /// [`Gains::whiten`]): i.i.d. unit `e` give a draw of the model.
+    fn color(&self, e: &[f64]) -> Vec<f64> {
+        let mut x = 0.0;
+        let mut out = Vec::with_capacity(e.len());
+        for (i, ei) in e.iter().enumerate() {
+            let xm = self.phi[i] * x;
+            let nu = ei * self.f[i].sqrt();
+            x = xm + self.k[i] * nu;
+            out.push(xm + nu);
+        }
+        out
+    }
+
     /// The standardised innovations of `y`.
     fn whiten(&self, y: &[f64]) -> Vec<f64> {
         let mut x = 0.0;
@@ -301,6 +315,11 @@ pub struct Whitener(Gains);
 impl Whitener {
     pub fn apply(&self, y: &[f64]) -> Vec<f64> {
         self.0.whiten(y)
+    }
+
+    /// The series whose whitened form is `e` (the inverse of `apply`).
+    pub fn color(&self, e: &[f64]) -> Vec<f64> {
+        self.0.color(e)
     }
 
     /// The log-determinant part of the Gaussian negative log-likelihood.
@@ -660,6 +679,26 @@ mod tests {
         assert!(m.sigma_ar < 0.004 || fit.ar1_rho < 0.1, "{fit:?}");
         assert!(fit.n_eff > 800.0, "{fit:?}");
         assert_eq!(m.drift_per_s, 0.0);
+    }
+
+    #[test]
+    fn colouring_inverts_whitening() {
+        let t: Vec<f64> = (0..50)
+            .map(|i| i as f64 * 0.7 + (i % 3) as f64 * 0.1)
+            .collect();
+        let m = NoiseModel {
+            tare: 0.0,
+            drift_per_s: 0.0,
+            sigma_white: 0.3,
+            sigma_ar: 1.1,
+            tau_s: 4.0,
+        };
+        let y = draw(&m, &t, 9);
+        let w = m.whitener(&t);
+        let back = w.color(&w.apply(&y));
+        for (a, b) in y.iter().zip(&back) {
+            assert!((a - b).abs() < 1e-12);
+        }
     }
 
     #[test]

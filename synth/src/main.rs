@@ -268,8 +268,9 @@ fn effect_params(e: Effect, rng: &mut Rand) -> BTreeMap<&'static str, f64> {
             }
             p.insert("c", (lo * hi).sqrt());
             if e == Effect::Aging {
-                // cure fast enough to stop the flow 60–200 s after the turn
-                let gel_at = 600.0 + rng.between(60.0, 200.0);
+                // gel 60–200 s after the turn of a 5-min open time (a
+                // 15-min recording is gelled before its turn)
+                let gel_at = 300.0 + rng.between(60.0, 200.0);
                 let (mut lo, mut hi): (f64, f64) = (1e-7, 1.0);
                 for _ in 0..80 {
                     let mid = (lo * hi).sqrt();
@@ -432,6 +433,21 @@ fn recordings_for(effects: &[Effect]) -> Vec<RecSpec> {
         rh: 0.45,
         open_time_min: 10.0,
     };
+    if effects.contains(&Effect::Aging) {
+        // curing shows only across open times
+        return [
+            ("galvanized_steel", 5.0),
+            ("galvanized_steel", 15.0),
+            ("fiberboard_tape", 5.0),
+            ("fiberboard_tape", 15.0),
+        ]
+        .iter()
+        .map(|&(s, o)| RecSpec {
+            open_time_min: o,
+            ..base(s)
+        })
+        .collect();
+    }
     if effects.contains(&Effect::Moisture) {
         return [0.3, 0.45, 0.6, 0.8]
             .iter()

@@ -8,10 +8,10 @@
 //! | name | loss of mass | shared across |
 //! |---|---|---|
 //! | `viscous_creep` | A·(1 − (1 + u/τ)^(−1/2)): Jeffreys drainage of a Newtonian film | every substrate of a test geometry (cohesive failure) |
-//! | `adhesion_aging` | A·(1 − (1 + (τ_c/τ)(1 − e^(−u/τ_c)))^(−1/2)): the same film stiffening as it cures (η ∝ e^(u/τ_c)) | every substrate |
+//! | `adhesion_aging` | A·(1 − (1 + (τ_c/τ)·e^(−t_open/τ_c)·(1 − e^(−u/τ_c)))^(−1/2)): the same film stiffening as it cures, η ∝ e^(t_age/τ_c) from mixing (needs two open times or more) | every substrate |
 //! | `wall_adhesion` | A_s·(1 − e^(−u/τ_w)): the paste letting go of one substrate | one amplitude per substrate |
 //! | `bond_rupture` | Σ_j δ_j·H(t − t_j): discrete drips, Bell-activated ruptures | each recording its own events; the rate is shared |
-//! | `liquid_bridge`, `rolling_resistance` | A·(1 − e^(−u/δ)), δ ≤ 3 s: extra loss in the turn transient | every substrate |
+//! | `liquid_bridge`, `rolling_resistance` | A·(1 − e^(−(u − u₀)/δ)), −1 ≤ u₀ ≤ 2 s, δ ≤ 2 s: extra loss in the turn transient | every substrate |
 //! | `moisture` | k·(RH − mean RH)·(1 − e^(−u/δ)): a loss that follows the recorded humidity | one slope |
 //!
 //! `air_drag` leaves no trace in the plate's mass (it acts on paste already
@@ -108,6 +108,9 @@ pub struct Fit {
     pub shape_interval90: Vec<[f64; 2]>,
     /// `bond_rupture`: each fitted recording's steps (time, size g).
     pub jumps: Vec<(usize, Vec<(f64, f64)>)>,
+    /// `bond_rupture`: the share of the dropped mass in steps that fit
+    /// better than a 20 s ramp at the same place (1 for the others).
+    pub sharp_share: f64,
 }
 
 impl Cand {
@@ -130,13 +133,27 @@ impl Cand {
             Cand::AdhesionAging => &["drainage_time_s", "cure_time_s"],
             Cand::WallAdhesion => &["release_time_s"],
             Cand::BondRupture => &[],
-            Cand::LiquidBridge | Cand::RollingResistance | Cand::Moisture => &["delay_s"],
+            Cand::LiquidBridge | Cand::RollingResistance => &["onset_s", "delay_s"],
+            Cand::Moisture => &["delay_s"],
         }
     }
 
     /// Why the candidate does not apply to these recordings, if it does not.
     pub fn refusal(self, meta: &[Meta]) -> Option<String> {
         match self {
+            Cand::AdhesionAging => {
+                let mut open: Vec<f64> = meta.iter().filter_map(|m| m.open_time_min).collect();
+                if open.len() < meta.len() {
+                    return Some("needs conditions.open_time_min on every recording".into());
+                }
+                open.sort_by(f64::total_cmp);
+                (open[open.len() - 1] - open[0] < 1.0).then(|| {
+                    "needs recordings at two open times or more: at one open time curing only \
+                     reshapes the creep (confounded with viscous_creep; the experiment that \
+                     separates them: repeat after a longer open time)"
+                        .into()
+                })
+            }
             Cand::Moisture => {
                 let rh: Vec<f64> = meta.iter().filter_map(|m| m.relative_humidity).collect();
                 if rh.len() < meta.len() {
@@ -165,7 +182,7 @@ impl Cand {
             Cand::AdhesionAging => {
                 let mut g = Vec::new();
                 for t0 in logspace(0.3, 3000.0, 13) {
-                    for tc in logspace(3.0, 3000.0, 10) {
+                    for tc in logspace(20.0, 5000.0, 12) {
                         g.push(vec![t0, tc]);
                     }
                 }
@@ -176,7 +193,15 @@ impl Cand {
                 .map(|v| vec![v])
                 .collect(),
             Cand::LiquidBridge | Cand::RollingResistance => {
-                [0.2, 0.5, 1.0, 2.0, 3.0].iter().map(|v| vec![*v]).collect()
+                // onset relative to the turn's end (a recording's time
+                // origin is uncertain by a second or two), then its pace
+                let mut g = Vec::new();
+                for on in [-1.0, -0.5, 0.0, 0.5, 1.0, 2.0] {
+                    for d in [0.2, 0.5, 1.0, 2.0] {
+                        g.push(vec![on, d]);
+                    }
+                }
+                g
             }
             Cand::Moisture => [0.5, 1.0, 2.0, 5.0, 10.0]
                 .iter()
@@ -215,11 +240,20 @@ impl Cand {
             match self {
                 Cand::ViscousCreep => 1.0 - (1.0 + u / shape[0]).powf(-0.5),
                 Cand::AdhesionAging => {
+                    // η grows as e^(t_age/τ_c) from mixing, t_age = open time + u
                     let (t0, tc) = (shape[0], shape[1]);
-                    1.0 - (1.0 + (tc / t0) * (1.0 - (-u / tc).exp())).powf(-0.5)
+                    let open = m.open_time_min.unwrap_or(0.0) * 60.0;
+                    let k = (tc / t0) * (-open / tc).exp();
+                    1.0 - (1.0 + k * (1.0 - (-u / tc).exp())).powf(-0.5)
                 }
-                Cand::WallAdhesion | Cand::LiquidBridge | Cand::RollingResistance => {
-                    1.0 - (-u / shape[0]).exp()
+                Cand::WallAdhesion => 1.0 - (-u / shape[0]).exp(),
+                Cand::LiquidBridge | Cand::RollingResistance => {
+                    let v = t - m.turn_s - shape[0];
+                    if v > 0.0 && t >= 0.0 {
+                        1.0 - (-v / shape[1]).exp()
+                    } else {
+                        0.0
+                    }
                 }
                 Cand::Moisture => {
                     (m.relative_humidity.unwrap_or(mean_rh) - mean_rh)
@@ -313,6 +347,7 @@ impl Cand {
             dof,
             shape_interval90,
             jumps: Vec::new(),
+            sharp_share: 1.0,
         })
     }
 
@@ -428,16 +463,118 @@ pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
     (jumps, total)
 }
 
+/// A generic smooth departure on every recording (no physics): linear hats
+/// at knots 3, 10, 30, 60, 100, 150, 220 and 300 s after the turn's end
+/// (the last held to the hold's end), free sign, fitted per recording. The
+/// omnibus member of the scan (an effect no candidate has the shape of) and
+/// the comparator a step model must beat: a smooth misfit cut into steps is
+/// not drips. Gives (LRT, degrees of freedom).
+pub fn smooth_lrt(meta: &[Meta], prep: &[Prepared]) -> (f64, usize) {
+    let (lrt, dof, _) = smooth_fit(meta, prep);
+    (lrt, dof)
+}
+
+/// [`smooth_lrt`] with each recording's fitted curve (g, on its times).
+pub fn smooth_fit(meta: &[Meta], prep: &[Prepared]) -> (f64, usize, Vec<Vec<f64>>) {
+    const KNOTS: [f64; 9] = [0.0, 3.0, 10.0, 30.0, 60.0, 100.0, 150.0, 220.0, 300.0];
+    let (mut lrt, mut dof) = (0.0, 0usize);
+    let mut means = Vec::new();
+    for (m, p) in meta.iter().zip(prep) {
+        let raw: Vec<Vec<f64>> = (1..KNOTS.len())
+            .map(|k| {
+                let (a, c) = (KNOTS[k - 1], KNOTS[k]);
+                let b = KNOTS.get(k + 1).copied();
+                let col: Vec<f64> =
+                    p.t.iter()
+                        .map(|&x| {
+                            let u = x - m.turn_s;
+                            if u <= a {
+                                0.0
+                            } else if u <= c {
+                                (u - a) / (c - a)
+                            } else {
+                                match b {
+                                    Some(b) => ((b - u) / (b - c)).max(0.0),
+                                    None => 1.0,
+                                }
+                            }
+                        })
+                        .collect();
+                col
+            })
+            .collect();
+        let cols: Vec<Option<Vec<f64>>> = raw
+            .iter()
+            .map(|c| c.iter().any(|v| *v != 0.0).then(|| p.project(c)))
+            .collect();
+        let k = cols.len();
+        let used = cols.iter().filter(|c| c.is_some()).count();
+        let (a, drop) = joint_fit(&[p.e.as_slice()], &[cols], &vec![false; k]);
+        lrt += drop;
+        dof += used;
+        means.push(
+            (0..p.t.len())
+                .map(|i| raw.iter().zip(&a).map(|(c, b)| c[i] * b).sum())
+                .collect(),
+        );
+    }
+    (lrt, dof, means)
+}
+
+/// The mass in steps of `jumps` that a 20 s ramp at the same place does not
+/// fit as well: a drip is a step; a smooth slump is not.
+pub fn sharp_mass(p: &Prepared, jumps: &[(f64, f64)]) -> (f64, f64) {
+    let step = |s: f64| -> Vec<f64> {
+        p.t.iter()
+            .map(|&x| if x >= s { -1.0 } else { 0.0 })
+            .collect()
+    };
+    let ramp = |s: f64| -> Vec<f64> {
+        p.t.iter()
+            .map(|&x| -((x - s + 10.0) / 20.0).clamp(0.0, 1.0))
+            .collect()
+    };
+    let cols: Vec<Vec<f64>> = jumps.iter().map(|(s, _)| p.project(&step(*s))).collect();
+    let (mut sharp, mut all) = (0.0, 0.0);
+    for (j, (s, d)) in jumps.iter().enumerate() {
+        // the residual with the other steps taken out
+        let mut res = p.e.clone();
+        for (i, (_, di)) in jumps.iter().enumerate() {
+            if i != j {
+                res.iter_mut().zip(&cols[i]).for_each(|(r, x)| *r -= di * x);
+            }
+        }
+        let gain = |x: &[f64]| {
+            let b: f64 = x.iter().zip(&res).map(|(a, r)| a * r).sum();
+            let n: f64 = x.iter().map(|a| a * a).sum();
+            if n > 0.0 && b > 0.0 {
+                b * b / n
+            } else {
+                0.0
+            }
+        };
+        all += d;
+        if gain(&cols[j]) >= gain(&p.project(&ramp(*s))) {
+            sharp += d;
+        }
+    }
+    (sharp, all)
+}
+
 fn fit_jumps(meta: &[Meta], prep: &[Prepared], subset: &[usize]) -> Fit {
     let mut jumps = Vec::new();
     let mut lrt = 0.0;
     let mut count = 0usize;
     let mut size = 0.0;
     let mut span = 0.0;
+    let (mut sharp, mut all) = (0.0, 0.0);
     for &i in subset {
         let p = &prep[i];
         // steps after the turn: the turn's own loss is a transient
         let (j, drop) = detect_jumps(p, meta[i].turn_s);
+        let (sh, al) = sharp_mass(p, &j);
+        sharp += sh;
+        all += al;
         lrt += drop;
         count += j.len();
         size += j.iter().map(|(_, s)| s).sum::<f64>();
@@ -464,6 +601,7 @@ fn fit_jumps(meta: &[Meta], prep: &[Prepared], subset: &[usize]) -> Fit {
         dof: 2 * count,
         shape_interval90: Vec::new(),
         jumps,
+        sharp_share: if all > 0.0 { sharp / all } else { 0.0 },
     }
 }
 

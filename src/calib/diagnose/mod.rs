@@ -43,8 +43,10 @@ const MAX_TAU_FRACTION: f64 = 0.05;
 /// Gates of a claim.
 const BIC_GATE: f64 = -6.0;
 const HELDOUT_GATE: f64 = 0.10;
-/// Candidates this close to the best BIC are not told apart from it.
-const CONFOUND_BIC: f64 = 2.0;
+/// Candidates this close to the best BIC are not told apart from it (6:
+/// "strong" evidence on Kass and Raftery's scale; the forms are reduced
+/// models, so a smaller gap says little).
+const CONFOUND_BIC: f64 = 6.0;
 /// A nested, richer candidate must beat the simpler one by the 5 % point of
 /// ½χ²₀ + ½χ²₁ (its extra parameter on a boundary).
 const NESTED_LRT: f64 = 2.706;
@@ -193,8 +195,9 @@ pub struct Diagnosis {
     /// Every screened candidate with its evidence, best first.
     pub candidates: Vec<Physics>,
     pub not_screened: Vec<NotScreened>,
-    /// With `unexplained`: a mean shift per located window fitted as a
-    /// hypothesis (not physics).
+    /// With `unexplained`: a generic smooth correction (linear hats in time
+    /// after the turn) fitted to each recording, its value at the end of
+    /// the hold: a hypothesis, not physics.
     pub generic_correction: Option<BTreeMap<String, f64>>,
     pub baselines: Baselines,
     pub noise: Vec<NoiseReport>,
@@ -372,26 +375,6 @@ fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0_f64, |a, b| a.max(b.abs()))
 }
 
-fn normal(rng: &mut crate::rng::Rng) -> f64 {
-    let (u1, u2) = (rng.uniform().max(1e-300), rng.uniform());
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-}
-
-/// A draw of the fitted noise (white + OU) at the recording's times.
-fn draw_noise(p: &Prepared, rng: &mut crate::rng::Rng) -> Vec<f64> {
-    let m = &p.noise;
-    let mut u = m.sigma_ar * normal(rng);
-    let mut out = Vec::with_capacity(p.t.len());
-    for (i, &ti) in p.t.iter().enumerate() {
-        if i > 0 {
-            let phi = (-(ti - p.t[i - 1]) / m.tau_s).exp();
-            u = phi * u + m.sigma_ar * (1.0 - phi * phi).max(0.0).sqrt() * normal(rng);
-        }
-        out.push(u + m.sigma_white * normal(rng));
-    }
-    out
-}
-
 /// The nuisance columns of a recording on a subset of its times: level,
 /// drift, and each base parameter's sensitivity.
 fn nuisance_fn(input: &TraceInput) -> impl Fn(&[f64]) -> Vec<Vec<f64>> + '_ {
@@ -499,6 +482,8 @@ fn prepare(inputs: &[TraceInput]) -> Result<Vec<Prepared>, String> {
 
 struct NullLaw {
     t_max: Vec<f64>,
+    /// The generic smooth curve's LRT.
+    smooth: Vec<f64>,
     lrt: Vec<Vec<f64>>, // per candidate, per draw
 }
 
@@ -518,7 +503,7 @@ fn null_law(
     cands: &[Cand],
     opts: &Options,
 ) -> NullLaw {
-    let draws: Vec<(f64, Vec<f64>)> = (0..opts.bootstrap)
+    let draws: Vec<(f64, f64, Vec<f64>)> = (0..opts.bootstrap)
         .into_par_iter()
         .map(|b| {
             let mut rng = crate::rng::Rng::new(opts.seed.wrapping_mul(1_000_003) + b as u64);
@@ -526,25 +511,28 @@ fn null_law(
                 .iter()
                 .zip(inputs)
                 .map(|(p, inp)| {
-                    let r = draw_noise(p, &mut rng);
+                    let r = p.draw(&mut rng);
                     prepare_one(inp, &p.t, &r, Some(&p.noise))
                         .unwrap_or_else(|_| p.with_residual(r))
                 })
                 .collect();
             let cols = window_columns(meta, &boot);
             let t = max_abs(&scan_z(meta, &boot, &cols, cells));
-            (t, candidate_lrts(meta, &boot, cands))
+            let sm = library::smooth_lrt(meta, &boot).0;
+            (t, sm, candidate_lrts(meta, &boot, cands))
         })
         .collect();
     let mut lrt = vec![Vec::with_capacity(draws.len()); cands.len()];
     let mut t_max = Vec::with_capacity(draws.len());
-    for (t, l) in draws {
+    let mut smooth = Vec::with_capacity(draws.len());
+    for (t, sm, l) in draws {
         t_max.push(t);
+        smooth.push(sm);
         for (k, v) in l.into_iter().enumerate() {
             lrt[k].push(v);
         }
     }
-    NullLaw { t_max, lrt }
+    NullLaw { t_max, smooth, lrt }
 }
 
 fn upper_p(sample: &[f64], x: f64) -> f64 {
@@ -559,6 +547,38 @@ fn quantile(sample: &[f64], q: f64) -> f64 {
     }
     let k = ((q * (s.len() + 1) as f64).ceil() as usize).clamp(1, s.len()) - 1;
     s[k]
+}
+
+/// The p-value of the whole family (the scan's max |z|, the generic
+/// smooth curve's LRT and each candidate's LRT): the smallest of their bootstrap p-values, referred to
+/// the law of that minimum over the draws.
+fn family_p(null: &NullLaw, stat: f64, smooth: f64, lrts: &[f64]) -> f64 {
+    let b = null.t_max.len();
+    if b == 0 {
+        return 1.0;
+    }
+    let p_of =
+        |sample: &[f64], x: f64| sample.iter().filter(|v| **v >= x).count() as f64 / b as f64;
+    let min_obs = lrts
+        .iter()
+        .enumerate()
+        .map(|(k, l)| upper_p(&null.lrt[k], *l))
+        .fold(
+            upper_p(&null.t_max, stat).min(upper_p(&null.smooth, smooth)),
+            f64::min,
+        );
+    let exceed = (0..b)
+        .filter(|&d| {
+            let m = (0..lrts.len())
+                .map(|k| p_of(&null.lrt[k], null.lrt[k][d]))
+                .fold(
+                    p_of(&null.t_max, null.t_max[d]).min(p_of(&null.smooth, null.smooth[d])),
+                    f64::min,
+                );
+            m <= min_obs
+        })
+        .count();
+    (1 + exceed) as f64 / (b + 1) as f64
 }
 
 /// Westfall–Young min-P: each candidate's p-value adjusted for having
@@ -820,7 +840,12 @@ fn plausible(cand: Cand, fit: &Fit, meta: &[Meta], params: &BTreeMap<String, f64
         Cand::ViscousCreep => fit.shape[0] < 2999.0,
         Cand::WallAdhesion => fit.shape[0] > 3.01 && fit.shape[0] < 2999.0,
         Cand::AdhesionAging => fit.shape[1] < 2999.0,
-        Cand::BondRupture => fit.amps[1] <= 0.5 * dosed && fit.amps[0] > 0.0,
+        // drips: at least two, and steps rather than smooth slumps
+        Cand::BondRupture => {
+            fit.amps[1] <= 0.5 * dosed
+                && fit.jumps.iter().map(|(_, j)| j.len()).sum::<usize>() >= 2
+                && fit.sharp_share >= 0.7
+        }
         Cand::Moisture => fit.amps[0].abs() <= 2.0 * dosed,
         Cand::LiquidBridge | Cand::RollingResistance => true,
     };
@@ -832,6 +857,8 @@ struct Judged {
     fit: Fit,
     physics: Physics,
     passed_all: bool,
+    /// Every gate but the clean residuals (a second effect may clean them).
+    passed_but_clean: bool,
     bic: f64,
     heldout: Heldout,
 }
@@ -863,7 +890,17 @@ fn judge(
         let delta_bic = fit.dof as f64 * n_eff.max(2.0).ln() - fit.lrt;
         let ho = heldout(*c, &fit, meta, prep, opts.seed + k as u64);
         let (params, iv) = parameters(*c, &fit, meta, prep);
-        let ok_plausible = plausible(*c, &fit, meta, &params);
+        let mut ok_plausible = plausible(*c, &fit, meta, &params);
+        let mut smooth_note = String::new();
+        if *c == Cand::BondRupture {
+            // steps must explain more than a generic smooth curve does
+            let (ls, ds) = library::smooth_lrt(meta, prep);
+            let bic_smooth = ds as f64 * n_eff.max(2.0).ln() - ls;
+            ok_plausible &= delta_bic < bic_smooth - 2.0;
+            smooth_note = format!(
+                "; ΔBIC {delta_bic:.1} against {bic_smooth:.1} for a generic smooth curve (steps must win by 2)"
+            );
+        }
         // the residuals after it
         let after: Vec<Prepared> = (0..meta.len())
             .map(|i| match c.mean(&fit, meta, prep, i) {
@@ -911,12 +948,23 @@ fn judge(
                 _ => format!("held out ({}): nothing to predict", ho.method),
             },
         );
-        gate(ok_plausible, "parameters physically plausible".into());
+        gate(
+            ok_plausible,
+            if *c == Cand::BondRupture {
+                format!(
+                    "parameters physically plausible (two steps or more, {:.0} % of the mass in sharp steps, ≥ 70 %{smooth_note})",
+                    100.0 * fit.sharp_share
+                )
+            } else {
+                "parameters physically plausible".into()
+            },
+        );
         gate(
             clean,
             format!("residuals after it: max |z| = {t_after:.2} (< {crit:.2})"),
         );
         let passed_all = failed.is_empty();
+        let passed_but_clean = failed.len() == usize::from(!clean);
         out.push(Judged {
             cand: *c,
             physics: Physics {
@@ -939,13 +987,15 @@ fn judge(
             },
             fit,
             passed_all,
+            passed_but_clean,
             bic: delta_bic,
             heldout: ho,
         });
     }
     out.sort_by(|a, b| {
-        b.passed_all
-            .cmp(&a.passed_all)
+        b.passed_but_clean
+            .cmp(&a.passed_but_clean)
+            .then(b.passed_all.cmp(&a.passed_all))
             .then(a.bic.total_cmp(&b.bic))
     });
     out
@@ -990,13 +1040,21 @@ pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, Stri
     let z = scan_z(&meta, &prep, &wc, &cells);
     let stat = max_abs(&z);
     let null = null_law(inputs, &meta, &prep, &cells, &cands, opts);
-    let p_value = upper_p(&null.t_max, stat);
     let crit = quantile(&null.t_max, 1.0 - opts.alpha);
+    // one family: the window scan and every candidate's matched fit, its
+    // p-value the min-P of them all under the same bootstrap draws
+    let observed: Vec<f64> = candidate_lrts(&meta, &prep, &cands);
+    let smooth_obs = library::smooth_lrt(&meta, &prep).0;
+    let p_value = family_p(&null, stat, smooth_obs, &observed);
     let located = p_value < opts.alpha;
+    // the cells above the scan's family-wise critical value; when only a
+    // matched fit rejects, the strongest cell
+    let top = z.iter().copied().fold(0.0_f64, |a, b| a.max(b.abs()));
+    let cut = if top >= crit { crit } else { top };
     let mut where_: Vec<(f64, Where)> = cells
         .iter()
         .zip(&z)
-        .filter(|(_, z)| z.abs() >= crit)
+        .filter(|(_, z)| z.abs() >= cut && cut > 0.0)
         .map(|(c, z)| {
             let (a, b) = WINDOWS[c.window];
             let turn = c
@@ -1185,82 +1243,105 @@ pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, Stri
         return Ok(out);
     }
 
-    // name
-    let mut current = prep.clone();
+    // name: the best candidate through every gate but the clean residuals;
+    // if residuals are left, a second candidate on them, and the pair must
+    // leave clean residuals
     let mut total_mu: Vec<Vec<f64>> = prep.iter().map(|p| vec![0.0; p.t.len()]).collect();
     let mut heldout_rmse = None;
-    let mut remaining: Vec<Cand> = cands.clone();
-    for round in 0..opts.max_effects.max(1) {
-        let judged = judge(
-            &remaining, &meta, &current, &cells, &null, crit, n_eff, opts,
-        );
-        if round == 0 {
-            out.candidates = judged.iter().map(|j| j.physics.clone()).collect();
-        }
-        let Some(best) = judged.iter().find(|j| j.passed_all) else {
-            if round == 0 {
-                out.verdict = "unexplained";
+    let judged = judge(&cands, &meta, &prep, &cells, &null, crit, n_eff, opts);
+    out.candidates = judged.iter().map(|j| j.physics.clone()).collect();
+    let pick = |judged: &'_ [Judged], need_clean: bool| -> Option<(usize, Vec<usize>)> {
+        let ok = |j: &Judged| {
+            if need_clean {
+                j.passed_all
+            } else {
+                j.passed_but_clean
             }
-            break;
         };
-        // candidates that pass too and fit about as well
-        let mut confounded: Vec<&Judged> = judged
+        let best = judged.iter().position(ok)?;
+        let b = &judged[best];
+        // a richer nested winner that does not beat the simpler gives way
+        let chosen = judged
             .iter()
-            .filter(|j| j.passed_all && j.cand != best.cand)
-            .filter(|j| j.bic - best.bic < CONFOUND_BIC)
-            .filter(|j| {
+            .position(|j| ok(j) && nests(b.cand, j.cand) && b.fit.lrt - j.fit.lrt < NESTED_LRT)
+            .unwrap_or(best);
+        let c = &judged[chosen];
+        let confounded: Vec<usize> = (0..judged.len())
+            .filter(|&k| k != chosen && k != best && ok(&judged[k]))
+            .filter(|&k| {
+                let j = &judged[k];
+                if j.bic - c.bic >= CONFOUND_BIC {
+                    return false;
+                }
                 // a richer nested candidate only counts if it beats the simpler
-                if nests(j.cand, best.cand) {
-                    j.fit.lrt - best.fit.lrt >= NESTED_LRT
-                } else if nests(best.cand, j.cand) {
-                    best.fit.lrt - j.fit.lrt < NESTED_LRT
+                if nests(j.cand, c.cand) {
+                    j.fit.lrt - c.fit.lrt >= NESTED_LRT
+                } else if nests(c.cand, j.cand) {
+                    c.fit.lrt - j.fit.lrt < NESTED_LRT
                 } else {
                     true
                 }
             })
             .collect();
-        let mut chosen = best;
-        // a richer nested winner that does not beat the simpler gives way
-        if let Some(simple) = judged.iter().find(|j| {
-            j.passed_all && nests(best.cand, j.cand) && best.fit.lrt - j.fit.lrt < NESTED_LRT
-        }) {
-            chosen = simple;
-            confounded.retain(|j| j.cand != simple.cand && j.cand != best.cand);
-        }
-        if !confounded.is_empty() {
-            if round == 0 {
-                out.verdict = "not_identifiable";
-                out.confounded_with = std::iter::once(chosen.cand.name().to_string())
-                    .chain(confounded.iter().map(|j| j.cand.name().to_string()))
-                    .collect();
-                out.separating_experiment = Some(
-                    library::separating_experiment(chosen.cand, confounded[0].cand).to_string(),
-                );
-            }
-            break;
-        }
-        out.verdict = "identified";
-        out.missing_physics.push(chosen.physics.clone());
-        if heldout_rmse.is_none() {
-            heldout_rmse = Some(chosen.heldout.rmse_aug);
-            // the base on the same held-out readings
-            out.fit_before.heldout_rmse = chosen.heldout.rmse_base;
-        }
-        for (i, tm) in total_mu.iter_mut().enumerate() {
-            if let Some(mu) = chosen.cand.mean(&chosen.fit, &meta, &current, i) {
+        Some((chosen, confounded))
+    };
+    let add_mean = |total: &mut Vec<Vec<f64>>, j: &Judged, on: &[Prepared]| {
+        for (i, tm) in total.iter_mut().enumerate() {
+            if let Some(mu) = j.cand.mean(&j.fit, &meta, on, i) {
                 tm.iter_mut().zip(&mu).for_each(|(a, b)| *a += b);
             }
         }
-        current = prep
-            .iter()
-            .zip(&total_mu)
-            .map(|(p, mu)| p.with_residual(p.r.iter().zip(mu).map(|(a, b)| a - b).collect()))
-            .collect();
-        let wc = window_columns(&meta, &current);
-        if max_abs(&scan_z(&meta, &current, &wc, &cells)) < crit {
-            break;
+    };
+    match pick(&judged, false) {
+        None => out.verdict = "unexplained",
+        Some((c, conf)) if !conf.is_empty() => {
+            out.verdict = "not_identifiable";
+            out.confounded_with = std::iter::once(judged[c].cand.name().to_string())
+                .chain(conf.iter().map(|&k| judged[k].cand.name().to_string()))
+                .collect();
+            out.separating_experiment = Some(
+                library::separating_experiment(judged[c].cand, judged[conf[0]].cand).to_string(),
+            );
         }
-        remaining.retain(|c| *c != chosen.cand);
+        Some((c, _)) => {
+            let first = &judged[c];
+            heldout_rmse = Some(first.heldout.rmse_aug);
+            out.fit_before.heldout_rmse = first.heldout.rmse_base;
+            add_mean(&mut total_mu, first, &prep);
+            if first.passed_all {
+                out.verdict = "identified";
+                out.missing_physics.push(first.physics.clone());
+            } else if opts.max_effects >= 2 {
+                // residuals remain: a second effect on them
+                let current: Vec<Prepared> = prep
+                    .iter()
+                    .zip(&total_mu)
+                    .map(|(p, mu)| {
+                        p.with_residual(p.r.iter().zip(mu).map(|(a, b)| a - b).collect())
+                    })
+                    .collect();
+                let rest: Vec<Cand> = cands.iter().copied().filter(|k| *k != first.cand).collect();
+                let second = judge(&rest, &meta, &current, &cells, &null, crit, n_eff, opts);
+                match pick(&second, true) {
+                    Some((c2, conf2)) if conf2.is_empty() => {
+                        out.verdict = "identified";
+                        let mut p1 = first.physics.clone();
+                        p1.evidence.passed.push(format!(
+                            "residuals clean with {} as well",
+                            second[c2].cand.name()
+                        ));
+                        p1.evidence.failed.clear();
+                        p1.evidence.clean_after = true;
+                        out.missing_physics.push(p1);
+                        out.missing_physics.push(second[c2].physics.clone());
+                        add_mean(&mut total_mu, &second[c2], &current);
+                    }
+                    _ => out.verdict = "unexplained",
+                }
+            } else {
+                out.verdict = "unexplained";
+            }
+        }
     }
 
     if out.verdict == "identified" {
@@ -1275,36 +1356,17 @@ pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, Stri
                 .sum(),
         };
     } else if out.verdict == "unexplained" {
-        // a generic correction: a mean shift per located window and recording
-        let windows: Vec<usize> = {
-            let mut w: Vec<usize> = cells
-                .iter()
-                .zip(&z)
-                .filter(|(_, z)| z.abs() >= crit)
-                .map(|(c, _)| c.window)
-                .collect();
-            w.sort_unstable();
-            w.dedup();
-            w
-        };
+        // a generic correction (a hypothesis, not physics): the smooth
+        // curve of the omnibus test fitted to each recording
+        let (_, _, curves) = library::smooth_fit(&meta, &prep);
         let mut shifts = BTreeMap::new();
-        let mut mus = Vec::new();
-        for (i, p) in prep.iter().enumerate() {
-            let cols: Vec<Vec<f64>> = windows
-                .iter()
-                .map(|&w| window_column(&meta[i], w, &p.t))
-                .collect();
-            let rows = vec![cols.iter().map(|c| Some(p.project(c))).collect::<Vec<_>>()];
-            let (a, _) = scan::joint_fit(&[p.e.as_slice()], &rows, &vec![false; cols.len()]);
-            let mu: Vec<f64> = (0..p.t.len())
-                .map(|k| cols.iter().zip(&a).map(|(c, b)| c[k] * b).sum())
-                .collect();
-            for (w, v) in windows.iter().zip(&a) {
-                let (lo, hi) = WINDOWS[*w];
-                shifts.insert(format!("{}: {lo}..{hi} s after the turn", meta[i].id), *v);
-            }
-            mus.push(Some(mu));
+        for (m, c) in meta.iter().zip(&curves) {
+            shifts.insert(
+                format!("{}: correction at the end of the hold, g", m.id),
+                c.last().copied().unwrap_or(0.0),
+            );
         }
+        let mus: Vec<Option<Vec<f64>>> = curves.into_iter().map(Some).collect();
         out.fit_after = FitSummary {
             rmse: rmse(&mus),
             heldout_rmse: fit_before.heldout_rmse,

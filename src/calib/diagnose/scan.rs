@@ -32,6 +32,10 @@ pub struct Prepared {
     /// The whitened residual, orthogonal to the nuisance: iid N(0, 1) under
     /// the null (up to the nuisance's degrees of freedom).
     pub e: Vec<f64>,
+    /// The standardised innovations of the noise alone (under the flexible
+    /// mean the noise was fitted with; under the null's mean when prepared
+    /// with a given noise).
+    pub innov: Vec<f64>,
     /// Readings dropped as handling spikes.
     pub spikes: usize,
     pub n_eff: f64,
@@ -125,17 +129,22 @@ impl Prepared {
             sigma_ar: 1.0,
             tau_s: 1.0,
         };
-        let (m1, mean1) = fit_var(t, r, flex(t, r, &probe)[..].to_vec())?;
+        let (m1, mean1) = fit_var(t, r, flex(t, r, &probe))?;
         let dev: Vec<f64> = r.iter().zip(&mean1).map(|(a, b)| a - b).collect();
         let drop = spikes(t, &dev, &m1);
         let keep: Vec<usize> = (0..t.len()).filter(|i| !drop.contains(i)).collect();
         let t2: Vec<f64> = keep.iter().map(|&i| t[i]).collect();
         let r2: Vec<f64> = keep.iter().map(|&i| r[i]).collect();
         // then with the steps `flex` finds under that noise
-        let (m2, _) = fit_var(&t2, &r2, flex(&t2, &r2, &m1))?;
+        let (m2, mean2) = fit_var(&t2, &r2, flex(&t2, &r2, &m1))?;
         let cols = nuisance(&t2);
         let (beta, _) = m2.gls(&t2, &r2, &cols);
-        Ok(Self::with_noise(&t2, &r2, cols, m2, beta, drop.len()))
+        let mut p = Self::with_noise(&t2, &r2, cols, m2, beta, drop.len());
+        // the innovations under the flexible mean: the noise with whatever
+        // the base model missed taken out (what a bootstrap resamples)
+        let dev: Vec<f64> = r2.iter().zip(&mean2).map(|(a, b)| a - b).collect();
+        p.innov = p.w.apply(&dev);
+        Ok(p)
     }
 
     /// Prepared under a given noise model (no fitting).
@@ -156,6 +165,11 @@ impl Prepared {
             e.iter_mut().zip(b).for_each(|(x, y)| *x -= p * y);
         }
         let n_eff = noise.effective_n(t);
+        let mean: Vec<f64> = (0..t.len())
+            .map(|i| nuisance.iter().zip(&beta).map(|(c, b)| c[i] * b).sum())
+            .collect();
+        let dev: Vec<f64> = r.iter().zip(&mean).map(|(a, b)| a - b).collect();
+        let innov = w.apply(&dev);
         Prepared {
             t: t.to_vec(),
             r: r.to_vec(),
@@ -165,9 +179,23 @@ impl Prepared {
             w: std::sync::Arc::new(w),
             q,
             e,
+            innov,
             spikes,
             n_eff,
         }
+    }
+
+    /// A draw of this recording's noise: its innovations resampled with
+    /// replacement (their own tails, not a Gaussian's), coloured back.
+    pub fn draw(&self, rng: &mut crate::rng::Rng) -> Vec<f64> {
+        let n = self.innov.len();
+        let rms = (self.innov.iter().map(|v| v * v).sum::<f64>() / n.max(1) as f64)
+            .sqrt()
+            .max(1e-12);
+        let e: Vec<f64> = (0..n)
+            .map(|_| self.innov[((rng.uniform() * n as f64) as usize).min(n - 1)] / rms)
+            .collect();
+        self.w.color(&e)
     }
 
     /// The same recording with a different residual (a bootstrap draw, or

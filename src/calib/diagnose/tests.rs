@@ -1,5 +1,5 @@
 //! Small cases of each verdict, on recordings made here with forms unlike
-//! the library's (a shear-thinning film, Poisson drips, a mass gain), with a
+//! the library's (a shear-thinning film, Poisson drips, a late slump), with a
 //! load cell's noise: AR(1) + white, drift, tare, dosing error, spikes,
 //! 1 mg rounding.
 
@@ -21,8 +21,9 @@ enum Effect {
     Drips(f64),
     /// Extra loss during the turn (g).
     Turn(f64),
-    /// Mass taken up (g), not in the library.
-    Gain(f64),
+    /// A late slump (g): the paste starts to flow 150 s after the turn and
+    /// stops 30 s later; not in the library (its candidates start at the turn).
+    Slump(f64),
 }
 
 fn physical(effect: Effect, t: &[f64], rng: &mut Rng) -> Vec<f64> {
@@ -86,14 +87,11 @@ fn physical(effect: Effect, t: &[f64], rng: &mut Rng) -> Vec<f64> {
             .iter()
             .map(|&x| m0 - loss / (1.0 + (-(x - 1.8) / 0.25).exp()))
             .collect(),
-        Effect::Gain(g) => t
+        Effect::Slump(a) => t
             .iter()
             .map(|&x| {
-                m0 + if x > 0.0 {
-                    g * (1.0 - (-x / 120.0).exp())
-                } else {
-                    0.0
-                }
+                let z = ((x - 150.0) / 30.0).clamp(0.0, 1.0);
+                m0 - a * z * z * (3.0 - 2.0 * z)
             })
             .collect(),
     }
@@ -210,8 +208,8 @@ fn a_loss_in_the_turn_is_located_but_its_two_causes_are_confounded() {
 }
 
 #[test]
-fn a_mass_gain_is_unexplained() {
-    let d = diagnose(&case(Effect::Gain(0.08), 5, 3, 0), &opts()).unwrap();
+fn a_late_slump_is_unexplained() {
+    let d = diagnose(&case(Effect::Slump(0.15), 5, 3, 0), &opts()).unwrap();
     assert_eq!(d.verdict, "unexplained", "{:#?}", d.candidates);
     assert!(d.missing_physics.is_empty());
     assert!(d.generic_correction.is_some());
