@@ -139,7 +139,21 @@ pub fn least_squares(x: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
         return Vec::new();
     }
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
-    if k > 2 {
+    // one or two columns (tare, drift): the closed forms
+    if k == 1 {
+        let (sxx, sxy) = (dot(&x[0], &x[0]), dot(&x[0], y));
+        return vec![if sxx > 0.0 { sxy / sxx } else { 0.0 }];
+    }
+    if k == 2 {
+        let (a, b, d) = (dot(&x[0], &x[0]), dot(&x[0], &x[1]), dot(&x[1], &x[1]));
+        let (u, v) = (dot(&x[0], y), dot(&x[1], y));
+        let det = a * d - b * b;
+        if det.abs() <= 1e-300 {
+            return vec![if a > 0.0 { u / a } else { 0.0 }, 0.0];
+        }
+        return vec![(d * u - b * v) / det, (a * v - b * u) / det];
+    }
+    {
         // the common, well-posed case: Cholesky of the normal equations;
         // a near-singular one falls through to the eigen-decomposition
         let mut a = nalgebra::DMatrix::<f64>::zeros(k, k);
@@ -440,7 +454,9 @@ pub fn estimate_columns_from(
         .collect();
     let mean0 = res0.iter().sum::<f64>() / n as f64;
     let var0 = res0.iter().map(|v| (v - mean0).powi(2)).sum::<f64>() / n as f64;
-    if var0 <= 0.0 {
+    // exactly a line up to rounding (the least squares leaves ~1e-16)
+    let scale = r.iter().map(|v| v * v).sum::<f64>() / n as f64;
+    if var0 <= 0.0 || var0 <= scale * 1e-24 {
         return Err("the series is exactly a straight line: no noise to model".into());
     }
     let lag1 = res0
@@ -489,16 +505,11 @@ pub fn estimate_columns_from(
             f64::MAX
         }
     };
-    if let Some(m) = start {
-        let xs = [
-            m.sigma_white.max(sd * 1e-6).ln(),
-            m.sigma_ar.max(sd * 1e-6).ln(),
-            m.tau_s.min(hi_tau).ln(),
-        ];
-        let (x, _) = nelder_mead(&cost, &xs, 0.3, 150);
-        let (sw, sa, tau) = unpack(&x);
+    // the fit at the simplex's best point
+    let finish = |x: &[f64]| {
+        let (sw, sa, tau) = unpack(x);
         let (beta, nll) = profile(sw, sa, tau);
-        return Ok(ColumnsFit {
+        ColumnsFit {
             model: NoiseModel {
                 tare: 0.0,
                 drift_per_s: 0.0,
@@ -510,7 +521,16 @@ pub fn estimate_columns_from(
             ar1_rho: (-dt_med / tau).exp(),
             nll,
             n,
-        });
+        }
+    };
+    if let Some(m) = start {
+        let xs = [
+            m.sigma_white.max(sd * 1e-6).ln(),
+            m.sigma_ar.max(sd * 1e-6).ln(),
+            m.tau_s.min(hi_tau).ln(),
+        ];
+        let (x, _) = nelder_mead(&cost, &xs, 0.3, 150);
+        return Ok(finish(&x));
     }
     // two restarts from the best point shake the simplex out of a flat ridge
     let (mut x, mut best) = nelder_mead(&cost, &x0, 0.7, 400);
@@ -523,21 +543,7 @@ pub fn estimate_columns_from(
             break;
         }
     }
-    let (sw, sa, tau) = unpack(&x);
-    let (beta, nll) = profile(sw, sa, tau);
-    Ok(ColumnsFit {
-        model: NoiseModel {
-            tare: 0.0,
-            drift_per_s: 0.0,
-            sigma_white: sw,
-            sigma_ar: sa,
-            tau_s: tau,
-        },
-        beta,
-        ar1_rho: (-dt_med / tau).exp(),
-        nll,
-        n,
-    })
+    Ok(finish(&x))
 }
 
 #[cfg(test)]
