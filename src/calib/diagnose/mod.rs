@@ -690,21 +690,18 @@ fn heldout(cand: Cand, fit: &Fit, meta: &[Meta], prep: &[Prepared], seed: u64) -
             }
         }
     } else {
-        let loro: Vec<usize> = (0..n)
-            .filter(|&i| {
+        // each recording predicted from a fit to the others (once each)
+        let loro: Vec<(usize, Vec<f64>)> = (0..n)
+            .filter_map(|i| {
                 let others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
-                cand.fit(meta, prep, &others)
-                    .and_then(|f| cand.mean(&f, meta, prep, i))
-                    .is_some()
+                let f = cand.fit(meta, prep, &others)?;
+                Some((i, cand.mean(&f, meta, prep, i)?))
             })
             .collect();
         if !loro.is_empty() {
             method = format!("leave one recording out ({} of {n})", loro.len());
-            for &i in &loro {
-                let others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
-                let f = cand.fit(meta, prep, &others).expect("checked");
-                let mu = cand.mean(&f, meta, prep, i).expect("checked");
-                add(&prep[i], &mu, None, 0.0);
+            for (i, mu) in &loro {
+                add(&prep[*i], mu, None, 0.0);
             }
         } else {
             method = "the later half of each recording's hold, fitted on the earlier".into();
