@@ -270,3 +270,137 @@ fn bed14000_rests_like_lammps() {
         assert!((a - b).abs() / b < 0.02, "{what}: engine {a}, LAMMPS {b}");
     }
 }
+
+/// `remora export lammps SPEC DIR`, LAMMPS on `ranks` MPI ranks in DIR, and
+/// `remora import lammps DIR --json`: the run as LAMMPS computed it, and the
+/// same spec run by the engine on 2 threads.
+fn exported_and_engine(
+    tag: &str,
+    spec: &serde_json::Value,
+    ranks: usize,
+) -> (serde_json::Value, remora::dem::scenarios::SimResult) {
+    let dir = std::env::temp_dir().join(format!("remora-export-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec_path = dir.join("spec.json");
+    std::fs::write(&spec_path, spec.to_string()).unwrap();
+    let deck = dir.join("deck");
+    let remora_cli = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_remora"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "remora {args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o.stdout
+    };
+    remora_cli(&[
+        "export",
+        "lammps",
+        spec_path.to_str().unwrap(),
+        deck.to_str().unwrap(),
+    ]);
+    let o = Command::new("mpirun")
+        .current_dir(&deck)
+        .args([
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "-np",
+            &ranks.to_string(),
+        ])
+        .args(["lmp", "-in", "in.remora", "-screen", "none"])
+        .output()
+        .expect("LAMMPS (`lmp`) and `mpirun` must be installed: apt-get install -y lammps");
+    assert!(
+        o.status.success(),
+        "LAMMPS failed: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let lammps: serde_json::Value = serde_json::from_slice(&remora_cli(&[
+        "import",
+        "lammps",
+        deck.to_str().unwrap(),
+        "--json",
+    ]))
+    .unwrap();
+    let ours = ScenarioSpec::from_json(&spec.to_string())
+        .unwrap()
+        .run(2, &mut RunControl::default())
+        .unwrap();
+    (lammps, ours)
+}
+
+/// A beaker fill exported to LAMMPS (the loose column of 1.5 mm particles,
+/// 20 g, both codes from the same placed particles) and read back agrees
+/// with the engine's run of the same spec within 2 % on bulk density and
+/// core solid fraction. Measured 2026-12-22: see README, "LAMMPS export".
+#[test]
+#[ignore = "runs LAMMPS"]
+fn an_exported_beaker_fill_runs_in_lammps_and_agrees() {
+    let spec = serde_json::json!({
+        "kind": "bulk_density", "particle_radius_mm": 1.5, "paste_mass_g": 20, "settle_s": 0.6,
+        "seed": 1, "fill": {"type": "loose_column", "solid_fraction": 0.25},
+        "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
+    });
+    let (lammps, ours) = exported_and_engine("beaker", &spec, 2);
+    for key in [
+        "bulk_density_kg_m3",
+        "core_solid_fraction",
+        "fill_height_mm",
+    ] {
+        let l = lammps["scalars"][key].as_f64().unwrap();
+        let o = ours.scalars[key];
+        eprintln!(
+            "{key}: LAMMPS {l:.4}, Remora {o:.4} ({:+.2} %)",
+            100.0 * (o - l) / l
+        );
+        assert!((o - l).abs() / l < 0.02, "{key}: LAMMPS {l}, Remora {o}");
+    }
+    assert_eq!(lammps["scalars"]["particles"], ours.scalars["particles"]);
+}
+
+/// The drip test exported to LAMMPS (a 2 g lattice bed on the 30 × 30 mm
+/// steel plate, turned by 90° in 0.5 s and held 1 s) and read back: with
+/// Table 1 both codes keep the whole dose; without paste–plate adhesion
+/// both lose it (the deck's turning plate, drop line and mass series at
+/// work). Residual masses agree within 2 % of the dose.
+#[test]
+#[ignore = "runs LAMMPS"]
+fn an_exported_drip_test_runs_in_lammps_and_agrees() {
+    let spec = serde_json::json!({
+        "kind": "drip_droop", "seed": 1, "hold_s": 1.0, "tilt_duration_s": 0.5, "settle_s": 0.3,
+        "fill": {"type": "lattice"},
+        "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
+    });
+    let mut control = spec.clone();
+    remora::study::set_number(
+        &mut control,
+        "pair.polymer/galvanized_steel.jkr_surface_energy_j_m2",
+        0.0,
+    )
+    .unwrap();
+    for (tag, spec, kept) in [("drip", &spec, true), ("drip-control", &control, false)] {
+        let (lammps, ours) = exported_and_engine(tag, spec, 2);
+        let dose = ours.scalars["residual_mass_g"] + ours.scalars["dropped_mass_g"];
+        let l = lammps["scalars"]["residual_mass_g"].as_f64().unwrap();
+        let o = ours.scalars["residual_mass_g"];
+        eprintln!("{tag}: residual LAMMPS {l:.4} g, Remora {o:.4} g of {dose:.4} g");
+        assert!(
+            (o - l).abs() < 0.02 * dose,
+            "{tag}: LAMMPS {l} g, Remora {o} g"
+        );
+        if kept {
+            assert!(o > 0.98 * dose, "Table 1 keeps the paste: {o} of {dose}");
+        } else {
+            assert!(o < 0.5 * dose, "no adhesion to the plate: {o} of {dose}");
+        }
+        let series = lammps["series"]["residual_mass_g"]["values"]
+            .as_array()
+            .unwrap();
+        assert!(series.len() > 100, "the deck's mass series");
+    }
+}

@@ -6,6 +6,7 @@ pub mod diagnose;
 pub mod doe;
 pub mod flows;
 pub mod geometry;
+pub mod lammps;
 pub mod recordings;
 pub mod serve;
 pub mod sim;
@@ -48,6 +49,12 @@ pub enum Command {
     /// base model, which left-out physics explains it (or that none does),
     /// and the fit with it (`remora diagnose --recordings FILE... --json`).
     Diagnose(diagnose::DiagnoseArgs),
+    /// A scenario for another engine: `remora export lammps SPEC.json DIR`
+    /// writes a LAMMPS input deck for a run too big for one machine.
+    Export(lammps::ExportArgs),
+    /// A run of an exported deck read back as the scenario's result:
+    /// `remora import lammps DIR [--json]`.
+    Import(lammps::ImportArgs),
 }
 
 /// Parses the command line, runs the command and returns the process exit code.
@@ -69,6 +76,8 @@ pub fn main_entry() -> i32 {
         Command::Recordings(a) => recordings::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Diagnose(a) => diagnose::run(a),
+        Command::Export(a) => lammps::run_export(a),
+        Command::Import(a) => lammps::run_import(a),
     };
     match result {
         Ok(()) => 0,

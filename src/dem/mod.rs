@@ -11,6 +11,7 @@ pub mod checkpoint;
 pub mod contact;
 pub mod frame;
 pub mod lammps_data;
+pub mod lammps_deck;
 pub mod materials;
 pub mod neighbors;
 pub mod particles;

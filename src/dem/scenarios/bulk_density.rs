@@ -70,6 +70,61 @@ fn core_solid_fraction(sim: &Simulation, beaker_radius: f64, top: f64, r_max: f6
     solid / (PI * rc * rc * (zb - za))
 }
 
+/// The beaker's figures of a bed (`sim`'s particles) in a beaker of
+/// `(radius, height)` (m), of particles of `(mean, largest)` radius and mean
+/// mass `m_p`, `count` of them put in: the fill height, the bulk density (the
+/// mass in the beaker over π R² h, or inside the rim over the beaker's
+/// volume when the bed rises above it), the solid fractions and the
+/// particles over the rim. Both a run and a bed computed elsewhere (`remora
+/// import lammps`) are measured here.
+pub(crate) fn measure(
+    sim: &Simulation,
+    (radius, height): (f64, f64),
+    (r, r_max): (f64, f64),
+    m_p: f64,
+    density: f64,
+    count: usize,
+) -> BTreeMap<String, f64> {
+    let h = super::paste::surface_height(sim, [radius; 2], 4.0 * r);
+    let inside = sim
+        .state
+        .particles
+        .pos
+        .iter()
+        .filter(|p| p.z < height)
+        .count();
+    let mass_in = m_p * inside as f64;
+    let volume = PI * radius * radius * h.min(height);
+    let mut scalars = BTreeMap::new();
+    scalars.insert(
+        "bulk_density_kg_m3".into(),
+        if volume > 0.0 { mass_in / volume } else { 0.0 },
+    );
+    scalars.insert("fill_height_mm".into(), h * 1e3);
+    scalars.insert("fill_volume_ml".into(), volume * 1e6);
+    scalars.insert("beaker_radius_mm".into(), radius * 1e3);
+    scalars.insert("beaker_height_mm".into(), height * 1e3);
+    scalars.insert(
+        "solid_fraction".into(),
+        if volume > 0.0 {
+            mass_in / volume / density
+        } else {
+            0.0
+        },
+    );
+    scalars.insert(
+        "core_solid_fraction".into(),
+        core_solid_fraction(sim, radius, h.min(height), r_max),
+    );
+    scalars.insert("particles".into(), count as f64);
+    scalars.insert(
+        "overflowing_particles".into(),
+        count.saturating_sub(inside) as f64,
+    );
+    scalars.insert("simulated_s".into(), sim.state.time);
+    scalars
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BulkDensitySpec {
@@ -181,27 +236,26 @@ impl BulkDensitySpec {
         }
     }
 
-    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
-        // a beaker as tall as it is wide: V = π R² · 2R
+    /// The beaker's radius and height (m): as tall as it is wide, V = π R² · 2R.
+    pub(crate) fn beaker(&self) -> (f64, f64) {
         let radius = (self.beaker_ml * 1e-6 / (2.0 * PI)).cbrt();
-        let height = 2.0 * radius;
-        let pst = self.paste()?;
-        // LAMMPS's beaker protocol: a random loose column at rest in the whole
-        // beaker section, collapsing under gravity
-        let loose = pst.random_column(&self.fill, Region::Disc { radius }, 0.0, self.seed);
-        // EDEM's beaker fill: a factory over the rim, the paste falling in
-        let mut pour = pst.pour(&self.fill, Region::Disc { radius }, height, self.seed);
-        let Paste {
-            set,
-            index: paste_idx,
-            material: paste,
-            radius: r,
-            r_max,
-            radii,
-            ts,
-            particle_mass: m_p,
-            count,
-        } = pst;
+        (radius, 2.0 * radius)
+    }
+
+    /// The paste put down at once in the beaker (the loose column, the
+    /// lattice): the particles and the side's height; `None` for the factory,
+    /// which creates them during the run.
+    pub(crate) fn placed(
+        &self,
+        pst: &Paste,
+        radius: f64,
+        height: f64,
+    ) -> Result<Option<(Particles, f64)>, ScenarioError> {
+        if matches!(self.fill, Fill::Factory { .. }) {
+            return Ok(None);
+        }
+        let r = pst.radius;
+        let r_max = pst.r_max;
         // the beaker's side: a poured beaker is the beaker, its side ends at
         // the rim and a heap that outgrows it builds over the rim and spills
         // down the outside; a placed column taller than the beaker (the loose
@@ -212,49 +266,51 @@ impl BulkDensitySpec {
         // rim and grew towers up it to the factory, which rose with them, the
         // same height whatever the drop height.)
         let held = |top: f64| (top + 2.0 * r).max(height);
-        let (particles, tube_h) = match (loose, &pour) {
-            (_, Some(_)) => (Particles::default(), height),
-            (Some(placed), None) => {
-                let (particles, top) = placed?;
-                (particles, held(top))
-            }
-            (None, None) => {
-                // a lattice column filling the beaker's cross-section (sites
-                // inside the circle), each particle with its own random downward
-                // speed so they arrive one by one and build the packing as they land
-                let half = radius - 1.01 * r_max;
-                let pitch = 2.0 * r_max * 1.05;
-                let per_layer = (PI * half * half / (pitch * pitch)).floor().max(1.0);
-                let layers = (1.3 * count as f64 / per_layer).ceil() + 2.0;
-                let lo = Vec3::new(-half, -half, 0.05 * r);
-                let hi = Vec3::new(half, half, 0.05 * r + layers * pitch + 2.0 * r);
-                let mut rng = Rng::new(self.seed);
-                let sites = fill_box(lo, hi, r_max, usize::MAX, 0.05, &mut rng)
-                    .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
-                let sites: Vec<Vec3> = sites
-                    .into_iter()
-                    .filter(|p| (p.x * p.x + p.y * p.y).sqrt() <= half)
-                    .take(count)
-                    .collect();
-                if sites.len() < count {
-                    return Err(ScenarioError::field(
-                        "paste_mass_g",
-                        "the pour column cannot hold it",
-                    ));
-                }
-                let top = sites.iter().map(|p| p.z).fold(0.0, f64::max) + r;
-                let mut particles = Particles::default();
-                for (p, &rk) in sites.into_iter().zip(&radii) {
-                    let vz = -rng.range(0.0, 0.5);
-                    particles.push(ParticleInit {
-                        vel: Vec3::new(0.0, 0.0, vz),
-                        ..ParticleInit::at(p, rk, paste.density_kg_m3, paste_idx)
-                    });
-                }
-                (particles, held(top))
-            }
-        };
-        let walls = [
+        // LAMMPS's beaker protocol: a random loose column at rest in the whole
+        // beaker section, collapsing under gravity
+        if let Some(placed) = pst.random_column(&self.fill, Region::Disc { radius }, 0.0, self.seed)
+        {
+            let (particles, top) = placed?;
+            return Ok(Some((particles, held(top))));
+        }
+        // a lattice column filling the beaker's cross-section (sites
+        // inside the circle), each particle with its own random downward
+        // speed so they arrive one by one and build the packing as they land
+        let half = radius - 1.01 * r_max;
+        let pitch = 2.0 * r_max * 1.05;
+        let per_layer = (PI * half * half / (pitch * pitch)).floor().max(1.0);
+        let layers = (1.3 * pst.count as f64 / per_layer).ceil() + 2.0;
+        let lo = Vec3::new(-half, -half, 0.05 * r);
+        let hi = Vec3::new(half, half, 0.05 * r + layers * pitch + 2.0 * r);
+        let mut rng = Rng::new(self.seed);
+        let sites = fill_box(lo, hi, r_max, usize::MAX, 0.05, &mut rng)
+            .map_err(|e| ScenarioError::field("paste_mass_g", e))?;
+        let sites: Vec<Vec3> = sites
+            .into_iter()
+            .filter(|p| (p.x * p.x + p.y * p.y).sqrt() <= half)
+            .take(pst.count)
+            .collect();
+        if sites.len() < pst.count {
+            return Err(ScenarioError::field(
+                "paste_mass_g",
+                "the pour column cannot hold it",
+            ));
+        }
+        let top = sites.iter().map(|p| p.z).fold(0.0, f64::max) + r;
+        let mut particles = Particles::default();
+        for (p, &rk) in sites.into_iter().zip(&pst.radii) {
+            let vz = -rng.range(0.0, 0.5);
+            particles.push(ParticleInit {
+                vel: Vec3::new(0.0, 0.0, vz),
+                ..ParticleInit::at(p, rk, pst.material.density_kg_m3, pst.index)
+            });
+        }
+        Ok(Some((particles, held(top))))
+    }
+
+    /// The beaker's floor and side (`tube_h` high).
+    pub(crate) fn walls(&self, radius: f64, tube_h: f64) -> [Wall; 2] {
+        [
             Wall::fixed(
                 WallShape::Plane {
                     point: [0.0; 3],
@@ -271,7 +327,27 @@ impl BulkDensitySpec {
                 },
                 &self.beaker_material,
             ),
-        ];
+        ]
+    }
+
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
+        let (radius, height) = self.beaker();
+        let pst = self.paste()?;
+        let placed = self.placed(&pst, radius, height)?;
+        // EDEM's beaker fill: a factory over the rim, the paste falling in
+        let mut pour = pst.pour(&self.fill, Region::Disc { radius }, height, self.seed);
+        let Paste {
+            set,
+            material: paste,
+            radius: r,
+            r_max,
+            ts,
+            particle_mass: m_p,
+            count,
+            ..
+        } = pst;
+        let (particles, tube_h) = placed.unwrap_or((Particles::default(), height));
+        let walls = self.walls(radius, tube_h);
         let config = super::paste::settling_config(&ts, r, self.damping_integration);
         let rest = AtRest {
             max_s: self.settle_s,
@@ -303,44 +379,18 @@ impl BulkDensitySpec {
             },
         )?;
         super::pour::check_poured(pour.as_ref(), outcome)?;
-        let h = super::paste::surface_height(&sim, [radius; 2], 4.0 * r);
-        let inside = sim
-            .state
-            .particles
-            .pos
-            .iter()
-            .filter(|p| p.z < height)
-            .count();
-        let mass_in = m_p * inside as f64;
-        let volume = PI * radius * radius * h.min(height);
-        let mut scalars = BTreeMap::new();
-        scalars.insert(
-            "bulk_density_kg_m3".into(),
-            if volume > 0.0 { mass_in / volume } else { 0.0 },
+        let mut scalars = measure(
+            &sim,
+            (radius, height),
+            (r, r_max),
+            m_p,
+            paste.density_kg_m3,
+            count,
         );
-        scalars.insert("fill_height_mm".into(), h * 1e3);
-        scalars.insert("fill_volume_ml".into(), volume * 1e6);
-        scalars.insert("beaker_radius_mm".into(), radius * 1e3);
-        scalars.insert("beaker_height_mm".into(), height * 1e3);
-        scalars.insert(
-            "solid_fraction".into(),
-            if volume > 0.0 {
-                mass_in / volume / paste.density_kg_m3
-            } else {
-                0.0
-            },
-        );
-        scalars.insert(
-            "core_solid_fraction".into(),
-            core_solid_fraction(&sim, radius, h.min(height), r_max),
-        );
-        scalars.insert("particles".into(), count as f64);
-        scalars.insert("overflowing_particles".into(), (count - inside) as f64);
         scalars.insert(
             "factory_rise_mm".into(),
             pour.as_ref().map_or(0.0, |p| 1e3 * p.risen()),
         );
-        scalars.insert("simulated_s".into(), sim.state.time);
         let mut series = BTreeMap::new();
         for v in &mut fill.values {
             *v *= 1e3;

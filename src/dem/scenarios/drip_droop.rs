@@ -14,7 +14,7 @@ use super::paste::Paste;
 use super::protocol::lowest_z;
 use super::surface::PlacedStl;
 pub use super::surface::PlateSurface;
-use super::turn_test::{turn_test_spec, TurnSetup};
+use super::turn_test::{turn_test_spec, TurnRun, TurnSetup};
 use super::{positive, ScenarioError, SimResult};
 use std::sync::Arc;
 
@@ -47,7 +47,7 @@ impl DripDroopSpec {
     }
 
     /// Half extents of the substrate (m): the plate's, or the STL's footprint.
-    fn half(&self) -> [f64; 2] {
+    pub(crate) fn half(&self) -> [f64; 2] {
         if let Some(Ok(p)) = self.stl() {
             return p.half;
         }
@@ -55,7 +55,7 @@ impl DripDroopSpec {
     }
 
     /// Where the column starts (m): just above the plate (the STL's highest point).
-    fn column_base(&self, radius: f64) -> f64 {
+    pub(crate) fn column_base(&self, radius: f64) -> f64 {
         let top = match self.stl() {
             Some(Ok(p)) => p.top,
             _ => 0.0,
@@ -93,8 +93,9 @@ impl DripDroopSpec {
         }
     }
 
-    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
-        let pst = self.paste()?;
+    /// The substrate (wall 0) and its reach: the body-frame corners a
+    /// dropped particle has fallen below.
+    pub(crate) fn substrate(&self) -> Result<(Wall, Vec<Vec3>), ScenarioError> {
         let [hx, hy] = self.half();
         let plate = match self.stl().transpose()? {
             Some(p) => Wall::mesh(&p.mesh, &self.substrate),
@@ -112,17 +113,36 @@ impl DripDroopSpec {
             .iter()
             .map(|&(x, y)| Vec3::new(x, y, 0.0))
             .collect();
+        Ok((plate, corners))
+    }
+
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
+        let pst = self.paste()?;
+        let (plate, corners) = self.substrate()?;
         let setup = TurnSetup {
             substrate_wall: plate,
-            half: [hx, hy],
+            half: self.half(),
             column_base: self.column_base(pst.radius),
             reach: corners.clone(),
         };
         let spec = self.as_run();
         let run = self.protocol().run(pst, setup, &spec, control)?;
+        Ok(self.result(run, &corners, control))
+    }
+
+    /// The result of a turn run (the engine's, or a bed computed elsewhere):
+    /// the turn test's scalars, the drop's shape and the wall's pull-off in
+    /// particle weights.
+    pub(crate) fn result(
+        &self,
+        run: TurnRun,
+        corners: &[Vec3],
+        control: &mut RunControl,
+    ) -> SimResult {
+        let spec = self.as_run();
         let sim = &run.sim;
         // the drop's shape: how far the paste hangs below the plate's lowest edge
-        let edge_z = lowest_z(sim, 0, &corners);
+        let edge_z = lowest_z(sim, 0, corners);
         let lowest = sim
             .state
             .particles
@@ -147,6 +167,6 @@ impl DripDroopSpec {
             "wall_pulloff_over_weight".into(),
             c.normal.pulloff_force(run.radius) / (run.particle_mass * 9.81),
         );
-        Ok(run.finish(control, "drip_droop", &spec, self.seed, scalars))
+        run.finish(control, "drip_droop", &spec, self.seed, scalars)
     }
 }

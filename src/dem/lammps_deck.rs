@@ -1,0 +1,1025 @@
+//! A scenario as a LAMMPS input deck (`remora export lammps`) and a LAMMPS
+//! run read back (`remora import lammps`). Pure: takes an [`ExportCase`] and
+//! returns the files' text; takes the dump's and the log's text and returns
+//! an [`ImportedRun`]. The CLI does the reading and writing.
+//!
+//! The deck is written for LAMMPS's GRANULAR package as Debian ships it
+//! (29 Sep 2021): `pair_style granular` and `fix wall/gran granular`, one
+//! `run` (this build's `fix wall/gran` maps the tsuji restitution to its
+//! damping again at every `run`, so a second run damps the walls wrongly),
+//! the paste placed by Remora in a data file (no `fix pour`: it inserts
+//! top-biased layers and inserts again at every run), the moduli passed so
+//! that both LAMMPS's pair mixing and its wall mixing give Remora's E*
+//! (ν = 0 and E = 2E*: E/(2(1 − ν²)) for pairs and the wall's E/(2(1 − ν)),
+//! the bug of LAMMPS issue 4141, are then the same), the tangential
+//! stiffness 8G* given explicitly, and Remora's incremental tangential
+//! spring (`mindlin/force`).
+
+use super::contact::{
+    DampingModel, FrictionLoad, JkrBreak, NormalModel, PairCoeffs, RollingModel, TangentialModel,
+    TwistingModel,
+};
+use super::scenarios::{ExportCase, ExportProtocol, ImportedRun, ScenarioError, Series};
+use super::vec3::Vec3;
+use super::walls::{Rotation, WallShape};
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::fmt::Write;
+
+/// The file names of an export.
+pub const DECK_FILE: &str = "in.remora";
+pub const DATA_FILE: &str = "particles.data";
+pub const MANIFEST_FILE: &str = "remora-export.json";
+pub const DUMP_FILE: &str = "final.dump";
+pub const LOG_FILE: &str = "log.lammps";
+/// The format tag of [`MANIFEST_FILE`].
+pub const FORMAT: &str = "remora.lammps-export/1";
+
+/// The largest time step LAMMPS runs these soft, sticky contacts at
+/// (fraction of the Rayleigh time; the peer's README: unstable at 0.2, clean
+/// at 0.05, explicit dashpots).
+pub const LAMMPS_MAX_FRACTION: f64 = 0.05;
+
+/// How often the deck samples the paste mass and removes dropped particles (s),
+/// as the engine's turn tests do.
+const SAMPLE_S: f64 = 0.002;
+
+/// The files of an exported deck, and what it does differently from Remora.
+#[derive(Debug, Clone)]
+pub struct Deck {
+    /// (file name, contents).
+    pub files: Vec<(String, String)>,
+    pub time_step_s: f64,
+    pub steps: u64,
+    pub atoms: usize,
+    /// Where LAMMPS's families compute something other than Remora's.
+    pub approximations: Vec<String>,
+    /// Where the protocol differs from the engine's run of the spec.
+    pub differences: Vec<String>,
+}
+
+/// Something in a LAMMPS run's files that cannot be read back.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    #[error("{file}: {why}")]
+    File { file: String, why: String },
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+}
+
+fn file_err(file: &str, why: impl std::fmt::Display) -> ImportError {
+    ImportError::File {
+        file: file.into(),
+        why: why.to_string(),
+    }
+}
+
+fn refuse(field: &str, why: impl std::fmt::Display) -> ScenarioError {
+    ScenarioError::field(field, why)
+}
+
+/// `pair_coeff`/`fix wall/gran` model words for one material pair: LAMMPS's
+/// families with Remora's parameters, or a refusal naming the family it
+/// lacks. `what` names the pair in messages; `restitution` is the pair's.
+fn model_words(c: &PairCoeffs, restitution: f64, what: &str) -> Result<String, ScenarioError> {
+    let spec = &c.spec;
+    let field = |f: &str| format!("contact_model.{f}");
+    let e_arg = 2.0 * c.normal.e_star;
+    let mut w = match c.normal.model {
+        NormalModel::Jkr => {
+            if spec.jkr_break == JkrBreak::EdemEq3 {
+                return Err(refuse(
+                    &field("jkr_break"),
+                    format!(
+                        "{what}: LAMMPS's jkr lets go at the force minimum; use `force_minimum`"
+                    ),
+                ));
+            }
+            format!("jkr {e_arg:e} {restitution} 0.0 {:e}", c.normal.gamma)
+        }
+        NormalModel::Hertz => format!("hertz/material {e_arg:e} {restitution} 0.0"),
+    };
+    match spec.damping {
+        DampingModel::EdemRestitution => w.push_str(" damping tsuji"),
+        DampingModel::None => {
+            return Err(refuse(
+                &field("damping"),
+                format!("{what}: undamped contacts are not exported"),
+            ))
+        }
+    }
+    if c.normal.model == NormalModel::Jkr && spec.friction_load == FrictionLoad::NormalForce {
+        return Err(refuse(
+            &field("friction_load"),
+            format!("{what}: LAMMPS caps JKR friction with |F_n,el + 2F_pulloff|; use `normal_plus2_pulloff`"),
+        ));
+    }
+    match spec.tangential {
+        TangentialModel::Mindlin => {
+            let ratio = c.damping.tangential_ratio;
+            write!(
+                w,
+                " tangential mindlin/force {:e} {ratio} {}",
+                8.0 * c.tangential.g_star,
+                c.tangential.mu
+            )
+            .ok();
+        }
+        TangentialModel::None => w.push_str(" tangential linear_nohistory 0.0 0.0"),
+        TangentialModel::MaxwellCreep { .. } => {
+            return Err(refuse(
+                &field("tangential"),
+                format!("{what}: LAMMPS has no Maxwell-creep tangential family"),
+            ))
+        }
+    }
+    match spec.rolling {
+        RollingModel::SpringDashpot {
+            stiffness_n_m,
+            damping_n_s_m,
+        } => {
+            write!(
+                w,
+                " rolling sds {stiffness_n_m} {damping_n_s_m} {}",
+                c.rolling.mu_r
+            )
+            .ok();
+        }
+        RollingModel::None => {}
+        RollingModel::ConstantTorque => {
+            return Err(refuse(
+                &field("rolling"),
+                format!("{what}: LAMMPS has no constant-torque (EDEM type A) rolling family; use `spring_dashpot` (LAMMPS sds) or `none`"),
+            ))
+        }
+    }
+    if spec.twisting == TwistingModel::Marshall {
+        w.push_str(" twisting marshall");
+    }
+    Ok(w)
+}
+
+/// The height of body point `c` turned by `rot` through θ is
+/// a + b cos θ + s sin θ: returns (a, b, s). Rodrigues about the unit axis k
+/// through the pivot p, d = c − p: p + d cos θ + (k × d) sin θ + k (k·d)(1 − cos θ).
+fn turned_z(c: [f64; 3], rot: &Rotation) -> (f64, f64, f64) {
+    let k = Vec3::from_array(rot.axis).normalized();
+    let p = Vec3::from_array(rot.pivot);
+    let d = Vec3::from_array(c) - p;
+    (p.z + k.z * k.dot(d), d.z - k.z * k.dot(d), k.cross(d).z)
+}
+
+/// LAMMPS variables for the lowest z (m) of `corners` (body frame) turned
+/// by `rot` at the angle held in the LAMMPS variable `theta`: one per corner,
+/// then their running minimum; the last one defined is `name`.
+fn lowest_z_vars(corners: &[[f64; 3]], rot: &Rotation, theta: &str, name: &str) -> String {
+    let mut out = String::new();
+    let mut last = String::new();
+    for (i, &c) in corners.iter().enumerate() {
+        let (a, b, s) = turned_z(c, rot);
+        writeln!(
+            out,
+            "variable {name}_c{i} equal \"{a:e}+({b:e})*cos({theta})+({s:e})*sin({theta})\""
+        )
+        .ok();
+        let this = format!("v_{name}_c{i}");
+        if last.is_empty() {
+            last = this;
+        } else {
+            // min(x, y) = (x + y − |x − y|)/2: this LAMMPS has no min()
+            writeln!(
+                out,
+                "variable {name}_m{i} equal \"0.5*({last}+{this}-abs({last}-{this}))\""
+            )
+            .ok();
+            last = format!("v_{name}_m{i}");
+        }
+    }
+    writeln!(out, "variable {name} equal \"{last}\"").ok();
+    out
+}
+
+/// A rotation's angle (rad) at LAMMPS's `time`, starting at `t0` (s).
+fn angle_expr(rot: &Rotation, t0: f64) -> String {
+    let a = rot.angle_deg.to_radians();
+    let (s, e) = (t0 + rot.start_s, t0 + rot.start_s + rot.duration_s);
+    format!(
+        "{a:e}*((time>={e:e})+(time>{s:e})*(time<{e:e})*(time-{s:e})/{:e})",
+        rot.duration_s
+    )
+}
+
+/// Writes the deck for `case`.
+pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
+    let sim = &case.sim;
+    let set = &sim.materials;
+    let p = &sim.state.particles;
+    if p.is_empty() {
+        return Err(refuse("paste_mass_g", "no particles to export"));
+    }
+    let mut approximations = vec![
+        "damping: LAMMPS's tsuji law c = α(e)·√(m*·(4/3)E*a) in place of EDEM's 2√(5/6)|β(e)|·√(m*·2E*a) for the same restitution e; both are fitted to a Hertzian impact of that restitution, and their coefficients differ by √5|β|/α (1.44 at e = 0.03)".to_string(),
+        "the dashpots are integrated explicitly (LAMMPS); Remora's default integrates the tangential and rolling dashpots implicitly per contact".to_string(),
+    ];
+    // atom types: one per particle material, in the order they appear
+    let mut types: Vec<u16> = Vec::new();
+    for &m in &p.material {
+        if !types.contains(&m) {
+            types.push(m);
+        }
+    }
+    let name = |m: u16| set.materials[m as usize].name.clone();
+    let restitution = |a: u16, b: u16| -> Result<f64, ScenarioError> {
+        set.interaction(&name(a), &name(b))
+            .map(|i| i.restitution)
+            .map_err(|e| refuse("material_set", e))
+    };
+    // the time step: the spec's, at most LAMMPS's stable fraction
+    let max_dt = LAMMPS_MAX_FRACTION * case.ts.rayleigh_time_s;
+    let dt = case.ts.dt_s.min(max_dt);
+    if dt < case.ts.dt_s {
+        approximations.push(format!(
+            "time step {dt:.4e} s ({LAMMPS_MAX_FRACTION} of the Rayleigh time) in place of the spec's {:.4e} s ({}): LAMMPS's explicit dashpots are unstable here at larger steps",
+            case.ts.dt_s, case.ts.fraction
+        ));
+    }
+    let duration = case.protocol.duration_s();
+    let steps = (duration / dt).ceil() as u64;
+    let every = ((SAMPLE_S / dt).round() as u64).max(1);
+    let r_max = p.radius.iter().copied().fold(0.0, f64::max);
+
+    // the box: everything the run can reach, with a margin
+    let margin = 4.0 * r_max;
+    let (lo, hi) = match &case.protocol {
+        ExportProtocol::TurnHold {
+            rotation, corners, ..
+        } => {
+            let piv = Vec3::from_array(rotation.pivot);
+            let reach = p
+                .pos
+                .iter()
+                .zip(&p.radius)
+                .map(|(x, r)| (*x - piv).norm() + r)
+                .chain(corners.iter().map(|&c| (Vec3::from_array(c) - piv).norm()))
+                .fold(0.0, f64::max)
+                + margin;
+            let l = Vec3::new(reach, reach, reach);
+            (piv - l, piv + l)
+        }
+        ExportProtocol::Settle { .. } => {
+            let mut lo = Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
+            let mut hi = -lo;
+            for (x, r) in p.pos.iter().zip(&p.radius) {
+                lo = Vec3::new(lo.x.min(x.x - r), lo.y.min(x.y - r), lo.z.min(x.z - r));
+                hi = Vec3::new(hi.x.max(x.x + r), hi.y.max(x.y + r), hi.z.max(x.z + r));
+            }
+            for w in &case.walls {
+                if let WallShape::Tube { base, radius, .. } = &w.shape {
+                    lo = Vec3::new(
+                        lo.x.min(base[0] - radius),
+                        lo.y.min(base[1] - radius),
+                        lo.z.min(base[2]),
+                    );
+                    hi = Vec3::new(hi.x.max(base[0] + radius), hi.y.max(base[1] + radius), hi.z);
+                }
+                if let WallShape::Plane { point, .. } = &w.shape {
+                    lo = Vec3::new(lo.x, lo.y, lo.z.min(point[2]));
+                }
+            }
+            let m = Vec3::new(margin, margin, margin);
+            (lo - m, hi + m)
+        }
+    };
+
+    // the data file: Remora's particles as placed, ids by Particles::id + 1
+    let mut data = String::new();
+    writeln!(
+        data,
+        "LAMMPS data file written by remora export lammps ({} seed {}); SI units",
+        case.kind, case.seed
+    )
+    .ok();
+    writeln!(data).ok();
+    writeln!(data, "{} atoms", p.len()).ok();
+    writeln!(data, "{} atom types", types.len()).ok();
+    writeln!(data).ok();
+    writeln!(data, "{:.12e} {:.12e} xlo xhi", lo.x, hi.x).ok();
+    writeln!(data, "{:.12e} {:.12e} ylo yhi", lo.y, hi.y).ok();
+    writeln!(data, "{:.12e} {:.12e} zlo zhi", lo.z, hi.z).ok();
+    writeln!(data).ok();
+    writeln!(data, "Atoms # sphere").ok();
+    writeln!(data).ok();
+    for i in 0..p.len() {
+        let t = types.iter().position(|&m| m == p.material[i]).unwrap_or(0) + 1;
+        let r = p.radius[i];
+        let density = p.mass[i] / (4.0 / 3.0 * PI * r * r * r);
+        let x = p.pos[i];
+        writeln!(
+            data,
+            "{} {t} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+            p.id[i] + 1,
+            2.0 * r,
+            density,
+            x.x,
+            x.y,
+            x.z
+        )
+        .ok();
+    }
+    writeln!(data).ok();
+    writeln!(data, "Velocities").ok();
+    writeln!(data).ok();
+    for i in 0..p.len() {
+        let (v, w) = (p.vel[i], p.omega[i]);
+        writeln!(
+            data,
+            "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+            p.id[i] + 1,
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z
+        )
+        .ok();
+    }
+
+    // the deck
+    let mut d = String::new();
+    writeln!(
+        d,
+        "# {} (seed {}) exported by remora export lammps ({})",
+        case.kind,
+        case.seed,
+        super::ENGINE_VERSION
+    )
+    .ok();
+    writeln!(
+        d,
+        "# Run: lmp -in {DECK_FILE}   or   mpirun -np P lmp -in {DECK_FILE}"
+    )
+    .ok();
+    writeln!(d, "# then: remora import lammps THIS_FOLDER").ok();
+    writeln!(
+        d,
+        "# {} particles, dt {dt:e} s, {steps} steps ({duration} s simulated)",
+        p.len()
+    )
+    .ok();
+    for a in approximations.iter().chain(&case.differences) {
+        writeln!(d, "# differs from Remora: {a}").ok();
+    }
+    d.push_str(
+        "units si\natom_style sphere\natom_modify map array\nboundary f f f\nnewton off\ncomm_modify vel yes\n",
+    );
+    writeln!(d, "read_data {DATA_FILE}").ok();
+    d.push_str("# moduli: E = 2E* with nu = 0, so that the pair mixing E/(2(1-nu^2)) and the wall's\n# E/(2(1-nu)) (LAMMPS issue 4141) both give Remora's E*; k_t = 8G* given explicitly\n");
+    d.push_str("pair_style granular\n");
+    for (a, &ma) in types.iter().enumerate() {
+        for (b, &mb) in types.iter().enumerate().skip(a) {
+            let c = sim.pair_coeffs(ma, mb).ok_or_else(|| {
+                refuse(
+                    "material_set",
+                    format!("no interaction {}/{}", name(ma), name(mb)),
+                )
+            })?;
+            let words = model_words(
+                c,
+                restitution(ma, mb)?,
+                &format!("{}/{}", name(ma), name(mb)),
+            )?;
+            writeln!(d, "pair_coeff {} {} {words}", a + 1, b + 1).ok();
+        }
+    }
+    writeln!(d, "timestep {dt:e}").ok();
+    writeln!(d, "neighbor {:e} bin", 0.25 * r_max).ok();
+    d.push_str("neigh_modify delay 0 every 1 check yes\n");
+    for (k, _) in types.iter().enumerate() {
+        writeln!(d, "group t{} type {}", k + 1, k + 1).ok();
+    }
+    d.push_str("fix integ all nve/sphere\n");
+    let g = sim.config.gravity;
+    let gn = g.norm();
+    if gn > 0.0 {
+        writeln!(
+            d,
+            "fix grav all gravity {gn} vector {:e} {:e} {:e}",
+            g.x / gn,
+            g.y / gn,
+            g.z / gn
+        )
+        .ok();
+    }
+    // walls
+    let (turn_wall, turn) = match &case.protocol {
+        ExportProtocol::TurnHold {
+            wall,
+            rotation,
+            settle_s,
+            ..
+        } => (Some(*wall), Some((rotation, *settle_s))),
+        ExportProtocol::Settle { .. } => (None, None),
+    };
+    for (wi, w) in case.walls.iter().enumerate() {
+        let wm = set
+            .material_index(&w.material)
+            .map_err(|e| refuse("material_set", e))? as u16;
+        let turning = turn_wall == Some(wi);
+        if turning {
+            let (rot, t0) = turn.expect("a turn");
+            writeln!(d, "variable theta{wi} equal \"{}\"", angle_expr(rot, t0)).ok();
+        }
+        let rotate = |rot: &Rotation| {
+            format!(
+                " rotate v_theta{wi} {:e} {:e} {:e} {:e} {:e} {:e}",
+                rot.pivot[0], rot.pivot[1], rot.pivot[2], rot.axis[0], rot.axis[1], rot.axis[2]
+            )
+        };
+        let style = match &w.shape {
+            WallShape::Plane { point, normal } if !turning => {
+                let n = Vec3::from_array(*normal).normalized();
+                let axis = [(n.x, "xplane", point[0]), (n.y, "yplane", point[1]), (n.z, "zplane", point[2])];
+                match axis.iter().find(|(c, _, _)| (c.abs() - 1.0).abs() < 1e-12) {
+                    Some((c, s, at)) if *c > 0.0 => format!("{s} {at:e} NULL"),
+                    Some((_, s, at)) => format!("{s} NULL {at:e}"),
+                    None => {
+                        writeln!(
+                            d,
+                            "region wall{wi} plane {:e} {:e} {:e} {:e} {:e} {:e} side in units box",
+                            point[0], point[1], point[2], n.x, n.y, n.z
+                        )
+                        .ok();
+                        format!("region wall{wi}")
+                    }
+                }
+            }
+            WallShape::Tube { base, axis, radius, .. } if !turning => {
+                let a = Vec3::from_array(*axis).normalized();
+                if base[0] != 0.0 || base[1] != 0.0 || (a.z - 1.0).abs() > 1e-12 {
+                    return Err(refuse(
+                        "walls",
+                        "a tube is exported only on the z axis (LAMMPS's zcylinder)",
+                    ));
+                }
+                format!("zcylinder {radius:e}")
+            }
+            WallShape::Rectangle {
+                center,
+                normal,
+                u_axis,
+                half_extents: [hx, hy],
+            } => {
+                if (normal[2] - 1.0).abs() > 1e-12 || (u_axis[0] - 1.0).abs() > 1e-12 {
+                    return Err(refuse(
+                        "walls",
+                        "a rectangle is exported only lying in the x-y plane, facing +z",
+                    ));
+                }
+                // a slab one particle radius thick under the plate
+                let t = r_max;
+                writeln!(
+                    d,
+                    "region wall{wi} block {:e} {:e} {:e} {:e} {:e} {:e} side out units box{}",
+                    center[0] - hx,
+                    center[0] + hx,
+                    center[1] - hy,
+                    center[1] + hy,
+                    center[2] - t,
+                    center[2],
+                    if turning { rotate(turn.expect("a turn").0) } else { String::new() }
+                )
+                .ok();
+                format!("region wall{wi}")
+            }
+            other => {
+                return Err(refuse(
+                    "walls",
+                    format!(
+                        "a {} wall is not exported yet (exported: planes, a tube on the z axis, a plate)",
+                        match other {
+                            WallShape::Sphere { .. } => "sphere",
+                            WallShape::Ribbed { .. } => "ribbed tape",
+                            WallShape::Mesh { .. } => "mesh",
+                            _ => "turning plane or tube",
+                        }
+                    ),
+                ))
+            }
+        };
+        for (k, &m) in types.iter().enumerate() {
+            let c = sim.wall_pair_coeffs(wi, m).ok_or_else(|| {
+                refuse(
+                    "material_set",
+                    format!("no interaction {}/{}", name(m), w.material),
+                )
+            })?;
+            let words = model_words(
+                c,
+                restitution(m, wm)?,
+                &format!("{}/{}", name(m), w.material),
+            )?;
+            let fix = if style.starts_with("region") {
+                "wall/gran/region"
+            } else {
+                "wall/gran"
+            };
+            writeln!(
+                d,
+                "fix wall{wi}_t{} t{} {fix} granular {words} {style}",
+                k + 1,
+                k + 1
+            )
+            .ok();
+        }
+    }
+    // dropped particles: removed once below the turning wall's lowest corner less the margin
+    if let ExportProtocol::TurnHold {
+        rotation,
+        corners,
+        drop_margin_m,
+        wall,
+        ..
+    } = &case.protocol
+    {
+        d.push_str(&lowest_z_vars(
+            corners,
+            rotation,
+            &format!("v_theta{wall}"),
+            "zlow",
+        ));
+        writeln!(d, "variable zcut equal \"v_zlow-{drop_margin_m:e}\"").ok();
+        d.push_str("region dropped plane 0 0 0 0 0 -1 side in units box move NULL NULL v_zcut\n");
+        writeln!(
+            d,
+            "fix drop all evaporate {every} {} dropped {}",
+            p.len().max(1),
+            case.seed.max(1)
+        )
+        .ok();
+    }
+    d.push_str("variable mres equal mass(all)\ncompute ke all ke\n");
+    d.push_str("thermo_style custom step time atoms v_mres c_ke cpu\nthermo_modify lost ignore norm no flush yes\n");
+    writeln!(d, "thermo {every}").ok();
+    writeln!(d, "run {steps}").ok();
+    writeln!(
+        d,
+        "write_dump all custom {DUMP_FILE} id type x y z vx vy vz radius mass modify sort id"
+    )
+    .ok();
+    Ok(Deck {
+        files: vec![(DECK_FILE.into(), d), (DATA_FILE.into(), data)],
+        time_step_s: dt,
+        steps,
+        atoms: p.len(),
+        approximations,
+        differences: case.differences.clone(),
+    })
+}
+
+/// Reads a `write_dump ... custom` file: every atom's id (LAMMPS's, from 1)
+/// with its position and velocity, by Remora's particle id (LAMMPS id − 1).
+pub fn parse_dump(text: &str) -> Result<HashMap<u32, (Vec3, Vec3)>, ImportError> {
+    let f = DUMP_FILE;
+    let mut lines = text.lines().enumerate();
+    let mut out = HashMap::new();
+    while let Some((k, l)) = lines.next() {
+        let Some(cols) = l.strip_prefix("ITEM: ATOMS") else {
+            continue;
+        };
+        let cols: Vec<&str> = cols.split_whitespace().collect();
+        let at = |c: &str| cols.iter().position(|x| *x == c);
+        let (Some(id), Some(x), Some(y), Some(z)) = (at("id"), at("x"), at("y"), at("z")) else {
+            return Err(file_err(
+                f,
+                format!("line {}: the atoms need columns id x y z", k + 1),
+            ));
+        };
+        let v = (at("vx"), at("vy"), at("vz"));
+        for (k, l) in lines.by_ref() {
+            if l.starts_with("ITEM:") {
+                break;
+            }
+            let w: Vec<&str> = l.split_whitespace().collect();
+            if w.is_empty() {
+                continue;
+            }
+            let num = |i: usize| -> Result<f64, ImportError> {
+                w.get(i).and_then(|s| s.parse::<f64>().ok()).ok_or_else(|| {
+                    file_err(
+                        f,
+                        format!("line {}: column {} is not a number", k + 1, i + 1),
+                    )
+                })
+            };
+            let idv = w
+                .get(id)
+                .and_then(|s| s.parse::<u32>().ok())
+                .filter(|&i| i >= 1)
+                .ok_or_else(|| {
+                    file_err(
+                        f,
+                        format!("line {}: the id is not a positive integer", k + 1),
+                    )
+                })?;
+            let pos = Vec3::new(num(x)?, num(y)?, num(z)?);
+            let vel = match v {
+                (Some(a), Some(b), Some(c)) => Vec3::new(num(a)?, num(b)?, num(c)?),
+                _ => Vec3::ZERO,
+            };
+            if !pos.is_finite() {
+                return Err(file_err(
+                    f,
+                    format!("line {}: atom {idv} has a non-finite position", k + 1),
+                ));
+            }
+            if out.insert(idv - 1, (pos, vel)).is_some() {
+                return Err(file_err(f, format!("line {}: atom {idv} twice", k + 1)));
+            }
+        }
+        return Ok(out);
+    }
+    Err(file_err(
+        f,
+        "no `ITEM: ATOMS` section (was the run finished? the deck writes it last)",
+    ))
+}
+
+/// What a LAMMPS log says about the run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LogInfo {
+    /// The version line, e.g. `LAMMPS (29 Sep 2021 - Update 2)`.
+    pub version: String,
+    /// Simulated time at the last thermo row (s).
+    pub time_s: f64,
+    pub steps: u64,
+    /// The run's loop time (s).
+    pub loop_s: f64,
+    /// `v_mres` over `Time`: the paste mass left (kg).
+    pub mass: Series,
+}
+
+/// Reads a LAMMPS log of the deck's single run: the thermo rows (`Step Time
+/// Atoms v_mres ...`) and the loop time.
+pub fn parse_log(text: &str) -> Result<LogInfo, ImportError> {
+    let f = LOG_FILE;
+    let mut info = LogInfo::default();
+    let mut header: Option<Vec<String>> = None;
+    let mut finished = false;
+    for (k, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if info.version.is_empty() && t.starts_with("LAMMPS (") {
+            info.version = t.to_string();
+        }
+        if t.starts_with("Step ") && t.contains("Time") {
+            header = Some(t.split_whitespace().map(String::from).collect());
+            continue;
+        }
+        if let Some(rest) = t.strip_prefix("Loop time of ") {
+            info.loop_s = rest
+                .split_whitespace()
+                .next()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(0.0);
+            finished = true;
+            header = None;
+            continue;
+        }
+        if let Some(h) = &header {
+            let w: Vec<&str> = t.split_whitespace().collect();
+            if w.len() != h.len() || !w[0].chars().all(|c| c.is_ascii_digit()) {
+                if t.starts_with("ERROR") {
+                    return Err(file_err(f, format!("line {}: LAMMPS stopped: {t}", k + 1)));
+                }
+                continue;
+            }
+            let col = |name: &str| {
+                h.iter()
+                    .position(|c| c == name)
+                    .and_then(|i| w[i].parse::<f64>().ok())
+            };
+            info.steps = w[0].parse().unwrap_or(info.steps);
+            if let Some(time) = col("Time") {
+                info.time_s = time;
+                if let Some(m) = col("v_mres") {
+                    info.mass.push(time, m);
+                }
+            }
+        }
+        if t.starts_with("ERROR") {
+            return Err(file_err(f, format!("line {}: LAMMPS stopped: {t}", k + 1)));
+        }
+    }
+    if !finished {
+        return Err(file_err(f, "the run did not finish (no `Loop time` line)"));
+    }
+    Ok(info)
+}
+
+/// The run `dump` and `log` describe, for [`super::scenarios::ScenarioSpec::import_result`].
+pub fn imported_run(dump: &str, log: &str) -> Result<(ImportedRun, String), ImportError> {
+    let particles = parse_dump(dump)?;
+    let info = parse_log(log)?;
+    let engine = if info.version.is_empty() {
+        "LAMMPS".to_string()
+    } else {
+        info.version.clone()
+    };
+    Ok((
+        ImportedRun {
+            particles,
+            time_s: info.time_s,
+            steps: info.steps,
+            wall_s: info.loop_s,
+            mass: info.mass,
+        },
+        engine,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::lammps_data;
+    use crate::dem::scenarios::ScenarioSpec;
+    use crate::dem::walls::Pose;
+
+    fn spec(json: serde_json::Value) -> ScenarioSpec {
+        ScenarioSpec::from_json(&json.to_string()).unwrap()
+    }
+
+    fn beaker() -> ScenarioSpec {
+        spec(serde_json::json!({
+            "kind": "bulk_density", "particle_radius_mm": 1.5, "paste_mass_g": 5, "settle_s": 0.2,
+            "fill": {"type": "loose_column", "solid_fraction": 0.25},
+            "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
+        }))
+    }
+
+    fn drip() -> ScenarioSpec {
+        spec(serde_json::json!({
+            "kind": "drip_droop", "hold_s": 1.0, "tilt_duration_s": 0.5, "settle_s": 0.3,
+            "fill": {"type": "lattice"},
+            "contact_model": {"rolling": "spring_dashpot", "twisting": "none"}
+        }))
+    }
+
+    fn line<'a>(deck: &'a str, start: &str) -> &'a str {
+        deck.lines()
+            .find(|l| l.starts_with(start))
+            .unwrap_or_else(|| panic!("no `{start}` line in\n{deck}"))
+    }
+
+    /// The paste pair in LAMMPS's words with Remora's figures: E = 2E* at
+    /// ν = 0 (so LAMMPS's E/(2(1 − ν²)) is E*), k_t = 8G*, the tangential
+    /// dashpot at √(4G*/E*) of the normal one, Table 1's e, γ, μ, μ_r and the
+    /// spring–dashpot's k_r, γ_r; the walls the same with the steel pair's.
+    #[test]
+    fn the_deck_carries_the_pairs_figures_in_lammps_conventions() {
+        let case = beaker().export_case().unwrap();
+        let deck = write_deck(&case).unwrap();
+        let d = &deck.files[0].1;
+        let c = case.sim.pair_coeffs(0, 0).unwrap();
+        let w: Vec<f64> = line(d, "pair_coeff 1 1 jkr")
+            .split_whitespace()
+            .filter_map(|x| x.parse().ok())
+            .collect();
+        // 1 1 E e nu gamma kt xgt mu kr gr mur
+        assert_eq!(w[2], 2.0 * c.normal.e_star);
+        assert!((w[2] / 2.0 - 2.569565e6).abs() < 1.0, "E* {}", w[2] / 2.0);
+        assert_eq!(w[3], 0.03);
+        assert_eq!(w[4], 0.0);
+        assert_eq!(w[5], 4.57);
+        assert_eq!(w[6], 8.0 * c.tangential.g_star);
+        assert!((w[7] - (4.0 * c.tangential.g_star / c.normal.e_star).sqrt()).abs() < 1e-12);
+        assert_eq!(&w[8..], &[0.947, 1000.0, 0.08, 0.477]);
+        assert!(d.contains("damping tsuji tangential mindlin/force"));
+        assert!(d.contains("twisting marshall"));
+        let wall = line(d, "fix wall0_t1 t1 wall/gran granular jkr");
+        assert!(wall.ends_with("zplane 0e0 NULL"), "{wall}");
+        let side = line(d, "fix wall1_t1 t1 wall/gran granular jkr");
+        assert!(side.contains(" 3.81e0 "), "steel's γ: {side}");
+        assert!(
+            side.ends_with(&format!("zcylinder {:e}", beaker_radius())),
+            "{side}"
+        );
+        // one run, its steps covering the settle at the deck's time step
+        assert_eq!(d.matches("\nrun ").count(), 1);
+        assert_eq!(deck.steps, (0.2 / deck.time_step_s).ceil() as u64);
+        assert!(deck.time_step_s <= LAMMPS_MAX_FRACTION * case.ts.rayleigh_time_s);
+    }
+
+    fn beaker_radius() -> f64 {
+        (50e-6 / (2.0 * PI)).cbrt()
+    }
+
+    /// The data file holds the placed paste exactly: LAMMPS starts from
+    /// Remora's particles (ids, radii, densities, positions to the last bit).
+    #[test]
+    fn the_data_file_is_the_placed_paste() {
+        let case = beaker().export_case().unwrap();
+        let deck = write_deck(&case).unwrap();
+        let data = lammps_data::parse(&deck.files[1].1).unwrap();
+        let p = &case.sim.state.particles;
+        assert_eq!(data.atoms.len(), p.len());
+        assert_eq!(deck.atoms, p.len());
+        for a in &data.atoms {
+            let i = p.id.iter().position(|&id| id as u64 + 1 == a.id).unwrap();
+            assert_eq!(a.pos, p.pos[i]);
+            assert_eq!(0.5 * a.diameter, p.radius[i]);
+            let m = a.density * 4.0 / 3.0 * PI * (0.5 * a.diameter).powi(3);
+            assert!((m - p.mass[i]).abs() < 1e-15 * p.mass[i].max(1.0));
+        }
+        // the box holds every particle
+        for a in &data.atoms {
+            for k in 0..3 {
+                let (x, lo, hi) = match k {
+                    0 => (a.pos.x, data.lo.x, data.hi.x),
+                    1 => (a.pos.y, data.lo.y, data.hi.y),
+                    _ => (a.pos.z, data.lo.z, data.hi.z),
+                };
+                assert!(lo < x && x < hi);
+            }
+        }
+    }
+
+    /// The turning plate: a slab region turned by a `rotate` variable that
+    /// follows Remora's linear turn, and the drop line that follows the
+    /// plate's lowest corner; the corner heights the deck evaluates equal the
+    /// engine's pose of the turned plate.
+    #[test]
+    fn the_drip_deck_turns_the_plate_as_the_vice_does() {
+        let case = drip().export_case().unwrap();
+        let deck = write_deck(&case).unwrap();
+        let d = &deck.files[0].1;
+        assert!(line(d, "region wall0 block").contains("side out units box rotate v_theta0"));
+        assert!(line(d, "fix wall0_t1 t1 wall/gran/region granular jkr").ends_with("region wall0"));
+        assert!(d.contains("fix drop all evaporate"));
+        let ExportProtocol::TurnHold {
+            rotation,
+            corners,
+            settle_s,
+            ..
+        } = &case.protocol
+        else {
+            panic!("a turn")
+        };
+        assert_eq!(*settle_s, 0.3);
+        for t in [0.0, 0.2, 0.31, 0.55, 0.79, 1.0] {
+            let mut rot = rotation.clone();
+            rot.start_s += settle_s;
+            let pose = Pose::at(Vec3::ZERO, Some(&rot), t);
+            let theta = rot.angle_at(t);
+            for &c in corners {
+                let (a, b, s) = turned_z(c, &rot);
+                let z = a + b * theta.cos() + s * theta.sin();
+                let want = pose.to_world(Vec3::from_array(c)).z;
+                assert!((z - want).abs() < 1e-15, "t {t}: {z} vs {want}");
+            }
+        }
+        // the angle variable is the linear turn of Rotation::angle_at
+        assert!(line(d, "variable theta0 equal")
+            .contains("(time>=8e-1)+(time>3e-1)*(time<8e-1)*(time-3e-1)/5e-1"));
+    }
+
+    fn field_of(spec: ScenarioSpec) -> String {
+        match spec.export_case().and_then(|c| write_deck(&c)) {
+            Err(ScenarioError::Invalid(f)) => f.path,
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("exported"),
+        }
+    }
+
+    /// What LAMMPS cannot express is refused, naming the field.
+    #[test]
+    fn what_the_deck_cannot_express_is_refused_by_name() {
+        let mut v = serde_json::to_value(beaker()).unwrap();
+        v["fill"] = serde_json::json!({"type": "factory"});
+        assert_eq!(field_of(spec(v)), "fill");
+        let mut v = serde_json::to_value(beaker()).unwrap();
+        v["contact_model"]["rolling"] = "constant_torque".into();
+        assert_eq!(field_of(spec(v)), "contact_model.rolling");
+        let mut v = serde_json::to_value(beaker()).unwrap();
+        v["contact_model"]["jkr_break"] = "edem_eq3".into();
+        assert_eq!(field_of(spec(v)), "contact_model.jkr_break");
+        let mut v = serde_json::to_value(beaker()).unwrap();
+        v["contact_model"]["tangential"] =
+            serde_json::json!({"type": "maxwell_creep", "relaxation_time_s": 0.5});
+        assert_eq!(field_of(spec(v)), "contact_model.tangential");
+        assert_eq!(field_of(ScenarioSpec::example("rib_drop").unwrap()), "kind");
+        assert_eq!(field_of(ScenarioSpec::example("pulloff").unwrap()), "kind");
+        let mut v = serde_json::to_value(drip()).unwrap();
+        v["press"] = serde_json::json!({});
+        assert_eq!(field_of(spec(v)), "press");
+    }
+
+    fn dump_of(case: &ExportCase, keep: impl Fn(usize) -> bool) -> String {
+        let p = &case.sim.state.particles;
+        let mut s = format!(
+            "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n-1 1\n-1 1\n-1 1\nITEM: ATOMS id type x y z vx vy vz radius mass\n",
+            p.len()
+        );
+        for i in (0..p.len()).filter(|&i| keep(i)) {
+            let x = p.pos[i];
+            writeln!(
+                s,
+                "{} 1 {:e} {:e} {:e} 0 0 0 {} {}",
+                p.id[i] + 1,
+                x.x,
+                x.y,
+                x.z,
+                p.radius[i],
+                p.mass[i]
+            )
+            .ok();
+        }
+        s
+    }
+
+    const LOG: &str = "LAMMPS (29 Sep 2021 - Update 2)\nStep Time Atoms v_mres c_ke CPU \n       0            0      12 0.5 0 0\n     100        0.001      10 0.4 0 0.1\nLoop time of 0.25 on 1 procs for 100 steps with 10 atoms\n";
+
+    /// The dump and log of a run read back: positions by Remora's id, the
+    /// paste mass over time, the loop time and the version; what is missing
+    /// or broken is named.
+    #[test]
+    fn dumps_and_logs_are_read_back_and_broken_ones_named() {
+        let case = beaker().export_case().unwrap();
+        let dump = dump_of(&case, |_| true);
+        let (run, engine) = imported_run(&dump, LOG).unwrap();
+        assert_eq!(engine, "LAMMPS (29 Sep 2021 - Update 2)");
+        assert_eq!(run.particles.len(), case.sim.state.particles.len());
+        let p = &case.sim.state.particles;
+        assert_eq!(run.particles[&p.id[3]].0, p.pos[3]);
+        assert_eq!((run.steps, run.time_s, run.wall_s), (100, 0.001, 0.25));
+        assert_eq!(run.mass.values, vec![0.5, 0.4]);
+        let e = parse_dump("ITEM: TIMESTEP\n1\n").unwrap_err().to_string();
+        assert!(e.contains("no `ITEM: ATOMS`"), "{e}");
+        let e = parse_dump("ITEM: ATOMS id type x y z\n1 1 0 0 nan\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("non-finite"), "{e}");
+        let e = parse_log(&LOG.replace("Loop time", "Lost time"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("did not finish"), "{e}");
+        let e = parse_log("LAMMPS (x)\nERROR: Lost atoms: original 10 current 9\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("Lost atoms"), "{e}");
+    }
+
+    /// A bed read back is measured by the scenario's own code: the placed
+    /// paste handed back as if LAMMPS had computed it gives the same
+    /// figures as measuring the placed state directly; a particle gone from
+    /// the dump counts as dropped; a dump of another export is refused.
+    #[test]
+    fn an_imported_bed_is_measured_by_the_scenarios_own_code() {
+        let s = beaker();
+        let case = s.export_case().unwrap();
+        let ScenarioSpec::BulkDensity(b) = &s else {
+            unreachable!()
+        };
+        let pst = b.paste().unwrap();
+        let direct = crate::dem::scenarios::bulk_density::measure(
+            &case.sim,
+            b.beaker(),
+            (case.radius, case.r_max),
+            case.particle_mass,
+            pst.material.density_kg_m3,
+            case.count,
+        );
+        let (run, engine) = imported_run(&dump_of(&case, |_| true), LOG).unwrap();
+        let res = s
+            .import_result(s.export_case().unwrap(), &run, &engine)
+            .unwrap();
+        for (k, v) in &direct {
+            if k != "simulated_s" {
+                assert_eq!(res.scalars[k], *v, "{k}");
+            }
+        }
+        assert_eq!(res.scalars["simulated_s"], 0.001);
+        assert!(res.manifest.integrator.starts_with("LAMMPS (29 Sep 2021"));
+        assert_eq!(res.performance.steps, 100);
+
+        let d = drip();
+        let case = d.export_case().unwrap();
+        let n = case.count;
+        let (run, engine) = imported_run(&dump_of(&case, |i| i >= 3), LOG).unwrap();
+        let res = d
+            .import_result(d.export_case().unwrap(), &run, &engine)
+            .unwrap();
+        assert_eq!(res.scalars["dropped_particles"], 3.0);
+        assert_eq!(res.scalars["particles"], n as f64);
+        let m = case.particle_mass * 1e3;
+        assert!((res.scalars["residual_mass_g"] - m * (n - 3) as f64).abs() < 1e-9);
+        assert_eq!(res.series["residual_mass_g"].values, vec![500.0, 400.0]);
+
+        let mut far = run.clone();
+        far.particles.insert(1_000_000, (Vec3::ZERO, Vec3::ZERO));
+        let e = d
+            .import_result(d.export_case().unwrap(), &far, &engine)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not one of the"), "{e}");
+    }
+}
