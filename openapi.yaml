@@ -466,6 +466,20 @@ paths:
         "401": {$ref: "#/components/responses/Problem"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/jobs/{id}/spec:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: "The scenario spec the job runs (what `remora simulate` and `remora export lammps` take as SPEC.json)."
+      operationId: getJobSpec
+      responses:
+        "200":
+          description: The spec, with its `kind`.
+          content:
+            application/json:
+              schema: {type: object, required: [kind], properties: {kind: {type: string}}}
+        "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
   /api/v1/jobs/{id}/result:
     parameters:
       - $ref: "#/components/parameters/Id"
@@ -480,6 +494,29 @@ paths:
               schema: {$ref: "#/components/schemas/SimResult"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/Problem"}
+    post:
+      summary: "Store a run computed elsewhere as this queued simulate job's result (e.g. `remora export lammps`, LAMMPS, then `remora import lammps DIR --json`); the job succeeds and its study goes on (analysis, confirmation run) as if a worker had run it. The result must be of the job's own scenario: its `kind` and every value of the job's spec in its `manifest.spec`."
+      operationId: submitJobResult
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              allOf:
+                - $ref: "#/components/schemas/SimResult"
+                - type: object
+                  required: [kind, scalars, series, manifest, performance]
+      responses:
+        "200":
+          description: The job, succeeded with the result.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
   /api/v1/recordings:
     post:
       summary: "Import lab recordings (remora.recording/1): one recording, an array, or one CSV series in an envelope. Every field is validated first; a refused import (a bad field, an id given twice or stored already) stores nothing."

@@ -627,6 +627,23 @@ pub async fn retry_job(State(st): State<AppState>, Path(id): Path<String>) -> An
     ok_json(&job_json(&st.svc.retry_job(&id).await?))
 }
 
+/// The scenario spec the job runs.
+pub async fn job_spec(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.job_spec(&id).await?)
+}
+
+/// Stores a run computed elsewhere (`remora import lammps --json`) as a
+/// queued job's result; its study goes on as if a worker had run it.
+pub async fn submit_job_result(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Answer {
+    check_json_content_type(&headers)?;
+    ok_json(&job_json(&st.svc.submit_result(&id, &body).await?))
+}
+
 pub async fn job_result(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
     ok_json(&st.svc.job_result(&id).await?)
 }

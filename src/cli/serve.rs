@@ -15,7 +15,9 @@ use std::time::Duration;
 #[derive(Debug, Args, Clone)]
 pub struct QueueArgs {
     /// Jobs run at once (default: 1 for `serve`; for `study run` and `study
-    /// resume` one per core, each on one thread).
+    /// resume` one per core, each on one thread). `serve --workers 0` runs
+    /// nothing itself: it queues jobs whose results are computed elsewhere
+    /// (`GET /api/v1/jobs/{id}/spec`, then `POST /api/v1/jobs/{id}/result`).
     #[arg(long)]
     pub workers: Option<usize>,
     /// Rayon threads per job (default: all cores / workers).
@@ -55,10 +57,11 @@ pub struct QueueArgs {
 }
 
 impl QueueArgs {
-    /// The queue settings; `--workers` defaults to `default_workers`.
-    pub(crate) fn config(&self, default_workers: usize) -> Result<QueueConfig> {
+    /// The queue settings; `--workers` defaults to `default_workers`. With
+    /// `queue_only` (the server), `--workers 0` is allowed: no job runs here.
+    pub(crate) fn config(&self, default_workers: usize, queue_only: bool) -> Result<QueueConfig> {
         let workers = self.workers.unwrap_or(default_workers.max(1));
-        if workers == 0 {
+        if workers == 0 && !queue_only {
             bail!("--workers: must be at least 1");
         }
         if !(self.lease_s.is_finite() && self.lease_s >= 0.2) {
@@ -77,7 +80,7 @@ impl QueueArgs {
             bail!("--job-timeout-s: must be a number of seconds >= 0 (0: no limit)");
         }
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let threads = self.threads.unwrap_or((cores / workers).max(1));
+        let threads = self.threads.unwrap_or((cores / workers.max(1)).max(1));
         if threads == 0 {
             bail!("--threads: must be at least 1");
         }
@@ -167,7 +170,7 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
                 .map(String::from),
         );
     }
-    let qcfg = a.queue.config(1)?;
+    let qcfg = a.queue.config(1, true)?;
     let rt = runtime()?;
     rt.block_on(async move {
         let store = Store::open(&db_url(&a.db)).await?;

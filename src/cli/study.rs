@@ -117,7 +117,7 @@ fn run_new(a: StudyRunArgs) -> Result<()> {
     let spec: StudySpec =
         crate::study::parse_json(&text).map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
     // everything that can be checked is checked before a database exists
-    let qcfg = a.queue.config(study_workers())?;
+    let qcfg = a.queue.config(study_workers(), false)?;
     spec.plan_within(&qcfg.limits)
         .map_err(|e| anyhow!("{}: {e}", a.file.display()))?;
     let tmp = match &a.db {
@@ -161,7 +161,7 @@ fn run_new(a: StudyRunArgs) -> Result<()> {
 }
 
 fn resume(a: StudyResumeArgs) -> Result<()> {
-    let qcfg = a.queue.config(study_workers())?;
+    let qcfg = a.queue.config(study_workers(), false)?;
     let db = db_url(&a.db);
     match crate::store::database_file(&db) {
         Some(f) if !f.exists() => bail!("{}: no such database", a.db),

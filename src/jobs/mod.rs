@@ -321,7 +321,8 @@ impl Queue {
 
     /// Starts the workers and the reaper on the current tokio runtime.
     pub fn start(self: &Arc<Self>) {
-        for i in 0..self.cfg.workers.max(1) {
+        // `workers == 0`: a queue-only server (results are posted from elsewhere)
+        for i in 0..self.cfg.workers {
             let q = self.clone();
             tokio::spawn(async move { q.worker_loop(i).await });
         }
@@ -341,6 +342,21 @@ impl Queue {
                 }
             }
         });
+    }
+
+    /// After a job of `study` ended (here or elsewhere): what the study does
+    /// next (its analysis, its confirmation run) runs through the done hook.
+    pub fn ended(&self, study: Option<String>) {
+        if let Some(study) = study {
+            let hook = self
+                .on_done
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .clone();
+            if let Some(h) = hook {
+                h(study);
+            }
+        }
     }
 
     async fn worker_loop(self: Arc<Self>, index: usize) {
@@ -512,16 +528,7 @@ impl Queue {
         }
         self.changed(job.study_id.as_deref());
         if let Ok(Some(row)) = self.store.get_job(&job.id).await {
-            if let Some(study) = row.study_id {
-                let hook = self
-                    .on_done
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .clone();
-                if let Some(h) = hook {
-                    h(study);
-                }
-            }
+            self.ended(row.study_id);
         }
         if self.cfg.workers > 1 {
             self.notify.notify_one();

@@ -202,6 +202,53 @@ impl Store {
         Ok(true)
     }
 
+    /// Stores a result computed outside the queue (by another engine, e.g.
+    /// `remora import lammps`) for a queued job: marks it succeeded and writes
+    /// the result in one transaction, if it is still queued and not
+    /// cancelled. `false`: it was not (a worker claimed it meanwhile; nothing
+    /// written).
+    pub async fn complete_external(
+        &self,
+        job: &str,
+        scalars: &str,
+        result: &str,
+        particle_steps_per_s: f64,
+        wall_s: f64,
+    ) -> Result<bool> {
+        let now = now_ms();
+        let mut tx = self.write.begin().await?;
+        let r = sqlx::query(
+            "UPDATE jobs SET state = 'succeeded', progress = 1, started_ms = COALESCE(started_ms, ?1), \
+               finished_ms = ?1, wall_s = ?2, error = NULL, lease_worker = NULL, lease_expires_ms = NULL \
+             WHERE id = ?3 AND state = 'queued' AND cancel_requested = 0",
+        )
+        .bind(now)
+        .bind(wall_s)
+        .bind(job)
+        .execute(&mut *tx)
+        .await?;
+        if r.rows_affected() != 1 {
+            return Ok(false);
+        }
+        let ins = sqlx::query(
+            "INSERT INTO results (job_id, scalars, result, particle_steps_per_s, written_ms) \
+             VALUES (?, ?, ?, ?, ?) ON CONFLICT(job_id) DO NOTHING",
+        )
+        .bind(job)
+        .bind(scalars)
+        .bind(result)
+        .bind(particle_steps_per_s)
+        .bind(now)
+        .execute(&mut *tx)
+        .await?;
+        if ins.rows_affected() != 1 {
+            // one result per job: a stored one is never replaced
+            return Ok(false);
+        }
+        tx.commit().await?;
+        Ok(true)
+    }
+
     /// Ends an attempt that failed: back to the queue while attempts remain and
     /// `retry`, else failed.
     pub async fn fail_attempt(

@@ -199,6 +199,15 @@ impl Service {
             .ok_or_else(|| ServiceError::NotFound(format!("job {id}")))
     }
 
+    /// The scenario spec a `simulate` job runs (what `remora simulate` and
+    /// `remora export lammps` take as SPEC.json).
+    pub async fn job_spec(&self, id: &str) -> Result<Value> {
+        let job = self.get_job(id).await?;
+        let payload: crate::jobs::SimulatePayload = serde_json::from_str(&job.payload)
+            .map_err(|e| ServiceError::Internal(format!("job {id}'s payload: {e}")))?;
+        Ok(payload.scenario)
+    }
+
     pub async fn job_result(&self, id: &str) -> Result<Value> {
         let job = self.get_job(id).await?;
         match self.store.job_result(id).await? {
@@ -304,5 +313,152 @@ impl Service {
             }
         }
         Ok(n)
+    }
+}
+
+/// The first path (dotted) where `given` (a spec as a job holds it) is not
+/// in `recorded` (a result's `manifest.spec`, defaults filled in); `kind` is
+/// the tag the recorded spec leaves out. `None`: every given value is there.
+fn spec_mismatch(given: &Value, recorded: &Value, path: &str) -> Option<String> {
+    match (given, recorded) {
+        (Value::Object(g), Value::Object(r)) => g.iter().find_map(|(k, v)| {
+            if path.is_empty() && k == "kind" {
+                return None;
+            }
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            match r.get(k) {
+                Some(rv) => spec_mismatch(v, rv, &p),
+                None => Some(p),
+            }
+        }),
+        (Value::Array(g), Value::Array(r)) if g.len() == r.len() => g
+            .iter()
+            .zip(r)
+            .enumerate()
+            .find_map(|(i, (a, b))| spec_mismatch(a, b, &format!("{path}.{i}"))),
+        (Value::Number(a), Value::Number(b)) if a.as_f64() == b.as_f64() => None,
+        (a, b) if a == b => None,
+        _ => Some(if path.is_empty() {
+            "spec".into()
+        } else {
+            path.into()
+        }),
+    }
+}
+
+impl Service {
+    /// Stores a run computed elsewhere (another engine: `remora export
+    /// lammps`, LAMMPS, `remora import lammps --json`) as the result of a
+    /// queued `simulate` job, exactly as a worker's would be stored, and lets
+    /// its study go on (its analysis, its confirmation run). The body is a
+    /// result (`SimResult` JSON) of the job's own scenario: its `kind` and
+    /// its `manifest.spec` must be the job's. 409 unless the job is queued
+    /// (one result per job: a stored one is never replaced); 422 naming the
+    /// field for a result that is not the job's.
+    pub async fn submit_result(&self, id: &str, body: &[u8]) -> Result<JobRow> {
+        use crate::error::FieldError;
+        let job = self.get_job(id).await?;
+        if job.state != Status::Queued {
+            return Err(ServiceError::Conflict(match job.state {
+                Status::Succeeded => format!("job {id} already has a result"),
+                Status::Running => format!(
+                    "job {id} is running on a worker ({}); cancel it first to compute it elsewhere",
+                    job.lease_worker.as_deref().unwrap_or("?")
+                ),
+                s => format!("job {id} is {s}: retry it first (POST /api/v1/jobs/{id}/retry)"),
+            }));
+        }
+        let payload: crate::jobs::SimulatePayload = serde_json::from_str(&job.payload)
+            .map_err(|e| ServiceError::Internal(format!("job {id}'s payload: {e}")))?;
+        if payload.settle_only {
+            return Err(ServiceError::Conflict(format!(
+                "job {id} settles a bed for other runs to branch from; it leaves no result to submit"
+            )));
+        }
+        let result: crate::dem::scenarios::SimResult = serde_json::from_slice(body)
+            .map_err(|e| FieldError::new("body", format!("not a run result: {e}")))?;
+        let spec_kind = payload.scenario.get("kind").and_then(Value::as_str);
+        if spec_kind != Some(result.kind.as_str()) {
+            return Err(FieldError::new(
+                "kind",
+                format!(
+                    "the result is of a `{}` run, the job runs `{}`",
+                    result.kind,
+                    spec_kind.unwrap_or("?")
+                ),
+            )
+            .into());
+        }
+        if let Some(path) = spec_mismatch(&payload.scenario, &result.manifest.spec, "") {
+            return Err(FieldError::new(
+                format!("manifest.spec.{path}"),
+                format!(
+                    "the result was computed for another spec (the job's {path} is {})",
+                    path.split('.')
+                        .try_fold(&payload.scenario, |v, k| v.get(k))
+                        .map_or("absent".into(), |v| v.to_string())
+                ),
+            )
+            .into());
+        }
+        if let Some((k, _)) = result.scalars.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(FieldError::new(format!("scalars.{k}"), "must be a finite number").into());
+        }
+        let scalars = serde_json::to_string(&result.scalars)
+            .map_err(|e| ServiceError::Internal(e.to_string()))?;
+        let text =
+            serde_json::to_string(&result).map_err(|e| ServiceError::Internal(e.to_string()))?;
+        let stored = self
+            .store
+            .complete_external(
+                id,
+                &scalars,
+                &text,
+                result.performance.particle_steps_per_s,
+                result.performance.wall_s,
+            )
+            .await?;
+        let job = self.get_job(id).await?;
+        if !stored {
+            return Err(ServiceError::Conflict(format!(
+                "job {id} is {} now (a worker claimed it meanwhile); nothing was stored",
+                job.state
+            )));
+        }
+        tracing::info!(job = id, kind = %result.kind, computed_by = %result.manifest.integrator, "result submitted from outside");
+        self.queue.changed(job.study_id.as_deref());
+        self.queue.ended(job.study_id.clone());
+        Ok(job)
+    }
+}
+
+#[cfg(test)]
+mod submit_tests {
+    use super::spec_mismatch;
+    use serde_json::json;
+
+    #[test]
+    fn a_result_must_be_of_the_jobs_spec() {
+        let given = json!({"kind": "drip_droop", "seed": 3, "fill": {"type": "lattice"}, "plate_mm": [30, 30]});
+        let recorded = json!({"seed": 3, "fill": {"type": "lattice"}, "plate_mm": [30.0, 30.0], "hold_s": 5.0});
+        assert_eq!(spec_mismatch(&given, &recorded, ""), None);
+        let other = json!({"seed": 4, "fill": {"type": "lattice"}, "plate_mm": [30.0, 30.0]});
+        assert_eq!(spec_mismatch(&given, &other, "").as_deref(), Some("seed"));
+        let other = json!({"seed": 3, "fill": {"type": "factory"}, "plate_mm": [30.0, 30.0]});
+        assert_eq!(
+            spec_mismatch(&given, &other, "").as_deref(),
+            Some("fill.type")
+        );
+        let other = json!({"seed": 3, "fill": {"type": "lattice"}, "plate_mm": [30.0, 40.0]});
+        assert_eq!(
+            spec_mismatch(&given, &other, "").as_deref(),
+            Some("plate_mm.1")
+        );
+        let other = json!({"seed": 3, "plate_mm": [30.0, 30.0]});
+        assert_eq!(spec_mismatch(&given, &other, "").as_deref(), Some("fill"));
     }
 }
