@@ -68,7 +68,8 @@ fn remora(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-fn diagnose_json(files: &[std::path::PathBuf]) -> Value {
+fn diagnose_json(files: &[std::path::PathBuf], report: Option<&std::path::Path>) -> Value {
+    let report = report.map(|r| r.display().to_string());
     let mut args = vec![
         "diagnose",
         "--json",
@@ -80,6 +81,9 @@ fn diagnose_json(files: &[std::path::PathBuf]) -> Value {
     ];
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
     args.extend(names.iter().map(String::as_str));
+    if let Some(r) = &report {
+        args.extend(["--report", r.as_str()]);
+    }
     let out = remora(&args);
     assert!(
         out.status.success(),
@@ -111,7 +115,8 @@ fn a_hidden_drip_is_located_and_named_and_a_null_is_left_alone() {
         };
         files.push(write_recording(&d, &format!("drips-{k}"), 10 + k, &loss));
     }
-    let v = diagnose_json(&files);
+    let report = d.join("report");
+    let v = diagnose_json(&files, Some(&report));
     for key in [
         "verdict",
         "mismatch",
@@ -144,14 +149,37 @@ fn a_hidden_drip_is_located_and_named_and_a_null_is_left_alone() {
     );
     assert!(v["fit_after"]["rmse"].as_f64() < v["fit_before"]["rmse"].as_f64());
     assert_eq!(v["dem_runs"], 1);
+    // the report: the verdict and the physics found, one residual plot per
+    // recording with the model after the fix, the same on one HTML page
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("**Verdict: `identified`.**"), "{md}");
+    assert!(md.contains("| `bond_rupture` |"), "{md}");
+    let html = std::fs::read_to_string(report.join("report.html")).unwrap();
+    assert!(html.contains("<strong>Verdict: <code>identified</code>.</strong>"));
+    assert_eq!(html.matches("<svg ").count(), 3, "one plot per recording");
+    for k in 0..3 {
+        let name = format!("residual-{k:02}-drips-{k}.svg");
+        assert!(md.contains(&format!("]({name})")), "{md}");
+        let svg = std::fs::read_to_string(report.join(&name)).unwrap();
+        assert!(svg.starts_with("<svg ") && svg.trim_end().ends_with("</svg>"));
+        // residual dots, the recalibrated base (dashed) and the model after the fix
+        assert_eq!(svg.matches("<polyline").count(), 2, "{svg}");
+        assert!(svg.matches("<circle").count() > 300);
+    }
 
     let nulls: Vec<_> = (0..3u64)
         .map(|k| write_recording(&d, &format!("null-{k}"), 50 + k, &|_| 0.0))
         .collect();
-    let v = diagnose_json(&nulls);
+    let null_report = d.join("null-report");
+    let v = diagnose_json(&nulls, Some(&null_report));
     assert_eq!(v["verdict"], "no_mismatch", "{v:#}");
     assert_eq!(v["mismatch"]["located"], false);
     assert_eq!(v["missing_physics"], json!([]));
+    let md = std::fs::read_to_string(null_report.join("report.md")).unwrap();
+    assert!(md.contains("**Verdict: `no_mismatch`.**"), "{md}");
+    assert!(!md.contains("## Missing physics"));
+    let svg = std::fs::read_to_string(null_report.join("residual-00-null-0.svg")).unwrap();
+    assert_eq!(svg.matches("<polyline").count(), 1, "nothing added: {svg}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -56,6 +56,12 @@ pub struct DiagnoseArgs {
     /// `wall_s`, ...
     #[arg(long)]
     pub json: bool,
+    /// Also write a report into DIR (created if missing): `report.md` with
+    /// one SVG per recording (its residual against the base model, the
+    /// recalibrated base and the model with what was found), and
+    /// `report.html`, the same on one page with the plots inline.
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
 }
 
 /// The DEM side of a diagnosis: base curves per distinct scenario, cached
@@ -373,6 +379,15 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
     };
     let mut base = BaseRuns::default();
     let d = diagnose_recordings(&recs, model.as_ref(), a.budget_runs, opts, &mut base, jobs)?;
+    if let Some(dir) = &a.report {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create --report {}", dir.display()))?;
+        for (name, text) in crate::report::diagnosis::render(&d) {
+            let p = dir.join(name);
+            std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))?;
+        }
+        eprintln!("report: {}", dir.join("report.html").display());
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&d)?);
     } else {

@@ -2,5 +2,7 @@
 //! service (and the JSON views are the types' own). Pure: strings out.
 
 pub mod calibration;
+pub mod diagnosis;
 pub mod fit;
+mod plot;
 pub mod study;

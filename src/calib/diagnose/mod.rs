@@ -205,6 +205,61 @@ pub struct Diagnosis {
     /// Filled by the caller (the DEM runs are outside this library).
     pub dem_runs: usize,
     pub wall_s: f64,
+    /// Per recording, the curves a report plots (not in the JSON).
+    #[serde(skip)]
+    pub curves: Vec<Curves>,
+}
+
+/// One recording's curves, on the readings the diagnosis used (handling
+/// spikes dropped): its residual against the base model, what the base
+/// model's nuisance (tare, drift, the recalibrated parameters) explains of
+/// it, and the same with the missing physics (or, with `unexplained`, the
+/// generic correction) added.
+#[derive(Debug, Clone, Default)]
+pub struct Curves {
+    pub id: String,
+    /// s.
+    pub t: Vec<f64>,
+    /// Recorded minus the base model, g.
+    pub residual: Vec<f64>,
+    /// The nuisance fit alone, g.
+    pub before: Vec<f64>,
+    /// The nuisance refitted with the found mean, plus that mean, g.
+    pub after: Option<Vec<f64>>,
+}
+
+/// [`Curves`] of every recording; `mus`: the found mean per recording.
+fn curves_of(meta: &[Meta], prep: &[Prepared], mus: Option<&[Vec<f64>]>) -> Vec<Curves> {
+    prep.iter()
+        .zip(meta)
+        .enumerate()
+        .map(|(i, (p, m))| {
+            let fitted = |mu: Option<&[f64]>| -> Vec<f64> {
+                let r: Vec<f64> = match mu {
+                    None => p.r.clone(),
+                    Some(mu) => p.r.iter().zip(mu).map(|(a, b)| a - b).collect(),
+                };
+                let (beta, _) = p.noise.gls(&p.t, &r, &p.nuisance);
+                (0..p.t.len())
+                    .map(|k| {
+                        p.nuisance
+                            .iter()
+                            .zip(&beta)
+                            .map(|(c, b)| c[k] * b)
+                            .sum::<f64>()
+                            + mu.map_or(0.0, |mu| mu[k])
+                    })
+                    .collect()
+            };
+            Curves {
+                id: m.id.clone(),
+                t: p.t.clone(),
+                residual: p.r.clone(),
+                before: fitted(None),
+                after: mus.and_then(|mus| mus.get(i)).map(|mu| fitted(Some(mu))),
+            }
+        })
+        .collect()
 }
 
 /// The windows of the scan, s after the turn ended.
@@ -1235,8 +1290,10 @@ pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, Stri
         bootstrap: opts.bootstrap,
         dem_runs: 0,
         wall_s: 0.0,
+        curves: Vec::new(),
     };
     if !located {
+        out.curves = curves_of(&meta, &prep, None);
         return Ok(out);
     }
 
@@ -1341,7 +1398,9 @@ pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, Stri
         }
     }
 
+    out.curves = curves_of(&meta, &prep, None);
     if out.verdict == "identified" {
+        out.curves = curves_of(&meta, &prep, Some(&total_mu));
         let mus: Vec<Option<Vec<f64>>> = total_mu.iter().cloned().map(Some).collect();
         out.fit_after = FitSummary {
             rmse: rmse(&mus),
@@ -1356,6 +1415,7 @@ pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, Stri
         // a generic correction (a hypothesis, not physics): the smooth
         // curve of the omnibus test fitted to each recording
         let (_, _, curves) = library::smooth_fit(&meta, &prep);
+        out.curves = curves_of(&meta, &prep, Some(&curves));
         let mut shifts = BTreeMap::new();
         for (m, c) in meta.iter().zip(&curves) {
             shifts.insert(
