@@ -517,6 +517,64 @@ paths:
         "409": {$ref: "#/components/responses/Problem"}
         "415": {$ref: "#/components/responses/Problem"}
         "422": {$ref: "#/components/responses/Problem"}
+  /api/v1/diagnoses:
+    post:
+      summary: "Diagnose recordings (the discrepancy engine, as `remora diagnose`): where the simulation and the recordings differ, the left-out physics that explains it, and the fit before and after. One `diagnose` job on the worker pool (its base-model DEM runs, then the engine), with progress; the request is checked whole first (recordings read, runs planned within the job limits) and a refused one stores nothing."
+      operationId: createDiagnosis
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/DiagnosisRequest"}
+      responses:
+        "201":
+          description: "Queued; `Location` is its URL."
+          headers:
+            Location: {schema: {type: string}}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id]
+                properties:
+                  id: {type: string}
+          links:
+            GetDiagnosis:
+              operationId: getDiagnosis
+              parameters: {id: "$response.body#/id"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "401": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/Problem"}
+        "429": {$ref: "#/components/responses/Problem"}
+  /api/v1/diagnoses/{id}:
+    parameters:
+      - $ref: "#/components/parameters/Id"
+    get:
+      summary: "A diagnosis: its job's status and progress, and once it succeeded the diagnosis (`remora diagnose --json`'s object: verdict, mismatch, missing_physics, confounded_with, calibrated_parameters, fit_before, fit_after, dem_runs, wall_s, ...)."
+      operationId: getDiagnosis
+      responses:
+        "200":
+          description: The diagnosis.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/DiagnosisJob"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      summary: "Cancel a diagnosis (its job stops within a second); a finished one stays as it is."
+      operationId: cancelDiagnosis
+      responses:
+        "200":
+          description: The diagnosis after the cancel.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/DiagnosisJob"}
+        "401": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
   /api/v1/recordings:
     post:
       summary: "Import lab recordings (remora.recording/1): one recording, an array, or one CSV series in an envelope. Every field is validated first; a refused import (a bad field, an id given twice or stored already) stores nothing."
@@ -2308,6 +2366,52 @@ components:
         replicates: {type: integer, minimum: 1, maximum: 100, default: 3}
         tolerance_pct: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 100, default: 5}
         set: {type: object, additionalProperties: {type: number}, description: "contacts: parameters set on every run (NAME: value)."}
+    DiagnosisRequest:
+      type: object
+      required: [recordings]
+      additionalProperties: false
+      properties:
+        recordings:
+          type: array
+          minItems: 1
+          description: "Stored recordings by id, or recordings in their format: turn tests (drip_droop, rib_drop) with a residual_mass_g series of 20 readings or more."
+          items:
+            oneOf:
+              - {type: string}
+              - $ref: "#/components/schemas/Recording"
+        model: {type: [object, "null"], description: "The base model: scenario keys put on every recording's scenario (material_set, materials, contact_model, fidelity, ...). Default the recordings' own."}
+        budget_runs: {type: integer, minimum: 1, maximum: 2000, default: 150, description: "DEM runs at most: one base run per distinct scenario, and one per base JKR energy at a quarter of it when the budget allows three per scenario."}
+        bootstrap: {type: integer, minimum: 19, maximum: 5000, default: 199}
+        alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.5, default: 0.05}
+        seed: {type: integer, minimum: 0, default: 1}
+    DiagnosisJob:
+      type: object
+      required: [id, status, progress, attempts, created_ms, diagnosis]
+      properties:
+        id: {type: string}
+        status: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+        progress: {type: number, minimum: 0, maximum: 1}
+        attempts: {type: integer}
+        error: {type: [string, "null"]}
+        created_ms: {type: integer}
+        started_ms: {type: [integer, "null"]}
+        finished_ms: {type: [integer, "null"]}
+        diagnosis:
+          description: "null until the job succeeded; then remora diagnose --json's object."
+          oneOf:
+            - {type: "null"}
+            - type: object
+              required: [verdict, mismatch, missing_physics, confounded_with, calibrated_parameters, fit_before, fit_after, dem_runs, wall_s]
+              properties:
+                verdict: {type: string, enum: [no_mismatch, identified, unexplained, not_identifiable]}
+                mismatch: {type: object}
+                missing_physics: {type: array, items: {type: object}}
+                confounded_with: {type: array, items: {type: string}}
+                calibrated_parameters: {type: object}
+                fit_before: {type: object}
+                fit_after: {type: object}
+                dem_runs: {type: integer}
+                wall_s: {type: number}
     Calibration:
       type: object
       required: [id, flow, status, progress, request, created_ms, updated_ms]

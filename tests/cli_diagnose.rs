@@ -2,6 +2,8 @@
 //! model from a DEM run of their scenario, the JSON contract, and bad input
 //! refused with one line naming the file and field.
 
+mod common;
+
 use serde_json::{json, Value};
 use std::process::Command;
 
@@ -12,52 +14,15 @@ fn tempdir(tag: &str) -> std::path::PathBuf {
     d
 }
 
-/// SplitMix64 and Box–Muller, so the test's recordings need nothing of the tool.
-struct Rand(u64);
-impl Rand {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn gauss(&mut self) -> f64 {
-        let (a, b) = (self.unit().max(1e-300), self.unit());
-        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
-    }
-}
-
-/// A drip test on steel, 30 s of baseline, 300 s of hold at 1 Hz, AR(1) +
-/// white noise, 1 mg rounding; `loss(t)` g taken off after the turn.
+/// A drip test on steel as a file (`common::drip_recording`).
 fn write_recording(
     dir: &std::path::Path,
     id: &str,
     seed: u64,
     loss: &dyn Fn(f64) -> f64,
 ) -> std::path::PathBuf {
-    let mut r = Rand(seed);
-    let t: Vec<f64> = (-30..=300).map(|k| k as f64).collect();
-    let mut ar = 0.007 * r.gauss();
-    let tare = 0.01 * (2.0 * r.unit() - 1.0);
-    let y: Vec<f64> = t
-        .iter()
-        .map(|&s| {
-            ar = 0.9 * ar + 0.003 * r.gauss();
-            let v = 2.0 - loss(s) + tare + ar + 0.005 * r.gauss();
-            (v * 1000.0).round() / 1000.0
-        })
-        .collect();
-    let rec = json!({
-        "format": "remora.recording/1",
-        "id": id,
-        "scenario": {"kind": "drip_droop", "substrate": "galvanized_steel", "paste_mass_g": 2.0,
-                     "plate_mm": [30, 30], "tilt_deg": 90, "tilt_duration_s": 1.0, "hold_s": 300},
-        "conditions": {"relative_humidity": 0.45, "open_time_min": 10},
-        "channels": {"residual_mass_g": {"t_s": t, "values": y}}
-    });
     let p = dir.join(format!("{id}.json"));
-    std::fs::write(&p, rec.to_string()).unwrap();
+    std::fs::write(&p, common::drip_recording(id, seed, loss).to_string()).unwrap();
     p
 }
 

@@ -686,6 +686,31 @@ pub async fn create_calibration(
     .await
 }
 
+pub async fn create_diagnosis(
+    State(st): State<AppState>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Answer {
+    check_json_content_type(&headers)?;
+    idempotent(&st, &headers, "POST /api/v1/diagnoses", &body, || async {
+        let req: crate::jobs::service::DiagnosisRequest = parse_body(&body)?;
+        let id = st.svc.create_diagnosis(req).await?;
+        Ok((
+            format!("/api/v1/diagnoses/{id}"),
+            json!({ "id": id }).to_string(),
+        ))
+    })
+    .await
+}
+
+pub async fn get_diagnosis(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.get_diagnosis(&id).await?)
+}
+
+pub async fn cancel_diagnosis(State(st): State<AppState>, Path(id): Path<String>) -> Answer {
+    ok_json(&st.svc.cancel_diagnosis(&id).await?)
+}
+
 pub async fn list_calibrations(
     State(st): State<AppState>,
     Query(q): Query<HashMap<String, String>>,

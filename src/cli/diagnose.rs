@@ -4,10 +4,8 @@
 //! one run per JKR energy at a quarter of it; the diagnosis itself is
 //! `calib::diagnose`. `remora bench diagnose` runs it over a generated suite.
 
-use crate::calib::compare::{interpolate, simulated_channel};
-use crate::calib::diagnose::library::Meta;
+use crate::calib::diagnose::inputs::{assemble, canonical, plan, InputError};
 use crate::calib::diagnose::{diagnose, Diagnosis, Options, Theta, TraceInput};
-use crate::calib::params;
 use crate::calib::recordings::Recording;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
 use anyhow::{anyhow, bail, Context, Result};
@@ -72,112 +70,34 @@ pub struct BaseRuns {
     pub dem_runs: usize,
 }
 
-fn canonical(spec: &ScenarioSpec) -> String {
-    serde_json::to_string(spec).unwrap_or_default()
-}
-
-/// A recording's scenario with the model's keys on top.
-fn with_model(rec: &Recording, model: Option<&(String, Value)>) -> Result<(Value, ScenarioSpec)> {
-    let mut v = rec.scenario.clone();
-    if let Some((name, Value::Object(m))) = model {
-        let obj = v
-            .as_object_mut()
-            .ok_or_else(|| anyhow!("recording {}: scenario is not an object", rec.id))?;
-        for (k, x) in m {
-            obj.insert(k.clone(), x.clone());
-        }
-        let spec = ScenarioSpec::from_value(v.clone())
-            .map_err(|e| anyhow!("{name}: on recording {}: {e}", rec.id))?;
-        return Ok((v, spec));
-    }
-    let spec = rec.spec();
-    Ok((v, spec))
-}
-
-/// The recording's test geometry without its substrate (the amplitude a
-/// cohesive effect shares across substrates).
-fn group_label(spec: &Value) -> String {
-    let num = |k: &str| spec.get(k).and_then(|v| v.as_f64());
-    let kind = spec.get("kind").and_then(|v| v.as_str()).unwrap_or("?");
-    let mut s = kind.to_string();
-    if let Some(m) = num("paste_mass_g") {
-        s += &format!(" {m} g");
-    }
-    if let Some(t) = num("tilt_deg") {
-        s += &format!(" {t}°");
-    }
-    if let Some(p) = spec.get("plate_mm").and_then(|v| v.as_array()) {
-        let d: Vec<String> = p
-            .iter()
-            .filter_map(|x| x.as_f64())
-            .map(|x| x.to_string())
-            .collect();
-        s += &format!(" {} mm", d.join("×"));
-    }
-    s
-}
-
-/// The JKR energies of the base model a scenario uses: paste–paste and
-/// paste–its substrate (name, value).
-fn adhesion_of(spec_value: &Value) -> Vec<(String, f64)> {
-    use crate::dem::materials::PASTE;
-    let mut out = Vec::new();
-    let mut names = vec![format!("pair.{PASTE}/{PASTE}.jkr_surface_energy_j_m2")];
-    if let Some(s) = spec_value.get("substrate").and_then(|v| v.as_str()) {
-        names.push(format!("pair.{PASTE}/{s}.jkr_surface_energy_j_m2"));
-    }
-    for n in names {
-        if let Some(v) = params::get_number(spec_value, &n) {
-            out.push((n, v));
-        }
-    }
-    out
-}
-
 impl BaseRuns {
     /// Runs, side by side, the specs not run yet.
     fn ensure(&mut self, specs: &[(ScenarioSpec, String)], jobs: usize) -> Result<()> {
-        let mut todo: Vec<(
+        let todo: Vec<(
             &ScenarioSpec,
             String,
             Option<&crate::dem::checkpoint::Checkpoint>,
-        )> = Vec::new();
-        let mut keys: Vec<String> = Vec::new();
-        for (spec, label) in specs {
-            let key = canonical(spec);
-            if !self.runs.contains_key(&key) && !keys.contains(&key) {
-                keys.push(key);
-                todo.push((spec, label.clone(), None));
-            }
-        }
+        )> = specs
+            .iter()
+            .filter(|(spec, _)| !self.runs.contains_key(&canonical(spec)))
+            .map(|(spec, label)| (spec, label.clone(), None))
+            .collect();
         if todo.is_empty() {
             return Ok(());
         }
         eprintln!("{} DEM run(s) for the base model", todo.len());
         let done = super::calibrate::run_side_by_side(&todo, jobs, 1);
-        for ((key, ask), res) in keys.into_iter().zip(&todo).zip(done) {
+        for (ask, res) in todo.iter().zip(done) {
             let res = res.map_err(|e| anyhow!("{}: the DEM run failed: {e}", ask.1))?;
             self.dem_runs += 1;
-            self.runs.insert(key, res);
+            self.runs.insert(canonical(ask.0), res);
         }
         Ok(())
     }
-
-    fn get(&self, spec: &ScenarioSpec) -> &SimResult {
-        &self.runs[&canonical(spec)]
-    }
 }
 
-/// A scenario with one JKR energy at a quarter of its value.
-fn quartered(v: &Value, name: &str, value: f64, id: &str) -> Result<ScenarioSpec> {
-    let mut pv = v.clone();
-    params::set_number(&mut pv, name, value / 4.0)
-        .map_err(|e| anyhow!("recording {id}: {name}: {e}"))?;
-    ScenarioSpec::from_value(pv).map_err(|e| anyhow!("recording {id}: {name} at a quarter: {e}"))
-}
-
-/// Builds the diagnosis's inputs: each recording's readings, the base
-/// model's curve on its times and the sensitivities.
+/// The diagnosis's inputs: its runs planned, run (those not run yet), and
+/// each recording's curves built from them.
 pub fn inputs(
     recs: &[Recording],
     model: Option<&(String, Value)>,
@@ -185,148 +105,16 @@ pub fn inputs(
     base: &mut BaseRuns,
     jobs: usize,
 ) -> Result<(Vec<TraceInput>, Vec<Theta>)> {
-    let mut prepared = Vec::new();
-    for r in recs {
-        let kind = r.kind();
-        if kind != "drip_droop" && kind != "rib_drop" {
-            bail!(
-                "recording {}: scenario.kind is `{kind}`; diagnose reads turn tests (drip_droop, rib_drop)",
-                r.id
-            );
-        }
-        let ch = r.channels.get("residual_mass_g").ok_or_else(|| {
-            anyhow!(
-                "recording {}: channels.residual_mass_g: missing (diagnose needs the mass series)",
-                r.id
-            )
-        })?;
-        if ch.x.len() < 20 {
-            bail!(
-                "recording {}: channels.residual_mass_g: {} readings are too few (20 or more)",
-                r.id,
-                ch.x.len()
-            );
-        }
-        let (v, spec) = with_model(r, model)?;
-        prepared.push((r, ch, v, spec));
+    let cli = |e: InputError| match e.field {
+        "budget_runs" => anyhow!("--budget-runs {}", e.message),
+        _ => anyhow!(e.message),
+    };
+    let plan = plan(recs, model, budget).map_err(cli)?;
+    if let Some(n) = &plan.note {
+        eprintln!("note: --budget-runs {n}");
     }
-    // the distinct scenarios and the runs they need
-    let mut distinct: Vec<String> = prepared.iter().map(|p| canonical(&p.3)).collect();
-    distinct.sort();
-    distinct.dedup();
-    if budget < distinct.len() {
-        bail!(
-            "--budget-runs {budget}: the {} distinct scenarios need one base run each",
-            distinct.len()
-        );
-    }
-    let with_sens = budget >= distinct.len() * 3;
-    if !with_sens {
-        eprintln!(
-            "note: --budget-runs {budget} leaves no runs for the adhesion's sensitivity; the base model is not recalibrated"
-        );
-    }
-    // every run first, side by side
-    let mut asks: Vec<(ScenarioSpec, String)> = Vec::new();
-    for (r, _, v, spec) in &prepared {
-        asks.push((spec.clone(), format!("base for {}", r.id)));
-        if with_sens {
-            for (name, value) in adhesion_of(v) {
-                asks.push((
-                    quartered(v, &name, value, &r.id)?,
-                    format!("{name} / 4 for {}", r.id),
-                ));
-            }
-        }
-    }
-    base.ensure(&asks, jobs)?;
-    let mut theta: Vec<Theta> = Vec::new();
-    let mut out = Vec::new();
-    for (r, ch, v, spec) in &prepared {
-        let res = base.get(spec);
-        let sim = simulated_channel(res, "residual_mass_g")
-            .map_err(|e| anyhow!("recording {}: {e}", r.id))?;
-        let t = ch.x.clone();
-        let base_curve: Vec<f64> = t.iter().map(|&x| interpolate(&sim, x)).collect();
-        let mut sens_cols: Vec<(usize, Vec<f64>)> = Vec::new();
-        if with_sens {
-            for (name, value) in adhesion_of(v) {
-                let k = match theta.iter().position(|th| th.name == name) {
-                    Some(k) => k,
-                    None => {
-                        theta.push(Theta {
-                            name: name.clone(),
-                            value,
-                            stepped_to: value / 4.0,
-                        });
-                        theta.len() - 1
-                    }
-                };
-                let pspec = quartered(v, &name, value, &r.id)?;
-                let psim = simulated_channel(base.get(&pspec), "residual_mass_g")
-                    .map_err(|e| anyhow!("recording {}: {e}", r.id))?;
-                let col: Vec<f64> = t
-                    .iter()
-                    .zip(&base_curve)
-                    .map(|(&x, b)| interpolate(&psim, x) - b)
-                    .collect();
-                sens_cols.push((k, col));
-            }
-        }
-        let num = |k: &str| v.get(k).and_then(|x| x.as_f64());
-        let pre: Vec<f64> = t
-            .iter()
-            .zip(&ch.values)
-            .filter(|(x, _)| **x <= 0.0)
-            .map(|(_, y)| *y)
-            .collect();
-        let dosed = num("paste_mass_g")
-            .or_else(|| {
-                v.get("fill")
-                    .and_then(|f| f.get("mass_g"))
-                    .and_then(|x| x.as_f64())
-            })
-            .unwrap_or_else(|| pre.first().copied().unwrap_or(ch.values[0]));
-        let cond = |k: &str| r.conditions.get(k).and_then(|x| x.as_f64());
-        out.push((
-            TraceInput {
-                meta: Meta {
-                    id: r.id.clone(),
-                    group: group_label(v),
-                    substrate: v
-                        .get("substrate")
-                        .and_then(|x| x.as_str())
-                        .unwrap_or("?")
-                        .to_string(),
-                    relative_humidity: cond("relative_humidity"),
-                    open_time_min: cond("open_time_min"),
-                    turn_s: num("tilt_duration_s").unwrap_or(1.0),
-                    dosed_g: dosed,
-                },
-                t,
-                y: ch.values.clone(),
-                base: base_curve,
-                sensitivity: Vec::new(),
-            },
-            sens_cols,
-        ));
-    }
-    // every recording gets a column per parameter (zeros where it does not act)
-    let inputs = out
-        .into_iter()
-        .map(|(mut inp, cols)| {
-            inp.sensitivity = (0..theta.len())
-                .map(|k| {
-                    cols.iter()
-                        .find(|(j, _)| *j == k)
-                        .map(|(_, c)| c.clone())
-                        .unwrap_or_else(|| vec![0.0; inp.t.len()])
-                })
-                .collect();
-            inp
-        })
-        .collect();
-    Ok((inputs, theta))
+    base.ensure(&plan.runs, jobs)?;
+    assemble(recs, &plan, |s| base.runs.get(&canonical(s))).map_err(cli)
 }
 
 fn read_model(p: Option<&Path>) -> Result<Option<(String, Value)>> {

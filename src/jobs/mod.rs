@@ -32,17 +32,22 @@ pub use service::{Service, ServiceError};
 pub enum JobKind {
     /// Run one DEM scenario; payload `{"scenario": ScenarioSpec}`.
     Simulate,
+    /// Diagnose recordings (`POST /api/v1/diagnoses`): the base model's DEM
+    /// runs, then the discrepancy engine; payload [`DiagnosePayload`].
+    Diagnose,
 }
 
 impl JobKind {
     pub fn as_str(self) -> &'static str {
         match self {
             JobKind::Simulate => "simulate",
+            JobKind::Diagnose => "diagnose",
         }
     }
     pub fn parse(s: &str) -> Option<JobKind> {
         match s {
             "simulate" => Some(JobKind::Simulate),
+            "diagnose" => Some(JobKind::Diagnose),
             _ => None,
         }
     }
@@ -59,6 +64,102 @@ pub struct SimulatePayload {
     /// The `settle_only` job whose bed this run continues.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub from_bed: Option<String>,
+}
+
+/// Payload of a `diagnose` job: the request with its recordings read in
+/// (stored ones by value), so the job needs nothing else.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DiagnosePayload {
+    pub recordings: Vec<serde_json::Value>,
+    /// Scenario keys put on every recording's scenario (the base model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<serde_json::Value>,
+    pub budget_runs: usize,
+    pub bootstrap: usize,
+    pub alpha: f64,
+    pub seed: u64,
+}
+
+/// Runs a diagnosis: its DEM runs one after the other (each on `threads`),
+/// then the discrepancy engine. Progress: the runs' share, the last share
+/// the engine's.
+fn execute_diagnosis(
+    p: DiagnosePayload,
+    threads: usize,
+    cancel: &AtomicBool,
+    progress: &AtomicU64,
+) -> Result<JobOutput, JobFailure> {
+    use crate::calib::diagnose::inputs::{assemble, canonical, plan};
+    use crate::calib::diagnose::{diagnose, Options};
+    let bad = |m: String| JobFailure::Error {
+        message: m,
+        retry: false,
+    };
+    let t0 = Instant::now();
+    let recs = p
+        .recordings
+        .iter()
+        .map(crate::calib::recordings::Recording::from_value)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| bad(format!("recordings: {e}")))?;
+    let model = p.model.map(|m| ("model".to_string(), m));
+    let plan = plan(&recs, model.as_ref(), p.budget_runs).map_err(|e| bad(e.message))?;
+    let n = plan.runs.len();
+    let mut results: HashMap<String, crate::dem::scenarios::SimResult> = HashMap::new();
+    let (mut steps, mut particle_steps, mut particles) = (0u64, 0.0f64, 0u64);
+    for (k, (spec, label)) in plan.runs.iter().enumerate() {
+        let mut report = |t: f64, planned: f64| {
+            let f = (k as f64 + (t / planned.max(1e-300)).clamp(0.0, 1.0)) / (n as f64 + 1.0);
+            progress.store(f.to_bits(), Ordering::Relaxed);
+        };
+        let mut control = RunControl {
+            cancel: Some(cancel),
+            progress: Some(&mut report),
+            progress_every: 200,
+            ..Default::default()
+        };
+        let r = spec
+            .run(threads, &mut control)
+            .map_err(|e| bad(format!("{label}: {e}")))?;
+        if r.manifest.outcome == "cancelled" {
+            return Err(JobFailure::Cancelled);
+        }
+        steps += r.performance.steps;
+        particle_steps += r.performance.steps as f64 * r.performance.particles as f64;
+        particles = particles.max(r.performance.particles as u64);
+        results.insert(canonical(spec), r);
+    }
+    if cancel.load(Ordering::Relaxed) {
+        return Err(JobFailure::Cancelled);
+    }
+    let (inputs, theta) =
+        assemble(&recs, &plan, |s| results.get(&canonical(s))).map_err(|e| bad(e.message))?;
+    let opts = Options {
+        bootstrap: p.bootstrap,
+        alpha: p.alpha,
+        seed: p.seed,
+        theta,
+        ..Options::default()
+    };
+    let mut d = diagnose(&inputs, &opts).map_err(bad)?;
+    d.dem_runs = n;
+    d.wall_s = t0.elapsed().as_secs_f64();
+    progress.store(1.0f64.to_bits(), Ordering::Relaxed);
+    let scalars = serde_json::json!({
+        "p_value": d.mismatch.p_value,
+        "dem_runs": n,
+        "rmse_before_g": d.fit_before.rmse,
+        "rmse_after_g": d.fit_after.rmse,
+    });
+    Ok(JobOutput {
+        scalars: scalars.to_string(),
+        result: serde_json::to_string(&d).map_err(|e| bad(e.to_string()))?,
+        particles,
+        steps,
+        particle_steps_per_s: particle_steps / d.wall_s.max(1e-9),
+        wall_s: d.wall_s,
+        bed: None,
+    })
 }
 
 /// Queue and worker settings.
@@ -223,6 +324,11 @@ pub fn execute(
                 wall_s: r.performance.wall_s,
                 bed: None,
             })
+        }
+        Some(JobKind::Diagnose) => {
+            let p: DiagnosePayload =
+                serde_json::from_str(payload).map_err(|e| bad(format!("payload: {e}")))?;
+            execute_diagnosis(p, threads, cancel, progress)
         }
         None => Err(bad(format!("unknown job kind `{kind}`"))),
     }

@@ -288,3 +288,44 @@ pub fn with_store<T>(db: &str, f: impl FnOnce(&Db, &tokio::runtime::Runtime) -> 
     };
     f(&db, &rt)
 }
+
+/// SplitMix64 and Box–Muller, so the test's recordings need nothing of the tool.
+pub struct Rand(pub u64);
+impl Rand {
+    pub fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn gauss(&mut self) -> f64 {
+        let (a, b) = (self.unit().max(1e-300), self.unit());
+        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+    }
+}
+
+/// A drip-test recording on steel, 30 s of baseline, 300 s of hold at 1 Hz,
+/// AR(1) + white noise, 1 mg rounding; `loss(t)` g taken off after the turn.
+pub fn drip_recording(id: &str, seed: u64, loss: &dyn Fn(f64) -> f64) -> serde_json::Value {
+    let mut r = Rand(seed);
+    let t: Vec<f64> = (-30..=300).map(|k| k as f64).collect();
+    let mut ar = 0.007 * r.gauss();
+    let tare = 0.01 * (2.0 * r.unit() - 1.0);
+    let y: Vec<f64> = t
+        .iter()
+        .map(|&s| {
+            ar = 0.9 * ar + 0.003 * r.gauss();
+            let v = 2.0 - loss(s) + tare + ar + 0.005 * r.gauss();
+            (v * 1000.0).round() / 1000.0
+        })
+        .collect();
+    serde_json::json!({
+        "format": "remora.recording/1",
+        "id": id,
+        "scenario": {"kind": "drip_droop", "substrate": "galvanized_steel", "paste_mass_g": 2.0,
+                     "plate_mm": [30, 30], "tilt_deg": 90, "tilt_duration_s": 1.0, "hold_s": 300},
+        "conditions": {"relative_humidity": 0.45, "open_time_min": 10},
+        "channels": {"residual_mass_g": {"t_s": t, "values": y}}
+    })
+}

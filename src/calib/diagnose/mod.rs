@@ -28,6 +28,7 @@
 //!
 //! Pure: the base model's curves come in (the CLI runs the DEM for them).
 
+pub mod inputs;
 pub mod library;
 pub mod scan;
 

@@ -115,7 +115,7 @@ fn loop_error(e: SetupError) -> ServiceError {
 impl Service {
     /// Reads the request's recordings: ids from the store, objects read and
     /// validated as an import would.
-    async fn request_recordings(&self, items: &[Value]) -> Result<Vec<Recording>> {
+    pub(super) async fn request_recordings(&self, items: &[Value]) -> Result<Vec<Recording>> {
         if items.is_empty() {
             return Err(invalid(
                 "recordings",

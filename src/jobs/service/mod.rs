@@ -15,10 +15,12 @@ use std::sync::{Arc, Weak};
 mod analysis;
 mod calibrations;
 mod comparison;
+mod diagnoses;
 mod recordings;
 mod studies;
 
 pub use calibrations::{CalibrationFlow, CalibrationRequest};
+pub use diagnoses::DiagnosisRequest;
 pub use studies::{study_status, RunOut, StudyOut};
 
 #[derive(Debug, thiserror::Error)]

@@ -203,9 +203,22 @@ impl Service {
     /// `remora export lammps` take as SPEC.json).
     pub async fn job_spec(&self, id: &str) -> Result<Value> {
         let job = self.get_job(id).await?;
+        Self::simulate_only(&job)?;
         let payload: crate::jobs::SimulatePayload = serde_json::from_str(&job.payload)
             .map_err(|e| ServiceError::Internal(format!("job {id}'s payload: {e}")))?;
         Ok(payload.scenario)
+    }
+
+    /// 409 for a job that runs no scenario of its own (a diagnosis).
+    fn simulate_only(job: &JobRow) -> Result<()> {
+        if job.kind == crate::jobs::JobKind::Simulate.as_str() {
+            Ok(())
+        } else {
+            Err(ServiceError::Conflict(format!(
+                "job {} is a `{}` job: it runs no one scenario (GET /api/v1/diagnoses/{})",
+                job.id, job.kind, job.id
+            )))
+        }
     }
 
     pub async fn job_result(&self, id: &str) -> Result<Value> {
@@ -362,6 +375,7 @@ impl Service {
     pub async fn submit_result(&self, id: &str, body: &[u8]) -> Result<JobRow> {
         use crate::error::FieldError;
         let job = self.get_job(id).await?;
+        Self::simulate_only(&job)?;
         if job.state != Status::Queued {
             return Err(ServiceError::Conflict(match job.state {
                 Status::Succeeded => format!("job {id} already has a result"),

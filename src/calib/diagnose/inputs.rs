@@ -1,0 +1,314 @@
+//! A diagnosis's inputs from recordings: the DEM runs it needs (one base run
+//! per distinct scenario, with the base model's keys on top, and one per base
+//! JKR energy at a quarter of it, its sensitivity), planned first, and, once
+//! they ran wherever they run (side by side in `remora diagnose`, as a
+//! job's runs in the service), each recording's readings with the base
+//! model's curve on its times and the sensitivities. Pure: no runs here.
+
+use super::library::Meta;
+use super::{Theta, TraceInput};
+use crate::calib::compare::{interpolate, simulated_channel};
+use crate::calib::params;
+use crate::calib::recordings::Recording;
+use crate::dem::scenarios::{ScenarioSpec, SimResult};
+use serde_json::Value;
+
+/// Why the inputs cannot be built: `field` is the request key at fault
+/// (`budget_runs`, `model`, `recordings`), `message` says what and names
+/// the recording.
+#[derive(Debug, Clone)]
+pub struct InputError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+fn err(field: &'static str, message: String) -> InputError {
+    InputError { field, message }
+}
+
+/// The key a DEM run is known by (its spec, canonical).
+pub fn canonical(spec: &ScenarioSpec) -> String {
+    serde_json::to_string(spec).unwrap_or_default()
+}
+
+/// A recording's scenario with the model's keys on top.
+fn with_model(
+    rec: &Recording,
+    model: Option<&(String, Value)>,
+) -> Result<(Value, ScenarioSpec), InputError> {
+    let mut v = rec.scenario.clone();
+    if let Some((name, Value::Object(m))) = model {
+        let obj = v.as_object_mut().ok_or_else(|| {
+            err(
+                "recordings",
+                format!("recording {}: scenario is not an object", rec.id),
+            )
+        })?;
+        for (k, x) in m {
+            obj.insert(k.clone(), x.clone());
+        }
+        let spec = ScenarioSpec::from_value(v.clone())
+            .map_err(|e| err("model", format!("{name}: on recording {}: {e}", rec.id)))?;
+        return Ok((v, spec));
+    }
+    let spec = rec.spec();
+    Ok((v, spec))
+}
+
+/// The recording's test geometry without its substrate (the amplitude a
+/// cohesive effect shares across substrates).
+fn group_label(spec: &Value) -> String {
+    let num = |k: &str| spec.get(k).and_then(|v| v.as_f64());
+    let kind = spec.get("kind").and_then(|v| v.as_str()).unwrap_or("?");
+    let mut s = kind.to_string();
+    if let Some(m) = num("paste_mass_g") {
+        s += &format!(" {m} g");
+    }
+    if let Some(t) = num("tilt_deg") {
+        s += &format!(" {t}°");
+    }
+    if let Some(p) = spec.get("plate_mm").and_then(|v| v.as_array()) {
+        let d: Vec<String> = p
+            .iter()
+            .filter_map(|x| x.as_f64())
+            .map(|x| x.to_string())
+            .collect();
+        s += &format!(" {} mm", d.join("×"));
+    }
+    s
+}
+
+/// The JKR energies of the base model a scenario uses: paste–paste and
+/// paste–its substrate (name, value).
+fn adhesion_of(spec_value: &Value) -> Vec<(String, f64)> {
+    use crate::dem::materials::PASTE;
+    let mut out = Vec::new();
+    let mut names = vec![format!("pair.{PASTE}/{PASTE}.jkr_surface_energy_j_m2")];
+    if let Some(s) = spec_value.get("substrate").and_then(|v| v.as_str()) {
+        names.push(format!("pair.{PASTE}/{s}.jkr_surface_energy_j_m2"));
+    }
+    for n in names {
+        if let Some(v) = params::get_number(spec_value, &n) {
+            out.push((n, v));
+        }
+    }
+    out
+}
+
+/// A scenario with one JKR energy at a quarter of its value.
+fn quartered(v: &Value, name: &str, value: f64, id: &str) -> Result<ScenarioSpec, InputError> {
+    let mut pv = v.clone();
+    params::set_number(&mut pv, name, value / 4.0)
+        .map_err(|e| err("recordings", format!("recording {id}: {name}: {e}")))?;
+    ScenarioSpec::from_value(pv).map_err(|e| {
+        err(
+            "recordings",
+            format!("recording {id}: {name} at a quarter: {e}"),
+        )
+    })
+}
+
+/// The runs a diagnosis needs, planned from its recordings before any runs.
+pub struct Plan {
+    /// Per recording: its scenario (the model's keys on top) as JSON and as a spec.
+    scenarios: Vec<(Value, ScenarioSpec)>,
+    with_sens: bool,
+    /// Every run, each distinct spec once: (spec, label).
+    pub runs: Vec<(ScenarioSpec, String)>,
+    /// Said when the budget leaves out the sensitivity runs.
+    pub note: Option<String>,
+}
+
+/// Plans the DEM runs of a diagnosis of `recs`: checks each is a turn test
+/// with a mass series long enough, puts `model`'s keys (its name, its JSON
+/// object) on each scenario, and asks for one base run per distinct
+/// scenario, plus one per base JKR energy at a quarter of it when `budget`
+/// allows three runs per scenario.
+pub fn plan(
+    recs: &[Recording],
+    model: Option<&(String, Value)>,
+    budget: usize,
+) -> Result<Plan, InputError> {
+    let mut scenarios = Vec::new();
+    for r in recs {
+        let kind = r.kind();
+        if kind != "drip_droop" && kind != "rib_drop" {
+            return Err(err("recordings", format!(
+                "recording {}: scenario.kind is `{kind}`; diagnose reads turn tests (drip_droop, rib_drop)",
+                r.id
+            )));
+        }
+        let ch = r.channels.get("residual_mass_g").ok_or_else(|| {
+            err(
+                "recordings",
+                format!(
+                "recording {}: channels.residual_mass_g: missing (diagnose needs the mass series)",
+                r.id
+            ),
+            )
+        })?;
+        if ch.x.len() < 20 {
+            return Err(err(
+                "recordings",
+                format!(
+                    "recording {}: channels.residual_mass_g: {} readings are too few (20 or more)",
+                    r.id,
+                    ch.x.len()
+                ),
+            ));
+        }
+        scenarios.push(with_model(r, model)?);
+    }
+    let mut distinct: Vec<String> = scenarios.iter().map(|p| canonical(&p.1)).collect();
+    distinct.sort();
+    distinct.dedup();
+    if budget < distinct.len() {
+        return Err(err(
+            "budget_runs",
+            format!(
+                "{budget}: the {} distinct scenarios need one base run each",
+                distinct.len()
+            ),
+        ));
+    }
+    let with_sens = budget >= distinct.len() * 3;
+    let note = (!with_sens).then(|| {
+        format!("{budget} runs leave none for the adhesion's sensitivity; the base model is not recalibrated")
+    });
+    let mut runs: Vec<(ScenarioSpec, String)> = Vec::new();
+    let mut keys: Vec<String> = Vec::new();
+    let mut ask = |spec: ScenarioSpec, label: String| {
+        let key = canonical(&spec);
+        if !keys.contains(&key) {
+            keys.push(key);
+            runs.push((spec, label));
+        }
+    };
+    for (r, (v, spec)) in recs.iter().zip(&scenarios) {
+        ask(spec.clone(), format!("base for {}", r.id));
+        if with_sens {
+            for (name, value) in adhesion_of(v) {
+                ask(
+                    quartered(v, &name, value, &r.id)?,
+                    format!("{name} / 4 for {}", r.id),
+                );
+            }
+        }
+    }
+    Ok(Plan {
+        scenarios,
+        with_sens,
+        runs,
+        note,
+    })
+}
+
+/// The diagnosis's inputs once the plan's runs ran: `run` gives the result
+/// of each of `plan.runs` by its spec.
+pub fn assemble<'a>(
+    recs: &[Recording],
+    plan: &Plan,
+    run: impl Fn(&ScenarioSpec) -> Option<&'a SimResult>,
+) -> Result<(Vec<TraceInput>, Vec<Theta>), InputError> {
+    let get = |spec: &ScenarioSpec, id: &str| {
+        run(spec).ok_or_else(|| {
+            err(
+                "recordings",
+                format!("recording {id}: its DEM run is missing"),
+            )
+        })
+    };
+    let mut theta: Vec<Theta> = Vec::new();
+    let mut out = Vec::new();
+    for (r, (v, spec)) in recs.iter().zip(&plan.scenarios) {
+        let ch = &r.channels["residual_mass_g"];
+        let sim = simulated_channel(get(spec, &r.id)?, "residual_mass_g")
+            .map_err(|e| err("recordings", format!("recording {}: {e}", r.id)))?;
+        let t = ch.x.clone();
+        let base_curve: Vec<f64> = t.iter().map(|&x| interpolate(&sim, x)).collect();
+        let mut sens_cols: Vec<(usize, Vec<f64>)> = Vec::new();
+        if plan.with_sens {
+            for (name, value) in adhesion_of(v) {
+                let k = match theta.iter().position(|th| th.name == name) {
+                    Some(k) => k,
+                    None => {
+                        theta.push(Theta {
+                            name: name.clone(),
+                            value,
+                            stepped_to: value / 4.0,
+                        });
+                        theta.len() - 1
+                    }
+                };
+                let pspec = quartered(v, &name, value, &r.id)?;
+                let psim = simulated_channel(get(&pspec, &r.id)?, "residual_mass_g")
+                    .map_err(|e| err("recordings", format!("recording {}: {e}", r.id)))?;
+                let col: Vec<f64> = t
+                    .iter()
+                    .zip(&base_curve)
+                    .map(|(&x, b)| interpolate(&psim, x) - b)
+                    .collect();
+                sens_cols.push((k, col));
+            }
+        }
+        let num = |k: &str| v.get(k).and_then(|x| x.as_f64());
+        let pre: Vec<f64> = t
+            .iter()
+            .zip(&ch.values)
+            .filter(|(x, _)| **x <= 0.0)
+            .map(|(_, y)| *y)
+            .collect();
+        let dosed = num("paste_mass_g")
+            .or_else(|| {
+                v.get("fill")
+                    .and_then(|f| f.get("mass_g"))
+                    .and_then(|x| x.as_f64())
+            })
+            .unwrap_or_else(|| pre.first().copied().unwrap_or(ch.values[0]));
+        let cond = |k: &str| r.conditions.get(k).and_then(|x| x.as_f64());
+        out.push((
+            TraceInput {
+                meta: Meta {
+                    id: r.id.clone(),
+                    group: group_label(v),
+                    substrate: v
+                        .get("substrate")
+                        .and_then(|x| x.as_str())
+                        .unwrap_or("?")
+                        .to_string(),
+                    relative_humidity: cond("relative_humidity"),
+                    open_time_min: cond("open_time_min"),
+                    turn_s: num("tilt_duration_s").unwrap_or(1.0),
+                    dosed_g: dosed,
+                },
+                t,
+                y: ch.values.clone(),
+                base: base_curve,
+                sensitivity: Vec::new(),
+            },
+            sens_cols,
+        ));
+    }
+    // every recording gets a column per parameter (zeros where it does not act)
+    let inputs = out
+        .into_iter()
+        .map(|(mut inp, cols)| {
+            inp.sensitivity = (0..theta.len())
+                .map(|k| {
+                    cols.iter()
+                        .find(|(j, _)| *j == k)
+                        .map(|(_, c)| c.clone())
+                        .unwrap_or_else(|| vec![0.0; inp.t.len()])
+                })
+                .collect();
+            inp
+        })
+        .collect();
+    Ok((inputs, theta))
+}

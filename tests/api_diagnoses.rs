@@ -1,0 +1,189 @@
+//! `POST /api/v1/diagnoses`: the discrepancy engine as a job of the service,
+//! on stored and posted recordings; its diagnosis equals `remora diagnose
+//! --json` on the same recordings and options; bad requests are refused
+//! naming the field and store nothing; a queued diagnosis is cancelled.
+
+mod common;
+
+use common::{drip_recording, Server, TempDir};
+use serde_json::{json, Value};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// Three drips of 40-70 mg in recording `k`, at different times.
+fn drips(k: u64) -> Value {
+    let times = [
+        40.0 + 30.0 * k as f64,
+        120.0 + 10.0 * k as f64,
+        230.0 - 20.0 * k as f64,
+    ];
+    let sizes = [0.04, 0.07, 0.05];
+    let loss = move |s: f64| {
+        times
+            .iter()
+            .zip(sizes)
+            .filter(|(t, _)| s >= **t)
+            .map(|(_, m)| m)
+            .sum::<f64>()
+    };
+    drip_recording(&format!("drips-{k}"), 10 + k, &loss)
+}
+
+fn wait_diagnosis(srv: &Server, id: &str, timeout: Duration) -> Value {
+    let t0 = Instant::now();
+    loop {
+        let r = srv.get(&format!("/api/v1/diagnoses/{id}"));
+        assert_eq!(r.status, 200, "{}", r.body);
+        let v = r.json();
+        if matches!(
+            v["status"].as_str(),
+            Some("succeeded" | "failed" | "cancelled")
+        ) {
+            return v;
+        }
+        assert!(t0.elapsed() < timeout, "diagnosis still {}", v["status"]);
+        std::thread::sleep(Duration::from_millis(250));
+    }
+}
+
+#[test]
+fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
+    let dir = TempDir::new("diagnoses");
+    let srv = Server::start(&dir.path().join("r.db"), &[], &[]);
+    // two recordings stored, the third posted with the request
+    let r = srv.post(
+        "/api/v1/recordings",
+        &json!([drips(0), drips(1)]).to_string(),
+        &[],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    let body = json!({"recordings": ["drips-0", "drips-1", drips(2)],
+                      "bootstrap": 49, "budget_runs": 1});
+    let r = srv.post("/api/v1/diagnoses", &body.to_string(), &[]);
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    assert_eq!(
+        r.header("location").unwrap(),
+        format!("/api/v1/diagnoses/{id}")
+    );
+    // the job is listed with the others, of its own kind
+    let job = srv.get(&format!("/api/v1/jobs/{id}")).json();
+    assert_eq!(job["kind"], "diagnose", "{job}");
+    assert_eq!(srv.get(&format!("/api/v1/jobs/{id}/spec")).status, 409);
+
+    let v = wait_diagnosis(&srv, &id, Duration::from_secs(300));
+    assert_eq!(v["status"], "succeeded", "{v}");
+    assert_eq!(v["progress"], 1.0);
+    let d = &v["diagnosis"];
+    assert_eq!(d["verdict"], "identified", "{d:#}");
+    assert_eq!(d["missing_physics"][0]["name"], "bond_rupture");
+    assert_eq!(d["dem_runs"], 1);
+
+    // the same recordings and options through the CLI
+    let mut files = Vec::new();
+    for k in 0..3 {
+        let p = dir.path().join(format!("drips-{k}.json"));
+        std::fs::write(&p, drips(k).to_string()).unwrap();
+        files.push(p.display().to_string());
+    }
+    let mut args = vec![
+        "diagnose",
+        "--json",
+        "--bootstrap",
+        "49",
+        "--budget-runs",
+        "1",
+        "--recordings",
+    ];
+    args.extend(files.iter().map(String::as_str));
+    let out = Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cli: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "verdict",
+        "mismatch",
+        "missing_physics",
+        "confounded_with",
+        "calibrated_parameters",
+        "fit_before",
+        "fit_after",
+        "candidates",
+        "dem_runs",
+    ] {
+        assert_eq!(d[key], cli[key], "`{key}` differs from the CLI's");
+    }
+}
+
+#[test]
+fn a_bad_diagnosis_request_is_refused_naming_the_field_and_stores_nothing() {
+    let dir = TempDir::new("diagnoses-bad");
+    let srv = Server::start(&dir.path().join("r.db"), &["--workers", "0"], &[]);
+    let rec = drips(0);
+    let mut pulloff: Value =
+        serde_json::from_str(include_str!("../examples/recordings/plates-r1.json")).unwrap();
+    pulloff["id"] = "plates".into();
+    let mut short = drips(1);
+    short["channels"]["residual_mass_g"]["t_s"] = json!([0.0, 1.0, 2.0]);
+    short["channels"]["residual_mass_g"]["values"] = json!([2.0, 2.0, 2.0]);
+    for (body, field) in [
+        (json!({"recordings": [rec], "extra": 1}), "extra"),
+        (json!({"recordings": []}), "recordings"),
+        (json!({"recordings": ["nope"]}), "recordings[0]"),
+        (json!({"recordings": [rec], "alpha": 0.7}), "alpha"),
+        (json!({"recordings": [rec], "bootstrap": 5}), "bootstrap"),
+        (
+            json!({"recordings": [rec], "budget_runs": 0}),
+            "budget_runs",
+        ),
+        (json!({"recordings": [rec], "model": [1]}), "model"),
+        (
+            json!({"recordings": [rec], "model": {"tilt_deg": "ninety"}}),
+            "model",
+        ),
+        (json!({"recordings": [pulloff]}), "recordings"),
+        (json!({"recordings": [short]}), "recordings"),
+    ] {
+        let r = srv.post("/api/v1/diagnoses", &body.to_string(), &[]);
+        assert_eq!(
+            (r.status, r.json()["field"].as_str()),
+            (422, Some(field)),
+            "{body}: {}",
+            r.body
+        );
+    }
+    assert_eq!(srv.get("/api/v1/jobs").json()["total"], 0);
+    let r = srv.post("/api/v1/diagnoses", "{\"recordings\":", &[]);
+    assert_eq!(r.status, 400, "{}", r.body);
+    assert_eq!(srv.get("/api/v1/diagnoses/nope").status, 404);
+
+    // a queued diagnosis (no worker here) is cancelled; a simulation is no diagnosis
+    let r = srv.post(
+        "/api/v1/diagnoses",
+        &json!({"recordings": [rec]}).to_string(),
+        &[],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    let v = srv.get(&format!("/api/v1/diagnoses/{id}")).json();
+    assert_eq!(
+        (v["status"].as_str(), &v["diagnosis"]),
+        (Some("queued"), &Value::Null)
+    );
+    let r = srv.delete(&format!("/api/v1/diagnoses/{id}"));
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert_eq!(r.json()["status"], "cancelled", "{}", r.body);
+    let r = srv.post(
+        "/api/v1/simulations",
+        r#"{"kind":"pulloff","series_points":50}"#,
+        &[],
+    );
+    let sim = r.json()["id"].as_str().unwrap().to_string();
+    assert_eq!(srv.get(&format!("/api/v1/diagnoses/{sim}")).status, 404);
+}
