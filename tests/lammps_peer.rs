@@ -2,6 +2,8 @@
 //! LAMMPS itself (Debian package `lammps`, binary `lmp`) on the project's decks in
 //! `benches/data`, and the 14,000-particle bed. They fail, not skip, without `lmp`.
 
+mod common;
+
 use remora::dem::lammps_data;
 use remora::dem::scenarios::{bed, BulkDensitySpec, PulloffSpec, ScenarioSpec};
 use remora::dem::world::{with_threads, Flow, RunControl};
@@ -272,13 +274,8 @@ fn bed14000_rests_like_lammps() {
 }
 
 /// `remora export lammps SPEC DIR`, LAMMPS on `ranks` MPI ranks in DIR, and
-/// `remora import lammps DIR --json`: the run as LAMMPS computed it, and the
-/// same spec run by the engine on 2 threads.
-fn exported_and_engine(
-    tag: &str,
-    spec: &serde_json::Value,
-    ranks: usize,
-) -> (serde_json::Value, remora::dem::scenarios::SimResult) {
+/// `remora import lammps DIR --json`: the run as LAMMPS computed it.
+fn lammps_run(tag: &str, spec: &serde_json::Value, ranks: usize) -> serde_json::Value {
     let dir = std::env::temp_dir().join(format!("remora-export-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -327,6 +324,17 @@ fn exported_and_engine(
         "--json",
     ]))
     .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    lammps
+}
+
+/// [`lammps_run`], and the same spec run by the engine on 2 threads.
+fn exported_and_engine(
+    tag: &str,
+    spec: &serde_json::Value,
+    ranks: usize,
+) -> (serde_json::Value, remora::dem::scenarios::SimResult) {
+    let lammps = lammps_run(tag, spec, ranks);
     let ours = ScenarioSpec::from_json(&spec.to_string())
         .unwrap()
         .run(2, &mut RunControl::default())
@@ -403,4 +411,38 @@ fn an_exported_drip_test_runs_in_lammps_and_agrees() {
             .unwrap();
         assert!(series.len() > 100, "the deck's mass series");
     }
+}
+
+/// The service's side of a run too big for it: a server that only queues
+/// (`--workers 0`) takes a simulation; its spec goes to LAMMPS (export, run,
+/// import) and the imported run is posted back as the job's result, which
+/// the job then serves with LAMMPS named as its integrator.
+#[test]
+#[ignore = "runs LAMMPS"]
+fn a_queued_job_is_computed_in_lammps_and_posted_back() {
+    let tmp = common::TempDir::new("lammps-post");
+    let srv = common::Server::start(&tmp.path().join("r.db"), &["--workers", "0"], &[]);
+    let body = serde_json::json!({
+        "kind": "bulk_density", "particle_radius_mm": 1.5, "paste_mass_g": 8, "settle_s": 0.4,
+        "seed": 2, "fill": {"type": "loose_column", "solid_fraction": 0.25},
+        "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
+    });
+    let r = srv.post("/api/v1/simulations", &body.to_string(), &[]);
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    let spec = srv.get(&format!("/api/v1/jobs/{id}/spec")).json();
+    let imported = lammps_run("post", &spec, 2);
+    let r = srv.post(
+        &format!("/api/v1/jobs/{id}/result"),
+        &imported.to_string(),
+        &[],
+    );
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert_eq!(r.json()["status"], "succeeded");
+    let stored = srv.get(&format!("/api/v1/jobs/{id}/result")).json();
+    assert_eq!(stored["scalars"], imported["scalars"]);
+    let integrator = stored["manifest"]["integrator"].as_str().unwrap();
+    assert!(integrator.contains("LAMMPS"), "{integrator}");
+    let rho = stored["scalars"]["bulk_density_kg_m3"].as_f64().unwrap();
+    assert!((400.0..800.0).contains(&rho), "bulk density {rho}");
 }
