@@ -5,29 +5,10 @@
 
 mod common;
 
-use common::{drip_recording, Server, TempDir};
+use common::{drips, Server, TempDir};
 use serde_json::{json, Value};
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-/// Three drips of 40-70 mg in recording `k`, at different times.
-fn drips(k: u64) -> Value {
-    let times = [
-        40.0 + 30.0 * k as f64,
-        120.0 + 10.0 * k as f64,
-        230.0 - 20.0 * k as f64,
-    ];
-    let sizes = [0.04, 0.07, 0.05];
-    let loss = move |s: f64| {
-        times
-            .iter()
-            .zip(sizes)
-            .filter(|(t, _)| s >= **t)
-            .map(|(_, m)| m)
-            .sum::<f64>()
-    };
-    drip_recording(&format!("drips-{k}"), 10 + k, &loss)
-}
 
 fn wait_diagnosis(srv: &Server, id: &str, timeout: Duration) -> Value {
     let t0 = Instant::now();

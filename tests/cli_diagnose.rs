@@ -62,24 +62,13 @@ fn diagnose_json(files: &[std::path::PathBuf], report: Option<&std::path::Path>)
 fn a_hidden_drip_is_located_and_named_and_a_null_is_left_alone() {
     let d = tempdir("diagnose-cli");
     // three drips of 40-70 mg in each recording, at different times
-    let mut files = Vec::new();
-    for k in 0..3u64 {
-        let times = [
-            40.0 + 30.0 * k as f64,
-            120.0 + 10.0 * k as f64,
-            230.0 - 20.0 * k as f64,
-        ];
-        let sizes = [0.04, 0.07, 0.05];
-        let loss = move |s: f64| {
-            times
-                .iter()
-                .zip(sizes)
-                .filter(|(t, _)| s >= **t)
-                .map(|(_, m)| m)
-                .sum::<f64>()
-        };
-        files.push(write_recording(&d, &format!("drips-{k}"), 10 + k, &loss));
-    }
+    let files: Vec<_> = (0..3u64)
+        .map(|k| {
+            let p = d.join(format!("drips-{k}.json"));
+            std::fs::write(&p, common::drips(k).to_string()).unwrap();
+            p
+        })
+        .collect();
     let report = d.join("report");
     let v = diagnose_json(&files, Some(&report));
     for key in [

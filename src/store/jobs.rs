@@ -143,6 +143,30 @@ impl Store {
         Ok(r.rows_affected() == 1)
     }
 
+    /// Writes a job's result in `tx`; `false`: one was stored already (the
+    /// `results` key is the job: a result is written at most once).
+    async fn insert_result(
+        tx: &mut sqlx::SqliteConnection,
+        job: &str,
+        scalars: &str,
+        result: &str,
+        particle_steps_per_s: f64,
+        now: i64,
+    ) -> Result<bool> {
+        let ins = sqlx::query(
+            "INSERT INTO results (job_id, scalars, result, particle_steps_per_s, written_ms) \
+             VALUES (?, ?, ?, ?, ?) ON CONFLICT(job_id) DO NOTHING",
+        )
+        .bind(job)
+        .bind(scalars)
+        .bind(result)
+        .bind(particle_steps_per_s)
+        .bind(now)
+        .execute(tx)
+        .await?;
+        Ok(ins.rows_affected() == 1)
+    }
+
     /// Writes the result and marks the job succeeded, if this worker still holds
     /// it. `false`: it did not (nothing written).
     /// A settled bed it leaves (a `settle_only` job's) is stored with it.
@@ -173,18 +197,7 @@ impl Store {
         if r.rows_affected() != 1 {
             return Ok(false);
         }
-        let ins = sqlx::query(
-            "INSERT INTO results (job_id, scalars, result, particle_steps_per_s, written_ms) \
-             VALUES (?, ?, ?, ?, ?) ON CONFLICT(job_id) DO NOTHING",
-        )
-        .bind(job)
-        .bind(scalars)
-        .bind(result)
-        .bind(particle_steps_per_s)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
-        if ins.rows_affected() != 1 {
+        if !Self::insert_result(&mut tx, job, scalars, result, particle_steps_per_s, now).await? {
             tracing::warn!(job, "a result was already stored; the new one is dropped");
         }
         if let Some(bed) = bed {
@@ -230,18 +243,7 @@ impl Store {
         if r.rows_affected() != 1 {
             return Ok(false);
         }
-        let ins = sqlx::query(
-            "INSERT INTO results (job_id, scalars, result, particle_steps_per_s, written_ms) \
-             VALUES (?, ?, ?, ?, ?) ON CONFLICT(job_id) DO NOTHING",
-        )
-        .bind(job)
-        .bind(scalars)
-        .bind(result)
-        .bind(particle_steps_per_s)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
-        if ins.rows_affected() != 1 {
+        if !Self::insert_result(&mut tx, job, scalars, result, particle_steps_per_s, now).await? {
             // one result per job: a stored one is never replaced
             return Ok(false);
         }

@@ -329,3 +329,22 @@ pub fn drip_recording(id: &str, seed: u64, loss: &dyn Fn(f64) -> f64) -> serde_j
         "channels": {"residual_mass_g": {"t_s": t, "values": y}}
     })
 }
+
+/// Three drips of 40-70 mg in recording `k`, at different times.
+pub fn drips(k: u64) -> serde_json::Value {
+    let times = [
+        40.0 + 30.0 * k as f64,
+        120.0 + 10.0 * k as f64,
+        230.0 - 20.0 * k as f64,
+    ];
+    let sizes = [0.04, 0.07, 0.05];
+    let loss = move |s: f64| {
+        times
+            .iter()
+            .zip(sizes)
+            .filter(|(t, _)| s >= **t)
+            .map(|(_, m)| m)
+            .sum::<f64>()
+    };
+    drip_recording(&format!("drips-{k}"), 10 + k, &loss)
+}

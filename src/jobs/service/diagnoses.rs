@@ -117,16 +117,7 @@ impl Service {
             max_attempts: self.queue.cfg.max_attempts,
             particles: Some(particles),
         };
-        if !self
-            .store
-            .insert_job(&job, self.queue.cfg.max_queued)
-            .await?
-        {
-            return Err(self.busy(1));
-        }
-        self.queue.notify.notify_waiters();
-        self.queue.changed(None);
-        Ok(job.id)
+        self.queue_one(job).await
     }
 
     async fn diagnosis_job(&self, id: &str) -> Result<JobRow> {

@@ -170,6 +170,12 @@ impl Service {
         let canonical =
             serde_json::to_value(&spec).map_err(|e| ServiceError::Internal(e.to_string()))?;
         let job = self.new_job(canonical, None, particles);
+        self.queue_one(job).await
+    }
+
+    /// Stores one job of its own (no study) in the queue and wakes the
+    /// workers; 429 when the queue is full. Returns its id.
+    async fn queue_one(&self, job: NewJob) -> Result<String> {
         if !self
             .store
             .insert_job(&job, self.queue.cfg.max_queued)
