@@ -5,27 +5,9 @@
 
 mod common;
 
-use common::{drips, Server, TempDir};
+use common::{drips, remora_ok, Server, TempDir};
 use serde_json::{json, Value};
-use std::process::Command;
-use std::time::{Duration, Instant};
-
-fn wait_diagnosis(srv: &Server, id: &str, timeout: Duration) -> Value {
-    let t0 = Instant::now();
-    loop {
-        let r = srv.get(&format!("/api/v1/diagnoses/{id}"));
-        assert_eq!(r.status, 200, "{}", r.body);
-        let v = r.json();
-        if matches!(
-            v["status"].as_str(),
-            Some("succeeded" | "failed" | "cancelled")
-        ) {
-            return v;
-        }
-        assert!(t0.elapsed() < timeout, "diagnosis still {}", v["status"]);
-        std::thread::sleep(Duration::from_millis(250));
-    }
-}
+use std::time::Duration;
 
 #[test]
 fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
@@ -52,7 +34,7 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
     assert_eq!(job["kind"], "diagnose", "{job}");
     assert_eq!(srv.get(&format!("/api/v1/jobs/{id}/spec")).status, 409);
 
-    let v = wait_diagnosis(&srv, &id, Duration::from_secs(300));
+    let v = srv.wait_final(&format!("/api/v1/diagnoses/{id}"), Duration::from_secs(300));
     assert_eq!(v["status"], "succeeded", "{v}");
     assert_eq!(v["progress"], 1.0);
     let d = &v["diagnosis"];
@@ -77,16 +59,7 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
         "--recordings",
     ];
     args.extend(files.iter().map(String::as_str));
-    let out = Command::new(env!("CARGO_BIN_EXE_remora"))
-        .args(&args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let cli: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cli: Value = serde_json::from_slice(&remora_ok(&args)).unwrap();
     for key in [
         "verdict",
         "mismatch",

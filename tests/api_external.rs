@@ -15,22 +15,14 @@ use std::time::{Duration, Instant};
 fn simulate_elsewhere(dir: &TempDir, spec: &Value) -> Value {
     let path = dir.path().join("spec.json");
     std::fs::write(&path, spec.to_string()).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_remora"))
-        .args([
-            "simulate",
-            path.to_str().unwrap(),
-            "--json",
-            "--threads",
-            "1",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    serde_json::from_slice(&common::remora_ok(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--json",
+        "--threads",
+        "1",
+    ]))
+    .unwrap()
 }
 
 fn queued_jobs(srv: &Server, study: &str) -> Vec<String> {

@@ -240,14 +240,9 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     let wall_s = start.elapsed().as_secs_f64();
     let comparisons = cal.comparisons(&confirm);
     if let Some(dir) = &a.report {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create --report {}", dir.display()))?;
         let recorded = cal.recorded_channels();
         let files = crate::report::calibration::render(&report, &comparisons, &recorded, wall_s);
-        for (name, text) in files {
-            let p = dir.join(name);
-            std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))?;
-        }
+        write_report(dir, files)?;
     }
     if a.json {
         let mut v = serde_json::to_value(&report)?;
@@ -256,6 +251,17 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         return Ok(());
     }
     print_report(&report, wall_s);
+    Ok(())
+}
+
+/// `--report DIR`: writes a report's files (name, text) into DIR, creating it.
+pub(super) fn write_report(dir: &std::path::Path, files: Vec<(String, String)>) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create --report {}", dir.display()))?;
+    for (name, text) in files {
+        let p = dir.join(name);
+        std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))?;
+    }
     Ok(())
 }
 

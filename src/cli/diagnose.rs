@@ -168,12 +168,7 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
     let mut base = BaseRuns::default();
     let d = diagnose_recordings(&recs, model.as_ref(), a.budget_runs, opts, &mut base, jobs)?;
     if let Some(dir) = &a.report {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create --report {}", dir.display()))?;
-        for (name, text) in crate::report::diagnosis::render(&d) {
-            let p = dir.join(name);
-            std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))?;
-        }
+        super::calibrate::write_report(dir, crate::report::diagnosis::render(&d))?;
         eprintln!("report: {}", dir.join("report.html").display());
     }
     if a.json {

@@ -146,12 +146,7 @@ pub fn run(a: &CalibrateArgs, recs: &[Recording]) -> Result<()> {
         }
     };
     if let Some(dir) = &a.report {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create --report {}", dir.display()))?;
-        for (name, text) in files {
-            let p = dir.join(name);
-            std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))?;
-        }
+        super::calibrate::write_report(dir, files)?;
     }
     if a.json {
         let mut v = value;

@@ -80,6 +80,12 @@ pub struct DiagnosePayload {
     pub seed: u64,
 }
 
+/// Steps between progress reports (and cancel polls): often enough to stop
+/// within a second on big systems.
+fn poll_every(particles_hint: Option<i64>) -> u64 {
+    (200_000 / particles_hint.unwrap_or(2).max(1) as u64).clamp(1, 2000)
+}
+
 /// Runs a diagnosis: its DEM runs one after the other (each on `threads`),
 /// then the discrepancy engine. Progress: the runs' share, the last share
 /// the engine's.
@@ -88,6 +94,7 @@ fn execute_diagnosis(
     threads: usize,
     cancel: &AtomicBool,
     progress: &AtomicU64,
+    particles_hint: Option<i64>,
 ) -> Result<JobOutput, JobFailure> {
     use crate::calib::diagnose::inputs::{assemble, canonical, plan};
     use crate::calib::diagnose::{diagnose, Options};
@@ -115,7 +122,7 @@ fn execute_diagnosis(
         let mut control = RunControl {
             cancel: Some(cancel),
             progress: Some(&mut report),
-            progress_every: 200,
+            progress_every: poll_every(particles_hint),
             ..Default::default()
         };
         let r = spec
@@ -260,8 +267,7 @@ pub fn execute(
                 let f = (t / planned.max(1e-300)).clamp(0.0, 1.0);
                 progress.store(f.to_bits(), Ordering::Relaxed);
             };
-            // poll the cancel flag often enough to stop within a second on big systems
-            let every = (200_000 / particles_hint.unwrap_or(2).max(1) as u64).clamp(1, 2000);
+            let every = poll_every(particles_hint);
             if p.settle_only {
                 let t0 = std::time::Instant::now();
                 let settled = spec
@@ -328,7 +334,7 @@ pub fn execute(
         Some(JobKind::Diagnose) => {
             let p: DiagnosePayload =
                 serde_json::from_str(payload).map_err(|e| bad(format!("payload: {e}")))?;
-            execute_diagnosis(p, threads, cancel, progress)
+            execute_diagnosis(p, threads, cancel, progress, particles_hint)
         }
         None => Err(bad(format!("unknown job kind `{kind}`"))),
     }

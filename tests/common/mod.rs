@@ -65,9 +65,14 @@ impl Server {
 
     /// Polls the study until it reaches a final status.
     pub fn wait_study(&self, id: &str, timeout: Duration) -> serde_json::Value {
+        self.wait_final(&format!("/api/v1/studies/{id}"), timeout)
+    }
+
+    /// Polls `path` (a study, a job, a diagnosis) until its `status` is final.
+    pub fn wait_final(&self, path: &str, timeout: Duration) -> serde_json::Value {
         let t0 = Instant::now();
         loop {
-            let r = self.get(&format!("/api/v1/studies/{id}"));
+            let r = self.get(path);
             assert_eq!(r.status, 200, "{}", r.body);
             let v = r.json();
             if matches!(
@@ -78,7 +83,7 @@ impl Server {
             }
             assert!(
                 t0.elapsed() < timeout,
-                "study still {} after {timeout:?}",
+                "{path} still {} after {timeout:?}",
                 v["status"]
             );
             std::thread::sleep(Duration::from_millis(100));
@@ -182,6 +187,21 @@ fn dechunk(mut b: &[u8]) -> Vec<u8> {
         b = &b[(start + size + 2).min(b.len())..];
     }
     out
+}
+
+/// Runs the `remora` binary with `args`; its stdout, after asserting it
+/// exited 0 (stderr in the message otherwise).
+pub fn remora_ok(args: &[&str]) -> Vec<u8> {
+    let out = Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(args)
+        .output()
+        .expect("run remora");
+    assert!(
+        out.status.success(),
+        "remora {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
 }
 
 /// A fresh temporary folder (removed by the caller's guard).

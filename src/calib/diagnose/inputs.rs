@@ -179,7 +179,7 @@ pub fn plan(
     }
     let with_sens = budget >= distinct.len() * 3;
     let note = (!with_sens).then(|| {
-        format!("{budget} runs leave none for the adhesion's sensitivity; the base model is not recalibrated")
+        format!("{budget}: leaves no runs for the adhesion's sensitivity; the base model is not recalibrated")
     });
     let mut runs: Vec<(ScenarioSpec, String)> = Vec::new();
     let mut keys: Vec<String> = Vec::new();
