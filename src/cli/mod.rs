@@ -11,6 +11,7 @@ pub mod recordings;
 pub mod serve;
 pub mod sim;
 pub mod study;
+pub mod worker;
 
 use clap::{Parser, Subcommand};
 
@@ -34,8 +35,12 @@ pub enum Command {
     Geometry(geometry::GeometryArgs),
     #[command(flatten)]
     Doe(doe::DoeCommand),
-    /// The HTTP study service (REST API, job queue, SQLite).
+    /// The HTTP study service (REST API, job queue; SQLite, or PostgreSQL shared
+    /// with `remora worker` processes).
     Serve(serve::ServeArgs),
+    /// A worker process: runs queued jobs from a shared database (`remora
+    /// worker --db postgres://... [--jobs N] [--threads N]`), on any host.
+    Worker(worker::WorkerArgs),
     /// Studies offline (`remora study run FILE.json`, `remora study resume DB`).
     Study(study::StudyArgs),
     /// Lab recordings (`remora recordings check FILE...`): read and validate
@@ -61,7 +66,7 @@ pub enum Command {
 /// Errors are printed as one line on stderr.
 pub fn main_entry() -> i32 {
     let cli = Cli::parse();
-    if !matches!(cli.command, Command::Serve(_)) {
+    if !matches!(cli.command, Command::Serve(_) | Command::Worker(_)) {
         default_sigpipe();
     }
     init_tracing();
@@ -72,6 +77,7 @@ pub fn main_entry() -> i32 {
         Command::Geometry(a) => geometry::run(a),
         Command::Doe(c) => doe::run(c),
         Command::Serve(a) => serve::run_serve(a),
+        Command::Worker(a) => worker::run_worker(a),
         Command::Study(a) => study::run(a),
         Command::Recordings(a) => recordings::run(a),
         Command::Calibrate(a) => calibrate::run(a),

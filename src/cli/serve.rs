@@ -18,7 +18,7 @@ pub struct QueueArgs {
     /// resume` one per core, each on one thread). `serve --workers 0` runs
     /// nothing itself: it queues jobs whose results are computed elsewhere
     /// (`GET /api/v1/jobs/{id}/spec`, then `POST /api/v1/jobs/{id}/result`).
-    #[arg(long)]
+    #[arg(long, visible_alias = "jobs")]
     pub workers: Option<usize>,
     /// Rayon threads per job (default: all cores / workers).
     #[arg(long)]
@@ -107,7 +107,9 @@ pub struct ServeArgs {
     /// Address to listen on (port 0: any free port; the chosen one is printed).
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub bind: String,
-    /// SQLite database, a file path or a sqlite:// URL (created on first start).
+    /// The database: a SQLite file path or sqlite:// URL (created on first
+    /// start), or a PostgreSQL postgres://USER[:PASSWORD]@HOST[:PORT]/DB URL
+    /// that `remora worker` processes on other hosts share.
     #[arg(long, default_value = "sqlite://./remora-data/remora.db")]
     pub db: String,
     #[command(flatten)]
@@ -202,7 +204,10 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
             .with_context(|| format!("--bind: cannot listen on {addr}"))?;
         let local = listener.local_addr()?;
         ready.store(true, Ordering::Relaxed);
-        println!("remora serve: listening on http://{local} (db {})", a.db);
+        println!(
+            "remora serve: listening on http://{local} (db {})",
+            crate::store::redact(&a.db)
+        );
         use std::io::Write;
         let _ = std::io::stdout().flush();
         tracing::info!(%local, workers = svc.queue.cfg.workers, threads = svc.queue.cfg.threads, "listening");
@@ -228,7 +233,7 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
     })
 }
 
-async fn shutdown() {
+pub(crate) async fn shutdown() {
     let ctrl_c = async {
         let _ = tokio::signal::ctrl_c().await;
     };
@@ -249,7 +254,9 @@ async fn shutdown() {
 
 /// A `--db` value as a SQLite URL: a `sqlite:` URL as given, anything else a file path.
 pub(crate) fn db_url(db: &str) -> String {
-    if db.starts_with("sqlite:") {
+    if db.starts_with("sqlite:")
+        || crate::store::Backend::of_url(db) == crate::store::Backend::Postgres
+    {
         db.to_string()
     } else {
         format!("sqlite://{db}")

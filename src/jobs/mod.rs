@@ -431,8 +431,64 @@ impl Queue {
         }
     }
 
+    /// On PostgreSQL: listens for work queued and jobs ended by any process
+    /// (`LISTEN`), waking this process's workers and telling its event
+    /// streams and its studies' next steps (their confirmation run). On
+    /// SQLite nothing: one process, told in memory.
+    fn listen(self: &Arc<Self>) {
+        use crate::store::{Backend, ENDED_CHANNEL, JOBS_CHANNEL};
+        if self.store.backend() != Backend::Postgres {
+            return;
+        }
+        let q = self.clone();
+        tokio::spawn(async move {
+            loop {
+                let mut l = match sqlx::postgres::PgListener::connect(q.store.url()).await {
+                    Ok(l) => l,
+                    Err(e) => {
+                        tracing::warn!("LISTEN: cannot connect: {e}");
+                        tokio::time::sleep(Duration::from_secs(2)).await;
+                        continue;
+                    }
+                };
+                if let Err(e) = l.listen_all([JOBS_CHANNEL, ENDED_CHANNEL]).await {
+                    tracing::warn!("LISTEN: {e}");
+                    tokio::time::sleep(Duration::from_secs(2)).await;
+                    continue;
+                }
+                // missed while not listening: look once
+                q.notify.notify_waiters();
+                loop {
+                    match l.recv().await {
+                        Ok(n) if n.channel() == JOBS_CHANNEL => q.notify.notify_waiters(),
+                        Ok(n) => {
+                            let study = (!n.payload().is_empty()).then(|| n.payload().to_string());
+                            q.changed(study.as_deref());
+                            q.ended(study);
+                        }
+                        Err(e) => {
+                            tracing::warn!("LISTEN: {e}; reconnecting");
+                            break;
+                        }
+                    }
+                }
+            }
+        });
+    }
+
+    /// How long an idle worker waits for a wake-up before it looks at the
+    /// queue anyway: PostgreSQL wakes it by `NOTIFY`, so that is only a
+    /// fallback there.
+    fn idle_wait(&self) -> Duration {
+        match self.store.backend() {
+            crate::store::Backend::Sqlite => Duration::from_millis(500),
+            crate::store::Backend::Postgres => Duration::from_secs(5),
+        }
+    }
+
     /// Starts the workers and the reaper on the current tokio runtime.
     pub fn start(self: &Arc<Self>) {
+        self.listen();
         // `workers == 0`: a queue-only server (results are posted from elsewhere)
         for i in 0..self.cfg.workers {
             let q = self.clone();
@@ -486,7 +542,7 @@ impl Queue {
                     self.metrics.busy_workers.fetch_sub(1, Ordering::Relaxed);
                 }
                 Ok(None) => {
-                    let _ = tokio::time::timeout(Duration::from_millis(500), notified).await;
+                    let _ = tokio::time::timeout(self.idle_wait(), notified).await;
                 }
                 Err(e) => {
                     tracing::error!(worker, "claim: {e}");
@@ -639,6 +695,9 @@ impl Queue {
             }
         }
         self.changed(job.study_id.as_deref());
+        if let Err(e) = self.store.announce_ended(job.study_id.as_deref()).await {
+            tracing::warn!("announcing the job's end: {e}");
+        }
         if let Ok(Some(row)) = self.store.get_job(&job.id).await {
             self.ended(row.study_id);
         }

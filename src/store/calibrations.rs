@@ -24,7 +24,7 @@ pub struct CalibrationRow {
     pub updated_ms: i64,
 }
 
-fn row(r: &sqlx::sqlite::SqliteRow) -> CalibrationRow {
+fn row(r: &sqlx::any::AnyRow) -> CalibrationRow {
     CalibrationRow {
         id: r.get("id"),
         flow: r.get("flow"),
@@ -57,9 +57,9 @@ const COLS: &str = "id, flow, request, recordings, state, status, report, error,
 
 impl Store {
     pub async fn insert_calibration(&self, c: &CalibrationRow) -> Result<()> {
-        sqlx::query(&format!(
+        sqlx::query(&self.sql(&format!(
             "INSERT INTO calibrations ({COLS}) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
-        ))
+        )))
         .bind(&c.id)
         .bind(&c.flow)
         .bind(&c.request)
@@ -78,7 +78,7 @@ impl Store {
     }
 
     pub async fn get_calibration(&self, id: &str) -> Result<Option<CalibrationRow>> {
-        let r = sqlx::query(&format!("SELECT {COLS} FROM calibrations WHERE id = ?"))
+        let r = sqlx::query(&self.sql(&format!("SELECT {COLS} FROM calibrations WHERE id = ?")))
             .bind(id)
             .fetch_optional(&self.read)
             .await?;
@@ -91,14 +91,14 @@ impl Store {
         limit: i64,
         offset: i64,
     ) -> Result<(Vec<CalibrationRow>, i64)> {
-        let rows = sqlx::query(&format!(
+        let rows = sqlx::query(&self.sql(&format!(
             "SELECT {COLS} FROM calibrations ORDER BY created_ms DESC, id LIMIT ? OFFSET ?"
-        ))
+        )))
         .bind(limit)
         .bind(offset)
         .fetch_all(&self.read)
         .await?;
-        let total: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM calibrations")
+        let total: i64 = sqlx::query_scalar(&self.sql("SELECT COUNT(*) FROM calibrations"))
             .fetch_one(&self.read)
             .await?;
         Ok((rows.iter().map(row).collect(), total))
@@ -107,7 +107,7 @@ impl Store {
     /// The ids of calibrations still running (to resume at start).
     pub async fn running_calibrations(&self) -> Result<Vec<String>> {
         sqlx::query_scalar(
-            "SELECT id FROM calibrations WHERE status = 'running' ORDER BY created_ms",
+            &self.sql("SELECT id FROM calibrations WHERE status = 'running' ORDER BY created_ms"),
         )
         .fetch_all(&self.read)
         .await
@@ -122,16 +122,14 @@ impl Store {
         runs: &[(String, String, NewJob)],
         max_queued: i64,
     ) -> Result<bool> {
-        let mut tx = self.write.begin().await?;
-        if !Self::queue_has_room(&mut tx, runs.len(), max_queued).await? {
+        let mut tx = self.begin().await?;
+        if !self.queue_has_room(&mut tx, runs.len(), max_queued).await? {
             return Ok(false);
         }
         let now = now_ms();
         for (key, label, job) in runs {
-            Self::insert_job_tx(&mut tx, job, now).await?;
-            sqlx::query(
-                "INSERT INTO calibration_runs (calibration_id, run_key, job_id, label) VALUES (?, ?, ?, ?)",
-            )
+            self.insert_job_tx(&mut tx, job, now).await?;
+            sqlx::query(&self.sql("INSERT INTO calibration_runs (calibration_id, run_key, job_id, label) VALUES (?, ?, ?, ?)",))
             .bind(id)
             .bind(key)
             .bind(&job.id)
@@ -139,7 +137,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
-        sqlx::query("UPDATE calibrations SET state = ?, updated_ms = ? WHERE id = ?")
+        sqlx::query(&self.sql("UPDATE calibrations SET state = ?, updated_ms = ? WHERE id = ?"))
             .bind(state)
             .bind(now)
             .bind(id)
@@ -160,10 +158,10 @@ impl Store {
         report: Option<&str>,
         error: Option<&str>,
     ) -> Result<()> {
-        sqlx::query(
+        sqlx::query(&self.sql(
             "UPDATE calibrations SET state = ?, status = ?, dem_runs = ?, report = ?, error = ?, \
              updated_ms = ? WHERE id = ?",
-        )
+        ))
         .bind(state)
         .bind(status)
         .bind(dem_runs)
@@ -178,9 +176,7 @@ impl Store {
 
     /// Ends a calibration as failed with `error` (its state kept).
     pub async fn save_calibration_error(&self, id: &str, error: &str) -> Result<()> {
-        sqlx::query(
-            "UPDATE calibrations SET status = 'failed', error = ?, updated_ms = ? WHERE id = ? AND status = 'running'",
-        )
+        sqlx::query(&self.sql("UPDATE calibrations SET status = 'failed', error = ?, updated_ms = ? WHERE id = ? AND status = 'running'",))
         .bind(error)
         .bind(now_ms())
         .bind(id)
@@ -191,11 +187,11 @@ impl Store {
 
     /// The runs of a calibration with their jobs' states, in the order asked.
     pub async fn calibration_runs(&self, id: &str) -> Result<Vec<CalibrationRun>> {
-        let rows = sqlx::query(
+        let rows = sqlx::query(&self.sql(
             "SELECT c.run_key, c.job_id, c.label, j.state, j.error, j.progress \
              FROM calibration_runs c JOIN jobs j ON j.id = c.job_id \
              WHERE c.calibration_id = ? ORDER BY c.rowid",
-        )
+        ))
         .bind(id)
         .fetch_all(&self.read)
         .await?;

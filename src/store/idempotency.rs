@@ -30,10 +30,8 @@ impl Store {
         hash: &str,
         legacy: Option<&str>,
     ) -> Result<IdemBegin> {
-        let ins = sqlx::query(
-            "INSERT INTO idempotency_keys (key, route, request_hash, created_ms) VALUES (?, ?, ?, ?) \
-             ON CONFLICT(key, route) DO NOTHING",
-        )
+        let ins = sqlx::query(&self.sql("INSERT INTO idempotency_keys (key, route, request_hash, created_ms) VALUES (?, ?, ?, ?) \
+             ON CONFLICT(key, route) DO NOTHING",))
         .bind(key)
         .bind(route)
         .bind(hash)
@@ -43,9 +41,7 @@ impl Store {
         if ins.rows_affected() == 1 {
             return Ok(IdemBegin::New);
         }
-        let r = sqlx::query(
-            "SELECT request_hash, status, location, body FROM idempotency_keys WHERE key = ? AND route = ?",
-        )
+        let r = sqlx::query(&self.sql("SELECT request_hash, status, location, body FROM idempotency_keys WHERE key = ? AND route = ?",))
         .bind(key)
         .bind(route)
         .fetch_one(&self.write)
@@ -57,10 +53,10 @@ impl Store {
         Ok(match r.get::<Option<i64>, _>("status") {
             None => {
                 // a request that never finished (the process died): take it over after a minute
-                let took = sqlx::query(
+                let took = sqlx::query(&self.sql(
                     "UPDATE idempotency_keys SET created_ms = ? \
                      WHERE key = ? AND route = ? AND status IS NULL AND created_ms < ?",
-                )
+                ))
                 .bind(now_ms())
                 .bind(key)
                 .bind(route)
@@ -89,7 +85,7 @@ impl Store {
         location: Option<&str>,
         body: &str,
     ) -> Result<()> {
-        sqlx::query("UPDATE idempotency_keys SET status = ?, location = ?, body = ? WHERE key = ? AND route = ?")
+        sqlx::query(&self.sql("UPDATE idempotency_keys SET status = ?, location = ?, body = ? WHERE key = ? AND route = ?"))
             .bind(status as i64)
             .bind(location)
             .bind(body)
@@ -102,11 +98,14 @@ impl Store {
 
     /// Forgets a key whose request was refused (so a corrected retry may use it).
     pub async fn idempotency_abort(&self, key: &str, route: &str) -> Result<()> {
-        sqlx::query("DELETE FROM idempotency_keys WHERE key = ? AND route = ? AND status IS NULL")
-            .bind(key)
-            .bind(route)
-            .execute(&self.write)
-            .await
-            .map(|_| ())
+        sqlx::query(
+            &self
+                .sql("DELETE FROM idempotency_keys WHERE key = ? AND route = ? AND status IS NULL"),
+        )
+        .bind(key)
+        .bind(route)
+        .execute(&self.write)
+        .await
+        .map(|_| ())
     }
 }

@@ -34,7 +34,7 @@ pub struct JobRow {
 const JOB_COLS: &str = "id, kind, payload, study_id, state, attempts, max_attempts, interruptions, lease_worker, \
      lease_expires_ms, cancel_requested, error, progress, particles, created_ms, started_ms, finished_ms, wall_s";
 
-fn job_row(r: &sqlx::sqlite::SqliteRow) -> JobRow {
+fn job_row(r: &sqlx::any::AnyRow) -> JobRow {
     JobRow {
         id: r.get("id"),
         kind: r.get("kind"),
@@ -84,11 +84,11 @@ pub struct Claimed {
 impl Store {
     /// Inserts one job unless the queue is full (then `Ok(false)`).
     pub async fn insert_job(&self, job: &NewJob, max_queued: i64) -> Result<bool> {
-        let mut tx = self.write.begin().await?;
-        if !Self::queue_has_room(&mut tx, 1, max_queued).await? {
+        let mut tx = self.begin().await?;
+        if !self.queue_has_room(&mut tx, 1, max_queued).await? {
             return Ok(false);
         }
-        Self::insert_job_tx(&mut tx, job, now_ms()).await?;
+        self.insert_job_tx(&mut tx, job, now_ms()).await?;
         tx.commit().await?;
         Ok(true)
     }
@@ -96,13 +96,19 @@ impl Store {
     /// Claims the oldest queued job for `worker` with a lease of `lease_ms`.
     pub async fn claim(&self, worker: &str, lease_ms: i64) -> Result<Option<Claimed>> {
         let now = now_ms();
-        let row = sqlx::query(
+        // PostgreSQL: workers on other hosts claim at the same time; a row
+        // another claim holds is skipped, not waited for and then missed
+        let lock = match self.backend {
+            super::Backend::Sqlite => "",
+            super::Backend::Postgres => " FOR UPDATE SKIP LOCKED",
+        };
+        let row = sqlx::query(&self.sql(&format!(
             "UPDATE jobs SET state = 'running', attempts = attempts + 1, lease_worker = ?1, \
                lease_heartbeat_ms = ?2, lease_expires_ms = ?3, started_ms = ?2, progress = 0, error = NULL \
              WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND cancel_requested = 0 \
-                         ORDER BY created_ms, rowid LIMIT 1) \
-             RETURNING id, kind, payload, attempts, max_attempts, particles, study_id",
-        )
+                         ORDER BY created_ms, rowid LIMIT 1{lock}) AND state = 'queued' \
+             RETURNING id, kind, payload, attempts, max_attempts, particles, study_id"
+        )))
         .bind(worker)
         .bind(now)
         .bind(now + lease_ms)
@@ -129,10 +135,10 @@ impl Store {
         lease_ms: i64,
     ) -> Result<bool> {
         let now = now_ms();
-        let r = sqlx::query(
+        let r = sqlx::query(&self.sql(
             "UPDATE jobs SET lease_heartbeat_ms = ?, lease_expires_ms = ?, progress = ? \
              WHERE id = ? AND lease_worker = ? AND state = 'running' AND cancel_requested = 0",
-        )
+        ))
         .bind(now)
         .bind(now + lease_ms)
         .bind(progress)
@@ -146,17 +152,18 @@ impl Store {
     /// Writes a job's result in `tx`; `false`: one was stored already (the
     /// `results` key is the job: a result is written at most once).
     async fn insert_result(
-        tx: &mut sqlx::SqliteConnection,
+        &self,
+        tx: &mut sqlx::AnyConnection,
         job: &str,
         scalars: &str,
         result: &str,
         particle_steps_per_s: f64,
         now: i64,
     ) -> Result<bool> {
-        let ins = sqlx::query(
+        let ins = sqlx::query(&self.sql(
             "INSERT INTO results (job_id, scalars, result, particle_steps_per_s, written_ms) \
              VALUES (?, ?, ?, ?, ?) ON CONFLICT(job_id) DO NOTHING",
-        )
+        ))
         .bind(job)
         .bind(scalars)
         .bind(result)
@@ -182,12 +189,12 @@ impl Store {
         bed: Option<&[u8]>,
     ) -> Result<bool> {
         let now = now_ms();
-        let mut tx = self.write.begin().await?;
-        let r = sqlx::query(
+        let mut tx = self.begin().await?;
+        let r = sqlx::query(&self.sql(
             "UPDATE jobs SET state = 'succeeded', progress = 1, finished_ms = ?, wall_s = ?, \
                lease_worker = NULL, lease_expires_ms = NULL \
              WHERE id = ? AND lease_worker = ? AND state = 'running'",
-        )
+        ))
         .bind(now)
         .bind(wall_s)
         .bind(job)
@@ -197,14 +204,17 @@ impl Store {
         if r.rows_affected() != 1 {
             return Ok(false);
         }
-        if !Self::insert_result(&mut tx, job, scalars, result, particle_steps_per_s, now).await? {
+        if !self
+            .insert_result(&mut tx, job, scalars, result, particle_steps_per_s, now)
+            .await?
+        {
             tracing::warn!(job, "a result was already stored; the new one is dropped");
         }
         if let Some(bed) = bed {
-            sqlx::query(
+            sqlx::query(&self.sql(
                 "INSERT INTO settled_beds (job_id, state, written_ms) VALUES (?, ?, ?) \
                  ON CONFLICT(job_id) DO NOTHING",
-            )
+            ))
             .bind(job)
             .bind(bed)
             .bind(now)
@@ -229,12 +239,10 @@ impl Store {
         wall_s: f64,
     ) -> Result<bool> {
         let now = now_ms();
-        let mut tx = self.write.begin().await?;
-        let r = sqlx::query(
-            "UPDATE jobs SET state = 'succeeded', progress = 1, started_ms = COALESCE(started_ms, ?1), \
+        let mut tx = self.begin().await?;
+        let r = sqlx::query(&self.sql("UPDATE jobs SET state = 'succeeded', progress = 1, started_ms = COALESCE(started_ms, ?1), \
                finished_ms = ?1, wall_s = ?2, error = NULL, lease_worker = NULL, lease_expires_ms = NULL \
-             WHERE id = ?3 AND state = 'queued' AND cancel_requested = 0",
-        )
+             WHERE id = ?3 AND state = 'queued' AND cancel_requested = 0",))
         .bind(now)
         .bind(wall_s)
         .bind(job)
@@ -243,7 +251,10 @@ impl Store {
         if r.rows_affected() != 1 {
             return Ok(false);
         }
-        if !Self::insert_result(&mut tx, job, scalars, result, particle_steps_per_s, now).await? {
+        if !self
+            .insert_result(&mut tx, job, scalars, result, particle_steps_per_s, now)
+            .await?
+        {
             // one result per job: a stored one is never replaced
             return Ok(false);
         }
@@ -260,19 +271,20 @@ impl Store {
         error: &str,
         retry: bool,
     ) -> Result<()> {
-        sqlx::query(
-            "UPDATE jobs SET state = CASE WHEN ?1 AND attempts < max_attempts THEN 'queued' ELSE 'failed' END, \
+        sqlx::query(&self.sql("UPDATE jobs SET state = CASE WHEN ?1 AND attempts < max_attempts THEN 'queued' ELSE 'failed' END, \
                error = ?2, finished_ms = ?3, lease_worker = NULL, lease_expires_ms = NULL \
-             WHERE id = ?4 AND lease_worker = ?5 AND state = 'running'",
-        )
+             WHERE id = ?4 AND lease_worker = ?5 AND state = 'running'",))
         .bind(retry)
         .bind(error)
         .bind(now_ms())
         .bind(job)
         .bind(worker)
         .execute(&self.write)
-        .await
-        .map(|_| ())
+        .await?;
+        if retry {
+            self.announce_work_now().await?;
+        }
+        Ok(())
     }
 
     /// Re-queues running jobs whose lease expired: the process running them
@@ -281,19 +293,20 @@ impl Store {
     /// interrupted `max_interruptions` times (one that takes its process down
     /// with it) fails. Returns how many were touched.
     pub async fn requeue_expired(&self, max_interruptions: i64) -> Result<u64> {
-        let r = sqlx::query(
-            "UPDATE jobs SET state = CASE WHEN interruptions + 1 < ?2 THEN 'queued' ELSE 'failed' END, \
+        let r = sqlx::query(&self.sql("UPDATE jobs SET state = CASE WHEN interruptions + 1 < ?2 THEN 'queued' ELSE 'failed' END, \
                error = 'lease of ' || COALESCE(lease_worker, '?') || ' expired: the process running it stopped (interruption ' \
                  || (interruptions + 1) || ' of at most ' || ?2 || '; not counted as an attempt)', \
-               attempts = MAX(attempts - 1, 0), interruptions = interruptions + 1, \
+               attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, interruptions = interruptions + 1, \
                lease_worker = NULL, lease_expires_ms = NULL, progress = 0, \
                finished_ms = CASE WHEN interruptions + 1 < ?2 THEN finished_ms ELSE ?1 END \
-             WHERE state = 'running' AND lease_expires_ms < ?1",
-        )
+             WHERE state = 'running' AND lease_expires_ms < ?1",))
         .bind(now_ms())
         .bind(max_interruptions)
         .execute(&self.write)
         .await?;
+        if r.rows_affected() > 0 {
+            self.announce_work_now().await?;
+        }
         Ok(r.rows_affected())
     }
 
@@ -302,12 +315,15 @@ impl Store {
     /// not change the answer); `None` when there is no such job or it is not
     /// failed (it is then left as it is).
     pub async fn retry_job(&self, id: &str) -> Result<Option<JobRow>> {
-        let row = sqlx::query(&format!(
+        let row = sqlx::query(&self.sql(&format!(
             "UPDATE jobs SET {REQUEUED_FRESH} WHERE id = ? AND state = 'failed' RETURNING {JOB_COLS}"
-        ))
+        )))
         .bind(id)
         .fetch_optional(&self.write)
         .await?;
+        if row.is_some() {
+            self.announce_work_now().await?;
+        }
         Ok(row.as_ref().map(job_row))
     }
 
@@ -315,21 +331,22 @@ impl Store {
     /// `instance`), so they run again at once elsewhere or at the next start;
     /// the interrupted attempt is not counted.
     pub async fn release_leases(&self, instance: &str) -> Result<u64> {
-        let r = sqlx::query(
-            "UPDATE jobs SET state = 'queued', attempts = MAX(attempts - 1, 0), lease_worker = NULL, \
+        let r = sqlx::query(&self.sql("UPDATE jobs SET state = 'queued', attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, lease_worker = NULL, \
                lease_expires_ms = NULL, progress = 0 \
-             WHERE state = 'running' AND substr(lease_worker, 1, length(?1)) = ?1",
-        )
+             WHERE state = 'running' AND substr(lease_worker, 1, length(?1)) = ?1",))
         .bind(format!("{instance}-"))
         .execute(&self.write)
         .await?;
+        if r.rows_affected() > 0 {
+            self.announce_work_now().await?;
+        }
         Ok(r.rows_affected())
     }
 
     /// A job's state (None: no such job), read on the writer so it sees the
     /// write just made.
     async fn job_state(&self, id: &str) -> Result<Option<String>> {
-        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?")
+        sqlx::query_scalar(&self.sql("SELECT state FROM jobs WHERE id = ?"))
             .bind(id)
             .fetch_optional(&self.write)
             .await
@@ -337,11 +354,11 @@ impl Store {
 
     /// Cancels a queued or running job; returns its state afterwards (None: no such job).
     pub async fn cancel_job(&self, id: &str) -> Result<Option<String>> {
-        sqlx::query(
+        sqlx::query(&self.sql(
             "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_ms = ?, \
                lease_worker = NULL, lease_expires_ms = NULL \
              WHERE id = ? AND state IN ('queued', 'running')",
-        )
+        ))
         .bind(now_ms())
         .bind(id)
         .execute(&self.write)
@@ -350,7 +367,7 @@ impl Store {
     }
 
     pub async fn get_job(&self, id: &str) -> Result<Option<JobRow>> {
-        let r = sqlx::query(&format!("SELECT {JOB_COLS} FROM jobs WHERE id = ?"))
+        let r = sqlx::query(&self.sql(&format!("SELECT {JOB_COLS} FROM jobs WHERE id = ?")))
             .bind(id)
             .fetch_optional(&self.read)
             .await?;
@@ -366,16 +383,16 @@ impl Store {
     ) -> Result<(Vec<JobRow>, i64)> {
         let state = state.map(Status::as_str);
         let filter = "WHERE (?1 IS NULL OR state = ?1) AND (?2 IS NULL OR study_id = ?2)";
-        let rows = sqlx::query(&format!(
+        let rows = sqlx::query(&self.sql(&format!(
             "SELECT {JOB_COLS} FROM jobs {filter} ORDER BY created_ms, rowid LIMIT ?3 OFFSET ?4"
-        ))
+        )))
         .bind(state)
         .bind(study)
         .bind(limit)
         .bind(offset)
         .fetch_all(&self.read)
         .await?;
-        let total = sqlx::query_scalar(&format!("SELECT COUNT(*) FROM jobs {filter}"))
+        let total = sqlx::query_scalar(&self.sql(&format!("SELECT COUNT(*) FROM jobs {filter}")))
             .bind(state)
             .bind(study)
             .fetch_one(&self.read)
@@ -386,28 +403,28 @@ impl Store {
     /// The stored result of a job (the SimResult JSON).
     /// The settled bed a `settle_only` job left (`None`: it left none).
     pub async fn settled_bed(&self, job_id: &str) -> Result<Option<Vec<u8>>> {
-        sqlx::query_scalar("SELECT state FROM settled_beds WHERE job_id = ?")
+        sqlx::query_scalar(&self.sql("SELECT state FROM settled_beds WHERE job_id = ?"))
             .bind(job_id)
             .fetch_optional(&self.read)
             .await
     }
 
     pub async fn job_result(&self, id: &str) -> Result<Option<String>> {
-        sqlx::query_scalar("SELECT result FROM results WHERE job_id = ?")
+        sqlx::query_scalar(&self.sql("SELECT result FROM results WHERE job_id = ?"))
             .bind(id)
             .fetch_optional(&self.read)
             .await
     }
 
     pub async fn jobs_by_state(&self) -> Result<Vec<(String, i64)>> {
-        let rows = sqlx::query("SELECT state, COUNT(*) AS n FROM jobs GROUP BY state")
+        let rows = sqlx::query(&self.sql("SELECT state, COUNT(*) AS n FROM jobs GROUP BY state"))
             .fetch_all(&self.read)
             .await?;
         Ok(rows.iter().map(|r| (r.get("state"), r.get("n"))).collect())
     }
 
     pub async fn results_count(&self) -> Result<i64> {
-        sqlx::query_scalar("SELECT COUNT(*) FROM results")
+        sqlx::query_scalar(&self.sql("SELECT COUNT(*) FROM results"))
             .fetch_one(&self.read)
             .await
     }

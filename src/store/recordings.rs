@@ -13,7 +13,7 @@ pub struct RecordingRow {
     pub created_ms: i64,
 }
 
-fn row(r: &sqlx::sqlite::SqliteRow) -> RecordingRow {
+fn row(r: &sqlx::any::AnyRow) -> RecordingRow {
     RecordingRow {
         id: r.get("id"),
         kind: r.get("kind"),
@@ -29,24 +29,28 @@ impl Store {
         &self,
         rows: &[(String, String, String)],
     ) -> Result<std::result::Result<(), String>> {
-        let mut tx = self.write.begin().await?;
+        let mut tx = self.begin().await?;
         let now = now_ms();
         for (id, kind, body) in rows {
-            let taken: Option<i64> = sqlx::query_scalar("SELECT 1 FROM recordings WHERE id = ?")
-                .bind(id)
-                .fetch_optional(&mut *tx)
-                .await?;
+            let taken: Option<i64> =
+                sqlx::query_scalar(&self.sql("SELECT 1 FROM recordings WHERE id = ?"))
+                    .bind(id)
+                    .fetch_optional(&mut *tx)
+                    .await?;
             if taken.is_some() {
                 tx.rollback().await?;
                 return Ok(Err(id.clone()));
             }
-            sqlx::query("INSERT INTO recordings (id, kind, body, created_ms) VALUES (?, ?, ?, ?)")
-                .bind(id)
-                .bind(kind)
-                .bind(body)
-                .bind(now)
-                .execute(&mut *tx)
-                .await?;
+            sqlx::query(
+                &self
+                    .sql("INSERT INTO recordings (id, kind, body, created_ms) VALUES (?, ?, ?, ?)"),
+            )
+            .bind(id)
+            .bind(kind)
+            .bind(body)
+            .bind(now)
+            .execute(&mut *tx)
+            .await?;
         }
         tx.commit().await?;
         Ok(Ok(()))
@@ -59,37 +63,40 @@ impl Store {
         limit: i64,
         offset: i64,
     ) -> Result<(Vec<RecordingRow>, i64)> {
-        let rows = sqlx::query(
+        let rows = sqlx::query(&self.sql(
             "SELECT id, kind, body, created_ms FROM recordings \
              WHERE (?1 IS NULL OR kind = ?1) ORDER BY created_ms, id LIMIT ?2 OFFSET ?3",
-        )
+        ))
         .bind(kind)
         .bind(limit)
         .bind(offset)
         .fetch_all(&self.read)
         .await?;
-        let total: i64 =
-            sqlx::query_scalar("SELECT COUNT(*) FROM recordings WHERE (?1 IS NULL OR kind = ?1)")
-                .bind(kind)
-                .fetch_one(&self.read)
-                .await?;
+        let total: i64 = sqlx::query_scalar(
+            &self.sql("SELECT COUNT(*) FROM recordings WHERE (?1 IS NULL OR kind = ?1)"),
+        )
+        .bind(kind)
+        .fetch_one(&self.read)
+        .await?;
         Ok((rows.iter().map(row).collect(), total))
     }
 
     pub async fn get_recording(&self, id: &str) -> Result<Option<RecordingRow>> {
         Ok(
-            sqlx::query("SELECT id, kind, body, created_ms FROM recordings WHERE id = ?")
-                .bind(id)
-                .fetch_optional(&self.read)
-                .await?
-                .as_ref()
-                .map(row),
+            sqlx::query(
+                &self.sql("SELECT id, kind, body, created_ms FROM recordings WHERE id = ?"),
+            )
+            .bind(id)
+            .fetch_optional(&self.read)
+            .await?
+            .as_ref()
+            .map(row),
         )
     }
 
     /// Deletes a recording; false when there was none.
     pub async fn delete_recording(&self, id: &str) -> Result<bool> {
-        let r = sqlx::query("DELETE FROM recordings WHERE id = ?")
+        let r = sqlx::query(&self.sql("DELETE FROM recordings WHERE id = ?"))
             .bind(id)
             .execute(&self.write)
             .await?;

@@ -28,7 +28,7 @@ pub struct StudyRow {
     pub created_ms: i64,
 }
 
-fn study_row(r: &sqlx::sqlite::SqliteRow) -> StudyRow {
+fn study_row(r: &sqlx::any::AnyRow) -> StudyRow {
     StudyRow {
         id: r.get("id"),
         name: r.get("name"),
@@ -93,24 +93,23 @@ impl Store {
         runs: &[NewComparisonRun],
         max_queued: i64,
     ) -> Result<bool> {
-        let mut tx = self.write.begin().await?;
-        let have: i64 =
-            sqlx::query_scalar("SELECT COUNT(*) FROM comparison_runs WHERE study_id = ?")
-                .bind(study_id)
-                .fetch_one(&mut *tx)
-                .await?;
+        let mut tx = self.begin().await?;
+        let have: i64 = sqlx::query_scalar(
+            &self.sql("SELECT COUNT(*) FROM comparison_runs WHERE study_id = ?"),
+        )
+        .bind(study_id)
+        .fetch_one(&mut *tx)
+        .await?;
         if have > 0 {
             return Ok(false);
         }
-        if !Self::queue_has_room(&mut tx, runs.len(), max_queued).await? {
+        if !self.queue_has_room(&mut tx, runs.len(), max_queued).await? {
             return Ok(false);
         }
         let now = now_ms();
         for r in runs {
-            Self::insert_job_tx(&mut tx, &r.job, now).await?;
-            sqlx::query(
-                "INSERT INTO comparison_runs (study_id, arm, replicate, job_id) VALUES (?, ?, ?, ?)",
-            )
+            self.insert_job_tx(&mut tx, &r.job, now).await?;
+            sqlx::query(&self.sql("INSERT INTO comparison_runs (study_id, arm, replicate, job_id) VALUES (?, ?, ?, ?)",))
             .bind(study_id)
             .bind(&r.arm)
             .bind(r.replicate)
@@ -118,7 +117,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
-        sqlx::query("UPDATE studies SET comparison_point = ? WHERE id = ?")
+        sqlx::query(&self.sql("UPDATE studies SET comparison_point = ? WHERE id = ?"))
             .bind(point)
             .bind(study_id)
             .execute(&mut *tx)
@@ -133,14 +132,12 @@ impl Store {
         &self,
         study: &str,
     ) -> Result<(Vec<ComparisonRunView>, Option<String>)> {
-        let rows = sqlx::query(
-            "SELECT c.arm, c.replicate, c.job_id, j.state, j.progress, j.attempts, j.error,                res.scalars, json_extract(j.payload, '$.scenario.seed') AS seed              FROM comparison_runs c JOIN jobs j ON j.id = c.job_id              LEFT JOIN results res ON res.job_id = c.job_id              WHERE c.study_id = ? ORDER BY c.arm, c.replicate",
-        )
+        let rows = sqlx::query(&self.sql("SELECT c.arm, c.replicate, c.job_id, j.state, j.progress, j.attempts, j.error,                res.scalars, json_extract(j.payload, '$.scenario.seed') AS seed              FROM comparison_runs c JOIN jobs j ON j.id = c.job_id              LEFT JOIN results res ON res.job_id = c.job_id              WHERE c.study_id = ? ORDER BY c.arm, c.replicate",))
         .bind(study)
         .fetch_all(&self.read)
         .await?;
         let point: Option<Option<String>> =
-            sqlx::query_scalar("SELECT comparison_point FROM studies WHERE id = ?")
+            sqlx::query_scalar(&self.sql("SELECT comparison_point FROM studies WHERE id = ?"))
                 .bind(study)
                 .fetch_optional(&self.read)
                 .await?;
@@ -169,13 +166,13 @@ impl Store {
         runs: &[NewRun],
         max_queued: i64,
     ) -> Result<bool> {
-        let mut tx = self.write.begin().await?;
-        if !Self::queue_has_room(&mut tx, runs.len(), max_queued).await? {
+        let mut tx = self.begin().await?;
+        if !self.queue_has_room(&mut tx, runs.len(), max_queued).await? {
             return Ok(false);
         }
-        sqlx::query(
+        sqlx::query(&self.sql(
             "INSERT INTO studies (id, name, spec, design, created_ms) VALUES (?, ?, ?, ?, ?)",
-        )
+        ))
         .bind(&study.id)
         .bind(&study.name)
         .bind(&study.spec)
@@ -184,11 +181,12 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         for r in runs {
-            Self::insert_job_tx(&mut tx, &r.job, study.created_ms).await?;
-            sqlx::query(
+            self.insert_job_tx(&mut tx, &r.job, study.created_ms)
+                .await?;
+            sqlx::query(&self.sql(
                 "INSERT INTO runs (id, study_id, std_order, run_order, block, factors, job_id) \
                  VALUES (?, ?, ?, ?, ?, ?, ?)",
-            )
+            ))
             .bind(&r.id)
             .bind(&study.id)
             .bind(r.std_order)
@@ -211,22 +209,22 @@ impl Store {
         point: &str,
         max_queued: i64,
     ) -> Result<bool> {
-        let mut tx = self.write.begin().await?;
+        let mut tx = self.begin().await?;
         let done: Option<Option<String>> =
-            sqlx::query_scalar("SELECT confirmation_job_id FROM studies WHERE id = ?")
+            sqlx::query_scalar(&self.sql("SELECT confirmation_job_id FROM studies WHERE id = ?"))
                 .bind(study_id)
                 .fetch_optional(&mut *tx)
                 .await?;
         if !matches!(done, Some(None)) {
             return Ok(false);
         }
-        if !Self::queue_has_room(&mut tx, 1, max_queued).await? {
+        if !self.queue_has_room(&mut tx, 1, max_queued).await? {
             return Ok(false);
         }
-        Self::insert_job_tx(&mut tx, job, now_ms()).await?;
-        sqlx::query(
+        self.insert_job_tx(&mut tx, job, now_ms()).await?;
+        sqlx::query(&self.sql(
             "UPDATE studies SET confirmation_job_id = ?, confirmation_point = ? WHERE id = ?",
-        )
+        ))
         .bind(&job.id)
         .bind(point)
         .bind(study_id)
@@ -238,19 +236,19 @@ impl Store {
 
     /// Cancels a study and its unfinished jobs; returns the ids of the jobs cancelled.
     pub async fn cancel_study(&self, id: &str) -> Result<Option<Vec<String>>> {
-        let mut tx = self.write.begin().await?;
-        let r = sqlx::query("UPDATE studies SET cancelled = 1 WHERE id = ?")
+        let mut tx = self.begin().await?;
+        let r = sqlx::query(&self.sql("UPDATE studies SET cancelled = 1 WHERE id = ?"))
             .bind(id)
             .execute(&mut *tx)
             .await?;
         if r.rows_affected() == 0 {
             return Ok(None);
         }
-        let ids: Vec<String> = sqlx::query_scalar(
+        let ids: Vec<String> = sqlx::query_scalar(&self.sql(
             "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_ms = ?, \
                lease_worker = NULL, lease_expires_ms = NULL \
              WHERE study_id = ? AND state IN ('queued', 'running') RETURNING id",
-        )
+        ))
         .bind(now_ms())
         .bind(id)
         .fetch_all(&mut *tx)
@@ -266,29 +264,33 @@ impl Store {
     /// expires and the reaper re-queues it). Returns how many jobs were
     /// re-queued; `None` when there is no such study.
     pub async fn requeue_study(&self, id: &str, cancelled: bool) -> Result<Option<u64>> {
-        let mut tx = self.write.begin().await?;
-        let exists: Option<String> = sqlx::query_scalar("SELECT id FROM studies WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&mut *tx)
-            .await?;
+        let mut tx = self.begin().await?;
+        let exists: Option<String> =
+            sqlx::query_scalar(&self.sql("SELECT id FROM studies WHERE id = ?"))
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
         if exists.is_none() {
             return Ok(None);
         }
         if cancelled {
-            sqlx::query("UPDATE studies SET cancelled = 0 WHERE id = ?")
+            sqlx::query(&self.sql("UPDATE studies SET cancelled = 0 WHERE id = ?"))
                 .bind(id)
                 .execute(&mut *tx)
                 .await?;
         }
-        let n = sqlx::query(&format!(
+        let n = sqlx::query(&self.sql(&format!(
             "UPDATE jobs SET {REQUEUED_FRESH}, cancel_requested = 0 \
              WHERE study_id = ?1 AND (state = 'failed' OR (?2 AND state = 'cancelled'))"
-        ))
+        )))
         .bind(id)
         .bind(cancelled)
         .execute(&mut *tx)
         .await?
         .rows_affected();
+        if n > 0 {
+            self.announce_work(&mut tx).await?;
+        }
         tx.commit().await?;
         Ok(Some(n))
     }
@@ -297,24 +299,28 @@ impl Store {
     /// confirmation run's too) and the study, in one transaction. Returns
     /// false when there is no such study.
     pub async fn purge_study(&self, id: &str) -> Result<bool> {
-        let mut tx = self.write.begin().await?;
-        sqlx::query("DELETE FROM results WHERE job_id IN (SELECT id FROM jobs WHERE study_id = ?)")
+        let mut tx = self.begin().await?;
+        sqlx::query(
+            &self.sql(
+                "DELETE FROM results WHERE job_id IN (SELECT id FROM jobs WHERE study_id = ?)",
+            ),
+        )
+        .bind(id)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query(&self.sql("DELETE FROM runs WHERE study_id = ?"))
             .bind(id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM runs WHERE study_id = ?")
+        sqlx::query(&self.sql("DELETE FROM comparison_runs WHERE study_id = ?"))
             .bind(id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM comparison_runs WHERE study_id = ?")
+        sqlx::query(&self.sql("DELETE FROM jobs WHERE study_id = ?"))
             .bind(id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM jobs WHERE study_id = ?")
-            .bind(id)
-            .execute(&mut *tx)
-            .await?;
-        let n = sqlx::query("DELETE FROM studies WHERE id = ?")
+        let n = sqlx::query(&self.sql("DELETE FROM studies WHERE id = ?"))
             .bind(id)
             .execute(&mut *tx)
             .await?
@@ -324,7 +330,7 @@ impl Store {
     }
 
     pub async fn get_study(&self, id: &str) -> Result<Option<StudyRow>> {
-        let r = sqlx::query("SELECT * FROM studies WHERE id = ?")
+        let r = sqlx::query(&self.sql("SELECT * FROM studies WHERE id = ?"))
             .bind(id)
             .fetch_optional(&self.read)
             .await?;
@@ -333,25 +339,24 @@ impl Store {
 
     pub async fn list_studies(&self, limit: i64, offset: i64) -> Result<(Vec<StudyRow>, i64)> {
         let rows = sqlx::query(
-            "SELECT * FROM studies ORDER BY created_ms DESC, rowid DESC LIMIT ? OFFSET ?",
+            &self
+                .sql("SELECT * FROM studies ORDER BY created_ms DESC, rowid DESC LIMIT ? OFFSET ?"),
         )
         .bind(limit)
         .bind(offset)
         .fetch_all(&self.read)
         .await?;
-        let total = sqlx::query_scalar("SELECT COUNT(*) FROM studies")
+        let total = sqlx::query_scalar(&self.sql("SELECT COUNT(*) FROM studies"))
             .fetch_one(&self.read)
             .await?;
         Ok((rows.iter().map(study_row).collect(), total))
     }
 
     pub async fn study_runs(&self, study: &str) -> Result<Vec<RunView>> {
-        let rows = sqlx::query(
-            "SELECT r.id, r.std_order, r.run_order, r.block, r.factors, r.job_id, j.state, j.progress, \
+        let rows = sqlx::query(&self.sql("SELECT r.id, r.std_order, r.run_order, r.block, r.factors, r.job_id, j.state, j.progress, \
                j.attempts, j.error, res.scalars, json_extract(j.payload, '$.scenario.seed') AS seed \
              FROM runs r JOIN jobs j ON j.id = r.job_id LEFT JOIN results res ON res.job_id = r.job_id \
-             WHERE r.study_id = ? ORDER BY r.std_order",
-        )
+             WHERE r.study_id = ? ORDER BY r.std_order",))
         .bind(study)
         .fetch_all(&self.read)
         .await?;

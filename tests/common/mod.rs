@@ -18,7 +18,13 @@ pub struct Server {
 impl Server {
     /// Starts `remora serve` on 127.0.0.1:0 with the database at `db_file`.
     pub fn start(db_file: &Path, extra: &[&str], env: &[(&str, &str)]) -> Server {
-        let db = format!("sqlite://{}", db_file.display());
+        Server::start_url(&format!("sqlite://{}", db_file.display()), extra, env)
+    }
+
+    /// Starts `remora serve` on 127.0.0.1:0 with the database at `db` (a
+    /// sqlite:// or postgres:// URL).
+    pub fn start_url(db: &str, extra: &[&str], env: &[(&str, &str)]) -> Server {
+        let db = db.to_string();
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_remora"));
         cmd.args(["serve", "--bind", "127.0.0.1:0", "--db", &db])
             .args(extra)
@@ -367,4 +373,44 @@ pub fn drips(k: u64) -> serde_json::Value {
             .sum::<f64>()
     };
     drip_recording(&format!("drips-{k}"), 10 + k, &loss)
+}
+
+/// A fresh, empty PostgreSQL database on the server that `REMORA_PG_URL`
+/// names (`scripts/pg_test_server.sh start` makes one; `.ci/run` does), as
+/// a URL; `None` when the variable is unset, unless `REMORA_REQUIRE_PG` is
+/// set (CI), when that is a failure rather than a skip.
+pub fn pg_database(tag: &str) -> Option<String> {
+    let Ok(base) = std::env::var("REMORA_PG_URL") else {
+        assert!(
+            std::env::var_os("REMORA_REQUIRE_PG").is_none(),
+            "REMORA_REQUIRE_PG is set but REMORA_PG_URL is not"
+        );
+        eprintln!("REMORA_PG_URL unset: the PostgreSQL half of this test is skipped (scripts/pg_test_server.sh start)");
+        return None;
+    };
+    let name = format!(
+        "t_{tag}_{}_{}",
+        std::process::id(),
+        rand_suffix() % 1_000_000_000
+    );
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        use sqlx::Executor;
+        let pool = sqlx::postgres::PgPoolOptions::new()
+            .max_connections(1)
+            .connect(&base)
+            .await
+            .unwrap_or_else(|e| panic!("REMORA_PG_URL={base}: {e}"));
+        pool.execute(format!("CREATE DATABASE {name}").as_str())
+            .await
+            .unwrap();
+        pool.close().await;
+    });
+    let (head, _) = base
+        .rsplit_once('/')
+        .expect("REMORA_PG_URL: postgres://USER@HOST:PORT/DB");
+    Some(format!("{head}/{name}"))
 }
