@@ -17,7 +17,27 @@ pub struct Server {
 
 impl Server {
     /// Starts `remora serve` on 127.0.0.1:0 with the database at `db_file`.
+    /// With `REMORA_TEST_SERVER_DB=postgres` (and `REMORA_PG_URL`) the server
+    /// gets a fresh PostgreSQL database instead: `.ci/run` runs the API tests
+    /// that never open the file themselves once more that way.
     pub fn start(db_file: &Path, extra: &[&str], env: &[(&str, &str)]) -> Server {
+        if std::env::var("REMORA_TEST_SERVER_DB").as_deref() == Ok("postgres") {
+            // a restart on the same file gets the same database
+            static DBS: std::sync::Mutex<Vec<(PathBuf, String)>> =
+                std::sync::Mutex::new(Vec::new());
+            let mut dbs = DBS.lock().unwrap();
+            let url = match dbs.iter().find(|(p, _)| p == db_file) {
+                Some((_, u)) => u.clone(),
+                None => {
+                    let u = pg_database("api")
+                        .expect("REMORA_TEST_SERVER_DB=postgres needs REMORA_PG_URL");
+                    dbs.push((db_file.to_path_buf(), u.clone()));
+                    u
+                }
+            };
+            drop(dbs);
+            return Server::start_url(&url, extra, env);
+        }
         Server::start_url(&format!("sqlite://{}", db_file.display()), extra, env)
     }
 
