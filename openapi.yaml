@@ -2396,6 +2396,20 @@ components:
         created_ms: {type: integer}
         started_ms: {type: [integer, "null"]}
         finished_ms: {type: [integer, "null"]}
+        runs:
+          description: "Its DEM runs, each a simulate job of its own on any worker (GET /api/v1/jobs/{id}); the diagnose job waits for them, then runs the engine on their results. null for a diagnosis that runs them itself."
+          oneOf:
+            - {type: "null"}
+            - type: object
+              required: [total, queued, running, succeeded, failed, cancelled, job_ids]
+              properties:
+                total: {type: integer}
+                queued: {type: integer}
+                running: {type: integer}
+                succeeded: {type: integer}
+                failed: {type: integer}
+                cancelled: {type: integer}
+                job_ids: {type: array, items: {type: string}}
         diagnosis:
           description: "null until the job succeeded; then remora diagnose --json's object."
           oneOf:

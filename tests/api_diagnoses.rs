@@ -41,6 +41,17 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
     assert_eq!(d["verdict"], "identified", "{d:#}");
     assert_eq!(d["missing_physics"][0]["name"], "bond_rupture");
     assert_eq!(d["dem_runs"], 1);
+    // its DEM run ran as a simulate job of its own (on any worker)
+    assert_eq!(v["runs"]["total"], 1, "{v}");
+    assert_eq!(v["runs"]["succeeded"], 1, "{v}");
+    let run = v["runs"]["job_ids"][0].as_str().unwrap();
+    let rj = srv.get(&format!("/api/v1/jobs/{run}")).json();
+    assert_eq!(
+        (rj["kind"].as_str(), rj["status"].as_str()),
+        (Some("simulate"), Some("succeeded")),
+        "{rj}"
+    );
+    assert_eq!(srv.get(&format!("/api/v1/jobs/{run}/spec")).status, 200);
 
     // the same recordings and options through the CLI
     let mut files = Vec::new();
@@ -130,9 +141,19 @@ fn a_bad_diagnosis_request_is_refused_naming_the_field_and_stores_nothing() {
         (v["status"].as_str(), &v["diagnosis"]),
         (Some("queued"), &Value::Null)
     );
+    let runs = v["runs"]["job_ids"].as_array().unwrap().clone();
+    assert!(!runs.is_empty(), "{v}");
     let r = srv.delete(&format!("/api/v1/diagnoses/{id}"));
     assert_eq!(r.status, 200, "{}", r.body);
     assert_eq!(r.json()["status"], "cancelled", "{}", r.body);
+    // its DEM runs are cancelled with it
+    assert_eq!(r.json()["runs"]["cancelled"], runs.len(), "{}", r.body);
+    for j in &runs {
+        let j = srv
+            .get(&format!("/api/v1/jobs/{}", j.as_str().unwrap()))
+            .json();
+        assert_eq!(j["status"], "cancelled", "{j}");
+    }
     let r = srv.post(
         "/api/v1/simulations",
         r#"{"kind":"pulloff","series_points":50}"#,

@@ -363,3 +363,54 @@ fn an_idempotency_key_replays_its_first_answer() {
         assert_eq!(news, 1, "{b}");
     });
 }
+
+#[test]
+fn a_job_waits_for_the_jobs_it_depends_on() {
+    both("deps", |s, b| async move {
+        let (waits, first) = (job(1, 3), job(2, 3));
+        // the waiting job is the older one
+        let deps = vec![(waits.id.clone(), first.id.clone())];
+        assert!(s
+            .insert_job_group(&[waits.clone(), first.clone()], &deps, 100)
+            .await
+            .unwrap());
+        let c = s.claim("w", 60_000).await.unwrap().unwrap();
+        assert_eq!(c.id, first.id, "{b}: the dependency first");
+        assert!(
+            s.claim("w", 60_000).await.unwrap().is_none(),
+            "{b}: it waits while its dependency runs"
+        );
+        assert!(s
+            .complete(&first.id, "w", "{}", "{}", 1.0, 1.0, None)
+            .await
+            .unwrap());
+        let c = s.claim("w", 60_000).await.unwrap().unwrap();
+        assert_eq!(c.id, waits.id, "{b}: claimable once it ended");
+        let d = s.dependencies(&waits.id).await.unwrap();
+        assert_eq!(d.len(), 1);
+        assert_eq!(
+            (d[0].0.as_str(), d[0].1.as_str()),
+            (first.id.as_str(), "succeeded"),
+            "{b}"
+        );
+        // a group that does not fit stores nothing
+        let many: Vec<_> = (10..20).map(|i| job(i, 3)).collect();
+        assert!(!s.insert_job_group(&many, &[], 5).await.unwrap(), "{b}");
+        assert_eq!(s.list_jobs(None, None, 100, 0).await.unwrap().1, 2, "{b}");
+        // cancelling the dependencies of a job
+        let (w2, d2) = (job(30, 3), job(31, 3));
+        s.insert_job_group(
+            &[w2.clone(), d2.clone()],
+            &[(w2.id.clone(), d2.id.clone())],
+            100,
+        )
+        .await
+        .unwrap();
+        assert_eq!(
+            s.cancel_dependencies(&w2.id).await.unwrap(),
+            vec![d2.id.clone()],
+            "{b}"
+        );
+        assert_eq!(state(&s, &d2.id).await, "cancelled");
+    });
+}

@@ -78,6 +78,16 @@ pub struct DiagnosePayload {
     pub bootstrap: usize,
     pub alpha: f64,
     pub seed: u64,
+    /// The `simulate` jobs that run the diagnosis's DEM runs, in the order
+    /// of its run plan (`calib::diagnose::inputs::plan`), on any worker; the
+    /// diagnosis job waits for them (`job_deps`). Empty: it runs them itself,
+    /// one after the other.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub run_jobs: Vec<String>,
+    /// Their results (`SimResult` JSON), put in by the worker from the
+    /// store just before it runs the diagnosis; never stored.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub run_results: Vec<serde_json::Value>,
 }
 
 /// Steps between progress reports (and cancel polls): often enough to stop
@@ -114,7 +124,28 @@ fn execute_diagnosis(
     let n = plan.runs.len();
     let mut results: HashMap<String, crate::dem::scenarios::SimResult> = HashMap::new();
     let (mut steps, mut particle_steps, mut particles) = (0u64, 0.0f64, 0u64);
+    if !p.run_results.is_empty() {
+        // run elsewhere, as jobs of their own
+        if p.run_results.len() != n {
+            return Err(bad(format!(
+                "{} run results for a plan of {n} runs",
+                p.run_results.len()
+            )));
+        }
+        for ((spec, label), v) in plan.runs.iter().zip(&p.run_results) {
+            let r: crate::dem::scenarios::SimResult = serde_json::from_value(v.clone())
+                .map_err(|e| bad(format!("{label}: its stored result: {e}")))?;
+            steps += r.performance.steps;
+            particle_steps += r.performance.steps as f64 * r.performance.particles as f64;
+            particles = particles.max(r.performance.particles as u64);
+            results.insert(canonical(spec), r);
+        }
+        progress.store((n as f64 / (n as f64 + 1.0)).to_bits(), Ordering::Relaxed);
+    }
     for (k, (spec, label)) in plan.runs.iter().enumerate() {
+        if !p.run_results.is_empty() {
+            break;
+        }
         let mut report = |t: f64, planned: f64| {
             let f = (k as f64 + (t / planned.max(1e-300)).clamp(0.0, 1.0)) / (n as f64 + 1.0);
             progress.store(f.to_bits(), Ordering::Relaxed);
@@ -552,6 +583,43 @@ impl Queue {
         }
     }
 
+    /// A diagnosis payload with the results of its `run_jobs` put in
+    /// (unchanged when it has none). `Err`: a run did not succeed (named).
+    async fn with_run_results(&self, payload: &str) -> Result<String, String> {
+        let mut p: DiagnosePayload =
+            serde_json::from_str(payload).map_err(|e| format!("payload: {e}"))?;
+        if p.run_jobs.is_empty() {
+            return Ok(payload.to_string());
+        }
+        let mut out = Vec::with_capacity(p.run_jobs.len());
+        for (k, id) in p.run_jobs.iter().enumerate() {
+            let row = self
+                .store
+                .get_job(id)
+                .await
+                .map_err(|e| format!("reading run {id}: {e}"))?
+                .ok_or_else(|| format!("its DEM run {} (job {id}) is gone", k + 1))?;
+            if row.state != crate::status::Status::Succeeded {
+                return Err(format!(
+                    "its DEM run {} of {} (job {id}) {}{}",
+                    k + 1,
+                    p.run_jobs.len(),
+                    row.state.as_str(),
+                    row.error.map(|e| format!(": {e}")).unwrap_or_default()
+                ));
+            }
+            let text = self
+                .store
+                .job_result(id)
+                .await
+                .map_err(|e| format!("reading run {id}: {e}"))?
+                .ok_or_else(|| format!("its DEM run {id} succeeded without a result"))?;
+            out.push(serde_json::from_str(&text).map_err(|e| format!("run {id}: {e}"))?);
+        }
+        p.run_results = out;
+        serde_json::to_string(&p).map_err(|e| e.to_string())
+    }
+
     async fn run_claimed(self: &Arc<Self>, worker: &str, job: crate::store::Claimed) {
         use tracing::Instrument;
         let span =
@@ -590,6 +658,30 @@ impl Queue {
                 }
             },
             None => None,
+        };
+        // a diagnosis whose runs ran as jobs of their own reads their results
+        let payload = if kind == JobKind::Diagnose.as_str() {
+            match self.with_run_results(&payload).await {
+                Ok(p) => p,
+                Err(message) => {
+                    tracing::warn!(error = %message, "failed");
+                    if let Err(e) = self
+                        .store
+                        .fail_attempt(&job.id, worker, &message, false)
+                        .await
+                    {
+                        tracing::error!("recording the failure: {e}");
+                    }
+                    self.running
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .remove(&job.id);
+                    self.changed(None);
+                    return;
+                }
+            }
+        } else {
+            payload
         };
         let mut handle = tokio::task::spawn_blocking(move || {
             execute(&kind, &payload, threads, &c, &p, hint, bed.as_deref())

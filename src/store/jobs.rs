@@ -93,6 +93,73 @@ impl Store {
         Ok(true)
     }
 
+    /// Inserts jobs and what they wait for (`(job, dependency)` pairs: the
+    /// job is claimed only once its dependencies ended) in one transaction,
+    /// unless they do not all fit in the queue (then `Ok(false)`).
+    pub async fn insert_job_group(
+        &self,
+        jobs: &[NewJob],
+        deps: &[(String, String)],
+        max_queued: i64,
+    ) -> Result<bool> {
+        let mut tx = self.begin().await?;
+        if !self.queue_has_room(&mut tx, jobs.len(), max_queued).await? {
+            return Ok(false);
+        }
+        let now = now_ms();
+        for j in jobs {
+            self.insert_job_tx(&mut tx, j, now).await?;
+        }
+        for (job, dep) in deps {
+            sqlx::query(&self.sql("INSERT INTO job_deps (job_id, dep_id) VALUES (?, ?)"))
+                .bind(job)
+                .bind(dep)
+                .execute(&mut *tx)
+                .await?;
+        }
+        tx.commit().await?;
+        Ok(true)
+    }
+
+    /// The jobs `job` waits for: (id, state, progress, error).
+    pub async fn dependencies(
+        &self,
+        job: &str,
+    ) -> Result<Vec<(String, String, f64, Option<String>)>> {
+        let rows = sqlx::query(&self.sql(
+            "SELECT j.id, j.state, j.progress, j.error FROM job_deps d JOIN jobs j ON j.id = d.dep_id \
+             WHERE d.job_id = ? ORDER BY j.created_ms, j.rowid",
+        ))
+        .bind(job)
+        .fetch_all(&self.read)
+        .await?;
+        Ok(rows
+            .iter()
+            .map(|r| {
+                (
+                    r.get("id"),
+                    r.get("state"),
+                    r.get("progress"),
+                    r.get("error"),
+                )
+            })
+            .collect())
+    }
+
+    /// Cancels the unfinished jobs `job` waits for; returns their ids.
+    pub async fn cancel_dependencies(&self, job: &str) -> Result<Vec<String>> {
+        sqlx::query_scalar(&self.sql(
+            "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_ms = ?, \
+               lease_worker = NULL, lease_expires_ms = NULL \
+             WHERE id IN (SELECT dep_id FROM job_deps WHERE job_id = ?) AND state IN ('queued', 'running') \
+             RETURNING id",
+        ))
+        .bind(now_ms())
+        .bind(job)
+        .fetch_all(&self.write)
+        .await
+    }
+
     /// Claims the oldest queued job for `worker` with a lease of `lease_ms`.
     pub async fn claim(&self, worker: &str, lease_ms: i64) -> Result<Option<Claimed>> {
         let now = now_ms();
@@ -105,8 +172,10 @@ impl Store {
         let row = sqlx::query(&self.sql(&format!(
             "UPDATE jobs SET state = 'running', attempts = attempts + 1, lease_worker = ?1, \
                lease_heartbeat_ms = ?2, lease_expires_ms = ?3, started_ms = ?2, progress = 0, error = NULL \
-             WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND cancel_requested = 0 \
-                         ORDER BY created_ms, rowid LIMIT 1{lock}) AND state = 'queued' \
+             WHERE id = (SELECT q.id FROM jobs q WHERE q.state = 'queued' AND q.cancel_requested = 0 \
+                           AND NOT EXISTS (SELECT 1 FROM job_deps d JOIN jobs dj ON dj.id = d.dep_id \
+                                           WHERE d.job_id = q.id AND dj.state IN ('queued', 'running')) \
+                         ORDER BY q.created_ms, q.rowid LIMIT 1{lock}) AND state = 'queued' \
              RETURNING id, kind, payload, attempts, max_attempts, particles, study_id"
         )))
         .bind(worker)

@@ -76,6 +76,11 @@ const MIGRATIONS: Migrations = &[
         "settled beds",
         include_str!("../../migrations/0006_settled_beds.sql"),
     ),
+    (
+        7,
+        "job dependencies",
+        include_str!("../../migrations/0007_job_deps.sql"),
+    ),
 ];
 
 /// The same schema in PostgreSQL's types (BIGINT for INTEGER, DOUBLE
@@ -111,6 +116,11 @@ const MIGRATIONS_PG: Migrations = &[
         6,
         "settled beds",
         include_str!("../../migrations/postgres/0006_settled_beds.sql"),
+    ),
+    (
+        7,
+        "job dependencies",
+        include_str!("../../migrations/postgres/0007_job_deps.sql"),
     ),
 ];
 

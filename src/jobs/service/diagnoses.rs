@@ -1,6 +1,8 @@
 //! Diagnoses (`POST /api/v1/diagnoses`): the discrepancy engine on stored or
-//! posted recordings, as one `diagnose` job on the worker pool (its DEM runs,
-//! then the engine; progress, cancel, retry and the lease as for any job).
+//! posted recordings: each of its DEM runs a `simulate` job of its own
+//! (spread over the worker pool, and over hosts on PostgreSQL), then one
+//! `diagnose` job that waits for them (`job_deps`) and runs the engine on
+//! their results; progress, cancel, retry and the lease as for any job.
 //! Its id is the job's; its result is the `Diagnosis` JSON that `remora
 //! diagnose --json` prints.
 
@@ -89,7 +91,8 @@ impl Service {
         let model = req.model.clone().map(|m| ("model".to_string(), m));
         let planned = plan(&recs, model.as_ref(), req.budget_runs)
             .map_err(|e| invalid(e.field, e.message))?;
-        let mut particles = 0i64;
+        // each DEM run a `simulate` job of its own, on any worker of any host
+        let mut runs = Vec::with_capacity(planned.runs.len());
         for (spec, label) in &planned.runs {
             let p = self.check_limits("recordings", spec).map_err(|e| match e {
                 ServiceError::Invalid(f) => invalid(
@@ -98,7 +101,9 @@ impl Service {
                 ),
                 e => e,
             })?;
-            particles = particles.max(p.unwrap_or(0));
+            let scenario =
+                serde_json::to_value(spec).map_err(|e| ServiceError::Internal(e.to_string()))?;
+            runs.push(self.new_job(scenario, None, p));
         }
         let payload = DiagnosePayload {
             recordings: recs.iter().map(|r| r.to_value()).collect(),
@@ -107,6 +112,8 @@ impl Service {
             bootstrap: req.bootstrap,
             alpha: req.alpha,
             seed: req.seed,
+            run_jobs: runs.iter().map(|j| j.id.clone()).collect(),
+            run_results: Vec::new(),
         };
         let job = NewJob {
             id: uuid::Uuid::new_v4().to_string(),
@@ -115,9 +122,24 @@ impl Service {
                 .map_err(|e| ServiceError::Internal(e.to_string()))?,
             study_id: None,
             max_attempts: self.queue.cfg.max_attempts,
-            particles: Some(particles),
+            particles: None,
         };
-        self.queue_one(job).await
+        let deps: Vec<(String, String)> = runs
+            .iter()
+            .map(|r| (job.id.clone(), r.id.clone()))
+            .collect();
+        let id = job.id.clone();
+        runs.push(job);
+        if !self
+            .store
+            .insert_job_group(&runs, &deps, self.queue.cfg.max_queued)
+            .await?
+        {
+            return Err(self.busy(runs.len()));
+        }
+        self.queue.notify.notify_waiters();
+        self.queue.changed(None);
+        Ok(id)
     }
 
     async fn diagnosis_job(&self, id: &str) -> Result<JobRow> {
@@ -131,6 +153,29 @@ impl Service {
     /// the diagnosis (`verdict`, `mismatch`, `missing_physics`, ...).
     pub async fn get_diagnosis(&self, id: &str) -> Result<Value> {
         let job = self.diagnosis_job(id).await?;
+        // its DEM runs, when they run as jobs of their own
+        let deps = self.store.dependencies(id).await?;
+        let count = |st: &str| deps.iter().filter(|d| d.1 == st).count();
+        let (done, n) = (deps.iter().map(|d| d.2).sum::<f64>(), deps.len() as f64);
+        let (status, progress) = match job.state {
+            // waiting for its runs: running once one of them started
+            Status::Queued if !deps.is_empty() && deps.iter().any(|d| d.1 != "queued") => {
+                (Status::Running, done / (n + 1.0))
+            }
+            Status::Queued if !deps.is_empty() => (Status::Queued, done / (n + 1.0)),
+            s => (s, job.progress),
+        };
+        let runs = (!deps.is_empty()).then(|| {
+            json!({
+                "total": deps.len(),
+                "queued": count("queued"),
+                "running": count("running"),
+                "succeeded": count("succeeded"),
+                "failed": count("failed"),
+                "cancelled": count("cancelled"),
+                "job_ids": deps.iter().map(|d| d.0.clone()).collect::<Vec<_>>(),
+            })
+        });
         let diagnosis = if job.state == Status::Succeeded {
             let text = self.store.job_result(id).await?.ok_or_else(|| {
                 ServiceError::Internal(format!("diagnosis {id} succeeded without a result"))
@@ -142,8 +187,9 @@ impl Service {
         };
         Ok(json!({
             "id": job.id,
-            "status": job.state,
-            "progress": job.progress,
+            "status": status,
+            "progress": progress,
+            "runs": runs,
             "attempts": job.attempts,
             "error": job.error,
             "created_ms": job.created_ms,
@@ -153,9 +199,12 @@ impl Service {
         }))
     }
 
-    /// Cancels a diagnosis (its job); a finished one is left as it is.
+    /// Cancels a diagnosis (its job and its unfinished DEM runs); a
+    /// finished one is left as it is.
     pub async fn cancel_diagnosis(&self, id: &str) -> Result<Value> {
         self.diagnosis_job(id).await?;
+        let runs = self.store.cancel_dependencies(id).await?;
+        self.queue.signal_cancel(&runs);
         self.cancel_job(id).await?;
         self.get_diagnosis(id).await
     }
