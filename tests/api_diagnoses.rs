@@ -162,3 +162,36 @@ fn a_bad_diagnosis_request_is_refused_naming_the_field_and_stores_nothing() {
     let sim = r.json()["id"].as_str().unwrap().to_string();
     assert_eq!(srv.get(&format!("/api/v1/diagnoses/{sim}")).status, 404);
 }
+
+#[test]
+fn a_diagnosis_whose_run_failed_names_it_and_a_retry_runs_it_again() {
+    let dir = TempDir::new("diagnoses-retry");
+    let db = dir.path().join("r.db");
+    let body = json!({"recordings": [drips(0), drips(1), drips(2)],
+                      "bootstrap": 49, "budget_runs": 1})
+    .to_string();
+    // every run past a 10 ms time limit: the DEM run fails, then the diagnosis
+    let id = {
+        let srv = Server::start(&db, &["--job-timeout-s", "0.01"], &[]);
+        let r = srv.post("/api/v1/diagnoses", &body, &[]);
+        assert_eq!(r.status, 201, "{}", r.body);
+        let id = r.json()["id"].as_str().unwrap().to_string();
+        let v = srv.wait_final(&format!("/api/v1/diagnoses/{id}"), Duration::from_secs(120));
+        assert_eq!(v["status"], "failed", "{v}");
+        assert_eq!(v["runs"]["failed"], 1, "{v}");
+        let err = v["error"].as_str().unwrap();
+        assert!(
+            err.contains("DEM run 1 of 1") && err.contains("timed out"),
+            "{err}"
+        );
+        id
+    };
+    // the same database without the limit: retrying the diagnosis re-runs its run
+    let srv = Server::start(&db, &[], &[]);
+    let r = srv.post(&format!("/api/v1/jobs/{id}/retry"), "", &[]);
+    assert_eq!(r.status, 200, "{}", r.body);
+    let v = srv.wait_final(&format!("/api/v1/diagnoses/{id}"), Duration::from_secs(300));
+    assert_eq!(v["status"], "succeeded", "{v}");
+    assert_eq!(v["runs"]["succeeded"], 1, "{v}");
+    assert_eq!(v["diagnosis"]["verdict"], "identified", "{v}");
+}

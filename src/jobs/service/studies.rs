@@ -274,6 +274,20 @@ impl Service {
 
     /// Re-queues a failed job with fresh attempts (409 unless it failed).
     pub async fn retry_job(&self, id: &str) -> Result<JobRow> {
+        // a failed job that waits for others (a diagnosis): its failed
+        // dependencies first, so that it waits for them again
+        if self
+            .store
+            .get_job(id)
+            .await?
+            .is_some_and(|j| j.state == crate::status::Status::Failed)
+        {
+            for (dep, state, _, _) in self.store.dependencies(id).await? {
+                if state == "failed" {
+                    self.store.retry_job(&dep).await?;
+                }
+            }
+        }
         match self.store.retry_job(id).await? {
             Some(row) => {
                 self.queue.notify.notify_waiters();
