@@ -883,6 +883,13 @@ fn usage() -> i32 {
 }
 
 fn main() {
+    // A closed pipe (`remora-synth score ... | head`) ends the scorer quietly,
+    // as it does other Unix tools, instead of a panic in `println!`.
+    #[cfg(unix)]
+    // SAFETY: resetting a signal's disposition before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let get = |name: &str| {
         args.iter()
