@@ -175,13 +175,7 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
     let qcfg = a.queue.config(1, true)?;
     let rt = runtime()?;
     rt.block_on(async move {
-        let store = Store::open(&db_url(&a.db)).await?;
-        let svc = Service::new(store, qcfg);
-        match svc.recover().await {
-            Ok(0) => {}
-            Ok(n) => tracing::info!(n, "queued confirmation runs a stopped process had not"),
-            Err(e) => tracing::warn!("recovering confirmation runs: {e}"),
-        }
+        let svc = open_service(&a.db, qcfg).await?;
         match svc.resume_calibrations().await {
             Ok(0) => {}
             Ok(n) => tracing::info!(n, "resumed running calibrations"),
@@ -231,6 +225,20 @@ pub fn run_serve(a: ServeArgs) -> Result<()> {
         svc.queue.release().await;
         Ok(())
     })
+}
+
+/// The store behind `--db` and the job service over it, after queueing any
+/// confirmation run whose study's last run ended while no process could go on
+/// with it (the server and `remora worker` start the same way).
+pub(crate) async fn open_service(db: &str, qcfg: QueueConfig) -> Result<Arc<Service>> {
+    let store = Store::open(&db_url(db)).await?;
+    let svc = Service::new(store, qcfg);
+    match svc.recover().await {
+        Ok(0) => {}
+        Ok(n) => tracing::info!(n, "queued confirmation runs a stopped process had not"),
+        Err(e) => tracing::warn!("recovering confirmation runs: {e}"),
+    }
+    Ok(svc)
 }
 
 pub(crate) async fn shutdown() {

@@ -7,9 +7,8 @@
 //! hands its running jobs back to the queue (the attempt is not counted) and
 //! exits.
 
-use super::serve::{db_url, runtime, shutdown, QueueArgs};
-use crate::jobs::Service;
-use crate::store::{redact, Store};
+use super::serve::{open_service, runtime, shutdown, QueueArgs};
+use crate::store::redact;
 use anyhow::Result;
 use clap::Args;
 
@@ -29,14 +28,7 @@ pub fn run_worker(a: WorkerArgs) -> Result<()> {
     let qcfg = a.queue.config(1, false)?;
     let rt = runtime()?;
     rt.block_on(async move {
-        let store = Store::open(&db_url(&a.db)).await?;
-        let svc = Service::new(store, qcfg);
-        // a study whose last run ended while no process could go on with it
-        match svc.recover().await {
-            Ok(0) => {}
-            Ok(n) => tracing::info!(n, "queued confirmation runs a stopped process had not"),
-            Err(e) => tracing::warn!("recovering confirmation runs: {e}"),
-        }
+        let svc = open_service(&a.db, qcfg).await?;
         svc.queue.start();
         println!(
             "remora worker: running jobs from {} ({} at once, {} thread(s) each)",
