@@ -413,6 +413,58 @@ fn an_exported_drip_test_runs_in_lammps_and_agrees() {
     }
 }
 
+/// The ribbed tape exported to LAMMPS as a layer of frozen spheres (a
+/// 50 × 60 mm window of the quick tape with its 14 mm pleats, a 3.7 g
+/// lattice bed, turned upside down in 1 s by `fix move rotate` and held 1 s)
+/// and read back: with Table 1 both codes keep the whole dose and agree on
+/// the coating's thickness map (mean within 3 %, its coefficient of
+/// variation within 0.03); without paste–tape adhesion both lose it alike.
+/// Measured 2026-12-23: see README, "LAMMPS export".
+#[test]
+#[ignore = "runs LAMMPS"]
+fn an_exported_rib_drop_runs_in_lammps_and_agrees() {
+    let spec = serde_json::json!({
+        "kind": "rib_drop", "seed": 1, "window_mm": [50, 60], "hold_s": 1.0, "settle_s": 0.4,
+        "fill": {"type": "lattice"},
+        "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
+    });
+    let mut control = spec.clone();
+    remora::study::set_number(
+        &mut control,
+        "pair.polymer/fiberboard_tape.jkr_surface_energy_j_m2",
+        0.0,
+    )
+    .unwrap();
+    for (tag, spec, kept) in [("ribs", &spec, true), ("ribs-control", &control, false)] {
+        let (lammps, ours) = exported_and_engine(tag, spec, 1);
+        let dose = ours.scalars["residual_mass_g"] + ours.scalars["dropped_mass_g"];
+        let s = |k: &str| (lammps["scalars"][k].as_f64().unwrap(), ours.scalars[k]);
+        let (l, o) = s("residual_mass_g");
+        let (lt, ot) = s("thickness_mean_mm");
+        let (lc, oc) = s("thickness_cv");
+        eprintln!(
+            "{tag}: residual LAMMPS {l:.4} g, Remora {o:.4} g of {dose:.4} g; thickness mean {lt:.3} / {ot:.3} mm, CV {lc:.3} / {oc:.3}"
+        );
+        assert!(
+            (o - l).abs() < 0.02 * dose,
+            "{tag}: LAMMPS {l} g, Remora {o} g"
+        );
+        if kept {
+            assert!(o > 0.98 * dose, "Table 1 keeps the paste: {o} of {dose}");
+            assert!(
+                (ot - lt).abs() < 0.03 * lt,
+                "thickness: LAMMPS {lt}, Remora {ot}"
+            );
+            assert!(
+                (oc - lc).abs() < 0.03,
+                "thickness CV: LAMMPS {lc}, Remora {oc}"
+            );
+        } else {
+            assert!(o < 0.5 * dose, "no adhesion to the tape: {o} of {dose}");
+        }
+    }
+}
+
 /// The service's side of a run too big for it: a server that only queues
 /// (`--workers 0`) takes a simulation; its spec goes to LAMMPS (export, run,
 /// import) and the imported run is posted back as the job's result, which

@@ -85,6 +85,7 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
         "spec": serde_json::to_value(&spec)?,
         "written_by": crate::dem::ENGINE_VERSION,
         "atoms": deck.atoms,
+        "layer_atoms": deck.layer_atoms,
         "time_step_s": deck.time_step_s,
         "steps": deck.steps,
         "simulated_s": case.protocol.duration_s(),
@@ -114,8 +115,13 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
     if a.json {
         println!("{}", serde_json::to_string(&manifest)?);
     } else {
+        let layer = if deck.layer_atoms > 0 {
+            format!(" and {} frozen wall spheres", deck.layer_atoms)
+        } else {
+            String::new()
+        };
         println!(
-            "wrote {} ({} particles, {} steps of {:.4e} s, {} s simulated)",
+            "wrote {} ({} particles{layer}, {} steps of {:.4e} s, {} s simulated)",
             a.dir.display(),
             deck.atoms,
             deck.steps,

@@ -51,7 +51,9 @@ pub struct Deck {
     pub files: Vec<(String, String)>,
     pub time_step_s: f64,
     pub steps: u64,
+    /// Paste particles, and the frozen spheres standing for a wall (0 without).
     pub atoms: usize,
+    pub layer_atoms: usize,
     /// Where LAMMPS's families compute something other than Remora's.
     pub approximations: Vec<String>,
     /// Where the protocol differs from the engine's run of the spec.
@@ -159,6 +161,54 @@ fn model_words(c: &PairCoeffs, restitution: f64, what: &str) -> Result<String, S
     Ok(w)
 }
 
+/// `pair_coeff` words for paste of mean radius `paste_r` against a layer
+/// sphere of radius `layer_r` standing for a wall (see [`ParticleLayer`]):
+/// the wall pair's coefficients scaled so that one such contact is the
+/// sphere–plane contact. With f = R*/R = r/(R + r), E* → E*/√f and γ → γ/f
+/// leave JKR's whole force–overlap curve unchanged (δ is the same at a
+/// contact radius √f·a, and the force with it), k_t → k_t/√f and the tsuji
+/// dashpot (∝ √(m*·E*a)) follow, and the rolling spring and dashpot
+/// (torque ∝ k R*²) and its limit (∝ μ_r R*) take 1/f² and 1/f.
+///
+/// [`ParticleLayer`]: super::scenarios::ParticleLayer
+fn layer_words(
+    c: &PairCoeffs,
+    restitution: f64,
+    what: &str,
+    paste_r: f64,
+    layer_r: f64,
+) -> Result<String, ScenarioError> {
+    let f = layer_r / (paste_r + layer_r);
+    let mut s = *c;
+    s.normal.e_star /= f.sqrt();
+    s.normal.gamma /= f;
+    s.tangential.g_star /= f.sqrt();
+    s.rolling.mu_r /= f;
+    if let RollingModel::SpringDashpot {
+        stiffness_n_m,
+        damping_n_s_m,
+    } = &mut s.spec.rolling
+    {
+        *stiffness_n_m /= f * f;
+        *damping_n_s_m /= f * f;
+    }
+    model_words(&s, restitution, what)
+}
+
+/// The `fix move` that turns the frozen layer (group `tape`) by `rot` at
+/// its constant rate: LAMMPS's own rotation (positions, velocities and the
+/// spheres' spin), for a run of exactly the turn's duration.
+fn layer_turn_fix(rot: &Rotation) -> String {
+    let a = rot.angle_deg.to_radians();
+    let k = Vec3::from_array(rot.axis).normalized() * a.signum();
+    let period = 2.0 * PI * rot.duration_s / a.abs();
+    let p = rot.pivot;
+    format!(
+        "fix turn_tape tape move rotate {:e} {:e} {:e} {:e} {:e} {:e} {period:e} units box\n",
+        p[0], p[1], p[2], k.x, k.y, k.z
+    )
+}
+
 /// The height of body point `c` turned by `rot` through θ is
 /// a + b cos θ + s sin θ: returns (a, b, s). Rodrigues about the unit axis k
 /// through the pivot p, d = c − p: p + d cos θ + (k × d) sin θ + k (k·d)(1 − cos θ).
@@ -261,6 +311,11 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                 .zip(&p.radius)
                 .map(|(x, r)| (*x - piv).norm() + r)
                 .chain(corners.iter().map(|&c| (Vec3::from_array(c) - piv).norm()))
+                .chain(
+                    case.layer
+                        .iter()
+                        .flat_map(|l| l.centers.iter().map(|c| (*c - piv).norm() + l.radius)),
+                )
                 .fold(0.0, f64::max)
                 + margin;
             let l = Vec3::new(reach, reach, reach);
@@ -300,8 +355,17 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
     )
     .ok();
     writeln!(data).ok();
-    writeln!(data, "{} atoms", p.len()).ok();
-    writeln!(data, "{} atom types", types.len()).ok();
+    let layer = case.layer.as_ref();
+    let layer_n = layer.map_or(0, |l| l.centers.len());
+    // the layer's type comes after the paste's
+    let layer_type = types.len() + 1;
+    writeln!(data, "{} atoms", p.len() + layer_n).ok();
+    writeln!(
+        data,
+        "{} atom types",
+        types.len() + usize::from(layer.is_some())
+    )
+    .ok();
     writeln!(data).ok();
     writeln!(data, "{:.12e} {:.12e} xlo xhi", lo.x, hi.x).ok();
     writeln!(data, "{:.12e} {:.12e} ylo yhi", lo.y, hi.y).ok();
@@ -326,6 +390,30 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         )
         .ok();
     }
+    // the layer: ids after the paste's, so a dump of the paste never names one
+    let first_layer_id = p.id.iter().copied().max().unwrap_or(0) as usize + 2;
+    if let Some(l) = layer {
+        // heavy, so that a contact's reduced mass is the paste particle's, as at a wall
+        let density = 1e3
+            * p.mass
+                .iter()
+                .zip(&p.radius)
+                .map(|(m, r)| m / (4.0 / 3.0 * PI * r * r * r))
+                .fold(0.0, f64::max);
+        for (k, c) in l.centers.iter().enumerate() {
+            writeln!(
+                data,
+                "{} {layer_type} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+                first_layer_id + k,
+                2.0 * l.radius,
+                density,
+                c.x,
+                c.y,
+                c.z
+            )
+            .ok();
+        }
+    }
     writeln!(data).ok();
     writeln!(data, "Velocities").ok();
     writeln!(data).ok();
@@ -344,7 +432,26 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         )
         .ok();
     }
+    for k in 0..layer_n {
+        writeln!(data, "{} 0 0 0 0 0 0", first_layer_id + k).ok();
+    }
 
+    if let Some(l) = layer {
+        let w = &case.walls[l.wall];
+        approximations.push(format!(
+            "the {} wall is {} frozen spheres of radius {:.3} mm, {:.3} mm apart, centred their radius under its surface and moved with it: their union's surface rises at most {:.3} mm above the wall's and dips at most {:.3} mm below it between spheres",
+            w.material,
+            l.centers.len(),
+            1e3 * l.radius,
+            1e3 * l.spacing,
+            1e3 * l.rise_m,
+            1e3 * l.dip_m
+        ));
+        approximations.push(format!(
+            "each paste–layer contact is scaled to a sphere–plane contact of the paste's mean radius {:.3} mm (E*, γ, k_t and the rolling terms; exact at that radius): a particle seated between layer spheres touches two to four of them, so its adhesion to and friction on the wall are stronger than on the smooth wall, by up to the number of contacts",
+            1e3 * l.paste_radius
+        ));
+    }
     // the deck
     let mut d = String::new();
     writeln!(
@@ -392,19 +499,60 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
             writeln!(d, "pair_coeff {} {} {words}", a + 1, b + 1).ok();
         }
     }
+    if let Some(l) = layer {
+        let w = &case.walls[l.wall];
+        let wm = set
+            .material_index(&w.material)
+            .map_err(|e| refuse("material_set", e))? as u16;
+        let mut first = String::new();
+        for (k, &m) in types.iter().enumerate() {
+            let c = sim.wall_pair_coeffs(l.wall, m).ok_or_else(|| {
+                refuse(
+                    "material_set",
+                    format!("no interaction {}/{}", name(m), w.material),
+                )
+            })?;
+            let words = layer_words(
+                c,
+                restitution(m, wm)?,
+                &format!("{}/{}", name(m), w.material),
+                l.paste_radius,
+                l.radius,
+            )?;
+            writeln!(d, "pair_coeff {} {layer_type} {words}", k + 1).ok();
+            if first.is_empty() {
+                first = words;
+            }
+        }
+        // never computed (excluded below), but LAMMPS wants every pair set
+        writeln!(d, "pair_coeff {layer_type} {layer_type} {first}").ok();
+    }
     writeln!(d, "timestep {dt:e}").ok();
     writeln!(d, "neighbor {:e} bin", 0.25 * r_max).ok();
     d.push_str("neigh_modify delay 0 every 1 check yes\n");
     for (k, _) in types.iter().enumerate() {
         writeln!(d, "group t{} type {}", k + 1, k + 1).ok();
     }
-    d.push_str("fix integ all nve/sphere\n");
+    writeln!(
+        d,
+        "group paste type {}",
+        (1..=types.len())
+            .map(|t| t.to_string())
+            .collect::<Vec<_>>()
+            .join(" ")
+    )
+    .ok();
+    if layer.is_some() {
+        writeln!(d, "group tape type {layer_type}").ok();
+        writeln!(d, "neigh_modify exclude type {layer_type} {layer_type}").ok();
+    }
+    d.push_str("fix integ paste nve/sphere\n");
     let g = sim.config.gravity;
     let gn = g.norm();
     if gn > 0.0 {
         writeln!(
             d,
-            "fix grav all gravity {gn} vector {:e} {:e} {:e}",
+            "fix grav paste gravity {gn} vector {:e} {:e} {:e}",
             g.x / gn,
             g.y / gn,
             g.z / gn
@@ -421,6 +569,8 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         } => (Some(*wall), Some((rotation, *settle_s))),
         ExportProtocol::Settle { .. } => (None, None),
     };
+    let mut layer_turn: Option<(&Rotation, f64)> = None;
+    let mut gran_walls = false;
     for (wi, w) in case.walls.iter().enumerate() {
         let wm = set
             .material_index(&w.material)
@@ -429,6 +579,14 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         if turning {
             let (rot, t0) = turn.expect("a turn");
             writeln!(d, "variable theta{wi} equal \"{}\"", angle_expr(rot, t0)).ok();
+        }
+        if layer.is_some_and(|l| l.wall == wi) {
+            // the wall is the frozen layer: still, or turned by fix move
+            // during a run of its own (see the runs below)
+            if turning {
+                layer_turn = turn;
+            }
+            continue;
         }
         let rotate = |rot: &Rotation| {
             format!(
@@ -519,6 +677,7 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                 restitution(m, wm)?,
                 &format!("{}/{}", name(m), w.material),
             )?;
+            gran_walls = true;
             let fix = if style.starts_with("region") {
                 "wall/gran/region"
             } else {
@@ -552,19 +711,48 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         d.push_str("region dropped plane 0 0 0 0 0 -1 side in units box move NULL NULL v_zcut\n");
         writeln!(
             d,
-            "fix drop all evaporate {every} {} dropped {}",
+            "fix drop paste evaporate {every} {} dropped {}",
             p.len().max(1),
             case.seed.max(1)
         )
         .ok();
     }
-    d.push_str("variable mres equal mass(all)\ncompute ke all ke\n");
+    d.push_str("variable mres equal mass(paste)\ncompute ke paste ke\n");
     d.push_str("thermo_style custom step time atoms v_mres c_ke cpu\nthermo_modify lost ignore norm no flush yes\n");
     writeln!(d, "thermo {every}").ok();
-    writeln!(d, "run {steps}").ok();
+    match layer_turn {
+        // LAMMPS turns the layer at a constant rate from when the fix is
+        // made: the settle, the turn and the hold are runs of their own (no
+        // `fix wall/gran` here, whose damping a second run would re-map)
+        Some((rot, t0)) if !gran_walls => {
+            let n1 = (((t0 + rot.start_s) / dt).round() as u64).min(steps);
+            let n2 = ((rot.duration_s / dt).round() as u64)
+                .max(1)
+                .min(steps - n1);
+            let n3 = steps - n1 - n2;
+            writeln!(d, "run {n1}").ok();
+            d.push_str(&layer_turn_fix(rot));
+            writeln!(d, "run {n2}").ok();
+            d.push_str(
+                "unfix turn_tape\nvelocity tape set 0 0 0 units box\nset group tape omega 0 0 0\n",
+            );
+            if n3 > 0 {
+                writeln!(d, "run {n3}").ok();
+            }
+        }
+        Some(_) => {
+            return Err(refuse(
+                "walls",
+                "a turning wall of frozen spheres beside other granular walls is not exported yet",
+            ))
+        }
+        None => {
+            writeln!(d, "run {steps}").ok();
+        }
+    }
     writeln!(
         d,
-        "write_dump all custom {DUMP_FILE} id type x y z vx vy vz radius mass modify sort id"
+        "write_dump paste custom {DUMP_FILE} id type x y z vx vy vz radius mass modify sort id"
     )
     .ok();
     Ok(Deck {
@@ -572,6 +760,7 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         time_step_s: dt,
         steps,
         atoms: p.len(),
+        layer_atoms: layer_n,
         approximations,
         differences: case.differences.clone(),
     })
@@ -659,7 +848,7 @@ pub struct LogInfo {
     pub mass: Series,
 }
 
-/// Reads a LAMMPS log of the deck's single run: the thermo rows (`Step Time
+/// Reads a LAMMPS log of the deck's runs: the thermo rows (`Step Time
 /// Atoms v_mres ...`) and the loop time.
 pub fn parse_log(text: &str) -> Result<LogInfo, ImportError> {
     let f = LOG_FILE;
@@ -672,14 +861,16 @@ pub fn parse_log(text: &str) -> Result<LogInfo, ImportError> {
             info.version = t.to_string();
         }
         if t.starts_with("Step ") && t.contains("Time") {
+            // a run begins (a deck may hold several, one after the other)
             header = Some(t.split_whitespace().map(String::from).collect());
+            finished = false;
             continue;
         }
         if let Some(rest) = t.strip_prefix("Loop time of ") {
-            info.loop_s = rest
+            info.loop_s += rest
                 .split_whitespace()
                 .next()
-                .and_then(|s| s.parse().ok())
+                .and_then(|s| s.parse::<f64>().ok())
                 .unwrap_or(0.0);
             finished = true;
             header = None;
@@ -698,7 +889,12 @@ pub fn parse_log(text: &str) -> Result<LogInfo, ImportError> {
                     .position(|c| c == name)
                     .and_then(|i| w[i].parse::<f64>().ok())
             };
-            info.steps = w[0].parse().unwrap_or(info.steps);
+            let step: u64 = w[0].parse().unwrap_or(info.steps);
+            // the next run repeats the last row of the one before
+            if step == info.steps && !info.mass.t_s.is_empty() {
+                continue;
+            }
+            info.steps = step;
             if let Some(time) = col("Time") {
                 info.time_s = time;
                 if let Some(m) = col("v_mres") {
@@ -762,6 +958,124 @@ mod tests {
             "fill": {"type": "lattice"},
             "contact_model": {"rolling": "spring_dashpot", "twisting": "none"}
         }))
+    }
+
+    /// A small window of the quick ribbed tape (its 14 mm pleats), a lattice bed.
+    fn ribs() -> ScenarioSpec {
+        spec(serde_json::json!({
+            "kind": "rib_drop", "window_mm": [30, 40], "hold_s": 1.0, "settle_s": 0.3,
+            "fill": {"type": "lattice"},
+            "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
+        }))
+    }
+
+    /// The ribbed tape goes to LAMMPS as a layer of frozen spheres (its own
+    /// type, after the paste's ids, excluded from its own pairs, never
+    /// integrated), each paste–layer contact scaled to the sphere–plane one:
+    /// E·√f and γ·f with f = r/(R + r) give back the tape pair's figures.
+    /// The settle, the turn (LAMMPS's `fix move rotate`, half a turn in the
+    /// turn's duration) and the hold are three runs covering the deck's steps;
+    /// only the paste is weighed, removed and dumped.
+    #[test]
+    fn the_rib_drop_deck_freezes_the_tape_as_a_layer_of_spheres() {
+        let case = ribs().export_case().unwrap();
+        let layer = case.layer.as_ref().expect("the tape as a layer");
+        assert_eq!(layer.wall, 0);
+        let deck = write_deck(&case).unwrap();
+        let d = &deck.files[0].1;
+        let data = lammps_data::parse(&deck.files[1].1).unwrap();
+        let p = &case.sim.state.particles;
+        assert_eq!(deck.atoms, p.len());
+        assert_eq!(deck.layer_atoms, layer.centers.len());
+        assert_eq!(data.atoms.len(), p.len() + layer.centers.len());
+        let max_paste = p.id.iter().copied().max().unwrap() as u64 + 1;
+        let layered: Vec<_> = data.atoms.iter().filter(|a| a.id > max_paste).collect();
+        assert_eq!(layered.len(), layer.centers.len());
+        assert!(layered.iter().all(|a| 0.5 * a.diameter == layer.radius));
+        let type_of = |id: u64| {
+            let prefix = format!("{id} ");
+            deck.files[1]
+                .1
+                .lines()
+                .find(|l| l.starts_with(&prefix))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .map(String::from)
+        };
+        assert_eq!(type_of(max_paste).as_deref(), Some("1"));
+        assert_eq!(type_of(layered[0].id).as_deref(), Some("2"));
+        // the tape pair, scaled
+        let c = case.sim.wall_pair_coeffs(0, p.material[0]).unwrap();
+        let f = layer.radius / (layer.radius + layer.paste_radius);
+        let w: Vec<f64> = line(d, "pair_coeff 1 2 jkr")
+            .split_whitespace()
+            .filter_map(|x| x.parse().ok())
+            .collect();
+        assert!((w[2] * f.sqrt() / (2.0 * c.normal.e_star) - 1.0).abs() < 1e-12);
+        assert!((w[5] * f / c.normal.gamma - 1.0).abs() < 1e-12);
+        assert!((w[6] * f.sqrt() / (8.0 * c.tangential.g_star) - 1.0).abs() < 1e-12);
+        assert!(d.contains("\npair_coeff 2 2 jkr"));
+        assert!(d.contains("\nneigh_modify exclude type 2 2\n"));
+        assert!(d.contains("\nfix integ paste nve/sphere\n"));
+        assert!(d.contains("\nfix grav paste gravity"));
+        assert!(d.contains("\nvariable mres equal mass(paste)\n"));
+        assert!(d.contains("\nwrite_dump paste custom"));
+        assert!(!d.contains("wall/gran"));
+        // settle, turn, hold
+        let runs: Vec<u64> = d
+            .lines()
+            .filter_map(|l| l.strip_prefix("run "))
+            .map(|n| n.parse().unwrap())
+            .collect();
+        assert_eq!(runs.len(), 3);
+        assert_eq!(runs.iter().sum::<u64>(), deck.steps);
+        assert_eq!(runs[0], (0.3 / deck.time_step_s).round() as u64);
+        assert_eq!(runs[1], (1.0 / deck.time_step_s).round() as u64);
+        let turn = line(d, "fix turn_tape tape move rotate");
+        assert_eq!(
+            turn,
+            "fix turn_tape tape move rotate 0e0 0e0 0e0 1e0 0e0 0e0 2e0 units box"
+        );
+        let after = d.split(turn).nth(1).unwrap();
+        assert!(after.contains(
+            "unfix turn_tape\nvelocity tape set 0 0 0 units box\nset group tape omega 0 0 0\n"
+        ));
+        assert!(deck
+            .approximations
+            .iter()
+            .any(|a| a.contains("frozen spheres")));
+    }
+
+    /// A log of several runs (the rib_drop deck's settle, turn and hold):
+    /// one series without the row each run repeats, the loop times summed,
+    /// and a last run cut short is not finished.
+    #[test]
+    fn a_log_of_several_runs_reads_as_one() {
+        let run = |from: u64, to: u64, m: f64| {
+            format!(
+                "Step Time Atoms v_mres c_ke CPU \n{:8} {:e} 12 {m} 0 0\n{:8} {:e} 12 {m} 0 0\nLoop time of 0.5 on 1 procs for {} steps with 12 atoms\n",
+                from,
+                from as f64 * 1e-5,
+                to,
+                to as f64 * 1e-5,
+                to - from
+            )
+        };
+        let log = format!(
+            "LAMMPS (29 Sep 2021)\n{}{}{}",
+            run(0, 100, 0.5),
+            run(100, 300, 0.5),
+            run(300, 400, 0.4)
+        );
+        let info = parse_log(&log).unwrap();
+        assert_eq!(info.steps, 400);
+        assert_eq!(info.mass.t_s.len(), 4);
+        assert_eq!(info.loop_s, 1.5);
+        assert_eq!(info.mass.values.last(), Some(&0.4));
+        let cut = format!(
+            "LAMMPS (29 Sep 2021)\n{}Step Time Atoms v_mres c_ke CPU \n     100 0.001 12 0.5 0 0\n",
+            run(0, 100, 0.5)
+        );
+        assert!(parse_log(&cut).is_err());
     }
 
     fn line<'a>(deck: &'a str, start: &str) -> &'a str {
@@ -854,7 +1168,7 @@ mod tests {
         let d = &deck.files[0].1;
         assert!(line(d, "region wall0 block").contains("side out units box rotate v_theta0"));
         assert!(line(d, "fix wall0_t1 t1 wall/gran/region granular jkr").ends_with("region wall0"));
-        assert!(d.contains("fix drop all evaporate"));
+        assert!(d.contains("fix drop paste evaporate"));
         let ExportProtocol::TurnHold {
             rotation,
             corners,
@@ -906,7 +1220,11 @@ mod tests {
         v["contact_model"]["tangential"] =
             serde_json::json!({"type": "maxwell_creep", "relaxation_time_s": 0.5});
         assert_eq!(field_of(spec(v)), "contact_model.tangential");
-        assert_eq!(field_of(ScenarioSpec::example("rib_drop").unwrap()), "kind");
+        // the example's factory fill; the press
+        assert_eq!(field_of(ScenarioSpec::example("rib_drop").unwrap()), "fill");
+        let mut v = serde_json::to_value(ribs()).unwrap();
+        v["press"] = serde_json::json!({"to_mm": 25.0});
+        assert_eq!(field_of(spec(v)), "press");
         assert_eq!(field_of(ScenarioSpec::example("pulloff").unwrap()), "kind");
         let mut v = serde_json::to_value(drip()).unwrap();
         v["press"] = serde_json::json!({});

@@ -68,6 +68,153 @@ pub struct ExportCase {
     /// Where the engine's own run of this spec does something the deck
     /// does not (one line each).
     pub differences: Vec<String>,
+    /// A wall the other engine gets as a layer of frozen spheres (a shape
+    /// it has no granular wall for), when there is one.
+    pub layer: Option<ParticleLayer>,
+}
+
+/// A wall's surface as a layer of spheres for an engine that has no
+/// granular wall of its shape (LAMMPS and the ribbed tape, or a user's STL):
+/// spheres of `radius` with their centres `radius` under the surface along
+/// its normal, about `spacing` apart over the surface (so they overlap and
+/// the union's top follows the surface), frozen to the wall and moved with
+/// it. A sphere–sphere contact has the effective radius
+/// R* = R·r/(R + r) where the wall gives R* = R; the deck scales each
+/// paste–layer contact so that one of them is a sphere–plane contact of the
+/// paste's mean radius (see `lammps_deck`), and says what that leaves.
+#[derive(Debug, Clone)]
+pub struct ParticleLayer {
+    /// The wall (index into [`ExportCase::walls`]) the layer stands for.
+    pub wall: usize,
+    /// The layer spheres' radius (m), and the paste radius its contacts are
+    /// scaled for.
+    pub radius: f64,
+    pub paste_radius: f64,
+    /// The centres' spacing over the surface (m).
+    pub spacing: f64,
+    /// Sphere centres (m, the wall's frame at the start).
+    pub centers: Vec<Vec3>,
+    /// How far the layer's surface (the union of its spheres) rises above
+    /// the wall's and falls below it between spheres, at most over the
+    /// sampled interior (m): its geometric error.
+    pub rise_m: f64,
+    pub dip_m: f64,
+}
+
+/// Grid cells of size `cell` holding points, to find those near a point.
+struct PointGrid {
+    cell: f64,
+    map: HashMap<(i64, i64, i64), Vec<u32>>,
+}
+
+impl PointGrid {
+    fn new(cell: f64) -> Self {
+        PointGrid {
+            cell,
+            map: HashMap::new(),
+        }
+    }
+    fn key(&self, p: Vec3) -> (i64, i64, i64) {
+        (
+            (p.x / self.cell).floor() as i64,
+            (p.y / self.cell).floor() as i64,
+            (p.z / self.cell).floor() as i64,
+        )
+    }
+    fn insert(&mut self, p: Vec3, i: u32) {
+        self.map.entry(self.key(p)).or_default().push(i);
+    }
+    /// The points within `reach` cells of `p`'s cell.
+    fn near(&self, p: Vec3, reach: i64) -> impl Iterator<Item = u32> + '_ {
+        let (a, b, c) = self.key(p);
+        (-reach..=reach).flat_map(move |i| {
+            (-reach..=reach).flat_map(move |j| {
+                (-reach..=reach).flat_map(move |k| {
+                    self.map
+                        .get(&(a + i, b + j, c + k))
+                        .into_iter()
+                        .flatten()
+                        .copied()
+                })
+            })
+        })
+    }
+}
+
+impl ParticleLayer {
+    /// The layer under the surface z = `height`(x, y) (m) over
+    /// [−half, half] for paste of mean radius `paste_radius`: spheres of half
+    /// that radius, spaced by their radius (so that the union's dips between
+    /// spheres are a fraction of a paste radius), placed greedily from a grid
+    /// three times finer so the spacing holds on the ribs' flanks too.
+    /// Normals by central differences, so any height field will do.
+    pub fn under_surface(
+        wall: usize,
+        height: &dyn Fn(f64, f64) -> f64,
+        half: [f64; 2],
+        paste_radius: f64,
+    ) -> ParticleLayer {
+        let radius = 0.5 * paste_radius;
+        let spacing = radius;
+        let e = 0.05 * radius;
+        let center = |x: f64, y: f64| {
+            let hx = (height(x + e, y) - height(x - e, y)) / (2.0 * e);
+            let hy = (height(x, y + e) - height(x, y - e)) / (2.0 * e);
+            let n = Vec3::new(-hx, -hy, 1.0).normalized();
+            Vec3::new(x, y, height(x, y)) - n * radius
+        };
+        let fine = spacing / 3.0;
+        let steps = |h: f64| ((2.0 * h / fine).ceil() as usize).max(1);
+        let (nx, ny) = (steps(half[0]), steps(half[1]));
+        let mut grid = PointGrid::new(spacing);
+        let mut centers: Vec<Vec3> = Vec::new();
+        for j in 0..=ny {
+            let y = -half[1] + 2.0 * half[1] * j as f64 / ny as f64;
+            for i in 0..=nx {
+                let x = -half[0] + 2.0 * half[0] * i as f64 / nx as f64;
+                let c = center(x, y);
+                let taken = grid
+                    .near(c, 1)
+                    .any(|k| (centers[k as usize] - c).norm() < spacing);
+                if !taken {
+                    grid.insert(c, centers.len() as u32);
+                    centers.push(c);
+                }
+            }
+        }
+        // the union's surface against the wall's, on the interior
+        let (mut rise, mut dip) = (0.0f64, 0.0f64);
+        let sample = (spacing / 4.0).max(2.0 * half[0].max(half[1]) / 2000.0);
+        let reach = ((radius + spacing) / spacing).ceil() as i64;
+        let (mx, my) = (half[0] - 2.0 * spacing, half[1] - 2.0 * spacing);
+        let mut y = -my;
+        while y <= my {
+            let mut x = -mx;
+            while x <= mx {
+                let s = Vec3::new(x, y, height(x, y));
+                let d = grid
+                    .near(s, reach)
+                    .map(|k| (centers[k as usize] - s).norm())
+                    .fold(f64::INFINITY, f64::min)
+                    - radius;
+                if d.is_finite() {
+                    rise = rise.max(-d);
+                    dip = dip.max(d);
+                }
+                x += sample;
+            }
+            y += sample;
+        }
+        ParticleLayer {
+            wall,
+            radius,
+            paste_radius,
+            spacing,
+            centers,
+            rise_m: rise,
+            dip_m: dip,
+        }
+    }
 }
 
 /// A bed another engine computed from an [`ExportCase`]: the particles left
@@ -88,8 +235,21 @@ fn refuse(field: &str, why: impl std::fmt::Display) -> ScenarioError {
     ScenarioError::field(field, why)
 }
 
+/// What a turn test's deck runs whole that the engine stops once at rest.
+pub(super) fn turn_hold_differences(settle_s: f64, hold_s: f64, full_hold: bool) -> Vec<String> {
+    vec![if full_hold {
+        format!(
+            "the settle runs its whole {settle_s} s: the engine stops it once the bed is at rest"
+        )
+    } else {
+        format!(
+            "the settle runs its whole {settle_s} s and the hold its whole {hold_s} s: the engine stops each once the bed is at rest"
+        )
+    }]
+}
+
 /// Fills that create the paste during the run are not exported.
-fn placed_fill(fill: &Fill) -> Result<(), ScenarioError> {
+pub(super) fn placed_fill(fill: &Fill) -> Result<(), ScenarioError> {
     if matches!(fill, Fill::Factory { .. }) {
         return Err(refuse(
             "fill",
@@ -130,6 +290,7 @@ impl ScenarioSpec {
                     r_max: pst.r_max,
                     particle_mass: pst.particle_mass,
                     count: pst.count,
+                    layer: None,
                     differences: vec![format!(
                         "the settle runs its whole {} s: the engine stops once nothing has moved faster than 5 mm/s for 0.1 s",
                         s.settle_s
@@ -166,19 +327,11 @@ impl ScenarioSpec {
                     protocol.damping_integration,
                 );
                 let sim = Simulation::new(pst.set.clone(), put.particles, &walls, config)?;
-                let mut differences = vec![
-                    format!(
-                        "the settle runs its whole {} s and the hold its whole {} s: the engine stops each once the bed is at rest",
-                        protocol.settle_s, protocol.hold_s
-                    ),
-                ];
-                if protocol.steady.full_hold {
-                    differences.pop();
-                    differences.push(format!(
-                        "the settle runs its whole {} s: the engine stops it once the bed is at rest",
-                        protocol.settle_s
-                    ));
-                }
+                let differences = turn_hold_differences(
+                    protocol.settle_s,
+                    protocol.hold_s,
+                    protocol.steady.full_hold,
+                );
                 Ok(ExportCase {
                     kind: "drip_droop",
                     spec: serde_json::to_value(s.as_run()).unwrap_or_default(),
@@ -205,12 +358,14 @@ impl ScenarioSpec {
                     particle_mass: pst.particle_mass,
                     count: pst.count,
                     differences,
+                    layer: None,
                 })
             }
-            ScenarioSpec::Pulloff(_) | ScenarioSpec::RibDrop(_) => Err(refuse(
+            ScenarioSpec::RibDrop(s) => s.export_case(),
+            ScenarioSpec::Pulloff(_) => Err(refuse(
                 "kind",
                 format!(
-                    "`{}` is not exported yet (exported: bulk_density, drip_droop)",
+                    "`{}` is not exported yet (exported: bulk_density, drip_droop, rib_drop)",
                     self.kind()
                 ),
             )),
@@ -294,7 +449,7 @@ impl ScenarioSpec {
                 )
             }
             (
-                ScenarioSpec::DripDroop(s),
+                ScenarioSpec::DripDroop(_) | ScenarioSpec::RibDrop(_),
                 ExportProtocol::TurnHold {
                     settle_s,
                     wall,
@@ -339,7 +494,11 @@ impl ScenarioSpec {
                     count,
                     paste_index,
                 };
-                s.result(turn, &corners, &mut control)
+                match self {
+                    ScenarioSpec::DripDroop(s) => s.result(turn, &corners, &mut control),
+                    ScenarioSpec::RibDrop(s) => s.measure(turn, &mut control)?,
+                    _ => unreachable!("a turn test"),
+                }
             }
             _ => {
                 return Err(refuse(
@@ -354,5 +513,68 @@ impl ScenarioSpec {
             .conventions
             .insert("computed_by".into(), engine.to_string());
         Ok(result)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn min_gap(c: &[Vec3]) -> f64 {
+        let mut g = f64::INFINITY;
+        for i in 0..c.len() {
+            for j in 0..i {
+                g = g.min((c[i] - c[j]).norm());
+            }
+        }
+        g
+    }
+
+    /// On a flat wall the layer is a sheet of spheres exactly their radius
+    /// under the surface, never closer than the spacing, covering it with
+    /// dips of a fraction of their radius and nothing above it.
+    #[test]
+    fn a_flat_wall_is_a_sheet_of_spheres_under_its_surface() {
+        let r = 1e-3;
+        let l = ParticleLayer::under_surface(0, &|_, _| 0.0, [6e-3, 4e-3], 2.0 * r);
+        assert_eq!(l.radius, r);
+        assert!(l.centers.iter().all(|c| (c.z + r).abs() < 1e-15));
+        assert!(min_gap(&l.centers) >= l.spacing * (1.0 - 1e-12));
+        // about one sphere per spacing², not many more
+        let per = 12e-3 * 8e-3 / (l.spacing * l.spacing);
+        let n = l.centers.len() as f64;
+        assert!(n > 0.8 * per && n < 1.6 * per, "{n} spheres for {per}");
+        assert_eq!(l.rise_m, 0.0);
+        assert!(l.dip_m > 0.0 && l.dip_m < 0.35 * r, "dip {}", l.dip_m);
+    }
+
+    /// On a ribbed (sinusoidal, steep-flanked) wall the spacing holds along
+    /// the surface, flanks included, and the union follows it: nothing
+    /// rises above it by more than a few per cent of a radius, the dips stay
+    /// a fraction of one.
+    #[test]
+    fn a_ribbed_wall_keeps_its_spacing_on_the_flanks() {
+        let r = 0.5e-3;
+        let (a, lambda) = (3e-3, 12e-3);
+        let h = move |x: f64, _y: f64| a * (2.0 * PI * x / lambda).sin();
+        let l = ParticleLayer::under_surface(0, &h, [12e-3, 3e-3], 2.0 * r);
+        assert!(min_gap(&l.centers) >= l.spacing * (1.0 - 1e-12));
+        assert!(l.rise_m < 0.05 * r, "rise {}", l.rise_m);
+        assert!(l.dip_m < 0.4 * r, "dip {}", l.dip_m);
+        // the flanks (slope up to 2πa/λ ≈ 1.6) get more spheres than a flat strip
+        let flat = ParticleLayer::under_surface(0, &|_, _| 0.0, [12e-3, 3e-3], 2.0 * r);
+        assert!(l.centers.len() as f64 > 1.3 * flat.centers.len() as f64);
+        // every centre is its radius from the surface (the offset along the
+        // normal, where the curvature radius λ²/(4π²a) = 1.2 mm exceeds r)
+        for c in &l.centers {
+            let d = (-300..=300)
+                .map(|k| {
+                    let x = c.x + 3.0 * r * k as f64 / 300.0;
+                    (Vec3::new(x, c.y, h(x, c.y)) - *c).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!((d - r).abs() < 0.01 * r, "centre {c:?}: {d}");
+        }
     }
 }

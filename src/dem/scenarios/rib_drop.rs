@@ -11,12 +11,15 @@ use super::super::materials::FIBERBOARD_TAPE;
 use super::super::vec3::Vec3;
 use super::super::walls::mesh::TriMesh;
 use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
-use super::super::walls::{Wall, WallShape};
-use super::super::world::RunControl;
+use super::super::walls::{Rotation, Wall, WallShape};
+use super::super::world::{RunControl, Simulation};
+use super::export::{
+    placed_fill, turn_hold_differences, ExportCase, ExportProtocol, ParticleLayer,
+};
 use super::limits::PlannedWork;
 use super::paste::Paste;
 use super::surface::{read_surface, stl_value, surface_schema, PlacedStl, StlSurface};
-use super::turn_test::{turn_test_spec, TurnSetup};
+use super::turn_test::{turn_test_spec, TurnRun, TurnSetup};
 use super::{positive, Fidelity, Map, ScenarioError, SimResult};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -228,17 +231,13 @@ impl RibDropSpec {
         }
     }
 
-    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
-        let pst = self.paste()?;
-        let ribs = self.rib_spec();
+    /// The tape as the engine simulates it (`placed`: the user's STL, placed).
+    fn tape_wall(&self, placed: Option<&Arc<PlacedStl>>) -> Result<Wall, ScenarioError> {
         let [l, w] = self.window();
-        let [hx, hy] = self.half();
-        let top = self.column_base(pst.radius);
-        let placed = self.stl().transpose()?;
-        let tape = match &self.surface {
+        Ok(match &self.surface {
             TapeSurface::Analytic => Wall::fixed(
                 WallShape::Ribbed {
-                    tape: ribs.clone(),
+                    tape: self.rib_spec(),
                     center: [0.0; 3],
                     window_mm: Some([l, w]),
                 },
@@ -246,23 +245,112 @@ impl RibDropSpec {
             ),
             TapeSurface::Mesh => Wall::mesh(&self.tape_mesh()?, &self.substrate),
             TapeSurface::Stl(_) => Wall::mesh(
-                &placed.as_ref().expect("an stl surface is placed").mesh,
+                &placed.expect("an stl surface is placed").mesh,
                 &self.substrate,
             ),
-        };
-        // the tape's reach: its footprint and its crests
-        let reach: Vec<Vec3> = [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
+        })
+    }
+
+    /// The tape's reach: its footprint's corners at its base and at the
+    /// column's base, clear of the crests (m, body frame).
+    fn reach(&self, column_base: f64) -> Vec<Vec3> {
+        let [hx, hy] = self.half();
+        [(-hx, -hy), (hx, -hy), (-hx, hy), (hx, hy)]
             .iter()
-            .flat_map(|&(x, y)| [Vec3::new(x, y, 0.0), Vec3::new(x, y, top)])
-            .collect();
+            .flat_map(|&(x, y)| [Vec3::new(x, y, 0.0), Vec3::new(x, y, column_base)])
+            .collect()
+    }
+
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
+        let pst = self.paste()?;
+        let top = self.column_base(pst.radius);
+        let placed = self.stl().transpose()?;
         let setup = TurnSetup {
-            substrate_wall: tape,
-            half: [hx, hy],
+            substrate_wall: self.tape_wall(placed.as_ref())?,
+            half: self.half(),
             column_base: top,
-            reach,
+            reach: self.reach(top),
         };
         let spec = self.as_run();
         let run = self.protocol().run(pst, setup, &spec, control)?;
+        self.measure(run, control)
+    }
+
+    /// The scenario put down for another engine (`remora export lammps`):
+    /// the placed paste, the tape, and the tape's surface as a layer of
+    /// frozen spheres (LAMMPS has no granular wall of this shape; see
+    /// [`ParticleLayer`]). The turn and hold as the engine runs them.
+    pub(crate) fn export_case(&self) -> Result<ExportCase, ScenarioError> {
+        let protocol = self.protocol();
+        placed_fill(protocol.fill)?;
+        if protocol.press.is_some() {
+            return Err(ScenarioError::field(
+                "press",
+                "the press plate is not exported yet; leave `press` out",
+            ));
+        }
+        let pst = self.paste()?;
+        let top = self.column_base(pst.radius);
+        let placed = self.stl().transpose()?;
+        let half = self.half();
+        let put = pst.column(half, top, protocol.seed, protocol.fill)?;
+        let walls = vec![self.tape_wall(placed.as_ref())?];
+        let ribs = self.rib_spec();
+        let height = |x: f64, y: f64| match &placed {
+            Some(p) => p.height(x, y),
+            None => 1e-3 * height_mm(&ribs, x * 1e3, y * 1e3),
+        };
+        let layer = ParticleLayer::under_surface(0, &height, half, pst.radius);
+        let config =
+            super::paste::settling_config(&pst.ts, pst.radius, protocol.damping_integration);
+        let sim = Simulation::new(pst.set.clone(), put.particles, &walls, config)?;
+        let differences = turn_hold_differences(
+            protocol.settle_s,
+            protocol.hold_s,
+            protocol.steady.full_hold,
+        );
+        Ok(ExportCase {
+            kind: "rib_drop",
+            spec: serde_json::to_value(self.as_run()).unwrap_or_default(),
+            seed: protocol.seed,
+            ts: pst.ts,
+            sim,
+            walls,
+            protocol: ExportProtocol::TurnHold {
+                settle_s: protocol.settle_s,
+                wall: 0,
+                rotation: Rotation {
+                    axis: [1.0, 0.0, 0.0],
+                    pivot: [0.0; 3],
+                    angle_deg: protocol.tilt_deg,
+                    start_s: 0.0,
+                    duration_s: protocol.tilt_duration_s,
+                },
+                hold_s: protocol.tilt_duration_s + protocol.hold_s,
+                corners: self.reach(top).iter().map(|c| [c.x, c.y, c.z]).collect(),
+                drop_margin_m: 5.0 * pst.radius,
+            },
+            radius: pst.radius,
+            r_max: pst.r_max,
+            particle_mass: pst.particle_mass,
+            count: pst.count,
+            differences,
+            layer: Some(layer),
+        })
+    }
+
+    /// The measurements of a run turned and held (this engine's, or another
+    /// engine's bed put back into `run.sim`): the turn test's scalars, the
+    /// coating-thickness map in the tape's frame and its spread.
+    pub(crate) fn measure(
+        &self,
+        run: TurnRun,
+        control: &mut RunControl,
+    ) -> Result<SimResult, ScenarioError> {
+        let placed = self.stl().transpose()?;
+        let ribs = self.rib_spec();
+        let [hx, hy] = self.half();
+        let spec = self.as_run();
         // thickness map in the tape's frame
         let [nx, ny] = self.map_cells;
         let pose = *run.sim.state.walls[0].pose();
