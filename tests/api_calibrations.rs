@@ -5,58 +5,13 @@
 
 mod common;
 
-use common::{Server, TempDir};
-use remora::calib::params;
+use common::{pair_recording, Server, TempDir};
 use remora::dem::scenarios::ScenarioSpec;
 use remora::dem::world::RunControl;
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 
-const GAMMA: &str = "pair.polymer/polymer.jkr_surface_energy_j_m2";
-
-/// A sphere-pair pull-off recorded at γ = 2.5: the engine's pull branch on
-/// 80 points plus 0.2 mN of white noise (a fixed pseudo-random sequence).
-fn pair_recording(id: &str) -> Value {
-    let mut s = json!({"kind": "pulloff", "geometry": "sphere_pair"});
-    params::set_number(&mut s, GAMMA, 2.5).unwrap();
-    let res = ScenarioSpec::from_value(s)
-        .unwrap()
-        .run(1, &mut RunControl::default())
-        .unwrap();
-    let x: Vec<f64> = res.series["separation_m"]
-        .values
-        .iter()
-        .map(|m| m * 1e3)
-        .collect();
-    let f = &res.series["force_n"].values;
-    let k0 = (0..x.len()).min_by(|a, b| x[*a].total_cmp(&x[*b])).unwrap();
-    let (xa, xb) = (x[k0], x[x.len() - 1]);
-    let mut state = 4242u64;
-    let mut noise = || {
-        (0..12)
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (state >> 11) as f64 / (1u64 << 53) as f64
-            })
-            .sum::<f64>()
-            - 6.0
-    };
-    let (mut xs, mut vs) = (Vec::new(), Vec::new());
-    for i in 0..80 {
-        let v = xa + (xb - xa) * (i as f64 + 0.5) / 80.0;
-        let j = (k0..x.len() - 1).find(|&j| x[j + 1] >= v).unwrap();
-        let t = ((v - x[j]) / (x[j + 1] - x[j])).clamp(0.0, 1.0);
-        xs.push(v);
-        vs.push(f[j] + t * (f[j + 1] - f[j]) + 2e-4 * noise());
-    }
-    json!({
-        "format": "remora.recording/1", "id": id,
-        "scenario": {"kind": "pulloff", "geometry": "sphere_pair"},
-        "channels": {"force_n": {"displacement_mm": xs, "values": vs}}
-    })
-}
+const GAMMA: &str = common::PAIR_GAMMA;
 
 /// `remora calibrate ARGS --json`, which must succeed: its JSON.
 fn calibrate_json(args: &[&std::ffi::OsStr]) -> Value {

@@ -397,11 +397,12 @@ fn an_exported_drip_test_runs_in_lammps_and_agrees() {
         let l = lammps["scalars"]["residual_mass_g"].as_f64().unwrap();
         let o = ours.scalars["residual_mass_g"];
         eprintln!("{tag}: residual LAMMPS {l:.4} g, Remora {o:.4} g of {dose:.4} g");
+        let tol = if kept.is_some() { 0.02 } else { 0.05 };
         assert!(
-            (o - l).abs() < 0.02 * dose,
+            (o - l).abs() < tol * dose,
             "{tag}: LAMMPS {l} g, Remora {o} g"
         );
-        if kept {
+        if kept == Some(true) {
             assert!(o > 0.98 * dose, "Table 1 keeps the paste: {o} of {dose}");
         } else {
             assert!(o < 0.5 * dose, "no adhesion to the plate: {o} of {dose}");
@@ -418,7 +419,10 @@ fn an_exported_drip_test_runs_in_lammps_and_agrees() {
 /// lattice bed, turned upside down in 1 s by `fix move rotate` and held 1 s)
 /// and read back: with Table 1 both codes keep the whole dose and agree on
 /// the coating's thickness map (mean within 3 %, its coefficient of
-/// variation within 0.03); without paste–tape adhesion both lose it alike.
+/// variation within 0.03); without paste–tape adhesion both lose it alike;
+/// at γ = 0.1 J/m² on the tape, where a quarter of the dose falls, both
+/// keep the same within 5 % of the dose (nearer the threshold they part:
+/// README, "LAMMPS export").
 /// Measured 2026-12-23: see README, "LAMMPS export".
 #[test]
 #[ignore = "runs LAMMPS"]
@@ -435,7 +439,18 @@ fn an_exported_rib_drop_runs_in_lammps_and_agrees() {
         0.0,
     )
     .unwrap();
-    for (tag, spec, kept) in [("ribs", &spec, true), ("ribs-control", &control, false)] {
+    let mut weak = spec.clone();
+    remora::study::set_number(
+        &mut weak,
+        "pair.polymer/fiberboard_tape.jkr_surface_energy_j_m2",
+        0.1,
+    )
+    .unwrap();
+    for (tag, spec, kept) in [
+        ("ribs", &spec, Some(true)),
+        ("ribs-control", &control, Some(false)),
+        ("ribs-weak", &weak, None),
+    ] {
         let (lammps, ours) = exported_and_engine(tag, spec, 1);
         let dose = ours.scalars["residual_mass_g"] + ours.scalars["dropped_mass_g"];
         let s = |k: &str| (lammps["scalars"][k].as_f64().unwrap(), ours.scalars[k]);
@@ -459,8 +474,13 @@ fn an_exported_rib_drop_runs_in_lammps_and_agrees() {
                 (oc - lc).abs() < 0.03,
                 "thickness CV: LAMMPS {lc}, Remora {oc}"
             );
-        } else {
+        } else if kept == Some(false) {
             assert!(o < 0.5 * dose, "no adhesion to the tape: {o} of {dose}");
+        } else {
+            assert!(
+                o > 0.5 * dose && o < 0.95 * dose,
+                "some falls: {o} of {dose}"
+            );
         }
     }
 }

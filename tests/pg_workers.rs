@@ -2,7 +2,8 @@
 //! processes share one study through PostgreSQL; one worker is `kill -9`'d
 //! while it runs a job. Every run completes exactly once, the study still
 //! gets its confirmation run, and its analysis and optimum equal a
-//! single-machine run of the same study. Needs `REMORA_PG_URL` (`.ci/run`
+//! single-machine run of the same study. A calibration goes on with the
+//! server that took it gone. Needs `REMORA_PG_URL` (`.ci/run`
 //! starts a server; `scripts/pg_test_server.sh start` does by hand).
 
 mod common;
@@ -242,4 +243,67 @@ fn a_stopped_worker_hands_its_job_back_uncounted() {
         std::thread::sleep(Duration::from_millis(50));
     }
     assert_eq!(srv.delete(&format!("/api/v1/jobs/{id}")).status, 200);
+}
+
+/// A calibration's ask/tell loop runs wherever its runs end, not in the
+/// server that took it: a `--workers 0` server on PostgreSQL takes a
+/// calibration and is killed at once; one `remora worker`, started after,
+/// runs its waves and steps the loop (tells each wave, asks and queues the
+/// next) to its report, which a new server then serves, with the estimate
+/// the CLI gives from the same recording (γ = 2.5 recorded).
+#[test]
+fn a_calibration_goes_on_with_its_server_gone() {
+    let Some(pg) = common::pg_database("calibration") else {
+        return;
+    };
+    let mut srv = Server::start_url(&pg, &["--workers", "0", "--lease-s", "1"], &[]);
+    let r = srv.post(
+        "/api/v1/recordings",
+        &common::pair_recording("pair-1").to_string(),
+        &[],
+    );
+    assert_eq!(r.status, 201, "{}", r.body);
+    let body = serde_json::json!({
+        "recordings": ["pair-1"],
+        "free": [format!("{}=1:12", common::PAIR_GAMMA)],
+        "budget_runs": 10
+    });
+    let r = srv.post("/api/v1/calibrations", &body.to_string(), &[]);
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    srv.kill9();
+    drop(srv);
+    let _w = Worker::start(&pg);
+    // no server now: the worker alone ends it
+    let t0 = Instant::now();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let store = rt.block_on(remora::store::Store::open(&pg)).unwrap();
+    loop {
+        let row = rt.block_on(store.get_calibration(&id)).unwrap().unwrap();
+        if row.status != "running" {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(240), "still running");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let srv = Server::start_url(&pg, &["--workers", "0"], &[]);
+    let v = srv.wait_final(
+        &format!("/api/v1/calibrations/{id}"),
+        Duration::from_secs(240),
+    );
+    assert_eq!(v["status"], "succeeded", "{v}");
+    let p = &v["report"]["parameters"][0];
+    assert!((p["estimate"].as_f64().unwrap() - 2.5).abs() < 0.25, "{p}");
+    // its runs, each once, all by the worker (the servers run nothing)
+    let runs = v["runs"].as_array().unwrap();
+    assert!(!runs.is_empty());
+    assert!(runs.iter().all(|r| r["status"] == "succeeded"), "{v}");
+    assert_eq!(
+        v["progress"]["dem_runs"].as_u64().unwrap() as usize,
+        runs.len(),
+        "{v}"
+    );
 }

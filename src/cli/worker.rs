@@ -29,6 +29,10 @@ pub fn run_worker(a: WorkerArgs) -> Result<()> {
     let rt = runtime()?;
     rt.block_on(async move {
         let svc = open_service(&a.db, qcfg).await?;
+        // a calibration's next wave, asked wherever its last run ended
+        if let Err(e) = svc.resume_calibrations().await {
+            tracing::warn!("calibrations: {e}");
+        }
         svc.queue.start();
         println!(
             "remora worker: running jobs from {} ({} at once, {} thread(s) each)",

@@ -448,7 +448,7 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
             1e3 * l.dip_m
         ));
         approximations.push(format!(
-            "each paste–layer contact is scaled to a sphere–plane contact of the paste's mean radius {:.3} mm (E*, γ, k_t and the rolling terms; exact at that radius): a particle seated between layer spheres touches two to four of them, so its adhesion to and friction on the wall are stronger than on the smooth wall, by up to the number of contacts",
+            "each paste–layer contact is scaled to a sphere–plane contact of the paste's mean radius {:.3} mm (E*, γ, k_t and the rolling terms; exact at that radius), but a particle seated between layer spheres touches two to four of them at oblique normals, so near the adhesion at which paste starts to fall the two codes part (README, \"LAMMPS export\")",
             1e3 * l.paste_radius
         ));
     }

@@ -113,20 +113,49 @@ impl Store {
         .await
     }
 
+    /// Whether every run linked to the calibration has ended (a step has
+    /// nothing to do while one has not): one cheap query.
+    pub async fn calibration_runs_ended(&self, id: &str) -> Result<bool> {
+        let open: i64 = sqlx::query_scalar(&self.sql(
+            "SELECT COUNT(*) FROM calibration_runs c JOIN jobs j ON j.id = c.job_id \
+             WHERE c.calibration_id = ? AND j.state IN ('queued', 'running')",
+        ))
+        .bind(id)
+        .fetch_one(&self.read)
+        .await?;
+        Ok(open == 0)
+    }
+
     /// Stores the state that asked a wave and the wave's jobs, linked, in
-    /// one transaction, unless the queue has no room (then `Ok(false)`).
+    /// one transaction, if the calibration is still running with the state
+    /// `expect` (the step that asked read it; another process may have
+    /// stepped it since) and the queue has room.
     pub async fn add_calibration_runs(
         &self,
         id: &str,
+        expect: &str,
         state: &str,
         runs: &[(String, String, NewJob)],
         max_queued: i64,
-    ) -> Result<bool> {
+    ) -> Result<Linked> {
         let mut tx = self.begin().await?;
-        if !self.queue_has_room(&mut tx, runs.len(), max_queued).await? {
-            return Ok(false);
-        }
         let now = now_ms();
+        let updated = sqlx::query(&self.sql(
+            "UPDATE calibrations SET state = ?, updated_ms = ? WHERE id = ? AND state = ? AND status = 'running'",
+        ))
+        .bind(state)
+        .bind(now)
+        .bind(id)
+        .bind(expect)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        if updated == 0 {
+            return Ok(Linked::Stale);
+        }
+        if !self.queue_has_room(&mut tx, runs.len(), max_queued).await? {
+            return Ok(Linked::NoRoom);
+        }
         for (key, label, job) in runs {
             self.insert_job_tx(&mut tx, job, now).await?;
             sqlx::query(&self.sql("INSERT INTO calibration_runs (calibration_id, run_key, job_id, label) VALUES (?, ?, ?, ?)",))
@@ -137,30 +166,28 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
-        sqlx::query(&self.sql("UPDATE calibrations SET state = ?, updated_ms = ? WHERE id = ?"))
-            .bind(state)
-            .bind(now)
-            .bind(id)
-            .execute(&mut *tx)
-            .await?;
         tx.commit().await?;
-        Ok(true)
+        Ok(Linked::Done)
     }
 
     /// Stores a step's state: after a wave was told, or the end (with the
-    /// report, or the error it failed with).
+    /// report, or the error it failed with), if the calibration is still
+    /// running with the state `expect`. `Ok(false)`: another process stepped
+    /// it first, and nothing was written.
+    #[allow(clippy::too_many_arguments)]
     pub async fn save_calibration(
         &self,
         id: &str,
+        expect: &str,
         state: &str,
         status: &str,
         dem_runs: i64,
         report: Option<&str>,
         error: Option<&str>,
-    ) -> Result<()> {
-        sqlx::query(&self.sql(
+    ) -> Result<bool> {
+        let n = sqlx::query(&self.sql(
             "UPDATE calibrations SET state = ?, status = ?, dem_runs = ?, report = ?, error = ?, \
-             updated_ms = ? WHERE id = ?",
+             updated_ms = ? WHERE id = ? AND state = ? AND status = 'running'",
         ))
         .bind(state)
         .bind(status)
@@ -169,9 +196,11 @@ impl Store {
         .bind(error)
         .bind(now_ms())
         .bind(id)
+        .bind(expect)
         .execute(&self.write)
-        .await?;
-        Ok(())
+        .await?
+        .rows_affected();
+        Ok(n > 0)
     }
 
     /// Ends a calibration as failed with `error` (its state kept).
@@ -207,4 +236,14 @@ impl Store {
             })
             .collect())
     }
+}
+
+/// What linking a wave's runs did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Linked {
+    Done,
+    /// The queue has no room: nothing written, try again later.
+    NoRoom,
+    /// Another process stepped the calibration first: nothing written.
+    Stale,
 }

@@ -31,7 +31,7 @@ mod jobs;
 mod recordings;
 mod studies;
 
-pub use calibrations::{CalibrationRow, CalibrationRun};
+pub use calibrations::{CalibrationRow, CalibrationRun, Linked};
 pub use idempotency::IdemBegin;
 pub use jobs::{Claimed, JobRow, NewJob};
 pub use recordings::RecordingRow;

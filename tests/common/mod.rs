@@ -434,3 +434,50 @@ pub fn pg_database(tag: &str) -> Option<String> {
         .expect("REMORA_PG_URL: postgres://USER@HOST:PORT/DB");
     Some(format!("{head}/{name}"))
 }
+
+/// The parameter [`pair_recording`] hides: the paste–paste JKR energy.
+pub const PAIR_GAMMA: &str = "pair.polymer/polymer.jkr_surface_energy_j_m2";
+
+/// A sphere-pair pull-off recorded at γ = 2.5: the engine's pull branch on
+/// 80 points plus 0.2 mN of white noise (a fixed pseudo-random sequence).
+pub fn pair_recording(id: &str) -> serde_json::Value {
+    let mut s = serde_json::json!({"kind": "pulloff", "geometry": "sphere_pair"});
+    remora::calib::params::set_number(&mut s, PAIR_GAMMA, 2.5).unwrap();
+    let res = remora::dem::scenarios::ScenarioSpec::from_value(s)
+        .unwrap()
+        .run(1, &mut remora::dem::world::RunControl::default())
+        .unwrap();
+    let x: Vec<f64> = res.series["separation_m"]
+        .values
+        .iter()
+        .map(|m| m * 1e3)
+        .collect();
+    let f = &res.series["force_n"].values;
+    let k0 = (0..x.len()).min_by(|a, b| x[*a].total_cmp(&x[*b])).unwrap();
+    let (xa, xb) = (x[k0], x[x.len() - 1]);
+    let mut state = 4242u64;
+    let mut noise = || {
+        (0..12)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .sum::<f64>()
+            - 6.0
+    };
+    let (mut xs, mut vs) = (Vec::new(), Vec::new());
+    for i in 0..80 {
+        let v = xa + (xb - xa) * (i as f64 + 0.5) / 80.0;
+        let j = (k0..x.len() - 1).find(|&j| x[j + 1] >= v).unwrap();
+        let t = ((v - x[j]) / (x[j + 1] - x[j])).clamp(0.0, 1.0);
+        xs.push(v);
+        vs.push(f[j] + t * (f[j + 1] - f[j]) + 2e-4 * noise());
+    }
+    serde_json::json!({
+        "format": "remora.recording/1", "id": id,
+        "scenario": {"kind": "pulloff", "geometry": "sphere_pair"},
+        "channels": {"force_n": {"displacement_mm": xs, "values": vs}}
+    })
+}

@@ -3,8 +3,11 @@
 //! `calib::session` loop, each wave's DEM runs queued as ordinary
 //! `simulate` jobs on the worker pool (durable, retried, cancellable like a
 //! study's), told back when the wave has ended. Every step is stored in one
-//! transaction, so a restarted server resumes each running calibration
-//! from the database: the runs it had asked for are the same jobs.
+//! transaction, conditional on the state it read, and any process may take
+//! it (the server or a `remora worker` on another host, whichever looks
+//! first once a wave has ended), so a calibration goes on without the
+//! process that started it, and a restarted one resumes from the database:
+//! the runs it had asked for are the same jobs.
 
 use super::{Result, Service, ServiceError};
 use crate::calib::calibrate::{
@@ -24,6 +27,15 @@ use serde_json::{json, Value};
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Duration;
+
+/// What a wave needs before its runs can be told.
+enum Wave {
+    /// Jobs to queue (under their keys, with their labels).
+    Queue(Vec<(String, String, store::NewJob)>),
+    /// Everything it waited for has ended: each shared bed's job id, or why
+    /// it has none.
+    Ended(HashMap<String, std::result::Result<String, String>>),
+}
 
 /// Which loop a calibration runs.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -293,8 +305,14 @@ impl Service {
         Ok(id)
     }
 
-    /// Starts the driver of every calibration still running (at start-up).
+    /// Steps every calibration still running, now and then every 250 ms
+    /// for as long as this process runs (the server's and every `remora
+    /// worker`'s): a calibration goes on wherever its wave's last run ended
+    /// (or from the next process to look), and after a restart. A step that
+    /// finds a linked run still queued or running costs one query. Returns
+    /// how many were running. Started once per process.
     pub async fn resume_calibrations(self: &Arc<Self>) -> Result<usize> {
+        self.calibration_ticker();
         let ids = self.store.running_calibrations().await?;
         for id in &ids {
             self.spawn_calibration(id.clone());
@@ -302,12 +320,53 @@ impl Service {
         Ok(ids.len())
     }
 
+    /// Starts this process's look at running calibrations every 250 ms,
+    /// once.
+    fn calibration_ticker(self: &Arc<Self>) {
+        if self
+            .calibration_ticker
+            .swap(true, std::sync::atomic::Ordering::SeqCst)
+        {
+            return;
+        }
+        let weak = Arc::downgrade(self);
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_millis(250));
+            loop {
+                tick.tick().await;
+                let Some(svc) = weak.upgrade() else { return };
+                match svc.store.running_calibrations().await {
+                    Ok(ids) => ids.into_iter().for_each(|id| svc.spawn_calibration(id)),
+                    Err(e) => tracing::warn!("calibrations: {e}"),
+                }
+            }
+        });
+    }
+
+    /// Steps calibration `id` in a task of its own, unless this process is
+    /// stepping it already; an error fails the calibration.
     fn spawn_calibration(self: &Arc<Self>, id: String) {
+        self.calibration_ticker();
+        {
+            let mut busy = self
+                .calibrations_stepping
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
+            if !busy.insert(id.clone()) {
+                return;
+            }
+        }
         let svc = Arc::clone(self);
         tokio::spawn(async move {
-            if let Err(e) = svc.drive_calibration(&id).await {
+            let r = svc.step_calibration(&id).await;
+            svc.calibrations_stepping
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .remove(&id);
+            if let Err(e) = r {
                 tracing::warn!(calibration = id, "calibration stopped: {e}");
                 let _ = svc.store.save_calibration_error(&id, &e.to_string()).await;
+                svc.queue.changed(None);
             }
         });
     }
@@ -325,10 +384,18 @@ impl Service {
         Ok(s.resume(recs))
     }
 
-    /// Steps a calibration until it ends: ask, queue what is not queued yet
-    /// (with the state that asked it), wait for the wave, tell, store.
-    async fn drive_calibration(&self, id: &str) -> Result<()> {
+    /// Steps a calibration as far as it can go now, in any process: ask;
+    /// queue what is not queued yet (the shared beds first, with the state
+    /// that asked them); once the wave has ended, tell it and ask the next;
+    /// at the end store the report. Returns when it waits for runs (the
+    /// next look goes on) or has ended. Every write is conditional on the
+    /// state this step read, so when two processes step one calibration at
+    /// once, one of them writes and the other stops.
+    async fn step_calibration(&self, id: &str) -> Result<()> {
         loop {
+            if !self.store.calibration_runs_ended(id).await? {
+                return Ok(()); // a wave's runs (or its beds) still to end
+            }
             let row = self
                 .store
                 .get_calibration(id)
@@ -346,6 +413,7 @@ impl Service {
                 self.store
                     .save_calibration(
                         id,
+                        &row.state,
                         &state,
                         "succeeded",
                         session.dem_runs() as i64,
@@ -356,9 +424,12 @@ impl Service {
                 self.queue.changed(None);
                 return Ok(());
             }
-            // The shared settled beds the runs branch from, settled first.
-            let beds = self.settle_beds(id, &state, &asks).await?;
             let linked = self.store.calibration_runs(id).await?;
+            // The shared settled beds the runs branch from, settled first.
+            let beds = match self.settle_beds(&asks, &linked)? {
+                Wave::Ended(beds) => beds,
+                Wave::Queue(new) => return self.link_runs(id, &row.state, &state, &new).await,
+            };
             let mut new = Vec::new();
             let mut unsettled = Vec::new();
             for a in &asks {
@@ -392,15 +463,14 @@ impl Service {
                     self.new_job_for(&payload, None, particles),
                 ));
             }
-            self.link_runs(id, &state, &new).await?;
-            // Wait for every run of the wave (all but those without a bed) to end.
-            let keys: Vec<&str> = asks
+            if !new.is_empty() {
+                return self.link_runs(id, &row.state, &state, &new).await;
+            }
+            // Every run of the wave (all but those without a bed) has ended: tell it.
+            for r in linked
                 .iter()
-                .map(|a| a.key.as_str())
-                .filter(|k| !unsettled.iter().any(|(u, _)| u == k))
-                .collect();
-            let runs = self.wait_ended(id, &keys).await?;
-            for r in &runs {
+                .filter(|r| asks.iter().any(|a| a.key == r.key))
+            {
                 let told = match Status::stored(&r.state) {
                     Status::Succeeded => session.tell(&r.key, Ok(&self.stored_result(r).await?)),
                     s => session.tell(
@@ -413,34 +483,38 @@ impl Service {
             for (key, e) in unsettled {
                 session.tell(&key, Err(e)).map_err(ServiceError::Internal)?;
             }
-            let state = serde_json::to_string(&session)
+            let told = serde_json::to_string(&session)
                 .map_err(|e| ServiceError::Internal(e.to_string()))?;
-            self.store
-                .save_calibration(id, &state, "running", session.dem_runs() as i64, None, None)
+            let saved = self
+                .store
+                .save_calibration(
+                    id,
+                    &row.state,
+                    &told,
+                    "running",
+                    session.dem_runs() as i64,
+                    None,
+                    None,
+                )
                 .await?;
             self.queue.changed(None);
+            if !saved {
+                return Ok(()); // another process told this wave
+            }
         }
     }
 
-    /// Queues a `settle_only` job for each shared bed the runs branch from
-    /// that has none yet (linked to the calibration under the bed's key),
-    /// waits for them all, and gives each bed's job id, or why it has no bed.
-    async fn settle_beds(
-        &self,
-        id: &str,
-        state: &str,
-        asks: &[SessionRun],
-    ) -> Result<HashMap<String, std::result::Result<String, String>>> {
+    /// The shared beds the wave's runs branch from: the jobs to queue for
+    /// those not linked yet (a `settle_only` job each, under the bed's key),
+    /// or, once all are linked (and, as the step checked, ended), each bed's
+    /// job id or why it has no bed.
+    fn settle_beds(&self, asks: &[SessionRun], linked: &[store::CalibrationRun]) -> Result<Wave> {
         let mut wanted: Vec<&BedRequest> = Vec::new();
         for b in asks.iter().filter_map(|a| a.bed.as_ref()) {
             if !wanted.iter().any(|w| w.key == b.key) {
                 wanted.push(b);
             }
         }
-        if wanted.is_empty() {
-            return Ok(HashMap::new());
-        }
-        let linked = self.store.calibration_runs(id).await?;
         let mut new = Vec::new();
         for b in &wanted {
             if linked.iter().any(|l| l.key == b.key) {
@@ -464,67 +538,48 @@ impl Service {
                 self.new_job_for(&payload, None, particles),
             ));
         }
-        self.link_runs(id, state, &new).await?;
-        let keys: Vec<&str> = wanted.iter().map(|b| b.key.as_str()).collect();
-        Ok(self
-            .wait_ended(id, &keys)
-            .await?
-            .into_iter()
-            .map(|r| {
-                let v = match Status::stored(&r.state) {
-                    Status::Succeeded => Ok(r.job_id),
-                    s => Err(format!(
-                        "its shared bed {} did not settle: {}",
-                        r.key,
-                        r.error.unwrap_or_else(|| format!("the settle {s}"))
-                    )),
-                };
-                (r.key, v)
-            })
-            .collect())
+        if !new.is_empty() {
+            return Ok(Wave::Queue(new));
+        }
+        Ok(Wave::Ended(
+            linked
+                .iter()
+                .filter(|r| wanted.iter().any(|b| b.key == r.key))
+                .map(|r| {
+                    let v = match Status::stored(&r.state) {
+                        Status::Succeeded => Ok(r.job_id.clone()),
+                        s => Err(format!(
+                            "its shared bed {} did not settle: {}",
+                            r.key,
+                            r.error.clone().unwrap_or_else(|| format!("the settle {s}"))
+                        )),
+                    };
+                    (r.key.clone(), v)
+                })
+                .collect(),
+        ))
     }
 
     /// Links new runs (with their jobs) to the calibration in one
-    /// transaction with its state; a full queue is waited out, not failed.
+    /// transaction with the state that asked them, if no other process
+    /// stepped it since `expect` was read; a full queue is tried again at
+    /// the next look, not failed.
     async fn link_runs(
         &self,
         id: &str,
+        expect: &str,
         state: &str,
         new: &[(String, String, store::NewJob)],
     ) -> Result<()> {
-        if new.is_empty() {
-            return Ok(());
-        }
-        while !self
+        let linked = self
             .store
-            .add_calibration_runs(id, state, new, self.queue.cfg.max_queued)
-            .await?
-        {
-            tokio::time::sleep(Duration::from_millis(500)).await;
+            .add_calibration_runs(id, expect, state, new, self.queue.cfg.max_queued)
+            .await?;
+        if linked == store::Linked::Done {
+            self.queue.notify.notify_waiters();
         }
-        self.queue.notify.notify_waiters();
         self.queue.changed(None);
         Ok(())
-    }
-
-    /// Waits until the calibration's runs under `keys` have all been linked
-    /// and have ended, and gives them.
-    async fn wait_ended(&self, id: &str, keys: &[&str]) -> Result<Vec<store::CalibrationRun>> {
-        loop {
-            let rows: Vec<_> = self
-                .store
-                .calibration_runs(id)
-                .await?
-                .into_iter()
-                .filter(|r| keys.contains(&r.key.as_str()))
-                .collect();
-            if rows.len() == keys.len()
-                && rows.iter().all(|r| Status::stored(&r.state).is_terminal())
-            {
-                return Ok(rows);
-            }
-            tokio::time::sleep(Duration::from_millis(250)).await;
-        }
     }
 
     /// The stored result of a run that succeeded.

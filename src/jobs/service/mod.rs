@@ -49,6 +49,10 @@ pub struct Service {
     /// The optimum of each study for the results it was computed from (the
     /// fits and the search are the costly part of `/optimum`).
     optima: std::sync::Mutex<HashMap<String, (u64, Arc<study::OptimumOutcome>)>>,
+    /// Whether this process looks at running calibrations (started once).
+    calibration_ticker: std::sync::atomic::AtomicBool,
+    /// The calibrations this process is stepping now.
+    calibrations_stepping: std::sync::Mutex<std::collections::HashSet<String>>,
 }
 
 fn parse_json<T: serde::de::DeserializeOwned>(s: &str) -> Result<T> {
@@ -62,6 +66,8 @@ impl Service {
             store,
             queue,
             optima: Default::default(),
+            calibration_ticker: Default::default(),
+            calibrations_stepping: Default::default(),
         });
         let weak: Weak<Service> = Arc::downgrade(&svc);
         *svc.queue.on_done.lock().unwrap_or_else(|e| e.into_inner()) =
