@@ -397,12 +397,11 @@ fn an_exported_drip_test_runs_in_lammps_and_agrees() {
         let l = lammps["scalars"]["residual_mass_g"].as_f64().unwrap();
         let o = ours.scalars["residual_mass_g"];
         eprintln!("{tag}: residual LAMMPS {l:.4} g, Remora {o:.4} g of {dose:.4} g");
-        let tol = if kept.is_some() { 0.02 } else { 0.05 };
         assert!(
-            (o - l).abs() < tol * dose,
+            (o - l).abs() < 0.02 * dose,
             "{tag}: LAMMPS {l} g, Remora {o} g"
         );
-        if kept == Some(true) {
+        if kept {
             assert!(o > 0.98 * dose, "Table 1 keeps the paste: {o} of {dose}");
         } else {
             assert!(o < 0.5 * dose, "no adhesion to the plate: {o} of {dose}");
@@ -460,11 +459,12 @@ fn an_exported_rib_drop_runs_in_lammps_and_agrees() {
         eprintln!(
             "{tag}: residual LAMMPS {l:.4} g, Remora {o:.4} g of {dose:.4} g; thickness mean {lt:.3} / {ot:.3} mm, CV {lc:.3} / {oc:.3}"
         );
+        let tol = if kept.is_some() { 0.02 } else { 0.05 };
         assert!(
-            (o - l).abs() < 0.02 * dose,
+            (o - l).abs() < tol * dose,
             "{tag}: LAMMPS {l} g, Remora {o} g"
         );
-        if kept {
+        if kept == Some(true) {
             assert!(o > 0.98 * dose, "Table 1 keeps the paste: {o} of {dose}");
             assert!(
                 (ot - lt).abs() < 0.03 * lt,
