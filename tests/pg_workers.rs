@@ -137,24 +137,38 @@ fn a_study_runs_on_two_workers_elsewhere_and_survives_a_killed_one() {
         .unwrap();
     let prefix = format!("{}-%", a.0.id());
     let t0 = Instant::now();
-    let victim: String = loop {
-        let held: Option<String> = rt
-            .block_on(
-                sqlx::query_scalar(
-                    "SELECT id FROM jobs WHERE state = 'running' AND lease_worker LIKE $1",
-                )
-                .bind(&prefix)
-                .fetch_optional(&pool),
+    let signal = |sig: i32| {
+        // SAFETY: signalling a child process of this test by its pid.
+        unsafe { libc::kill(a.0.id() as i32, sig) };
+    };
+    let held = || -> Option<String> {
+        rt.block_on(
+            sqlx::query_scalar(
+                "SELECT id FROM jobs WHERE state = 'running' AND lease_worker LIKE $1",
             )
-            .unwrap();
-        if let Some(j) = held {
-            break j;
+            .bind(&prefix)
+            .fetch_optional(&pool),
+        )
+        .unwrap()
+    };
+    // The pull-off runs take milliseconds: once A is seen holding a job it
+    // is frozen (SIGSTOP), and the job is the victim only if A still holds
+    // it 50 ms later (a commit already sent has landed by then), so A is
+    // killed holding a job it can never finish.
+    let victim: String = loop {
+        if let Some(j) = held() {
+            signal(libc::SIGSTOP);
+            std::thread::sleep(Duration::from_millis(50));
+            if held().as_ref() == Some(&j) {
+                break j;
+            }
+            signal(libc::SIGCONT);
         }
         assert!(
             t0.elapsed() < Duration::from_secs(60),
-            "worker A never ran a job"
+            "worker A was never seen holding a job"
         );
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(2));
     };
     let _ = a.0.kill();
     let _ = a.0.wait();
