@@ -11,11 +11,9 @@ use super::super::materials::FIBERBOARD_TAPE;
 use super::super::vec3::Vec3;
 use super::super::walls::mesh::TriMesh;
 use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
-use super::super::walls::{Rotation, Wall, WallShape};
+use super::super::walls::{Wall, WallShape};
 use super::super::world::{RunControl, Simulation};
-use super::export::{
-    placed_fill, turn_hold_differences, ExportCase, ExportProtocol, ParticleLayer,
-};
+use super::export::{placed_fill, turn_hold_differences, ExportCase, ParticleLayer};
 use super::limits::PlannedWork;
 use super::paste::Paste;
 use super::surface::{read_surface, stl_value, surface_schema, PlacedStl, StlSurface};
@@ -316,20 +314,7 @@ impl RibDropSpec {
             ts: pst.ts,
             sim,
             walls,
-            protocol: ExportProtocol::TurnHold {
-                settle_s: protocol.settle_s,
-                wall: 0,
-                rotation: Rotation {
-                    axis: [1.0, 0.0, 0.0],
-                    pivot: [0.0; 3],
-                    angle_deg: protocol.tilt_deg,
-                    start_s: 0.0,
-                    duration_s: protocol.tilt_duration_s,
-                },
-                hold_s: protocol.tilt_duration_s + protocol.hold_s,
-                corners: self.reach(top).iter().map(|c| [c.x, c.y, c.z]).collect(),
-                drop_margin_m: 5.0 * pst.radius,
-            },
+            protocol: protocol.export_turn_hold(&self.reach(top), pst.radius),
             radius: pst.radius,
             r_max: pst.r_max,
             particle_mass: pst.particle_mass,

@@ -196,6 +196,32 @@ pub(crate) struct TurnRun {
 }
 
 impl TurnProtocol<'_> {
+    /// The vice's turn: `tilt_deg` about the x axis through the origin in
+    /// `tilt_duration_s`, counted from when the hold begins.
+    pub fn turn(&self) -> Rotation {
+        Rotation {
+            axis: [1.0, 0.0, 0.0],
+            pivot: [0.0; 3],
+            angle_deg: self.tilt_deg,
+            start_s: 0.0,
+            duration_s: self.tilt_duration_s,
+        }
+    }
+
+    /// The settle, turn and hold of substrate wall 0 as another engine runs
+    /// them (`remora export lammps`): a particle lower than the substrate's
+    /// lowest `corners` less 5 `radius` has dropped, as in [`Self::run`].
+    pub fn export_turn_hold(&self, corners: &[Vec3], radius: f64) -> super::ExportProtocol {
+        super::ExportProtocol::TurnHold {
+            settle_s: self.settle_s,
+            wall: 0,
+            rotation: self.turn(),
+            hold_s: self.tilt_duration_s + self.hold_s,
+            corners: corners.iter().map(|c| [c.x, c.y, c.z]).collect(),
+            drop_margin_m: 5.0 * radius,
+        }
+    }
+
     /// The paste set-up for `mass_g` of paste on the substrate.
     pub fn paste(&self, mass_g: f64) -> Result<Paste, ScenarioError> {
         Paste::prepare(
@@ -327,13 +353,7 @@ impl TurnProtocol<'_> {
         let reach = setup.reach;
         let margin = 5.0 * r;
         let below = move |s: &Simulation| lowest_z(s, 0, &reach) - margin;
-        let turn = Rotation {
-            axis: [1.0, 0.0, 0.0],
-            pivot: [0.0; 3],
-            angle_deg: self.tilt_deg,
-            start_s: 0.0,
-            duration_s: self.tilt_duration_s,
-        };
+        let turn = self.turn();
         let out = turn_hold(
             &mut sim,
             settled,
