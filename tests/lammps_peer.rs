@@ -413,6 +413,39 @@ fn an_exported_drip_test_runs_in_lammps_and_agrees() {
     }
 }
 
+/// The drip test with its press exported to LAMMPS: the non-stick plate
+/// (a moving region wall there) comes down on the settled 2 g lattice bed
+/// to 2.5 mm, holds 0.05 s and lifts, then the plate turns by 90°; both
+/// codes feel the same largest force on the press plate within 2 % and
+/// keep the same paste within 2 % of the dose. Measured 2026-12-23: see
+/// README, "LAMMPS export".
+#[test]
+#[ignore = "runs LAMMPS"]
+fn an_exported_pressed_drip_test_runs_in_lammps_and_agrees() {
+    let spec = serde_json::json!({
+        "kind": "drip_droop", "seed": 1, "hold_s": 0.5, "tilt_duration_s": 0.5, "settle_s": 0.3,
+        "fill": {"type": "lattice"}, "press": {"to_mm": 2.5},
+        "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
+    });
+    let (lammps, ours) = exported_and_engine("drip-press", &spec, 2);
+    let s = |k: &str| (lammps["scalars"][k].as_f64().unwrap(), ours.scalars[k]);
+    let (lf, of) = s("press_force_n");
+    let (l, o) = s("residual_mass_g");
+    let dose = ours.scalars["residual_mass_g"] + ours.scalars["dropped_mass_g"];
+    eprintln!(
+        "press force LAMMPS {lf:.3} N, Remora {of:.3} N; residual {l:.4} / {o:.4} g of {dose:.4} g"
+    );
+    assert!(of > 1.0, "the press squeezes the bed: {of} N");
+    assert!(
+        (of - lf).abs() < 0.02 * lf,
+        "press force: LAMMPS {lf}, Remora {of}"
+    );
+    assert!(
+        (o - l).abs() < 0.02 * dose,
+        "residual: LAMMPS {l}, Remora {o}"
+    );
+}
+
 /// The ribbed tape exported to LAMMPS as a layer of frozen spheres (a
 /// 50 × 60 mm window of the quick tape with its 14 mm pleats, a 3.7 g
 /// lattice bed, turned upside down in 1 s by `fix move rotate` and held 1 s)

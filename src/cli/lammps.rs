@@ -2,7 +2,7 @@
 //! scenario as a LAMMPS deck for a run too big for this machine, and that
 //! run read back as the scenario's result.
 
-use crate::dem::lammps_deck::{self, DUMP_FILE, FORMAT, LOG_FILE, MANIFEST_FILE};
+use crate::dem::lammps_deck::{self, DUMP_FILE, FORMAT, LOG_FILE, MANIFEST_FILE, PRESS_FILE};
 use crate::dem::scenarios::ScenarioSpec;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
@@ -101,7 +101,7 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
         serde_json::to_string_pretty(&manifest)? + "\n",
     ));
     // a run of an earlier deck must not be read back as this one's
-    for stale in [DUMP_FILE, LOG_FILE] {
+    for stale in [DUMP_FILE, LOG_FILE, PRESS_FILE] {
         let path = a.dir.join(stale);
         if path.exists() {
             std::fs::remove_file(&path)
@@ -169,7 +169,11 @@ pub fn run_import(a: ImportArgs) -> Result<()> {
         ))
     })?;
     let log = read(&a.log.clone().unwrap_or_else(|| a.dir.join(LOG_FILE)))?;
-    let (run, engine) = lammps_deck::imported_run(&dump, &log)?;
+    let (mut run, engine) = lammps_deck::imported_run(&dump, &log)?;
+    if let crate::dem::scenarios::ExportProtocol::TurnHold { press: Some(_), .. } = &case.protocol {
+        let text = read(&a.dir.join(PRESS_FILE))?;
+        run.press_force_n = Some(lammps_deck::parse_press(&text)?);
+    }
     let result = spec.import_result(case, &run, &engine)?;
     if a.json {
         println!("{}", serde_json::to_string(&result)?);

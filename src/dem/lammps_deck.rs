@@ -32,6 +32,8 @@ pub const DATA_FILE: &str = "particles.data";
 pub const MANIFEST_FILE: &str = "remora-export.json";
 pub const DUMP_FILE: &str = "final.dump";
 pub const LOG_FILE: &str = "log.lammps";
+/// The press plate's force over time, written by a deck with a press.
+pub const PRESS_FILE: &str = "press_force.txt";
 /// The format tag of [`MANIFEST_FILE`].
 pub const FORMAT: &str = "remora.lammps-export/1";
 
@@ -247,6 +249,13 @@ fn lowest_z_vars(corners: &[[f64; 3]], rot: &Rotation, theta: &str, name: &str) 
     }
     writeln!(out, "variable {name} equal \"{last}\"").ok();
     out
+}
+
+/// LAMMPS's `time` past `start` (s), held at `dur` once that is over and
+/// 0 before: the distance a ramp of unit speed has gone.
+fn ramp_expr(start: f64, dur: f64) -> String {
+    let end = start + dur;
+    format!("((time>={end:e})*{dur:e}+(time>{start:e})*(time<{end:e})*(time-{start:e}))")
 }
 
 /// A rotation's angle (rad) at LAMMPS's `time`, starting at `t0` (s).
@@ -560,15 +569,21 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         .ok();
     }
     // walls
-    let (turn_wall, turn) = match &case.protocol {
+    let (turn_wall, turn, press) = match &case.protocol {
         ExportProtocol::TurnHold {
             wall,
             rotation,
-            settle_s,
+            press,
             ..
-        } => (Some(*wall), Some((rotation, *settle_s))),
-        ExportProtocol::Settle { .. } => (None, None),
+        } => (
+            Some(*wall),
+            Some((rotation, case.protocol.turn_start_s())),
+            press.as_ref(),
+        ),
+        ExportProtocol::Settle { .. } => (None, None, None),
     };
+    // the press plate's fixes (one per paste type), gone once it is up
+    let mut press_fixes: Vec<String> = Vec::new();
     let mut layer_turn: Option<(&Rotation, f64)> = None;
     let mut gran_walls = false;
     for (wi, w) in case.walls.iter().enumerate() {
@@ -576,6 +591,20 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
             .material_index(&w.material)
             .map_err(|e| refuse("material_set", e))? as u16;
         let turning = turn_wall == Some(wi);
+        let pressing = press.filter(|pr| pr.wall == wi);
+        if let Some(pr) = pressing {
+            let [down, hold, _] = pr.phases_s();
+            let t0 = case.protocol.turn_start_s() - pr.duration_s();
+            writeln!(
+                d,
+                "variable dz{wi} equal \"-{:e}*{}+{:e}*{}\"",
+                pr.speed_m_s,
+                ramp_expr(t0, down),
+                pr.lift_speed_m_s,
+                ramp_expr(t0 + down + hold, pr.phases_s()[2])
+            )
+            .ok();
+        }
         if turning {
             let (rot, t0) = turn.expect("a turn");
             writeln!(d, "variable theta{wi} equal \"{}\"", angle_expr(rot, t0)).ok();
@@ -628,24 +657,38 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                 u_axis,
                 half_extents: [hx, hy],
             } => {
-                if (normal[2] - 1.0).abs() > 1e-12 || (u_axis[0] - 1.0).abs() > 1e-12 {
+                if (normal[2].abs() - 1.0).abs() > 1e-12 || (u_axis[0] - 1.0).abs() > 1e-12 {
                     return Err(refuse(
                         "walls",
-                        "a rectangle is exported only lying in the x-y plane, facing +z",
+                        "a rectangle is exported only lying in the x-y plane, facing +z or -z",
                     ));
                 }
-                // a slab one particle radius thick under the plate
+                if pressing.is_some() && (turning || normal[2] > 0.0) {
+                    return Err(refuse("press", "the press plate must face down and not turn"));
+                }
+                // a slab one particle radius thick behind the plate
                 let t = r_max;
+                let (z_lo, z_hi) = if normal[2] > 0.0 {
+                    (center[2] - t, center[2])
+                } else {
+                    (center[2], center[2] + t)
+                };
+                let motion = if turning {
+                    rotate(turn.expect("a turn").0)
+                } else if pressing.is_some() {
+                    format!(" move NULL NULL v_dz{wi}")
+                } else {
+                    String::new()
+                };
                 writeln!(
                     d,
-                    "region wall{wi} block {:e} {:e} {:e} {:e} {:e} {:e} side out units box{}",
+                    "region wall{wi} block {:e} {:e} {:e} {:e} {:e} {:e} side out units box{motion}",
                     center[0] - hx,
                     center[0] + hx,
                     center[1] - hy,
                     center[1] + hy,
-                    center[2] - t,
-                    center[2],
-                    if turning { rotate(turn.expect("a turn").0) } else { String::new() }
+                    z_lo,
+                    z_hi,
                 )
                 .ok();
                 format!("region wall{wi}")
@@ -677,20 +720,43 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                 restitution(m, wm)?,
                 &format!("{}/{}", name(m), w.material),
             )?;
-            gran_walls = true;
             let fix = if style.starts_with("region") {
                 "wall/gran/region"
             } else {
                 "wall/gran"
             };
+            let id = format!("wall{wi}_t{}", k + 1);
+            // the press's contact forces on each particle, to sum
+            let contacts = if pressing.is_some() {
+                press_fixes.push(id.clone());
+                " contacts"
+            } else {
+                gran_walls = true;
+                ""
+            };
             writeln!(
                 d,
-                "fix wall{wi}_t{} t{} {fix} granular {words} {style}",
-                k + 1,
+                "fix {id} t{} {fix} granular {words} {style}{contacts}",
                 k + 1
             )
             .ok();
         }
+    }
+    // the force the paste puts on the press plate (minus the plate's on the
+    // paste, column 4 of each fix's contacts), every 10 steps as the engine
+    // samples it, into a file of its own
+    if !press_fixes.is_empty() {
+        let mut sum = Vec::new();
+        for id in &press_fixes {
+            writeln!(d, "compute f_{id} paste reduce sum f_{id}[4]").ok();
+            sum.push(format!("c_f_{id}"));
+        }
+        writeln!(
+            d,
+            "variable press_force equal \"-({})\"\nfix press_force all ave/time 10 1 10 v_press_force file {PRESS_FILE}",
+            sum.join("+")
+        )
+        .ok();
     }
     // dropped particles: removed once below the turning wall's lowest corner less the margin
     if let ExportProtocol::TurnHold {
@@ -731,6 +797,14 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                 .min(steps - n1);
             let n3 = steps - n1 - n2;
             writeln!(d, "run {n1}").ok();
+            // the press is up: its fixes go before the next run (whose
+            // set-up would re-map their damping)
+            if !press_fixes.is_empty() {
+                d.push_str("unfix press_force\n");
+                for id in &press_fixes {
+                    writeln!(d, "uncompute f_{id}\nunfix {id}").ok();
+                }
+            }
             d.push_str(&layer_turn_fix(rot));
             writeln!(d, "run {n2}").ok();
             d.push_str(
@@ -912,6 +986,38 @@ pub fn parse_log(text: &str) -> Result<LogInfo, ImportError> {
     Ok(info)
 }
 
+/// The largest press force (N) in a deck's [`PRESS_FILE`] (`fix ave/time`:
+/// `#` comments, then a step and a force a line); 0 when the plate never
+/// pressed.
+pub fn parse_press(text: &str) -> Result<f64, ImportError> {
+    let f = PRESS_FILE;
+    let mut peak = 0.0f64;
+    let mut rows = 0usize;
+    for (k, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let v: Vec<&str> = t.split_whitespace().collect();
+        let force = match v.as_slice() {
+            [_, force] => force.parse::<f64>().ok().filter(|x| x.is_finite()),
+            _ => None,
+        };
+        let Some(force) = force else {
+            return Err(file_err(
+                f,
+                format!("line {}: expected a step and a force, got `{t}`", k + 1),
+            ));
+        };
+        peak = peak.max(force);
+        rows += 1;
+    }
+    if rows == 0 {
+        return Err(file_err(f, "no forces (did the run reach the press?)"));
+    }
+    Ok(peak)
+}
+
 /// The run `dump` and `log` describe, for [`super::scenarios::ScenarioSpec::import_result`].
 pub fn imported_run(dump: &str, log: &str) -> Result<(ImportedRun, String), ImportError> {
     let particles = parse_dump(dump)?;
@@ -928,6 +1034,7 @@ pub fn imported_run(dump: &str, log: &str) -> Result<(ImportedRun, String), Impo
             steps: info.steps,
             wall_s: info.loop_s,
             mass: info.mass,
+            press_force_n: None,
         },
         engine,
     ))
@@ -1220,15 +1327,113 @@ mod tests {
         v["contact_model"]["tangential"] =
             serde_json::json!({"type": "maxwell_creep", "relaxation_time_s": 0.5});
         assert_eq!(field_of(spec(v)), "contact_model.tangential");
-        // the example's factory fill; the press
+        // the example's factory fill
         assert_eq!(field_of(ScenarioSpec::example("rib_drop").unwrap()), "fill");
-        let mut v = serde_json::to_value(ribs()).unwrap();
-        v["press"] = serde_json::json!({"to_mm": 25.0});
-        assert_eq!(field_of(spec(v)), "press");
         assert_eq!(field_of(ScenarioSpec::example("pulloff").unwrap()), "kind");
-        let mut v = serde_json::to_value(drip()).unwrap();
-        v["press"] = serde_json::json!({});
-        assert_eq!(field_of(spec(v)), "press");
+    }
+
+    fn pressed(base: ScenarioSpec, press: serde_json::Value) -> ExportCase {
+        let mut v = serde_json::to_value(base).unwrap();
+        v["press"] = press;
+        spec(v).export_case().unwrap()
+    }
+
+    /// A pressed drip test: the non-stick plate (a slab over it, facing
+    /// down, from where the engine starts it) comes down from the settle's
+    /// end at the press speed, holds, goes up at the lift speed, and the
+    /// vice turns once it is up; the force on it goes to its own file.
+    #[test]
+    fn the_press_plate_comes_down_holds_and_lifts_before_the_turn() {
+        let case = pressed(
+            drip(),
+            serde_json::json!({"to_mm": 2.5, "speed_m_s": 0.02, "hold_s": 0.05, "lift_speed_m_s": 0.5}),
+        );
+        let ExportProtocol::TurnHold {
+            press: Some(pr),
+            settle_s,
+            ..
+        } = &case.protocol
+        else {
+            panic!("a pressed turn")
+        };
+        assert_eq!((pr.wall, pr.to_z, pr.speed_m_s), (1, 2.5e-3, 0.02));
+        assert_eq!(case.walls.len(), 2);
+        let [down, hold, lift] = pr.phases_s();
+        assert!((down - (pr.z0 - 2.5e-3) / 0.02).abs() < 1e-12);
+        assert_eq!(hold, 0.05);
+        assert!((lift - (pr.lift_z - 2.5e-3) / 0.5).abs() < 1e-12);
+        let start = case.protocol.turn_start_s();
+        assert!((start - (settle_s + down + hold + lift)).abs() < 1e-12);
+        let deck = write_deck(&case).unwrap();
+        let d = &deck.files[0].1;
+        let region = line(d, "region wall1 block");
+        assert!(
+            region.ends_with("side out units box move NULL NULL v_dz1"),
+            "{region}"
+        );
+        let z: Vec<f64> = region
+            .split_whitespace()
+            .skip(7)
+            .take(2)
+            .map(|w| w.parse().unwrap())
+            .collect();
+        assert_eq!(z[0], pr.z0, "the plate's face where the engine starts it");
+        assert!(z[1] > z[0], "the slab is over the face");
+        let dz = line(d, "variable dz1 equal");
+        let t0 = start - pr.duration_s();
+        assert!(
+            dz.contains(&format!("-2e-2*{}", ramp_expr(t0, down))),
+            "{dz}"
+        );
+        assert!(
+            dz.contains(&format!("+5e-1*{}", ramp_expr(t0 + down + hold, lift))),
+            "{dz}"
+        );
+        assert!(
+            line(d, "fix wall1_t1 t1 wall/gran/region granular").ends_with("region wall1 contacts")
+        );
+        assert!(line(d, "compute f_wall1_t1 paste reduce sum").ends_with("f_wall1_t1[4]"));
+        assert!(line(d, "fix press_force all ave/time 10 1 10").ends_with(PRESS_FILE));
+        // the vice turns from when the plate is up
+        let theta = line(d, "variable theta0 equal");
+        assert!(theta.contains(&format!("(time>{start:e})")), "{theta}");
+        assert_eq!(
+            deck.steps,
+            (case.protocol.duration_s() / deck.time_step_s).ceil() as u64
+        );
+    }
+
+    /// On the ribbed tape (frozen spheres turned in runs of their own) the
+    /// press is done in the first run and its fixes are gone before the next.
+    #[test]
+    fn the_rib_deck_drops_the_press_before_the_turn() {
+        let case = pressed(ribs(), serde_json::json!({"to_mm": 20.0}));
+        let deck = write_deck(&case).unwrap();
+        let d = &deck.files[0].1;
+        let first = d.find("\nrun ").unwrap();
+        let unfix = d.find("unfix wall1_t1").expect("the press goes");
+        let turn = d.find("fix turn_tape").unwrap();
+        assert!(first < unfix && unfix < turn);
+        assert!(d.find("unfix press_force").unwrap() < d.find("uncompute f_wall1_t1").unwrap());
+        let n1: u64 = line(d, "run ")
+            .split_whitespace()
+            .nth(1)
+            .unwrap()
+            .parse()
+            .unwrap();
+        let start = case.protocol.turn_start_s();
+        assert_eq!(n1, (start / deck.time_step_s).round() as u64);
+        assert!(start > 0.3 + 0.5, "the press's time is in the first run");
+    }
+
+    /// The press file's largest force is the run's; a broken one is named.
+    #[test]
+    fn the_press_force_is_the_files_largest() {
+        let text = "# Time-averaged data for fix press_force\n# TimeStep v_press_force\n10 0\n20 1.5\n30 138.8\n40 -0.2\n";
+        assert_eq!(parse_press(text).unwrap(), 138.8);
+        let e = parse_press("# x\n10 0\n20 abc\n").unwrap_err().to_string();
+        assert!(e.contains(PRESS_FILE) && e.contains("line 3"), "{e}");
+        assert!(parse_press("# nothing\n").is_err());
     }
 
     fn dump_of(case: &ExportCase, keep: impl Fn(usize) -> bool) -> String {
@@ -1339,5 +1544,25 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("not one of the"), "{e}");
+
+        // a pressed run's press force is the file's, and it must be there
+        let mut v = serde_json::to_value(drip()).unwrap();
+        v["press"] = serde_json::json!({"to_mm": 2.5});
+        let d = spec(v);
+        let case = d.export_case().unwrap();
+        let (mut run, engine) = imported_run(&dump_of(&case, |_| true), LOG).unwrap();
+        let e = d
+            .import_result(d.export_case().unwrap(), &run, &engine)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("press"), "{e}");
+        run.press_force_n = Some(12.5);
+        let res = d
+            .import_result(d.export_case().unwrap(), &run, &engine)
+            .unwrap();
+        assert_eq!(res.scalars["press_force_n"], 12.5);
+        let start = case.protocol.turn_start_s();
+        assert_eq!(res.scalars["turn_start_s"], start);
+        assert!(start > 0.3);
     }
 }

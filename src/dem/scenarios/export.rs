@@ -22,8 +22,9 @@ pub enum ExportProtocol {
     /// Settle under gravity for `settle_s` (the whole of it: the deck has no
     /// at-rest stop, see [`ExportCase::differences`]).
     Settle { settle_s: f64 },
-    /// Settle for `settle_s`, then turn wall `wall` by `rotation` (its
-    /// `start_s` counted from the settle's end) and hold until `hold_s` after
+    /// Settle for `settle_s`, press with `press` if there is one, then turn
+    /// wall `wall` by `rotation` (its `start_s` counted from the turn's
+    /// start, [`ExportProtocol::turn_start_s`]) and hold until `hold_s` after
     /// the turn began. A particle lower than the wall's lowest `corners`
     /// (body frame, m) less `drop_margin_m` has dropped and is removed.
     TurnHold {
@@ -33,7 +34,40 @@ pub enum ExportProtocol {
         hold_s: f64,
         corners: Vec<[f64; 3]>,
         drop_margin_m: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        press: Option<ExportPress>,
     },
+}
+
+/// The press of a turn test as another engine runs it: wall `wall` (a
+/// non-stick plate facing down, its centre at `z0`, m) comes down to `to_z`
+/// at `speed_m_s`, stays there `hold_s` and goes up to `lift_z` at
+/// `lift_speed_m_s`, from the settle's end; the turn starts when it is up.
+/// The largest force the paste puts on it is the run's `press_force_n`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExportPress {
+    pub wall: usize,
+    pub z0: f64,
+    pub to_z: f64,
+    pub lift_z: f64,
+    pub speed_m_s: f64,
+    pub hold_s: f64,
+    pub lift_speed_m_s: f64,
+}
+
+impl ExportPress {
+    /// The plate's descent, hold and lift (s).
+    pub fn phases_s(&self) -> [f64; 3] {
+        [
+            (self.z0 - self.to_z).max(0.0) / self.speed_m_s,
+            self.hold_s,
+            (self.lift_z - self.to_z).max(0.0) / self.lift_speed_m_s,
+        ]
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.phases_s().iter().sum()
+    }
 }
 
 impl ExportProtocol {
@@ -41,9 +75,18 @@ impl ExportProtocol {
     pub fn duration_s(&self) -> f64 {
         match self {
             ExportProtocol::Settle { settle_s } => *settle_s,
+            ExportProtocol::TurnHold { hold_s, .. } => self.turn_start_s() + hold_s,
+        }
+    }
+
+    /// When the turn starts (s from the placed paste): after the settle and
+    /// the press; the end for a settle alone.
+    pub fn turn_start_s(&self) -> f64 {
+        match self {
+            ExportProtocol::Settle { settle_s } => *settle_s,
             ExportProtocol::TurnHold {
-                settle_s, hold_s, ..
-            } => settle_s + hold_s,
+                settle_s, press, ..
+            } => settle_s + press.as_ref().map_or(0.0, ExportPress::duration_s),
         }
     }
 }
@@ -229,6 +272,9 @@ pub struct ImportedRun {
     pub wall_s: f64,
     /// Paste mass still in the run over time (kg), when the log has it.
     pub mass: Series,
+    /// The largest force the paste put on the press plate (N), for a deck
+    /// with a press.
+    pub press_force_n: Option<f64>,
 }
 
 fn refuse(field: &str, why: impl std::fmt::Display) -> ScenarioError {
@@ -300,12 +346,6 @@ impl ScenarioSpec {
             ScenarioSpec::DripDroop(s) => {
                 let protocol = s.protocol();
                 placed_fill(protocol.fill)?;
-                if protocol.press.is_some() {
-                    return Err(refuse(
-                        "press",
-                        "the press plate is not exported yet; leave `press` out",
-                    ));
-                }
                 if !s.surface.is_plate() {
                     return Err(refuse(
                         "surface",
@@ -320,13 +360,15 @@ impl ScenarioSpec {
                     protocol.seed,
                     protocol.fill,
                 )?;
-                let walls = vec![plate];
+                let mut walls = vec![plate];
+                let mut set = pst.set.clone();
+                let press = protocol.export_press(&mut set, &mut walls, &pst, put.top, s.half())?;
                 let config = super::paste::settling_config(
                     &pst.ts,
                     pst.radius,
                     protocol.damping_integration,
                 );
-                let sim = Simulation::new(pst.set.clone(), put.particles, &walls, config)?;
+                let sim = Simulation::new(set, put.particles, &walls, config)?;
                 let differences = turn_hold_differences(
                     protocol.settle_s,
                     protocol.hold_s,
@@ -339,7 +381,7 @@ impl ScenarioSpec {
                     ts: pst.ts,
                     sim,
                     walls,
-                    protocol: protocol.export_turn_hold(&corners, pst.radius),
+                    protocol: protocol.export_turn_hold(&corners, pst.radius, press),
                     radius: pst.radius,
                     r_max: pst.r_max,
                     particle_mass: pst.particle_mass,
@@ -441,13 +483,22 @@ impl ScenarioSpec {
                     settle_s,
                     wall,
                     rotation,
-                    hold_s,
                     corners,
+                    press,
                     ..
                 },
             ) => {
+                let press_force_n = match (press, run.press_force_n) {
+                    (None, _) => 0.0,
+                    (Some(_), Some(f)) => f,
+                    (Some(_), None) => return Err(refuse(
+                        "press",
+                        "the run's press force is missing (the deck writes it to press_force.txt)",
+                    )),
+                };
+                let turn_start = protocol.turn_start_s();
                 let mut rot = rotation.clone();
-                rot.start_s += settle_s;
+                rot.start_s += turn_start;
                 let w = &mut sim.state.walls[*wall];
                 w.rotation = Some(rot);
                 w.set_time(run.time_s);
@@ -463,11 +514,11 @@ impl ScenarioSpec {
                     residual_mass: residual,
                     drop_times_s: Vec::new(),
                     settle_end_s: *settle_s,
-                    turn_start_s: *settle_s,
+                    turn_start_s: turn_start,
                     early_stopped: false,
                     simulated_s: run.time_s,
-                    planned_s: settle_s + hold_s,
-                    press_force_n: 0.0,
+                    planned_s: protocol.duration_s(),
+                    press_force_n,
                     early_stop: format!("off: {engine} ran the whole hold"),
                 };
                 let paste_index = sim.state.particles.material.first().copied().unwrap_or(0);

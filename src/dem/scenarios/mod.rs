@@ -30,7 +30,7 @@ pub use drip_droop::DripDroopSpec;
 use error::join_error_path;
 pub(crate) use error::{is_zero, positive};
 pub use error::{json_error, ScenarioError};
-pub use export::{ExportCase, ExportProtocol, ImportedRun, ParticleLayer};
+pub use export::{ExportCase, ExportPress, ExportProtocol, ImportedRun, ParticleLayer};
 pub use paste::Fill;
 pub use pulloff::{PulloffGeometry, PulloffSpec};
 pub(crate) use result::finish;

@@ -281,18 +281,14 @@ impl RibDropSpec {
     pub(crate) fn export_case(&self) -> Result<ExportCase, ScenarioError> {
         let protocol = self.protocol();
         placed_fill(protocol.fill)?;
-        if protocol.press.is_some() {
-            return Err(ScenarioError::field(
-                "press",
-                "the press plate is not exported yet; leave `press` out",
-            ));
-        }
         let pst = self.paste()?;
         let top = self.column_base(pst.radius);
         let placed = self.stl().transpose()?;
         let half = self.half();
         let put = pst.column(half, top, protocol.seed, protocol.fill)?;
-        let walls = vec![self.tape_wall(placed.as_ref())?];
+        let mut walls = vec![self.tape_wall(placed.as_ref())?];
+        let mut set = pst.set.clone();
+        let press = protocol.export_press(&mut set, &mut walls, &pst, put.top, half)?;
         let ribs = self.rib_spec();
         let height = |x: f64, y: f64| match &placed {
             Some(p) => p.height(x, y),
@@ -301,7 +297,7 @@ impl RibDropSpec {
         let layer = ParticleLayer::under_surface(0, &height, half, pst.radius);
         let config =
             super::paste::settling_config(&pst.ts, pst.radius, protocol.damping_integration);
-        let sim = Simulation::new(pst.set.clone(), put.particles, &walls, config)?;
+        let sim = Simulation::new(set, put.particles, &walls, config)?;
         let differences = turn_hold_differences(
             protocol.settle_s,
             protocol.hold_s,
@@ -314,7 +310,7 @@ impl RibDropSpec {
             ts: pst.ts,
             sim,
             walls,
-            protocol: protocol.export_turn_hold(&self.reach(top), pst.radius),
+            protocol: protocol.export_turn_hold(&self.reach(top), pst.radius, press),
             radius: pst.radius,
             r_max: pst.r_max,
             particle_mass: pst.particle_mass,

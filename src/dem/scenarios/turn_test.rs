@@ -208,10 +208,16 @@ impl TurnProtocol<'_> {
         }
     }
 
-    /// The settle, turn and hold of substrate wall 0 as another engine runs
-    /// them (`remora export lammps`): a particle lower than the substrate's
-    /// lowest `corners` less 5 `radius` has dropped, as in [`Self::run`].
-    pub fn export_turn_hold(&self, corners: &[Vec3], radius: f64) -> super::ExportProtocol {
+    /// The settle, press (`press`, from [`Self::export_press`]), turn and
+    /// hold of substrate wall 0 as another engine runs them (`remora export
+    /// lammps`): a particle lower than the substrate's lowest `corners` less
+    /// 5 `radius` has dropped, as in [`Self::run`].
+    pub fn export_turn_hold(
+        &self,
+        corners: &[Vec3],
+        radius: f64,
+        press: Option<super::ExportPress>,
+    ) -> super::ExportProtocol {
         super::ExportProtocol::TurnHold {
             settle_s: self.settle_s,
             wall: 0,
@@ -219,7 +225,41 @@ impl TurnProtocol<'_> {
             hold_s: self.tilt_duration_s + self.hold_s,
             corners: corners.iter().map(|c| [c.x, c.y, c.z]).collect(),
             drop_margin_m: 5.0 * radius,
+            press,
         }
+    }
+
+    /// With a press, its plate and material added to `walls` and `set` as
+    /// [`Self::run`] adds them (over the paste put down up to `col_top` on
+    /// `half`), and the press as another engine runs it; `None` without one.
+    pub fn export_press(
+        &self,
+        set: &mut crate::dem::materials::MaterialSet,
+        walls: &mut Vec<Wall>,
+        pst: &Paste,
+        col_top: f64,
+        half: [f64; 2],
+    ) -> Result<Option<super::ExportPress>, ScenarioError> {
+        let Some(pr) = self.press else {
+            return Ok(None);
+        };
+        let plan = pr.plan(
+            set,
+            self.substrate,
+            walls,
+            col_top + 2.0 * pst.r_max,
+            half,
+            pst.r_max,
+        )?;
+        Ok(Some(super::ExportPress {
+            wall: plan.wall,
+            z0: plan.z0,
+            to_z: plan.to_z,
+            lift_z: plan.lift_z,
+            speed_m_s: pr.speed_m_s,
+            hold_s: pr.hold_s,
+            lift_speed_m_s: pr.lift_speed_m_s,
+        }))
     }
 
     /// The paste set-up for `mass_g` of paste on the substrate.
