@@ -413,6 +413,58 @@ fn an_exported_drip_test_runs_in_lammps_and_agrees() {
     }
 }
 
+/// The pull-off exported to LAMMPS (`fix move variable`: the spheres driven
+/// in and out in one run, the probe's force traced at every step) and read
+/// back: the pair agrees with the engine within 0.1 % on the pull-off force,
+/// the zero-load overlap and the break separation; the sphere on the
+/// fibre-board wall on the pull-off force and the zero-load overlap, while
+/// this LAMMPS's JKR wall still pulls where JKR's contact has broken (no
+/// break within the engine's retraction). Measured 2026-12-23: see README,
+/// "LAMMPS export".
+#[test]
+#[ignore = "runs LAMMPS"]
+fn an_exported_pulloff_runs_in_lammps_and_agrees() {
+    for geometry in ["sphere_pair", "sphere_wall"] {
+        let spec = serde_json::json!({
+            "kind": "pulloff", "geometry": geometry, "contact_model": {"rolling": "spring_dashpot"}
+        });
+        let (lammps, ours) = exported_and_engine(geometry, &spec, 1);
+        let mut keys = vec![
+            "peak_force_n",
+            "zero_load_overlap_m",
+            "max_compressive_force_n",
+        ];
+        if geometry == "sphere_pair" {
+            keys.push("break_separation_m");
+        } else {
+            assert!(lammps["scalars"].get("break_separation_m").is_none());
+            assert!(ours.scalars.contains_key("break_separation_m"));
+        }
+        for key in keys {
+            let l = lammps["scalars"][key].as_f64().unwrap();
+            let o = ours.scalars[key];
+            eprintln!(
+                "{geometry} {key}: LAMMPS {l:.6e}, Remora {o:.6e} ({:+.3} %)",
+                100.0 * (o - l) / l
+            );
+            assert!(
+                (o - l).abs() < 1e-3 * l,
+                "{geometry} {key}: LAMMPS {l}, Remora {o}"
+            );
+        }
+        let th = ours.scalars["pulloff_theory_n"];
+        let l = lammps["scalars"]["peak_force_n"].as_f64().unwrap();
+        assert!((l - th).abs() < 1e-3 * th, "LAMMPS {l} against 3πγR* {th}");
+        assert!(
+            lammps["series"]["force_n"]["values"]
+                .as_array()
+                .unwrap()
+                .len()
+                > 1000
+        );
+    }
+}
+
 /// The drip test with its press exported to LAMMPS: the non-stick plate
 /// (a moving region wall there) comes down on the settled 2 g lattice bed
 /// to 2.5 mm, holds 0.05 s and lifts, then the plate turns by 90°; both

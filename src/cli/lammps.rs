@@ -2,7 +2,9 @@
 //! scenario as a LAMMPS deck for a run too big for this machine, and that
 //! run read back as the scenario's result.
 
-use crate::dem::lammps_deck::{self, DUMP_FILE, FORMAT, LOG_FILE, MANIFEST_FILE, PRESS_FILE};
+use crate::dem::lammps_deck::{
+    self, DUMP_FILE, FORMAT, LOG_FILE, MANIFEST_FILE, PRESS_FILE, PULL_FILE,
+};
 use crate::dem::scenarios::ScenarioSpec;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
@@ -101,7 +103,7 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
         serde_json::to_string_pretty(&manifest)? + "\n",
     ));
     // a run of an earlier deck must not be read back as this one's
-    for stale in [DUMP_FILE, LOG_FILE, PRESS_FILE] {
+    for stale in [DUMP_FILE, LOG_FILE, PRESS_FILE, PULL_FILE] {
         let path = a.dir.join(stale);
         if path.exists() {
             std::fs::remove_file(&path)
@@ -162,18 +164,27 @@ pub fn run_import(a: ImportArgs) -> Result<()> {
             manifest["written_by"]
         );
     }
-    let dump = read(&a.dir.join(DUMP_FILE)).map_err(|e| {
-        e.context(format!(
-            "{DUMP_FILE} is written at the end of the LAMMPS run (run lmp -in in.remora in {})",
-            a.dir.display()
-        ))
-    })?;
-    let log = read(&a.log.clone().unwrap_or_else(|| a.dir.join(LOG_FILE)))?;
-    let (mut run, engine) = lammps_deck::imported_run(&dump, &log)?;
-    if let crate::dem::scenarios::ExportProtocol::TurnHold { press: Some(_), .. } = &case.protocol {
-        let text = read(&a.dir.join(PRESS_FILE))?;
-        run.press_force_n = Some(lammps_deck::parse_press(&text)?);
-    }
+    use crate::dem::scenarios::ExportProtocol;
+    let log_path = a.log.clone().unwrap_or_else(|| a.dir.join(LOG_FILE));
+    let (run, engine) = if let ExportProtocol::Pull { .. } = &case.protocol {
+        // the bodies move as prescribed: the trace is the result
+        let (mut run, engine) = lammps_deck::imported_log(&read(&log_path)?)?;
+        (run.trace, run.trace_cut) = lammps_deck::parse_pull(&read(&a.dir.join(PULL_FILE))?)?;
+        (run, engine)
+    } else {
+        let dump = read(&a.dir.join(DUMP_FILE)).map_err(|e| {
+            e.context(format!(
+                "{DUMP_FILE} is written at the end of the LAMMPS run (run lmp -in in.remora in {})",
+                a.dir.display()
+            ))
+        })?;
+        let (mut run, engine) = lammps_deck::imported_run(&dump, &read(&log_path)?)?;
+        if let ExportProtocol::TurnHold { press: Some(_), .. } = &case.protocol {
+            let text = read(&a.dir.join(PRESS_FILE))?;
+            run.press_force_n = Some(lammps_deck::parse_press(&text)?);
+        }
+        (run, engine)
+    };
     let result = spec.import_result(case, &run, &engine)?;
     if a.json {
         println!("{}", serde_json::to_string(&result)?);

@@ -34,6 +34,8 @@ pub const DUMP_FILE: &str = "final.dump";
 pub const LOG_FILE: &str = "log.lammps";
 /// The press plate's force over time, written by a deck with a press.
 pub const PRESS_FILE: &str = "press_force.txt";
+/// A pull-off's trace (time, force, separation at every step).
+pub const PULL_FILE: &str = "pulloff_trace.txt";
 /// The format tag of [`MANIFEST_FILE`].
 pub const FORMAT: &str = "remora.lammps-export/1";
 
@@ -330,7 +332,7 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
             let l = Vec3::new(reach, reach, reach);
             (piv - l, piv + l)
         }
-        ExportProtocol::Settle { .. } => {
+        ExportProtocol::Settle { .. } | ExportProtocol::Pull { .. } => {
             let mut lo = Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
             let mut hi = -lo;
             for (x, r) in p.pos.iter().zip(&p.radius) {
@@ -555,7 +557,51 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
         writeln!(d, "group tape type {layer_type}").ok();
         writeln!(d, "neigh_modify exclude type {layer_type} {layer_type}").ok();
     }
-    d.push_str("fix integ paste nve/sphere\n");
+    if let ExportProtocol::Pull {
+        approach_s,
+        retract_s,
+        velocities,
+        ..
+    } = &case.protocol
+    {
+        // displacement control: each sphere moves at its velocity, then back
+        for (i, v) in velocities.iter().enumerate() {
+            let id = p.id[i] + 1;
+            writeln!(d, "group d{id} id {id}").ok();
+            let (mut disp, mut vel) = (Vec::new(), Vec::new());
+            for (c, &vc) in v.iter().enumerate() {
+                if vc == 0.0 {
+                    disp.push("NULL".to_string());
+                    vel.push("NULL".to_string());
+                    continue;
+                }
+                let axis = ["x", "y", "z"][c];
+                writeln!(
+                    d,
+                    "variable d{axis}{id} equal \"({vc:e})*{}-({vc:e})*{}\"",
+                    ramp_expr(0.0, *approach_s),
+                    ramp_expr(*approach_s, *retract_s)
+                )
+                .ok();
+                writeln!(
+                    d,
+                    "variable v{axis}{id} equal \"({vc:e})*((time<={approach_s:e})-(time>{approach_s:e}))\""
+                )
+                .ok();
+                disp.push(format!("v_d{axis}{id}"));
+                vel.push(format!("v_v{axis}{id}"));
+            }
+            writeln!(
+                d,
+                "fix move{id} d{id} move variable {} {}",
+                disp.join(" "),
+                vel.join(" ")
+            )
+            .ok();
+        }
+    } else {
+        d.push_str("fix integ paste nve/sphere\n");
+    }
     let g = sim.config.gravity;
     let gn = g.norm();
     if gn > 0.0 {
@@ -580,7 +626,7 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
             Some((rotation, case.protocol.turn_start_s())),
             press.as_ref(),
         ),
-        ExportProtocol::Settle { .. } => (None, None, None),
+        ExportProtocol::Settle { .. } | ExportProtocol::Pull { .. } => (None, None, None),
     };
     // the press plate's fixes (one per paste type), gone once it is up
     let mut press_fixes: Vec<String> = Vec::new();
@@ -780,6 +826,21 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
             "fix drop paste evaporate {every} {} dropped {}",
             p.len().max(1),
             case.seed.max(1)
+        )
+        .ok();
+    }
+    if let ExportProtocol::Pull { probe, pair, .. } = &case.protocol {
+        // the probe's force along x and the surfaces' separation, every step
+        let id = p.id[*probe] + 1;
+        let sep = if *pair {
+            let (a, b) = (p.id[0] + 1, p.id[1] + 1);
+            format!("x[{b}]-x[{a}]-{:e}", p.radius[0] + p.radius[1])
+        } else {
+            format!("x[{id}]-{:e}", p.radius[*probe])
+        };
+        writeln!(
+            d,
+            "variable pull_t equal time\nvariable pull_f equal fx[{id}]\nvariable pull_d equal \"{sep}\"\nfix pull_trace all ave/time 1 1 1 v_pull_t v_pull_f v_pull_d file {PULL_FILE} format \" %.17g\""
         )
         .ok();
     }
@@ -1018,6 +1079,86 @@ pub fn parse_press(text: &str) -> Result<f64, ImportError> {
     Ok(peak)
 }
 
+/// A pull-off deck's [`PULL_FILE`] (`fix ave/time`: `#` comments, then the
+/// step, the time, the probe's force and the separation a line), without
+/// step 0 (the engine traces the steps it takes), up to the first force that
+/// is not finite (this LAMMPS's JKR wall goes NaN after the sphere has let
+/// go): the rows before it, and the time and separation where it went.
+#[allow(clippy::type_complexity)]
+pub fn parse_pull(text: &str) -> Result<(Vec<[f64; 3]>, Option<(f64, f64)>), ImportError> {
+    let f = PULL_FILE;
+    let mut out = Vec::new();
+    let mut cut = None;
+    for (k, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let v: Vec<&str> = t.split_whitespace().collect();
+        let row = match v.as_slice() {
+            [step, rest @ ..] if rest.len() == 3 => step.parse::<u64>().ok().and_then(|n| {
+                // Rust reads "nan" and "inf", not C's "-nan"
+                let x: Vec<f64> = rest
+                    .iter()
+                    .filter_map(|w| {
+                        w.trim_start_matches('-').parse::<f64>().ok().map(|y| {
+                            if w.starts_with('-') {
+                                -y
+                            } else {
+                                y
+                            }
+                        })
+                    })
+                    .collect();
+                (x.len() == 3 && x[0].is_finite() && x[2].is_finite())
+                    .then(|| (n, [x[0], x[1], x[2]]))
+            }),
+            _ => None,
+        };
+        let Some((step, row)) = row else {
+            return Err(file_err(
+                f,
+                format!(
+                    "line {}: expected a step, a time, a force and a separation, got `{t}`",
+                    k + 1
+                ),
+            ));
+        };
+        if !row[1].is_finite() {
+            cut = Some((row[0], row[2]));
+            break;
+        }
+        if step > 0 {
+            out.push(row);
+        }
+    }
+    if out.is_empty() {
+        return Err(file_err(f, "no steps traced"));
+    }
+    Ok((out, cut))
+}
+
+/// A run that only its `log` describes (a pull-off's bodies move as
+/// prescribed; its result is its trace, [`parse_pull`]).
+pub fn imported_log(log: &str) -> Result<(ImportedRun, String), ImportError> {
+    let info = parse_log(log)?;
+    let engine = if info.version.is_empty() {
+        "LAMMPS".to_string()
+    } else {
+        info.version.clone()
+    };
+    Ok((
+        ImportedRun {
+            time_s: info.time_s,
+            steps: info.steps,
+            wall_s: info.loop_s,
+            mass: info.mass,
+            ..ImportedRun::default()
+        },
+        engine,
+    ))
+}
+
 /// The run `dump` and `log` describe, for [`super::scenarios::ScenarioSpec::import_result`].
 pub fn imported_run(dump: &str, log: &str) -> Result<(ImportedRun, String), ImportError> {
     let particles = parse_dump(dump)?;
@@ -1034,7 +1175,7 @@ pub fn imported_run(dump: &str, log: &str) -> Result<(ImportedRun, String), Impo
             steps: info.steps,
             wall_s: info.loop_s,
             mass: info.mass,
-            press_force_n: None,
+            ..ImportedRun::default()
         },
         engine,
     ))
@@ -1329,7 +1470,104 @@ mod tests {
         assert_eq!(field_of(spec(v)), "contact_model.tangential");
         // the example's factory fill
         assert_eq!(field_of(ScenarioSpec::example("rib_drop").unwrap()), "fill");
-        assert_eq!(field_of(ScenarioSpec::example("pulloff").unwrap()), "kind");
+        let mut v = serde_json::to_value(ScenarioSpec::example("pulloff").unwrap()).unwrap();
+        v["geometry"] = "plates".into();
+        assert_eq!(field_of(spec(v)), "geometry");
+    }
+
+    fn pull(geometry: &str) -> ScenarioSpec {
+        spec(serde_json::json!({
+            "kind": "pulloff", "geometry": geometry, "contact_model": {"rolling": "spring_dashpot"}
+        }))
+    }
+
+    /// A pull-off deck drives its spheres by displacement (no integration,
+    /// no gravity) in and out in one run, and traces the probe's force and
+    /// the separation at every step into its own file.
+    #[test]
+    fn the_pulloff_deck_drives_the_spheres_and_traces_the_probe() {
+        let case = pull("sphere_pair").export_case().unwrap();
+        let ExportProtocol::Pull {
+            approach_s,
+            retract_s,
+            velocities,
+            probe,
+            pair: true,
+        } = &case.protocol
+        else {
+            panic!("a pair's pull")
+        };
+        assert_eq!(*probe, 1);
+        assert_eq!(velocities[0][0], -velocities[1][0]);
+        assert!((approach_s - 42e-6 / 1e-4).abs() < 1e-12, "{approach_s}");
+        assert!(*retract_s > *approach_s);
+        let deck = write_deck(&case).unwrap();
+        let d = &deck.files[0].1;
+        assert!(!d.contains("nve/sphere") && !d.contains("gravity"));
+        assert_eq!(d.matches("\nrun ").count(), 1);
+        assert!(
+            line(
+                d,
+                "fix move2 d2 move variable v_dx2 NULL NULL v_vx2 NULL NULL"
+            )
+            .len()
+                > 10
+        );
+        let dx = line(d, "variable dx2 equal");
+        assert!(
+            dx.contains(&ramp_expr(0.0, *approach_s))
+                && dx.contains(&ramp_expr(*approach_s, *retract_s)),
+            "{dx}"
+        );
+        assert!(line(d, "variable pull_f equal").ends_with("fx[2]"));
+        assert!(line(d, "variable pull_d equal").contains("x[2]-x[1]-1.6e-3"));
+        assert!(line(d, "fix pull_trace all ave/time 1 1 1").contains(PULL_FILE));
+        let wall = write_deck(&pull("sphere_wall").export_case().unwrap()).unwrap();
+        let d = &wall.files[0].1;
+        assert!(line(d, "fix wall0_t1 t1 wall/gran granular jkr").ends_with("xplane 0e0 NULL"));
+        assert!(line(d, "variable pull_d equal").contains("x[1]-8e-4"));
+    }
+
+    /// The trace is read without step 0 and up to a force that is not a
+    /// number; the import measures it as the engine measures its own.
+    #[test]
+    fn a_pulloff_trace_is_measured_as_the_engines() {
+        let text = "# Time-averaged data for fix pull_trace\n# TimeStep v_pull_t v_pull_f v_pull_d\n0 0 0 2e-6\n1 0.1 0.5 -1e-6\n2 0.2 -0.25 1e-6\n3 0.3 -0.75 2e-6\n4 0.4 -nan 3e-6\n5 0.5 0 4e-6\n";
+        let (trace, cut) = parse_pull(text).unwrap();
+        assert_eq!(
+            trace,
+            vec![[0.1, 0.5, -1e-6], [0.2, -0.25, 1e-6], [0.3, -0.75, 2e-6]]
+        );
+        assert_eq!(cut, Some((0.4, 3e-6)));
+        assert!(parse_pull("# x\n1 0.1 abc 0\n")
+            .unwrap_err()
+            .to_string()
+            .contains("line 2"));
+        // a real trace: the engine's own run, fed back as another engine's
+        let s = pull("sphere_pair");
+        let ours = s
+            .run(1, &mut crate::dem::world::RunControl::default())
+            .unwrap();
+        let f = &ours.series["force_n"];
+        let d = &ours.series["separation_m"];
+        let case = s.export_case().unwrap();
+        let run = ImportedRun {
+            trace: f
+                .t_s
+                .iter()
+                .zip(&f.values)
+                .zip(&d.values)
+                .map(|((&t, &f), &d)| [t, f, d])
+                .collect(),
+            time_s: 1.0,
+            steps: f.t_s.len() as u64,
+            ..ImportedRun::default()
+        };
+        let res = s.import_result(case, &run, "LAMMPS (test)").unwrap();
+        let (a, b) = (res.scalars["peak_force_n"], ours.scalars["peak_force_n"]);
+        assert!((a - b).abs() < 1e-3 * b, "{a} vs {b}");
+        assert!(res.scalars.contains_key("break_separation_m"));
+        assert_eq!(res.manifest.conventions["computed_by"], "LAMMPS (test)");
     }
 
     fn pressed(base: ScenarioSpec, press: serde_json::Value) -> ExportCase {

@@ -37,6 +37,18 @@ pub enum ExportProtocol {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         press: Option<ExportPress>,
     },
+    /// A pull-off under displacement control, no gravity: each particle
+    /// moves at its `velocities` entry (m/s) for `approach_s`, then at minus
+    /// it for `retract_s`; the force on particle `probe` (index) along x and
+    /// the surfaces' separation (between the two spheres when `pair`, else
+    /// from the plane x = 0) are traced at every step.
+    Pull {
+        approach_s: f64,
+        retract_s: f64,
+        velocities: Vec<[f64; 3]>,
+        probe: usize,
+        pair: bool,
+    },
 }
 
 /// The press of a turn test as another engine runs it: wall `wall` (a
@@ -76,6 +88,11 @@ impl ExportProtocol {
         match self {
             ExportProtocol::Settle { settle_s } => *settle_s,
             ExportProtocol::TurnHold { hold_s, .. } => self.turn_start_s() + hold_s,
+            ExportProtocol::Pull {
+                approach_s,
+                retract_s,
+                ..
+            } => approach_s + retract_s,
         }
     }
 
@@ -87,6 +104,7 @@ impl ExportProtocol {
             ExportProtocol::TurnHold {
                 settle_s, press, ..
             } => settle_s + press.as_ref().map_or(0.0, ExportPress::duration_s),
+            ExportProtocol::Pull { .. } => self.duration_s(),
         }
     }
 }
@@ -275,6 +293,12 @@ pub struct ImportedRun {
     /// The largest force the paste put on the press plate (N), for a deck
     /// with a press.
     pub press_force_n: Option<f64>,
+    /// A pull-off's trace: time (s), the probe's force (N, positive =
+    /// repulsive) and the separation (m) at each step.
+    pub trace: Vec<[f64; 3]>,
+    /// Where the trace was cut (time s, separation m): the other engine's
+    /// force went non-finite there.
+    pub trace_cut: Option<(f64, f64)>,
 }
 
 fn refuse(field: &str, why: impl std::fmt::Display) -> ScenarioError {
@@ -391,13 +415,7 @@ impl ScenarioSpec {
                 })
             }
             ScenarioSpec::RibDrop(s) => s.export_case(),
-            ScenarioSpec::Pulloff(_) => Err(refuse(
-                "kind",
-                format!(
-                    "`{}` is not exported yet (exported: bulk_density, drip_droop, rib_drop)",
-                    self.kind()
-                ),
-            )),
+            ScenarioSpec::Pulloff(s) => s.export_case(),
         }
     }
 
@@ -434,6 +452,25 @@ impl ScenarioSpec {
                     count
                 ),
             ));
+        }
+        if let (ScenarioSpec::Pulloff(s), ExportProtocol::Pull { .. }) = (self, &protocol) {
+            // the bodies moved as prescribed: the result is the trace's
+            sim.state.time = run.time_s;
+            sim.state.counters.steps = run.steps;
+            sim.state.counters.wall_s = run.wall_s;
+            let mut result = s.import_trace(&sim, &run.trace, &mut RunControl::default())?;
+            if let Some((t, d)) = run.trace_cut {
+                result.manifest.conventions.insert(
+                    "trace_cut".into(),
+                    format!("{engine}'s force went non-finite at t = {t} s, separation {d:e} m (this LAMMPS's JKR wall after the sphere lets go); measured up to there"),
+                );
+            }
+            result.manifest.integrator = format!("{engine} (computed there; measured by Remora)");
+            result
+                .manifest
+                .conventions
+                .insert("computed_by".into(), engine.to_string());
+            return Ok(result);
         }
         let initial_mass: f64 = sim.state.particles.mass.iter().sum();
         let gone = sim.remove_particles(|p, i| !run.particles.contains_key(&p.id[i]));

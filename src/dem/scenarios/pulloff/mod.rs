@@ -300,10 +300,11 @@ impl PulloffSpec {
         )
     }
 
-    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
-        if self.geometry == PulloffGeometry::Plates {
-            return self.run_plates(control);
-        }
+    /// The two bodies put down for a `sphere_pair` or `sphere_wall` run:
+    /// the driven spheres a gap apart, the plate for `sphere_wall`, the
+    /// contact's figures and the approach and retraction it is driven
+    /// through.
+    fn spheres(&self) -> Result<SpheresSetup, ScenarioError> {
         let set = self.material_set.resolve(self.contact_model.as_ref())?;
         let paste_idx = set
             .material_index(PASTE)
@@ -347,7 +348,7 @@ impl PulloffSpec {
             reorder: false,
             damping_integration: self.damping_integration,
         };
-        let mut sim = Simulation::new(set, particles, &walls, config)?;
+        let sim = Simulation::new(set, particles, &walls, config)?;
         let c = if pair {
             *sim.pair_coeffs(paste_idx, paste_idx).expect("paste pair")
         } else {
@@ -356,8 +357,37 @@ impl PulloffSpec {
         };
         let r_star = if pair { 0.5 * r } else { r };
         let brk = c.normal.break_separation(r_star);
-        let theory = c.normal.pulloff_force(r_star);
+        Ok(SpheresSetup {
+            sim,
+            walls,
+            ts,
+            probe,
+            approach_v,
+            pair,
+            radius: r,
+            approach_m: gap + preload,
+            retract_m: retract_distance(preload, brk),
+            measure: PullMeasure::new(c, r_star, brk),
+        })
+    }
 
+    pub(crate) fn run(&self, control: &mut RunControl) -> Result<SimResult, ScenarioError> {
+        if self.geometry == PulloffGeometry::Plates {
+            return self.run_plates(control);
+        }
+        let SpheresSetup {
+            mut sim,
+            ts,
+            probe,
+            approach_v,
+            pair,
+            radius: r,
+            approach_m,
+            retract_m,
+            mut measure,
+            ..
+        } = self.spheres()?;
+        let v = self.speed_m_s;
         // separation of the surfaces (negative = overlap) and the force on the probe
         let separation = |s: &Simulation| -> f64 {
             if pair {
@@ -369,19 +399,12 @@ impl PulloffSpec {
         // force pushing the probe away from the other body (positive = repulsive)
         let force = |s: &Simulation| -> f64 { s.state.particles.force[probe].x };
 
-        let approach_steps = ((gap + preload) / v / ts.dt_s).ceil() as u64;
-        let retract_dist = retract_distance(preload, brk);
-        let retract_steps = (retract_dist / v / ts.dt_s).ceil() as u64;
+        let approach_steps = (approach_m / v / ts.dt_s).ceil() as u64;
+        let retract_steps = (retract_m / v / ts.dt_s).ceil() as u64;
         let total = approach_steps + retract_steps;
         let every = (total / self.series_points as u64).max(1);
         let mut f_series = Series::default();
         let mut s_series = Series::default();
-        let mut min_f = f64::INFINITY;
-        let mut max_f = f64::NEG_INFINITY;
-        let mut sep_at_min = 0.0;
-        let mut zero_load_overlap = f64::NAN;
-        let mut break_sep = f64::NAN;
-        let mut prev: Option<(f64, f64)> = None;
         let mut k: u64 = 0;
         let mut observe = |s: &Simulation| -> Flow {
             k += 1;
@@ -390,27 +413,7 @@ impl PulloffSpec {
                 f_series.push(s.state.time, f);
                 s_series.push(s.state.time, d);
             }
-            max_f = max_f.max(f);
-            if s.state.counters.steps > approach_steps {
-                if f < min_f {
-                    min_f = f;
-                    sep_at_min = d;
-                }
-                if let Some((pf, pd)) = prev {
-                    if pf > 0.0 && f <= 0.0 && zero_load_overlap.is_nan() {
-                        // linear interpolation of the zero crossing
-                        zero_load_overlap = -(pd + (d - pd) * pf / (pf - f));
-                    }
-                    if pf < 0.0 && f == 0.0 && break_sep.is_nan() {
-                        break_sep = pd;
-                    }
-                }
-                prev = Some((f, d));
-                if !break_sep.is_nan() && d > break_sep + 0.25 * brk.max(1e-6) {
-                    return Flow::Stop;
-                }
-            }
-            Flow::Continue
+            measure.sample(f, d, s.state.counters.steps > approach_steps)
         };
         sim.set_phase("approach");
         let mut outcome = sim.run(approach_steps, 1, control, &mut observe);
@@ -423,8 +426,201 @@ impl PulloffSpec {
             sim.set_phase("pull");
             outcome = sim.run(retract_steps, 1, control, &mut observe);
         }
+        let scalars = measure.scalars();
+        let mut series = BTreeMap::new();
+        series.insert("force_n".into(), f_series);
+        series.insert("separation_m".into(), s_series);
+        Ok(finish(
+            control, "pulloff", self, self.seed, &ts, &sim, outcome, scalars, series,
+        ))
+    }
+
+    /// The spheres' pull-off for another engine (`remora export lammps`):
+    /// the bodies as placed and their prescribed motion, the probe's force
+    /// and the separation traced at every step. `plates` are refused.
+    pub(crate) fn export_case(&self) -> Result<super::ExportCase, ScenarioError> {
+        if self.geometry == PulloffGeometry::Plates {
+            return Err(ScenarioError::field(
+                "geometry",
+                "`plates` is not exported: its press depth is measured from the settled layer at run time (85 % of its height by default) and this LAMMPS's fix wall/gran cannot run the settle and the press as runs of their own (it re-maps its damping at every run); export `sphere_pair` or `sphere_wall`",
+            ));
+        }
+        let SpheresSetup {
+            sim,
+            walls,
+            ts,
+            probe,
+            approach_v,
+            pair,
+            radius,
+            approach_m,
+            retract_m,
+            ..
+        } = self.spheres()?;
+        let v = self.speed_m_s;
+        let velocities = sim
+            .state
+            .particles
+            .vel
+            .iter()
+            .map(|u| u.to_array())
+            .collect();
+        let particle_mass = sim.state.particles.mass[0];
+        let count = sim.state.particles.len();
+        debug_assert!(approach_v.norm() > 0.0);
+        Ok(super::ExportCase {
+            kind: "pulloff",
+            spec: serde_json::to_value(self).unwrap_or_default(),
+            seed: self.seed,
+            ts,
+            sim,
+            walls,
+            protocol: super::ExportProtocol::Pull {
+                approach_s: approach_m / v,
+                retract_s: retract_m / v,
+                velocities,
+                probe,
+                pair,
+            },
+            radius,
+            r_max: radius,
+            particle_mass,
+            count,
+            differences: vec![
+                "the grips reverse at the end of the approach's time, between steps where it falls (the engine: after a whole number of steps), and the run goes on to the end of the retraction (the engine stops a quarter of the break separation past the break; the import measures the trace as the engine does, up to there)".into(),
+                "this LAMMPS's JKR wall (sphere_wall) does not let go at JKR's break separation: it still pulls where the engine's contact has broken, so an imported sphere_wall run has no break_separation_m (README, \"LAMMPS export\")".into(),
+            ],
+            layer: None,
+        })
+    }
+
+    /// The pull-off of `trace` (another engine's run of [`Self::export_case`]:
+    /// time, the probe's force and the separation at each step) measured as
+    /// [`Self::run`] measures its own, with `sim` the case's bodies as they
+    /// ended.
+    pub(crate) fn import_trace(
+        &self,
+        sim: &Simulation,
+        trace: &[[f64; 3]],
+        control: &mut RunControl,
+    ) -> Result<SimResult, ScenarioError> {
+        let SpheresSetup {
+            ts,
+            approach_m,
+            mut measure,
+            ..
+        } = self.spheres()?;
+        if trace.is_empty() {
+            return Err(ScenarioError::field("trace", "the run traced no step"));
+        }
+        let approach_s = approach_m / self.speed_m_s;
+        let every = (trace.len() as u64 / self.series_points as u64).max(1);
+        let mut f_series = Series::default();
+        let mut s_series = Series::default();
+        for (k, &[t, f, d]) in trace.iter().enumerate() {
+            if (k as u64 + 1).is_multiple_of(every) {
+                f_series.push(t, f);
+                s_series.push(t, d);
+            }
+            if measure.sample(f, d, t > approach_s) == Flow::Stop {
+                break;
+            }
+        }
+        let mut series = BTreeMap::new();
+        series.insert("force_n".into(), f_series);
+        series.insert("separation_m".into(), s_series);
+        Ok(finish(
+            control,
+            "pulloff",
+            self,
+            self.seed,
+            &ts,
+            sim,
+            RunOutcome::Completed,
+            measure.scalars(),
+            series,
+        ))
+    }
+}
+
+/// A `sphere_pair` or `sphere_wall` run put down ([`PulloffSpec::spheres`]).
+struct SpheresSetup {
+    sim: Simulation,
+    walls: Vec<Wall>,
+    ts: TimeStep,
+    /// The sphere whose force is measured, and its approach velocity.
+    probe: usize,
+    approach_v: Vec3,
+    pair: bool,
+    radius: f64,
+    /// How far the bodies are driven together and then apart (m).
+    approach_m: f64,
+    retract_m: f64,
+    measure: PullMeasure,
+}
+
+/// What a pull-off measures from the probe's force and the separation at
+/// each step (the engine's own, or another engine's trace).
+struct PullMeasure {
+    c: crate::dem::contact::PairCoeffs,
+    r_star: f64,
+    brk: f64,
+    min_f: f64,
+    max_f: f64,
+    sep_at_min: f64,
+    zero_load_overlap: f64,
+    break_sep: f64,
+    prev: Option<(f64, f64)>,
+}
+
+impl PullMeasure {
+    fn new(c: crate::dem::contact::PairCoeffs, r_star: f64, brk: f64) -> Self {
+        PullMeasure {
+            c,
+            r_star,
+            brk,
+            min_f: f64::INFINITY,
+            max_f: f64::NEG_INFINITY,
+            sep_at_min: 0.0,
+            zero_load_overlap: f64::NAN,
+            break_sep: f64::NAN,
+            prev: None,
+        }
+    }
+
+    /// One step's force `f` on the probe (positive = repulsive) and
+    /// separation `d` (negative = overlap), `pulling` once the grips have
+    /// reversed; `Stop` once the contact has broken and the probe is a
+    /// quarter of the break separation past it.
+    fn sample(&mut self, f: f64, d: f64, pulling: bool) -> Flow {
+        self.max_f = self.max_f.max(f);
+        if pulling {
+            if f < self.min_f {
+                self.min_f = f;
+                self.sep_at_min = d;
+            }
+            if let Some((pf, pd)) = self.prev {
+                if pf > 0.0 && f <= 0.0 && self.zero_load_overlap.is_nan() {
+                    // linear interpolation of the zero crossing
+                    self.zero_load_overlap = -(pd + (d - pd) * pf / (pf - f));
+                }
+                if pf < 0.0 && f == 0.0 && self.break_sep.is_nan() {
+                    self.break_sep = pd;
+                }
+            }
+            self.prev = Some((f, d));
+            if !self.break_sep.is_nan() && d > self.break_sep + 0.25 * self.brk.max(1e-6) {
+                return Flow::Stop;
+            }
+        }
+        Flow::Continue
+    }
+
+    fn scalars(&self) -> BTreeMap<String, f64> {
+        let c = &self.c;
+        let theory = c.normal.pulloff_force(self.r_star);
         let mut scalars = BTreeMap::new();
-        let peak = if min_f < 0.0 { -min_f } else { 0.0 };
+        let peak = if self.min_f < 0.0 { -self.min_f } else { 0.0 };
         scalars.insert("peak_force_n".into(), peak);
         scalars.insert("pulloff_theory_n".into(), theory);
         if theory > 0.0 {
@@ -433,24 +629,19 @@ impl PulloffSpec {
                 (peak - theory) / theory * 100.0,
             );
         }
-        scalars.insert("separation_at_peak_m".into(), sep_at_min);
-        scalars.insert("max_compressive_force_n".into(), max_f.max(0.0));
-        if !zero_load_overlap.is_nan() {
-            scalars.insert("zero_load_overlap_m".into(), zero_load_overlap);
+        scalars.insert("separation_at_peak_m".into(), self.sep_at_min);
+        scalars.insert("max_compressive_force_n".into(), self.max_f.max(0.0));
+        if !self.zero_load_overlap.is_nan() {
+            scalars.insert("zero_load_overlap_m".into(), self.zero_load_overlap);
         }
-        if !break_sep.is_nan() {
-            scalars.insert("break_separation_m".into(), break_sep);
+        if !self.break_sep.is_nan() {
+            scalars.insert("break_separation_m".into(), self.break_sep);
         }
-        scalars.insert("break_separation_theory_m".into(), brk);
-        scalars.insert("effective_radius_m".into(), r_star);
+        scalars.insert("break_separation_theory_m".into(), self.brk);
+        scalars.insert("effective_radius_m".into(), self.r_star);
         scalars.insert("surface_energy_j_m2".into(), c.normal.gamma);
         scalars.insert("effective_modulus_pa".into(), c.normal.e_star);
-        let mut series = BTreeMap::new();
-        series.insert("force_n".into(), f_series);
-        series.insert("separation_m".into(), s_series);
-        Ok(finish(
-            control, "pulloff", self, self.seed, &ts, &sim, outcome, scalars, series,
-        ))
+        scalars
     }
 }
 
