@@ -163,7 +163,7 @@ fn what_the_deck_cannot_express_is_refused_in_one_line() {
     assert!(!out.join("in.remora").exists());
 
     let mut v = beaker();
-    v["contact_model"]["rolling"] = "constant_torque".into();
+    v["contact_model"]["jkr_break"] = "edem_eq3".into();
     let spec = write_spec(&dir, v);
     let o = remora(&[
         "export",
@@ -172,7 +172,7 @@ fn what_the_deck_cannot_express_is_refused_in_one_line() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr_line(&o).contains("contact_model.rolling"));
+    assert!(stderr_line(&o).contains("contact_model.jkr_break"));
 
     let o = remora(&["import", "lammps", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));

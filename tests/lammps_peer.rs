@@ -345,30 +345,38 @@ fn exported_and_engine(
 /// A beaker fill exported to LAMMPS (the loose column of 1.5 mm particles,
 /// 20 g, both codes from the same placed particles) and read back agrees
 /// with the engine's run of the same spec within 2 % on bulk density and
-/// core solid fraction. Measured 2026-12-22: see README, "LAMMPS export".
+/// core solid fraction, with the spring–dashpot rolling family (LAMMPS's
+/// sds) and with the paper's constant torque (EDEM type A, exported as the
+/// sds of the same torques). Measured 2026-12-22 and 2026-12-23: see
+/// README, "LAMMPS export".
 #[test]
 #[ignore = "runs LAMMPS"]
 fn an_exported_beaker_fill_runs_in_lammps_and_agrees() {
-    let spec = serde_json::json!({
-        "kind": "bulk_density", "particle_radius_mm": 1.5, "paste_mass_g": 20, "settle_s": 0.6,
-        "seed": 1, "fill": {"type": "loose_column", "solid_fraction": 0.25},
-        "contact_model": {"rolling": "spring_dashpot", "twisting": "marshall"}
-    });
-    let (lammps, ours) = exported_and_engine("beaker", &spec, 2);
-    for key in [
-        "bulk_density_kg_m3",
-        "core_solid_fraction",
-        "fill_height_mm",
-    ] {
-        let l = lammps["scalars"][key].as_f64().unwrap();
-        let o = ours.scalars[key];
-        eprintln!(
-            "{key}: LAMMPS {l:.4}, Remora {o:.4} ({:+.2} %)",
-            100.0 * (o - l) / l
-        );
-        assert!((o - l).abs() / l < 0.02, "{key}: LAMMPS {l}, Remora {o}");
+    for rolling in ["spring_dashpot", "constant_torque"] {
+        let spec = serde_json::json!({
+            "kind": "bulk_density", "particle_radius_mm": 1.5, "paste_mass_g": 20, "settle_s": 0.6,
+            "seed": 1, "fill": {"type": "loose_column", "solid_fraction": 0.25},
+            "contact_model": {"rolling": rolling, "twisting": "marshall"}
+        });
+        let (lammps, ours) = exported_and_engine(&format!("beaker-{rolling}"), &spec, 2);
+        for key in [
+            "bulk_density_kg_m3",
+            "core_solid_fraction",
+            "fill_height_mm",
+        ] {
+            let l = lammps["scalars"][key].as_f64().unwrap();
+            let o = ours.scalars[key];
+            eprintln!(
+                "{rolling} {key}: LAMMPS {l:.4}, Remora {o:.4} ({:+.2} %)",
+                100.0 * (o - l) / l
+            );
+            assert!(
+                (o - l).abs() / l < 0.02,
+                "{rolling} {key}: LAMMPS {l}, Remora {o}"
+            );
+        }
+        assert_eq!(lammps["scalars"]["particles"], ours.scalars["particles"]);
     }
-    assert_eq!(lammps["scalars"]["particles"], ours.scalars["particles"]);
 }
 
 /// The drip test exported to LAMMPS (a 2 g lattice bed on the 30 × 30 mm

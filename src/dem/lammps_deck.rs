@@ -199,6 +199,39 @@ fn layer_words(
     model_words(&s, restitution, what)
 }
 
+/// One contact's geometry for [`as_sds`]: the distance from the first
+/// body's centre to the contact (m), the effective radius R* (m) and the
+/// reduced rotational inertia (kg·m²).
+#[derive(Debug, Clone, Copy)]
+struct RollGeometry {
+    l_i: f64,
+    r_star: f64,
+    i_red: f64,
+}
+
+/// `c` with a `constant_torque` rolling family put as LAMMPS's `sds` that
+/// gives the same torques on a contact of geometry `g` at the engine's time
+/// step `dt`: rolling, EDEM type A's μ_r F_crit l_i is sds's cap
+/// μ_r' F_crit R* with μ_r' = μ_r l_i/R*; at rest, the engine's stick stage
+/// (rotational stiffness k_θ and dashpot c_θ, [`constant_torque_stick`]) is
+/// sds's spring and dashpot on the rolling displacement R*θ: k_r = k_θ/R*²,
+/// γ_r = c_θ/R*². Other families are returned as they are.
+///
+/// [`constant_torque_stick`]: super::contact::rolling::constant_torque_stick
+fn as_sds(c: &PairCoeffs, g: RollGeometry, dt: f64) -> PairCoeffs {
+    let mut s = *c;
+    if s.spec.rolling == RollingModel::ConstantTorque {
+        let (k, damp) = super::contact::rolling::constant_torque_stick(g.i_red, dt);
+        let r2 = g.r_star * g.r_star;
+        s.spec.rolling = RollingModel::SpringDashpot {
+            stiffness_n_m: k / r2,
+            damping_n_s_m: damp / r2,
+        };
+        s.rolling.mu_r *= g.l_i / g.r_star;
+    }
+    s
+}
+
 /// The `fix move` that turns the frozen layer (group `tape`) by `rot` at
 /// its constant rate: LAMMPS's own rotation (positions, velocities and the
 /// spheres' spin), for a run of exactly the turn's duration.
@@ -494,6 +527,37 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
     writeln!(d, "read_data {DATA_FILE}").ok();
     d.push_str("# moduli: E = 2E* with nu = 0, so that the pair mixing E/(2(1-nu^2)) and the wall's\n# E/(2(1-nu)) (LAMMPS issue 4141) both give Remora's E*; k_t = 8G* given explicitly\n");
     d.push_str("pair_style granular\n");
+    // each type's mean radius and rotational inertia, for constant_torque as sds
+    let mean_of = |m: u16| {
+        let (mut r, mut i, mut n) = (0.0, 0.0, 0.0);
+        for k in 0..p.len() {
+            if p.material[k] == m {
+                r += p.radius[k];
+                i += p.inertia[k];
+                n += 1.0;
+            }
+        }
+        (r / n, i / n)
+    };
+    let wall_roll = |m: u16| {
+        let (r, i) = mean_of(m);
+        RollGeometry {
+            l_i: r,
+            r_star: r,
+            i_red: i,
+        }
+    };
+    let stick_dt = case.ts.dt_s;
+    let constant_torque = p
+        .material
+        .first()
+        .and_then(|&m| sim.pair_coeffs(m, m))
+        .is_some_and(|c| c.spec.rolling == RollingModel::ConstantTorque);
+    if constant_torque {
+        approximations.push(format!(
+            "rolling: constant_torque (EDEM type A) as LAMMPS's sds with the same torques at each type's mean radius: rolling, the cap μ_r F_crit R is sds's μ_r' F_crit R* (μ_r' = μ_r R/R*); at rest, the engine's stick stage (stiffness 0.02 I_red/dt², damping ratio 0.5, at the engine's dt {stick_dt:.4e} s) is sds's spring and dashpot; exact for equal spheres and a sphere on a wall but for the engine's lever arm r − δ/2, a few per cent shorter under load"
+        ));
+    }
     for (a, &ma) in types.iter().enumerate() {
         for (b, &mb) in types.iter().enumerate().skip(a) {
             let c = sim.pair_coeffs(ma, mb).ok_or_else(|| {
@@ -502,8 +566,14 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                     format!("no interaction {}/{}", name(ma), name(mb)),
                 )
             })?;
+            let ((ra, ia), (rb, ib)) = (mean_of(ma), mean_of(mb));
+            let g = RollGeometry {
+                l_i: ra,
+                r_star: ra * rb / (ra + rb),
+                i_red: ia * ib / (ia + ib),
+            };
             let words = model_words(
-                c,
+                &as_sds(c, g, stick_dt),
                 restitution(ma, mb)?,
                 &format!("{}/{}", name(ma), name(mb)),
             )?;
@@ -524,7 +594,7 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                 )
             })?;
             let words = layer_words(
-                c,
+                &as_sds(c, wall_roll(m), stick_dt),
                 restitution(m, wm)?,
                 &format!("{}/{}", name(m), w.material),
                 l.paste_radius,
@@ -762,7 +832,7 @@ pub fn write_deck(case: &ExportCase) -> Result<Deck, ScenarioError> {
                 )
             })?;
             let words = model_words(
-                c,
+                &as_sds(c, wall_roll(m), stick_dt),
                 restitution(m, wm)?,
                 &format!("{}/{}", name(m), w.material),
             )?;
@@ -1459,9 +1529,6 @@ mod tests {
         v["fill"] = serde_json::json!({"type": "factory"});
         assert_eq!(field_of(spec(v)), "fill");
         let mut v = serde_json::to_value(beaker()).unwrap();
-        v["contact_model"]["rolling"] = "constant_torque".into();
-        assert_eq!(field_of(spec(v)), "contact_model.rolling");
-        let mut v = serde_json::to_value(beaker()).unwrap();
         v["contact_model"]["jkr_break"] = "edem_eq3".into();
         assert_eq!(field_of(spec(v)), "contact_model.jkr_break");
         let mut v = serde_json::to_value(beaker()).unwrap();
@@ -1473,6 +1540,46 @@ mod tests {
         let mut v = serde_json::to_value(ScenarioSpec::example("pulloff").unwrap()).unwrap();
         v["geometry"] = "plates".into();
         assert_eq!(field_of(spec(v)), "geometry");
+    }
+
+    /// EDEM type A rolling goes to LAMMPS as sds with the same torques:
+    /// the cap μ_r F R of a sphere (on a wall, R* = R) and of a pair of equal
+    /// spheres (R* = R/2, so μ_r doubles), the stick stage's stiffness and
+    /// dashpot on the rolling displacement R*θ.
+    #[test]
+    fn constant_torque_goes_to_lammps_as_sds_with_the_same_torques() {
+        let mut v = serde_json::to_value(beaker()).unwrap();
+        v["contact_model"]["rolling"] = "constant_torque".into();
+        let case = spec(v).export_case().unwrap();
+        let deck = write_deck(&case).unwrap();
+        let d = &deck.files[0].1;
+        let p = &case.sim.state.particles;
+        let (r, inertia, dt) = (p.radius[0], p.inertia[0], case.ts.dt_s);
+        let words = |l: &str| -> Vec<f64> {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            let at = w.iter().position(|&x| x == "sds").unwrap();
+            w[at + 1..at + 4]
+                .iter()
+                .map(|x| x.parse().unwrap())
+                .collect()
+        };
+        let m = case.sim.pair_coeffs(p.material[0], p.material[0]).unwrap();
+        let pair = words(line(d, "pair_coeff 1 1"));
+        let (k, c) = crate::dem::contact::rolling::constant_torque_stick(0.5 * inertia, dt);
+        let rs = 0.5 * r;
+        assert!((pair[0] - k / (rs * rs)).abs() < 1e-9 * pair[0], "{pair:?}");
+        assert!((pair[1] - c / (rs * rs)).abs() < 1e-9 * pair[1]);
+        assert!((pair[2] - 2.0 * m.rolling.mu_r).abs() < 1e-12);
+        let w = case.sim.wall_pair_coeffs(0, p.material[0]).unwrap();
+        let wall = words(line(d, "fix wall0_t1"));
+        let (k, c) = crate::dem::contact::rolling::constant_torque_stick(inertia, dt);
+        assert!((wall[0] - k / (r * r)).abs() < 1e-9 * wall[0]);
+        assert!((wall[1] - c / (r * r)).abs() < 1e-9 * wall[1]);
+        assert!((wall[2] - w.rolling.mu_r).abs() < 1e-12);
+        assert!(deck
+            .approximations
+            .iter()
+            .any(|a| a.contains("constant_torque")));
     }
 
     fn pull(geometry: &str) -> ScenarioSpec {

@@ -248,6 +248,14 @@ impl RollingCoeffs {
 const STICK_KAPPA: f64 = 0.02;
 const STICK_ZETA: f64 = 0.5;
 
+/// The stick stage of `constant_torque` for a contact of reduced rotational
+/// inertia `i_red` at time step `dt`: its rotational stiffness (N·m/rad)
+/// and dashpot (N·m·s/rad), as [`constant_torque`] uses them.
+pub fn constant_torque_stick(i_red: f64, dt: f64) -> (f64, f64) {
+    let k = STICK_KAPPA * i_red / (dt * dt);
+    (k, 2.0 * STICK_ZETA * (k * i_red).sqrt())
+}
+
 /// Type A: torques on i and j. `w_rel` is ω_i − ω_j; only its rolling part
 /// (normal to `n`) is resisted. Rolling, the torque is the constant
 /// μ_r F_crit l opposing ω_r, as EDEM's type A. At rest, a bare constant torque
@@ -275,8 +283,7 @@ pub fn constant_torque(
         *history = Vec3::ZERO;
         return (Vec3::ZERO, Vec3::ZERO);
     }
-    let k = STICK_KAPPA * i_red / (dt * dt);
-    let c0 = 2.0 * STICK_ZETA * (k * i_red).sqrt();
+    let (k, c0) = constant_torque_stick(i_red, dt);
     let c = c0 / (1.0 + c0 * dt / i_red);
     // the history holds ψ = θ × n, which (unlike θ) is the same seen from
     // either body (θ → −θ, n → −n), so swapping the pair keeps it
