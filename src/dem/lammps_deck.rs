@@ -1232,23 +1232,8 @@ pub fn imported_log(log: &str) -> Result<(ImportedRun, String), ImportError> {
 /// The run `dump` and `log` describe, for [`super::scenarios::ScenarioSpec::import_result`].
 pub fn imported_run(dump: &str, log: &str) -> Result<(ImportedRun, String), ImportError> {
     let particles = parse_dump(dump)?;
-    let info = parse_log(log)?;
-    let engine = if info.version.is_empty() {
-        "LAMMPS".to_string()
-    } else {
-        info.version.clone()
-    };
-    Ok((
-        ImportedRun {
-            particles,
-            time_s: info.time_s,
-            steps: info.steps,
-            wall_s: info.loop_s,
-            mass: info.mass,
-            ..ImportedRun::default()
-        },
-        engine,
-    ))
+    let (run, engine) = imported_log(log)?;
+    Ok((ImportedRun { particles, ..run }, engine))
 }
 
 #[cfg(test)]
