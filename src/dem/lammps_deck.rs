@@ -1117,95 +1117,87 @@ pub fn parse_log(text: &str) -> Result<LogInfo, ImportError> {
     Ok(info)
 }
 
-/// The largest press force (N) in a deck's [`PRESS_FILE`] (`fix ave/time`:
-/// `#` comments, then a step and a force a line); 0 when the plate never
-/// pressed.
-pub fn parse_press(text: &str) -> Result<f64, ImportError> {
-    let f = PRESS_FILE;
-    let mut peak = 0.0f64;
-    let mut rows = 0usize;
+/// The rows of a `fix ave/time` file named `file` (`#` comments, then a
+/// step and `values` numbers a line, C's `nan` and `-nan` read as NaN): each
+/// row's line number, step and values; a line of another shape is named.
+fn ave_time_rows(
+    text: &str,
+    file: &str,
+    values: usize,
+    what: &str,
+) -> Result<Vec<(usize, u64, Vec<f64>)>, ImportError> {
+    let mut rows = Vec::new();
     for (k, line) in text.lines().enumerate() {
         let t = line.trim();
         if t.is_empty() || t.starts_with('#') {
             continue;
         }
-        let v: Vec<&str> = t.split_whitespace().collect();
-        let force = match v.as_slice() {
-            [_, force] => force.parse::<f64>().ok().filter(|x| x.is_finite()),
-            _ => None,
-        };
-        let Some(force) = force else {
-            return Err(file_err(
-                f,
-                format!("line {}: expected a step and a force, got `{t}`", k + 1),
-            ));
-        };
-        peak = peak.max(force);
-        rows += 1;
+        let mut w = t.split_whitespace();
+        let step = w.next().and_then(|x| x.parse::<u64>().ok());
+        let x: Option<Vec<f64>> = w.map(|x| x.parse::<f64>().ok()).collect();
+        match (step, x) {
+            (Some(step), Some(x)) if x.len() == values => rows.push((k + 1, step, x)),
+            _ => {
+                return Err(file_err(
+                    file,
+                    format!("line {}: expected {what}, got `{t}`", k + 1),
+                ))
+            }
+        }
     }
-    if rows == 0 {
-        return Err(file_err(f, "no forces (did the run reach the press?)"));
+    Ok(rows)
+}
+
+/// The largest press force (N) in a deck's [`PRESS_FILE`] (a step and a
+/// force a line); 0 when the plate never pressed.
+pub fn parse_press(text: &str) -> Result<f64, ImportError> {
+    let rows = ave_time_rows(text, PRESS_FILE, 1, "a step and a force")?;
+    if rows.is_empty() {
+        return Err(file_err(
+            PRESS_FILE,
+            "no forces (did the run reach the press?)",
+        ));
+    }
+    let mut peak = 0.0f64;
+    for (line, _, x) in rows {
+        if !x[0].is_finite() {
+            return Err(file_err(
+                PRESS_FILE,
+                format!("line {line}: the force is not a number"),
+            ));
+        }
+        peak = peak.max(x[0]);
     }
     Ok(peak)
 }
 
-/// A pull-off deck's [`PULL_FILE`] (`fix ave/time`: `#` comments, then the
-/// step, the time, the probe's force and the separation a line), without
-/// step 0 (the engine traces the steps it takes), up to the first force that
-/// is not finite (this LAMMPS's JKR wall goes NaN after the sphere has let
-/// go): the rows before it, and the time and separation where it went.
+/// A pull-off deck's [`PULL_FILE`] (the step, the time, the probe's force
+/// and the separation a line), without step 0 (the engine traces the steps
+/// it takes), up to the first force that is not finite (this LAMMPS's JKR
+/// wall goes NaN after the sphere has let go): the rows before it, and the
+/// time and separation where it went.
 #[allow(clippy::type_complexity)]
 pub fn parse_pull(text: &str) -> Result<(Vec<[f64; 3]>, Option<(f64, f64)>), ImportError> {
-    let f = PULL_FILE;
+    let what = "a step, a time, a force and a separation";
     let mut out = Vec::new();
-    let mut cut = None;
-    for (k, line) in text.lines().enumerate() {
-        let t = line.trim();
-        if t.is_empty() || t.starts_with('#') {
-            continue;
-        }
-        let v: Vec<&str> = t.split_whitespace().collect();
-        let row = match v.as_slice() {
-            [step, rest @ ..] if rest.len() == 3 => step.parse::<u64>().ok().and_then(|n| {
-                // Rust reads "nan" and "inf", not C's "-nan"
-                let x: Vec<f64> = rest
-                    .iter()
-                    .filter_map(|w| {
-                        w.trim_start_matches('-').parse::<f64>().ok().map(|y| {
-                            if w.starts_with('-') {
-                                -y
-                            } else {
-                                y
-                            }
-                        })
-                    })
-                    .collect();
-                (x.len() == 3 && x[0].is_finite() && x[2].is_finite())
-                    .then(|| (n, [x[0], x[1], x[2]]))
-            }),
-            _ => None,
-        };
-        let Some((step, row)) = row else {
+    for (line, step, x) in ave_time_rows(text, PULL_FILE, 3, what)? {
+        if !(x[0].is_finite() && x[2].is_finite()) {
             return Err(file_err(
-                f,
-                format!(
-                    "line {}: expected a step, a time, a force and a separation, got `{t}`",
-                    k + 1
-                ),
+                PULL_FILE,
+                format!("line {line}: the time or the separation is not a number"),
             ));
-        };
-        if !row[1].is_finite() {
-            cut = Some((row[0], row[2]));
-            break;
+        }
+        if !x[1].is_finite() {
+            return Ok((out, Some((x[0], x[2]))));
         }
         if step > 0 {
-            out.push(row);
+            out.push([x[0], x[1], x[2]]);
         }
     }
     if out.is_empty() {
-        return Err(file_err(f, "no steps traced"));
+        return Err(file_err(PULL_FILE, "no steps traced"));
     }
-    Ok((out, cut))
+    Ok((out, None))
 }
 
 /// A run that only its `log` describes (a pull-off's bodies move as

@@ -251,6 +251,7 @@ const STICK_ZETA: f64 = 0.5;
 /// The stick stage of `constant_torque` for a contact of reduced rotational
 /// inertia `i_red` at time step `dt`: its rotational stiffness (N·m/rad)
 /// and dashpot (N·m·s/rad), as [`constant_torque`] uses them.
+#[inline(always)]
 pub fn constant_torque_stick(i_red: f64, dt: f64) -> (f64, f64) {
     let k = STICK_KAPPA * i_red / (dt * dt);
     (k, 2.0 * STICK_ZETA * (k * i_red).sqrt())

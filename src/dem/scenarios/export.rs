@@ -453,11 +453,11 @@ impl ScenarioSpec {
                 ),
             ));
         }
+        sim.state.time = run.time_s;
+        sim.state.counters.steps = run.steps;
+        sim.state.counters.wall_s = run.wall_s;
         if let (ScenarioSpec::Pulloff(s), ExportProtocol::Pull { .. }) = (self, &protocol) {
             // the bodies moved as prescribed: the result is the trace's
-            sim.state.time = run.time_s;
-            sim.state.counters.steps = run.steps;
-            sim.state.counters.wall_s = run.wall_s;
             let mut result = s.import_trace(&sim, &run.trace, &mut RunControl::default())?;
             if let Some((t, d)) = run.trace_cut {
                 result.manifest.conventions.insert(
@@ -465,12 +465,7 @@ impl ScenarioSpec {
                     format!("{engine}'s force went non-finite at t = {t} s, separation {d:e} m (this LAMMPS's JKR wall after the sphere lets go); measured up to there"),
                 );
             }
-            result.manifest.integrator = format!("{engine} (computed there; measured by Remora)");
-            result
-                .manifest
-                .conventions
-                .insert("computed_by".into(), engine.to_string());
-            return Ok(result);
+            return Ok(computed_by(result, engine));
         }
         let initial_mass: f64 = sim.state.particles.mass.iter().sum();
         let gone = sim.remove_particles(|p, i| !run.particles.contains_key(&p.id[i]));
@@ -482,11 +477,8 @@ impl ScenarioSpec {
                 p.vel[i] = v;
             }
         }
-        sim.state.time = run.time_s;
-        sim.state.counters.steps = run.steps;
-        sim.state.counters.wall_s = run.wall_s;
         let mut control = RunControl::default();
-        let mut result = match (self, &protocol) {
+        let result = match (self, &protocol) {
             (ScenarioSpec::BulkDensity(s), ExportProtocol::Settle { .. }) => {
                 let pst = s.paste()?;
                 let mut scalars = super::bulk_density::measure(
@@ -582,13 +574,18 @@ impl ScenarioSpec {
                 ))
             }
         };
-        result.manifest.integrator = format!("{engine} (computed there; measured by Remora)");
-        result
-            .manifest
-            .conventions
-            .insert("computed_by".into(), engine.to_string());
-        Ok(result)
+        Ok(computed_by(result, engine))
     }
+}
+
+/// `result` marked as computed by `engine` and measured by Remora.
+fn computed_by(mut result: SimResult, engine: &str) -> SimResult {
+    result.manifest.integrator = format!("{engine} (computed there; measured by Remora)");
+    result
+        .manifest
+        .conventions
+        .insert("computed_by".into(), engine.to_string());
+    result
 }
 
 #[cfg(test)]
