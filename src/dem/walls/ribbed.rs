@@ -272,76 +272,194 @@ pub fn ribbed_window(spec: &RibSpec, window_mm: [f64; 2]) -> Result<TriMesh, Rib
     Ok(mesh.with_smooth_folds(spec.smooth_fold_deg))
 }
 
-/// The profile and its slope d/ds at cell coordinate `s` ∈ [0, 1]. At a kink
-/// (the triangular crest and groove, the ends of a rectangular flank) the slope
-/// is the mean of its two one-sided values, as a central difference gives.
-#[inline]
-fn profile_slope(spec: &RibSpec, s: f64, cell_mm: f64) -> (f64, f64) {
-    use std::f64::consts::{PI, TAU};
-    match spec.profile {
-        RibProfile::Sinusoidal => {
-            let (sn, cs) = (TAU * s).sin_cos();
-            (0.5 - 0.5 * cs, PI * sn)
+/// Intervals of the tabulated sinusoid (see [`sinusoid`]).
+const SINUSOID_INTERVALS: usize = 1024;
+
+/// `(1 − cos 2πs)/2` and its slope `π sin 2πs` at the nodes `s = k/N`, the
+/// slope times the node spacing (what the cubic Hermite interpolant uses).
+fn sinusoid_table() -> &'static [[f64; 2]] {
+    static TABLE: std::sync::OnceLock<Vec<[f64; 2]>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        use std::f64::consts::{PI, TAU};
+        let h = 1.0 / SINUSOID_INTERVALS as f64;
+        (0..=SINUSOID_INTERVALS)
+            .map(|k| {
+                let (sn, cs) = (TAU * (k as f64 * h)).sin_cos();
+                [0.5 - 0.5 * cs, PI * sn * h]
+            })
+            .collect()
+    })
+}
+
+/// `(1 − cos 2πs)/2` and its slope `π sin 2πs` for `s` ∈ [0, 1], by cubic
+/// Hermite interpolation of [`sinusoid_table`]: the value within 2·10⁻¹² and
+/// the slope within 10⁻⁸ of the trigonometric ones (`tests::
+/// the_tabulated_sinusoid_is_the_trigonometric_one`), the slope exactly the
+/// derivative of the value (so a closest-point search converges on one
+/// consistent C¹ surface), and no libm call: `sin_cos` was a sixth of a
+/// `rib_drop` run.
+#[inline(always)]
+fn sinusoid(table: &[[f64; 2]], s: f64) -> (f64, f64) {
+    let n = SINUSOID_INTERVALS;
+    let x = s * n as f64;
+    // `as` saturates: a negative or NaN s lands in the first interval
+    let i = (x as usize).min(n - 1);
+    let t = x - i as f64;
+    let ([p0, m0], [p1, m1]) = (table[i], table[i + 1]);
+    let (t2, dp) = (t * t, p1 - p0);
+    let t3 = t2 * t;
+    let p = p0 + (3.0 * t2 - 2.0 * t3) * dp + (t3 - 2.0 * t2 + t) * m0 + (t3 - t2) * m1;
+    let slope = (6.0 * (t - t2) * dp + (3.0 * t2 - 4.0 * t + 1.0) * m0 + (3.0 * t2 - 2.0 * t) * m1)
+        * n as f64;
+    (p, slope)
+}
+
+/// One rib family's cross-section, its constants folded once.
+#[derive(Debug, Clone, Copy)]
+struct Section {
+    profile: RibProfile,
+    /// `rectangular`: half the crest plateau and the flank's ends (cell units).
+    half_crest: f64,
+    u0: f64,
+    u1: f64,
+    /// `rectangular`: the flank width ρ (cell units) and 1/ρ; ρ = 0 is a step.
+    rho: f64,
+    inv_rho: f64,
+}
+
+impl Section {
+    fn new(spec: &RibSpec, cell_mm: f64) -> Section {
+        let half_crest = 0.5 * spec.crest_fraction;
+        let rho = (spec.rounding_mm / cell_mm)
+            .min(spec.crest_fraction)
+            .min(1.0 - spec.crest_fraction);
+        Section {
+            profile: spec.profile,
+            half_crest,
+            u0: half_crest - 0.5 * rho,
+            u1: half_crest + 0.5 * rho,
+            rho,
+            inv_rho: 1.0 / rho,
         }
-        RibProfile::Triangular => {
-            let v = 2.0 * s - 1.0;
-            let slope = if v == 0.0 || s <= 0.0 || s >= 1.0 {
-                0.0
-            } else {
-                -2.0 * v.signum()
-            };
-            (1.0 - v.abs(), slope)
-        }
-        RibProfile::Rectangular => {
-            let c = 0.5 * spec.crest_fraction;
-            let rho = (spec.rounding_mm / cell_mm)
-                .min(spec.crest_fraction)
-                .min(1.0 - spec.crest_fraction);
-            let u = (s - 0.5).abs();
-            if rho <= 0.0 {
-                return (if u <= c { 1.0 } else { 0.0 }, 0.0);
+    }
+
+    /// The profile and its slope d/ds at cell coordinate `s` ∈ [0, 1]. At a
+    /// kink (the triangular crest and groove, the ends of a rectangular
+    /// flank) the slope is the mean of its two one-sided values, as a central
+    /// difference gives.
+    #[inline(always)]
+    fn at(&self, table: &[[f64; 2]], s: f64) -> (f64, f64) {
+        match self.profile {
+            RibProfile::Sinusoidal => sinusoid(table, s),
+            RibProfile::Triangular => {
+                let v = 2.0 * s - 1.0;
+                let slope = if v == 0.0 || s <= 0.0 || s >= 1.0 {
+                    0.0
+                } else {
+                    -2.0 * v.signum()
+                };
+                (1.0 - v.abs(), slope)
             }
-            let (u0, u1) = (c - 0.5 * rho, c + 0.5 * rho);
-            if u <= u0 {
-                (1.0, 0.0)
-            } else if u >= u1 {
-                (0.0, 0.0)
-            } else {
-                let (sn, cs) = (PI * (u - u0) / rho).sin_cos();
-                let du_ds = if s > 0.5 { 1.0 } else { -1.0 };
-                (0.5 + 0.5 * cs, -0.5 * PI / rho * sn * du_ds)
+            RibProfile::Rectangular => {
+                let u = (s - 0.5).abs();
+                if self.rho <= 0.0 {
+                    return (if u <= self.half_crest { 1.0 } else { 0.0 }, 0.0);
+                }
+                if u <= self.u0 {
+                    (1.0, 0.0)
+                } else if u >= self.u1 {
+                    (0.0, 0.0)
+                } else {
+                    // the raised-cosine flank (1 + cos πv)/2, v ∈ [0, 1]: one
+                    // minus the sinusoid at v/2
+                    let (p, dp) = sinusoid(table, 0.5 * (u - self.u0) * self.inv_rho);
+                    let du_ds = if s > 0.5 { 1.0 } else { -1.0 };
+                    (1.0 - p, -0.5 * self.inv_rho * dp * du_ds)
+                }
             }
         }
     }
 }
 
-/// Height of the tape surface (as [`height_mm`]) and its slopes ∂h/∂x, ∂h/∂y
-/// in one evaluation: what the contact search needs at every step, without
-/// the four extra height evaluations of a central difference.
-#[inline]
-pub fn height_slope_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> (f64, f64, f64) {
-    let [l, w] = spec.tape_mm;
-    let (mut h, mut hx, mut hy) = (0.0, 0.0, 0.0);
-    let c = spec.transverse_frequency;
-    if c > 0.0 && spec.strip_depth_mm > 0.0 {
-        let t = c * (x_mm + 0.5 * l) / l;
-        let (p, dp) = profile_slope(spec, t - floor(t), l / c);
-        h += spec.strip_depth_mm * p;
-        hx = spec.strip_depth_mm * dp * c / l;
-    }
-    let a = spec.longitudinal_frequency;
-    if a > 0.0 && spec.rib_height_mm > 0.0 {
-        let cell = w / a;
-        let pw = spec.pleat_width_mm.min(cell);
-        let t = (y_mm + 0.5 * w) / cell;
-        let u = (t - floor(t) - 0.5) * cell;
-        if u.abs() < 0.5 * pw {
-            let (p, dp) = profile_slope(spec, 0.5 + u / pw, pw);
-            h += spec.rib_height_mm * p;
-            hy = spec.rib_height_mm * dp / pw;
+/// The ribbed surface ready to evaluate at every step: the spec's constants
+/// folded (no division per evaluation) and the sinusoid tabulated.
+#[derive(Debug, Clone)]
+pub struct RibSurface {
+    table: &'static [[f64; 2]],
+    /// Lamellae along x: on when C > 0 and D > 0.
+    lamellae: bool,
+    depth: f64,
+    /// C / L (1/mm) and L/2 (mm): the cell coordinate is (x + L/2)·C/L.
+    per_x: f64,
+    half_l: f64,
+    lamella: Section,
+    /// Pleats across y: on when A > 0 and H > 0.
+    pleats: bool,
+    height: f64,
+    /// A / W (1/mm), W/A and W/2 (mm).
+    per_y: f64,
+    cell_y: f64,
+    half_w: f64,
+    /// The pleat's width (mm), half of it and its inverse.
+    half_pw: f64,
+    inv_pw: f64,
+    pleat: Section,
+}
+
+impl RibSurface {
+    pub fn new(spec: &RibSpec) -> RibSurface {
+        let [l, w] = spec.tape_mm;
+        let (c, a) = (spec.transverse_frequency, spec.longitudinal_frequency);
+        let cell_y = w / a;
+        let pw = spec.pleat_width_mm.min(cell_y);
+        RibSurface {
+            table: sinusoid_table(),
+            lamellae: c > 0.0 && spec.strip_depth_mm > 0.0,
+            depth: spec.strip_depth_mm,
+            per_x: c / l,
+            half_l: 0.5 * l,
+            lamella: Section::new(spec, l / c),
+            pleats: a > 0.0 && spec.rib_height_mm > 0.0,
+            height: spec.rib_height_mm,
+            per_y: a / w,
+            cell_y,
+            half_w: 0.5 * w,
+            half_pw: 0.5 * pw,
+            inv_pw: 1.0 / pw,
+            pleat: Section::new(spec, pw),
         }
     }
-    (h, hx, hy)
+
+    /// Height above the groove bottom and the slopes ∂h/∂x, ∂h/∂y at
+    /// (`x_mm`, `y_mm`), tape centred on the origin (see [`height_slope_mm`]).
+    #[inline(always)]
+    pub fn height_slope_mm(&self, x_mm: f64, y_mm: f64) -> (f64, f64, f64) {
+        let (mut h, mut hx, mut hy) = (0.0, 0.0, 0.0);
+        if self.lamellae {
+            let t = (x_mm + self.half_l) * self.per_x;
+            let (p, dp) = self.lamella.at(self.table, t - floor(t));
+            h += self.depth * p;
+            hx = self.depth * self.per_x * dp;
+        }
+        if self.pleats {
+            let t = (y_mm + self.half_w) * self.per_y;
+            let u = (t - floor(t) - 0.5) * self.cell_y;
+            if u.abs() < self.half_pw {
+                let (p, dp) = self.pleat.at(self.table, 0.5 + u * self.inv_pw);
+                h += self.height * p;
+                hy = self.height * self.inv_pw * dp;
+            }
+        }
+        (h, hx, hy)
+    }
+}
+
+/// Height of the tape surface (as [`height_mm`]) and its slopes ∂h/∂x, ∂h/∂y
+/// in one evaluation: what the contact search needs at every step, without
+/// the four extra height evaluations of a central difference. A caller that
+/// evaluates many points builds one [`RibSurface`] and asks it.
+pub fn height_slope_mm(spec: &RibSpec, x_mm: f64, y_mm: f64) -> (f64, f64, f64) {
+    RibSurface::new(spec).height_slope_mm(x_mm, y_mm)
 }
 
 /// `t.floor()` without libm: baseline x86-64 has no rounding instruction, so
@@ -393,6 +511,77 @@ mod tests {
         assert!(floor(f64::NAN).is_nan());
     }
 
+    /// The profiles from their trigonometric definitions (what the table
+    /// replaces), at cell coordinate `s` in a cell `cell_mm` long.
+    fn trigonometric_profile(spec: &RibSpec, s: f64, cell_mm: f64) -> (f64, f64) {
+        use std::f64::consts::{PI, TAU};
+        match spec.profile {
+            RibProfile::Sinusoidal => {
+                let (sn, cs) = (TAU * s).sin_cos();
+                (0.5 - 0.5 * cs, PI * sn)
+            }
+            RibProfile::Triangular => Section::new(spec, cell_mm).at(sinusoid_table(), s),
+            RibProfile::Rectangular => {
+                let c = 0.5 * spec.crest_fraction;
+                let rho = (spec.rounding_mm / cell_mm)
+                    .min(spec.crest_fraction)
+                    .min(1.0 - spec.crest_fraction);
+                let u = (s - 0.5).abs();
+                let (u0, u1) = (c - 0.5 * rho, c + 0.5 * rho);
+                if rho <= 0.0 {
+                    (if u <= c { 1.0 } else { 0.0 }, 0.0)
+                } else if u <= u0 {
+                    (1.0, 0.0)
+                } else if u >= u1 {
+                    (0.0, 0.0)
+                } else {
+                    let (sn, cs) = (PI * (u - u0) / rho).sin_cos();
+                    let du_ds = if s > 0.5 { 1.0 } else { -1.0 };
+                    (0.5 + 0.5 * cs, -0.5 * PI / rho * sn * du_ds)
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_tabulated_sinusoid_is_the_trigonometric_one() {
+        let table = sinusoid_table();
+        let (mut dv, mut ds): (f64, f64) = (0.0, 0.0);
+        let n = 1_000_003;
+        for k in 0..=n {
+            let s = k as f64 / n as f64;
+            let (p, dp) = sinusoid(table, s);
+            let (sn, cs) = (std::f64::consts::TAU * s).sin_cos();
+            dv = dv.max((p - (0.5 - 0.5 * cs)).abs());
+            ds = ds.max((dp - std::f64::consts::PI * sn).abs());
+        }
+        assert!(dv < 2e-12, "value off by {dv:e}");
+        assert!(ds < 1e-8, "slope off by {ds:e}");
+        // the rectangular profile's raised-cosine flanks come from the same table
+        for (cell, rounding) in [(50.0, 2.0), (3.5, 2.0), (33.3, 9.0), (50.0, 0.0)] {
+            let spec = RibSpec {
+                profile: RibProfile::Rectangular,
+                rounding_mm: rounding,
+                ..RibSpec::default()
+            };
+            let sec = Section::new(&spec, cell);
+            for k in 0..=100_000 {
+                let s = k as f64 / 100_000.0;
+                let (p, dp) = sec.at(table, s);
+                let (q, dq) = trigonometric_profile(&spec, s, cell);
+                assert!(
+                    (p - q).abs() < 2e-12,
+                    "cell {cell}: value at {s}: {p} vs {q}"
+                );
+                let rho = sec.rho.max(1e-300);
+                assert!(
+                    (dp - dq).abs() < 1e-8 / rho,
+                    "cell {cell}: slope at {s}: {dp} vs {dq}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn profiles_are_zero_at_cell_ends_and_one_in_the_middle() {
         for p in [
@@ -404,12 +593,28 @@ mod tests {
                 profile: p,
                 ..RibSpec::default()
             };
-            assert!(profile_slope(&s, 0.0, 50.0).0.abs() < 1e-12, "{p:?}");
             assert!(
-                (profile_slope(&s, 0.5, 50.0).0 - 1.0).abs() < 1e-12,
+                RibSurface::new(&s)
+                    .lamella
+                    .at(sinusoid_table(), 0.0)
+                    .0
+                    .abs()
+                    < 1e-12,
                 "{p:?}"
             );
-            assert!(profile_slope(&s, 1.0, 50.0).0.abs() < 1e-12, "{p:?}");
+            assert!(
+                (RibSurface::new(&s).lamella.at(sinusoid_table(), 0.5).0 - 1.0).abs() < 1e-12,
+                "{p:?}"
+            );
+            assert!(
+                RibSurface::new(&s)
+                    .lamella
+                    .at(sinusoid_table(), 1.0)
+                    .0
+                    .abs()
+                    < 1e-12,
+                "{p:?}"
+            );
         }
     }
 

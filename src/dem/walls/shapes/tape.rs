@@ -27,11 +27,23 @@ pub struct Foot {
     pub xy: [f64; 2],
     /// False until a search has run (then `xy` is its result).
     pub warm: bool,
+    /// The surface's height (m) and unit normal at `xy`, when `cached`: a
+    /// particle whose foot point stays put (one resting or sliding slowly on
+    /// the tape) needs no evaluation of the surface at all, the same numbers
+    /// as evaluating it again.
+    #[serde(default)]
+    pub z: f64,
+    #[serde(default)]
+    pub n: Vec3,
+    #[serde(default)]
+    pub cached: bool,
 }
 
 #[derive(Debug, Clone)]
 pub struct Tape {
     pub tape: Box<ribbed::RibSpec>,
+    /// The spec's surface, ready to evaluate at every step.
+    surface: Box<ribbed::RibSurface>,
     pub center: Vec3,
     /// Half extents of the simulated window (m).
     pub half: [f64; 2],
@@ -63,6 +75,7 @@ impl Tape {
         let max_h = tape.strip_depth_mm + tape.rib_height_mm + tape.rounding_mm;
         Ok(Tape {
             tape: Box::new(tape.clone()),
+            surface: Box::new(ribbed::RibSurface::new(tape)),
             center,
             half: [0.5e-3 * l, 0.5e-3 * wd],
             max_h: 1e-3 * max_h,
@@ -90,7 +103,7 @@ impl Tape {
         reach: f64,
         foot: &mut Foot,
     ) -> Option<WallContactGeom> {
-        let (tape, half) = (&*self.tape, self.half);
+        let (surface, half) = (&*self.surface, self.half);
         let d = pb - self.center;
         if d.z > self.max_h + r + reach || d.x.abs() > half[0] || d.y.abs() > half[1] {
             foot.warm = false;
@@ -106,15 +119,21 @@ impl Tape {
         } else {
             ([d.x, d.y], COLD_FOOT_TRIES)
         };
+        let to = |x: f64, y: f64, z: f64, n: Vec3| {
+            let s = d - Vec3::new(x, y, z);
+            (n, s.dot(n), s.norm2(), z)
+        };
         let at = |x: f64, y: f64| {
-            let (h, hx, hy) = ribbed::height_slope_mm(tape, 1e3 * x, 1e3 * y);
-            let s = d - Vec3::new(x, y, 1e-3 * h);
-            let n = Vec3::new(-hx, -hy, 1.0).normalized();
-            (n, s.dot(n), s.norm2())
+            let (h, hx, hy) = surface.height_slope_mm(1e3 * x, 1e3 * y);
+            to(x, y, 1e-3 * h, Vec3::new(-hx, -hy, 1.0).normalized())
         };
         let tol2 = (FOOT_TOL * r) * (FOOT_TOL * r);
         let [mut x, mut y] = start;
-        let (mut n, mut dist, mut far2) = at(x, y);
+        let (mut n, mut dist, mut far2, mut z) = if foot.warm && foot.cached {
+            to(x, y, foot.z, foot.n)
+        } else {
+            at(x, y)
+        };
         for _ in 0..tries {
             let c = d - n * dist;
             let (cx, cy) = (c.x.clamp(-half[0], half[0]), c.y.clamp(-half[1], half[1]));
@@ -128,7 +147,7 @@ impl Tape {
                 let e = at(tx, ty);
                 if e.2 <= far2 || step < 0.1 {
                     (x, y) = (tx, ty);
-                    (n, dist, far2) = e;
+                    (n, dist, far2, z) = e;
                     break;
                 }
                 step *= 0.5;
@@ -137,6 +156,9 @@ impl Tape {
         *foot = Foot {
             xy: [x, y],
             warm: true,
+            z,
+            n,
+            cached: true,
         };
         let delta = r - dist;
         if dist < 0.0 || delta <= -reach {
