@@ -186,6 +186,34 @@ pub struct WallState {
     time: f64,
 }
 
+/// A wall's rigid motion at one instant ([`WallState::motion`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallMotion {
+    velocity: Vec3,
+    /// The angular velocity (rad/s) and where the pivot is now, when turning.
+    turn: Option<(Vec3, Vec3)>,
+}
+
+impl WallMotion {
+    /// Velocity of the wall surface at world point `x`: v + ω × (x − pivot(t)).
+    #[inline(always)]
+    pub fn velocity_at(&self, x: Vec3) -> Vec3 {
+        match self.turn {
+            Some((w, pivot)) => self.velocity + w.cross(x - pivot),
+            None => self.velocity,
+        }
+    }
+
+    /// Angular velocity (rad/s).
+    #[inline(always)]
+    pub fn angular_velocity(&self) -> Vec3 {
+        match self.turn {
+            Some((w, _)) => w,
+            None => Vec3::ZERO,
+        }
+    }
+}
+
 /// What a saved [`WallState`] holds: the shape (its body-frame geometry is
 /// rebuilt from it on load, the same way as the first time) and the motion.
 #[derive(Serialize, Deserialize)]
@@ -449,26 +477,31 @@ impl WallState {
         (v, t)
     }
 
+    /// The wall's rigid motion now: what the contact law asks of it at every
+    /// contact, worked out once per step rather than once per contact.
+    #[inline(always)]
+    pub fn motion(&self) -> WallMotion {
+        WallMotion {
+            velocity: self.velocity,
+            turn: self.rotation.as_ref().map(|r| {
+                (
+                    r.angular_velocity(self.time),
+                    Vec3::from_array(r.pivot) + self.offset + self.velocity * self.time,
+                )
+            }),
+        }
+    }
+
     /// Velocity of the wall surface at world point `x`: v + ω × (x − pivot(t)).
     #[inline(always)]
     pub fn velocity_at(&self, x: Vec3) -> Vec3 {
-        match &self.rotation {
-            Some(r) => {
-                let w = r.angular_velocity(self.time);
-                let pivot = Vec3::from_array(r.pivot) + self.offset + self.velocity * self.time;
-                self.velocity + w.cross(x - pivot)
-            }
-            None => self.velocity,
-        }
+        self.motion().velocity_at(x)
     }
 
     /// Angular velocity of the wall now (rad/s).
     #[inline(always)]
     pub fn angular_velocity(&self) -> Vec3 {
-        match &self.rotation {
-            Some(r) => r.angular_velocity(self.time),
-            None => Vec3::ZERO,
-        }
+        self.motion().angular_velocity()
     }
 
     /// The pose (body → world) at the current time.

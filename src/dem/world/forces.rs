@@ -103,6 +103,10 @@ impl Simulation {
         self.profile.lap(&mut clock, |p| &mut p.pairs_s);
         // Pass 2, per particle–wall candidate: each writes its own output slot.
         {
+            let motion = &mut self.scratch.wall_motion;
+            motion.clear();
+            motion.extend(self.state.walls.iter().map(|w| w.motion()));
+            let motion = &self.scratch.wall_motion;
             let p = &self.state.particles;
             let walls = &self.state.walls;
             let wall_coeffs = &self.wall_coeffs;
@@ -133,6 +137,7 @@ impl Simulation {
                         *out = wall_contact(
                             p,
                             &walls[w],
+                            &motion[w],
                             &wall_coeffs[w],
                             i,
                             reach,
@@ -287,6 +292,7 @@ pub struct ContactStats {
 fn wall_contact(
     p: &Particles,
     wall: &WallState,
+    motion: &WallMotion,
     coeffs: &[Option<PairCoeffs>],
     i: usize,
     reach: f64,
@@ -305,7 +311,7 @@ fn wall_contact(
         };
         wh.n = 1;
         wh.slot[0].normal = geo.n;
-        return wall_law(p, wall, coeffs, i, &geo, dt, damp_dt, &mut wh.slot[0].h);
+        return wall_law(p, motion, coeffs, i, &geo, dt, damp_dt, &mut wh.slot[0].h);
     }
     let mut geo = [WallContactGeom::default(); MAX_WALL_CONTACTS];
     let m = wall.contacts_among(p.pos[i], r, reach, near, &mut geo);
@@ -337,7 +343,7 @@ fn wall_contact(
             }
             None => ContactHistory::default(),
         };
-        let o = wall_law(p, wall, coeffs, i, g, dt, damp_dt, &mut h);
+        let o = wall_law(p, motion, coeffs, i, g, dt, damp_dt, &mut h);
         acc.f += o.f;
         acc.t += o.t;
         wh.slot[k] = WallSlot {
@@ -355,7 +361,7 @@ fn wall_contact(
 #[allow(clippy::too_many_arguments)]
 fn wall_law(
     p: &Particles,
-    wall: &WallState,
+    wall: &WallMotion,
     coeffs: &[Option<PairCoeffs>],
     i: usize,
     geo: &WallContactGeom,

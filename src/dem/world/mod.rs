@@ -17,7 +17,7 @@ use super::materials::{MaterialError, MaterialSet};
 use super::neighbors::NeighborList;
 use super::particles::{Motion, Particles, PermuteScratch};
 use super::vec3::Vec3;
-use super::walls::{Wall, WallContactGeom, WallState, MAX_WALL_CONTACTS};
+use super::walls::{Wall, WallContactGeom, WallMotion, WallState, MAX_WALL_CONTACTS};
 use crate::error::FieldError;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -187,6 +187,8 @@ struct Scratch {
     wc_wall: Vec<u16>,
     wc_hist: Vec<WallHist>,
     old_nl: NeighborList,
+    /// Each wall's motion at the step being computed.
+    wall_motion: Vec<WallMotion>,
 }
 
 impl Simulation {
