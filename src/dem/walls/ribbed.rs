@@ -593,28 +593,10 @@ mod tests {
                 profile: p,
                 ..RibSpec::default()
             };
-            assert!(
-                RibSurface::new(&s)
-                    .lamella
-                    .at(sinusoid_table(), 0.0)
-                    .0
-                    .abs()
-                    < 1e-12,
-                "{p:?}"
-            );
-            assert!(
-                (RibSurface::new(&s).lamella.at(sinusoid_table(), 0.5).0 - 1.0).abs() < 1e-12,
-                "{p:?}"
-            );
-            assert!(
-                RibSurface::new(&s)
-                    .lamella
-                    .at(sinusoid_table(), 1.0)
-                    .0
-                    .abs()
-                    < 1e-12,
-                "{p:?}"
-            );
+            let at = |u: f64| RibSurface::new(&s).lamella.at(sinusoid_table(), u).0;
+            assert!(at(0.0).abs() < 1e-12, "{p:?}");
+            assert!((at(0.5) - 1.0).abs() < 1e-12, "{p:?}");
+            assert!(at(1.0).abs() < 1e-12, "{p:?}");
         }
     }
 
