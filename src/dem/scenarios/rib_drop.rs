@@ -10,7 +10,7 @@
 use super::super::materials::FIBERBOARD_TAPE;
 use super::super::vec3::Vec3;
 use super::super::walls::mesh::TriMesh;
-use super::super::walls::ribbed::{height_mm, ribbed_window, RibSpec};
+use super::super::walls::ribbed::{ribbed_window, RibSpec, RibSurface};
 use super::super::walls::{Wall, WallShape};
 use super::super::world::{RunControl, Simulation};
 use super::export::{placed_fill, turn_hold_differences, ExportCase, ParticleLayer};
@@ -289,10 +289,10 @@ impl RibDropSpec {
         let mut walls = vec![self.tape_wall(placed.as_ref())?];
         let mut set = pst.set.clone();
         let press = protocol.export_press(&mut set, &mut walls, &pst, put.top, half)?;
-        let ribs = self.rib_spec();
+        let ribs = RibSurface::new(&self.rib_spec());
         let height = |x: f64, y: f64| match &placed {
             Some(p) => p.height(x, y),
-            None => 1e-3 * height_mm(&ribs, x * 1e3, y * 1e3),
+            None => 1e-3 * ribs.height_mm(x * 1e3, y * 1e3),
         };
         let layer = ParticleLayer::under_surface(0, &height, half, pst.radius);
         let config =
@@ -329,7 +329,7 @@ impl RibDropSpec {
         control: &mut RunControl,
     ) -> Result<SimResult, ScenarioError> {
         let placed = self.stl().transpose()?;
-        let ribs = self.rib_spec();
+        let ribs = RibSurface::new(&self.rib_spec());
         let [hx, hy] = self.half();
         let spec = self.as_run();
         // thickness map in the tape's frame
@@ -352,7 +352,7 @@ impl RibDropSpec {
             let (i, j) = ((fx * nx as f64) as usize, (fy * ny as f64) as usize);
             let base_mm = match &placed {
                 Some(p) => 1e3 * p.height(b.x, b.y),
-                None => height_mm(&ribs, b.x * 1e3, b.y * 1e3),
+                None => ribs.height_mm(b.x * 1e3, b.y * 1e3),
             };
             let t = (b.z + rr) * 1e3 - base_mm;
             let c = &mut cells[j * nx + i];

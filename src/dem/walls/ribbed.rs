@@ -260,6 +260,7 @@ pub fn ribbed_window(spec: &RibSpec, window_mm: [f64; 2]) -> Result<TriMesh, Rib
         });
     }
     let mm = 1e-3;
+    let surface = RibSurface::new(spec);
     let mesh = height_field(
         -0.5 * l * mm,
         0.5 * l * mm,
@@ -267,7 +268,7 @@ pub fn ribbed_window(spec: &RibSpec, window_mm: [f64; 2]) -> Result<TriMesh, Rib
         0.5 * w * mm,
         nx,
         ny,
-        |x, y| height_mm(spec, x / mm, y / mm) * mm,
+        |x, y| surface.height_mm(x / mm, y / mm) * mm,
     );
     Ok(mesh.with_smooth_folds(spec.smooth_fold_deg))
 }
@@ -428,6 +429,12 @@ impl RibSurface {
             inv_pw: 1.0 / pw,
             pleat: Section::new(spec, pw),
         }
+    }
+
+    /// Height above the groove bottom at (`x_mm`, `y_mm`) (see [`height_mm`]).
+    #[inline]
+    pub fn height_mm(&self, x_mm: f64, y_mm: f64) -> f64 {
+        self.height_slope_mm(x_mm, y_mm).0
     }
 
     /// Height above the groove bottom and the slopes ∂h/∂x, ∂h/∂y at
