@@ -91,6 +91,35 @@ impl WallShape {
 /// corner gives up to three; the deepest are kept).
 pub const MAX_WALL_CONTACTS: usize = 4;
 
+/// A particle's triangles of a mesh wall within a small margin of its
+/// contact cutoff, where it was when they were listed (see
+/// [`WallState::contacts_near`]): a per-step cache, rebuilt when stale.
+#[derive(Debug, Clone, Copy)]
+pub struct NearTris {
+    /// Body-frame position they were listed at (NaN: none yet).
+    at: Vec3,
+    /// How many of `tris` (`OVERFLOW`: more than it holds, use the whole list).
+    len: u8,
+    tris: [u32; NearTris::CAP],
+}
+
+impl NearTris {
+    const CAP: usize = 15;
+    const OVERFLOW: u8 = u8::MAX;
+    /// No list yet: the first query makes one.
+    pub const NONE: NearTris = NearTris {
+        at: Vec3::new(f64::NAN, f64::NAN, f64::NAN),
+        len: 0,
+        tris: [0; NearTris::CAP],
+    };
+}
+
+impl Default for NearTris {
+    fn default() -> Self {
+        NearTris::NONE
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Wall {
@@ -429,6 +458,63 @@ impl WallState {
         };
         let moving = !self.pose.is_identity();
         let pb = if moving { self.pose.to_body(p) } else { p };
+        self.mesh_contacts(m, pb, r, reach, tris, out)
+    }
+
+    /// [`contacts_among`](Self::contacts_among) of a mesh wall's `listed`
+    /// triangles (a [`triangles_near`](Self::triangles_near) list) through
+    /// `near`, the ones within `margin` more than the contact cutoff of where
+    /// the particle was when `near` was made (body frame): made afresh from
+    /// `listed` when the particle has moved farther than `margin` from there
+    /// (relative to the wall) or `near` is [`NearTris::NONE`]. The same
+    /// contacts as `listed` gives, in the same order, testing fewer triangles
+    /// at a step; other walls ignore `near`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn contacts_near(
+        &self,
+        p: Vec3,
+        r: f64,
+        reach: f64,
+        listed: &[u32],
+        margin: f64,
+        near: &mut NearTris,
+        out: &mut [WallContactGeom; MAX_WALL_CONTACTS],
+    ) -> usize {
+        let Geometry::Mesh(m) = &self.geometry else {
+            return self.contacts_among(p, r, reach, Some(listed), out);
+        };
+        let moving = !self.pose.is_identity();
+        let pb = if moving { self.pose.to_body(p) } else { p };
+        // A triangle within the cutoff c of pb is within c + |pb − at| of
+        // `at`: the list made there with c + margin holds it while
+        // |pb − at| <= margin (the 1 % spare covers rounding).
+        let moved2 = (pb - near.at).norm2();
+        if moved2.is_nan() || moved2 > margin * margin {
+            near.at = pb;
+            near.len = m
+                .near_among(pb, r + reach + 1.01 * margin, listed, &mut near.tris)
+                .map_or(NearTris::OVERFLOW, |k| k as u8);
+        }
+        let tris = if near.len == NearTris::OVERFLOW {
+            listed
+        } else {
+            &near.tris[..near.len as usize]
+        };
+        self.mesh_contacts(m, pb, r, reach, Some(tris), out)
+    }
+
+    /// The contacts of a sphere at body-frame `pb` with mesh `m` (this
+    /// wall's), among `tris` when given, deepest first, in world axes.
+    fn mesh_contacts(
+        &self,
+        m: &mesh::TriMesh,
+        pb: Vec3,
+        r: f64,
+        reach: f64,
+        tris: Option<&[u32]>,
+        out: &mut [WallContactGeom; MAX_WALL_CONTACTS],
+    ) -> usize {
+        let moving = !self.pose.is_identity();
         MESH_OUT.with(|cell| {
             let mut v = cell.borrow_mut();
             v.clear();
@@ -657,5 +743,74 @@ mod tests {
             (v.y + 0.01 * std::f64::consts::FRAC_PI_2).abs() < 1e-12,
             "{v:?}"
         );
+    }
+
+    #[test]
+    fn a_mesh_walls_near_triangles_give_the_listed_triangles_contacts() {
+        // a wavy mesh turning about x while a sphere wanders over it: its
+        // contacts through the near-triangle cache equal, bit for bit and in
+        // order, those of the whole list made at the last "rebuild"
+        let m = mesh::height_field(-0.01, 0.01, -0.01, 0.01, 40, 40, |x, y| {
+            1e-3 * (700.0 * x).sin() * (400.0 * y).cos()
+        })
+        .with_smooth_folds(20.0);
+        let mut w = WallState::new(&Wall::mesh(&m, "x"), 0).unwrap();
+        w.rotation = Some(Rotation {
+            axis: [1.0, 0.0, 0.0],
+            pivot: [0.0; 3],
+            angle_deg: 30.0,
+            start_s: 0.0,
+            duration_s: 1.0,
+        });
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (r, reach, skin) = (1e-3, 2e-5, 2.5e-4);
+        let margin = skin / 8.0;
+        let (mut p, mut list_at) = (Vec3::new(-0.008, 0.0, 9e-4), Vec3::ZERO);
+        let (mut listed, mut near) = (Vec::new(), NearTris::NONE);
+        let (mut touching, mut refreshed) = (0, 0);
+        for step in 0..4000 {
+            w.set_time(step as f64 / 4000.0);
+            let pb = w.pose().to_body(p);
+            if step == 0 || (pb - list_at).norm() > 0.5 * skin {
+                list_at = pb;
+                listed.clear();
+                w.triangles_near(p, r + reach + skin, &mut listed);
+                near = NearTris::NONE;
+            }
+            let mut a = [WallContactGeom::default(); MAX_WALL_CONTACTS];
+            let mut b = a;
+            let ka = w.contacts_among(p, r, reach, Some(&listed), &mut a);
+            let before = near.at;
+            let kb = w.contacts_near(p, r, reach, &listed, margin, &mut near, &mut b);
+            refreshed += usize::from(near.at != before);
+            // what the cache must hold: every listed triangle within the cutoff
+            let mut need = [0u32; 64];
+            let k = m.near_among(pb, r + reach, &listed, &mut need).unwrap();
+            if near.len != NearTris::OVERFLOW {
+                let held = &near.tris[..near.len as usize];
+                assert!(need[..k].iter().all(|t| held.contains(t)), "step {step}");
+            }
+            assert_eq!(ka, kb, "step {step}");
+            for (x, y) in a.iter().zip(&b).take(ka) {
+                assert!(
+                    x.delta.to_bits() == y.delta.to_bits() && x.n == y.n && x.key == y.key,
+                    "step {step}: {x:?} vs {y:?}"
+                );
+            }
+            touching += usize::from(ka > 0);
+            // across the mesh in steps of about a hundredth of the skin,
+            // wandering, its centre a little less than r above the surface
+            let mut q = pb + Vec3::new(0.01 * skin + 0.02 * skin * rnd(), 0.02 * skin * rnd(), 0.0);
+            q.z = 1e-3 * (700.0 * q.x).sin() * (400.0 * q.y).cos()
+                + r * (0.93 + 0.05 * (step as f64 / 60.0).sin());
+            p = w.pose().to_world(q);
+        }
+        assert!(touching > 2000, "{touching}");
+        // made afresh every few steps, not at every one
+        assert!(refreshed > 100 && refreshed < 1000, "{refreshed}");
     }
 }

@@ -4,6 +4,7 @@
 
 use super::*;
 use crate::dem::walls::shapes::tape::Foot;
+use crate::dem::walls::NearTris;
 
 impl Simulation {
     pub(super) fn chunk(&self, n: usize) -> usize {
@@ -117,13 +118,23 @@ impl Simulation {
             let listed = tri_start.len() == wc_wall.len() + 1;
             let m = self.state.wc_hist.len();
             let cw = self.chunk(m);
+            // each mesh candidate's triangles near where its particle is
+            // (a cache, made afresh after each rebuild)
+            // (a cache, made afresh after each rebuild); without mesh walls
+            // a placeholder per chunk, unused
+            let cached = listed && walls.iter().any(|w| w.multi_contact());
+            let near_cache = &mut self.scratch.wc_near;
+            let (len, chunk) = if cached { (m, cw) } else { (m.div_ceil(cw), 1) };
+            near_cache.resize(len, NearTris::NONE);
+            let margin = NEAR_MARGIN * self.config.skin;
             // owner of candidate k: found by walking wc_start alongside k
             self.state
                 .wc_hist
                 .par_chunks_mut(cw)
                 .zip(self.state.wc_out.par_chunks_mut(cw))
+                .zip(near_cache.par_chunks_mut(chunk))
                 .enumerate()
-                .for_each(|(ci, (hs, outs))| {
+                .for_each(|(ci, ((hs, outs), nears))| {
                     let base = ci * cw;
                     let mut i = wc_owner.partition_point(|&s| s as usize <= base) - 1;
                     for (k, (h, out)) in hs.iter_mut().zip(outs.iter_mut()).enumerate() {
@@ -132,8 +143,10 @@ impl Simulation {
                             i += 1;
                         }
                         let w = wc_wall[kk] as usize;
-                        let near = listed
-                            .then(|| &tris[tri_start[kk] as usize..tri_start[kk + 1] as usize]);
+                        let near = cached.then(|| {
+                            let t = &tris[tri_start[kk] as usize..tri_start[kk + 1] as usize];
+                            (t, margin, &mut nears[k])
+                        });
                         *out = wall_contact(
                             p,
                             &walls[w],
@@ -269,6 +282,12 @@ struct WallSlot {
 /// as the same contact moving on (a step moves a contact point by far less).
 const CARRY_COS: f64 = 0.866;
 
+/// How far (in skins) a particle may move relative to a mesh wall before its
+/// near-triangle cache is made again (see `WallState::contacts_near`): small
+/// keeps the cache to the few triangles under the particle, and a resting or
+/// sliding particle moves it rarely.
+const NEAR_MARGIN: f64 = 0.125;
+
 /// Force and torque accumulated on one particle by one task.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub(super) struct Acc {
@@ -299,7 +318,7 @@ fn wall_contact(
     dt: f64,
     damp_dt: f64,
     wh: &mut WallHist,
-    near: Option<&[u32]>,
+    near: Option<(&[u32], f64, &mut NearTris)>,
 ) -> Acc {
     let r = p.radius[i];
     if !wall.multi_contact() {
@@ -314,7 +333,12 @@ fn wall_contact(
         return wall_law(p, motion, coeffs, i, &geo, dt, damp_dt, &mut wh.slot[0].h);
     }
     let mut geo = [WallContactGeom::default(); MAX_WALL_CONTACTS];
-    let m = wall.contacts_among(p.pos[i], r, reach, near, &mut geo);
+    let m = match near {
+        Some((listed, margin, cache)) => {
+            wall.contacts_near(p.pos[i], r, reach, listed, margin, cache, &mut geo)
+        }
+        None => wall.contacts_among(p.pos[i], r, reach, None, &mut geo),
+    };
     let old = *wh;
     let mut used = [false; MAX_WALL_CONTACTS];
     let mut acc = Acc::default();

@@ -108,19 +108,25 @@ impl Simulation {
         self.state.wc_tris.clear();
         let reach = self.reach + self.config.skin;
         let p = &self.state.particles;
+        s.wc_near.clear();
         for i in 0..n {
             self.state.wc_start.push(self.state.wc_wall.len() as u32);
             for (w, wall) in self.state.walls.iter().enumerate() {
-                if wall.contact(p.pos[i], p.radius[i], reach).is_none() {
-                    continue;
-                }
                 // a mesh wall's triangles within reach + skin: all the
                 // particle can touch before the next rebuild (the particle
-                // and the wall each move less than half the skin till then)
-                self.state
-                    .wc_tri_start
-                    .push(self.state.wc_tris.len() as u32);
-                wall.triangles_near(p.pos[i], p.radius[i] + reach, &mut self.state.wc_tris);
+                // and the wall each move less than half the skin till then);
+                // a candidate when there are any (a contact within reach
+                // needs a triangle within it)
+                let t0 = self.state.wc_tris.len();
+                if wall.multi_contact() {
+                    wall.triangles_near(p.pos[i], p.radius[i] + reach, &mut self.state.wc_tris);
+                    if self.state.wc_tris.len() == t0 {
+                        continue;
+                    }
+                } else if wall.contact(p.pos[i], p.radius[i], reach).is_none() {
+                    continue;
+                }
+                self.state.wc_tri_start.push(t0 as u32);
                 let mut h = WallHist::default();
                 let o = s.perm[i] as usize;
                 if have_old && o + 1 < s.wc_start.len() {

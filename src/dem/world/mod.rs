@@ -189,6 +189,9 @@ struct Scratch {
     old_nl: NeighborList,
     /// Each wall's motion at the step being computed.
     wall_motion: Vec<WallMotion>,
+    /// Per mesh-wall candidate, its triangles near where its particle is
+    /// (cleared at each rebuild).
+    wc_near: Vec<crate::dem::walls::NearTris>,
 }
 
 impl Simulation {

@@ -241,26 +241,55 @@ impl TriMesh {
                         if m[0].max(c0[0]) != x || m[1].max(c0[1]) != y || m[2].max(c0[2]) != z {
                             continue;
                         }
-                        let tri = &self.tris[t as usize];
-                        if (center - tri.a).dot(tri.n).abs() >= cutoff {
-                            continue;
-                        }
-                        let (lo, hi) = tri_aabb(tri);
-                        let gap = |x: f64, l: f64, h: f64| (l - x).max(x - h).max(0.0);
-                        let (gx, gy, gz) = (
-                            gap(center.x, lo.x, hi.x),
-                            gap(center.y, lo.y, hi.y),
-                            gap(center.z, lo.z, hi.z),
-                        );
-                        if gx * gx + gy * gy + gz * gz < cutoff * cutoff
-                            && (center - closest_on_tri(tri, center).p).norm2() < cutoff * cutoff
-                        {
+                        if self.within(t as usize, center, cutoff) {
                             tris.push(t);
                         }
                     }
                 }
             }
         }
+    }
+
+    /// Whether triangle `t` comes within `cutoff` of `center` (the plane and
+    /// bounding-box distances reject most before the closest point).
+    #[inline(always)]
+    fn within(&self, t: usize, center: Vec3, cutoff: f64) -> bool {
+        let tri = &self.tris[t];
+        if (center - tri.a).dot(tri.n).abs() >= cutoff {
+            return false;
+        }
+        let (lo, hi) = tri_aabb(tri);
+        let gap = |x: f64, l: f64, h: f64| (l - x).max(x - h).max(0.0);
+        let (gx, gy, gz) = (
+            gap(center.x, lo.x, hi.x),
+            gap(center.y, lo.y, hi.y),
+            gap(center.z, lo.z, hi.z),
+        );
+        gx * gx + gy * gy + gz * gz < cutoff * cutoff
+            && (center - closest_on_tri(tri, center).p).norm2() < cutoff * cutoff
+    }
+
+    /// Writes to `into`, in their order, the triangles of `from` that come
+    /// within `cutoff` of `center`, and returns how many; `None` when they
+    /// are more than `into` holds. [`TriMesh::contacts_among`] the result
+    /// gives the contacts of `from` for any sphere whose contact cutoff plus
+    /// its distance from `center` stays within `cutoff` (the same
+    /// candidates, in the same order).
+    pub fn near_among(
+        &self,
+        center: Vec3,
+        cutoff: f64,
+        from: &[u32],
+        into: &mut [u32],
+    ) -> Option<usize> {
+        let mut k = 0;
+        for &t in from {
+            if self.within(t as usize, center, cutoff) {
+                *into.get_mut(k)? = t;
+                k += 1;
+            }
+        }
+        Some(k)
     }
 
     /// [`TriMesh::contacts`] among the triangles `tris` only (a list from
