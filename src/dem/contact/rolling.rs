@@ -246,6 +246,9 @@ impl RollingCoeffs {
 /// rotation among ~6–12 contacts, so each contact's stage must be soft enough
 /// that their sum stays well inside the explicit limits (Σκ < 1, Σ c·dt/I < 2).
 const STICK_KAPPA: f64 = 0.02;
+/// The damping ratio ζ; the code uses 2ζ√κ ([`STICK_C_DT`]), which a test
+/// checks against it.
+#[cfg(test)]
 const STICK_ZETA: f64 = 0.5;
 
 /// The stick stage of `constant_torque` for a contact of reduced rotational
@@ -254,8 +257,16 @@ const STICK_ZETA: f64 = 0.5;
 #[inline(always)]
 pub fn constant_torque_stick(i_red: f64, dt: f64) -> (f64, f64) {
     let k = STICK_KAPPA * i_red / (dt * dt);
-    (k, 2.0 * STICK_ZETA * (k * i_red).sqrt())
+    // c = 2ζ√(k·I_red) = 2ζ√κ·I_red/dt
+    (k, STICK_C_DT * i_red / dt)
 }
+
+/// 2ζ√κ (ζ = 0.5): the stick dashpot c times dt / I_red (a constant, so no
+/// square root per contact); checked against the formula in the tests.
+const STICK_C_DT: f64 = 0.141_421_356_237_309_5;
+
+/// The stick stage's implicit dashpot c / (1 + c·dt/I_red) over I_red/dt.
+const STICK_C_IMPLICIT: f64 = STICK_C_DT / (1.0 + STICK_C_DT);
 
 /// Type A: torques on i and j. `w_rel` is ω_i − ω_j; only its rolling part
 /// (normal to `n`) is resisted. Rolling, the torque is the constant
@@ -284,8 +295,11 @@ pub fn constant_torque(
         *history = Vec3::ZERO;
         return (Vec3::ZERO, Vec3::ZERO);
     }
-    let (k, c0) = constant_torque_stick(i_red, dt);
-    let c = c0 / (1.0 + c0 * dt / i_red);
+    // the stick stage (constant_torque_stick) with its dashpot implicit:
+    // c0 / (1 + c0·dt/I_red), c0·dt/I_red being the constant 2ζ√κ
+    let inv_dt = 1.0 / dt;
+    let k = STICK_KAPPA * i_red * inv_dt * inv_dt;
+    let c = STICK_C_IMPLICIT * i_red * inv_dt;
     // the history holds ψ = θ × n, which (unlike θ) is the same seen from
     // either body (θ → −θ, n → −n), so swapping the pair keeps it
     let theta = n.cross(rotate_into_plane(*history, n)) + w_roll * dt;
@@ -335,6 +349,24 @@ pub fn spring_dashpot(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_stick_stage_constants_are_their_formulas() {
+        // 2ζ√κ, and the engine's stiffness and implicit dashpot those of
+        // constant_torque_stick (to rounding)
+        assert!((STICK_C_DT - 2.0 * STICK_ZETA * STICK_KAPPA.sqrt()).abs() < 1e-16);
+        let (i_red, dt) = (3.7e-11, 1.3e-5);
+        let (k, c0) = constant_torque_stick(i_red, dt);
+        assert!((c0 - 2.0 * STICK_ZETA * (k * i_red).sqrt()).abs() < 1e-14 * c0);
+        // a tilt held still: the torque is −k·θ; a roll from rest: −(k·dt + c)·ω
+        let n = Vec3::new(0.0, 0.0, 1.0);
+        let w = Vec3::new(0.3, 0.0, 0.0);
+        let mut h = Vec3::ZERO;
+        let (t, _) = constant_torque(&mut h, n, w, 1.0, 1e9, 1e-3, 1e-3, i_red, dt);
+        let c = c0 / (1.0 + c0 * dt / i_red);
+        let want = -(k * dt + c) * 0.3;
+        assert!((t.x - want).abs() < 1e-12 * want.abs(), "{} vs {want}", t.x);
+    }
 
     #[test]
     fn constant_torque_opposes_rolling_and_holds_at_rest() {
