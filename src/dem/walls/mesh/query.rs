@@ -255,17 +255,7 @@ impl TriMesh {
     #[inline(always)]
     fn within(&self, t: usize, center: Vec3, cutoff: f64) -> bool {
         let tri = &self.tris[t];
-        if (center - tri.a).dot(tri.n).abs() >= cutoff {
-            return false;
-        }
-        let (lo, hi) = tri_aabb(tri);
-        let gap = |x: f64, l: f64, h: f64| (l - x).max(x - h).max(0.0);
-        let (gx, gy, gz) = (
-            gap(center.x, lo.x, hi.x),
-            gap(center.y, lo.y, hi.y),
-            gap(center.z, lo.z, hi.z),
-        );
-        gx * gx + gy * gy + gz * gz < cutoff * cutoff
+        !clearly_beyond(tri, center, cutoff)
             && (center - closest_on_tri(tri, center).p).norm2() < cutoff * cutoff
     }
 
@@ -327,18 +317,7 @@ impl TriMesh {
         out: &mut Vec<MeshContact>,
     ) {
         let tri = &self.tris[t];
-        if (q - tri.a).dot(tri.n).abs() >= cutoff {
-            return;
-        }
-        // bounding-box distance: cheaper than the closest point, rejects most
-        let (lo, hi) = tri_aabb(tri);
-        let gap = |x: f64, l: f64, h: f64| (l - x).max(x - h).max(0.0);
-        let (gx, gy, gz) = (
-            gap(q.x, lo.x, hi.x),
-            gap(q.y, lo.y, hi.y),
-            gap(q.z, lo.z, hi.z),
-        );
-        if gx * gx + gy * gy + gz * gz >= cutoff * cutoff {
+        if clearly_beyond(tri, q, cutoff) {
             return;
         }
         let cl = closest_on_tri(tri, q);
@@ -484,6 +463,23 @@ impl TriMesh {
 /// Merges contacts of this query (`out[start..]`) that share a feature key or a
 /// point: keeps the
 /// higher-dimensional feature (face over edge over vertex).
+/// Whether the plane or the bounding box of `tri` is already `cutoff` or
+/// farther from `q` (cheaper than the closest point; rejects most triangles).
+#[inline(always)]
+fn clearly_beyond(tri: &Tri, q: Vec3, cutoff: f64) -> bool {
+    if (q - tri.a).dot(tri.n).abs() >= cutoff {
+        return true;
+    }
+    let (lo, hi) = tri_aabb(tri);
+    let gap = |x: f64, l: f64, h: f64| (l - x).max(x - h).max(0.0);
+    let (gx, gy, gz) = (
+        gap(q.x, lo.x, hi.x),
+        gap(q.y, lo.y, hi.y),
+        gap(q.z, lo.z, hi.z),
+    );
+    gx * gx + gy * gy + gz * gz >= cutoff * cutoff
+}
+
 fn merge_coincident(out: &mut Vec<MeshContact>, start: usize, tol: f64) {
     let mut i = start;
     while i < out.len() {
