@@ -430,9 +430,7 @@ impl WallState {
     /// walls.
     pub fn triangles_near(&self, p: Vec3, cutoff: f64, tris: &mut Vec<u32>) {
         if let Geometry::Mesh(m) = &self.geometry {
-            let moving = !self.pose.is_identity();
-            let pb = if moving { self.pose.to_body(p) } else { p };
-            m.triangles_near(pb, cutoff, tris);
+            m.triangles_near(self.body_point(p), cutoff, tris);
         }
     }
 
@@ -456,9 +454,7 @@ impl WallState {
                 None => 0,
             };
         };
-        let moving = !self.pose.is_identity();
-        let pb = if moving { self.pose.to_body(p) } else { p };
-        self.mesh_contacts(m, pb, r, reach, tris, out)
+        self.mesh_contacts(m, self.body_point(p), r, reach, tris, out)
     }
 
     /// [`contacts_among`](Self::contacts_among) of a mesh wall's `listed`
@@ -483,8 +479,7 @@ impl WallState {
         let Geometry::Mesh(m) = &self.geometry else {
             return self.contacts_among(p, r, reach, Some(listed), out);
         };
-        let moving = !self.pose.is_identity();
-        let pb = if moving { self.pose.to_body(p) } else { p };
+        let pb = self.body_point(p);
         // A triangle within the cutoff c of pb is within c + |pb − at| of
         // `at`: the list made there with c + margin holds it while
         // |pb − at| <= margin (the 1 % spare covers rounding).
@@ -501,6 +496,16 @@ impl WallState {
             &near.tris[..near.len as usize]
         };
         self.mesh_contacts(m, pb, r, reach, Some(tris), out)
+    }
+
+    /// World point `p` in the wall's body frame (as it is for a wall at rest).
+    #[inline(always)]
+    fn body_point(&self, p: Vec3) -> Vec3 {
+        if self.pose.is_identity() {
+            p
+        } else {
+            self.pose.to_body(p)
+        }
     }
 
     /// The contacts of a sphere at body-frame `pb` with mesh `m` (this

@@ -119,7 +119,6 @@ impl Simulation {
             let m = self.state.wc_hist.len();
             let cw = self.chunk(m);
             // each mesh candidate's triangles near where its particle is
-            // (a cache, made afresh after each rebuild)
             // (a cache, made afresh after each rebuild); without mesh walls
             // a placeholder per chunk, unused
             let cached = listed && walls.iter().any(|w| w.multi_contact());

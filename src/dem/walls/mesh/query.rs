@@ -460,9 +460,6 @@ impl TriMesh {
     }
 }
 
-/// Merges contacts of this query (`out[start..]`) that share a feature key or a
-/// point: keeps the
-/// higher-dimensional feature (face over edge over vertex).
 /// Whether the plane or the bounding box of `tri` is already `cutoff` or
 /// farther from `q` (cheaper than the closest point; rejects most triangles).
 #[inline(always)]
@@ -480,6 +477,9 @@ fn clearly_beyond(tri: &Tri, q: Vec3, cutoff: f64) -> bool {
     gx * gx + gy * gy + gz * gz >= cutoff * cutoff
 }
 
+/// Merges contacts of this query (`out[start..]`) that share a feature key or a
+/// point: keeps the
+/// higher-dimensional feature (face over edge over vertex).
 fn merge_coincident(out: &mut Vec<MeshContact>, start: usize, tol: f64) {
     let mut i = start;
     while i < out.len() {
