@@ -107,7 +107,7 @@ fn execute_diagnosis(
     particles_hint: Option<i64>,
 ) -> Result<JobOutput, JobFailure> {
     use crate::calib::diagnose::inputs::{assemble, canonical, plan};
-    use crate::calib::diagnose::{diagnose, Options};
+    use crate::calib::diagnose::{diagnose_with, Control, DiagnoseError, Options};
     let bad = |m: String| JobFailure::Error {
         message: m,
         retry: false,
@@ -179,7 +179,22 @@ fn execute_diagnosis(
         theta,
         ..Options::default()
     };
-    let mut d = diagnose(&inputs, &opts).map_err(bad)?;
+    // the engine's share of the progress follows its bootstrap draws, and a
+    // cancel stops it between two draws
+    let report = |done: usize, total: usize| {
+        let f = (n as f64 + done as f64 / total.max(1) as f64) / (n as f64 + 1.0);
+        // draws end on several threads: never move the bar back (the bits
+        // of non-negative floats order as the floats)
+        progress.fetch_max(f.min(1.0).to_bits(), Ordering::Relaxed);
+    };
+    let ctl = Control {
+        cancel: Some(cancel),
+        progress: Some(&report),
+    };
+    let mut d = diagnose_with(&inputs, &opts, &ctl).map_err(|e| match e {
+        DiagnoseError::Cancelled => JobFailure::Cancelled,
+        DiagnoseError::Invalid(m) => bad(m),
+    })?;
     d.dem_runs = n;
     d.wall_s = t0.elapsed().as_secs_f64();
     progress.store(1.0f64.to_bits(), Ordering::Relaxed);

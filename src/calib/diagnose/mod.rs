@@ -37,6 +37,7 @@ use rayon::prelude::*;
 use scan::Prepared;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// The noise's correlation time is capped at this share of a recording's
 /// span: a slow misfit must not pass for red noise.
@@ -74,6 +75,46 @@ pub struct Theta {
     pub value: f64,
     /// The value the sensitivity was computed at.
     pub stepped_to: f64,
+}
+
+/// What a caller running a diagnosis as a job can do while it runs: stop
+/// it (checked before each bootstrap draw and after the draws) and follow
+/// its bootstrap, the long part (`progress(done, total)` after each draw,
+/// from the rayon thread that finished it).
+#[derive(Default, Clone, Copy)]
+pub struct Control<'a> {
+    pub cancel: Option<&'a AtomicBool>,
+    pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
+}
+
+impl Control<'_> {
+    fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+}
+
+/// Why a diagnosis gave no result.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DiagnoseError {
+    /// The inputs cannot be diagnosed (the reason).
+    Invalid(String),
+    /// [`Control::cancel`] was set.
+    Cancelled,
+}
+
+impl std::fmt::Display for DiagnoseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DiagnoseError::Invalid(m) => f.write_str(m),
+            DiagnoseError::Cancelled => f.write_str("cancelled"),
+        }
+    }
+}
+
+impl From<String> for DiagnoseError {
+    fn from(m: String) -> Self {
+        DiagnoseError::Invalid(m)
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -558,10 +599,15 @@ fn null_law(
     cells: &[Cell],
     cands: &[Cand],
     opts: &Options,
-) -> NullLaw {
+    ctl: &Control,
+) -> Result<NullLaw, DiagnoseError> {
+    let done = AtomicUsize::new(0);
     let draws: Vec<(f64, f64, Vec<f64>)> = (0..opts.bootstrap)
         .into_par_iter()
         .map(|b| {
+            if ctl.cancelled() {
+                return Err(DiagnoseError::Cancelled);
+            }
             let mut rng = crate::rng::Rng::new(opts.seed.wrapping_mul(1_000_003) + b as u64);
             let boot: Vec<Prepared> = prep
                 .iter()
@@ -575,9 +621,13 @@ fn null_law(
             let cols = window_columns(meta, &boot);
             let t = max_abs(&scan_z(meta, &boot, &cols, cells));
             let sm = library::smooth_lrt(meta, &boot).0;
-            (t, sm, candidate_lrts(meta, &boot, cands))
+            let draw = (t, sm, candidate_lrts(meta, &boot, cands));
+            if let Some(report) = ctl.progress {
+                report(done.fetch_add(1, Ordering::Relaxed) + 1, opts.bootstrap);
+            }
+            Ok(draw)
         })
-        .collect();
+        .collect::<Result<_, _>>()?;
     let mut lrt = vec![Vec::with_capacity(draws.len()); cands.len()];
     let mut t_max = Vec::with_capacity(draws.len());
     let mut smooth = Vec::with_capacity(draws.len());
@@ -588,7 +638,7 @@ fn null_law(
             lrt[k].push(v);
         }
     }
-    NullLaw { t_max, smooth, lrt }
+    Ok(NullLaw { t_max, smooth, lrt })
 }
 
 fn upper_p(sample: &[f64], x: f64) -> f64 {
@@ -1061,8 +1111,18 @@ fn nests(rich: Cand, simple: Cand) -> bool {
 
 /// Runs the diagnosis.
 pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, String> {
+    diagnose_with(inputs, opts, &Control::default()).map_err(|e| e.to_string())
+}
+
+/// [`diagnose`] under a caller's [`Control`]: stopped between bootstrap
+/// draws once its cancel flag is set, the draws reported as they finish.
+pub fn diagnose_with(
+    inputs: &[TraceInput],
+    opts: &Options,
+    ctl: &Control,
+) -> Result<Diagnosis, DiagnoseError> {
     if inputs.is_empty() {
-        return Err("no recordings to diagnose".into());
+        return Err(DiagnoseError::Invalid("no recordings to diagnose".into()));
     }
     let meta: Vec<Meta> = inputs.iter().map(|i| i.meta.clone()).collect();
     let prep = prepare(inputs)?;
@@ -1092,7 +1152,10 @@ pub fn diagnose(inputs: &[TraceInput], opts: &Options) -> Result<Diagnosis, Stri
     let wc = window_columns(&meta, &prep);
     let z = scan_z(&meta, &prep, &wc, &cells);
     let stat = max_abs(&z);
-    let null = null_law(inputs, &meta, &prep, &cells, &cands, opts);
+    let null = null_law(inputs, &meta, &prep, &cells, &cands, opts, ctl)?;
+    if ctl.cancelled() {
+        return Err(DiagnoseError::Cancelled);
+    }
     let crit = quantile(&null.t_max, 1.0 - opts.alpha);
     // one family: the window scan and every candidate's matched fit, its
     // p-value the min-P of them all under the same bootstrap draws

@@ -215,3 +215,69 @@ fn a_late_slump_is_unexplained() {
     assert!(d.generic_correction.is_some());
     assert!(d.fit_after.rmse < d.fit_before.rmse);
 }
+
+#[test]
+fn a_diagnosis_reports_its_draws_and_stops_between_them_when_cancelled() {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let inputs = case(Effect::Film(0.12), 2, 2, 2);
+    let opts = Options {
+        bootstrap: 19,
+        ..Options::default()
+    };
+    let plain = diagnose(&inputs, &opts).unwrap();
+    // followed: every draw reported once, up to the total, the same diagnosis
+    let (seen, last) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let report = |done: usize, total: usize| {
+        assert_eq!(total, 19);
+        assert!((1..=total).contains(&done));
+        seen.fetch_add(1, Ordering::Relaxed);
+        last.fetch_max(done, Ordering::Relaxed);
+    };
+    let ctl = Control {
+        cancel: None,
+        progress: Some(&report),
+    };
+    let followed = diagnose_with(&inputs, &opts, &ctl).unwrap();
+    assert_eq!((seen.into_inner(), last.into_inner()), (19, 19));
+    assert_eq!(
+        serde_json::to_value(&followed).unwrap(),
+        serde_json::to_value(&plain).unwrap()
+    );
+    // cancelled before it starts: no draw runs
+    let stop = AtomicBool::new(true);
+    let drawn = AtomicUsize::new(0);
+    let count = |_: usize, _: usize| {
+        drawn.fetch_add(1, Ordering::Relaxed);
+    };
+    let ctl = Control {
+        cancel: Some(&stop),
+        progress: Some(&count),
+    };
+    assert_eq!(
+        diagnose_with(&inputs, &opts, &ctl).unwrap_err(),
+        DiagnoseError::Cancelled
+    );
+    assert_eq!(drawn.load(Ordering::Relaxed), 0);
+    // cancelled after the fifth draw: the draws still to start do not run
+    let stop = AtomicBool::new(false);
+    let drawn = AtomicUsize::new(0);
+    let cancel_at_5 = |_: usize, _: usize| {
+        if drawn.fetch_add(1, Ordering::Relaxed) + 1 == 5 {
+            stop.store(true, Ordering::Relaxed);
+        }
+    };
+    let ctl = Control {
+        cancel: Some(&stop),
+        progress: Some(&cancel_at_5),
+    };
+    assert_eq!(
+        diagnose_with(&inputs, &opts, &ctl).unwrap_err(),
+        DiagnoseError::Cancelled
+    );
+    // the draws already under way on other threads may finish
+    let n = drawn.load(Ordering::Relaxed);
+    assert!(
+        (5..5 + rayon::current_num_threads()).contains(&n),
+        "{n} draws"
+    );
+}
