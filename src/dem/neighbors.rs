@@ -128,6 +128,11 @@ impl NeighborList {
         out.extend_from_slice(&self.grid.items);
     }
 
+    /// The positions the list was built at.
+    pub fn ref_pos(&self) -> &[Vec3] {
+        &self.ref_pos
+    }
+
     /// True when some particle moved more than half the skin since the last build.
     pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
         if self.ref_pos.len() != pos.len() {

@@ -398,6 +398,22 @@ impl WallState {
         })
     }
 
+    /// Whether [`Self::gap`] is exact at any distance (a plane, a plate).
+    #[inline]
+    pub fn gap_is_exact(&self) -> bool {
+        matches!(self.geometry, Geometry::Plane(_) | Geometry::Rectangle(_))
+    }
+
+    /// The gap (m) between a sphere at `p` (world) of radius `r` and a plane
+    /// or plate wall at any distance (negative: overlapping); `None` for the
+    /// other shapes, and for a sphere centred in a plate's plane.
+    pub fn gap(&self, p: Vec3, r: f64) -> Option<f64> {
+        if !self.gap_is_exact() {
+            return None;
+        }
+        self.contact(p, r, f64::INFINITY).map(|g| -g.delta)
+    }
+
     /// Whether the wall can give a particle more than one contact at a time.
     #[inline(always)]
     pub fn multi_contact(&self) -> bool {

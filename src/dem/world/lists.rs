@@ -168,6 +168,106 @@ impl Simulation {
                 ));
             }
         }
+        self.wall_slack();
+    }
+
+    /// Whether the neighbour list or the wall candidates may miss a contact
+    /// by the next force computation, so that they must be rebuilt.
+    ///
+    /// First the plain test: no particle moved half the skin and no wall
+    /// moved half the skin where the particles are. When that fails the
+    /// lists may still hold, because what they depend on is relative:
+    /// - a pair's distance is the same in any rigid frame, so the pair list
+    ///   holds while every particle moved less than half the skin in one
+    ///   frame: the world's, or that of a moving wall (paste turning with
+    ///   the vice has hardly moved in the vice's frame);
+    /// - a wall's candidates were listed within reach + skin, so they hold
+    ///   while every particle moved less than the skin relative to that wall
+    ///   (its displacement in the wall's body frame), or less than the wall's
+    ///   larger slack when no particle was near it (a press plate lifted
+    ///   clear).
+    ///
+    /// Both are measured exactly from the positions and poses of the last
+    /// rebuild, so the same contacts are found, only fewer rebuilds made.
+    pub(super) fn lists_stale(&mut self) -> bool {
+        let pos = &self.state.particles.pos;
+        if !(self.state.nl.needs_rebuild(pos) || self.walls_moved()) {
+            return false;
+        }
+        let refp = self.state.nl.ref_pos();
+        let walls = &self.state.walls;
+        if refp.len() != pos.len()
+            || self.state.wall_slack.len() != walls.len()
+            || self.state.wall_ref.len() != walls.len()
+        {
+            return true;
+        }
+        let half2 = 0.25 * self.config.skin * self.config.skin;
+        let world = pos
+            .iter()
+            .zip(refp)
+            .map(|(p, r)| (*p - *r).norm2())
+            .fold(0.0, f64::max);
+        let mut pairs_hold = world <= half2;
+        let d2 = &mut self.scratch.wall_d2;
+        d2.clear();
+        for (w, wall) in walls.iter().enumerate() {
+            let (now, old) = (wall.pose(), &self.state.wall_ref[w]);
+            let dw = if now == old {
+                // an unmoved wall's frame is the world's turned: the same lengths
+                world
+            } else if let Some(k) =
+                (0..w).find(|&k| walls[k].pose() == now && self.state.wall_ref[k] == *old)
+            {
+                // walls moving together (the vice's) share their frame
+                d2[k]
+            } else {
+                pos.iter()
+                    .zip(refp)
+                    .map(|(p, r)| (now.to_body(*p) - old.to_body(*r)).norm2())
+                    .fold(0.0, f64::max)
+            };
+            d2.push(dw);
+            let slack = self.state.wall_slack[w];
+            if dw > slack * slack {
+                return true;
+            }
+            pairs_hold |= dw <= half2;
+        }
+        !pairs_hold
+    }
+
+    /// Each wall's slack for [`Self::lists_stale`]: the skin for a wall with
+    /// candidates or whose distance is not exact far from it; for a plane or a
+    /// plate without candidates, the nearest particle's gap less the reach.
+    fn wall_slack(&mut self) {
+        let skin = self.config.skin;
+        let has = &mut self.scratch.wall_has;
+        has.clear();
+        has.resize(self.state.walls.len(), false);
+        for &w in &self.state.wc_wall {
+            has[w as usize] = true;
+        }
+        let p = &self.state.particles;
+        let slack: Vec<f64> = self
+            .state
+            .walls
+            .iter()
+            .zip(has.iter())
+            .map(|(wall, &has)| {
+                if has || !wall.gap_is_exact() {
+                    return skin;
+                }
+                let nearest = p
+                    .pos
+                    .iter()
+                    .zip(&p.radius)
+                    .map(|(&x, &r)| wall.gap(x, r).unwrap_or(0.0))
+                    .fold(f64::INFINITY, f64::min);
+                (nearest - self.reach).max(skin)
+            })
+            .collect();
+        self.state.wall_slack = slack;
     }
 
     /// True when a wall surface near the particles moved more than half the skin

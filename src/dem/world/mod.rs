@@ -138,6 +138,14 @@ pub struct State {
     /// then (moving walls trigger rebuilds too).
     wall_ref: Vec<crate::dem::walls::Pose>,
     probe_ref: Vec<Vec3>,
+    /// Per wall, how far (m) any particle may move relative to it before its
+    /// candidates can change: the skin, or for a plane or a plate that no
+    /// particle was near at the last rebuild the nearest one's gap beyond
+    /// reach (see `lists_stale`). Empty in a state saved before: the lists
+    /// are then rebuilt on the first step that the plain displacement test
+    /// does not pass.
+    #[serde(default)]
+    wall_slack: Vec<f64>,
     /// `particles.force`/`torque` and `wc_out` belong to the current positions.
     forces_valid: bool,
 }
@@ -192,6 +200,11 @@ struct Scratch {
     /// Per mesh-wall candidate, its triangles near where its particle is
     /// (cleared at each rebuild).
     wc_near: Vec<crate::dem::walls::NearTris>,
+    /// Per wall, the largest squared displacement of a particle relative to
+    /// it since the last rebuild (`lists_stale`).
+    wall_d2: Vec<f64>,
+    /// Per wall, whether it has a candidate (`rebuild_wall_candidates`).
+    wall_has: Vec<bool>,
 }
 
 impl Simulation {
@@ -240,6 +253,7 @@ impl Simulation {
             wc_out: Vec::new(),
             wall_ref: Vec::new(),
             probe_ref: Vec::new(),
+            wall_slack: Vec::new(),
             forces_valid: false,
         };
         let mut sim = Self::assemble(materials, config, state)?;
@@ -454,7 +468,7 @@ impl Simulation {
             w.set_time(t_next);
         }
         self.profile.lap(&mut t, |p| &mut p.integrate_s);
-        if self.state.nl.needs_rebuild(&self.state.particles.pos) || self.walls_moved() {
+        if self.lists_stale() {
             self.rebuild();
             self.state.counters.neighbor_builds += 1;
         }

@@ -298,3 +298,154 @@ fn particles_added_mid_run_leave_the_contacts_history_and_fall_in() {
     })
     .unwrap();
 }
+
+/// Paste carried by a turning plate (moving rigidly with it, each particle
+/// also wandering a little in the plate's frame, a few falling off in the
+/// world's for a while and then removed), past a fixed floor it sweeps down to and a plate far away: at
+/// every step the lists are rebuilt only when `lists_stale` says so, and
+/// then every pair within reach is listed and every particle within reach
+/// of a wall is its candidate; the rebuilds are far fewer than the plain
+/// displacement test makes.
+#[test]
+fn rebuilds_counted_in_a_turning_frame_miss_no_contact() {
+    let set = table1();
+    let paste = set.material(PASTE).unwrap().clone();
+    let idx = set.material_index(PASTE).unwrap() as u16;
+    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    // the plate's underside at z = 10 R, turning half a turn about x through
+    // the origin; the paste hangs under it in the plate's frame
+    let mut body = Vec::new();
+    let mut particles = Particles::default();
+    for j in 0..6 {
+        for i in 0..6 {
+            let b = Vec3::new(
+                (i as f64 - 2.5) * 2.05 * R,
+                (j as f64 - 2.5) * 2.05 * R,
+                8.95 * R,
+            );
+            body.push(b);
+            particles.push(ParticleInit::at(b, R, paste.density_kg_m3, idx));
+        }
+    }
+    let walls = [
+        Wall {
+            rotation: Some(Rotation {
+                axis: [1.0, 0.0, 0.0],
+                pivot: [0.0; 3],
+                angle_deg: 180.0,
+                start_s: 0.0,
+                duration_s: 1.0,
+            }),
+            ..Wall::fixed(
+                WallShape::Rectangle {
+                    center: [0.0, 0.0, 10.0 * R],
+                    normal: [0.0, 0.0, -1.0],
+                    u_axis: [1.0, 0.0, 0.0],
+                    half_extents: [7.0 * R, 7.0 * R],
+                },
+                GALVANIZED_STEEL,
+            )
+        },
+        // turned half way the paste's tips pass 1.05 R from this floor, and
+        // at the end they sit on it
+        Wall::fixed(
+            WallShape::Plane {
+                point: [0.0, 0.0, -10.0 * R],
+                normal: [0.0, 0.0, 1.0],
+            },
+            GALVANIZED_STEEL,
+        ),
+        Wall::fixed(
+            WallShape::Rectangle {
+                center: [0.0, 0.0, 200.0 * R],
+                normal: [0.0, 0.0, -1.0],
+                u_axis: [1.0, 0.0, 0.0],
+                half_extents: [20.0 * R, 20.0 * R],
+            },
+            GALVANIZED_STEEL,
+        ),
+    ];
+    let config = SimConfig {
+        dt: 1e-3,
+        gravity: Vec3::ZERO,
+        skin: 0.25 * R,
+        reorder: true,
+        damping_integration: DampingIntegration::Implicit,
+    };
+    let mut sim = Simulation::new(set, particles, &walls, config).unwrap();
+    let reach = sim.reach;
+    let (mut builds, mut plain) = (0, 0);
+    let steps = 1000;
+    for k in 1..=steps {
+        let t = k as f64 / steps as f64;
+        for w in &mut sim.state.walls {
+            w.set_time(t);
+        }
+        let pose = *sim.state.walls[0].pose();
+        let p = &mut sim.state.particles;
+        for i in 0..p.len() {
+            let id = p.id[i] as usize;
+            body[id] += Vec3::new(rnd(), rnd(), rnd()) * (0.004 * R);
+            // the last few fall straight down in the world for a while
+            p.pos[i] = if id >= 33 && t > 0.2 {
+                p.pos[i] - Vec3::new(0.0, 0.0, 0.02 * R)
+            } else {
+                pose.to_world(body[id])
+            };
+        }
+        if k == 300 {
+            // and are gone (dropped, as a protocol removes them)
+            sim.remove_particles(|p, i| p.id[i] >= 33);
+        }
+        if sim.state.nl.needs_rebuild(&sim.state.particles.pos) || sim.walls_moved() {
+            plain += 1;
+        }
+        if sim.lists_stale() {
+            sim.rebuild();
+            builds += 1;
+        }
+        let p = &sim.state.particles;
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                if (p.pos[i] - p.pos[j]).norm() < p.radius[i] + p.radius[j] + reach {
+                    assert!(
+                        sim.state.nl.find(i as u32, j as u32).is_some(),
+                        "step {k}: pair {i} {j} not listed"
+                    );
+                }
+            }
+            let (a, b) = (
+                sim.state.wc_start[i] as usize,
+                sim.state.wc_start[i + 1] as usize,
+            );
+            for (w, wall) in sim.state.walls.iter().enumerate() {
+                if wall.contact(p.pos[i], p.radius[i], reach).is_some() {
+                    assert!(
+                        sim.state.wc_wall[a..b].contains(&(w as u16)),
+                        "step {k}: particle {i} within reach of wall {w} is not its candidate"
+                    );
+                }
+            }
+        }
+    }
+    // the floor was reached: its contacts were listed in time
+    let p = &sim.state.particles;
+    let on_floor = (0..p.len())
+        .filter(|&i| {
+            sim.state.walls[1]
+                .contact(p.pos[i], p.radius[i], reach)
+                .is_some()
+        })
+        .count();
+    assert!(on_floor > 0, "the paste never reached the floor");
+    assert!(
+        builds * 4 < plain,
+        "{builds} rebuilds, the plain test {plain}"
+    );
+}
