@@ -11,19 +11,23 @@ use crate::dem::walls::{Rotation, WallShape};
 
 const R: f64 = 1e-3;
 
+/// Uniform numbers in [-0.5, 0.5) from an xorshift of `seed`.
+fn uniform(mut s: u64) -> impl FnMut() -> f64 {
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
 /// A few hundred Table 1 paste particles thrown at random onto a plate, in
 /// a tube, under a plate turning about x: pairs and walls in and out of
 /// contact, rebuilds, reordering and a moving wall all happen in 400 steps.
 fn bed(materials: MaterialSet) -> Simulation {
     let paste = materials.material(PASTE).unwrap().clone();
     let idx = materials.material_index(PASTE).unwrap() as u16;
-    let mut s = 0x9E37_79B9_7F4A_7C15u64;
-    let mut rnd = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = uniform(0x9E37_79B9_7F4A_7C15);
     let mut particles = Particles::default();
     let pitch = 2.1 * R;
     for k in 0..6 {
@@ -311,13 +315,7 @@ fn rebuilds_counted_in_a_turning_frame_miss_no_contact() {
     let set = table1();
     let paste = set.material(PASTE).unwrap().clone();
     let idx = set.material_index(PASTE).unwrap() as u16;
-    let mut s = 0x2545_F491_4F6C_DD1Du64;
-    let mut rnd = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = uniform(0x2545_F491_4F6C_DD1D);
     // the plate's underside at z = 10 R, turning half a turn about x through
     // the origin; the paste hangs under it in the plate's frame
     let mut body = Vec::new();
