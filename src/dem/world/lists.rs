@@ -249,24 +249,21 @@ impl Simulation {
             has[w as usize] = true;
         }
         let p = &self.state.particles;
-        let slack: Vec<f64> = self
-            .state
-            .walls
-            .iter()
-            .zip(has.iter())
-            .map(|(wall, &has)| {
-                if has || !wall.gap_is_exact() {
-                    return skin;
-                }
-                let nearest = p
-                    .pos
-                    .iter()
-                    .zip(&p.radius)
-                    .map(|(&x, &r)| wall.gap(x, r).unwrap_or(0.0))
-                    .fold(f64::INFINITY, f64::min);
-                (nearest - self.reach).max(skin)
-            })
-            .collect();
+        // refilled in place: no allocation per rebuild
+        let mut slack = std::mem::take(&mut self.state.wall_slack);
+        slack.clear();
+        slack.extend(self.state.walls.iter().zip(has.iter()).map(|(wall, &has)| {
+            if has || !wall.gap_is_exact() {
+                return skin;
+            }
+            let nearest = p
+                .pos
+                .iter()
+                .zip(&p.radius)
+                .map(|(&x, &r)| wall.gap(x, r).unwrap_or(0.0))
+                .fold(f64::INFINITY, f64::min);
+            (nearest - self.reach).max(skin)
+        }));
         self.state.wall_slack = slack;
     }
 

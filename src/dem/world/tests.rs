@@ -21,6 +21,19 @@ fn uniform(mut s: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// A steel plate facing down at height `z`, `half` wide each way about the z axis.
+fn ceiling(z: f64, half: f64) -> Wall {
+    Wall::fixed(
+        WallShape::Rectangle {
+            center: [0.0, 0.0, z],
+            normal: [0.0, 0.0, -1.0],
+            u_axis: [1.0, 0.0, 0.0],
+            half_extents: [half, half],
+        },
+        GALVANIZED_STEEL,
+    )
+}
+
 /// A few hundred Table 1 paste particles thrown at random onto a plate, in
 /// a tube, under a plate turning about x: pairs and walls in and out of
 /// contact, rebuilds, reordering and a moving wall all happen in 400 steps.
@@ -72,15 +85,7 @@ fn bed(materials: MaterialSet) -> Simulation {
                 duration_s: 0.002,
             }),
             velocity: [0.0, 0.0, -0.3],
-            ..Wall::fixed(
-                WallShape::Rectangle {
-                    center: [0.0, 0.0, 14.0 * R],
-                    normal: [0.0, 0.0, -1.0],
-                    u_axis: [1.0, 0.0, 0.0],
-                    half_extents: [8.0 * R, 8.0 * R],
-                },
-                GALVANIZED_STEEL,
-            )
+            ..ceiling(14.0 * R, 8.0 * R)
         },
     ];
     let ts = TimeStep::rayleigh([(&paste, 0.8 * R)], 0.2).unwrap();
@@ -340,15 +345,7 @@ fn rebuilds_counted_in_a_turning_frame_miss_no_contact() {
                 start_s: 0.0,
                 duration_s: 1.0,
             }),
-            ..Wall::fixed(
-                WallShape::Rectangle {
-                    center: [0.0, 0.0, 10.0 * R],
-                    normal: [0.0, 0.0, -1.0],
-                    u_axis: [1.0, 0.0, 0.0],
-                    half_extents: [7.0 * R, 7.0 * R],
-                },
-                GALVANIZED_STEEL,
-            )
+            ..ceiling(10.0 * R, 7.0 * R)
         },
         // turned half way the paste's tips pass 1.05 R from this floor, and
         // at the end they sit on it
@@ -359,15 +356,7 @@ fn rebuilds_counted_in_a_turning_frame_miss_no_contact() {
             },
             GALVANIZED_STEEL,
         ),
-        Wall::fixed(
-            WallShape::Rectangle {
-                center: [0.0, 0.0, 200.0 * R],
-                normal: [0.0, 0.0, -1.0],
-                u_axis: [1.0, 0.0, 0.0],
-                half_extents: [20.0 * R, 20.0 * R],
-            },
-            GALVANIZED_STEEL,
-        ),
+        ceiling(200.0 * R, 20.0 * R),
     ];
     let config = SimConfig {
         dt: 1e-3,
