@@ -2426,6 +2426,19 @@ components:
                 fit_after: {type: object}
                 dem_runs: {type: integer}
                 wall_s: {type: number}
+                augmented_model:
+                  type: object
+                  description: "The model the diagnosis leaves (remora diagnose --save-model): `model`, a JSON object of scenario keys (the material set inline with the recalibrated JKR energies); `written` (parameter -> value); `not_written` [{name, reason}]: what it leaves out and why (the found physics has no DEM contact family fitted to it yet). Absent when the recordings differ in their model keys."
+                  properties:
+                    model: {type: object}
+                    written: {type: object, additionalProperties: {type: number}}
+                    not_written:
+                      type: array
+                      items:
+                        type: object
+                        properties:
+                          name: {type: string}
+                          reason: {type: string}
     Calibration:
       type: object
       required: [id, flow, status, progress, request, created_ms, updated_ms]

@@ -81,7 +81,9 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
         "fit_after",
         "candidates",
         "dem_runs",
+        "augmented_model",
     ] {
+        assert!(d.get(key).is_some(), "no `{key}` in {d}");
         assert_eq!(d[key], cli[key], "`{key}` differs from the CLI's");
     }
 }

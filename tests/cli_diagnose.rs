@@ -179,5 +179,121 @@ fn bad_input_is_refused_with_one_line_naming_the_file_and_field() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--bootstrap"));
+
+    // a model to save into a folder that is not there: refused before any run
+    let out = remora(&[
+        "diagnose",
+        "--save-model",
+        "/nonexistent/remora/model.json",
+        "--recordings",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("--save-model") && err.contains("no folder"),
+        "{err}"
+    );
+    // recordings of two material sets leave no one model to save
+    let mut other = common::drip_recording("other", 2, &|_| 0.0);
+    other["scenario"]["contact_model"] = json!({"normal": "hertz"});
+    let other_file = d.join("other.json");
+    std::fs::write(&other_file, other.to_string()).unwrap();
+    let out = remora(&[
+        "diagnose",
+        "--save-model",
+        d.join("m.json").to_str().unwrap(),
+        "--recordings",
+        rec.to_str().unwrap(),
+        other_file.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("differ in `contact_model`"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn the_saved_model_carries_the_recalibrated_energy_and_reads_back_as_a_model() {
+    use remora::dem::materials::{MaterialSet, PASTE};
+    let d = tempdir("diagnose-save");
+    // a paste that barely holds on steel: the recordings move with that
+    // pair's energy (a quarter of it lets paste go), not with the paste's own
+    let mut set = MaterialSet::paper_table_1();
+    set.interaction_mut(PASTE, "galvanized_steel")
+        .unwrap()
+        .jkr_surface_energy_j_m2 = 0.3;
+    let model = d.join("weak.json");
+    std::fs::write(&model, json!({ "material_set": set }).to_string()).unwrap();
+    let recs: Vec<_> = (0..2u64)
+        .map(|k| write_recording(&d, &format!("flat-{k}"), 70 + k, &|_| 0.0))
+        .collect();
+    let saved = d.join("saved.json");
+    let mut args: Vec<String> = [
+        "diagnose",
+        "--json",
+        "--bootstrap",
+        "49",
+        "--budget-runs",
+        "3",
+    ]
+    .map(String::from)
+    .to_vec();
+    args.extend([
+        "--model".into(),
+        model.display().to_string(),
+        "--save-model".into(),
+        saved.display().to_string(),
+        "--recordings".into(),
+    ]);
+    args.extend(recs.iter().map(|r| r.display().to_string()));
+    let out = remora(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("1 recalibrated parameter(s) written"), "{err}");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "no_mismatch", "{v:#}");
+    let steel = format!("pair.{PASTE}/galvanized_steel.jkr_surface_energy_j_m2");
+    let own = format!("pair.{PASTE}/{PASTE}.jkr_surface_energy_j_m2");
+    let cal = &v["calibrated_parameters"];
+    assert_eq!(cal[&steel]["sensitive"], true, "{cal}");
+    assert_eq!(cal[&own]["sensitive"], false, "{cal}");
+    // recordings at the base model recalibrate it to itself, within noise
+    let est = cal[&steel]["value"].as_f64().unwrap();
+    assert!((est - 0.3).abs() < 0.03, "{est}");
+    let am = &v["augmented_model"];
+    assert_eq!(am["written"][&steel].as_f64(), Some(est));
+    assert_eq!(am["not_written"][0]["name"], own.as_str(), "{am}");
+    // the file is the model as scenario keys: the set inline with the estimate
+    let file: Value = serde_json::from_slice(&std::fs::read(&saved).unwrap()).unwrap();
+    assert_eq!(file, am["model"]);
+    let back: MaterialSet = serde_json::from_value(file["material_set"].clone()).unwrap();
+    let i = back.interaction(PASTE, "galvanized_steel").unwrap();
+    assert_eq!(i.jkr_surface_energy_j_m2, est);
+    assert_eq!(
+        back.interaction(PASTE, PASTE)
+            .unwrap()
+            .jkr_surface_energy_j_m2,
+        4.57
+    );
+    // and `--model` takes it back
+    let out = remora(&[
+        "diagnose",
+        "--bootstrap",
+        "19",
+        "--budget-runs",
+        "1",
+        "--model",
+        saved.to_str().unwrap(),
+        "--recordings",
+        recs[0].to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -423,3 +423,59 @@ fn study_run_ends_with_the_optimum_against_the_flat_tape() {
     assert_eq!(v["comparison"]["status"], "not_configured", "{v}");
     assert!(!String::from_utf8_lossy(&out.stderr).contains("comparison "));
 }
+
+#[test]
+fn study_run_puts_a_model_file_on_the_scenario_of_every_run() {
+    use remora::dem::materials::{MaterialSet, PASTE};
+    let dir = TempDir::new("study-model");
+    let f = write(
+        &dir,
+        "s.json",
+        &study(
+            serde_json::json!([{"response": "peak_force_n", "goal": "maximize"}]),
+            (1e-3, 3e-3),
+        ),
+    );
+    // what `remora diagnose --save-model` writes: the set inline, recalibrated
+    let mut set = MaterialSet::paper_table_1();
+    set.interaction_mut(PASTE, PASTE)
+        .unwrap()
+        .jkr_surface_energy_j_m2 = 3.2;
+    let m = write(
+        &dir,
+        "model.json",
+        &serde_json::json!({ "material_set": set }),
+    );
+    let out = remora()
+        .args(["study", "run", &f, "--model", &m, "--json"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(
+        err.matches(" -> surface_energy_j_m2 = 3.2").count(),
+        15,
+        "{err}"
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["analysis"]["surface_energy_j_m2"]["value"], 3.2);
+    assert_eq!(v["optimum"]["confirmation"]["status"], "succeeded");
+
+    // a model the scenario cannot take: one line naming the file and key
+    let bad = write(
+        &dir,
+        "bad.json",
+        &serde_json::json!({"contact_model": {"normal": "glue"}}),
+    );
+    let out = remora()
+        .args(["study", "run", &f, "--model", &bad])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("bad.json") && err.contains("contact_model"),
+        "{err}"
+    );
+}

@@ -4,7 +4,7 @@
 //! one run per JKR energy at a quarter of it; the diagnosis itself is
 //! `calib::diagnose`. `remora bench diagnose` runs it over a generated suite.
 
-use crate::calib::diagnose::inputs::{assemble, canonical, plan, InputError};
+use crate::calib::diagnose::inputs::{assemble, canonical, plan, saved_model, InputError};
 use crate::calib::diagnose::{diagnose, Diagnosis, Options, Theta, TraceInput};
 use crate::calib::recordings::Recording;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
@@ -60,6 +60,15 @@ pub struct DiagnoseArgs {
     /// `report.html`, the same on one page with the plots inline.
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,
+    /// Write the model the diagnosis leaves to FILE: a JSON object of
+    /// scenario keys (the material set inline, with the recalibrated JKR
+    /// energies the recordings move with; the contact model; `--model`'s own
+    /// keys), the shape `--model` takes and a study's scenario carries
+    /// (`remora study run STUDY --model FILE`). The found physics is not in
+    /// it yet (no DEM contact family is fitted to its signature): the JSON's
+    /// `augmented_model.not_written` says so per name.
+    #[arg(long, value_name = "FILE")]
+    pub save_model: Option<PathBuf>,
 }
 
 /// The DEM side of a diagnosis: base curves per distinct scenario, cached
@@ -96,6 +105,14 @@ impl BaseRuns {
     }
 }
 
+/// An input error as the CLI says it (the flag at fault named).
+fn cli(e: InputError) -> anyhow::Error {
+    match e.field {
+        "budget_runs" => anyhow!("--budget-runs {}", e.message),
+        _ => anyhow!(e.message),
+    }
+}
+
 /// The diagnosis's inputs: its runs planned, run (those not run yet), and
 /// each recording's curves built from them.
 pub fn inputs(
@@ -105,10 +122,6 @@ pub fn inputs(
     base: &mut BaseRuns,
     jobs: usize,
 ) -> Result<(Vec<TraceInput>, Vec<Theta>)> {
-    let cli = |e: InputError| match e.field {
-        "budget_runs" => anyhow!("--budget-runs {}", e.message),
-        _ => anyhow!(e.message),
-    };
     let plan = plan(recs, model, budget).map_err(cli)?;
     if let Some(n) = &plan.note {
         eprintln!("note: --budget-runs {n}");
@@ -117,7 +130,8 @@ pub fn inputs(
     assemble(recs, &plan, |s| base.runs.get(&canonical(s))).map_err(cli)
 }
 
-fn read_model(p: Option<&Path>) -> Result<Option<(String, Value)>> {
+/// A `--model` file: a JSON object of scenario keys (its name, its value).
+pub(crate) fn read_model(p: Option<&Path>) -> Result<Option<(String, Value)>> {
     let Some(p) = p else { return Ok(None) };
     let name = p.display().to_string();
     let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {name}"))?;
@@ -142,6 +156,10 @@ pub fn diagnose_recordings(
     let (inputs, theta) = inputs(recs, model, budget, base, jobs)?;
     let mut d = diagnose(&inputs, &Options { theta, ..opts }).map_err(|e| anyhow!(e))?;
     d.dem_runs = base.dem_runs - runs_before;
+    // recordings of different models leave no one model to save
+    d.augmented_model = plan(recs, model, budget)
+        .and_then(|p| saved_model(recs, &p, model, &d))
+        .ok();
     d.wall_s = t0.elapsed().as_secs_f64();
     Ok(d)
 }
@@ -165,8 +183,40 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
         seed: a.seed,
         ..Options::default()
     };
+    // refused before any run: recordings of different models, a folder that
+    // is not there
+    let save = match &a.save_model {
+        Some(f) => {
+            let p = plan(&recs, model.as_ref(), a.budget_runs).map_err(cli)?;
+            p.model_scenario(&recs)
+                .map_err(|e| anyhow!("--save-model {}: {}", f.display(), e.message))?;
+            let dir = f.parent().filter(|d| !d.as_os_str().is_empty());
+            if let Some(dir) = dir.filter(|d| !d.is_dir()) {
+                bail!("--save-model {}: no folder {}", f.display(), dir.display());
+            }
+            Some((f, p))
+        }
+        None => None,
+    };
     let mut base = BaseRuns::default();
     let d = diagnose_recordings(&recs, model.as_ref(), a.budget_runs, opts, &mut base, jobs)?;
+    if let Some((f, p)) = save {
+        let m = saved_model(&recs, &p, model.as_ref(), &d)
+            .map_err(|e| anyhow!("--save-model {}: {}", f.display(), e.message))?;
+        let text = serde_json::to_string_pretty(&m.model)? + "\n";
+        std::fs::write(f, text).with_context(|| format!("cannot write {}", f.display()))?;
+        let left: Vec<&str> = m.not_written.iter().map(|n| n.name.as_str()).collect();
+        eprintln!(
+            "model: {} ({} recalibrated parameter(s) written; not in it: {})",
+            f.display(),
+            m.written.len(),
+            if left.is_empty() {
+                "nothing".to_string()
+            } else {
+                left.join(", ")
+            }
+        );
+    }
     if let Some(dir) = &a.report {
         super::calibrate::write_report(dir, crate::report::diagnosis::render(&d))?;
         eprintln!("report: {}", dir.join("report.html").display());

@@ -22,7 +22,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand};
 use serde_json::{json, Map, Value};
 use std::collections::HashSet;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -77,6 +77,11 @@ pub struct StudyRunArgs {
     /// if missing) instead of a temporary one.
     #[arg(long)]
     pub db: Option<String>,
+    /// A model file (what `remora diagnose --save-model` writes, or any JSON
+    /// object of scenario keys: `material_set`, `contact_model`, ...): its
+    /// keys are put on the study's scenario, over the template's own.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
     #[command(flatten)]
     pub queue: QueueArgs,
     /// Print one JSON object {study, status, analysis: {response: ...}, optimum,
@@ -106,6 +111,32 @@ pub fn run(a: StudyArgs) -> Result<()> {
     }
 }
 
+/// The study `text` with the model's keys on its scenario (`name`: the
+/// model file, named when the scenario with them does not read).
+fn with_model(text: &[u8], file: &Path, name: &str, model: &Value) -> Result<Vec<u8>> {
+    let mut v: Value =
+        serde_json::from_slice(text).map_err(|e| anyhow!("{}: not JSON: {e}", file.display()))?;
+    let Some(scenario) = v.get_mut("scenario").and_then(Value::as_object_mut) else {
+        bail!(
+            "{}: scenario: an object is needed to put --model on",
+            file.display()
+        );
+    };
+    let reads = |s: &Map<String, Value>| {
+        crate::dem::scenarios::ScenarioSpec::from_value(Value::Object(s.clone()))
+    };
+    // a template's own fault is said by the study's checks, not blamed on the model
+    let read_before = reads(scenario).is_ok();
+    for (k, x) in model.as_object().into_iter().flatten() {
+        scenario.insert(k.clone(), x.clone());
+    }
+    if read_before {
+        reads(scenario)
+            .map_err(|e| anyhow!("{name}: on the scenario of {}: {e}", file.display()))?;
+    }
+    Ok(serde_json::to_vec(&v)?)
+}
+
 fn run_new(a: StudyRunArgs) -> Result<()> {
     let text =
         std::fs::read(&a.file).with_context(|| format!("cannot read {}", a.file.display()))?;
@@ -113,6 +144,10 @@ fn run_new(a: StudyRunArgs) -> Result<()> {
     let text = match std::str::from_utf8(&text) {
         Ok(t) => super::sim::inline_files(t, &a.file)?.into_bytes(),
         Err(_) => text,
+    };
+    let text = match super::diagnose::read_model(a.model.as_deref())? {
+        Some((name, model)) => with_model(&text, &a.file, &name, &model)?,
+        None => text,
     };
     let spec: StudySpec =
         crate::study::parse_json(&text).map_err(|e| anyhow!("{}: {e}", a.file.display()))?;

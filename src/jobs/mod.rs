@@ -106,7 +106,7 @@ fn execute_diagnosis(
     progress: &AtomicU64,
     particles_hint: Option<i64>,
 ) -> Result<JobOutput, JobFailure> {
-    use crate::calib::diagnose::inputs::{assemble, canonical, plan};
+    use crate::calib::diagnose::inputs::{assemble, canonical, plan, saved_model};
     use crate::calib::diagnose::{diagnose_with, Control, DiagnoseError, Options};
     let bad = |m: String| JobFailure::Error {
         message: m,
@@ -196,6 +196,8 @@ fn execute_diagnosis(
         DiagnoseError::Invalid(m) => bad(m),
     })?;
     d.dem_runs = n;
+    // recordings of different models leave no one model to save
+    d.augmented_model = saved_model(&recs, &plan, model.as_ref(), &d).ok();
     d.wall_s = t0.elapsed().as_secs_f64();
     progress.store(1.0f64.to_bits(), Ordering::Relaxed);
     let scalars = serde_json::json!({

@@ -6,7 +6,8 @@
 //! model's curve on its times and the sensitivities. Pure: no runs here.
 
 use super::library::Meta;
-use super::{Theta, TraceInput};
+use super::model::{augmented_model, AugmentedModel, PHYSICS_KEYS};
+use super::{Diagnosis, Theta, TraceInput};
 use crate::calib::compare::{interpolate, simulated_channel};
 use crate::calib::params;
 use crate::calib::recordings::Recording;
@@ -207,6 +208,46 @@ pub fn plan(
         runs,
         note,
     })
+}
+
+impl Plan {
+    /// The scenario a diagnosis's saved model is built on: the first
+    /// recording's, with the base model's keys on top. Refused (field
+    /// `model`) when the recordings differ in a key of the model
+    /// ([`PHYSICS_KEYS`]): the saved model would be one of them.
+    pub fn model_scenario(&self, recs: &[Recording]) -> Result<&Value, InputError> {
+        let first = &self.scenarios[0].0;
+        for (r, (v, _)) in recs.iter().zip(&self.scenarios).skip(1) {
+            if let Some(k) = PHYSICS_KEYS.iter().find(|k| v.get(**k) != first.get(**k)) {
+                return Err(err(
+                    "model",
+                    format!(
+                        "recordings {} and {} differ in `{k}`: one model cannot be saved for both (give --model)",
+                        recs[0].id, r.id
+                    ),
+                ));
+            }
+        }
+        Ok(first)
+    }
+}
+
+/// The model diagnosis `d` of `recs` leaves ([`augmented_model`]): the
+/// recalibrated base model as scenario keys (the `model` file's keys kept).
+pub fn saved_model(
+    recs: &[Recording],
+    plan: &Plan,
+    model: Option<&(String, Value)>,
+    d: &Diagnosis,
+) -> Result<AugmentedModel, InputError> {
+    let scenario = plan.model_scenario(recs)?;
+    let user_keys: Vec<String> = match model {
+        Some((_, Value::Object(m))) => m.keys().cloned().collect(),
+        _ => Vec::new(),
+    };
+    let found: Vec<String> = d.missing_physics.iter().map(|p| p.name.clone()).collect();
+    augmented_model(scenario, &user_keys, &d.calibrated_parameters, &found)
+        .map_err(|e| err("model", e))
 }
 
 /// The diagnosis's inputs once the plan's runs ran: `run` gives the result

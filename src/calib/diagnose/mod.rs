@@ -30,6 +30,7 @@
 
 pub mod inputs;
 pub mod library;
+pub mod model;
 pub mod scan;
 
 use library::{Cand, Fit, Meta};
@@ -247,6 +248,11 @@ pub struct Diagnosis {
     /// Filled by the caller (the DEM runs are outside this library).
     pub dem_runs: usize,
     pub wall_s: f64,
+    /// Filled by the caller, which knows the recordings' scenarios: the
+    /// recalibrated base model as scenario keys, and what it leaves out
+    /// ([`model::augmented_model`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub augmented_model: Option<model::AugmentedModel>,
     /// Per recording, the curves a report plots (not in the JSON).
     #[serde(skip)]
     pub curves: Vec<Curves>,
@@ -1354,6 +1360,7 @@ pub fn diagnose_with(
         bootstrap: opts.bootstrap,
         dem_runs: 0,
         wall_s: 0.0,
+        augmented_model: None,
         curves: Vec::new(),
     };
     if !located {
