@@ -108,6 +108,12 @@ fn a_hidden_drip_is_located_and_named_and_a_null_is_left_alone() {
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("**Verdict: `identified`.**"), "{md}");
     assert!(md.contains("| `bond_rupture` |"), "{md}");
+    // what the saved model leaves out: the found physics, with why
+    assert!(md.contains("## The model it leaves"), "{md}");
+    assert!(
+        md.contains("| `bond_rupture` | the DEM has no contact family"),
+        "{md}"
+    );
     let html = std::fs::read_to_string(report.join("report.html")).unwrap();
     assert!(html.contains("<strong>Verdict: <code>identified</code>.</strong>"));
     assert_eq!(html.matches("<svg ").count(), 3, "one plot per recording");

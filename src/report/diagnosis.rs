@@ -255,6 +255,34 @@ fn blocks(d: &Diagnosis) -> Vec<Block> {
                 .collect(),
         ));
     }
+    if let Some(m) = &d.augmented_model {
+        out.push(Heading("The model it leaves".into()));
+        out.push(Para(format!(
+            "`--save-model` writes the recalibrated base model: {} parameter(s) written{}.",
+            m.written.len(),
+            if m.written.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " ({})",
+                    m.written
+                        .iter()
+                        .map(|(k, v)| format!("`{k}` = {}", g(*v)))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            }
+        )));
+        if !m.not_written.is_empty() {
+            out.push(Table(
+                vec!["not in it".into(), "why".into()],
+                m.not_written
+                    .iter()
+                    .map(|n| vec![format!("`{}`", n.name), n.reason.clone()])
+                    .collect(),
+            ));
+        }
+    }
     let after_label = match d.verdict {
         "identified" => "with the missing physics",
         _ => "with the generic correction",
