@@ -893,6 +893,11 @@ components:
             "$ref": "#/components/schemas/JkrBreak",
             "default": "force_minimum"
           },
+          "neck": {
+            "$ref": "#/components/schemas/NeckModel",
+            "default": "none",
+            "description": "How an adhesive contact's neck flows under a sustained pull."
+          },
           "normal": {
             "$ref": "#/components/schemas/NormalModel",
             "default": "jkr"
@@ -1163,6 +1168,33 @@ components:
           }
         ],
         "description": "A material set named (built in) or given inline."
+      }
+    NeckModel: {
+        "oneOf": [
+          {
+            "enum": [
+              "none"
+            ],
+            "type": "string"
+          },
+          {
+            "additionalProperties": false,
+            "properties": {
+              "relaxation_time_s": {
+                "exclusiveMinimum": 0,
+                "type": "number"
+              },
+              "type": {
+                "const": "viscous_creep"
+              }
+            },
+            "required": [
+              "type",
+              "relaxation_time_s"
+            ],
+            "type": "object"
+          }
+        ]
       }
     NormalModel: {
         "oneOf": [

@@ -185,6 +185,47 @@ fn a_creeping_paste_is_held_to_the_end_and_the_manifest_says_why() {
 }
 
 #[test]
+fn a_paste_whose_necks_flow_keeps_dripping_after_the_turn_where_table_1_holds() {
+    // the paste poured on steel and turned upside down: with Table 1 a few
+    // loose particles fall in the turn and then nothing does (the JKR bonds
+    // hold under the paste's weight for ever); with viscous_creep the loaded
+    // necks stretch and rupture one after another, so paste keeps leaving
+    // through the hold, as real paste drips over minutes (here τ = 10 ms)
+    let spec = DripDroopSpec {
+        paste_mass_g: 1.0,
+        tilt_deg: 180.0,
+        tilt_duration_s: 0.2,
+        hold_s: Some(1.5),
+        ..DripDroopSpec::default()
+    };
+    // the mass on the plate from 0.3 s after the turn to the end
+    let later_loss = |r: &SimResult| {
+        let s = &r.series["residual_mass_g"];
+        let turn_end = s.t_s[0] + 0.2;
+        let k = s.t_s.iter().position(|t| *t > turn_end + 0.3).unwrap();
+        s.values[k] - s.values.last().unwrap()
+    };
+    let plain = run(spec.clone());
+    conserved(&plain);
+    assert_eq!(later_loss(&plain), 0.0, "{:?}", plain.scalars);
+    let model: remora::dem::contact::ContactModelSpec = serde_json::from_value(
+        serde_json::json!({"neck": {"type": "viscous_creep", "relaxation_time_s": 0.01}}),
+    )
+    .unwrap();
+    let creep = run(DripDroopSpec {
+        contact_model: Some(model),
+        ..spec
+    });
+    conserved(&creep);
+    // at least two particles (24 mg each) leave after the turn is over
+    assert!(later_loss(&creep) > 0.04, "{:?}", creep.scalars);
+    assert!(creep.scalars["dropped_mass_g"] > plain.scalars["dropped_mass_g"]);
+    assert_eq!(creep.scalars["early_stopped"], 0.0);
+    assert!(creep.manifest.conventions["contact.neck.viscous_creep"].contains("delta_p"));
+    assert!(!plain.manifest.conventions.contains_key("contact.neck.none"));
+}
+
+#[test]
 fn ribbed_tape_keeps_table_1_paste_and_maps_its_thickness() {
     use remora::dem::scenarios::RibDropSpec;
     let spec = RibDropSpec {

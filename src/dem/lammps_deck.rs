@@ -114,6 +114,12 @@ fn model_words(c: &PairCoeffs, restitution: f64, what: &str) -> Result<String, S
             ))
         }
     }
+    if !spec.neck.is_none() {
+        return Err(refuse(
+            &field("neck"),
+            format!("{what}: LAMMPS has no flowing-neck (viscous_creep) normal family"),
+        ));
+    }
     if c.normal.model == NormalModel::Jkr && spec.friction_load == FrictionLoad::NormalForce {
         return Err(refuse(
             &field("friction_load"),
@@ -1512,6 +1518,10 @@ mod tests {
         v["contact_model"]["tangential"] =
             serde_json::json!({"type": "maxwell_creep", "relaxation_time_s": 0.5});
         assert_eq!(field_of(spec(v)), "contact_model.tangential");
+        let mut v = serde_json::to_value(beaker()).unwrap();
+        v["contact_model"]["neck"] =
+            serde_json::json!({"type": "viscous_creep", "relaxation_time_s": 1.0});
+        assert_eq!(field_of(spec(v)), "contact_model.neck");
         // the example's factory fill
         assert_eq!(field_of(ScenarioSpec::example("rib_drop").unwrap()), "fill");
         let mut v = serde_json::to_value(ScenarioSpec::example("pulloff").unwrap()).unwrap();

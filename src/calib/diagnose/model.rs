@@ -5,8 +5,9 @@
 //! that the file does not carry and why.
 //!
 //! The found physics is named and fitted in its reduced-order form only
-//! (`library`); none of its signatures has a DEM contact family fitted to it
-//! yet, so none is written as one. The file is the recalibrated base model,
+//! (`library`); no DEM contact family is fitted to its signature by DEM runs
+//! yet (`viscous_creep` has its counterpart, the `neck` family, with a τ
+//! the reduced form does not give), so none is written as one. The file is the recalibrated base model,
 //! not a model that reproduces the found loss: `not_written` says so per name.
 
 use super::CalibratedParameter;
@@ -40,8 +41,8 @@ pub struct AugmentedModel {
 /// Why a found candidate is not in the saved model.
 fn why_not(name: &str) -> String {
     let what = match name {
-        "viscous_creep" | "adhesion_aging" => {
-            "the DEM has no contact family that lets an adhesive paste drain under its own weight (maxwell_creep relaxes the tangential spring only; the JKR bond still holds the paste)"
+        "viscous_creep" => {
+            "its DEM counterpart, the neck family's viscous_creep, is not fitted to these recordings by DEM runs yet (the reduced form's drainage time is not the contact's relaxation time)"
         }
         "rolling_resistance" => {
             "its signature (an extra loss in the turn) is fitted in reduced form; the DEM's rolling friction that would give it is not fitted by DEM runs yet"
@@ -168,7 +169,7 @@ mod tests {
         let names: Vec<&str> = m.not_written.iter().map(|n| n.name.as_str()).collect();
         assert_eq!(names, [PS, "viscous_creep"]);
         assert!(m.not_written[0].reason.contains("do not move with it"));
-        assert!(m.not_written[1].reason.contains("no contact family"));
+        assert!(m.not_written[1].reason.contains("neck family"));
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! virtual call.
 
 pub mod damping;
+pub mod neck;
 pub mod normal;
 pub mod rolling;
 pub mod tangential;
@@ -13,6 +14,7 @@ pub mod twisting;
 
 use super::vec3::Vec3;
 pub use damping::{DampingCoeffs, DampingModel};
+pub use neck::NeckModel;
 pub use normal::{JkrBreak, NormalCoeffs, NormalForce, NormalModel};
 pub use rolling::{RollingCoeffs, RollingModel};
 use serde::{Deserialize, Serialize};
@@ -31,6 +33,10 @@ pub struct ContactModelSpec {
     pub rolling: RollingModel,
     /// The torque about the contact normal.
     pub twisting: TwistingModel,
+    /// How an adhesive contact's neck flows under a sustained pull
+    /// (`viscous_creep`); written only when not `none`.
+    #[serde(skip_serializing_if = "NeckModel::is_none")]
+    pub neck: NeckModel,
     /// The normal load that caps friction and rolling resistance.
     pub friction_load: FrictionLoad,
     pub jkr_break: JkrBreak,
@@ -49,6 +55,7 @@ impl Default for ContactModelSpec {
             tangential: TangentialModel::Mindlin,
             rolling: RollingModel::ConstantTorque,
             twisting: TwistingModel::Marshall,
+            neck: NeckModel::None,
             friction_load: FrictionLoad::NormalPlus2Pulloff,
             jkr_break: JkrBreak::ForceMinimum,
             read_flat_rolling_keys: false,
@@ -81,6 +88,10 @@ struct ContactModelSpecRepr {
     #[serde(default)]
     #[schemars(default = "default_twisting")]
     twisting: TwistingModel,
+    /// How an adhesive contact's neck flows under a sustained pull.
+    #[serde(default)]
+    #[schemars(default = "default_neck")]
+    neck: NeckModel,
     /// The normal load that caps friction and rolling resistance.
     #[serde(default)]
     #[schemars(default = "default_friction_load")]
@@ -112,6 +123,9 @@ fn default_rolling() -> RollingModel {
 }
 fn default_twisting() -> TwistingModel {
     ContactModelSpec::default().twisting
+}
+fn default_neck() -> NeckModel {
+    NeckModel::None
 }
 fn default_friction_load() -> FrictionLoad {
     ContactModelSpec::default().friction_load
@@ -170,6 +184,7 @@ impl TryFrom<ContactModelSpecRepr> for ContactModelSpec {
             tangential: r.tangential,
             rolling,
             twisting: r.twisting,
+            neck: r.neck,
             friction_load: r.friction_load,
             jkr_break: r.jkr_break,
             read_flat_rolling_keys: flat,
@@ -198,20 +213,26 @@ impl ContactModelSpec {
             .collect()
     }
 
-    /// Each family in use: (family, name, convention, rate-independent).
-    pub fn families(&self) -> [(&'static str, &'static str, &'static str, bool); 5] {
+    /// Each family in use: (family, name, convention, rate-independent); the
+    /// neck only when it is not `none`.
+    pub fn families(&self) -> Vec<(&'static str, &'static str, &'static str, bool)> {
         let (nn, nc) = self.normal.convention();
         let (dn, dc) = self.damping.convention();
         let (tn, tc) = self.tangential.convention();
         let (rn, rc) = self.rolling.convention();
         let (wn, wc) = self.twisting.convention();
-        [
+        let mut out = vec![
             ("normal", nn, nc, self.normal.rate_independent()),
             ("damping", dn, dc, self.damping.rate_independent()),
             ("tangential", tn, tc, self.tangential.rate_independent()),
             ("rolling", rn, rc, self.rolling.rate_independent()),
             ("twisting", wn, wc, self.twisting.rate_independent()),
-        ]
+        ];
+        if !self.neck.is_none() {
+            let (kn, kc) = self.neck.convention();
+            out.push(("neck", kn, kc, self.neck.rate_independent()));
+        }
+        out
     }
 
     /// Err((field, reason)) for a non-physical value.
@@ -330,6 +351,10 @@ pub struct ContactHistory {
     /// body: both the angle and the normal change sign).
     #[serde(default)]
     pub twist: f64,
+    /// The neck family's history: the plastic overlap δ_p ≤ 0 (m) of
+    /// `viscous_creep` (0 otherwise).
+    #[serde(default)]
+    pub neck: f64,
 }
 
 impl ContactHistory {
@@ -362,13 +387,26 @@ pub fn interact(
     inp: &ContactInput,
     h: &mut ContactHistory,
 ) -> Option<ContactOutput> {
-    if !c.normal.touching(inp.delta, inp.r_star, h.touching) {
+    // the normal family sees the elastic overlap: less the neck's stretch
+    let (delta_e, creep_tau) = match c.spec.neck {
+        NeckModel::None => (inp.delta, None),
+        NeckModel::ViscousCreep { relaxation_time_s } => {
+            (inp.delta - h.neck, Some(relaxation_time_s))
+        }
+    };
+    if !c.normal.touching(delta_e, inp.r_star, h.touching)
+        || (creep_tau.is_some() && -inp.delta >= c.normal.break_separation(inp.r_star))
+    {
         *h = ContactHistory::default();
         return None;
     }
     h.touching = true;
     let n = inp.n;
-    let nf = c.normal.apply(inp.delta, inp.r_star, &mut h.sqrt_a);
+    let nf = c.normal.apply(delta_e, inp.r_star, &mut h.sqrt_a);
+    if let Some(tau) = creep_tau {
+        let d0 = neck::zero_force_overlap(&c.normal, inp.r_star);
+        h.neck = neck::creep(tau, d0, inp.delta, h.neck, inp.dt);
+    }
     let v_n = inp.v_rel.dot(n);
     let dash = c.damping.apply(inp, nf.a, v_n);
     let f_n = nf.elastic + dash.normal_force;
