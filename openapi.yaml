@@ -1180,6 +1180,21 @@ components:
           {
             "additionalProperties": false,
             "properties": {
+              "type": {
+                "enum": [
+                  "none"
+                ],
+                "type": "string"
+              }
+            },
+            "required": [
+              "type"
+            ],
+            "type": "object"
+          },
+          {
+            "additionalProperties": false,
+            "properties": {
               "relaxation_time_s": {
                 "exclusiveMinimum": 0,
                 "type": "number"

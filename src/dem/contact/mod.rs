@@ -8,6 +8,7 @@
 pub mod damping;
 pub mod neck;
 pub mod normal;
+mod relaxation;
 pub mod rolling;
 pub mod tangential;
 pub mod twisting;

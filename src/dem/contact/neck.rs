@@ -23,12 +23,13 @@
 //! JKR's δ₀: a₀³ = 9πγR*²/E*, δ₀ = a₀²/R* − c√a₀; Hertz's δ₀ = 0.
 
 use super::normal::{NormalCoeffs, NormalModel};
+use super::relaxation::RelaxationRepr;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Written as `"none"` or `{"type": "viscous_creep", "relaxation_time_s": 1.0}`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(try_from = "NeckRepr", into = "NeckRepr")]
+#[serde(try_from = "RelaxationRepr", into = "RelaxationRepr")]
 pub enum NeckModel {
     /// The contact is the normal family's spring alone.
     #[default]
@@ -41,79 +42,36 @@ pub enum NeckModel {
     },
 }
 
-#[derive(Serialize, Deserialize)]
-#[serde(untagged)]
-enum NeckRepr {
-    Name(String),
-    Tagged {
-        #[serde(rename = "type")]
-        kind: String,
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        relaxation_time_s: Option<f64>,
-    },
-}
-
 impl schemars::JsonSchema for NeckModel {
     fn schema_name() -> std::borrow::Cow<'static, str> {
         "NeckModel".into()
     }
     fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
-        schemars::json_schema!({
-            "oneOf": [
-                {"type": "string", "enum": ["none"]},
-                {
-                    "type": "object",
-                    "additionalProperties": false,
-                    "required": ["type", "relaxation_time_s"],
-                    "properties": {
-                        "type": {"const": "viscous_creep"},
-                        "relaxation_time_s": {"type": "number", "exclusiveMinimum": 0}
-                    }
-                }
-            ]
-        })
+        RelaxationRepr::schema(&["none"], "viscous_creep")
     }
 }
 
-impl TryFrom<NeckRepr> for NeckModel {
+impl TryFrom<RelaxationRepr> for NeckModel {
     type Error = String;
-    fn try_from(r: NeckRepr) -> Result<Self, String> {
-        let (kind, tau) = match r {
-            NeckRepr::Name(k) => (k, None),
-            NeckRepr::Tagged {
-                kind,
-                relaxation_time_s,
-            } => (kind, relaxation_time_s),
-        };
-        match (kind.as_str(), tau) {
-            ("none", None) => Ok(NeckModel::None),
-            ("none", Some(_)) => Err("neck: `none` takes no relaxation_time_s".into()),
-            ("viscous_creep", Some(t)) if t.is_finite() && t > 0.0 => {
-                Ok(NeckModel::ViscousCreep {
+    fn try_from(r: RelaxationRepr) -> Result<Self, String> {
+        Ok(
+            match r.read("neck", &["none"], "viscous_creep", "none | viscous_creep")? {
+                (_, Some(t)) => NeckModel::ViscousCreep {
                     relaxation_time_s: t,
-                })
-            }
-            ("viscous_creep", Some(t)) => Err(format!(
-                "neck.relaxation_time_s: must be a finite number > 0 (got {t})"
-            )),
-            ("viscous_creep", None) => Err(
-                "neck: viscous_creep needs relaxation_time_s: {\"type\": \"viscous_creep\", \"relaxation_time_s\": 1.0}".into(),
-            ),
-            _ => Err(format!(
-                "neck: unknown model `{kind}` (none | viscous_creep)"
-            )),
-        }
+                },
+                _ => NeckModel::None,
+            },
+        )
     }
 }
 
-impl From<NeckModel> for NeckRepr {
+impl From<NeckModel> for RelaxationRepr {
     fn from(m: NeckModel) -> Self {
         match m {
-            NeckModel::None => NeckRepr::Name("none".into()),
-            NeckModel::ViscousCreep { relaxation_time_s } => NeckRepr::Tagged {
-                kind: "viscous_creep".into(),
-                relaxation_time_s: Some(relaxation_time_s),
-            },
+            NeckModel::None => RelaxationRepr::name("none"),
+            NeckModel::ViscousCreep { relaxation_time_s } => {
+                RelaxationRepr::timed("viscous_creep", relaxation_time_s)
+            }
         }
     }
 }

@@ -9,13 +9,14 @@
 //! capped force (sliding).
 
 use super::super::vec3::Vec3;
+use super::relaxation::RelaxationRepr;
 use super::ContactInput;
 use serde::{Deserialize, Serialize};
 
 /// Written as a name (`"mindlin"`, `"none"`) or, for a family with
 /// parameters, as `{"type": "maxwell_creep", "relaxation_time_s": 0.5}`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(try_from = "TangentialRepr", into = "TangentialRepr")]
+#[serde(try_from = "RelaxationRepr", into = "RelaxationRepr")]
 pub enum TangentialModel {
     /// Mindlin (no-slip) spring k_t = 8G*a with history, Coulomb cap.
     #[default]
@@ -32,91 +33,39 @@ pub enum TangentialModel {
     None,
 }
 
-/// How a [`TangentialModel`] is written in JSON.
-#[derive(Serialize, Deserialize)]
-#[serde(untagged)]
-enum TangentialRepr {
-    Name(String),
-    Tagged {
-        #[serde(rename = "type")]
-        kind: String,
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        relaxation_time_s: Option<f64>,
-    },
-}
-
-/// The JSON [`TangentialRepr`] reads: a name, or the tagged creep family.
 impl schemars::JsonSchema for TangentialModel {
     fn schema_name() -> std::borrow::Cow<'static, str> {
         "TangentialModel".into()
     }
     fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
-        schemars::json_schema!({
-            "oneOf": [
-                {"type": "string", "enum": ["mindlin", "none"]},
-                {
-                    "type": "object",
-                    "additionalProperties": false,
-                    "required": ["type"],
-                    "properties": {"type": {"type": "string", "enum": ["mindlin", "none"]}}
-                },
-                {
-                    "type": "object",
-                    "additionalProperties": false,
-                    "required": ["type", "relaxation_time_s"],
-                    "properties": {
-                        "type": {"const": "maxwell_creep"},
-                        "relaxation_time_s": {"type": "number", "exclusiveMinimum": 0}
-                    }
-                }
-            ]
-        })
+        RelaxationRepr::schema(&["mindlin", "none"], "maxwell_creep")
     }
 }
 
-impl TryFrom<TangentialRepr> for TangentialModel {
+impl TryFrom<RelaxationRepr> for TangentialModel {
     type Error = String;
-    fn try_from(r: TangentialRepr) -> Result<Self, String> {
-        let (kind, tau) = match r {
-            TangentialRepr::Name(k) => (k, None),
-            TangentialRepr::Tagged {
-                kind,
-                relaxation_time_s,
-            } => (kind, relaxation_time_s),
-        };
-        match (kind.as_str(), tau) {
-            ("mindlin", None) => Ok(TangentialModel::Mindlin),
-            ("none", None) => Ok(TangentialModel::None),
-            ("maxwell_creep", Some(t)) if t.is_finite() && t > 0.0 => {
-                Ok(TangentialModel::MaxwellCreep {
+    fn try_from(r: RelaxationRepr) -> Result<Self, String> {
+        let all = "mindlin | maxwell_creep | none";
+        Ok(
+            match r.read("tangential", &["mindlin", "none"], "maxwell_creep", all)? {
+                (_, Some(t)) => TangentialModel::MaxwellCreep {
                     relaxation_time_s: t,
-                })
-            }
-            ("maxwell_creep", Some(t)) => Err(format!(
-                "tangential.relaxation_time_s: must be a finite number > 0 (got {t})"
-            )),
-            ("maxwell_creep", None) => Err(
-                "tangential: maxwell_creep needs relaxation_time_s: {\"type\": \"maxwell_creep\", \"relaxation_time_s\": 0.5}".into(),
-            ),
-            ("mindlin" | "none", Some(_)) => {
-                Err(format!("tangential: `{kind}` takes no relaxation_time_s"))
-            }
-            _ => Err(format!(
-                "tangential: unknown model `{kind}` (mindlin | maxwell_creep | none)"
-            )),
-        }
+                },
+                (k, None) if k == "none" => TangentialModel::None,
+                _ => TangentialModel::Mindlin,
+            },
+        )
     }
 }
 
-impl From<TangentialModel> for TangentialRepr {
+impl From<TangentialModel> for RelaxationRepr {
     fn from(m: TangentialModel) -> Self {
         match m {
-            TangentialModel::Mindlin => TangentialRepr::Name("mindlin".into()),
-            TangentialModel::None => TangentialRepr::Name("none".into()),
-            TangentialModel::MaxwellCreep { relaxation_time_s } => TangentialRepr::Tagged {
-                kind: "maxwell_creep".into(),
-                relaxation_time_s: Some(relaxation_time_s),
-            },
+            TangentialModel::Mindlin => RelaxationRepr::name("mindlin"),
+            TangentialModel::None => RelaxationRepr::name("none"),
+            TangentialModel::MaxwellCreep { relaxation_time_s } => {
+                RelaxationRepr::timed("maxwell_creep", relaxation_time_s)
+            }
         }
     }
 }
