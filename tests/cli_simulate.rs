@@ -523,6 +523,17 @@ fn every_scenario_file_in_examples_validates_at_both_fidelities() {
         }
         let mut v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        if p.to_str().unwrap().ends_with("-model.json") {
+            // a model (`study run --model`): its keys on the rib test's example
+            let mut rib: serde_json::Value =
+                serde_json::from_str(include_str!("../examples/rib_drop.json")).unwrap();
+            for (k, x) in v.as_object().unwrap() {
+                rib[k] = x.clone();
+            }
+            remora::dem::scenarios::ScenarioSpec::from_json(&rib.to_string())
+                .unwrap_or_else(|e| panic!("{} on rib_drop.json: {e}", p.display()));
+            continue;
+        }
         if v.get("kind").is_none() {
             continue; // a study, not a scenario
         }
