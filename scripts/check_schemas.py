@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Validates every example against the request schemas openapi.yaml serves
-(a scenario file against ScenarioSpec, a study against Study, a recording
+(a scenario file against ScenarioSpec, a study against Study, a model file
+(*-model.json) on the rib test's example against ScenarioSpec, a recording
 in examples/recordings against Recording), and checks that
 specs the server refuses for their shape are refused by the schema too.
     scripts/check_schemas.py [openapi.yaml] [examples/]"""
@@ -42,10 +43,15 @@ def numeric_keywords(node, at="#"):
 numeric_keywords(doc)
 for path in sorted(glob.glob(os.path.join(ex_dir, "*.json"))):
     v = json.load(open(path))
-    which = scenario if "kind" in v else study
-    errs = list(which.iter_errors(v))
-    if "kind" not in v:
-        errs += list(scenario.iter_errors(v["scenario"]))
+    if path.endswith("-model.json"):
+        # a model (`study run --model`): its keys on the rib test's example
+        rib = json.load(open(os.path.join(ex_dir, "rib_drop.json")))
+        errs = list(scenario.iter_errors({**rib, **v}))
+    else:
+        which = scenario if "kind" in v else study
+        errs = list(which.iter_errors(v))
+        if "kind" not in v:
+            errs += list(scenario.iter_errors(v["scenario"]))
     for e in errs[:3]:
         print(f"{path}: {'/'.join(map(str, e.absolute_path))}: {e.message[:200]}")
     bad += bool(errs)
