@@ -33,6 +33,15 @@ fn remora(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// Runs `remora ARGS`, which must fail with one line on stderr; that line.
+fn refused(args: &[&str]) -> String {
+    let out = remora(args);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    err
+}
+
 fn diagnose_json(files: &[std::path::PathBuf], report: Option<&std::path::Path>) -> Value {
     let report = report.map(|r| r.display().to_string());
     let mut args = vec![
@@ -187,16 +196,13 @@ fn bad_input_is_refused_with_one_line_naming_the_file_and_field() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--bootstrap"));
 
     // a model to save into a folder that is not there: refused before any run
-    let out = remora(&[
+    let err = refused(&[
         "diagnose",
         "--save-model",
         "/nonexistent/remora/model.json",
         "--recordings",
         rec.to_str().unwrap(),
     ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(
         err.contains("--save-model") && err.contains("no folder"),
         "{err}"
@@ -206,7 +212,7 @@ fn bad_input_is_refused_with_one_line_naming_the_file_and_field() {
     other["scenario"]["contact_model"] = json!({"normal": "hertz"});
     let other_file = d.join("other.json");
     std::fs::write(&other_file, other.to_string()).unwrap();
-    let out = remora(&[
+    let err = refused(&[
         "diagnose",
         "--save-model",
         d.join("m.json").to_str().unwrap(),
@@ -214,9 +220,6 @@ fn bad_input_is_refused_with_one_line_naming_the_file_and_field() {
         rec.to_str().unwrap(),
         other_file.to_str().unwrap(),
     ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("differ in `contact_model`"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }

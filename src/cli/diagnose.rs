@@ -4,7 +4,7 @@
 //! one run per JKR energy at a quarter of it; the diagnosis itself is
 //! `calib::diagnose`. `remora bench diagnose` runs it over a generated suite.
 
-use crate::calib::diagnose::inputs::{assemble, canonical, plan, saved_model, InputError};
+use crate::calib::diagnose::inputs::{assemble, canonical, plan, saved_model, InputError, Plan};
 use crate::calib::diagnose::{diagnose, Diagnosis, Options, Theta, TraceInput};
 use crate::calib::recordings::Recording;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
@@ -114,20 +114,21 @@ fn cli(e: InputError) -> anyhow::Error {
 }
 
 /// The diagnosis's inputs: its runs planned, run (those not run yet), and
-/// each recording's curves built from them.
+/// each recording's curves built from them; the plan with them.
 pub fn inputs(
     recs: &[Recording],
     model: Option<&(String, Value)>,
     budget: usize,
     base: &mut BaseRuns,
     jobs: usize,
-) -> Result<(Vec<TraceInput>, Vec<Theta>)> {
+) -> Result<(Vec<TraceInput>, Vec<Theta>, Plan)> {
     let plan = plan(recs, model, budget).map_err(cli)?;
     if let Some(n) = &plan.note {
         eprintln!("note: --budget-runs {n}");
     }
     base.ensure(&plan.runs, jobs)?;
-    assemble(recs, &plan, |s| base.runs.get(&canonical(s))).map_err(cli)
+    let (inputs, theta) = assemble(recs, &plan, |s| base.runs.get(&canonical(s))).map_err(cli)?;
+    Ok((inputs, theta, plan))
 }
 
 /// A `--model` file: a JSON object of scenario keys (its name, its value).
@@ -153,13 +154,11 @@ pub fn diagnose_recordings(
 ) -> Result<Diagnosis> {
     let t0 = Instant::now();
     let runs_before = base.dem_runs;
-    let (inputs, theta) = inputs(recs, model, budget, base, jobs)?;
+    let (inputs, theta, plan) = inputs(recs, model, budget, base, jobs)?;
     let mut d = diagnose(&inputs, &Options { theta, ..opts }).map_err(|e| anyhow!(e))?;
     d.dem_runs = base.dem_runs - runs_before;
     // recordings of different models leave no one model to save
-    d.augmented_model = plan(recs, model, budget)
-        .and_then(|p| saved_model(recs, &p, model, &d))
-        .ok();
+    d.augmented_model = saved_model(recs, &plan, model, &d).ok();
     d.wall_s = t0.elapsed().as_secs_f64();
     Ok(d)
 }
@@ -185,24 +184,26 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
     };
     // refused before any run: recordings of different models, a folder that
     // is not there
-    let save = match &a.save_model {
-        Some(f) => {
-            let p = plan(&recs, model.as_ref(), a.budget_runs).map_err(cli)?;
-            p.model_scenario(&recs)
-                .map_err(|e| anyhow!("--save-model {}: {}", f.display(), e.message))?;
-            let dir = f.parent().filter(|d| !d.as_os_str().is_empty());
-            if let Some(dir) = dir.filter(|d| !d.is_dir()) {
-                bail!("--save-model {}: no folder {}", f.display(), dir.display());
-            }
-            Some((f, p))
+    if let Some(f) = &a.save_model {
+        plan(&recs, model.as_ref(), a.budget_runs)
+            .map_err(cli)?
+            .model_scenario(&recs)
+            .map_err(|e| anyhow!("--save-model {}: {}", f.display(), e.message))?;
+        let dir = f.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(dir) = dir.filter(|d| !d.is_dir()) {
+            bail!("--save-model {}: no folder {}", f.display(), dir.display());
         }
-        None => None,
-    };
+    }
     let mut base = BaseRuns::default();
     let d = diagnose_recordings(&recs, model.as_ref(), a.budget_runs, opts, &mut base, jobs)?;
-    if let Some((f, p)) = save {
-        let m = saved_model(&recs, &p, model.as_ref(), &d)
-            .map_err(|e| anyhow!("--save-model {}: {}", f.display(), e.message))?;
+    if let Some(f) = &a.save_model {
+        // the recordings were checked to share one model before the runs
+        let m = d.augmented_model.as_ref().ok_or_else(|| {
+            anyhow!(
+                "--save-model {}: the recordings' scenario with the recalibrated model does not read",
+                f.display()
+            )
+        })?;
         let text = serde_json::to_string_pretty(&m.model)? + "\n";
         std::fs::write(f, text).with_context(|| format!("cannot write {}", f.display()))?;
         let left: Vec<&str> = m.not_written.iter().map(|n| n.name.as_str()).collect();
