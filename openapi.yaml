@@ -1725,6 +1725,11 @@ components:
                   }
                 ]
               },
+              "creep_speedup": {
+                "description": "Time rescaling of the hold (1: none): after the turn, each simulated\nsecond advances the rate-dependent contact families (the neck's\n`viscous_creep`, the tangential `maxwell_creep`) by this many\nseconds, and the hold runs `hold_s / creep_speedup` simulated\nseconds; `hold_s` and the residual-mass series stay in the\ncreep's time. Sound while τ / creep_speedup stays well above\nthe paste's inertial times (a drip's fall); the turn runs\nunscaled.",
+                "format": "double",
+                "type": "number"
+              },
               "damping_integration": {
                 "$ref": "#/components/schemas/DampingIntegration",
                 "default": "implicit"
@@ -1883,6 +1888,11 @@ components:
                     "type": "null"
                   }
                 ]
+              },
+              "creep_speedup": {
+                "description": "Time rescaling of the hold (1: none): after the turn, each simulated\nsecond advances the rate-dependent contact families (the neck's\n`viscous_creep`, the tangential `maxwell_creep`) by this many\nseconds, and the hold runs `hold_s / creep_speedup` simulated\nseconds; `hold_s` and the residual-mass series stay in the\ncreep's time. Sound while τ / creep_speedup stays well above\nthe paste's inertial times (a drip's fall); the turn runs\nunscaled.",
+                "format": "double",
+                "type": "number"
               },
               "damping_integration": {
                 "$ref": "#/components/schemas/DampingIntegration",

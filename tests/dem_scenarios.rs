@@ -226,6 +226,52 @@ fn a_paste_whose_necks_flow_keeps_dripping_after_the_turn_where_table_1_holds() 
 }
 
 #[test]
+fn a_hold_run_with_its_creep_sped_up_drips_when_the_full_run_does() {
+    // the paste poured on steel, turned over, its necks and shear flowing
+    // with tau = 30 ms: the hold of 3 s run in full, and at twice the creep's
+    // pace (1.5 simulated seconds); the drips after the turn's fall come at
+    // the same creep time, and the series is given in that time
+    let model: remora::dem::contact::ContactModelSpec = serde_json::from_value(
+        serde_json::json!({"neck": {"type": "viscous_creep", "relaxation_time_s": 0.03}}),
+    )
+    .unwrap();
+    let spec = DripDroopSpec {
+        paste_mass_g: 1.0,
+        tilt_deg: 180.0,
+        tilt_duration_s: 0.2,
+        hold_s: Some(3.0),
+        contact_model: Some(model),
+        ..DripDroopSpec::default()
+    };
+    let late_drops = |r: &SimResult| -> Vec<f64> {
+        let s = &r.series["residual_mass_g"];
+        let t0 = r.scalars["turn_start_s"];
+        (1..s.t_s.len())
+            .filter(|&k| s.values[k] < s.values[k - 1] && s.t_s[k] > t0 + 0.7)
+            .map(|k| s.t_s[k] - t0)
+            .collect()
+    };
+    let full = run(spec.clone());
+    let fast = run(DripDroopSpec {
+        creep_speedup: 2.0,
+        ..spec
+    });
+    conserved(&fast);
+    let (a, b) = (late_drops(&full), late_drops(&fast));
+    assert!(!a.is_empty(), "the full run drips late: {:?}", full.scalars);
+    assert!(a.len().abs_diff(b.len()) <= 1, "{a:?} vs {b:?}");
+    let (la, lb) = (a[a.len() - 1], b[b.len() - 1]);
+    assert!((la - lb).abs() < 0.1 * la, "{a:?} vs {b:?}");
+    // half the hold simulated, the series to the hold's end in creep time
+    let t0 = fast.scalars["turn_start_s"];
+    let held = fast.scalars["simulated_s"] - t0 - 0.2;
+    assert!((held - 1.5).abs() < 0.01, "{held}");
+    let s = &fast.series["residual_mass_g"];
+    assert!((s.t_s.last().unwrap() - t0 - 3.2).abs() < 0.01);
+    assert!((full.scalars["simulated_s"] - full.scalars["turn_start_s"] - 3.2).abs() < 0.01);
+}
+
+#[test]
 fn ribbed_tape_keeps_table_1_paste_and_maps_its_thickness() {
     use remora::dem::scenarios::RibDropSpec;
     let spec = RibDropSpec {

@@ -332,6 +332,9 @@ pub struct ContactInput {
     /// ω_i − ω_j.
     pub w_rel: Vec3,
     pub dt: f64,
+    /// The step of the slow relaxations (the neck's creep, `maxwell_creep`'s
+    /// shear): `dt`, or `dt` × the hold's creep speedup (time rescaling).
+    pub creep_dt: f64,
 }
 
 /// History carried by a contact between steps.
@@ -406,7 +409,7 @@ pub fn interact(
     let nf = c.normal.apply(delta_e, inp.r_star, &mut h.sqrt_a);
     if let Some(tau) = creep_tau {
         let d0 = neck::zero_force_overlap(&c.normal, inp.r_star);
-        h.neck = neck::creep(tau, d0, inp.delta, h.neck, inp.dt);
+        h.neck = neck::creep(tau, d0, inp.delta, h.neck, inp.creep_dt);
     }
     let v_n = inp.v_rel.dot(n);
     let dash = c.damping.apply(inp, nf.a, v_n);
@@ -562,6 +565,7 @@ mod tests {
             v_rel: Vec3::new(0.01, 0.0, -0.001),
             w_rel: Vec3::ZERO,
             dt: 1e-6,
+            creep_dt: 1e-6,
         };
         let mut h = ContactHistory::default();
         let out = interact(&c, &inp, &mut h).unwrap();

@@ -103,6 +103,7 @@ impl TangentialModel {
         n: Vec3,
         v_t: Vec3,
         dt: f64,
+        creep_dt: f64,
         k_t: f64,
         c_t: f64,
         cap: f64,
@@ -113,7 +114,7 @@ impl TangentialModel {
             TangentialModel::MaxwellCreep { relaxation_time_s } => {
                 // the dashpot in series relaxes the spring over the step (exact
                 // for a held spring), then the spring takes the step's motion
-                *history = *history * (-dt / relaxation_time_s).exp();
+                *history = *history * (-creep_dt / relaxation_time_s).exp();
                 Some(mindlin(history, n, v_t, dt, k_t, c_t, cap))
             }
         }
@@ -166,8 +167,16 @@ impl TangentialCoeffs {
         }
         let v_t = inp.v_rel - inp.n * v_n;
         let k_t = self.stiffness(a);
-        self.model
-            .step(history, inp.n, v_t, inp.dt, k_t, c_t, self.mu * f_crit)
+        self.model.step(
+            history,
+            inp.n,
+            v_t,
+            inp.dt,
+            inp.creep_dt,
+            k_t,
+            c_t,
+            self.mu * f_crit,
+        )
     }
 }
 
@@ -298,12 +307,12 @@ mod tests {
         // load the spring, then hold: F(t) = F0 exp(-t/tau)
         let mut h = Vec3::ZERO;
         let f0 = m
-            .step(&mut h, n, Vec3::new(0.1, 0.0, 0.0), dt, k, 0.0, 10.0)
+            .step(&mut h, n, Vec3::new(0.1, 0.0, 0.0), dt, dt, k, 0.0, 10.0)
             .unwrap();
         let steps = 300;
         let mut f = f0;
         for _ in 0..steps {
-            f = m.step(&mut h, n, Vec3::ZERO, dt, k, 0.0, 10.0).unwrap();
+            f = m.step(&mut h, n, Vec3::ZERO, dt, dt, k, 0.0, 10.0).unwrap();
         }
         let theory = f0.x * (-(steps as f64) * dt / tau).exp();
         assert!(
@@ -318,7 +327,7 @@ mod tests {
         let mut f = Vec3::ZERO;
         let steps = (10.0 * tau / dt) as i32;
         for _ in 0..steps {
-            f = m.step(&mut h, n, v, dt, k, 0.0, 10.0).unwrap();
+            f = m.step(&mut h, n, v, dt, dt, k, 0.0, 10.0).unwrap();
         }
         let steady = k * v.x * tau;
         // the recursion F <- q F - k v dt (q = exp(-dt/tau)) from 0 gives

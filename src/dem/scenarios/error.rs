@@ -44,6 +44,15 @@ pub enum ScenarioError {
     Sim(#[from] SimError),
 }
 
+/// For `skip_serializing_if`: `creep_speedup` left at 1 is not written.
+pub(crate) fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+
+pub(crate) fn one() -> f64 {
+    1.0
+}
+
 /// For `skip_serializing_if`: a key left at 0 is not written.
 pub(crate) fn is_zero(v: &f64) -> bool {
     *v == 0.0

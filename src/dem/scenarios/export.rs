@@ -405,7 +405,7 @@ impl ScenarioSpec {
                     ts: pst.ts,
                     sim,
                     walls,
-                    protocol: protocol.export_turn_hold(&corners, pst.radius, press),
+                    protocol: protocol.export_turn_hold(&corners, pst.radius, press)?,
                     radius: pst.radius,
                     r_max: pst.r_max,
                     particle_mass: pst.particle_mass,

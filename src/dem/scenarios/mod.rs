@@ -28,7 +28,7 @@ pub use bed::{BedSpec, BedStats};
 pub use bulk_density::BulkDensitySpec;
 pub use drip_droop::DripDroopSpec;
 use error::join_error_path;
-pub(crate) use error::{is_zero, positive};
+pub(crate) use error::{is_one, is_zero, one, positive};
 pub use error::{json_error, ScenarioError};
 pub use export::{ExportCase, ExportPress, ExportProtocol, ImportedRun, ParticleLayer};
 pub use paste::Fill;
@@ -382,6 +382,7 @@ pub(crate) const TURN_BRANCH: &[&str] = &[
     "tilt_deg",
     "tilt_duration_s",
     "hold_s",
+    "creep_speedup",
     "map_cells",
     "steady.full_hold",
     "press.to_mm",

@@ -301,8 +301,12 @@ pub fn settle(
 
 /// After the [`settle`] (whose outcome is `settled`): the press if any, then
 /// installs the `turns` (wall index, rotation with `start_s` counted from the
-/// end of the press) and holds for `turn_and_hold_s`. `below_z(sim)` is the
-/// height under which a particle counts as dropped.
+/// end of the press) and holds for `turn_and_hold_s` (simulated seconds).
+/// From the end of the turn the slow relaxations run `creep_speedup` times
+/// faster ([`Simulation::set_creep_speedup`]) and the residual-mass series and
+/// drop times are given in their time: `turn_end + creep_speedup·(t −
+/// turn_end)`. `below_z(sim)` is the height under which a particle counts as
+/// dropped.
 #[allow(clippy::too_many_arguments)]
 pub fn turn_hold(
     sim: &mut Simulation,
@@ -310,6 +314,7 @@ pub fn turn_hold(
     press_plan: Option<&PressPlan>,
     turns: &[(usize, Rotation)],
     turn_and_hold_s: f64,
+    creep_speedup: f64,
     steady: SteadyStop,
     control: &mut RunControl,
     below_z: &dyn Fn(&Simulation) -> f64,
@@ -381,8 +386,28 @@ pub fn turn_hold(
     // runs in chunks of `every` steps
     let mut left = steps;
     let mut result = RunOutcome::Completed;
+    // with a creep speedup, a chunk ends where the turn does, and the speedup
+    // starts there; times after it are shown in the creep's time
+    let rescaled = creep_speedup != 1.0;
+    let mut sped_from = f64::INFINITY;
+    let shown = |t: f64, from: f64| {
+        if t > from {
+            from + creep_speedup * (t - from)
+        } else {
+            t
+        }
+    };
     while left > 0 {
-        let k = left.min(every);
+        let mut k = left.min(every);
+        if rescaled && sped_from.is_infinite() {
+            let to_turn_end = ((turn_end - sim.state.time) / dt).round();
+            if to_turn_end <= 0.0 {
+                sped_from = sim.state.time;
+                sim.set_creep_speedup(creep_speedup);
+            } else {
+                k = k.min(to_turn_end as u64);
+            }
+        }
         sim.set_phase(if sim.state.time < turn_end {
             "turn"
         } else {
@@ -395,9 +420,9 @@ pub fn turn_hold(
         for (_, m) in &gone {
             dropped += m;
             count += 1;
-            drops.push(sim.state.time);
+            drops.push(shown(sim.state.time, sped_from));
         }
-        series.push(sim.state.time, total_mass - dropped);
+        series.push(shown(sim.state.time, sped_from), total_mass - dropped);
         if r == RunOutcome::Cancelled {
             result = r;
             break;
@@ -416,6 +441,7 @@ pub fn turn_hold(
             }
         }
     }
+    sim.set_creep_speedup(1.0);
     out.run = Some(result);
     out.dropped_mass_kg = dropped;
     out.dropped_count = count;

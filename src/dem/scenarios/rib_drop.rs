@@ -310,7 +310,7 @@ impl RibDropSpec {
             ts: pst.ts,
             sim,
             walls,
-            protocol: protocol.export_turn_hold(&self.reach(top), pst.radius, press),
+            protocol: protocol.export_turn_hold(&self.reach(top), pst.radius, press)?,
             radius: pst.radius,
             r_max: pst.r_max,
             particle_mass: pst.particle_mass,

@@ -53,6 +53,17 @@ macro_rules! turn_test_spec {
             #[doc = concat!("Hold after the turn (s); default by fidelity: quick ", stringify!($hold_q), ", paper ", stringify!($hold_p), ".")]
             #[serde(skip_serializing_if = "Option::is_none")]
             pub hold_s: Option<f64>,
+            /// Time rescaling of the hold (1: none): after the turn, each simulated
+            /// second advances the rate-dependent contact families (the neck's
+            /// `viscous_creep`, the tangential `maxwell_creep`) by this many
+            /// seconds, and the hold runs `hold_s / creep_speedup` simulated
+            /// seconds; `hold_s` and the residual-mass series stay in the
+            /// creep's time. Sound while τ / creep_speedup stays well above
+            /// the paste's inertial times (a drip's fall); the turn runs
+            /// unscaled.
+            #[serde(skip_serializing_if = "super::is_one")]
+            #[schemars(default = "super::one")]
+            pub creep_speedup: f64,
             #[doc = concat!("Longest settle before the turn (s); default by fidelity: quick ", stringify!($settle_q), ", paper ", stringify!($settle_p), ".")]
             #[serde(skip_serializing_if = "Option::is_none")]
             pub settle_s: Option<f64>,
@@ -89,6 +100,7 @@ macro_rules! turn_test_spec {
                     tilt_deg: $tilt,
                     tilt_duration_s: 1.0,
                     hold_s: None,
+                    creep_speedup: 1.0,
                     settle_s: None,
                     particle_radius_mm: None,
                     radius_spread: 0.0,
@@ -132,6 +144,7 @@ macro_rules! turn_test_spec {
                     tilt_deg: self.tilt_deg,
                     tilt_duration_s: self.tilt_duration_s,
                     hold_s: self.hold(),
+                    creep_speedup: self.creep_speedup,
                     settle_s: self.settle(),
                     radius_mm: self.radius_mm(),
                     radius_spread: self.radius_spread,
@@ -156,7 +169,9 @@ pub(crate) struct TurnProtocol<'a> {
     pub substrate: &'a str,
     pub tilt_deg: f64,
     pub tilt_duration_s: f64,
+    /// In the creep's time.
     pub hold_s: f64,
+    pub creep_speedup: f64,
     pub settle_s: f64,
     pub radius_mm: f64,
     pub radius_spread: f64,
@@ -208,6 +223,11 @@ impl TurnProtocol<'_> {
         }
     }
 
+    /// The simulated seconds of the hold: `hold_s` over the creep speedup.
+    pub fn simulated_hold_s(&self) -> f64 {
+        self.hold_s / self.creep_speedup
+    }
+
     /// The settle, press (`press`, from [`Self::export_press`]), turn and
     /// hold of substrate wall 0 as another engine runs them (`remora export
     /// lammps`): a particle lower than the substrate's lowest `corners` less
@@ -217,8 +237,14 @@ impl TurnProtocol<'_> {
         corners: &[Vec3],
         radius: f64,
         press: Option<super::ExportPress>,
-    ) -> super::ExportProtocol {
-        super::ExportProtocol::TurnHold {
+    ) -> Result<super::ExportProtocol, ScenarioError> {
+        if self.creep_speedup != 1.0 {
+            return Err(ScenarioError::field(
+                "creep_speedup",
+                "the LAMMPS export runs the hold in real time (no creep rescaling): leave it at 1",
+            ));
+        }
+        Ok(super::ExportProtocol::TurnHold {
             settle_s: self.settle_s,
             wall: 0,
             rotation: self.turn(),
@@ -226,7 +252,7 @@ impl TurnProtocol<'_> {
             corners: corners.iter().map(|c| [c.x, c.y, c.z]).collect(),
             drop_margin_m: 5.0 * radius,
             press,
-        }
+        })
     }
 
     /// With a press, its plate and material added to `walls` and `set` as
@@ -292,6 +318,12 @@ impl TurnProtocol<'_> {
                 "must be a finite number >= 0",
             ));
         }
+        if !(self.creep_speedup.is_finite() && self.creep_speedup >= 1.0) {
+            return Err(ScenarioError::field(
+                "creep_speedup",
+                format!("must be a finite number >= 1 (got {})", self.creep_speedup),
+            ));
+        }
         positive("settle_s", self.settle_s)?;
         positive("steady.speed_m_s", self.steady.speed_m_s)?;
         positive("steady.window_s", self.steady.window_s)?;
@@ -328,7 +360,7 @@ impl TurnProtocol<'_> {
             phases.extend(p.phases(z0, half, pst.r_max));
         }
         phases.push(Phase::new("tilt_duration_s", self.tilt_duration_s));
-        phases.push(Phase::new("hold_s", self.hold_s));
+        phases.push(Phase::new("hold_s", self.simulated_hold_s()));
         PlannedWork::new(pst.count as u64, &pst.ts, phases)
     }
 
@@ -374,7 +406,7 @@ impl TurnProtocol<'_> {
                 )
             })
             .transpose()?;
-        let turn_and_hold_s = self.tilt_duration_s + self.hold_s;
+        let turn_and_hold_s = self.tilt_duration_s + self.simulated_hold_s();
         let (mut sim, settled) = super::settled_bed(
             control,
             self.kind,
@@ -400,6 +432,7 @@ impl TurnProtocol<'_> {
             plan.as_ref(),
             &[(0, turn)],
             turn_and_hold_s,
+            self.creep_speedup,
             self.steady,
             control,
             &below,
@@ -486,6 +519,7 @@ mod tests {
                 (r#""tilt_deg": 400"#, "tilt_deg"),
                 (r#""tilt_duration_s": 0"#, "tilt_duration_s"),
                 (r#""hold_s": -1"#, "hold_s"),
+                (r#""creep_speedup": 0.5"#, "creep_speedup"),
                 (r#""settle_s": 0"#, "settle_s"),
                 (r#""steady": {"speed_m_s": 0}"#, "steady.speed_m_s"),
                 (r#""steady": {"window_s": -1}"#, "steady.window_s"),

@@ -63,6 +63,12 @@ impl Simulation {
             DampingIntegration::Implicit => dt,
             DampingIntegration::Explicit => 0.0,
         };
+        // the slow relaxations' step: dt, or more where the hold's creep is sped up
+        let st = StepTimes {
+            dt,
+            damp_dt,
+            creep_dt: dt * self.creep_speedup,
+        };
         let n_mat = self.n_mat;
         let n = self.state.particles.len();
         if n == 0 {
@@ -92,7 +98,7 @@ impl Simulation {
                     let base = t * per_task;
                     for (k, h) in hs.iter_mut().enumerate() {
                         let (i, j) = (nl.pair_i[base + k] as usize, nl.pair_j[base + k] as usize);
-                        if let Some(o) = pair_contact(p, coeffs, n_mat, i, j, dt, damp_dt, h) {
+                        if let Some(o) = pair_contact(p, coeffs, n_mat, i, j, st, h) {
                             acc[i].f += o.force;
                             acc[i].t += o.torque_i;
                             acc[j].f -= o.force;
@@ -153,8 +159,7 @@ impl Simulation {
                             &wall_coeffs[w],
                             i,
                             reach,
-                            dt,
-                            damp_dt,
+                            st,
                             h,
                             near,
                         );
@@ -304,6 +309,16 @@ pub struct ContactStats {
     pub neighbor_pairs: usize,
 }
 
+/// The steps one contact's laws take: the motion's `dt`, the implicit
+/// dashpots' `damp_dt` (0: explicit) and the slow relaxations' `creep_dt`
+/// (`dt` × [`Simulation::creep_speedup`]).
+#[derive(Debug, Clone, Copy)]
+struct StepTimes {
+    dt: f64,
+    damp_dt: f64,
+    creep_dt: f64,
+}
+
 /// The contact law between particle `i` and a wall (one candidate, all its contacts).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -314,8 +329,7 @@ fn wall_contact(
     coeffs: &[Option<PairCoeffs>],
     i: usize,
     reach: f64,
-    dt: f64,
-    damp_dt: f64,
+    st: StepTimes,
     wh: &mut WallHist,
     near: Option<(&[u32], f64, &mut NearTris)>,
 ) -> Acc {
@@ -329,7 +343,7 @@ fn wall_contact(
         };
         wh.n = 1;
         wh.slot[0].normal = geo.n;
-        return wall_law(p, motion, coeffs, i, &geo, dt, damp_dt, &mut wh.slot[0].h);
+        return wall_law(p, motion, coeffs, i, &geo, st, &mut wh.slot[0].h);
     }
     let mut geo = [WallContactGeom::default(); MAX_WALL_CONTACTS];
     let m = match near {
@@ -366,7 +380,7 @@ fn wall_contact(
             }
             None => ContactHistory::default(),
         };
-        let o = wall_law(p, motion, coeffs, i, g, dt, damp_dt, &mut h);
+        let o = wall_law(p, motion, coeffs, i, g, st, &mut h);
         acc.f += o.f;
         acc.t += o.t;
         wh.slot[k] = WallSlot {
@@ -388,8 +402,7 @@ fn wall_law(
     coeffs: &[Option<PairCoeffs>],
     i: usize,
     geo: &WallContactGeom,
-    dt: f64,
-    damp_dt: f64,
+    st: StepTimes,
     h: &mut ContactHistory,
 ) -> Acc {
     let r = p.radius[i];
@@ -415,13 +428,14 @@ fn wall_law(
         r_star,
         m_star: p.mass[i],
         inv_m_tangential: p.inv_mass[i] + l_i * l_i * p.inv_inertia[i],
-        damp_dt,
+        damp_dt: st.damp_dt,
         i_red: p.inertia[i],
         l_i,
         l_j: 0.0,
         v_rel: p.vel[i] - p.omega[i].cross(n) * l_i - wall.velocity_at(cp),
         w_rel: p.omega[i] - wall.angular_velocity(),
-        dt,
+        dt: st.dt,
+        creep_dt: st.creep_dt,
     };
     match interact(cf, &inp, h) {
         Some(o) => Acc {
@@ -442,8 +456,7 @@ fn pair_contact(
     n_mat: usize,
     i: usize,
     j: usize,
-    dt: f64,
-    damp_dt: f64,
+    st: StepTimes,
     h: &mut ContactHistory,
 ) -> Option<ContactOutput> {
     let d = p.pos[i] - p.pos[j];
@@ -473,13 +486,14 @@ fn pair_contact(
             + p.inv_mass[j]
             + l_i * l_i * p.inv_inertia[i]
             + l_j * l_j * p.inv_inertia[j],
-        damp_dt,
+        damp_dt: st.damp_dt,
         i_red: ii * ij / (ii + ij),
         l_i,
         l_j,
         v_rel: p.vel[i] - p.vel[j] - (wi * l_i + wj * l_j).cross(n),
         w_rel: wi - wj,
-        dt,
+        dt: st.dt,
+        creep_dt: st.creep_dt,
     };
     Some(interact(c, &inp, h).unwrap_or_default())
 }

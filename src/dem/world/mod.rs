@@ -170,6 +170,9 @@ pub struct Simulation {
     tasks: usize,
     scratch: Scratch,
     profile: profile::Profile,
+    /// How many seconds of the slow relaxations one simulated second stands
+    /// for (1: none; see [`Simulation::set_creep_speedup`]).
+    creep_speedup: f64,
 }
 
 /// Runs `f` on a rayon pool of `threads` workers (0: the global pool, all
@@ -333,6 +336,20 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// Time rescaling of the slow relaxations: from now on each step advances
+    /// the rate-dependent contact families (the neck's `viscous_creep`, the
+    /// tangential `maxwell_creep`) by `k`·dt while the motion advances by dt,
+    /// so one simulated second stands for `k` seconds of creep. Sound while
+    /// the creep stays slow against the motion it drives (τ/k well above the
+    /// paste's inertial times); 1 turns it off. Not saved with the state.
+    pub fn set_creep_speedup(&mut self, k: f64) {
+        self.creep_speedup = k;
+    }
+
+    pub fn creep_speedup(&self) -> f64 {
+        self.creep_speedup
+    }
+
     /// A copy to run another way (another protocol, other materials through
     /// [`Simulation::from_state`]); stepping it leaves `self` as it was.
     pub fn branch(&self) -> Simulation {
@@ -348,6 +365,7 @@ impl Simulation {
             tasks: 1,
             scratch: Scratch::default(),
             profile: Default::default(),
+            creep_speedup: self.creep_speedup,
         };
         b.size_workspace();
         b
@@ -380,6 +398,7 @@ impl Simulation {
             tasks: 1,
             scratch: Scratch::default(),
             profile: Default::default(),
+            creep_speedup: 1.0,
         })
     }
 
