@@ -174,6 +174,20 @@ fn what_the_deck_cannot_express_is_refused_in_one_line() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr_line(&o).contains("contact_model.jkr_break"));
 
+    // a hold whose creep is sped up has no LAMMPS form
+    let spec = write_spec(
+        &dir,
+        serde_json::json!({"kind": "drip_droop", "fill": {"type": "lattice"}, "creep_speedup": 2}),
+    );
+    let o = remora(&[
+        "export",
+        "lammps",
+        spec.to_str().unwrap(),
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr_line(&o).starts_with("error: creep_speedup:"));
+
     let o = remora(&["import", "lammps", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr_line(&o).contains("remora-export.json"));
