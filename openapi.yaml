@@ -2485,7 +2485,7 @@ components:
                 wall_s: {type: number}
                 augmented_model:
                   type: object
-                  description: "The model the diagnosis leaves (remora diagnose --save-model): `model`, a JSON object of scenario keys (the material set inline with the recalibrated JKR energies); `written` (parameter -> value); `not_written` [{name, reason}]: what it leaves out and why (the found physics has no DEM contact family fitted to it yet). Absent when the recordings differ in their model keys."
+                  description: "The model the diagnosis leaves (remora diagnose --save-model): `model`, a JSON object of scenario keys (the material set inline with the recalibrated JKR energies; with an improving dem_refit, the paste's creep in contact_model and its creep_speedup); `written` (parameter -> value); `not_written` [{name, reason}]: what it leaves out and why. Absent when the recordings differ in their model keys."
                   properties:
                     model: {type: object}
                     written: {type: object, additionalProperties: {type: number}}
@@ -2496,6 +2496,24 @@ components:
                         properties:
                           name: {type: string}
                           reason: {type: string}
+                dem_refit:
+                  type: object
+                  description: "Present when the diagnosis names viscous_creep or bond_rupture and the budget leaves the runs (19 per distinct scenario): their DEM counterpart, the paste's creep (neck viscous_creep + tangential maxwell_creep, one relaxation_time_s), fitted by time-rescaled DEM runs run by the diagnose job itself."
+                  properties:
+                    explains: {type: array, items: {type: string}}
+                    family: {type: string}
+                    parameters: {type: object, additionalProperties: {type: number}}
+                    interval90: {type: object, additionalProperties: {type: array, items: {type: number}}}
+                    at_grid_edge: {type: boolean}
+                    creep_speedup: {type: number}
+                    runs: {type: array, items: {type: object, properties: {relaxation_time_s: {type: number}, nll: {type: number}, rmse: {type: number}}}}
+                    fit_base: {type: object}
+                    fit: {type: object}
+                    lrt: {type: number}
+                    improves: {type: boolean}
+                    rescaling_check: {type: [object, "null"]}
+                    dem_runs: {type: integer}
+                    replicates: {type: integer}
     Calibration:
       type: object
       required: [id, flow, status, progress, request, created_ms, updated_ms]

@@ -117,10 +117,11 @@ fn a_hidden_drip_is_located_and_named_and_a_null_is_left_alone() {
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("**Verdict: `identified`.**"), "{md}");
     assert!(md.contains("| `bond_rupture` |"), "{md}");
-    // what the saved model leaves out: the found physics, with why
+    // what the saved model leaves out: the found physics, with why (here
+    // --budget-runs 1 leaves no runs for the creep's DEM refit)
     assert!(md.contains("## The model it leaves"), "{md}");
     assert!(
-        md.contains("| `bond_rupture` | the DEM has no contact family"),
+        md.contains("| `bond_rupture` | its DEM counterpart (the paste's creep"),
         "{md}"
     );
     let html = std::fs::read_to_string(report.join("report.html")).unwrap();
@@ -305,4 +306,161 @@ fn the_saved_model_carries_the_recalibrated_energy_and_reads_back_as_a_model() {
         String::from_utf8_lossy(&out.stderr)
     );
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Concealed creep, found and modelled in the DEM: three drip tests whose
+/// paste really creeps (DEM runs of the creep's families with τ = 20 ms, at
+/// another speedup and other seeds than the diagnosis runs, with a load
+/// cell's noise), diagnosed as a user would. The loss is located and named,
+/// the DEM refit gives τ back inside its interval, the rescaling check
+/// passes, and the saved model, run again, keeps what the recordings keep.
+/// About 4 minutes on 2 cores.
+#[test]
+#[ignore]
+fn a_concealed_creep_is_refitted_in_the_dem_and_the_saved_model_reproduces_it() {
+    let d = tempdir("diagnose-creep");
+    let truth = 0.02;
+    let scenario = json!({"kind": "drip_droop", "substrate": "galvanized_steel", "paste_mass_g": 2.0,
+                          "plate_mm": [30, 30], "tilt_deg": 90, "tilt_duration_s": 1.0, "hold_s": 300});
+    let creep = json!({"neck": {"type": "viscous_creep", "relaxation_time_s": truth},
+                       "tangential": {"type": "maxwell_creep", "relaxation_time_s": truth}});
+    let simulate = |spec: Value, name: &str| {
+        let p = d.join(format!("{name}.json"));
+        std::fs::write(&p, spec.to_string()).unwrap();
+        Command::new(env!("CARGO_BIN_EXE_remora"))
+            .args(["simulate", p.to_str().unwrap(), "--json", "--threads", "1"])
+            .spawn_and_read()
+    };
+    let truths: Vec<_> = (7..10u64)
+        .map(|seed| {
+            let mut s = scenario.clone();
+            s["contact_model"] = creep.clone();
+            s["creep_speedup"] = json!(96);
+            s["seed"] = json!(seed);
+            simulate(s, &format!("truth-{seed}"))
+        })
+        .collect();
+    let files: Vec<_> = truths
+        .into_iter()
+        .enumerate()
+        .map(|(k, child)| {
+            let r: Value =
+                serde_json::from_slice(&child.wait_with_output().unwrap().stdout).unwrap();
+            let s = &r["series"]["residual_mass_g"];
+            let t0 = r["scalars"]["turn_start_s"].as_f64().unwrap();
+            let t: Vec<f64> = s["t_s"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap() - t0)
+                .collect();
+            let m: Vec<f64> = s["values"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            let m0 = m[0];
+            let loss = move |x: f64| m0 - m[t.partition_point(|&a| a <= x).saturating_sub(1)];
+            write_recording(&d, &format!("creep-{k}"), 300 + k as u64, &loss)
+        })
+        .collect();
+    let saved = d.join("model.json");
+    let mut args = vec!["diagnose", "--json", "--bootstrap", "49", "--recordings"];
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    args.extend(names.iter().map(String::as_str));
+    let saved_arg = saved.display().to_string();
+    args.extend(["--save-model", saved_arg.as_str()]);
+    let out = remora(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "identified", "{v:#}");
+    assert!(v["mismatch"]["located"].as_bool().unwrap());
+    let r = &v["dem_refit"];
+    eprintln!(
+        "named {}; refit tau {} (90 %: {}), rmse {} vs base {} (held out {}), check {}, {} DEM runs, {:.0} s",
+        v["missing_physics"][0]["name"],
+        r["parameters"]["relaxation_time_s"],
+        r["interval90"]["relaxation_time_s"],
+        r["fit"]["rmse"],
+        r["fit_base"]["rmse"],
+        r["fit"]["heldout_rmse"],
+        r["rescaling_check"]["rms_diff_sigma"],
+        v["dem_runs"],
+        v["wall_s"].as_f64().unwrap()
+    );
+    assert!(r["improves"].as_bool().unwrap(), "{r:#}");
+    let tau = r["parameters"]["relaxation_time_s"].as_f64().unwrap();
+    let lo = r["interval90"]["relaxation_time_s"][0].as_f64().unwrap();
+    let hi = r["interval90"]["relaxation_time_s"][1].as_f64().unwrap();
+    assert!(
+        lo <= truth && truth <= hi && hi / lo <= 4.0,
+        "{tau} in [{lo}, {hi}]"
+    );
+    assert!(
+        r["rescaling_check"]["rms_diff_sigma"].as_f64().unwrap() < 2.0,
+        "{r:#}"
+    );
+    assert!(r["fit"]["heldout_rmse"].as_f64() < r["fit_base"]["heldout_rmse"].as_f64());
+    let runs = v["dem_runs"].as_u64().unwrap();
+    assert!(
+        runs <= 150 && runs >= r["dem_runs"].as_u64().unwrap(),
+        "{runs}"
+    );
+    assert!(v["wall_s"].as_f64().unwrap() < 600.0);
+    // the saved model: the creep with its speedup; run again on a new seed,
+    // it keeps about what the recordings keep at the end of the hold
+    let m: Value = serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
+    assert_eq!(m["contact_model"]["neck"]["relaxation_time_s"], tau);
+    assert_eq!(m["creep_speedup"], r["creep_speedup"]);
+    let mut again = scenario.clone();
+    for (k, x) in m.as_object().unwrap() {
+        again[k] = x.clone();
+    }
+    again["seed"] = json!(11);
+    let rerun: Value =
+        serde_json::from_slice(&simulate(again, "again").wait_with_output().unwrap().stdout)
+            .unwrap();
+    let kept = rerun["scalars"]["residual_mass_g"].as_f64().unwrap();
+    let recorded: Vec<f64> = files
+        .iter()
+        .map(|f| {
+            let rec: Value = serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
+            let y = rec["channels"]["residual_mass_g"]["values"]
+                .as_array()
+                .unwrap()
+                .clone();
+            y[y.len() - 10..]
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .sum::<f64>()
+                / 10.0
+        })
+        .collect();
+    let mean = recorded.iter().sum::<f64>() / 3.0;
+    assert!(mean < 1.5, "the recordings lost paste: {recorded:?}");
+    eprintln!("the saved model keeps {kept:.3} g; the recordings {recorded:?}");
+    assert!(
+        (kept - mean).abs() < 0.25,
+        "kept {kept} g vs recorded {recorded:?}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Spawns a command with its stdout piped.
+trait SpawnAndRead {
+    fn spawn_and_read(&mut self) -> std::process::Child;
+}
+
+impl SpawnAndRead for Command {
+    fn spawn_and_read(&mut self) -> std::process::Child {
+        self.stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    }
 }

@@ -5,7 +5,7 @@
 //! `calib::diagnose`. `remora bench diagnose` runs it over a generated suite.
 
 use crate::calib::diagnose::inputs::{assemble, canonical, plan, saved_model, InputError, Plan};
-use crate::calib::diagnose::{diagnose, Diagnosis, Options, Theta, TraceInput};
+use crate::calib::diagnose::{diagnose, refit, Diagnosis, Options, Theta, TraceInput};
 use crate::calib::recordings::Recording;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
 use anyhow::{anyhow, bail, Context, Result};
@@ -64,9 +64,10 @@ pub struct DiagnoseArgs {
     /// scenario keys (the material set inline, with the recalibrated JKR
     /// energies the recordings move with; the contact model; `--model`'s own
     /// keys), the shape `--model` takes and a study's scenario carries
-    /// (`remora study run STUDY --model FILE`). The found physics is not in
-    /// it yet (no DEM contact family is fitted to its signature): the JSON's
-    /// `augmented_model.not_written` says so per name.
+    /// (`remora study run STUDY --model FILE`). Of the found physics, only
+    /// the paste's creep fitted by DEM runs (`dem_refit`) when it improves
+    /// the fit, with its `creep_speedup`; the JSON's
+    /// `augmented_model.not_written` says per name what is left out.
     #[arg(long, value_name = "FILE")]
     pub save_model: Option<PathBuf>,
 }
@@ -94,7 +95,7 @@ impl BaseRuns {
         if todo.is_empty() {
             return Ok(());
         }
-        eprintln!("{} DEM run(s) for the base model", todo.len());
+        eprintln!("{} DEM run(s)", todo.len());
         let done = super::calibrate::run_side_by_side(&todo, jobs, 1);
         for (ask, res) in todo.iter().zip(done) {
             let res = res.map_err(|e| anyhow!("{}: the DEM run failed: {e}", ask.1))?;
@@ -156,11 +157,56 @@ pub fn diagnose_recordings(
     let runs_before = base.dem_runs;
     let (inputs, theta, plan) = inputs(recs, model, budget, base, jobs)?;
     let mut d = diagnose(&inputs, &Options { theta, ..opts }).map_err(|e| anyhow!(e))?;
+    let left = budget.saturating_sub(base.dem_runs - runs_before);
+    d.dem_refit = refit_dem(recs, &plan, &inputs, &d, left, base, jobs)?;
     d.dem_runs = base.dem_runs - runs_before;
     // recordings of different models leave no one model to save
     d.augmented_model = saved_model(recs, &plan, model, &d).ok();
     d.wall_s = t0.elapsed().as_secs_f64();
     Ok(d)
+}
+
+/// The found loss's DEM counterpart fitted by DEM runs ([`refit`]), when
+/// the diagnosis names physics it explains and `budget` has the runs: they
+/// run side by side, cached with the base runs.
+fn refit_dem(
+    recs: &[Recording],
+    plan: &Plan,
+    inputs: &[TraceInput],
+    d: &Diagnosis,
+    budget: usize,
+    base: &mut BaseRuns,
+    jobs: usize,
+) -> Result<Option<refit::DemRefit>> {
+    let dt = plan
+        .scenarios()
+        .iter()
+        .filter_map(|s| base.runs.get(&canonical(&s.1)))
+        .map(|r| r.manifest.time_step_s)
+        .fold(f64::INFINITY, f64::min);
+    let ids: Vec<&str> = recs.iter().map(|r| r.id.as_str()).collect();
+    let mut run = |todo: &[(ScenarioSpec, String)]| -> std::result::Result<Vec<SimResult>, String> {
+        base.ensure(todo, jobs).map_err(|e| e.to_string())?;
+        todo.iter()
+            .map(|(s, l)| {
+                base.runs
+                    .get(&canonical(s))
+                    .cloned()
+                    .ok_or_else(|| format!("{l}: its DEM run is missing"))
+            })
+            .collect()
+    };
+    let out = refit::refit_with(&ids, plan.scenarios(), inputs, d, dt, budget, &mut run)
+        .map_err(|e| anyhow!(e))?;
+    let explains = refit::wanted(d);
+    if out.is_none() && !explains.is_empty() {
+        eprintln!(
+            "note: the creep refit of {} needs {} DEM runs per scenario; --budget-runs leaves {budget}",
+            explains.join(", "),
+            refit::RUNS
+        );
+    }
+    Ok(out)
 }
 
 pub fn run(a: DiagnoseArgs) -> Result<()> {
@@ -287,6 +333,19 @@ fn print_summary(d: &Diagnosis) {
         d.fit_before.nll,
         d.fit_after.nll
     );
+    if let Some(r) = &d.dem_refit {
+        let [lo, hi] = r.interval90["relaxation_time_s"];
+        println!(
+            "In the DEM ({}): the paste's creep, tau = {:.4} s (90 %: {:.4}-{:.4} s), RMSE {:.4} g vs the base's {:.4} g: {}",
+            r.explains.join(", "),
+            r.parameters["relaxation_time_s"],
+            lo,
+            hi,
+            r.fit.rmse,
+            r.fit_base.rmse,
+            if r.improves { "improves the fit" } else { "does not improve the fit" }
+        );
+    }
     println!("DEM runs: {}, wall time {:.1} s", d.dem_runs, d.wall_s);
 }
 

@@ -195,14 +195,60 @@ fn execute_diagnosis(
         DiagnoseError::Cancelled => JobFailure::Cancelled,
         DiagnoseError::Invalid(m) => bad(m),
     })?;
-    d.dem_runs = n;
+    // the found loss's DEM counterpart, fitted by DEM runs here (one after
+    // the other, each on `threads`) while the budget lasts
+    let dt = plan
+        .scenarios()
+        .iter()
+        .filter_map(|s| results.get(&canonical(&s.1)))
+        .map(|r| r.manifest.time_step_s)
+        .fold(f64::INFINITY, f64::min);
+    let ids: Vec<&str> = recs.iter().map(|r| r.id.as_str()).collect();
+    let mut run = |todo: &[(crate::dem::scenarios::ScenarioSpec, String)]| {
+        let mut out = Vec::new();
+        for (spec, label) in todo {
+            let mut control = RunControl {
+                cancel: Some(cancel),
+                progress_every: poll_every(particles_hint),
+                ..Default::default()
+            };
+            let r = spec
+                .run(threads, &mut control)
+                .map_err(|e| format!("{label}: {e}"))?;
+            if r.manifest.outcome == "cancelled" {
+                return Err("cancelled".to_string());
+            }
+            steps += r.performance.steps;
+            particle_steps += r.performance.steps as f64 * r.performance.particles as f64;
+            out.push(r);
+        }
+        Ok(out)
+    };
+    let left = p.budget_runs.saturating_sub(n);
+    d.dem_refit = crate::calib::diagnose::refit::refit_with(
+        &ids,
+        plan.scenarios(),
+        &inputs,
+        &d,
+        dt,
+        left,
+        &mut run,
+    )
+    .map_err(|e| {
+        if cancel.load(Ordering::Relaxed) {
+            JobFailure::Cancelled
+        } else {
+            bad(e)
+        }
+    })?;
+    d.dem_runs = n + d.dem_refit.as_ref().map_or(0, |r| r.dem_runs);
     // recordings of different models leave no one model to save
     d.augmented_model = saved_model(&recs, &plan, model.as_ref(), &d).ok();
     d.wall_s = t0.elapsed().as_secs_f64();
     progress.store(1.0f64.to_bits(), Ordering::Relaxed);
     let scalars = serde_json::json!({
         "p_value": d.mismatch.p_value,
-        "dem_runs": n,
+        "dem_runs": d.dem_runs,
         "rmse_before_g": d.fit_before.rmse,
         "rmse_after_g": d.fit_after.rmse,
     });

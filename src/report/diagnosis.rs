@@ -255,6 +255,49 @@ fn blocks(d: &Diagnosis) -> Vec<Block> {
                 .collect(),
         ));
     }
+    if let Some(r) = &d.dem_refit {
+        out.push(Heading("The found loss in the DEM".into()));
+        let tau = r.parameters["relaxation_time_s"];
+        let [lo, hi] = r.interval90["relaxation_time_s"];
+        out.push(Para(format!(
+            "The DEM counterpart of {}: the paste's creep, {}, fitted by {} DEM runs ({} seeds per τ, the hold time-rescaled). τ = {} s (90 %: {}–{} s{}), run at creep_speedup {}. RMSE {} g (held out {} g) against the base model's {} g; LRT {} — {}.",
+            r.explains.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "),
+            r.family,
+            r.dem_runs,
+            r.replicates,
+            g(tau),
+            g(lo),
+            g(hi),
+            if r.at_grid_edge { ", open at the runs' end" } else { "" },
+            g(r.creep_speedup),
+            g(r.fit.rmse),
+            g(r.fit.heldout_rmse),
+            g(r.fit_base.rmse),
+            g(r.lrt),
+            if r.improves {
+                "it improves the fit, and the saved model carries it"
+            } else {
+                "it does not improve the fit, and the saved model leaves it out"
+            }
+        )));
+        if let Some(c) = &r.rescaling_check {
+            out.push(Para(format!(
+                "Rescaling check: τ = {} s at creep_speedup {} against {}: at most {} g apart, RMS {} in units of the DEM's spread and the noise.",
+                g(c.relaxation_time_s),
+                g(c.halved_speedup),
+                g(c.creep_speedup),
+                g(c.max_abs_diff_g),
+                g(c.rms_diff_sigma)
+            )));
+        }
+        out.push(Table(
+            vec!["τ (s)".into(), "nll".into(), "RMSE (g)".into()],
+            r.runs
+                .iter()
+                .map(|x| vec![g(x.relaxation_time_s), g(x.nll), g(x.rmse)])
+                .collect(),
+        ));
+    }
     if let Some(m) = &d.augmented_model {
         out.push(Heading("The model it leaves".into()));
         out.push(Para(format!(

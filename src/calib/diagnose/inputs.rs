@@ -211,6 +211,12 @@ pub fn plan(
 }
 
 impl Plan {
+    /// Per recording: its scenario (the model's keys on top) as JSON and as
+    /// a spec.
+    pub fn scenarios(&self) -> &[(Value, ScenarioSpec)] {
+        &self.scenarios
+    }
+
     /// The scenario a diagnosis's saved model is built on: the first
     /// recording's, with the base model's keys on top. Refused (field
     /// `model`) when the recordings differ in a key of the model
@@ -246,8 +252,14 @@ pub fn saved_model(
         _ => Vec::new(),
     };
     let found: Vec<String> = d.missing_physics.iter().map(|p| p.name.clone()).collect();
-    augmented_model(scenario, &user_keys, &d.calibrated_parameters, &found)
-        .map_err(|e| err("model", e))
+    augmented_model(
+        scenario,
+        &user_keys,
+        &d.calibrated_parameters,
+        &found,
+        d.dem_refit.as_ref(),
+    )
+    .map_err(|e| err("model", e))
 }
 
 /// The diagnosis's inputs once the plan's runs ran: `run` gives the result

@@ -31,6 +31,7 @@
 pub mod inputs;
 pub mod library;
 pub mod model;
+pub mod refit;
 pub mod scan;
 
 use library::{Cand, Fit, Meta};
@@ -253,6 +254,11 @@ pub struct Diagnosis {
     /// ([`model::augmented_model`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub augmented_model: Option<model::AugmentedModel>,
+    /// Filled by the caller, which runs the DEM: the found loss's DEM
+    /// counterpart fitted by DEM runs ([`refit`]); absent when no found
+    /// physics has one or the budget leaves no runs for it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dem_refit: Option<refit::DemRefit>,
     /// Per recording, the curves a report plots (not in the JSON).
     #[serde(skip)]
     pub curves: Vec<Curves>,
@@ -1361,6 +1367,7 @@ pub fn diagnose_with(
         dem_runs: 0,
         wall_s: 0.0,
         augmented_model: None,
+        dem_refit: None,
         curves: Vec::new(),
     };
     if !located {

@@ -281,3 +281,141 @@ fn a_diagnosis_reports_its_draws_and_stops_between_them_when_cancelled() {
         "{n} draws"
     );
 }
+
+/// The DEM refit's scoring on a stand-in for the creep's runs: a loss
+/// 1.2·(1 − e^(−u/(2000 τ))) g after the turn, two replicates 3 % apart.
+mod dem_refit {
+    use super::super::refit::{conclude, grid, refined, speedup, Replicates, MAX_SIM_HOLD_S};
+    use super::*;
+
+    const DT: f64 = 1e-5;
+
+    fn loss(u: f64, tau: f64) -> f64 {
+        1.2 * (1.0 - (-u.max(0.0) / (2000.0 * tau)).exp())
+    }
+
+    /// Recordings whose paste creeps off with `tau` (none: the base holds).
+    fn recordings(tau: Option<f64>) -> Vec<TraceInput> {
+        (0..3)
+            .map(|k| {
+                let mut r = recording(Effect::None, 700 + k, &format!("c{k}"), "galvanized_steel");
+                if let Some(tau) = tau {
+                    for (y, &t) in r.y.iter_mut().zip(&r.t) {
+                        *y -= loss(t - 1.0, tau);
+                    }
+                }
+                r
+            })
+            .collect()
+    }
+
+    fn runs(inputs: &[TraceInput], taus: &[f64]) -> Vec<(f64, Replicates)> {
+        taus.iter()
+            .map(|&tau| {
+                let per = inputs
+                    .iter()
+                    .map(|inp| {
+                        (0..2)
+                            .map(|k| {
+                                let f = 1.0 + 0.03 * (k as f64 - 0.5);
+                                inp.t
+                                    .iter()
+                                    .map(|&t| 2.0 - f * loss(t - 1.0, tau))
+                                    .collect()
+                            })
+                            .collect()
+                    })
+                    .collect();
+                (tau, per)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_grid_starts_where_a_run_fills_its_longest_simulated_hold() {
+        let g = grid(DT, 300.0);
+        assert_eq!(g.len(), super::super::refit::GRID);
+        assert!((300.0 / speedup(g[0], DT, 1.0) - MAX_SIM_HOLD_S).abs() < 1e-9);
+        assert!(g.windows(2).all(|w| (w[1] / w[0] - 2.0).abs() < 1e-12));
+        // the speedup keeps tau / k at ten steps, and is never below 1
+        assert!((g[3] / speedup(g[3], DT, 1.0) - 10.0 * DT).abs() < 1e-15);
+        assert_eq!(speedup(5.0 * DT, DT, 1.0), 1.0);
+    }
+
+    #[test]
+    fn a_creeping_paste_gives_its_relaxation_time_back_and_the_fit_improves() {
+        let truth = 0.02;
+        let inputs = recordings(Some(truth));
+        let taus = grid(DT, 300.0);
+        let mut all = runs(&inputs, &taus);
+        let first = conclude(&inputs, vec!["viscous_creep".into()], &all, None, DT, 0).unwrap();
+        let best = first.parameters["relaxation_time_s"];
+        all.extend(runs(&inputs, &refined(best)));
+        // the check: the mean of the replicates at the grid's best
+        let check = all
+            .iter()
+            .find(|r| r.0 == best)
+            .unwrap()
+            .1
+            .iter()
+            .map(|reps| {
+                reps[0]
+                    .iter()
+                    .zip(&reps[1])
+                    .map(|(a, b)| 0.5 * (a + b))
+                    .collect()
+            });
+        let r = conclude(
+            &inputs,
+            vec!["viscous_creep".into()],
+            &all,
+            Some((best, check.collect())),
+            DT,
+            27,
+        )
+        .unwrap();
+        let tau = r.parameters["relaxation_time_s"];
+        assert!(
+            tau / truth < 2f64.sqrt() && truth / tau < 2f64.sqrt(),
+            "{r:#?}"
+        );
+        let [lo, hi] = r.interval90["relaxation_time_s"];
+        assert!(lo <= truth && truth <= hi && lo < tau && tau < hi, "{r:#?}");
+        assert!(!r.at_grid_edge);
+        assert!(r.improves && r.lrt > 100.0, "{r:#?}");
+        assert!(r.fit.rmse < 0.1 * r.fit_base.rmse);
+        assert!(r.fit.heldout_rmse < r.fit_base.heldout_rmse);
+        assert_eq!(r.runs.len(), taus.len() + 2);
+        assert!(r
+            .runs
+            .windows(2)
+            .all(|w| w[0].relaxation_time_s < w[1].relaxation_time_s));
+        let c = r.rescaling_check.unwrap();
+        assert!(
+            c.rms_diff_sigma < 0.5 && c.halved_speedup == 0.5 * c.creep_speedup,
+            "{c:?}"
+        );
+        assert_eq!((r.dem_runs, r.creep_speedup), (27, speedup(tau, DT, 1.0)));
+    }
+
+    #[test]
+    fn a_paste_that_holds_is_not_given_a_creep() {
+        let inputs = recordings(None);
+        let r = conclude(
+            &inputs,
+            vec!["bond_rupture".into()],
+            &runs(&inputs, &grid(DT, 300.0)),
+            None,
+            DT,
+            0,
+        )
+        .unwrap();
+        assert!(!r.improves && r.lrt < 0.0, "{r:#?}");
+        // the least creep is the best it can do: an open interval at the grid's end
+        assert!(r.at_grid_edge);
+        assert_eq!(
+            r.parameters["relaxation_time_s"],
+            r.runs.last().unwrap().relaxation_time_s
+        );
+    }
+}
