@@ -151,42 +151,31 @@ fn what_the_deck_cannot_express_is_refused_in_one_line() {
     let example = dir.join("example.json");
     let o = remora(&["scenario", "example", "drip_droop"]);
     std::fs::write(&example, &o.stdout).unwrap();
-    let o = remora(&[
-        "export",
-        "lammps",
-        example.to_str().unwrap(),
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    let e = stderr_line(&o);
+    // `remora export lammps SPEC` fails with one line and writes no deck
+    let refused = |spec: &Path| {
+        let o = remora(&[
+            "export",
+            "lammps",
+            spec.to_str().unwrap(),
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(!out.join("in.remora").exists());
+        stderr_line(&o)
+    };
+    let e = refused(&example);
     assert!(e.contains("fill") && e.contains("loose_column"), "{e}");
-    assert!(!out.join("in.remora").exists());
 
     let mut v = beaker();
     v["contact_model"]["jkr_break"] = "edem_eq3".into();
-    let spec = write_spec(&dir, v);
-    let o = remora(&[
-        "export",
-        "lammps",
-        spec.to_str().unwrap(),
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr_line(&o).contains("contact_model.jkr_break"));
+    assert!(refused(&write_spec(&dir, v)).contains("contact_model.jkr_break"));
 
     // a hold whose creep is sped up has no LAMMPS form
     let spec = write_spec(
         &dir,
         serde_json::json!({"kind": "drip_droop", "fill": {"type": "lattice"}, "creep_speedup": 2}),
     );
-    let o = remora(&[
-        "export",
-        "lammps",
-        spec.to_str().unwrap(),
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr_line(&o).starts_with("error: creep_speedup:"));
+    assert!(refused(&spec).starts_with("error: creep_speedup:"));
 
     let o = remora(&["import", "lammps", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));

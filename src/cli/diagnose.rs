@@ -178,13 +178,7 @@ fn refit_dem(
     base: &mut BaseRuns,
     jobs: usize,
 ) -> Result<Option<refit::DemRefit>> {
-    let dt = plan
-        .scenarios()
-        .iter()
-        .filter_map(|s| base.runs.get(&canonical(&s.1)))
-        .map(|r| r.manifest.time_step_s)
-        .fold(f64::INFINITY, f64::min);
-    let ids: Vec<&str> = recs.iter().map(|r| r.id.as_str()).collect();
+    let dt = refit::base_step(plan, |s| base.runs.get(&canonical(s)));
     let mut run = |todo: &[(ScenarioSpec, String)]| -> std::result::Result<Vec<SimResult>, String> {
         base.ensure(todo, jobs).map_err(|e| e.to_string())?;
         todo.iter()
@@ -196,8 +190,8 @@ fn refit_dem(
             })
             .collect()
     };
-    let out = refit::refit_with(&ids, plan.scenarios(), inputs, d, dt, budget, &mut run)
-        .map_err(|e| anyhow!(e))?;
+    let out =
+        refit::refit_with(recs, plan, inputs, d, dt, budget, &mut run).map_err(|e| anyhow!(e))?;
     let explains = refit::wanted(d);
     if out.is_none() && !explains.is_empty() {
         eprintln!(

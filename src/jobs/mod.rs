@@ -197,13 +197,7 @@ fn execute_diagnosis(
     })?;
     // the found loss's DEM counterpart, fitted by DEM runs here (one after
     // the other, each on `threads`) while the budget lasts
-    let dt = plan
-        .scenarios()
-        .iter()
-        .filter_map(|s| results.get(&canonical(&s.1)))
-        .map(|r| r.manifest.time_step_s)
-        .fold(f64::INFINITY, f64::min);
-    let ids: Vec<&str> = recs.iter().map(|r| r.id.as_str()).collect();
+    let dt = crate::calib::diagnose::refit::base_step(&plan, |s| results.get(&canonical(s)));
     let mut run = |todo: &[(crate::dem::scenarios::ScenarioSpec, String)]| {
         let mut out = Vec::new();
         for (spec, label) in todo {
@@ -225,22 +219,15 @@ fn execute_diagnosis(
         Ok(out)
     };
     let left = p.budget_runs.saturating_sub(n);
-    d.dem_refit = crate::calib::diagnose::refit::refit_with(
-        &ids,
-        plan.scenarios(),
-        &inputs,
-        &d,
-        dt,
-        left,
-        &mut run,
-    )
-    .map_err(|e| {
-        if cancel.load(Ordering::Relaxed) {
-            JobFailure::Cancelled
-        } else {
-            bad(e)
-        }
-    })?;
+    d.dem_refit =
+        crate::calib::diagnose::refit::refit_with(&recs, &plan, &inputs, &d, dt, left, &mut run)
+            .map_err(|e| {
+                if cancel.load(Ordering::Relaxed) {
+                    JobFailure::Cancelled
+                } else {
+                    bad(e)
+                }
+            })?;
     d.dem_runs = n + d.dem_refit.as_ref().map_or(0, |r| r.dem_runs);
     // recordings of different models leave no one model to save
     d.augmented_model = saved_model(&recs, &plan, model.as_ref(), &d).ok();

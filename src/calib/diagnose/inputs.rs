@@ -115,6 +115,14 @@ fn quartered(v: &Value, name: &str, value: f64, id: &str) -> Result<ScenarioSpec
     })
 }
 
+/// How many of `scenarios` (JSON, spec) differ as specs.
+fn distinct_count(scenarios: &[(Value, ScenarioSpec)]) -> usize {
+    let mut keys: Vec<String> = scenarios.iter().map(|p| canonical(&p.1)).collect();
+    keys.sort();
+    keys.dedup();
+    keys.len()
+}
+
 /// The runs a diagnosis needs, planned from its recordings before any runs.
 pub struct Plan {
     /// Per recording: its scenario (the model's keys on top) as JSON and as a spec.
@@ -166,19 +174,14 @@ pub fn plan(
         }
         scenarios.push(with_model(r, model)?);
     }
-    let mut distinct: Vec<String> = scenarios.iter().map(|p| canonical(&p.1)).collect();
-    distinct.sort();
-    distinct.dedup();
-    if budget < distinct.len() {
+    let distinct = distinct_count(&scenarios);
+    if budget < distinct {
         return Err(err(
             "budget_runs",
-            format!(
-                "{budget}: the {} distinct scenarios need one base run each",
-                distinct.len()
-            ),
+            format!("{budget}: the {distinct} distinct scenarios need one base run each"),
         ));
     }
-    let with_sens = budget >= distinct.len() * 3;
+    let with_sens = budget >= distinct * 3;
     let note = (!with_sens).then(|| {
         format!("{budget}: leaves no runs for the adhesion's sensitivity; the base model is not recalibrated")
     });
@@ -215,6 +218,11 @@ impl Plan {
     /// a spec.
     pub fn scenarios(&self) -> &[(Value, ScenarioSpec)] {
         &self.scenarios
+    }
+
+    /// How many of the recordings' scenarios differ (one base run each).
+    pub fn distinct_scenarios(&self) -> usize {
+        distinct_count(&self.scenarios)
     }
 
     /// The scenario a diagnosis's saved model is built on: the first

@@ -27,10 +27,11 @@
 //! passes 2.706 (τ = ∞ is the base: a boundary) and the held-out error
 //! drops. Pure: the runs' results come in.
 
-use super::inputs::canonical;
+use super::inputs::{canonical, Plan};
 use super::scan::Prepared;
 use super::{Diagnosis, FitSummary, TraceInput};
 use crate::calib::compare::{interpolate, simulated_channel};
+use crate::calib::recordings::Recording;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -402,16 +403,26 @@ pub fn conclude(
     })
 }
 
-/// Runs a refit: `scen` per recording (ids `ids`) its scenario as JSON and
-/// as a spec, `inputs` the diagnosis's inputs, `dt` the smallest step of
-/// the base runs, `budget` the DEM runs left; `run` runs the asked specs
-/// (each distinct once, labelled) and gives their results in order. The grid
-/// first, then the refinement about its best with the rescaling check.
-/// `None` when the diagnosis names nothing the creep explains, or the budget
-/// is short (said on stderr by the CLI's caller through the returned note).
+/// The smallest time step of a plan's base runs (`run` gives each spec's
+/// result): the step a refit chooses its speedups on.
+pub fn base_step<'a>(plan: &Plan, run: impl Fn(&ScenarioSpec) -> Option<&'a SimResult>) -> f64 {
+    plan.scenarios()
+        .iter()
+        .filter_map(|s| run(&s.1))
+        .map(|r| r.manifest.time_step_s)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Runs a refit of the diagnosis `d` of `recs`: `plan` its run plan,
+/// `inputs` its inputs, `dt` the [`base_step`], `budget` the DEM runs left;
+/// `run` runs the asked specs (each distinct once, labelled) and gives their
+/// results in order. The grid first, then the refinement about its best
+/// with the rescaling check. `None` when the diagnosis names nothing the
+/// creep explains ([`wanted`]) or the budget is short of [`RUNS`] per
+/// distinct scenario.
 pub fn refit_with(
-    ids: &[&str],
-    scen: &[(Value, ScenarioSpec)],
+    recs: &[Recording],
+    plan: &Plan,
     inputs: &[TraceInput],
     d: &Diagnosis,
     dt: f64,
@@ -422,10 +433,8 @@ pub fn refit_with(
     if explains.is_empty() {
         return Ok(None);
     }
-    let mut distinct: Vec<String> = scen.iter().map(|s| canonical(&s.1)).collect();
-    distinct.sort();
-    distinct.dedup();
-    let need = distinct.len() * RUNS;
+    let need = plan.distinct_scenarios() * RUNS;
+    let scen = plan.scenarios();
     let hold = inputs
         .iter()
         .filter_map(|i| i.t.last().map(|t| t - i.meta.turn_s))
@@ -437,8 +446,9 @@ pub fn refit_with(
     let specs =
         |tau: f64, div: f64, reps: usize| -> Result<Vec<Vec<(ScenarioSpec, String)>>, String> {
             scen.iter()
-                .zip(ids)
-                .map(|((v, _), id)| {
+                .zip(recs)
+                .map(|((v, _), rec)| {
+                    let id = &rec.id;
                     (0..reps)
                         .map(|k| {
                             let spec = creep_scenario(&replicate(v, k), tau, dt, div)
