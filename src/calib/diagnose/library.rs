@@ -109,7 +109,7 @@ pub struct Fit {
     /// `bond_rupture`: each fitted recording's steps (time, size g).
     pub jumps: Vec<(usize, Vec<(f64, f64)>)>,
     /// `bond_rupture`: the share of the dropped mass in steps that fit
-    /// better than a 20 s ramp at the same place (1 for the others).
+    /// better than any ramp at the same place ([`sharp_mass`]) (1 for the others).
     pub sharp_share: f64,
 }
 
@@ -521,17 +521,22 @@ pub fn smooth_fit(meta: &[Meta], prep: &[Prepared]) -> (f64, usize, Vec<Vec<f64>
     (lrt, dof, means)
 }
 
-/// The mass in steps of `jumps` that a 20 s ramp at the same place does not
-/// fit as well: a drip is a step; a smooth slump is not.
+/// The widths (s) of the ramps a step must beat to count as sharp.
+pub const RAMP_WIDTHS_S: [f64; 4] = [10.0, 20.0, 40.0, 80.0];
+
+/// The mass in steps of `jumps` that no ramp at the same place fits as well
+/// ([`RAMP_WIDTHS_S`], each centred on the step): a drip is a step; a smooth
+/// slump or a slowly draining film is not, however its loss was cut into
+/// steps (one ramp width alone lets a loss smoother than it pass as steps).
 pub fn sharp_mass(p: &Prepared, jumps: &[(f64, f64)]) -> (f64, f64) {
     let step = |s: f64| -> Vec<f64> {
         p.t.iter()
             .map(|&x| if x >= s { -1.0 } else { 0.0 })
             .collect()
     };
-    let ramp = |s: f64| -> Vec<f64> {
+    let ramp = |s: f64, w: f64| -> Vec<f64> {
         p.t.iter()
-            .map(|&x| -((x - s + 10.0) / 20.0).clamp(0.0, 1.0))
+            .map(|&x| -((x - s + 0.5 * w) / w).clamp(0.0, 1.0))
             .collect()
     };
     let cols: Vec<Vec<f64>> = jumps.iter().map(|(s, _)| p.project(&step(*s))).collect();
@@ -554,7 +559,11 @@ pub fn sharp_mass(p: &Prepared, jumps: &[(f64, f64)]) -> (f64, f64) {
             }
         };
         all += d;
-        if gain(&cols[j]) >= gain(&p.project(&ramp(*s))) {
+        let smooth = RAMP_WIDTHS_S
+            .iter()
+            .map(|&w| gain(&p.project(&ramp(*s, w))))
+            .fold(0.0, f64::max);
+        if gain(&cols[j]) >= smooth {
             sharp += d;
         }
     }
@@ -621,5 +630,67 @@ pub fn separating_experiment(a: Cand, b: Cand) -> &'static str {
         "humidity: condition the substrate at two humidities"
     } else {
         "turn angle: a larger turn loads the film more"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calib::noise::NoiseModel;
+
+    /// A recording of 300 s at 1 Hz with a load cell's noise (white 5 mg and
+    /// AR(1) 5 mg, 8 s) and the mean `loss` (g), prepared under that noise.
+    fn prepared(loss: impl Fn(f64) -> f64, seed: u64) -> Prepared {
+        let noise = NoiseModel {
+            tare: 0.0,
+            drift_per_s: 0.0,
+            sigma_white: 0.005,
+            sigma_ar: 0.005,
+            tau_s: 8.0,
+        };
+        let t: Vec<f64> = (0..300).map(|i| i as f64).collect();
+        let mut rng = crate::rng::Rng::new(seed);
+        let mut gauss = || {
+            let (u1, u2) = (rng.uniform().max(1e-300), rng.uniform());
+            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        };
+        let rho = (-1.0_f64 / 8.0).exp();
+        let mut ar = 0.005 * gauss();
+        let r: Vec<f64> = t
+            .iter()
+            .map(|&x| {
+                ar = rho * ar + 0.005 * (1.0 - rho * rho).sqrt() * gauss();
+                -loss(x) + ar + 0.005 * gauss()
+            })
+            .collect();
+        Prepared::with_noise(&t, &r, cols_with_level(&t), noise, Vec::new(), 0)
+    }
+
+    fn cols_with_level(t: &[f64]) -> Vec<Vec<f64>> {
+        vec![vec![1.0; t.len()], t.to_vec()]
+    }
+
+    #[test]
+    fn a_drop_is_a_sharp_step_and_a_slow_drain_cut_into_steps_is_not() {
+        let (mut drop_sharp, mut drain_sharp) = (0, 0);
+        for seed in 0..30 {
+            // a 40 mg drip at 150 s
+            let p = prepared(|x| if x >= 150.0 { 0.04 } else { 0.0 }, seed);
+            let (sh, all) = sharp_mass(&p, &[(150.0, 0.04)]);
+            drop_sharp += usize::from(all > 0.0 && sh == all);
+            // the same 40 mg lost evenly over 160 s, a step put at its middle
+            let p = prepared(|x| 0.04 * ((x - 70.0) / 160.0).clamp(0.0, 1.0), seed);
+            let (sh, _) = sharp_mass(&p, &[(150.0, 0.04)]);
+            drain_sharp += usize::from(sh > 0.0);
+        }
+        // measured: 30/30 and 4/30 (a 20 s ramp alone: 7/30 drains sharp)
+        assert!(
+            drop_sharp >= 29,
+            "a drip was taken for a ramp {drop_sharp}/30"
+        );
+        assert!(
+            drain_sharp <= 5,
+            "a drain was taken for a drip {drain_sharp}/30"
+        );
     }
 }
