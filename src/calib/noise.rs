@@ -293,6 +293,43 @@ fn gls_profile(
     (beta, 0.5 * ss + g.half_log_det())
 }
 
+/// The restricted-likelihood (REML) term of the noise's variances under the
+/// mean `cols`: ½ ln det(X̃ᵀX̃) of the whitened columns X̃ (a pseudo-determinant
+/// over the directions the columns span). Added to the profile likelihood it
+/// takes out the bias the fitted mean puts into the variances: a mean with
+/// many columns (window levels, steps) absorbs slow noise, and maximum
+/// likelihood then shortens the correlation time and shrinks the variances.
+fn reml_term(t: &[f64], cols: &[Vec<f64>], sw: f64, sa: f64, tau: f64) -> f64 {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    let g = gains(t, sw, sa, tau);
+    let xw: Vec<Vec<f64>> = cols.iter().map(|c| g.whiten(c)).collect();
+    let k = xw.len();
+    let d: Vec<f64> = xw.iter().map(|c| dot(c, c).sqrt()).collect();
+    let mut a = nalgebra::DMatrix::<f64>::zeros(k, k);
+    for i in 0..k {
+        for j in 0..=i {
+            if d[i] > 0.0 && d[j] > 0.0 {
+                let v = dot(&xw[i], &xw[j]) / (d[i] * d[j]);
+                a[(i, j)] = v;
+                a[(j, i)] = v;
+            }
+        }
+    }
+    let eig = nalgebra::SymmetricEigen::new(a);
+    let top = eig.eigenvalues.iter().copied().fold(0.0_f64, f64::max);
+    let logdet: f64 = eig
+        .eigenvalues
+        .iter()
+        .filter(|&&l| l > top * 1e-10 && l > 0.0)
+        .map(|l| l.ln())
+        .sum::<f64>()
+        + d.iter()
+            .filter(|v| **v > 0.0)
+            .map(|v| 2.0 * v.ln())
+            .sum::<f64>();
+    0.5 * logdet
+}
+
 impl NoiseModel {
     /// The negative log-likelihood of residuals `r` at `t` under this
     /// model's variances, with tare and drift (as `terms` asks) fitted by
@@ -425,6 +462,30 @@ pub fn estimate_columns_from(
     max_tau: Option<f64>,
     start: Option<&NoiseModel>,
 ) -> Result<ColumnsFit, String> {
+    fit_columns(t, r, cols, max_tau, start, false)
+}
+
+/// [`estimate_columns_from`] by restricted maximum likelihood (REML,
+/// [`reml_term`]): for a mean of many columns, whose fit would otherwise
+/// take slow noise for signal. `nll` stays the profile likelihood.
+pub fn estimate_columns_reml_from(
+    t: &[f64],
+    r: &[f64],
+    cols: &[Vec<f64>],
+    max_tau: Option<f64>,
+    start: Option<&NoiseModel>,
+) -> Result<ColumnsFit, String> {
+    fit_columns(t, r, cols, max_tau, start, true)
+}
+
+fn fit_columns(
+    t: &[f64],
+    r: &[f64],
+    cols: &[Vec<f64>],
+    max_tau: Option<f64>,
+    start: Option<&NoiseModel>,
+    reml: bool,
+) -> Result<ColumnsFit, String> {
     let n = t.len();
     if n != r.len() {
         return Err(format!("{} times but {} values", n, r.len()));
@@ -490,7 +551,10 @@ pub fn estimate_columns_from(
     let profile = |sw: f64, sa: f64, tau: f64| gls_profile(t, r, cols, sw, sa, tau);
     let cost = |x: &[f64]| {
         let (sw, sa, tau) = unpack(x);
-        let (_, nll) = profile(sw, sa, tau);
+        let (_, mut nll) = profile(sw, sa, tau);
+        if reml {
+            nll += reml_term(t, cols, sw, sa, tau);
+        }
         // outside the box the cost grows, so the simplex comes back
         let out: f64 = [
             (x[0] - x[0].clamp(lo_s, hi_s)).abs(),
@@ -571,6 +635,59 @@ mod tests {
             out.push(m.tare + m.drift_per_s * ti + u + m.sigma_white * normal(&mut rng));
         }
         out
+    }
+
+    #[test]
+    fn reml_takes_out_the_bias_a_mean_of_many_columns_puts_into_the_noise() {
+        // a 300 s load-cell record at 1 Hz (white 5 mg, AR(1) 7 mg, 9.5 s)
+        // under a mean of a level per window (12 columns) and a drift, as a
+        // diagnosis fits it: maximum likelihood shortens the correlation
+        // time; REML's median over 24 records comes much nearer the truth
+        let m = NoiseModel {
+            tare: 0.0,
+            drift_per_s: 0.0,
+            sigma_white: 0.005,
+            sigma_ar: 0.007,
+            tau_s: 9.5,
+        };
+        let t: Vec<f64> = (0..330).map(|i| i as f64).collect();
+        let edges = [
+            0.0, 30.0, 32.0, 34.0, 38.0, 45.0, 55.0, 75.0, 110.0, 165.0, 250.0,
+        ];
+        let mut cols: Vec<Vec<f64>> = vec![vec![1.0; t.len()], t.clone()];
+        for w in edges.windows(2) {
+            cols.push(
+                t.iter()
+                    .map(|&x| f64::from(x >= w[0] && x < w[1]))
+                    .collect(),
+            );
+        }
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (mut ml, mut reml) = (Vec::new(), Vec::new());
+        for seed in 0..24 {
+            let r = draw(&m, &t, 100 + seed);
+            ml.push(
+                estimate_columns(&t, &r, &cols, Some(100.0))
+                    .unwrap()
+                    .model
+                    .tau_s,
+            );
+            reml.push(
+                estimate_columns_reml_from(&t, &r, &cols, Some(100.0), None)
+                    .unwrap()
+                    .model
+                    .tau_s,
+            );
+        }
+        let (ml, reml) = (median(ml), median(reml));
+        eprintln!("median tau: ML {ml:.2} s, REML {reml:.2} s (truth 9.5 s)");
+        assert!(
+            (reml - 9.5).abs() < 0.5 * (ml - 9.5).abs(),
+            "ML {ml}, REML {reml}"
+        );
     }
 
     #[test]

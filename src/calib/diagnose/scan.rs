@@ -4,7 +4,7 @@
 //! drift, the base parameters' sensitivities), and a joint least-squares fit
 //! of amplitudes shared across recordings, with sign constraints.
 
-use crate::calib::noise::{estimate_columns_from, NoiseModel, Whitener};
+use crate::calib::noise::{estimate_columns_reml_from, NoiseModel, Whitener};
 
 /// A reading is a handling spike when it stands this many SDs off the mean
 /// of its two neighbours while they agree with each other.
@@ -99,7 +99,7 @@ fn spikes(t: &[f64], r: &[f64], m: &NoiseModel) -> Vec<usize> {
 
 impl Prepared {
     /// Fits the noise and whitens under the null (the residual is nuisance
-    /// plus noise). The noise's variances are fitted under a flexible mean
+    /// plus noise). The noise's variances are fitted by REML under a flexible mean
     /// (the nuisance plus `flex(t, r)`'s columns: the mean may move between
     /// windows of the hold and step at drips), so a departure from the base
     /// model is not taken for noise; readings found to be handling spikes
@@ -115,7 +115,7 @@ impl Prepared {
         let fit_var = |t: &[f64], r: &[f64], extra: Vec<Vec<f64>>| {
             let mut cols = nuisance(t);
             cols.extend(extra);
-            let fit = estimate_columns_from(t, r, &cols, Some(max_tau), start)?;
+            let fit = estimate_columns_reml_from(t, r, &cols, Some(max_tau), start)?;
             let mean: Vec<f64> = (0..t.len())
                 .map(|i| cols.iter().zip(&fit.beta).map(|(c, b)| c[i] * b).sum())
                 .collect();
