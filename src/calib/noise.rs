@@ -450,24 +450,14 @@ pub fn estimate_columns(
     cols: &[Vec<f64>],
     max_tau: Option<f64>,
 ) -> Result<ColumnsFit, String> {
-    estimate_columns_from(t, r, cols, max_tau, None)
+    fit_columns(t, r, cols, max_tau, None, false)
 }
 
-/// [`estimate_columns`] started from `start`'s variances (a bootstrap draw
-/// of a fitted model): one shorter simplex search instead of three.
-pub fn estimate_columns_from(
-    t: &[f64],
-    r: &[f64],
-    cols: &[Vec<f64>],
-    max_tau: Option<f64>,
-    start: Option<&NoiseModel>,
-) -> Result<ColumnsFit, String> {
-    fit_columns(t, r, cols, max_tau, start, false)
-}
-
-/// [`estimate_columns_from`] by restricted maximum likelihood (REML,
-/// [`reml_term`]): for a mean of many columns, whose fit would otherwise
-/// take slow noise for signal. `nll` stays the profile likelihood.
+/// [`estimate_columns`] by restricted maximum likelihood (REML,
+/// [`reml_term`]), started from `start`'s variances when given (a bootstrap
+/// draw of a fitted model: one shorter simplex search instead of three):
+/// for a mean of many columns, whose fit would otherwise take slow noise for
+/// signal. `nll` stays the profile likelihood.
 pub fn estimate_columns_reml_from(
     t: &[f64],
     r: &[f64],

@@ -636,6 +636,7 @@ pub fn separating_experiment(a: Cand, b: Cand) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::calib::diagnose::cols_with_level;
     use crate::calib::noise::NoiseModel;
 
     /// A recording of 300 s at 1 Hz with a load cell's noise (white 5 mg and
@@ -664,10 +665,6 @@ mod tests {
             })
             .collect();
         Prepared::with_noise(&t, &r, cols_with_level(&t), noise, Vec::new(), 0)
-    }
-
-    fn cols_with_level(t: &[f64]) -> Vec<Vec<f64>> {
-        vec![vec![1.0; t.len()], t.to_vec()]
     }
 
     #[test]
