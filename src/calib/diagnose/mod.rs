@@ -20,10 +20,12 @@
 //!    same draws); ΔBIC ≤ −6 on the effective sample size; held-out error
 //!    (leave one recording out, or the later half of a lone recording)
 //!    closing ≥ 10 % of the gap to the noise floor, significant by a block
-//!    bootstrap over time; plausible parameters; and residuals that no
-//!    longer reject. Candidates within 2 of the best BIC that pass too are
-//!    confounded with it (verdict `not_identifiable`, with the experiment
-//!    that would separate them).
+//!    bootstrap over time (of the residual after the prediction, the
+//!    prediction held fixed); plausible parameters; and residuals that no
+//!    longer reject. Candidates within 6 of the best BIC that fit the
+//!    mismatch too (LRT significant, parameters plausible, even if too weak
+//!    to be claimed themselves) are confounded with it (verdict
+//!    `not_identifiable`, with the experiment that would separate them).
 //! 3. Then a second effect is looked for in what is left.
 //!
 //! Pure: the base model's curves come in (the CLI runs the DEM for them).
@@ -734,59 +736,86 @@ struct Heldout {
     rmse_aug: f64,
 }
 
-fn block_bootstrap_p(d: &[f64], seed: u64) -> f64 {
-    let n = d.len();
-    if n == 0 {
+/// One recording's part of a held-out check: on its held-out readings, the
+/// prediction `m` (whitened, orthogonal to the nuisance) and the residual
+/// after it `eps`.
+struct HeldoutPart {
+    m: Vec<f64>,
+    eps: Vec<f64>,
+}
+
+/// Readings per block of the held-out bootstrap (whatever serial
+/// correlation the noise model left is shorter than this).
+const HELDOUT_BLOCK: usize = 20;
+
+/// The one-sided p-value of a held-out improvement `gain` (the drop in the
+/// whitened sum of squares, less any charge): the law of the improvement
+/// with the prediction held fixed and the residual after it resampled in
+/// blocks of [`HELDOUT_BLOCK`] readings within each recording, centred,
+/// `gain* = gain + 2 Σ m (ε* − ε̄)`; p is the share of draws at or below 0.
+/// Only the noise varies between draws: the prediction's own shape (its
+/// m², large early and small late, say) is not taken for noise.
+fn heldout_p(parts: &[HeldoutPart], gain: f64, seed: u64) -> f64 {
+    if gain <= 0.0 {
         return 1.0;
     }
-    let mean = d.iter().sum::<f64>() / n as f64;
-    let l = 20.min(n);
-    let blocks = n.div_ceil(l);
     let mut rng = crate::rng::Rng::new(seed);
     let b = 999;
-    let mut exceed = 0;
+    let means: Vec<f64> = parts
+        .iter()
+        .map(|p| p.eps.iter().sum::<f64>() / p.eps.len().max(1) as f64)
+        .collect();
+    let mut at_or_below = 0;
     for _ in 0..b {
-        let mut s = 0.0;
-        let mut c = 0usize;
-        for _ in 0..blocks {
-            let start = (rng.uniform() * (n - l + 1) as f64) as usize;
-            for v in &d[start..start + l] {
-                s += v;
-                c += 1;
+        let mut g = gain;
+        for (p, mean) in parts.iter().zip(&means) {
+            let n = p.eps.len();
+            if n == 0 {
+                continue;
+            }
+            let l = HELDOUT_BLOCK.min(n);
+            let mut j = 0;
+            while j < n {
+                let start = ((rng.uniform() * (n - l + 1) as f64) as usize).min(n - l);
+                for k in 0..l.min(n - j) {
+                    g += 2.0 * p.m[j + k] * (p.eps[start + k] - mean);
+                }
+                j += l;
             }
         }
-        // centred: how often the resampled mean moves as far below its
-        // centre as the observed mean is above 0
-        if s / c as f64 - mean >= mean {
-            exceed += 1;
+        if g <= 0.0 {
+            at_or_below += 1;
         }
     }
-    if mean <= 0.0 {
-        return 1.0;
-    }
-    (1 + exceed) as f64 / (b + 1) as f64
+    (1 + at_or_below) as f64 / (b + 1) as f64
 }
 
 fn heldout(cand: Cand, fit: &Fit, meta: &[Meta], prep: &[Prepared], seed: u64) -> Heldout {
     let n = meta.len();
-    let mut d: Vec<f64> = Vec::new();
+    let mut parts: Vec<HeldoutPart> = Vec::new();
     let (mut gap, mut closed) = (0.0, 0.0);
     let (mut sb, mut sa, mut cnt) = (0.0, 0.0, 0usize);
     // `penalty`: a charge on the improvement (the steps' detection threshold)
     let mut add = |p: &Prepared, mu: &[f64], mask: Option<&[bool]>, penalty: f64| {
-        let b = p.sq_after(None);
-        let a = p.sq_after(Some(mu));
         let m = |i: usize| mask.is_none_or(|m| m[i]);
-        let k = (0..b.len()).filter(|&i| m(i)).count() as f64;
-        let floor = k * p.dof() / b.len() as f64;
-        let ssb: f64 = (0..b.len()).filter(|&i| m(i)).map(|i| b[i]).sum();
-        let ssa: f64 = (0..b.len()).filter(|&i| m(i)).map(|i| a[i]).sum();
+        let pm = p.project(mu);
+        let keep = |v: &mut dyn Iterator<Item = f64>| -> Vec<f64> {
+            v.enumerate()
+                .filter(|(i, _)| m(*i))
+                .map(|(_, x)| x)
+                .collect()
+        };
+        let part = HeldoutPart {
+            m: keep(&mut pm.iter().copied()),
+            eps: keep(&mut p.e.iter().zip(&pm).map(|(e, m)| e - m)),
+        };
+        let k = part.m.len() as f64;
+        let floor = k * p.dof() / p.e.len() as f64;
+        let ssb: f64 = keep(&mut p.e.iter().map(|e| e * e)).iter().sum();
+        let ssa: f64 = part.eps.iter().map(|e| e * e).sum();
         gap += ssb - floor;
         closed += ssb - ssa - penalty;
-        let per = penalty / k.max(1.0);
-        for i in (0..b.len()).filter(|&i| m(i)) {
-            d.push(b[i] - a[i] - per);
-        }
+        parts.push(part);
         let rb = p.raw_rmse_after(None, mask);
         let ra = p.raw_rmse_after(Some(mu), mask);
         sb += rb * rb * k;
@@ -850,11 +879,20 @@ fn heldout(cand: Cand, fit: &Fit, meta: &[Meta], prep: &[Prepared], seed: u64) -
             }
         }
     }
-    let (gap_closed, p) = if d.is_empty() {
+    let (gap_closed, p) = if parts.is_empty() {
         (None, None)
     } else {
-        let frac = if gap > 0.0 { closed / gap } else { 0.0 };
-        (Some(frac), Some(block_bootstrap_p(&d, seed)))
+        // the gap to the noise floor is measured with the sampling noise
+        // of every reading's square (a χ² of thousands of degrees of
+        // freedom, ± 2√n), which can be as large as an effect of a few noise
+        // units: a gap measured below what the prediction closed is taken
+        // as that much (the share is then 1), not as none
+        let frac = if closed <= 0.0 {
+            0.0
+        } else {
+            closed / gap.max(closed)
+        };
+        (Some(frac), Some(heldout_p(&parts, closed, seed)))
     };
     let rm = |s: f64| {
         if cnt > 0 {
@@ -1398,8 +1436,18 @@ pub fn diagnose_with(
             .position(|j| ok(j) && nests(b.cand, j.cand) && b.fit.lrt - j.fit.lrt < NESTED_LRT)
             .unwrap_or(best);
         let c = &judged[chosen];
+        // a rival need not be strong enough to be claimed itself (its own
+        // ΔBIC and held-out gates): fitting the mismatch nearly as well
+        // (its LRT significant, its parameters plausible, within
+        // CONFOUND_BIC) is enough to make the claim unsafe
+        let rival = |j: &Judged| {
+            ok(j)
+                || (j.physics.evidence.p_adjusted < opts.alpha
+                    && j.physics.evidence.plausible
+                    && (j.physics.evidence.clean_after || !need_clean))
+        };
         let confounded: Vec<usize> = (0..judged.len())
-            .filter(|&k| k != chosen && k != best && ok(&judged[k]))
+            .filter(|&k| k != chosen && k != best && rival(&judged[k]))
             .filter(|&k| {
                 let j = &judged[k];
                 if j.bic - c.bic >= CONFOUND_BIC {

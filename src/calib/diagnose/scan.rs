@@ -240,18 +240,6 @@ impl Prepared {
             .sum()
     }
 
-    /// Per-reading squared whitened residuals after a mean `mu`.
-    pub fn sq_after(&self, mu: Option<&[f64]>) -> Vec<f64> {
-        let e = match mu {
-            None => self.e.clone(),
-            Some(mu) => {
-                let r: Vec<f64> = self.r.iter().zip(mu).map(|(a, b)| a - b).collect();
-                self.with_residual(r).e
-            }
-        };
-        e.into_iter().map(|v| v * v).collect()
-    }
-
     /// Negative log-likelihood of the residual after a mean `mu`, the
     /// nuisance refitted by GLS under this noise model.
     pub fn nll_after(&self, mu: Option<&[f64]>) -> f64 {

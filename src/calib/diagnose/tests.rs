@@ -419,3 +419,42 @@ mod dem_refit {
         );
     }
 }
+
+/// The held-out test's size and power on white noise: a prediction twice
+/// the true effect (its held-out gain 2m'(m/2) − ‖m‖² is 0 on average, the
+/// edge of "no better") is called better at about the test's level, a right
+/// one of 5 noise units (‖m‖² = 25, a gain of 25 ± 10) most of the time —
+/// the prediction's own shape, large early and small late, is no noise to
+/// resample.
+#[test]
+fn the_held_out_test_keeps_its_level_and_finds_a_right_prediction_of_five_noise_units() {
+    let n = 400;
+    let shape: Vec<f64> = (0..n).map(|i| (-(i as f64) / 60.0).exp()).collect();
+    let norm = shape.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let m: Vec<f64> = shape.iter().map(|v| 5.0 * v / norm).collect();
+    let reps = 200;
+    let (mut false_calls, mut found) = (0, 0);
+    let mut rng = Rng::new(11);
+    for rep in 0..reps {
+        let noise: Vec<f64> = (0..n).map(|_| normal(&mut rng)).collect();
+        for (effect, count) in [(0.5, &mut false_calls), (1.0, &mut found)] {
+            // the recording's whitened residual and the prediction's gain
+            let e: Vec<f64> = noise.iter().zip(&m).map(|(x, v)| x + effect * v).collect();
+            let eps: Vec<f64> = e.iter().zip(&m).map(|(x, v)| x - v).collect();
+            let gain: f64 =
+                e.iter().map(|x| x * x).sum::<f64>() - eps.iter().map(|x| x * x).sum::<f64>();
+            let part = HeldoutPart { m: m.clone(), eps };
+            if heldout_p(&[part], gain, rep as u64) < 0.05 {
+                *count += 1;
+            }
+        }
+    }
+    eprintln!("held out: {false_calls} of {reps} called better at the edge, {found} right ones");
+    // at the edge, 5 % (10 of 200, binomial SD 3); a right one at about
+    // Φ(2.5 − 1.645) = 80 %
+    assert!(
+        false_calls <= reps / 10,
+        "{false_calls} of {reps} false calls"
+    );
+    assert!(found >= reps * 7 / 10, "{found} of {reps} found");
+}
