@@ -797,21 +797,17 @@ fn heldout(cand: Cand, fit: &Fit, meta: &[Meta], prep: &[Prepared], seed: u64) -
     let (mut sb, mut sa, mut cnt) = (0.0, 0.0, 0usize);
     // `penalty`: a charge on the improvement (the steps' detection threshold)
     let mut add = |p: &Prepared, mu: &[f64], mask: Option<&[bool]>, penalty: f64| {
-        let m = |i: usize| mask.is_none_or(|m| m[i]);
+        let idx: Vec<usize> = (0..p.e.len())
+            .filter(|&i| mask.is_none_or(|m| m[i]))
+            .collect();
         let pm = p.project(mu);
-        let keep = |v: &mut dyn Iterator<Item = f64>| -> Vec<f64> {
-            v.enumerate()
-                .filter(|(i, _)| m(*i))
-                .map(|(_, x)| x)
-                .collect()
-        };
         let part = HeldoutPart {
-            m: keep(&mut pm.iter().copied()),
-            eps: keep(&mut p.e.iter().zip(&pm).map(|(e, m)| e - m)),
+            m: idx.iter().map(|&i| pm[i]).collect(),
+            eps: idx.iter().map(|&i| p.e[i] - pm[i]).collect(),
         };
         let k = part.m.len() as f64;
         let floor = k * p.dof() / p.e.len() as f64;
-        let ssb: f64 = keep(&mut p.e.iter().map(|e| e * e)).iter().sum();
+        let ssb: f64 = idx.iter().map(|&i| p.e[i] * p.e[i]).sum();
         let ssa: f64 = part.eps.iter().map(|e| e * e).sum();
         gap += ssb - floor;
         closed += ssb - ssa - penalty;
@@ -1439,12 +1435,11 @@ pub fn diagnose_with(
         // a rival need not be strong enough to be claimed itself (its own
         // ΔBIC and held-out gates): fitting the mismatch nearly as well
         // (its LRT significant, its parameters plausible, within
-        // CONFOUND_BIC) is enough to make the claim unsafe
+        // CONFOUND_BIC) is enough to make the claim unsafe; every candidate
+        // that passes `ok` passes this too
         let rival = |j: &Judged| {
-            ok(j)
-                || (j.physics.evidence.p_adjusted < opts.alpha
-                    && j.physics.evidence.plausible
-                    && (j.physics.evidence.clean_after || !need_clean))
+            let ev = &j.physics.evidence;
+            ev.p_adjusted < opts.alpha && ev.plausible && (ev.clean_after || !need_clean)
         };
         let confounded: Vec<usize> = (0..judged.len())
             .filter(|&k| k != chosen && k != best && rival(&judged[k]))
