@@ -77,6 +77,10 @@ pub const NOT_SCREENED: [(&str, &str); 3] = [
 /// lowers the whitened sum of squares by more than this.
 pub const JUMP_GAIN: f64 = 16.0;
 const MAX_JUMPS: usize = 15;
+/// A step is a loss only when it fits better than the slow noise's own
+/// transient at its place (an innovation decaying with the correlation
+/// time) by this much of the whitened sum of squares (2 ln LR).
+const PERSIST_GAIN: f64 = 2.0;
 
 fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
     (0..n)
@@ -392,8 +396,9 @@ fn mean_rh(meta: &[Meta]) -> f64 {
 
 /// Steps of the mean on one recording, chosen greedily: each step (a loss
 /// at a reading's time after the turn) enters while it lowers the whitened
-/// sum of squares by more than [`JUMP_GAIN`]; all sizes are refitted (≥ 0)
-/// after each.
+/// sum of squares by more than [`JUMP_GAIN`] and fits better than the slow
+/// noise's own decaying transient at its place (by [`PERSIST_GAIN`]); all
+/// sizes are refitted (≥ 0) after each.
 pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
     let starts: Vec<usize> = (1..p.t.len()).filter(|&k| p.t[k] > turn_s).collect();
     let cols: Vec<Vec<f64>> = starts
@@ -409,6 +414,7 @@ pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
     let norms: Vec<f64> = cols.iter().map(|c| c.iter().map(|v| v * v).sum()).collect();
     let mut chosen: Vec<usize> = Vec::new();
     let mut sizes: Vec<f64> = Vec::new();
+    let mut passing: Vec<usize> = Vec::new();
     let mut total = 0.0;
     while chosen.len() < MAX_JUMPS {
         // the residual after the chosen steps
@@ -420,7 +426,7 @@ pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
         }
         let mut pick: Option<(usize, f64)> = None;
         for (c, col) in cols.iter().enumerate() {
-            if chosen.contains(&c) || norms[c] <= 0.0 {
+            if chosen.contains(&c) || passing.contains(&c) || norms[c] <= 0.0 {
                 continue;
             }
             let b: f64 = col.iter().zip(&res).map(|(x, r)| x * r).sum();
@@ -435,6 +441,34 @@ pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
         let Some((c, gain)) = pick else { break };
         if gain < JUMP_GAIN {
             break;
+        }
+        // a loss stays lost; a large innovation of the slow noise decays
+        // with its correlation time: a step the noise's own transient
+        // explains as well is noise (a heavy-tailed load cell's), not a drip
+        let k = starts[c];
+        let transient: Vec<f64> =
+            p.t.iter()
+                .map(|&x| {
+                    if x >= p.t[k] {
+                        -(-(x - p.t[k]) / p.noise.tau_s).exp()
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+        let tw = p.project(&transient);
+        let (bt, nt): (f64, f64) = tw
+            .iter()
+            .zip(&res)
+            .fold((0.0, 0.0), |(b, n), (x, r)| (b + x * r, n + x * x));
+        let gain_t = if bt > 0.0 && nt > 0.0 {
+            bt * bt / nt
+        } else {
+            0.0
+        };
+        if gain - gain_t < PERSIST_GAIN {
+            passing.push(c);
+            continue;
         }
         let mut trial = chosen.clone();
         trial.push(c);
@@ -688,6 +722,40 @@ mod tests {
         assert!(
             drain_sharp <= 5,
             "a drain was taken for a drip {drain_sharp}/30"
+        );
+    }
+
+    #[test]
+    fn a_drip_stays_lost_and_a_large_innovation_of_the_slow_noise_is_no_drip() {
+        let (mut drips, mut transients) = (0, 0);
+        for seed in 0..30 {
+            // a 30 mg drip at 150 s
+            let p = prepared(|x| if x >= 150.0 { 0.03 } else { 0.0 }, seed);
+            let (j, _) = detect_jumps(&p, 1.0);
+            drips += usize::from(j.iter().any(|(s, _)| (s - 150.0).abs() <= 1.0));
+            // the slow noise's own large innovation there: 30 mg decaying
+            // with its correlation time (8 s), as a heavy-tailed load cell
+            // gives
+            let p = prepared(
+                |x| {
+                    if x >= 150.0 {
+                        0.03 * (-(x - 150.0) / 8.0).exp()
+                    } else {
+                        0.0
+                    }
+                },
+                seed,
+            );
+            let (j, _) = detect_jumps(&p, 1.0);
+            transients += usize::from(j.iter().any(|(s, _)| (s - 150.0).abs() <= 1.0));
+        }
+        // measured: 30/30 and 0/30 (without the transient comparison 10/30
+        // transients are taken for drips)
+        eprintln!("drips found {drips}/30, transients taken for drips {transients}/30");
+        assert!(drips >= 28, "drips found {drips}/30");
+        assert!(
+            transients <= 3,
+            "transients taken for drips {transients}/30"
         );
     }
 }
