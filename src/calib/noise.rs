@@ -468,6 +468,61 @@ pub fn estimate_columns_reml_from(
     fit_columns(t, r, cols, max_tau, start, true)
 }
 
+/// One series of a pooled noise fit: its times, residual and mean columns.
+#[derive(Clone, Copy)]
+pub struct Series<'a> {
+    pub t: &'a [f64],
+    pub r: &'a [f64],
+    pub cols: &'a [Vec<f64>],
+}
+
+/// A noise fit shared by several series (the recordings of one
+/// instrument): one slow (AR(1)) part, the white part each series' own or
+/// shared too, each series' mean columns by GLS.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PooledFit {
+    /// Per series (equal but for the white SD when that is each's own).
+    pub models: Vec<NoiseModel>,
+    /// Per series, one coefficient per column.
+    pub beta: Vec<Vec<f64>>,
+    /// The summed REML cost at the estimate (profile likelihood plus the
+    /// REML term): what a likelihood ratio against separate fits compares.
+    pub reml_cost: f64,
+}
+
+/// The REML cost of `r` at `t` with the mean `cols` under `m`'s variances:
+/// the profile negative log-likelihood plus ½ ln det of the whitened
+/// columns. Separate fits and a pooled one are compared on it (the same
+/// mean in both, so restricted likelihoods are comparable).
+pub fn reml_cost(m: &NoiseModel, t: &[f64], r: &[f64], cols: &[Vec<f64>]) -> f64 {
+    let (sw, sa, tau) = (m.sigma_white, m.sigma_ar, m.tau_s);
+    gls_profile(t, r, cols, sw, sa, tau).1 + reml_term(t, cols, sw, sa, tau)
+}
+
+/// The noise shared by `series` by REML (their costs summed): the slow
+/// part's SD and correlation time (at most `max_tau`) shared, the white SD
+/// each series' own when `own_white` (it carries what is not the
+/// instrument's: handling outliers too small to drop, a misfit at the
+/// turn); started from `start` (one model per series) when given.
+pub fn estimate_pooled_reml(
+    series: &[Series],
+    max_tau: Option<f64>,
+    own_white: bool,
+    start: Option<&[NoiseModel]>,
+) -> Result<PooledFit, String> {
+    let (models, beta, _) = fit_series(series, max_tau, own_white, start, true)?;
+    let reml_cost = series
+        .iter()
+        .zip(&models)
+        .map(|(s, m)| reml_cost(m, s.t, s.r, s.cols))
+        .sum();
+    Ok(PooledFit {
+        models,
+        beta,
+        reml_cost,
+    })
+}
+
 fn fit_columns(
     t: &[f64],
     r: &[f64],
@@ -476,6 +531,30 @@ fn fit_columns(
     start: Option<&NoiseModel>,
     reml: bool,
 ) -> Result<ColumnsFit, String> {
+    let (models, mut beta, nll) = fit_series(
+        &[Series { t, r, cols }],
+        max_tau,
+        false,
+        start.map(std::slice::from_ref),
+        reml,
+    )?;
+    let model = models[0];
+    let mut dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_by(f64::total_cmp);
+    let dt_med = dts[dts.len() / 2];
+    Ok(ColumnsFit {
+        model,
+        beta: beta.pop().unwrap_or_default(),
+        ar1_rho: (-dt_med / model.tau_s).exp(),
+        nll,
+        n: t.len(),
+    })
+}
+
+/// Checks one series and gives its start: the log-SDs and log-τ of ordinary
+/// least squares' residuals, its variance, smallest and median step, span.
+fn series_start(s: &Series) -> Result<([f64; 3], f64, f64, f64, f64), String> {
+    let (t, r, cols) = (s.t, s.r, s.cols);
     let n = t.len();
     if n != r.len() {
         return Err(format!("{} times but {} values", n, r.len()));
@@ -519,40 +598,89 @@ fn fit_columns(
     dts.sort_by(f64::total_cmp);
     let dt_med = dts[dts.len() / 2];
     let span = t[n - 1] - t[0];
-    let hi_tau = max_tau.map_or(span * 10.0, |m| m.min(span * 10.0).max(dts[0]));
     let rho0 = lag1.clamp(0.05, 0.95);
     let x0 = [
         (var0 * (1.0 - rho0)).max(var0 * 1e-4).sqrt().ln(),
         (var0 * rho0).sqrt().ln(),
-        (-dt_med / rho0.ln()).min(hi_tau).ln(),
+        -dt_med / rho0.ln(),
     ];
+    Ok((x0, var0, dts[0], dt_med, span))
+}
+
+/// The variances shared by `series` (their costs summed; the white SD each
+/// series' own when `own_white`), each series' columns by GLS: a model per
+/// series, the coefficients and the summed profile negative log-likelihood.
+#[allow(clippy::type_complexity)]
+fn fit_series(
+    series: &[Series],
+    max_tau: Option<f64>,
+    own_white: bool,
+    start: Option<&[NoiseModel]>,
+    reml: bool,
+) -> Result<(Vec<NoiseModel>, Vec<Vec<f64>>, f64), String> {
+    if series.is_empty() {
+        return Err("no series to fit a noise model to".into());
+    }
+    if start.is_some_and(|s| s.len() != series.len()) {
+        return Err("one start per series".into());
+    }
+    let starts: Vec<_> = series.iter().map(series_start).collect::<Result<_, _>>()?;
+    let k = starts.len();
+    let kf = k as f64;
+    let n: usize = series.iter().map(|s| s.t.len()).sum();
+    let var0 = starts.iter().map(|s| s.1).sum::<f64>() / kf;
+    let dt_min = starts.iter().map(|s| s.2).fold(f64::INFINITY, f64::min);
+    let span = starts.iter().map(|s| s.4).fold(f64::INFINITY, f64::min);
+    let hi_tau = max_tau.map_or(span * 10.0, |m| m.min(span * 10.0).max(dt_min));
+    // the parameters: the white SD(s), the slow SD, the correlation time
+    // (logarithms); one white SD per series when each has its own
+    let nw = if own_white { k } else { 1 };
+    let mut x0: Vec<f64> = if own_white {
+        starts.iter().map(|s| s.0[0]).collect()
+    } else {
+        vec![starts.iter().map(|s| s.0[0]).sum::<f64>() / kf]
+    };
+    x0.push(starts.iter().map(|s| s.0[1]).sum::<f64>() / kf);
+    x0.push(starts.iter().map(|s| s.0[2].min(hi_tau).ln()).sum::<f64>() / kf);
     // the parameters' box: SDs from 1e-6 to 10 of the data's, τ from a tenth
     // of the smallest step to ten times the span
     let sd = var0.sqrt();
     let (lo_s, hi_s) = ((sd * 1e-6).ln(), (sd * 10.0).ln());
-    let (lo_t, hi_t) = ((dts[0] / 10.0).ln(), hi_tau.ln());
-    let unpack = |x: &[f64]| {
+    let (lo_t, hi_t) = ((dt_min / 10.0).ln(), hi_tau.ln());
+    let bounds = |j: usize| {
+        if j == nw + 1 {
+            (lo_t, hi_t)
+        } else {
+            (lo_s, hi_s)
+        }
+    };
+    // series i's (σ_white, σ_ar, τ) at x
+    let unpack = |x: &[f64], i: usize| {
+        let w = if own_white { i } else { 0 };
         (
-            x[0].clamp(lo_s, hi_s).exp(),
-            x[1].clamp(lo_s, hi_s).exp(),
-            x[2].clamp(lo_t, hi_t).exp(),
+            x[w].clamp(lo_s, hi_s).exp(),
+            x[nw].clamp(lo_s, hi_s).exp(),
+            x[nw + 1].clamp(lo_t, hi_t).exp(),
         )
     };
-    let profile = |sw: f64, sa: f64, tau: f64| gls_profile(t, r, cols, sw, sa, tau);
     let cost = |x: &[f64]| {
-        let (sw, sa, tau) = unpack(x);
-        let (_, mut nll) = profile(sw, sa, tau);
-        if reml {
-            nll += reml_term(t, cols, sw, sa, tau);
+        let mut nll = 0.0;
+        for (i, s) in series.iter().enumerate() {
+            let (sw, sa, tau) = unpack(x, i);
+            nll += gls_profile(s.t, s.r, s.cols, sw, sa, tau).1;
+            if reml {
+                nll += reml_term(s.t, s.cols, sw, sa, tau);
+            }
         }
         // outside the box the cost grows, so the simplex comes back
-        let out: f64 = [
-            (x[0] - x[0].clamp(lo_s, hi_s)).abs(),
-            (x[1] - x[1].clamp(lo_s, hi_s)).abs(),
-            (x[2] - x[2].clamp(lo_t, hi_t)).abs(),
-        ]
-        .iter()
-        .sum();
+        let out: f64 = x
+            .iter()
+            .enumerate()
+            .map(|(j, v)| {
+                let (lo, hi) = bounds(j);
+                (v - v.clamp(lo, hi)).abs()
+            })
+            .sum();
         if nll.is_finite() {
             nll + out * n as f64
         } else {
@@ -561,35 +689,42 @@ fn fit_columns(
     };
     // the fit at the simplex's best point
     let finish = |x: &[f64]| {
-        let (sw, sa, tau) = unpack(x);
-        let (beta, nll) = profile(sw, sa, tau);
-        ColumnsFit {
-            model: NoiseModel {
+        let mut betas = Vec::with_capacity(k);
+        let mut models = Vec::with_capacity(k);
+        let mut nll = 0.0;
+        for (i, s) in series.iter().enumerate() {
+            let (sw, sa, tau) = unpack(x, i);
+            let (beta, v) = gls_profile(s.t, s.r, s.cols, sw, sa, tau);
+            betas.push(beta);
+            nll += v;
+            models.push(NoiseModel {
                 tare: 0.0,
                 drift_per_s: 0.0,
                 sigma_white: sw,
                 sigma_ar: sa,
                 tau_s: tau,
-            },
-            beta,
-            ar1_rho: (-dt_med / tau).exp(),
-            nll,
-            n,
+            });
         }
+        (models, betas, nll)
     };
-    if let Some(m) = start {
-        let xs = [
-            m.sigma_white.max(sd * 1e-6).ln(),
-            m.sigma_ar.max(sd * 1e-6).ln(),
-            m.tau_s.min(hi_tau).ln(),
-        ];
-        let (x, _) = nelder_mead(&cost, &xs, 0.3, 150);
+    // a larger simplex needs more steps to settle
+    let iters = |base: usize| base * (x0.len() + 1) / 4;
+    if let Some(ms) = start {
+        let floor = |v: f64| v.max(sd * 1e-6).ln();
+        let mut xs: Vec<f64> = if own_white {
+            ms.iter().map(|m| floor(m.sigma_white)).collect()
+        } else {
+            vec![floor(ms[0].sigma_white)]
+        };
+        xs.push(floor(ms[0].sigma_ar));
+        xs.push(ms[0].tau_s.min(hi_tau).ln());
+        let (x, _) = nelder_mead(&cost, &xs, 0.3, iters(150));
         return Ok(finish(&x));
     }
     // two restarts from the best point shake the simplex out of a flat ridge
-    let (mut x, mut best) = nelder_mead(&cost, &x0, 0.7, 400);
+    let (mut x, mut best) = nelder_mead(&cost, &x0, 0.7, iters(400));
     for _ in 0..2 {
-        let (x2, v2) = nelder_mead(&cost, &x, 0.3, 400);
+        let (x2, v2) = nelder_mead(&cost, &x, 0.3, iters(400));
         if v2 < best - 1e-9 {
             x = x2;
             best = v2;

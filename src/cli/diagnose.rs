@@ -43,6 +43,11 @@ pub struct DiagnoseArgs {
     pub alpha: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Fit one slow noise (SD and correlation time) shared by the
+    /// recordings, as of one instrument, unless a likelihood ratio over
+    /// them rejects it (the white part stays each recording's own).
+    #[arg(long)]
+    pub share_noise: bool,
     /// DEM runs side by side (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
@@ -220,6 +225,7 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
         bootstrap: a.bootstrap,
         alpha: a.alpha,
         seed: a.seed,
+        share_noise: a.share_noise,
         ..Options::default()
     };
     // refused before any run: recordings of different models, a folder that
@@ -360,6 +366,9 @@ pub struct BenchDiagnoseArgs {
     /// Only the first N cases.
     #[arg(long)]
     pub limit: Option<usize>,
+    /// As `remora diagnose --share-noise`.
+    #[arg(long)]
+    pub share_noise: bool,
 }
 
 pub fn run_bench(b: BenchDiagnoseArgs) -> Result<()> {
@@ -391,6 +400,7 @@ pub fn run_bench(b: BenchDiagnoseArgs) -> Result<()> {
         let opts = Options {
             bootstrap: b.bootstrap,
             seed: 1,
+            share_noise: b.share_noise,
             ..Options::default()
         };
         let d = diagnose_recordings(

@@ -128,6 +128,12 @@ pub struct Options {
     pub seed: u64,
     pub max_effects: usize,
     pub theta: Vec<Theta>,
+    /// Fit one slow noise (SD and correlation time) shared by the
+    /// recordings, as of one instrument, unless a likelihood ratio over
+    /// them rejects it ([`scan::Prepared::new_shared`]); off by default:
+    /// on the concealed-effect suite it named one case worse and took 1.5×
+    /// as long (README).
+    pub share_noise: bool,
 }
 
 impl Default for Options {
@@ -138,6 +144,7 @@ impl Default for Options {
             seed: 1,
             max_effects: 2,
             theta: Vec::new(),
+            share_noise: false,
         }
     }
 }
@@ -247,6 +254,9 @@ pub struct Diagnosis {
     pub generic_correction: Option<BTreeMap<String, f64>>,
     pub baselines: Baselines,
     pub noise: Vec<NoiseReport>,
+    /// Whether the recordings share one noise model (one instrument), and
+    /// the likelihood ratio over the recordings that decided it.
+    pub noise_sharing: scan::NoiseSharing,
     pub bootstrap: usize,
     /// Filled by the caller (the DEM runs are outside this library).
     pub dem_runs: usize,
@@ -568,27 +578,49 @@ fn cols_with_level(t: &[f64]) -> Vec<Vec<f64>> {
     vec![vec![1.0; t.len()], t.to_vec()]
 }
 
-fn prepare_one(
-    inp: &TraceInput,
-    t: &[f64],
-    r: &[f64],
-    start: Option<&crate::calib::noise::NoiseModel>,
-) -> Result<Prepared, String> {
-    let span = t[t.len() - 1] - t[0];
-    let f = nuisance_fn(inp);
-    let g = flex_fn(&inp.meta);
-    Prepared::new(t, r, &f, &g, MAX_TAU_FRACTION * span, start)
+/// The recordings prepared together (their slow noise shared unless the
+/// recordings reject that, or as `shared` says), each on the times `ts[i]`
+/// with residual `rs[i]`, the fits started from `starts` when given.
+fn prepare_with(
+    inputs: &[TraceInput],
+    ts: &[&[f64]],
+    rs: &[Vec<f64>],
+    starts: Option<&[Prepared]>,
+    shared: Option<bool>,
+) -> Result<(Vec<Prepared>, scan::NoiseSharing), String> {
+    let nuis: Vec<_> = inputs.iter().map(nuisance_fn).collect();
+    let flex: Vec<_> = inputs.iter().map(|inp| flex_fn(&inp.meta)).collect();
+    let recs: Vec<scan::Recording> = (0..inputs.len())
+        .map(|i| {
+            let t = ts[i];
+            let span = t[t.len() - 1] - t[0];
+            scan::Recording {
+                t,
+                r: &rs[i],
+                nuisance: &nuis[i],
+                flex: &flex[i],
+                max_tau: MAX_TAU_FRACTION * span,
+                start: starts.map(|s| s[i].noise),
+            }
+        })
+        .collect();
+    Prepared::new_shared(&recs, shared)
+        .map_err(|(i, e)| format!("recording {}: {e}", inputs[i].meta.id))
 }
 
-fn prepare(inputs: &[TraceInput]) -> Result<Vec<Prepared>, String> {
-    inputs
+/// The recordings prepared under the base model; their slow noise shared
+/// (unless the recordings reject that) when `share_noise`, else each
+/// recording's own.
+fn prepare(
+    inputs: &[TraceInput],
+    share_noise: bool,
+) -> Result<(Vec<Prepared>, scan::NoiseSharing), String> {
+    let ts: Vec<&[f64]> = inputs.iter().map(|inp| inp.t.as_slice()).collect();
+    let rs: Vec<Vec<f64>> = inputs
         .iter()
-        .map(|inp| {
-            let r: Vec<f64> = inp.y.iter().zip(&inp.base).map(|(a, b)| a - b).collect();
-            prepare_one(inp, &inp.t, &r, None)
-                .map_err(|e| format!("recording {}: {e}", inp.meta.id))
-        })
-        .collect()
+        .map(|inp| inp.y.iter().zip(&inp.base).map(|(a, b)| a - b).collect())
+        .collect();
+    prepare_with(inputs, &ts, &rs, None, (!share_noise).then_some(false))
 }
 
 struct NullLaw {
@@ -606,10 +638,12 @@ fn candidate_lrts(meta: &[Meta], prep: &[Prepared], cands: &[Cand]) -> Vec<f64> 
         .collect()
 }
 
+#[allow(clippy::too_many_arguments)]
 fn null_law(
     inputs: &[TraceInput],
     meta: &[Meta],
     prep: &[Prepared],
+    shared: bool,
     cells: &[Cell],
     cands: &[Cand],
     opts: &Options,
@@ -623,15 +657,18 @@ fn null_law(
                 return Err(DiagnoseError::Cancelled);
             }
             let mut rng = crate::rng::Rng::new(opts.seed.wrapping_mul(1_000_003) + b as u64);
-            let boot: Vec<Prepared> = prep
-                .iter()
-                .zip(inputs)
-                .map(|(p, inp)| {
-                    let r = p.draw(&mut rng);
-                    prepare_one(inp, &p.t, &r, Some(&p.noise))
-                        .unwrap_or_else(|_| p.with_residual(r))
-                })
-                .collect();
+            let rs: Vec<Vec<f64>> = prep.iter().map(|p| p.draw(&mut rng)).collect();
+            let ts: Vec<&[f64]> = prep.iter().map(|p| p.t.as_slice()).collect();
+            // the data's decision on sharing the noise is repeated, not retaken
+            let boot: Vec<Prepared> = match prepare_with(inputs, &ts, &rs, Some(prep), Some(shared))
+            {
+                Ok((b, _)) => b,
+                Err(_) => prep
+                    .iter()
+                    .zip(rs)
+                    .map(|(p, r)| p.with_residual(r))
+                    .collect(),
+            };
             let cols = window_columns(meta, &boot);
             let t = max_abs(&scan_z(meta, &boot, &cols, cells));
             let sm = library::smooth_lrt(meta, &boot).0;
@@ -1171,7 +1208,7 @@ pub fn diagnose_with(
         return Err(DiagnoseError::Invalid("no recordings to diagnose".into()));
     }
     let meta: Vec<Meta> = inputs.iter().map(|i| i.meta.clone()).collect();
-    let prep = prepare(inputs)?;
+    let (prep, noise_sharing) = prepare(inputs, opts.share_noise)?;
     let cells = cells(&meta);
     let cands: Vec<Cand> = library::ALL
         .iter()
@@ -1198,7 +1235,16 @@ pub fn diagnose_with(
     let wc = window_columns(&meta, &prep);
     let z = scan_z(&meta, &prep, &wc, &cells);
     let stat = max_abs(&z);
-    let null = null_law(inputs, &meta, &prep, &cells, &cands, opts, ctl)?;
+    let null = null_law(
+        inputs,
+        &meta,
+        &prep,
+        noise_sharing.shared,
+        &cells,
+        &cands,
+        opts,
+        ctl,
+    )?;
     if ctl.cancelled() {
         return Err(DiagnoseError::Cancelled);
     }
@@ -1397,6 +1443,7 @@ pub fn diagnose_with(
         generic_correction: None,
         baselines,
         noise,
+        noise_sharing,
         bootstrap: opts.bootstrap,
         dem_runs: 0,
         wall_s: 0.0,

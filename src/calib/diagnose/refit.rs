@@ -291,7 +291,8 @@ pub fn conclude(
     if runs.is_empty() {
         return Err("no runs to refit with".into());
     }
-    let prep = super::prepare(inputs)?;
+    // each recording's own noise (the diagnosis's default)
+    let (prep, _) = super::prepare(inputs, false)?;
     let base: Vec<Score> = inputs
         .iter()
         .zip(&prep)

@@ -4,7 +4,12 @@
 //! drift, the base parameters' sensitivities), and a joint least-squares fit
 //! of amplitudes shared across recordings, with sign constraints.
 
-use crate::calib::noise::{estimate_columns_reml_from, NoiseModel, Whitener};
+use crate::calib::noise::{
+    estimate_columns_reml_from, estimate_pooled_reml, reml_cost, NoiseModel, PooledFit, Series,
+    Whitener,
+};
+use serde::Serialize;
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 /// A reading is a handling spike when it stands this many SDs off the mean
 /// of its two neighbours while they agree with each other.
@@ -97,6 +102,124 @@ fn spikes(t: &[f64], r: &[f64], m: &NoiseModel) -> Vec<usize> {
     out
 }
 
+/// One recording to prepare: its readings and residual, its nuisance
+/// columns, its flexible mean, the cap on its noise's correlation time and
+/// a start for the fit (a bootstrap draw of a fitted model).
+pub struct Recording<'a> {
+    pub t: &'a [f64],
+    pub r: &'a [f64],
+    pub nuisance: &'a dyn Fn(&[f64]) -> Vec<Vec<f64>>,
+    pub flex: &'a FlexFn<'a>,
+    pub max_tau: f64,
+    pub start: Option<NoiseModel>,
+}
+
+/// The level of the likelihood-ratio test of one slow noise shared by the
+/// recordings against one each (its SD and correlation time: 2 per
+/// recording): 1 %, so an instrument's noise is shared unless its
+/// recordings plainly differ.
+pub const SHARED_NOISE_ALPHA: f64 = 0.01;
+
+/// Whether the recordings' slow noise is shared, and the likelihood ratio
+/// that decided it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NoiseSharing {
+    /// One slow (AR(1)) noise for all recordings (the white part stays
+    /// each recording's own).
+    pub shared: bool,
+    /// 2 (cost shared − Σ cost each), REML; 0 for one recording.
+    pub lrt: f64,
+    /// Its degrees of freedom, 2 (k − 1).
+    pub df: usize,
+    /// Its p-value on χ²(df) (1 for one recording).
+    pub p_value: f64,
+}
+
+/// Per recording: the noise model and the flexible mean's fitted values.
+/// `shared` None: each recording fitted alone and all together (the slow
+/// part shared, the white part each's own), the shared fit kept unless the
+/// likelihood ratio rejects it; Some: that decision taken as given (a
+/// bootstrap draw repeats the data's).
+#[allow(clippy::type_complexity)]
+fn fit_noise(
+    recs: &[Recording],
+    data: &[Series],
+    shared: Option<bool>,
+) -> Result<(Vec<(NoiseModel, Vec<f64>)>, NoiseSharing), (usize, String)> {
+    let mean_of = |cols: &[Vec<f64>], beta: &[f64], n: usize| -> Vec<f64> {
+        (0..n)
+            .map(|i| cols.iter().zip(beta).map(|(c, b)| c[i] * b).sum())
+            .collect()
+    };
+    let own = || -> Result<Vec<(NoiseModel, Vec<f64>)>, (usize, String)> {
+        recs.iter()
+            .zip(data)
+            .enumerate()
+            .map(|(k, (rec, s))| {
+                let fit = estimate_columns_reml_from(
+                    s.t,
+                    s.r,
+                    s.cols,
+                    Some(rec.max_tau),
+                    rec.start.as_ref(),
+                )
+                .map_err(|e| (k, e))?;
+                let mean = mean_of(s.cols, &fit.beta, s.t.len());
+                Ok((fit.model, mean))
+            })
+            .collect()
+    };
+    let given = |shared: bool| NoiseSharing {
+        shared,
+        lrt: 0.0,
+        df: 0,
+        p_value: 1.0,
+    };
+    if recs.len() < 2 || shared == Some(false) {
+        return Ok((own()?, given(false)));
+    }
+    let cap = recs.iter().map(|r| r.max_tau).fold(f64::INFINITY, f64::min);
+    let starts: Option<Vec<NoiseModel>> = recs.iter().map(|r| r.start).collect();
+    let pooled = estimate_pooled_reml(data, Some(cap), true, starts.as_deref());
+    let pooled_means = |p: &PooledFit| -> Vec<(NoiseModel, Vec<f64>)> {
+        data.iter()
+            .zip(&p.models)
+            .zip(&p.beta)
+            .map(|((s, m), beta)| (*m, mean_of(s.cols, beta, s.t.len())))
+            .collect()
+    };
+    if shared == Some(true) {
+        return match pooled {
+            Ok(p) => Ok((pooled_means(&p), given(true))),
+            Err(_) => Ok((own()?, given(false))),
+        };
+    }
+    let own = own()?;
+    let Ok(pooled) = pooled else {
+        return Ok((own, given(false)));
+    };
+    let each: f64 = own
+        .iter()
+        .zip(data)
+        .map(|((m, _), s)| reml_cost(m, s.t, s.r, s.cols))
+        .sum();
+    let lrt = (2.0 * (pooled.reml_cost - each)).max(0.0);
+    let df = 2 * (recs.len() - 1);
+    let p_value = ChiSquared::new(df as f64).map_or(1.0, |d| d.sf(lrt));
+    let shared = p_value.is_finite() && p_value >= SHARED_NOISE_ALPHA;
+    let sharing = NoiseSharing {
+        shared,
+        lrt,
+        df,
+        p_value,
+    };
+    if shared {
+        Ok((pooled_means(&pooled), sharing))
+    } else {
+        Ok((own, sharing))
+    }
+}
+
 impl Prepared {
     /// Fits the noise and whitens under the null (the residual is nuisance
     /// plus noise). The noise's variances are fitted by REML under a flexible mean
@@ -112,15 +235,36 @@ impl Prepared {
         max_tau: f64,
         start: Option<&NoiseModel>,
     ) -> Result<Prepared, String> {
-        let fit_var = |t: &[f64], r: &[f64], extra: Vec<Vec<f64>>| {
-            let mut cols = nuisance(t);
-            cols.extend(extra);
-            let fit = estimate_columns_reml_from(t, r, &cols, Some(max_tau), start)?;
-            let mean: Vec<f64> = (0..t.len())
-                .map(|i| cols.iter().zip(&fit.beta).map(|(c, b)| c[i] * b).sum())
-                .collect();
-            Ok::<_, String>((fit.model, mean))
+        let rec = Recording {
+            t,
+            r,
+            nuisance,
+            flex,
+            max_tau,
+            start: start.copied(),
         };
+        let (mut v, _) = Self::new_shared(&[rec], Some(false)).map_err(|(_, e)| e)?;
+        Ok(v.remove(0))
+    }
+
+    /// [`Prepared::new`] for the recordings of one test, whose slow noise
+    /// is one instrument's: its SD and correlation time are fitted jointly
+    /// (the recordings' REML costs summed; the white SD stays each
+    /// recording's own, as it also carries handling outliers too small to
+    /// drop and a misfit at the turn) and kept shared unless a likelihood
+    /// ratio over the recordings rejects that at [`SHARED_NOISE_ALPHA`]
+    /// (then each keeps its own). A fit to one recording of a few hundred
+    /// readings under a flexible mean of a dozen columns is loose (its
+    /// correlation time ranges over a factor of several between recordings
+    /// of one load cell); shared, the recordings inform one another. Both
+    /// passes (the first noise, under which spikes and steps are found, and
+    /// the final one) are fitted this way; `shared` Some takes the decision
+    /// as given (a bootstrap draw repeats the data's). An error names the
+    /// recording (its index).
+    pub fn new_shared(
+        recs: &[Recording],
+        shared: Option<bool>,
+    ) -> Result<(Vec<Prepared>, NoiseSharing), (usize, String)> {
         // the windows first (no steps yet), then the spikes
         let probe = NoiseModel {
             tare: 0.0,
@@ -129,22 +273,67 @@ impl Prepared {
             sigma_ar: 1.0,
             tau_s: 1.0,
         };
-        let (m1, mean1) = fit_var(t, r, flex(t, r, &probe))?;
-        let dev: Vec<f64> = r.iter().zip(&mean1).map(|(a, b)| a - b).collect();
-        let drop = spikes(t, &dev, &m1);
-        let keep: Vec<usize> = (0..t.len()).filter(|i| !drop.contains(i)).collect();
-        let t2: Vec<f64> = keep.iter().map(|&i| t[i]).collect();
-        let r2: Vec<f64> = keep.iter().map(|&i| r[i]).collect();
+        let cols_of = |rec: &Recording, t: &[f64], r: &[f64], m: &NoiseModel| {
+            let mut cols = (rec.nuisance)(t);
+            cols.extend((rec.flex)(t, r, m));
+            cols
+        };
+        let first: Vec<Vec<Vec<f64>>> = recs
+            .iter()
+            .map(|rec| cols_of(rec, rec.t, rec.r, &probe))
+            .collect();
+        let data: Vec<Series> = recs
+            .iter()
+            .zip(&first)
+            .map(|(rec, c)| Series {
+                t: rec.t,
+                r: rec.r,
+                cols: c,
+            })
+            .collect();
+        let (fit1, _) = fit_noise(recs, &data, shared)?;
+        let mut kept: Vec<(Vec<f64>, Vec<f64>, usize)> = Vec::with_capacity(recs.len());
+        for (rec, (m1, mean1)) in recs.iter().zip(&fit1) {
+            let dev: Vec<f64> = rec.r.iter().zip(mean1).map(|(a, b)| a - b).collect();
+            let drop = spikes(rec.t, &dev, m1);
+            let keep: Vec<usize> = (0..rec.t.len()).filter(|i| !drop.contains(i)).collect();
+            let t2: Vec<f64> = keep.iter().map(|&i| rec.t[i]).collect();
+            let r2: Vec<f64> = keep.iter().map(|&i| rec.r[i]).collect();
+            kept.push((t2, r2, drop.len()));
+        }
         // then with the steps `flex` finds under that noise
-        let (m2, mean2) = fit_var(&t2, &r2, flex(&t2, &r2, &m1))?;
-        let cols = nuisance(&t2);
-        let (beta, _) = m2.gls(&t2, &r2, &cols);
-        let mut p = Self::with_noise(&t2, &r2, cols, m2, beta, drop.len());
-        // the innovations under the flexible mean: the noise with whatever
-        // the base model missed taken out (what a bootstrap resamples)
-        let dev: Vec<f64> = r2.iter().zip(&mean2).map(|(a, b)| a - b).collect();
-        p.innov = p.w.apply(&dev);
-        Ok(p)
+        let second: Vec<Vec<Vec<f64>>> = recs
+            .iter()
+            .zip(&kept)
+            .zip(&fit1)
+            .map(|((rec, (t2, r2, _)), (m1, _))| cols_of(rec, t2, r2, m1))
+            .collect();
+        let data: Vec<Series> = kept
+            .iter()
+            .zip(&second)
+            .map(|((t2, r2, _), c)| Series {
+                t: t2,
+                r: r2,
+                cols: c,
+            })
+            .collect();
+        let (fit2, sharing) = fit_noise(recs, &data, shared)?;
+        let out = recs
+            .iter()
+            .zip(&kept)
+            .zip(fit2)
+            .map(|((rec, (t2, r2, dropped)), (m2, mean2))| {
+                let cols = (rec.nuisance)(t2);
+                let (beta, _) = m2.gls(t2, r2, &cols);
+                let mut p = Self::with_noise(t2, r2, cols, m2, beta, *dropped);
+                // the innovations under the flexible mean: the noise with whatever
+                // the base model missed taken out (what a bootstrap resamples)
+                let dev: Vec<f64> = r2.iter().zip(&mean2).map(|(a, b)| a - b).collect();
+                p.innov = p.w.apply(&dev);
+                p
+            })
+            .collect();
+        Ok((out, sharing))
     }
 
     /// Prepared under a given noise model (no fitting).
@@ -379,5 +568,129 @@ mod tests {
         assert_eq!(p.spikes, 1);
         assert_eq!(p.t.len(), 119);
         assert!(!p.t.contains(&40.0) && p.t.contains(&80.0));
+    }
+
+    /// `k` recordings of 330 s at 1 Hz under the noise `m` (a drift and
+    /// level left in), from `seed`.
+    fn records(ms: &[NoiseModel], seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
+        let t: Vec<f64> = (-30..300).map(f64::from).collect();
+        let mut rng = crate::rng::Rng::new(seed);
+        ms.iter()
+            .map(|m| {
+                let e: Vec<f64> = (0..t.len())
+                    .map(|_| {
+                        let (u, v) = (rng.uniform().max(1e-300), rng.uniform());
+                        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+                    })
+                    .collect();
+                let mut r = m.whitener(&t).color(&e);
+                let (lvl, drift) = (0.01 * (rng.uniform() - 0.5), 1e-5 * (rng.uniform() - 0.5));
+                r.iter_mut()
+                    .zip(&t)
+                    .for_each(|(v, x)| *v += lvl + drift * x);
+                (t.clone(), r)
+            })
+            .collect()
+    }
+
+    /// Prepares `recs` as a diagnosis does (level and drift as nuisance, a
+    /// level per window of the hold as flexible mean), together or alone.
+    fn prepare_set(recs: &[(Vec<f64>, Vec<f64>)], together: bool) -> (Vec<Prepared>, bool) {
+        let nuis = |t: &[f64]| vec![vec![1.0; t.len()], t.to_vec()];
+        let flex = |t: &[f64], _: &[f64], _: &NoiseModel| {
+            let edges = [
+                0.0, 2.0, 4.0, 8.0, 15.0, 25.0, 45.0, 80.0, 135.0, 220.0, 301.0,
+            ];
+            edges
+                .windows(2)
+                .map(|w| {
+                    t.iter()
+                        .map(|&x| f64::from(x >= w[0] && x < w[1]))
+                        .collect()
+                })
+                .collect::<Vec<Vec<f64>>>()
+        };
+        let r: Vec<Recording> = recs
+            .iter()
+            .map(|(t, r)| Recording {
+                t,
+                r,
+                nuisance: &nuis,
+                flex: &flex,
+                max_tau: 16.5,
+                start: None,
+            })
+            .collect();
+        if together {
+            let (p, s) = Prepared::new_shared(&r, None).unwrap();
+            (p, s.shared)
+        } else {
+            let p = r
+                .iter()
+                .map(|x| Prepared::new(x.t, x.r, x.nuisance, x.flex, x.max_tau, None).unwrap())
+                .collect();
+            (p, false)
+        }
+    }
+
+    fn load_cell(sigma_white: f64, sigma_ar: f64, tau_s: f64) -> NoiseModel {
+        NoiseModel {
+            tare: 0.0,
+            drift_per_s: 0.0,
+            sigma_white,
+            sigma_ar,
+            tau_s,
+        }
+    }
+
+    #[test]
+    fn the_recordings_of_one_load_cell_share_its_noise_and_pin_its_correlation_time() {
+        // 8 sets of 4 recordings of one load cell (white 5 mg, AR(1) 7 mg
+        // of 9.5 s, as the concealed-effect suite's): fitted alone, the
+        // correlation times scatter over a factor of several; shared, the
+        // likelihood ratio keeps one slow noise in (nearly) every set and
+        // its correlation time is near the truth
+        let cell = load_cell(0.005, 0.007, 9.5);
+        let (mut alone, mut shared, mut kept) = (Vec::new(), Vec::new(), 0);
+        for set in 0..8 {
+            let recs = records(&[cell; 4], 40 + set);
+            let (p, _) = prepare_set(&recs, false);
+            alone.extend(p.iter().map(|p| p.noise.tau_s.ln()));
+            let (p, s) = prepare_set(&recs, true);
+            kept += usize::from(s);
+            if s {
+                assert!(p.iter().all(|q| q.noise.sigma_ar == p[0].noise.sigma_ar
+                    && q.noise.tau_s == p[0].noise.tau_s));
+            }
+            shared.push(p[0].noise.tau_s.ln());
+        }
+        let rms = |v: &[f64]| {
+            (v.iter().map(|x| (x - 9.5_f64.ln()).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+        };
+        let (ea, es) = (rms(&alone), rms(&shared));
+        eprintln!("shared in {kept}/8; rms ln(tau/9.5): alone {ea:.3}, shared {es:.3}");
+        assert!(kept >= 7, "shared in {kept} of 8 sets");
+        assert!(es < 0.6 * ea, "alone {ea:.3}, shared {es:.3}");
+    }
+
+    #[test]
+    fn a_recording_of_another_instrument_keeps_its_own_noise() {
+        // three recordings of one load cell and one of a noisier balance
+        // (white 15 mg, AR(1) 15 mg of 2 s): the likelihood ratio rejects a
+        // shared slow noise, and each keeps its own
+        let (cell, balance) = (load_cell(0.005, 0.007, 9.5), load_cell(0.015, 0.015, 2.0));
+        for set in 0..5 {
+            let recs = records(&[cell, cell, cell, balance], 70 + set);
+            let (p, s) = prepare_set(&recs, true);
+            assert!(!s, "set {set} shared one noise");
+            // its marginal SD (white and slow parts are hard to tell apart
+            // at a correlation time of two readings)
+            let sd = p[3].noise.covariance(0.0).sqrt();
+            let truth = balance.covariance(0.0).sqrt();
+            assert!(
+                (sd / truth - 1.0).abs() < 0.2,
+                "the balance's SD {sd}, truth {truth}"
+            );
+        }
     }
 }
