@@ -510,7 +510,7 @@ pub fn estimate_pooled_reml(
     own_white: bool,
     start: Option<&[NoiseModel]>,
 ) -> Result<PooledFit, String> {
-    let (models, beta, _) = fit_series(series, max_tau, own_white, start, true)?;
+    let SeriesFit { models, beta, .. } = fit_series(series, max_tau, own_white, start, true)?;
     let reml_cost = series
         .iter()
         .zip(&models)
@@ -531,7 +531,12 @@ fn fit_columns(
     start: Option<&NoiseModel>,
     reml: bool,
 ) -> Result<ColumnsFit, String> {
-    let (models, mut beta, nll) = fit_series(
+    let SeriesFit {
+        models,
+        mut beta,
+        nll,
+        dt_med,
+    } = fit_series(
         &[Series { t, r, cols }],
         max_tau,
         false,
@@ -539,13 +544,10 @@ fn fit_columns(
         reml,
     )?;
     let model = models[0];
-    let mut dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    dts.sort_by(f64::total_cmp);
-    let dt_med = dts[dts.len() / 2];
     Ok(ColumnsFit {
         model,
         beta: beta.pop().unwrap_or_default(),
-        ar1_rho: (-dt_med / model.tau_s).exp(),
+        ar1_rho: (-dt_med[0] / model.tau_s).exp(),
         nll,
         n: t.len(),
     })
@@ -607,17 +609,24 @@ fn series_start(s: &Series) -> Result<([f64; 3], f64, f64, f64, f64), String> {
     Ok((x0, var0, dts[0], dt_med, span))
 }
 
+/// [`fit_series`]' answer: per series its model, its columns' coefficients
+/// and its median time step; the summed profile negative log-likelihood.
+struct SeriesFit {
+    models: Vec<NoiseModel>,
+    beta: Vec<Vec<f64>>,
+    nll: f64,
+    dt_med: Vec<f64>,
+}
+
 /// The variances shared by `series` (their costs summed; the white SD each
-/// series' own when `own_white`), each series' columns by GLS: a model per
-/// series, the coefficients and the summed profile negative log-likelihood.
-#[allow(clippy::type_complexity)]
+/// series' own when `own_white`), each series' columns by GLS.
 fn fit_series(
     series: &[Series],
     max_tau: Option<f64>,
     own_white: bool,
     start: Option<&[NoiseModel]>,
     reml: bool,
-) -> Result<(Vec<NoiseModel>, Vec<Vec<f64>>, f64), String> {
+) -> Result<SeriesFit, String> {
     if series.is_empty() {
         return Err("no series to fit a noise model to".into());
     }
@@ -705,7 +714,12 @@ fn fit_series(
                 tau_s: tau,
             });
         }
-        (models, betas, nll)
+        SeriesFit {
+            models,
+            beta: betas,
+            nll,
+            dt_med: starts.iter().map(|s| s.3).collect(),
+        }
     };
     // a larger simplex needs more steps to settle
     let iters = |base: usize| base * (x0.len() + 1) / 4;

@@ -102,6 +102,13 @@ fn spikes(t: &[f64], r: &[f64], m: &NoiseModel) -> Vec<usize> {
     out
 }
 
+/// The mean `Σ_j beta_j cols_j` at each of `n` readings.
+fn mean_of(cols: &[Vec<f64>], beta: &[f64], n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| cols.iter().zip(beta).map(|(c, b)| c[i] * b).sum())
+        .collect()
+}
+
 /// One recording to prepare: its readings and residual, its nuisance
 /// columns, its flexible mean, the cap on its noise's correlation time and
 /// a start for the fit (a bootstrap draw of a fitted model).
@@ -146,11 +153,6 @@ fn fit_noise(
     data: &[Series],
     shared: Option<bool>,
 ) -> Result<(Vec<(NoiseModel, Vec<f64>)>, NoiseSharing), (usize, String)> {
-    let mean_of = |cols: &[Vec<f64>], beta: &[f64], n: usize| -> Vec<f64> {
-        (0..n)
-            .map(|i| cols.iter().zip(beta).map(|(c, b)| c[i] * b).sum())
-            .collect()
-    };
     let own = || -> Result<Vec<(NoiseModel, Vec<f64>)>, (usize, String)> {
         recs.iter()
             .zip(data)
@@ -354,9 +356,7 @@ impl Prepared {
             e.iter_mut().zip(b).for_each(|(x, y)| *x -= p * y);
         }
         let n_eff = noise.effective_n(t);
-        let mean: Vec<f64> = (0..t.len())
-            .map(|i| nuisance.iter().zip(&beta).map(|(c, b)| c[i] * b).sum())
-            .collect();
+        let mean = mean_of(&nuisance, &beta, t.len());
         let dev: Vec<f64> = r.iter().zip(&mean).map(|(a, b)| a - b).collect();
         let innov = w.apply(&dev);
         Prepared {
