@@ -117,6 +117,29 @@ pub struct Fit {
     pub sharp_share: f64,
 }
 
+/// What the information criterion charges a step of `bond_rupture`, in
+/// parameters: its size, its time and the search for that time. A step
+/// placed where the data fit best is a change point, and the maximum of the
+/// fit's gain over the places searched grows with their number: BIC's 2 ln n
+/// (size and time) lets a smooth loss with a sharp onset be cut into steps
+/// that outscore its own smooth form; the modified BIC for change points in
+/// a mean (Zhang & Siegmund 2007; the `changepoint` package's MBIC penalty)
+/// charges 3 ln n.
+pub const STEP_IC_DOF: f64 = 3.0;
+
+impl Fit {
+    /// The parameters the information criterion charges: the free ones, a
+    /// step of `bond_rupture` at [`STEP_IC_DOF`].
+    pub fn ic_dof(&self) -> f64 {
+        if self.cand == Cand::BondRupture {
+            let steps: usize = self.jumps.iter().map(|(_, j)| j.len()).sum();
+            STEP_IC_DOF * steps as f64
+        } else {
+            self.dof as f64
+        }
+    }
+}
+
 impl Cand {
     pub fn name(self) -> &'static str {
         match self {
@@ -757,5 +780,52 @@ mod tests {
             transients <= 3,
             "transients taken for drips {transients}/30"
         );
+    }
+
+    #[test]
+    fn a_step_placed_where_noise_fits_best_gains_more_than_bic_charges_its_time() {
+        // on noise alone, the loss step that fits best over a recording's
+        // places after the turn: its gain is what a drip model takes from
+        // noise, which the criterion must charge
+        let mut gains = Vec::new();
+        let mut ln_n = 0.0;
+        for seed in 0..40 {
+            let p = prepared(|_| 0.0, 1000 + seed);
+            ln_n += p.n_eff.ln() / 40.0;
+            let best = (1..p.t.len())
+                .filter(|&k| p.t[k] > 1.0)
+                .map(|k| {
+                    let c: Vec<f64> =
+                        p.t.iter()
+                            .map(|&x| if x >= p.t[k] { -1.0 } else { 0.0 })
+                            .collect();
+                    let w = p.project(&c);
+                    let b: f64 = w.iter().zip(&p.e).map(|(x, r)| x * r).sum();
+                    let n: f64 = w.iter().map(|x| x * x).sum();
+                    if b > 0.0 && n > 0.0 {
+                        b * b / n
+                    } else {
+                        0.0
+                    }
+                })
+                .fold(0.0, f64::max);
+            gains.push(best);
+        }
+        let mean = gains.iter().sum::<f64>() / gains.len() as f64;
+        eprintln!(
+            "best step's gain on noise: mean {mean:.2}; ln n_eff {ln_n:.2}: BIC charges {:.2}, the step charge {:.2}",
+            2.0 * ln_n,
+            STEP_IC_DOF * ln_n
+        );
+        // a step at a place fixed in advance gains 1 on average (χ²(1));
+        // searched for, its time takes more than the ln n_eff BIC charges a
+        // parameter (measured: 6.70 against 1 + 3.59), and the change point's
+        // charge covers size and search (10.8)
+        assert!(
+            mean - 1.0 > ln_n,
+            "the search gained {:.2}, ln n_eff {ln_n:.2}",
+            mean - 1.0
+        );
+        assert!(mean < STEP_IC_DOF * ln_n, "mean gain {mean:.2}");
     }
 }

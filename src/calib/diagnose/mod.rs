@@ -1073,7 +1073,7 @@ fn judge(
         if fit.lrt <= 0.0 {
             continue;
         }
-        let delta_bic = fit.dof as f64 * n_eff.max(2.0).ln() - fit.lrt;
+        let delta_bic = fit.ic_dof() * n_eff.max(2.0).ln() - fit.lrt;
         let ho = heldout(*c, &fit, meta, prep, opts.seed + k as u64);
         let (params, iv) = parameters(*c, &fit, meta, prep);
         let mut ok_plausible = plausible(*c, &fit, meta, &params);
@@ -1117,7 +1117,17 @@ fn judge(
         );
         gate(
             delta_bic <= BIC_GATE,
-            format!("ΔBIC = {delta_bic:.1} on n_eff = {n_eff:.0} (≤ {BIC_GATE})"),
+            format!(
+                "ΔBIC = {delta_bic:.1} on n_eff = {n_eff:.0} (≤ {BIC_GATE}){}",
+                if *c == Cand::BondRupture {
+                    format!(
+                        "; each step charged {} ln n_eff (its size, its time, the search for it)",
+                        library::STEP_IC_DOF
+                    )
+                } else {
+                    String::new()
+                }
+            ),
         );
         let ho_ok = ho.gap_closed.is_some_and(|g| g >= HELDOUT_GATE)
             && ho.p.is_some_and(|p| p < opts.alpha);
