@@ -2441,6 +2441,7 @@ components:
         bootstrap: {type: integer, minimum: 19, maximum: 5000, default: 199}
         alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.5, default: 0.05}
         seed: {type: integer, minimum: 0, default: 1}
+        share_noise: {type: boolean, default: false, description: "One slow noise (AR(1) SD and correlation time) shared by the recordings, as of one load cell, the white SD each recording's own, unless a likelihood ratio over the recordings rejects it at 1 %; the diagnosis's noise_sharing says what was decided. As remora diagnose --share-noise."}
     DiagnosisJob:
       type: object
       required: [id, status, progress, attempts, created_ms, diagnosis]
@@ -2483,6 +2484,15 @@ components:
                 fit_after: {type: object}
                 dem_runs: {type: integer}
                 wall_s: {type: number}
+                noise_sharing:
+                  type: object
+                  description: "Whether the recordings' slow noise was fitted shared (share_noise), and the likelihood ratio that decided: 2 (REML cost shared - sum of each's own) on df = 2 (k - 1); shared false with lrt 0, df 0, p_value 1 when it was not asked for or there is one recording."
+                  required: [shared, lrt, df, p_value]
+                  properties:
+                    shared: {type: boolean}
+                    lrt: {type: number}
+                    df: {type: integer}
+                    p_value: {type: number}
                 augmented_model:
                   type: object
                   description: "The model the diagnosis leaves (remora diagnose --save-model): `model`, a JSON object of scenario keys (the material set inline with the recalibrated JKR energies; with an improving dem_refit, the paste's creep in contact_model and its creep_speedup); `written` (parameter -> value); `not_written` [{name, reason}]: what it leaves out and why. Absent when the recordings differ in their model keys."

@@ -21,7 +21,7 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
     );
     assert_eq!(r.status, 201, "{}", r.body);
     let body = json!({"recordings": ["drips-0", "drips-1", drips(2)],
-                      "bootstrap": 49, "budget_runs": 1});
+                      "bootstrap": 49, "budget_runs": 1, "share_noise": true});
     let r = srv.post("/api/v1/diagnoses", &body.to_string(), &[]);
     assert_eq!(r.status, 201, "{}", r.body);
     let id = r.json()["id"].as_str().unwrap().to_string();
@@ -41,6 +41,8 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
     assert_eq!(d["verdict"], "identified", "{d:#}");
     assert_eq!(d["missing_physics"][0]["name"], "bond_rupture");
     assert_eq!(d["dem_runs"], 1);
+    // the slow noise's sharing was decided over the three recordings
+    assert_eq!(d["noise_sharing"]["df"], 4, "{}", d["noise_sharing"]);
     // its DEM run ran as a simulate job of its own (on any worker)
     assert_eq!(v["runs"]["total"], 1, "{v}");
     assert_eq!(v["runs"]["succeeded"], 1, "{v}");
@@ -67,6 +69,7 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
         "49",
         "--budget-runs",
         "1",
+        "--share-noise",
         "--recordings",
     ];
     args.extend(files.iter().map(String::as_str));
@@ -82,6 +85,7 @@ fn a_diagnosis_runs_as_a_job_and_equals_the_cli() {
         "candidates",
         "dem_runs",
         "augmented_model",
+        "noise_sharing",
     ] {
         assert!(d.get(key).is_some(), "no `{key}` in {d}");
         assert_eq!(d[key], cli[key], "`{key}` differs from the CLI's");
@@ -110,6 +114,10 @@ fn a_bad_diagnosis_request_is_refused_naming_the_field_and_stores_nothing() {
             "budget_runs",
         ),
         (json!({"recordings": [rec], "model": [1]}), "model"),
+        (
+            json!({"recordings": [rec], "share_noise": "yes"}),
+            "share_noise",
+        ),
         (
             json!({"recordings": [rec], "model": {"tilt_deg": "ninety"}}),
             "model",

@@ -78,6 +78,10 @@ pub struct DiagnosePayload {
     pub bootstrap: usize,
     pub alpha: f64,
     pub seed: u64,
+    /// One slow noise shared by the recordings unless a likelihood ratio
+    /// rejects it (`Options::share_noise`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub share_noise: bool,
     /// The `simulate` jobs that run the diagnosis's DEM runs, in the order
     /// of its run plan (`calib::diagnose::inputs::plan`), on any worker; the
     /// diagnosis job waits for them (`job_deps`). Empty: it runs them itself,
@@ -177,6 +181,7 @@ fn execute_diagnosis(
         alpha: p.alpha,
         seed: p.seed,
         theta,
+        share_noise: p.share_noise,
         ..Options::default()
     };
     // the engine's share of the progress follows its bootstrap draws, and a

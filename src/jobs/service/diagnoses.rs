@@ -33,6 +33,10 @@ pub struct DiagnosisRequest {
     pub alpha: f64,
     #[serde(default = "one")]
     pub seed: u64,
+    /// One slow noise shared by the recordings (as of one load cell)
+    /// unless a likelihood ratio rejects it (`remora diagnose --share-noise`).
+    #[serde(default)]
+    pub share_noise: bool,
 }
 
 fn budget() -> usize {
@@ -112,6 +116,7 @@ impl Service {
             bootstrap: req.bootstrap,
             alpha: req.alpha,
             seed: req.seed,
+            share_noise: req.share_noise,
             run_jobs: runs.iter().map(|j| j.id.clone()).collect(),
             run_results: Vec::new(),
         };
