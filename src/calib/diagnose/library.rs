@@ -417,6 +417,26 @@ fn mean_rh(meta: &[Meta]) -> f64 {
     }
 }
 
+/// A loss of 1 g from `at` on (the column of a drip at that time).
+fn loss_step(t: &[f64], at: f64) -> Vec<f64> {
+    t.iter()
+        .map(|&x| if x >= at { -1.0 } else { 0.0 })
+        .collect()
+}
+
+/// What the (whitened, projected) column `x` takes from the residual `res`
+/// fitted with a size ≥ 0: `(x·res)² / x·x`, 0 when its best size is not
+/// positive.
+fn loss_gain(x: &[f64], res: &[f64]) -> f64 {
+    let b: f64 = x.iter().zip(res).map(|(a, r)| a * r).sum();
+    let n: f64 = x.iter().map(|a| a * a).sum();
+    if n > 0.0 && b > 0.0 {
+        b * b / n
+    } else {
+        0.0
+    }
+}
+
 /// Steps of the mean on one recording, chosen greedily: each step (a loss
 /// at a reading's time after the turn) enters while it lowers the whitened
 /// sum of squares by more than [`JUMP_GAIN`] and fits better than the slow
@@ -426,13 +446,7 @@ pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
     let starts: Vec<usize> = (1..p.t.len()).filter(|&k| p.t[k] > turn_s).collect();
     let cols: Vec<Vec<f64>> = starts
         .iter()
-        .map(|&k| {
-            let c: Vec<f64> =
-                p.t.iter()
-                    .map(|&x| if x >= p.t[k] { -1.0 } else { 0.0 })
-                    .collect();
-            p.project(&c)
-        })
+        .map(|&k| p.project(&loss_step(&p.t, p.t[k])))
         .collect();
     let norms: Vec<f64> = cols.iter().map(|c| c.iter().map(|v| v * v).sum()).collect();
     let mut chosen: Vec<usize> = Vec::new();
@@ -479,16 +493,7 @@ pub fn detect_jumps(p: &Prepared, turn_s: f64) -> (Vec<(f64, f64)>, f64) {
                     }
                 })
                 .collect();
-        let tw = p.project(&transient);
-        let (bt, nt): (f64, f64) = tw
-            .iter()
-            .zip(&res)
-            .fold((0.0, 0.0), |(b, n), (x, r)| (b + x * r, n + x * x));
-        let gain_t = if bt > 0.0 && nt > 0.0 {
-            bt * bt / nt
-        } else {
-            0.0
-        };
+        let gain_t = loss_gain(&p.project(&transient), &res);
         if gain - gain_t < PERSIST_GAIN {
             passing.push(c);
             continue;
@@ -586,17 +591,15 @@ pub const RAMP_WIDTHS_S: [f64; 4] = [10.0, 20.0, 40.0, 80.0];
 /// slump or a slowly draining film is not, however its loss was cut into
 /// steps (one ramp width alone lets a loss smoother than it pass as steps).
 pub fn sharp_mass(p: &Prepared, jumps: &[(f64, f64)]) -> (f64, f64) {
-    let step = |s: f64| -> Vec<f64> {
-        p.t.iter()
-            .map(|&x| if x >= s { -1.0 } else { 0.0 })
-            .collect()
-    };
     let ramp = |s: f64, w: f64| -> Vec<f64> {
         p.t.iter()
             .map(|&x| -((x - s + 0.5 * w) / w).clamp(0.0, 1.0))
             .collect()
     };
-    let cols: Vec<Vec<f64>> = jumps.iter().map(|(s, _)| p.project(&step(*s))).collect();
+    let cols: Vec<Vec<f64>> = jumps
+        .iter()
+        .map(|(s, _)| p.project(&loss_step(&p.t, *s)))
+        .collect();
     let (mut sharp, mut all) = (0.0, 0.0);
     for (j, (s, d)) in jumps.iter().enumerate() {
         // the residual with the other steps taken out
@@ -606,15 +609,7 @@ pub fn sharp_mass(p: &Prepared, jumps: &[(f64, f64)]) -> (f64, f64) {
                 res.iter_mut().zip(&cols[i]).for_each(|(r, x)| *r -= di * x);
             }
         }
-        let gain = |x: &[f64]| {
-            let b: f64 = x.iter().zip(&res).map(|(a, r)| a * r).sum();
-            let n: f64 = x.iter().map(|a| a * a).sum();
-            if n > 0.0 && b > 0.0 {
-                b * b / n
-            } else {
-                0.0
-            }
-        };
+        let gain = |x: &[f64]| loss_gain(x, &res);
         all += d;
         let smooth = RAMP_WIDTHS_S
             .iter()
@@ -794,20 +789,7 @@ mod tests {
             ln_n += p.n_eff.ln() / 40.0;
             let best = (1..p.t.len())
                 .filter(|&k| p.t[k] > 1.0)
-                .map(|k| {
-                    let c: Vec<f64> =
-                        p.t.iter()
-                            .map(|&x| if x >= p.t[k] { -1.0 } else { 0.0 })
-                            .collect();
-                    let w = p.project(&c);
-                    let b: f64 = w.iter().zip(&p.e).map(|(x, r)| x * r).sum();
-                    let n: f64 = w.iter().map(|x| x * x).sum();
-                    if b > 0.0 && n > 0.0 {
-                        b * b / n
-                    } else {
-                        0.0
-                    }
-                })
+                .map(|k| loss_gain(&p.project(&loss_step(&p.t, p.t[k])), &p.e))
                 .fold(0.0, f64::max);
             gains.push(best);
         }
