@@ -205,3 +205,74 @@ fn a_diagnosis_whose_run_failed_names_it_and_a_retry_runs_it_again() {
     assert_eq!(v["runs"]["succeeded"], 1, "{v}");
     assert_eq!(v["diagnosis"]["verdict"], "identified", "{v}");
 }
+
+/// The service's DEM refit: three drip tests of a paste that really creeps
+/// (`common::creep_recordings`: DEM runs of the creep's families, τ = 20 ms,
+/// through a load cell's noise) posted as a diagnosis with the default
+/// budget. The diagnose job names the loss, fits the paste's creep by DEM
+/// runs of its own (`dem_refit`): τ comes back inside its 90 % interval, the
+/// rescaling check passes, the fit improves on held-out recordings, and the
+/// augmented model it returns carries the refitted creep, as `--save-model`
+/// writes it. About 4 minutes on 2 cores.
+#[test]
+#[ignore]
+fn a_diagnosis_job_refits_a_concealed_creep_in_the_dem() {
+    let dir = TempDir::new("diagnoses-creep");
+    let truth = 0.02;
+    let recs = common::creep_recordings(dir.path(), truth);
+    let srv = Server::start(&dir.path().join("r.db"), &[], &[]);
+    let body = json!({"recordings": recs, "bootstrap": 49});
+    let r = srv.post("/api/v1/diagnoses", &body.to_string(), &[]);
+    assert_eq!(r.status, 201, "{}", r.body);
+    let id = r.json()["id"].as_str().unwrap().to_string();
+    let v = srv.wait_final(
+        &format!("/api/v1/diagnoses/{id}"),
+        Duration::from_secs(1200),
+    );
+    assert_eq!(v["status"], "succeeded", "{v}");
+    let d = &v["diagnosis"];
+    assert_eq!(d["verdict"], "identified", "{d:#}");
+    let named = d["missing_physics"][0]["name"].as_str().unwrap();
+    assert!(matches!(named, "viscous_creep" | "bond_rupture"), "{named}");
+    let r = &d["dem_refit"];
+    assert!(r.is_object(), "no dem_refit in {d:#}");
+    eprintln!(
+        "named {named}; refit tau {} (90 %: {}), rmse {} vs base {} (held out {} vs {}), check {}, {} DEM runs ({} refit), {:.0} s",
+        r["parameters"]["relaxation_time_s"],
+        r["interval90"]["relaxation_time_s"],
+        r["fit"]["rmse"],
+        r["fit_base"]["rmse"],
+        r["fit"]["heldout_rmse"],
+        r["fit_base"]["heldout_rmse"],
+        r["rescaling_check"]["rms_diff_sigma"],
+        d["dem_runs"],
+        r["dem_runs"],
+        d["wall_s"].as_f64().unwrap()
+    );
+    assert!(r["improves"].as_bool().unwrap(), "{r:#}");
+    let tau = r["parameters"]["relaxation_time_s"].as_f64().unwrap();
+    let lo = r["interval90"]["relaxation_time_s"][0].as_f64().unwrap();
+    let hi = r["interval90"]["relaxation_time_s"][1].as_f64().unwrap();
+    assert!(
+        lo <= truth && truth <= hi && hi / lo <= 4.0,
+        "{tau} in [{lo}, {hi}]"
+    );
+    assert!(
+        r["rescaling_check"]["rms_diff_sigma"].as_f64().unwrap() < 2.0,
+        "{r:#}"
+    );
+    assert!(r["fit"]["heldout_rmse"].as_f64() < r["fit_base"]["heldout_rmse"].as_f64());
+    // the base runs were simulate jobs, the refit's runs the diagnose job's own
+    let base_runs = v["runs"]["total"].as_u64().unwrap();
+    let refit_runs = r["dem_runs"].as_u64().unwrap();
+    assert!(refit_runs > 0);
+    assert_eq!(d["dem_runs"].as_u64().unwrap(), base_runs + refit_runs);
+    assert!(d["dem_runs"].as_u64().unwrap() <= 150);
+    // the augmented model: the refitted creep with its speedup
+    let m = &d["augmented_model"]["model"];
+    assert_eq!(
+        m["contact_model"]["neck"]["relaxation_time_s"], tau,
+        "{m:#}"
+    );
+    assert_eq!(m["creep_speedup"], r["creep_speedup"], "{m:#}");
+}

@@ -320,49 +320,14 @@ fn the_saved_model_carries_the_recalibrated_energy_and_reads_back_as_a_model() {
 fn a_concealed_creep_is_refitted_in_the_dem_and_the_saved_model_reproduces_it() {
     let d = tempdir("diagnose-creep");
     let truth = 0.02;
-    let scenario = json!({"kind": "drip_droop", "substrate": "galvanized_steel", "paste_mass_g": 2.0,
-                          "plate_mm": [30, 30], "tilt_deg": 90, "tilt_duration_s": 1.0, "hold_s": 300});
-    let creep = json!({"neck": {"type": "viscous_creep", "relaxation_time_s": truth},
-                       "tangential": {"type": "maxwell_creep", "relaxation_time_s": truth}});
-    let simulate = |spec: Value, name: &str| {
-        let p = d.join(format!("{name}.json"));
-        std::fs::write(&p, spec.to_string()).unwrap();
-        Command::new(env!("CARGO_BIN_EXE_remora"))
-            .args(["simulate", p.to_str().unwrap(), "--json", "--threads", "1"])
-            .spawn_and_read()
-    };
-    let truths: Vec<_> = (7..10u64)
-        .map(|seed| {
-            let mut s = scenario.clone();
-            s["contact_model"] = creep.clone();
-            s["creep_speedup"] = json!(96);
-            s["seed"] = json!(seed);
-            simulate(s, &format!("truth-{seed}"))
-        })
-        .collect();
-    let files: Vec<_> = truths
+    let scenario = common::drip_scenario();
+    let simulate = |spec: Value, name: &str| common::spawn_simulate(&d, spec, name);
+    let files: Vec<_> = common::creep_recordings(&d, truth)
         .into_iter()
-        .enumerate()
-        .map(|(k, child)| {
-            let r: Value =
-                serde_json::from_slice(&child.wait_with_output().unwrap().stdout).unwrap();
-            let s = &r["series"]["residual_mass_g"];
-            let t0 = r["scalars"]["turn_start_s"].as_f64().unwrap();
-            let t: Vec<f64> = s["t_s"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap() - t0)
-                .collect();
-            let m: Vec<f64> = s["values"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect();
-            let m0 = m[0];
-            let loss = move |x: f64| m0 - m[t.partition_point(|&a| a <= x).saturating_sub(1)];
-            write_recording(&d, &format!("creep-{k}"), 300 + k as u64, &loss)
+        .map(|rec| {
+            let p = d.join(format!("{}.json", rec["id"].as_str().unwrap()));
+            std::fs::write(&p, rec.to_string()).unwrap();
+            p
         })
         .collect();
     let saved = d.join("model.json");
@@ -449,18 +414,4 @@ fn a_concealed_creep_is_refitted_in_the_dem_and_the_saved_model_reproduces_it() 
         "kept {kept} g vs recorded {recorded:?}"
     );
     let _ = std::fs::remove_dir_all(&d);
-}
-
-/// Spawns a command with its stdout piped.
-trait SpawnAndRead {
-    fn spawn_and_read(&mut self) -> std::process::Child;
-}
-
-impl SpawnAndRead for Command {
-    fn spawn_and_read(&mut self) -> std::process::Child {
-        self.stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap()
-    }
 }

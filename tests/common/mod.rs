@@ -376,6 +376,69 @@ pub fn drip_recording(id: &str, seed: u64, loss: &dyn Fn(f64) -> f64) -> serde_j
     })
 }
 
+/// The drip test of [`drip_recording`] as a scenario spec.
+pub fn drip_scenario() -> serde_json::Value {
+    serde_json::json!({"kind": "drip_droop", "substrate": "galvanized_steel", "paste_mass_g": 2.0,
+                       "plate_mm": [30, 30], "tilt_deg": 90, "tilt_duration_s": 1.0, "hold_s": 300})
+}
+
+/// `remora simulate SPEC --json --threads 1` started on `spec` (written to
+/// DIR/NAME.json), its stdout piped.
+pub fn spawn_simulate(dir: &Path, spec: serde_json::Value, name: &str) -> Child {
+    let p = dir.join(format!("{name}.json"));
+    std::fs::write(&p, spec.to_string()).unwrap();
+    Command::new(env!("CARGO_BIN_EXE_remora"))
+        .args(["simulate", p.to_str().unwrap(), "--json", "--threads", "1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("run remora simulate")
+}
+
+/// Three drip-test recordings (`creep-0..2`) of a paste that really creeps:
+/// DEM runs of the creep's families with relaxation time `truth` s (creep
+/// speedup 96, seeds 7-9, side by side), their mass curves recorded through
+/// [`drip_recording`]'s load cell (seeds 300-302).
+pub fn creep_recordings(dir: &Path, truth: f64) -> Vec<serde_json::Value> {
+    let creep = serde_json::json!({
+        "neck": {"type": "viscous_creep", "relaxation_time_s": truth},
+        "tangential": {"type": "maxwell_creep", "relaxation_time_s": truth}});
+    let runs: Vec<Child> = (7..10u64)
+        .map(|seed| {
+            let mut s = drip_scenario();
+            s["contact_model"] = creep.clone();
+            s["creep_speedup"] = serde_json::json!(96);
+            s["seed"] = serde_json::json!(seed);
+            spawn_simulate(dir, s, &format!("truth-{seed}"))
+        })
+        .collect();
+    runs.into_iter()
+        .enumerate()
+        .map(|(k, child)| {
+            let out = child.wait_with_output().unwrap();
+            assert!(out.status.success(), "the creeping paste's run {k} failed");
+            let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let s = &r["series"]["residual_mass_g"];
+            let t0 = r["scalars"]["turn_start_s"].as_f64().unwrap();
+            let t: Vec<f64> = s["t_s"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap() - t0)
+                .collect();
+            let m: Vec<f64> = s["values"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            let m0 = m[0];
+            let loss = move |x: f64| m0 - m[t.partition_point(|&a| a <= x).saturating_sub(1)];
+            drip_recording(&format!("creep-{k}"), 300 + k as u64, &loss)
+        })
+        .collect()
+}
+
 /// Three drips of 40-70 mg in recording `k`, at different times.
 pub fn drips(k: u64) -> serde_json::Value {
     let times = [
