@@ -12,7 +12,7 @@
 //! | `wall_adhesion` | A_s·(1 − e^(−u/τ_w)): the paste letting go of one substrate | one amplitude per substrate |
 //! | `bond_rupture` | Σ_j δ_j·H(t − t_j): discrete drips, Bell-activated ruptures | each recording its own events; the rate is shared |
 //! | `liquid_bridge`, `rolling_resistance` | A·(1 − e^(−(u − u₀)/δ)), −1 ≤ u₀ ≤ 2 s, δ ≤ 2 s: extra loss in the turn transient | every substrate |
-//! | `moisture` | k·(RH − mean RH)·(1 − e^(−u/δ)): a loss that follows the recorded humidity | one slope |
+//! | `moisture` | k·(RH − RH₀)₊·(1 − e^(−u/δ)), 0 ≤ RH₀ < 0.95: a loss that follows the recorded humidity above a threshold (water taken up weakens the adhesive bond; none below RH₀) | one slope |
 //!
 //! `air_drag` leaves no trace in the plate's mass (it acts on paste already
 //! falling) and `filler_segregation` and `rib_trapping` need observables a
@@ -161,7 +161,7 @@ impl Cand {
             Cand::WallAdhesion => &["release_time_s"],
             Cand::BondRupture => &[],
             Cand::LiquidBridge | Cand::RollingResistance => &["onset_s", "delay_s"],
-            Cand::Moisture => &["delay_s"],
+            Cand::Moisture => &["delay_s", "rh_threshold"],
         }
     }
 
@@ -230,10 +230,17 @@ impl Cand {
                 }
                 g
             }
-            Cand::Moisture => [0.5, 1.0, 2.0, 5.0, 10.0]
-                .iter()
-                .map(|v| vec![*v])
-                .collect(),
+            Cand::Moisture => {
+                // the pace of the loss, then the humidity below which the
+                // paste takes up no water that matters (0: a loss ∝ RH)
+                let mut g = Vec::new();
+                for d in [0.5, 1.0, 2.0, 5.0, 10.0] {
+                    for k in 0..19 {
+                        g.push(vec![d, 0.05 * k as f64]);
+                    }
+                }
+                g
+            }
             Cand::BondRupture => Vec::new(),
         }
     }
@@ -255,7 +262,7 @@ impl Cand {
             });
             of.push(k);
         }
-        (labels, of, self != Cand::Moisture)
+        (labels, of, true)
     }
 
     /// The mass change (g, negative for a loss) of unit amplitude on
@@ -283,7 +290,7 @@ impl Cand {
                     }
                 }
                 Cand::Moisture => {
-                    (m.relative_humidity.unwrap_or(mean_rh) - mean_rh)
+                    (m.relative_humidity.unwrap_or(mean_rh) - shape[1]).max(0.0)
                         * (1.0 - (-u / shape[0]).exp())
                 }
                 Cand::BondRupture => 0.0,

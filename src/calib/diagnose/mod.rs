@@ -974,7 +974,7 @@ fn parameters(
             iv.insert(
                 "loss_g_per_unit_rh".into(),
                 [
-                    fit.amps[0] - 1.645 * fit.amp_se[0],
+                    (fit.amps[0] - 1.645 * fit.amp_se[0]).max(0.0),
                     fit.amps[0] + 1.645 * fit.amp_se[0],
                 ],
             );
@@ -1032,7 +1032,14 @@ fn plausible(cand: Cand, fit: &Fit, meta: &[Meta], params: &BTreeMap<String, f64
                 && fit.jumps.iter().map(|(_, j)| j.len()).sum::<usize>() >= 2
                 && fit.sharp_share >= 0.7
         }
-        Cand::Moisture => fit.amps[0].abs() <= 2.0 * dosed,
+        // the wettest recording loses no more than was dosed
+        Cand::Moisture => {
+            let wettest = meta
+                .iter()
+                .filter_map(|m| m.relative_humidity)
+                .fold(0.0, f64::max);
+            fit.amps[0] * (wettest - fit.shape[1]).max(0.0) <= dosed
+        }
         Cand::LiquidBridge | Cand::RollingResistance => true,
     };
     loss_ok && shape_ok

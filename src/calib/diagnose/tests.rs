@@ -24,9 +24,13 @@ enum Effect {
     /// A late slump (g): the paste starts to flow 150 s after the turn and
     /// stops 30 s later; not in the library (its candidates start at the turn).
     Slump(f64),
+    /// A loss in the turn that grows with the humidity above 40 % as a power
+    /// 1.5 (g at RH 0.8), smooth in time (a logistic): not the library's
+    /// threshold-linear, exponential form.
+    Humid(f64),
 }
 
-fn physical(effect: Effect, t: &[f64], rng: &mut Rng) -> Vec<f64> {
+fn physical(effect: Effect, t: &[f64], rh: f64, rng: &mut Rng) -> Vec<f64> {
     let m0 = 2.0;
     match effect {
         Effect::None => vec![m0; t.len()],
@@ -87,6 +91,12 @@ fn physical(effect: Effect, t: &[f64], rng: &mut Rng) -> Vec<f64> {
             .iter()
             .map(|&x| m0 - loss / (1.0 + (-(x - 1.8) / 0.25).exp()))
             .collect(),
+        Effect::Humid(loss) => {
+            let k = loss * ((rh - 0.4).max(0.0) / 0.4).powf(1.5);
+            t.iter()
+                .map(|&x| m0 - k / (1.0 + (-(x - 2.0) / 0.4).exp()))
+                .collect()
+        }
         Effect::Slump(a) => t
             .iter()
             .map(|&x| {
@@ -98,9 +108,14 @@ fn physical(effect: Effect, t: &[f64], rng: &mut Rng) -> Vec<f64> {
 }
 
 fn recording(effect: Effect, seed: u64, id: &str, substrate: &str) -> TraceInput {
+    recording_at(effect, seed, id, substrate, 0.45)
+}
+
+/// A recording at relative humidity `rh`.
+fn recording_at(effect: Effect, seed: u64, id: &str, substrate: &str, rh: f64) -> TraceInput {
     let mut rng = Rng::new(seed);
     let t: Vec<f64> = (-30..=300).map(|k| k as f64).collect();
-    let m = physical(effect, &t, &mut rng);
+    let m = physical(effect, &t, rh, &mut rng);
     let tare = 0.01 * (2.0 * rng.uniform() - 1.0);
     let dose = 1.0 + 0.03 * normal(&mut rng);
     let drift = (2.0 * rng.uniform() - 1.0) * 0.002 / 60.0;
@@ -122,7 +137,7 @@ fn recording(effect: Effect, seed: u64, id: &str, substrate: &str) -> TraceInput
             id: id.into(),
             group: "drip_droop 2 g 90°".into(),
             substrate: substrate.into(),
-            relative_humidity: Some(0.45),
+            relative_humidity: Some(rh),
             open_time_min: Some(10.0),
             turn_s: 1.0,
             dosed_g: 2.0,
@@ -205,6 +220,40 @@ fn a_loss_in_the_turn_is_located_but_its_two_causes_are_confounded() {
     c.sort();
     assert_eq!(c, ["liquid_bridge", "rolling_resistance"]);
     assert!(d.separating_experiment.is_some());
+}
+
+/// Four recordings, two per substrate, at 30, 45, 60 and 80 % humidity,
+/// losing paste in the turn as the humidity says (none at 30 %, 0.08 g at
+/// 80 %): named `moisture`, its threshold between the dry recordings and
+/// the wet ones, and each recording predicted from the other three: the
+/// driest is predicted to lose nothing (a threshold, not a slope about the
+/// mean humidity, which would predict it a gain).
+#[test]
+fn a_loss_that_follows_the_humidity_is_named_moisture() {
+    let rh = [0.3, 0.45, 0.6, 0.8];
+    let inputs: Vec<TraceInput> = rh
+        .iter()
+        .enumerate()
+        .map(|(k, &h)| {
+            let s = if k % 2 == 0 {
+                "galvanized_steel"
+            } else {
+                "fiberboard_tape"
+            };
+            recording_at(Effect::Humid(0.08), 700 + k as u64, &format!("r{k}"), s, h)
+        })
+        .collect();
+    let d = diagnose(&inputs, &opts()).unwrap();
+    assert_eq!(d.verdict, "identified", "{:#?}", d.candidates);
+    let m = &d.missing_physics[0];
+    assert_eq!(m.name, "moisture");
+    let rh0 = m.parameters["rh_threshold"];
+    assert!((0.25..0.6).contains(&rh0), "threshold {rh0}");
+    assert!(d.fit_after.heldout_rmse < d.fit_before.heldout_rmse);
+    // the driest recording is below the threshold: the fit takes nothing off it
+    let meta: Vec<Meta> = inputs.iter().map(|i| i.meta.clone()).collect();
+    let c = library::Cand::Moisture.curve(&[1.0, rh0], &meta[0], 0.5, &inputs[0].t);
+    assert!(c.iter().all(|v| *v == 0.0));
 }
 
 #[test]
