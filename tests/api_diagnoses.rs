@@ -234,34 +234,8 @@ fn a_diagnosis_job_refits_a_concealed_creep_in_the_dem() {
     assert_eq!(d["verdict"], "identified", "{d:#}");
     let named = d["missing_physics"][0]["name"].as_str().unwrap();
     assert!(matches!(named, "viscous_creep" | "bond_rupture"), "{named}");
+    let tau = common::check_creep_refit(d, truth);
     let r = &d["dem_refit"];
-    assert!(r.is_object(), "no dem_refit in {d:#}");
-    eprintln!(
-        "named {named}; refit tau {} (90 %: {}), rmse {} vs base {} (held out {} vs {}), check {}, {} DEM runs ({} refit), {:.0} s",
-        r["parameters"]["relaxation_time_s"],
-        r["interval90"]["relaxation_time_s"],
-        r["fit"]["rmse"],
-        r["fit_base"]["rmse"],
-        r["fit"]["heldout_rmse"],
-        r["fit_base"]["heldout_rmse"],
-        r["rescaling_check"]["rms_diff_sigma"],
-        d["dem_runs"],
-        r["dem_runs"],
-        d["wall_s"].as_f64().unwrap()
-    );
-    assert!(r["improves"].as_bool().unwrap(), "{r:#}");
-    let tau = r["parameters"]["relaxation_time_s"].as_f64().unwrap();
-    let lo = r["interval90"]["relaxation_time_s"][0].as_f64().unwrap();
-    let hi = r["interval90"]["relaxation_time_s"][1].as_f64().unwrap();
-    assert!(
-        lo <= truth && truth <= hi && hi / lo <= 4.0,
-        "{tau} in [{lo}, {hi}]"
-    );
-    assert!(
-        r["rescaling_check"]["rms_diff_sigma"].as_f64().unwrap() < 2.0,
-        "{r:#}"
-    );
-    assert!(r["fit"]["heldout_rmse"].as_f64() < r["fit_base"]["heldout_rmse"].as_f64());
     // the base runs were simulate jobs, the refit's runs the diagnose job's own
     let base_runs = v["runs"]["total"].as_u64().unwrap();
     let refit_runs = r["dem_runs"].as_u64().unwrap();

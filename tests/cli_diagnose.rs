@@ -345,32 +345,8 @@ fn a_concealed_creep_is_refitted_in_the_dem_and_the_saved_model_reproduces_it() 
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["verdict"], "identified", "{v:#}");
     assert!(v["mismatch"]["located"].as_bool().unwrap());
+    let tau = common::check_creep_refit(&v, truth);
     let r = &v["dem_refit"];
-    eprintln!(
-        "named {}; refit tau {} (90 %: {}), rmse {} vs base {} (held out {}), check {}, {} DEM runs, {:.0} s",
-        v["missing_physics"][0]["name"],
-        r["parameters"]["relaxation_time_s"],
-        r["interval90"]["relaxation_time_s"],
-        r["fit"]["rmse"],
-        r["fit_base"]["rmse"],
-        r["fit"]["heldout_rmse"],
-        r["rescaling_check"]["rms_diff_sigma"],
-        v["dem_runs"],
-        v["wall_s"].as_f64().unwrap()
-    );
-    assert!(r["improves"].as_bool().unwrap(), "{r:#}");
-    let tau = r["parameters"]["relaxation_time_s"].as_f64().unwrap();
-    let lo = r["interval90"]["relaxation_time_s"][0].as_f64().unwrap();
-    let hi = r["interval90"]["relaxation_time_s"][1].as_f64().unwrap();
-    assert!(
-        lo <= truth && truth <= hi && hi / lo <= 4.0,
-        "{tau} in [{lo}, {hi}]"
-    );
-    assert!(
-        r["rescaling_check"]["rms_diff_sigma"].as_f64().unwrap() < 2.0,
-        "{r:#}"
-    );
-    assert!(r["fit"]["heldout_rmse"].as_f64() < r["fit_base"]["heldout_rmse"].as_f64());
     let runs = v["dem_runs"].as_u64().unwrap();
     assert!(
         runs <= 150 && runs >= r["dem_runs"].as_u64().unwrap(),

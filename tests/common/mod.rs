@@ -439,6 +439,43 @@ pub fn creep_recordings(dir: &Path, truth: f64) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// A diagnosis's `dem_refit` of [`creep_recordings`] made with relaxation
+/// time `truth`: printed, then checked: it improves the fit (held out too),
+/// `truth` lies inside its 90 % interval, no wider than a factor 4, and the
+/// rescaling check passes. Its relaxation time.
+pub fn check_creep_refit(d: &serde_json::Value, truth: f64) -> f64 {
+    let r = &d["dem_refit"];
+    assert!(r.is_object(), "no dem_refit in {d:#}");
+    eprintln!(
+        "named {}; refit tau {} (90 %: {}), rmse {} vs base {} (held out {} vs {}), check {}, {} DEM runs ({} refit), {:.0} s",
+        d["missing_physics"][0]["name"],
+        r["parameters"]["relaxation_time_s"],
+        r["interval90"]["relaxation_time_s"],
+        r["fit"]["rmse"],
+        r["fit_base"]["rmse"],
+        r["fit"]["heldout_rmse"],
+        r["fit_base"]["heldout_rmse"],
+        r["rescaling_check"]["rms_diff_sigma"],
+        d["dem_runs"],
+        r["dem_runs"],
+        d["wall_s"].as_f64().unwrap()
+    );
+    assert!(r["improves"].as_bool().unwrap(), "{r:#}");
+    let tau = r["parameters"]["relaxation_time_s"].as_f64().unwrap();
+    let lo = r["interval90"]["relaxation_time_s"][0].as_f64().unwrap();
+    let hi = r["interval90"]["relaxation_time_s"][1].as_f64().unwrap();
+    assert!(
+        lo <= truth && truth <= hi && hi / lo <= 4.0,
+        "{tau} in [{lo}, {hi}]"
+    );
+    assert!(
+        r["rescaling_check"]["rms_diff_sigma"].as_f64().unwrap() < 2.0,
+        "{r:#}"
+    );
+    assert!(r["fit"]["heldout_rmse"].as_f64() < r["fit_base"]["heldout_rmse"].as_f64());
+    tau
+}
+
 /// Three drips of 40-70 mg in recording `k`, at different times.
 pub fn drips(k: u64) -> serde_json::Value {
     let times = [
