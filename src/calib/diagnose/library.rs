@@ -245,9 +245,9 @@ impl Cand {
         }
     }
 
-    /// The amplitude slots: their labels, each recording's slot, whether
-    /// the amplitude is held ≥ 0 (a loss).
-    fn slots(self, meta: &[Meta]) -> (Vec<String>, Vec<usize>, bool) {
+    /// The amplitude slots (each held ≥ 0, a loss): their labels and each
+    /// recording's slot.
+    fn slots(self, meta: &[Meta]) -> (Vec<String>, Vec<usize>) {
         let mut labels: Vec<String> = Vec::new();
         let mut of = Vec::new();
         for m in meta {
@@ -262,12 +262,12 @@ impl Cand {
             });
             of.push(k);
         }
-        (labels, of, true)
+        (labels, of)
     }
 
     /// The mass change (g, negative for a loss) of unit amplitude on
     /// recording `m` at times `t`.
-    pub fn curve(self, shape: &[f64], m: &Meta, mean_rh: f64, t: &[f64]) -> Vec<f64> {
+    pub fn curve(self, shape: &[f64], m: &Meta, t: &[f64]) -> Vec<f64> {
         let u = |t: f64| (t - m.turn_s).max(0.0);
         let f = |t: f64| -> f64 {
             let u = u(t);
@@ -289,8 +289,10 @@ impl Cand {
                         0.0
                     }
                 }
+                // a recording of unknown humidity is not taken to lose any
+                // (the candidate is refused unless every recording has one)
                 Cand::Moisture => {
-                    (m.relative_humidity.unwrap_or(mean_rh) - shape[1]).max(0.0)
+                    (m.relative_humidity.unwrap_or(0.0) - shape[1]).max(0.0)
                         * (1.0 - (-u / shape[0]).exp())
                 }
                 Cand::BondRupture => 0.0,
@@ -312,9 +314,9 @@ impl Cand {
         if self == Cand::BondRupture {
             return Some(fit_jumps(meta, prep, subset));
         }
-        let mean_rh = mean_rh(meta);
-        let (labels, of, nonneg) = self.slots(meta);
+        let (labels, of) = self.slots(meta);
         let k = labels.len();
+        let nonneg = vec![true; k];
         let e: Vec<&[f64]> = subset.iter().map(|&i| prep[i].e.as_slice()).collect();
         let mut best: Option<(f64, Vec<f64>, Vec<f64>, Columns)> = None;
         let mut profile: Vec<(Vec<f64>, f64)> = Vec::new();
@@ -323,12 +325,12 @@ impl Cand {
                 .iter()
                 .map(|&i| {
                     let mut row = vec![None; k];
-                    let c = self.curve(&shape, &meta[i], mean_rh, &prep[i].t);
+                    let c = self.curve(&shape, &meta[i], &prep[i].t);
                     row[of[i]] = Some(prep[i].project(&c));
                     row
                 })
                 .collect();
-            let (a, lrt) = joint_fit(&e, &cols, &vec![nonneg; k]);
+            let (a, lrt) = joint_fit(&e, &cols, &nonneg);
             profile.push((shape.clone(), lrt));
             if best.as_ref().is_none_or(|b| lrt > b.0) {
                 best = Some((lrt, shape, a, cols));
@@ -404,23 +406,14 @@ impl Cand {
                     .collect(),
             );
         }
-        let (_, of, _) = self.slots(meta);
+        let (_, of) = self.slots(meta);
         let slot = of[i];
         if !fit.used.get(slot).copied().unwrap_or(false) {
             return None;
         }
         let a = fit.amps[slot];
-        let c = self.curve(&fit.shape, &meta[i], mean_rh(meta), t);
+        let c = self.curve(&fit.shape, &meta[i], t);
         Some(c.into_iter().map(|v| v * a).collect())
-    }
-}
-
-fn mean_rh(meta: &[Meta]) -> f64 {
-    let v: Vec<f64> = meta.iter().filter_map(|m| m.relative_humidity).collect();
-    if v.is_empty() {
-        0.0
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
     }
 }
 

@@ -252,7 +252,7 @@ fn a_loss_that_follows_the_humidity_is_named_moisture() {
     assert!(d.fit_after.heldout_rmse < d.fit_before.heldout_rmse);
     // the driest recording is below the threshold: the fit takes nothing off it
     let meta: Vec<Meta> = inputs.iter().map(|i| i.meta.clone()).collect();
-    let c = library::Cand::Moisture.curve(&[1.0, rh0], &meta[0], 0.5, &inputs[0].t);
+    let c = library::Cand::Moisture.curve(&[1.0, rh0], &meta[0], &inputs[0].t);
     assert!(c.iter().all(|v| *v == 0.0));
 }
 
