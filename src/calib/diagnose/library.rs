@@ -14,6 +14,10 @@
 //! | `liquid_bridge`, `rolling_resistance` | A·(1 − e^(−(u − u₀)/δ)), −1 ≤ u₀ ≤ 2 s, δ ≤ 2 s: extra loss in the turn transient | every substrate |
 //! | `moisture` | k·(RH − RH₀)₊·(1 − e^(−u/δ)), 0 ≤ RH₀ < 0.95: a loss that follows the recorded humidity above a threshold (water taken up weakens the adhesive bond; none below RH₀) | one slope |
 //!
+//! Every amplitude is a loss (≥ 0) and no slot loses more than was dosed: a
+//! shape whose best amplitudes would (a film larger than the dose draining
+//! at a vanishing fluidity, say) is left out of the search.
+//!
 //! `air_drag` leaves no trace in the plate's mass (it acts on paste already
 //! falling) and `filler_segregation` and `rib_trapping` need observables a
 //! plate's mass does not carry; they are listed as not screened, with why.
@@ -265,6 +269,27 @@ impl Cand {
         (labels, of)
     }
 
+    /// The amplitude that loses 1 g at most on the recordings `meta`: 1 for
+    /// the amplitudes that are masses (a drained, released or transient
+    /// mass), 1 / (wettest RH − RH₀) for moisture's loss per unit humidity.
+    fn amp_per_loss(self, shape: &[f64], meta: &[Meta]) -> f64 {
+        match self {
+            Cand::Moisture => {
+                let wettest = meta
+                    .iter()
+                    .filter_map(|m| m.relative_humidity)
+                    .fold(0.0, f64::max);
+                let span = wettest - shape[1];
+                if span > 0.0 {
+                    1.0 / span
+                } else {
+                    f64::INFINITY
+                }
+            }
+            _ => 1.0,
+        }
+    }
+
     /// The mass change (g, negative for a loss) of unit amplitude on
     /// recording `m` at times `t`.
     pub fn curve(self, shape: &[f64], m: &Meta, t: &[f64]) -> Vec<f64> {
@@ -318,6 +343,11 @@ impl Cand {
         let k = labels.len();
         let nonneg = vec![true; k];
         let e: Vec<&[f64]> = subset.iter().map(|&i| prep[i].e.as_slice()).collect();
+        // each slot's largest dose: no slot loses more than that
+        let mut caps = vec![0.0_f64; k];
+        for &i in subset {
+            caps[of[i]] = caps[of[i]].max(meta[i].dosed_g);
+        }
         let mut best: Option<(f64, Vec<f64>, Vec<f64>, Columns)> = None;
         let mut profile: Vec<(Vec<f64>, f64)> = Vec::new();
         for shape in self.grid() {
@@ -331,6 +361,14 @@ impl Cand {
                 })
                 .collect();
             let (a, lrt) = joint_fit(&e, &cols, &nonneg);
+            // a shape whose amplitudes would drain more than was dosed is
+            // no physics (a huge film times a vanishing fluidity, say)
+            if a.iter()
+                .zip(&caps)
+                .any(|(a, cap)| *a > cap * self.amp_per_loss(&shape, &sub_meta))
+            {
+                continue;
+            }
             profile.push((shape.clone(), lrt));
             if best.as_ref().is_none_or(|b| lrt > b.0) {
                 best = Some((lrt, shape, a, cols));
@@ -717,6 +755,60 @@ mod tests {
             })
             .collect();
         Prepared::with_noise(&t, &r, cols_with_level(&t), noise, Vec::new(), 0)
+    }
+
+    #[test]
+    fn a_curing_paste_is_never_fitted_a_film_larger_than_its_dose() {
+        // a paste 5 min after mixing loses 30 mg within a minute of
+        // the turn; 15 min after mixing it has gelled and loses nothing. A
+        // huge film draining at a vanishing fluidity fits that shape too
+        // (the unconstrained best: a drained mass of 26 t); the fit
+        // must find the film no larger than the dose
+        let meta: Vec<Meta> = [5.0, 5.0, 15.0, 15.0]
+            .iter()
+            .enumerate()
+            .map(|(k, &open)| Meta {
+                id: format!("r{k}"),
+                group: "drip_droop 2 g 90°".into(),
+                substrate: "galvanized_steel".into(),
+                relative_humidity: None,
+                open_time_min: Some(open),
+                turn_s: 1.0,
+                dosed_g: 2.0,
+            })
+            .collect();
+        let prep: Vec<Prepared> = meta
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let short = m.open_time_min == Some(5.0);
+                prepared(
+                    move |x: f64| {
+                        if short {
+                            0.03 * (1.0 - (-(x - 1.0).max(0.0) / 20.0).exp())
+                        } else {
+                            0.0
+                        }
+                    },
+                    40 + k as u64,
+                )
+            })
+            .collect();
+        let all: Vec<usize> = (0..4).collect();
+        let fit = Cand::AdhesionAging.fit(&meta, &prep, &all).unwrap();
+        assert!(
+            fit.amps.iter().all(|a| *a <= 2.0),
+            "drained mass {:?} g of a 2 g dose (shape {:?})",
+            fit.amps,
+            fit.shape
+        );
+        let end = |i: usize| -Cand::AdhesionAging.mean(&fit, &meta, &prep, i).unwrap()[299];
+        assert!(
+            (end(0) - 0.03).abs() < 0.01,
+            "loss at the end {:.4} g",
+            end(0)
+        );
+        assert!(end(2) < 0.003, "gelled paste loses {:.4} g", end(2));
     }
 
     #[test]
