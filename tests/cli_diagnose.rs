@@ -391,3 +391,28 @@ fn a_concealed_creep_is_refitted_in_the_dem_and_the_saved_model_reproduces_it() 
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A load cell read at 10 Hz is diagnosed on its 1 s means: the drips are
+/// named as at 1 Hz, and the noise report says how many readings it took.
+#[test]
+fn a_load_cell_read_at_ten_hertz_is_diagnosed_on_its_one_second_means() {
+    let d = tempdir("diagnose-10hz");
+    let files: Vec<_> = (0..3u64)
+        .map(|k| {
+            let p = d.join(format!("drips-{k}.json"));
+            std::fs::write(&p, common::drips_every(k, 10).to_string()).unwrap();
+            p
+        })
+        .collect();
+    let report = d.join("report");
+    let v = diagnose_json(&files, Some(&report));
+    assert_eq!(v["verdict"], "identified", "{v:#}");
+    assert_eq!(v["missing_physics"][0]["name"], "bond_rupture");
+    for n in v["noise"].as_array().unwrap() {
+        assert_eq!(n["recorded_readings"], 3301, "{n}");
+        assert_eq!(n["readings"], 331, "{n}");
+    }
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("| 331 (1 s means of 3301) |"), "{md}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -389,6 +389,7 @@ fn blocks(d: &Diagnosis) -> Vec<Block> {
             "σ white, g".into(),
             "σ AR(1), g".into(),
             "τ, s".into(),
+            "readings".into(),
             "spikes dropped".into(),
             "effective readings".into(),
         ],
@@ -400,6 +401,11 @@ fn blocks(d: &Diagnosis) -> Vec<Block> {
                     g(n.sigma_white_g),
                     g(n.sigma_ar_g),
                     g(n.tau_s),
+                    if n.readings == n.recorded_readings {
+                        n.readings.to_string()
+                    } else {
+                        format!("{} (1 s means of {})", n.readings, n.recorded_readings)
+                    },
                     n.spikes_dropped.to_string(),
                     format!("{:.0}", n.n_eff),
                 ]

@@ -354,14 +354,30 @@ impl Rand {
 /// A drip-test recording on steel, 30 s of baseline, 300 s of hold at 1 Hz,
 /// AR(1) + white noise, 1 mg rounding; `loss(t)` g taken off after the turn.
 pub fn drip_recording(id: &str, seed: u64, loss: &dyn Fn(f64) -> f64) -> serde_json::Value {
+    drip_recording_every(id, seed, loss, 1)
+}
+
+/// [`drip_recording`] read `per_s` times a second (the same load cell: its
+/// slow noise keeps its SD and its 9.5 s correlation time, each reading its
+/// own white noise).
+pub fn drip_recording_every(
+    id: &str,
+    seed: u64,
+    loss: &dyn Fn(f64) -> f64,
+    per_s: i32,
+) -> serde_json::Value {
     let mut r = Rand(seed);
-    let t: Vec<f64> = (-30..=300).map(|k| k as f64).collect();
+    let t: Vec<f64> = (-30 * per_s..=300 * per_s)
+        .map(|k| f64::from(k) / f64::from(per_s))
+        .collect();
+    let rho = 0.9_f64.powf(1.0 / f64::from(per_s));
+    let innov = 0.003 * ((1.0 - rho * rho) / (1.0 - 0.9 * 0.9)).sqrt();
     let mut ar = 0.007 * r.gauss();
     let tare = 0.01 * (2.0 * r.unit() - 1.0);
     let y: Vec<f64> = t
         .iter()
         .map(|&s| {
-            ar = 0.9 * ar + 0.003 * r.gauss();
+            ar = rho * ar + innov * r.gauss();
             let v = 2.0 - loss(s) + tare + ar + 0.005 * r.gauss();
             (v * 1000.0).round() / 1000.0
         })
@@ -478,6 +494,11 @@ pub fn check_creep_refit(d: &serde_json::Value, truth: f64) -> f64 {
 
 /// Three drips of 40-70 mg in recording `k`, at different times.
 pub fn drips(k: u64) -> serde_json::Value {
+    drips_every(k, 1)
+}
+
+/// [`drips`] read `per_s` times a second.
+pub fn drips_every(k: u64, per_s: i32) -> serde_json::Value {
     let times = [
         40.0 + 30.0 * k as f64,
         120.0 + 10.0 * k as f64,
@@ -492,7 +513,7 @@ pub fn drips(k: u64) -> serde_json::Value {
             .map(|(_, m)| m)
             .sum::<f64>()
     };
-    drip_recording(&format!("drips-{k}"), 10 + k, &loss)
+    drip_recording_every(&format!("drips-{k}"), 10 + k, &loss, per_s)
 }
 
 /// A fresh, empty PostgreSQL database on the server that `REMORA_PG_URL`

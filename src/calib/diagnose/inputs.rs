@@ -270,6 +270,76 @@ pub fn saved_model(
     .map_err(|e| err("model", e))
 }
 
+/// The widest spacing of readings the diagnosis takes as they are, s.
+/// Denser readings (a load cell logged at 10 Hz) are taken as their means
+/// over bins of this width, aligned on the turn's start: a 1 Hz record of a
+/// 300 s hold is what the noise model, the scan's windows and the held-out
+/// test's blocks are made for, and the drip detector's search (a step at
+/// every reading) grows with the square of the readings.
+pub const BIN_S: f64 = 1.0;
+
+/// A reading further than this many robust SDs of the readings' own
+/// scatter from its bin's median is left out of the bin's mean (a
+/// handling spike in one reading, which the mean would spread over the
+/// bin, below what the spike test sees).
+const BIN_SPIKE_SD: f64 = 6.0;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The readings `(x, y)` (times ascending) as the diagnosis takes them: as
+/// they are when their median spacing is at least three quarters of
+/// [`BIN_S`]; else the mean time and mean value of the readings in each bin
+/// `[k BIN_S, (k + 1) BIN_S)`, a bin's readings further than
+/// [`BIN_SPIKE_SD`] robust SDs from its median left out first (the SD from
+/// the median absolute first difference, which the slow noise and the
+/// drips hardly touch; none left out when that would leave less than half
+/// the bin, as at a drip in its middle).
+pub fn binned(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    if x.len() < 3 {
+        return (x.to_vec(), y.to_vec());
+    }
+    let mut gaps: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+    if median(&mut gaps) >= 0.75 * BIN_S {
+        return (x.to_vec(), y.to_vec());
+    }
+    let mut d: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
+    let m = median(&mut d);
+    let mut dev: Vec<f64> = d.iter().map(|v| (v - m).abs()).collect();
+    let sd = 1.4826 * median(&mut dev) / std::f64::consts::SQRT_2;
+    let (mut bx, mut by) = (Vec::new(), Vec::new());
+    let mut i = 0;
+    while i < x.len() {
+        let bin = (x[i] / BIN_S).floor();
+        let mut j = i;
+        while j < x.len() && (x[j] / BIN_S).floor() == bin {
+            j += 1;
+        }
+        let mut vals = y[i..j].to_vec();
+        let mid = median(&mut vals);
+        let keep: Vec<usize> = (i..j)
+            .filter(|&k| sd <= 0.0 || (y[k] - mid).abs() <= BIN_SPIKE_SD * sd)
+            .collect();
+        let keep: Vec<usize> = if 2 * keep.len() < j - i {
+            (i..j).collect()
+        } else {
+            keep
+        };
+        let n = keep.len() as f64;
+        bx.push(keep.iter().map(|&k| x[k]).sum::<f64>() / n);
+        by.push(keep.iter().map(|&k| y[k]).sum::<f64>() / n);
+        i = j;
+    }
+    (bx, by)
+}
+
 /// The diagnosis's inputs once the plan's runs ran: `run` gives the result
 /// of each of `plan.runs` by its spec.
 pub fn assemble<'a>(
@@ -291,7 +361,7 @@ pub fn assemble<'a>(
         let ch = &r.channels["residual_mass_g"];
         let sim = simulated_channel(get(spec, &r.id)?, "residual_mass_g")
             .map_err(|e| err("recordings", format!("recording {}: {e}", r.id)))?;
-        let t = ch.x.clone();
+        let (t, y) = binned(&ch.x, &ch.values);
         let base_curve: Vec<f64> = t.iter().map(|&x| interpolate(&sim, x)).collect();
         let mut sens_cols: Vec<(usize, Vec<f64>)> = Vec::new();
         if plan.with_sens {
@@ -321,7 +391,7 @@ pub fn assemble<'a>(
         let num = |k: &str| v.get(k).and_then(|x| x.as_f64());
         let pre: Vec<f64> = t
             .iter()
-            .zip(&ch.values)
+            .zip(&y)
             .filter(|(x, _)| **x <= 0.0)
             .map(|(_, y)| *y)
             .collect();
@@ -331,7 +401,7 @@ pub fn assemble<'a>(
                     .and_then(|f| f.get("mass_g"))
                     .and_then(|x| x.as_f64())
             })
-            .unwrap_or_else(|| pre.first().copied().unwrap_or(ch.values[0]));
+            .unwrap_or_else(|| pre.first().copied().unwrap_or(y[0]));
         let cond = |k: &str| r.conditions.get(k).and_then(|x| x.as_f64());
         out.push((
             TraceInput {
@@ -348,8 +418,9 @@ pub fn assemble<'a>(
                     turn_s: num("tilt_duration_s").unwrap_or(1.0),
                     dosed_g: dosed,
                 },
+                recorded: ch.x.len(),
                 t,
-                y: ch.values.clone(),
+                y,
                 base: base_curve,
                 sensitivity: Vec::new(),
             },
@@ -372,4 +443,53 @@ pub fn assemble<'a>(
         })
         .collect();
     Ok((inputs, theta))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Readings at 1 Hz (or sparser, or jittered about 1 Hz) are taken as
+    /// they are, bit for bit.
+    #[test]
+    fn readings_a_second_apart_are_taken_as_they_are() {
+        let x: Vec<f64> = (-30..=300).map(f64::from).collect();
+        let y: Vec<f64> = x.iter().map(|t| 2.0 - 1e-4 * t + 0.003 * t.sin()).collect();
+        assert_eq!(binned(&x, &y), (x.clone(), y.clone()));
+        let jittered: Vec<f64> = x.iter().map(|t| t + 0.2 * (3.0 * t).sin()).collect();
+        assert_eq!(binned(&jittered, &y).0, jittered);
+        let sparse: Vec<f64> = (0..100).map(|k| 2.0 * f64::from(k)).collect();
+        assert_eq!(binned(&sparse, &y[..100]).0, sparse);
+    }
+
+    /// Readings at 10 Hz become their 1 s means: a one-reading spike is left
+    /// out of its bin, a drip keeps its size (in the middle of a bin too).
+    #[test]
+    fn readings_at_ten_hertz_are_taken_as_their_one_second_means() {
+        let x: Vec<f64> = (-300..3000).map(|k| f64::from(k) / 10.0).collect();
+        let mut state = 7u64;
+        let mut noise = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.006
+        };
+        let truth = |t: f64| 2.0 - if t >= 100.55 { 0.04 } else { 0.0 };
+        let mut y: Vec<f64> = x.iter().map(|&t| truth(t) + noise()).collect();
+        let spike = x.iter().position(|&t| (t - 50.3).abs() < 1e-9).unwrap();
+        y[spike] += 0.08;
+        let (bx, by) = binned(&x, &y);
+        assert_eq!(bx.len(), 330);
+        // bins aligned on the turn's start: [-30, -29), ..., [0, 1), ...
+        let at = |t: f64| bx.iter().position(|&b| (b - t).abs() < 0.5).unwrap();
+        assert!((bx[at(0.45)] - 0.45).abs() < 1e-9);
+        // the spike is not in its bin's mean
+        assert!((by[at(50.45)] - 2.0).abs() < 0.003, "{}", by[at(50.45)]);
+        // the drip: its own bin [100, 101) takes the side most of its readings
+        // are on, the next is 40 mg lower and so is the rest
+        assert!((by[at(99.45)] - 2.0).abs() < 0.003);
+        assert!((by[at(101.45)] - 1.96).abs() < 0.003);
+        let mean_after: f64 = (102..300).map(|k| by[at(f64::from(k) + 0.45)]).sum::<f64>() / 198.0;
+        assert!((mean_after - 1.96).abs() < 0.001, "{mean_after}");
+    }
 }

@@ -61,6 +61,9 @@ const NESTED_LRT: f64 = 2.706;
 #[derive(Debug, Clone)]
 pub struct TraceInput {
     pub meta: Meta,
+    /// Readings in the recording's channel (more than `t` holds when
+    /// readings denser than [`inputs::BIN_S`] were taken as their means).
+    pub recorded: usize,
     pub t: Vec<f64>,
     /// Recorded mass, g.
     pub y: Vec<f64>,
@@ -219,6 +222,11 @@ pub struct NoiseReport {
     pub tau_s: f64,
     pub spikes_dropped: usize,
     pub n_eff: f64,
+    /// Readings the diagnosis took (spikes included): the recording's own,
+    /// or its 1 s means when it was read more often.
+    pub readings: usize,
+    /// Readings in the recording.
+    pub recorded_readings: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -1429,13 +1437,16 @@ pub fn diagnose_with(
     let noise: Vec<NoiseReport> = prep
         .iter()
         .zip(&meta)
-        .map(|(p, m)| NoiseReport {
+        .zip(inputs)
+        .map(|((p, m), inp)| NoiseReport {
             id: m.id.clone(),
             sigma_white_g: p.noise.sigma_white,
             sigma_ar_g: p.noise.sigma_ar,
             tau_s: p.noise.tau_s,
             spikes_dropped: p.spikes,
             n_eff: p.n_eff,
+            readings: inp.t.len(),
+            recorded_readings: inp.recorded,
         })
         .collect();
 

@@ -144,6 +144,7 @@ fn recording_at(effect: Effect, seed: u64, id: &str, substrate: &str, rh: f64) -
         },
         base: vec![2.0; t.len()],
         sensitivity: Vec::new(),
+        recorded: t.len(),
         t,
         y,
     }
