@@ -26,6 +26,18 @@ fn write_recording(
     p
 }
 
+/// The three drip recordings of `common::drips_every` (read `per_s` times a
+/// second) as files `drips-K.json` in `dir`.
+fn write_drips(dir: &std::path::Path, per_s: i32) -> Vec<std::path::PathBuf> {
+    (0..3u64)
+        .map(|k| {
+            let p = dir.join(format!("drips-{k}.json"));
+            std::fs::write(&p, common::drips_every(k, per_s).to_string()).unwrap();
+            p
+        })
+        .collect()
+}
+
 fn remora(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_remora"))
         .args(args)
@@ -71,13 +83,7 @@ fn diagnose_json(files: &[std::path::PathBuf], report: Option<&std::path::Path>)
 fn a_hidden_drip_is_located_and_named_and_a_null_is_left_alone() {
     let d = tempdir("diagnose-cli");
     // three drips of 40-70 mg in each recording, at different times
-    let files: Vec<_> = (0..3u64)
-        .map(|k| {
-            let p = d.join(format!("drips-{k}.json"));
-            std::fs::write(&p, common::drips(k).to_string()).unwrap();
-            p
-        })
-        .collect();
+    let files = write_drips(&d, 1);
     let report = d.join("report");
     let v = diagnose_json(&files, Some(&report));
     for key in [
@@ -397,13 +403,7 @@ fn a_concealed_creep_is_refitted_in_the_dem_and_the_saved_model_reproduces_it() 
 #[test]
 fn a_load_cell_read_at_ten_hertz_is_diagnosed_on_its_one_second_means() {
     let d = tempdir("diagnose-10hz");
-    let files: Vec<_> = (0..3u64)
-        .map(|k| {
-            let p = d.join(format!("drips-{k}.json"));
-            std::fs::write(&p, common::drips_every(k, 10).to_string()).unwrap();
-            p
-        })
-        .collect();
+    let files = write_drips(&d, 10);
     let report = d.join("report");
     let v = diagnose_json(&files, Some(&report));
     assert_eq!(v["verdict"], "identified", "{v:#}");

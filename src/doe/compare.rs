@@ -123,7 +123,8 @@ pub fn mean_change(a: &SampleSummary, b: &SampleSummary, level: f64) -> MeanChan
     }
 }
 
-fn median(v: &[f64]) -> f64 {
+/// The median of a sample (the mean of the middle two for an even count).
+pub fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(|a, b| a.total_cmp(b));
     let n = s.len();

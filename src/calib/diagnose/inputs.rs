@@ -12,6 +12,7 @@ use crate::calib::compare::{interpolate, simulated_channel};
 use crate::calib::params;
 use crate::calib::recordings::Recording;
 use crate::dem::scenarios::{ScenarioSpec, SimResult};
+use crate::doe::compare::median;
 use serde_json::Value;
 
 /// Why the inputs cannot be built: `field` is the request key at fault
@@ -284,16 +285,6 @@ pub const BIN_S: f64 = 1.0;
 /// bin, below what the spike test sees).
 const BIN_SPIKE_SD: f64 = 6.0;
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// The readings `(x, y)` (times ascending) as the diagnosis takes them: as
 /// they are when their median spacing is at least three quarters of
 /// [`BIN_S`]; else the mean time and mean value of the readings in each bin
@@ -306,14 +297,14 @@ pub fn binned(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
     if x.len() < 3 {
         return (x.to_vec(), y.to_vec());
     }
-    let mut gaps: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
-    if median(&mut gaps) >= 0.75 * BIN_S {
+    let gaps: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+    if median(&gaps) >= 0.75 * BIN_S {
         return (x.to_vec(), y.to_vec());
     }
-    let mut d: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
-    let m = median(&mut d);
-    let mut dev: Vec<f64> = d.iter().map(|v| (v - m).abs()).collect();
-    let sd = 1.4826 * median(&mut dev) / std::f64::consts::SQRT_2;
+    let d: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
+    let m = median(&d);
+    let dev: Vec<f64> = d.iter().map(|v| (v - m).abs()).collect();
+    let sd = 1.4826 * median(&dev) / std::f64::consts::SQRT_2;
     let (mut bx, mut by) = (Vec::new(), Vec::new());
     let mut i = 0;
     while i < x.len() {
@@ -322,16 +313,13 @@ pub fn binned(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
         while j < x.len() && (x[j] / BIN_S).floor() == bin {
             j += 1;
         }
-        let mut vals = y[i..j].to_vec();
-        let mid = median(&mut vals);
-        let keep: Vec<usize> = (i..j)
+        let mid = median(&y[i..j]);
+        let mut keep: Vec<usize> = (i..j)
             .filter(|&k| sd <= 0.0 || (y[k] - mid).abs() <= BIN_SPIKE_SD * sd)
             .collect();
-        let keep: Vec<usize> = if 2 * keep.len() < j - i {
-            (i..j).collect()
-        } else {
-            keep
-        };
+        if 2 * keep.len() < j - i {
+            keep = (i..j).collect();
+        }
         let n = keep.len() as f64;
         bx.push(keep.iter().map(|&k| x[k]).sum::<f64>() / n);
         by.push(keep.iter().map(|&k| y[k]).sum::<f64>() / n);
@@ -467,13 +455,8 @@ mod tests {
     #[test]
     fn readings_at_ten_hertz_are_taken_as_their_one_second_means() {
         let x: Vec<f64> = (-300..3000).map(|k| f64::from(k) / 10.0).collect();
-        let mut state = 7u64;
-        let mut noise = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.006
-        };
+        let mut rng = crate::rng::Rng::new(7);
+        let mut noise = || (rng.uniform() - 0.5) * 0.006;
         let truth = |t: f64| 2.0 - if t >= 100.55 { 0.04 } else { 0.0 };
         let mut y: Vec<f64> = x.iter().map(|&t| truth(t) + noise()).collect();
         let spike = x.iter().position(|&t| (t - 50.3).abs() < 1e-9).unwrap();
